@@ -1,0 +1,1 @@
+//! Simulated arm and pick-and-place task (rapier3d).
