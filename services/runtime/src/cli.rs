@@ -1,0 +1,83 @@
+//! The arguments every service process takes: `--profile PATH` and,
+//! optionally, `--run-dir DIR` (or `TELEOP_RUN_DIR`), both set by the
+//! launcher; and its iceoryx2 prefix from `TELEOP_IOX_PREFIX`.
+
+use std::path::PathBuf;
+
+use crate::ipc::{IpcContext, IpcError};
+use crate::profile::{Profile, ProfileError};
+
+/// Environment variable with the run directory.
+pub const RUN_DIR_ENV: &str = "TELEOP_RUN_DIR";
+
+/// A service's command line could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// An argument is unknown or lacks its value.
+    #[error("{0}\nusage: {1} --profile PATH [--run-dir DIR]")]
+    Usage(String, String),
+    /// The profile is unreadable or invalid.
+    #[error(transparent)]
+    Profile(#[from] ProfileError),
+    /// The log file could not be opened.
+    #[error("cannot open the log directory: {0}")]
+    Log(#[from] std::io::Error),
+    /// The iceoryx2 node could not be created.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+}
+
+/// What a service process starts from.
+#[derive(Debug)]
+pub struct ServiceArgs {
+    /// The validated profile.
+    pub profile: Profile,
+    /// Where the profile was read from.
+    pub profile_path: PathBuf,
+    /// The run directory (logs), if any.
+    pub run_dir: Option<PathBuf>,
+}
+
+impl ServiceArgs {
+    /// Parses `args` (without the program name) for `process`.
+    pub fn parse(process: &str, args: impl IntoIterator<Item = String>) -> Result<Self, CliError> {
+        let usage = |msg: String| CliError::Usage(msg, process.to_owned());
+        let mut profile_path = None;
+        let mut run_dir = std::env::var_os(RUN_DIR_ENV).map(PathBuf::from);
+        let mut args = args.into_iter();
+        while let Some(arg) = args.next() {
+            match arg.as_str() {
+                "--profile" => {
+                    profile_path = Some(PathBuf::from(
+                        args.next()
+                            .ok_or_else(|| usage("--profile needs a path".into()))?,
+                    ))
+                }
+                "--run-dir" => {
+                    run_dir = Some(PathBuf::from(
+                        args.next()
+                            .ok_or_else(|| usage("--run-dir needs a path".into()))?,
+                    ))
+                }
+                other => return Err(usage(format!("unknown argument {other:?}"))),
+            }
+        }
+        let profile_path = profile_path.ok_or_else(|| usage("missing --profile".into()))?;
+        let profile = Profile::load(&profile_path)?;
+        Ok(Self {
+            profile,
+            profile_path,
+            run_dir,
+        })
+    }
+
+    /// Parses the process's own arguments, installs logging and creates the
+    /// iceoryx2 node: the common start of every service `main`.
+    pub fn start(process: &str) -> Result<(Self, IpcContext), CliError> {
+        let args = Self::parse(process, std::env::args().skip(1))?;
+        crate::logging::init(process, args.run_dir.as_deref(), "warn")?;
+        let ctx = IpcContext::from_env(process)?;
+        tracing::info!(profile = %args.profile_path.display(), "{process} starting");
+        Ok((args, ctx))
+    }
+}

@@ -1,0 +1,444 @@
+//! iceoryx2 plumbing: one node per process, isolated by a per-run prefix,
+//! and typed ports that pair a publish-subscribe service with an event
+//! service so receivers block on a WaitSet.
+//!
+//! ```no_run
+//! use teleop_runtime::ipc::IpcContext;
+//! use shared_types::{Tick, services};
+//!
+//! let ctx = IpcContext::new("example", "tlp_doc_")?;
+//! let tx = ctx.outbox::<Tick>(services::TICK)?;
+//! let rx = ctx.inbox::<Tick>(services::TICK, 4)?;
+//! tx.send(&Tick::default())?;
+//! rx.drain_events();
+//! assert!(rx.latest()?.is_some());
+//! # Ok::<(), teleop_runtime::IpcError>(())
+//! ```
+
+use core::fmt::Debug;
+
+use iceoryx2::node::NodeState;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::PortFactory as _;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
+use shared_types::services;
+
+/// Environment variable that names the run's iceoryx2 prefix.
+pub const PREFIX_ENV: &str = "TELEOP_IOX_PREFIX";
+/// Prefix used when [`PREFIX_ENV`] is not set.
+pub const DEFAULT_PREFIX: &str = "teleop_";
+
+/// Largest subscriber buffer a service allows (the recorder's).
+pub const MAX_BUFFER: usize = 512;
+/// Subscribers per service: stages, recorder, launcher, probes.
+pub const MAX_SUBSCRIBERS: usize = 8;
+/// Publishers per service: two while a driver is swapped.
+pub const MAX_PUBLISHERS: usize = 2;
+/// Nodes per service.
+pub const MAX_NODES: usize = 16;
+
+/// An iceoryx2 operation failed.
+#[derive(Debug, thiserror::Error)]
+#[error("{context}: {message}")]
+pub struct IpcError {
+    /// What was being done.
+    pub context: String,
+    /// iceoryx2's error.
+    pub message: String,
+}
+
+fn err<E: Debug>(context: impl Into<String>) -> impl FnOnce(E) -> IpcError {
+    move |e| IpcError {
+        context: context.into(),
+        message: format!("{e:?}"),
+    }
+}
+
+/// The iceoryx2 configuration of a run: a private prefix and root path, so
+/// parallel runs (tests) never see each other's services.
+pub fn run_config(prefix: &str) -> Result<Config, IpcError> {
+    let mut config = Config::default();
+    config.global.prefix = FileName::new(prefix.as_bytes())
+        .map_err(err(format!("invalid iceoryx2 prefix {prefix:?}")))?;
+    let root = format!("/tmp/iceoryx2/{prefix}/");
+    let root_path =
+        Path::new(root.as_bytes()).map_err(err(format!("invalid root path {root:?}")))?;
+    config.global.set_root_path(&root_path);
+    Ok(config)
+}
+
+/// The process's iceoryx2 node and configuration.
+#[derive(Debug)]
+pub struct IpcContext {
+    node: Node<ipc::Service>,
+    config: Config,
+}
+
+impl IpcContext {
+    /// Creates the node `name` under `prefix`.
+    pub fn new(name: &str, prefix: &str) -> Result<Self, IpcError> {
+        let config = run_config(prefix)?;
+        let node_name = NodeName::new(name).map_err(err(format!("invalid node name {name:?}")))?;
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            .config(&config)
+            .create::<ipc::Service>()
+            .map_err(err(format!("creating iceoryx2 node {name}")))?;
+        Ok(Self { node, config })
+    }
+
+    /// Creates the node `name` under the prefix from [`PREFIX_ENV`].
+    pub fn from_env(name: &str) -> Result<Self, IpcError> {
+        let prefix = std::env::var(PREFIX_ENV).unwrap_or_else(|_| DEFAULT_PREFIX.to_owned());
+        Self::new(name, &prefix)
+    }
+
+    /// The node.
+    pub fn node(&self) -> &Node<ipc::Service> {
+        &self.node
+    }
+
+    /// The run's iceoryx2 configuration.
+    pub fn config(&self) -> &Config {
+        &self.config
+    }
+
+    fn pubsub<T: Debug + ZeroCopySend>(
+        &self,
+        name: &str,
+    ) -> Result<PortFactory<ipc::Service, T, ()>, IpcError> {
+        let service_name = ServiceName::new(name).map_err(err(format!("service name {name}")))?;
+        self.node
+            .service_builder(&service_name)
+            .publish_subscribe::<T>()
+            .max_publishers(MAX_PUBLISHERS)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .subscriber_max_buffer_size(MAX_BUFFER)
+            .history_size(0)
+            .max_nodes(MAX_NODES)
+            .open_or_create()
+            .map_err(err(format!("opening service {name}")))
+    }
+
+    fn event(
+        &self,
+        name: &str,
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, IpcError> {
+        let event_name = services::event_of(name);
+        let service_name =
+            ServiceName::new(&event_name).map_err(err(format!("service name {event_name}")))?;
+        self.node
+            .service_builder(&service_name)
+            .event()
+            .max_notifiers(MAX_PUBLISHERS + 2)
+            .max_listeners(MAX_SUBSCRIBERS)
+            .max_nodes(MAX_NODES)
+            .open_or_create()
+            .map_err(err(format!("opening event service {event_name}")))
+    }
+
+    /// A sender on data service `name`.
+    pub fn outbox<T: Debug + ZeroCopySend>(&self, name: &str) -> Result<Outbox<T>, IpcError> {
+        let service = self.pubsub::<T>(name)?;
+        let publisher = service
+            .publisher_builder()
+            .create()
+            .map_err(err(format!("creating publisher on {name}")))?;
+        let notifier = self
+            .event(name)?
+            .notifier_builder()
+            .create()
+            .map_err(err(format!("creating notifier on {name}")))?;
+        Ok(Outbox {
+            name: name.to_owned(),
+            service,
+            publisher,
+            notifier,
+        })
+    }
+
+    /// A receiver on data service `name` that buffers up to `buffer` samples.
+    pub fn inbox<T: Debug + ZeroCopySend>(
+        &self,
+        name: &str,
+        buffer: usize,
+    ) -> Result<Inbox<T>, IpcError> {
+        let service = self.pubsub::<T>(name)?;
+        let subscriber = service
+            .subscriber_builder()
+            .buffer_size(buffer.clamp(1, MAX_BUFFER))
+            .create()
+            .map_err(err(format!("creating subscriber on {name}")))?;
+        let listener = self
+            .event(name)?
+            .listener_builder()
+            .create()
+            .map_err(err(format!("creating listener on {name}")))?;
+        Ok(Inbox {
+            name: name.to_owned(),
+            service,
+            subscriber,
+            listener,
+        })
+    }
+}
+
+/// Publishes `T` on a data service and wakes its receivers.
+#[derive(Debug)]
+pub struct Outbox<T: Debug + ZeroCopySend + 'static> {
+    name: String,
+    service: PortFactory<ipc::Service, T, ()>,
+    publisher: Publisher<ipc::Service, T, ()>,
+    notifier: Notifier<ipc::Service>,
+}
+
+impl<T: Debug + ZeroCopySend + Copy + 'static> Outbox<T> {
+    /// Writes `value` into a loaned shared-memory sample, sends it and
+    /// notifies the receivers.
+    pub fn send(&self, value: &T) -> Result<(), IpcError> {
+        self.publish(value)?;
+        self.notify()
+    }
+
+    /// Sends `value` without waking anyone (receivers read it when woken by
+    /// another service).
+    pub fn publish(&self, value: &T) -> Result<(), IpcError> {
+        let sample = self
+            .publisher
+            .loan_uninit()
+            .map_err(err(format!("loaning a sample on {}", self.name)))?;
+        sample
+            .write_payload(*value)
+            .send()
+            .map_err(err(format!("sending on {}", self.name)))?;
+        Ok(())
+    }
+
+    /// Wakes the receivers.
+    pub fn notify(&self) -> Result<(), IpcError> {
+        self.notifier
+            .notify()
+            .map_err(err(format!("notifying on {}", self.name)))?;
+        Ok(())
+    }
+
+    /// Number of subscribers connected to the service.
+    pub fn subscribers(&self) -> usize {
+        self.service.dynamic_config().number_of_subscribers()
+    }
+}
+
+/// Receives `T` from a data service; its listener wakes a WaitSet.
+#[derive(Debug)]
+pub struct Inbox<T: Debug + ZeroCopySend + 'static> {
+    name: String,
+    service: PortFactory<ipc::Service, T, ()>,
+    subscriber: Subscriber<ipc::Service, T, ()>,
+    listener: Listener<ipc::Service>,
+}
+
+impl<T: Debug + ZeroCopySend + Copy + 'static> Inbox<T> {
+    /// The listener to attach to a WaitSet.
+    pub fn listener(&self) -> &Listener<ipc::Service> {
+        &self.listener
+    }
+
+    /// Consumes pending wake-ups; must be called after each wake or the
+    /// WaitSet wakes again at once.
+    pub fn drain_events(&self) {
+        // A failed try_wait means the listener is broken; the next receive
+        // reports the real error, so it is safe to ignore here.
+        let _ = self.listener.try_wait(|_| {});
+    }
+
+    /// The next buffered sample, if any.
+    pub fn receive(&self) -> Result<Option<T>, IpcError> {
+        match self.subscriber.receive() {
+            Ok(Some(sample)) => Ok(Some(*sample.payload())),
+            Ok(None) => Ok(None),
+            Err(e) => Err(err(format!("receiving on {}", self.name))(e)),
+        }
+    }
+
+    /// Every buffered sample, oldest first, passed to `f`.
+    pub fn for_each(&self, mut f: impl FnMut(&T)) -> Result<usize, IpcError> {
+        let mut n = 0;
+        loop {
+            match self.subscriber.receive() {
+                Ok(Some(sample)) => {
+                    f(sample.payload());
+                    n += 1;
+                }
+                Ok(None) => return Ok(n),
+                Err(e) => return Err(err(format!("receiving on {}", self.name))(e)),
+            }
+        }
+    }
+
+    /// The newest buffered sample, discarding older ones.
+    pub fn latest(&self) -> Result<Option<T>, IpcError> {
+        let mut last = None;
+        self.for_each(|v| last = Some(*v))?;
+        Ok(last)
+    }
+
+    /// Number of publishers connected to the service.
+    pub fn publishers(&self) -> usize {
+        self.service.dynamic_config().number_of_publishers()
+    }
+
+    /// Number of subscribers connected to the service.
+    pub fn subscribers(&self) -> usize {
+        self.service.dynamic_config().number_of_subscribers()
+    }
+}
+
+/// What [`remove_stale_nodes`] found.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct StaleCleanup {
+    /// Nodes of dead processes whose resources were removed.
+    pub removed: usize,
+    /// Nodes still alive.
+    pub alive: usize,
+}
+
+/// Removes the resources of every dead node under `prefix` (processes that
+/// were killed without cleaning up) and counts the living ones.
+pub fn remove_stale_nodes(prefix: &str) -> Result<StaleCleanup, IpcError> {
+    let config = run_config(prefix)?;
+    let mut dead = Vec::new();
+    let mut alive = 0;
+    Node::<ipc::Service>::list(&config, |state| {
+        match state {
+            NodeState::Dead(view) => dead.push(view),
+            NodeState::Alive(_) => alive += 1,
+            _ => {}
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(err("listing iceoryx2 nodes"))?;
+    let mut removed = 0;
+    for view in dead {
+        if view.try_remove_stale_resources().is_ok() {
+            removed += 1;
+        }
+    }
+    Ok(StaleCleanup { removed, alive })
+}
+
+/// Number of nodes (alive or not) registered under `prefix`.
+pub fn count_nodes(prefix: &str) -> Result<usize, IpcError> {
+    let config = run_config(prefix)?;
+    let mut n = 0;
+    Node::<ipc::Service>::list(&config, |_| {
+        n += 1;
+        CallbackProgression::Continue
+    })
+    .map_err(err("listing iceoryx2 nodes"))?;
+    Ok(n)
+}
+
+/// Removes what is left of a finished run under `prefix`: the shared memory
+/// files iceoryx2 keeps per prefix after its last node closed (its global
+/// management segment) and the run's discovery directory. Refuses while a
+/// node under the prefix is still alive. Returns the number of paths removed.
+pub fn remove_run_resources(prefix: &str) -> Result<usize, IpcError> {
+    let cleanup = remove_stale_nodes(prefix)?;
+    if cleanup.alive > 0 {
+        return Err(IpcError {
+            context: format!("removing the resources of run {prefix}"),
+            message: format!("{} node(s) still alive", cleanup.alive),
+        });
+    }
+    let mut removed = 0;
+    for path in shared_memory_files(prefix) {
+        if std::fs::remove_file(&path).is_ok() {
+            removed += 1;
+        }
+    }
+    if std::fs::remove_dir_all(format!("/tmp/iceoryx2/{prefix}")).is_ok() {
+        removed += 1;
+    }
+    Ok(removed)
+}
+
+/// Paths in `/dev/shm` that belong to runs under `prefix` (for checks that
+/// a shutdown left nothing behind).
+pub fn shared_memory_files(prefix: &str) -> Vec<std::path::PathBuf> {
+    let Ok(dir) = std::fs::read_dir("/dev/shm") else {
+        return Vec::new();
+    };
+    dir.filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with(prefix))
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared_types::Tick;
+
+    fn prefix(tag: &str) -> String {
+        format!("tlpt_{tag}_{}_", std::process::id())
+    }
+
+    #[test]
+    fn outbox_reaches_inbox_and_wakes_it() {
+        let p = prefix("rt");
+        let ctx = IpcContext::new("t", &p).expect("node");
+        let tx = ctx.outbox::<Tick>(services::TICK).expect("outbox");
+        let rx = ctx.inbox::<Tick>(services::TICK, 4).expect("inbox");
+        assert_eq!(tx.subscribers(), 1);
+        let mut tick = Tick::default();
+        for n in 0..3 {
+            tick.tick = n;
+            tx.send(&tick).expect("send");
+        }
+        let mut woken = 0;
+        rx.listener().try_wait(|_| woken += 1).expect("wait");
+        assert!(woken >= 1);
+        assert_eq!(rx.latest().expect("rx").map(|t| t.tick), Some(2));
+        assert_eq!(rx.receive().expect("rx"), None);
+        assert!(
+            remove_run_resources(&p).is_err(),
+            "refuses while the node lives"
+        );
+        drop((tx, rx, ctx));
+        remove_run_resources(&p).expect("cleanup");
+        assert!(
+            shared_memory_files(&p).is_empty(),
+            "{:?}",
+            shared_memory_files(&p)
+        );
+        assert!(!std::path::Path::new(&format!("/tmp/iceoryx2/{p}")).exists());
+    }
+
+    #[test]
+    fn prefixes_isolate_runs() {
+        let a = IpcContext::new("a", &prefix("iso_a")).expect("node a");
+        let b = IpcContext::new("b", &prefix("iso_b")).expect("node b");
+        let tx = a.outbox::<Tick>(services::TICK).expect("outbox");
+        let rx = b.inbox::<Tick>(services::TICK, 4).expect("inbox");
+        tx.send(&Tick::default()).expect("send");
+        assert_eq!(rx.receive().expect("rx"), None);
+        assert_eq!(tx.subscribers(), 0);
+        drop((tx, rx, a, b));
+        remove_run_resources(&prefix("iso_a")).expect("cleanup a");
+        remove_run_resources(&prefix("iso_b")).expect("cleanup b");
+    }
+
+    #[test]
+    fn bad_prefix_is_a_clear_error() {
+        let e = IpcContext::new("x", "bad/prefix").expect_err("must fail");
+        assert!(e.to_string().contains("invalid iceoryx2 prefix"), "{e}");
+    }
+}

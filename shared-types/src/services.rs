@@ -1,0 +1,48 @@
+//! Names of the iceoryx2 services of the process graph.
+//!
+//! Each data service `X` (publish-subscribe) has a companion event service
+//! `X` + [`EVENT_SUFFIX`] on which the publisher notifies after each send,
+//! so subscribers block on a WaitSet instead of polling.
+
+/// Suffix of the event service that accompanies each data service.
+pub const EVENT_SUFFIX: &str = ".event";
+
+/// [`crate::Tick`], clock -> driver (and recorder, launcher).
+pub const TICK: &str = "teleop/tick";
+/// [`crate::Observation`], driver -> operator, ik-blend, recorder.
+pub const OBSERVATION: &str = "teleop/observation";
+/// [`crate::OperatorInput`], operator -> ik-blend, recorder.
+pub const OPERATOR_INPUT: &str = "teleop/operator_input";
+/// [`crate::HumanAction`], ik-blend -> recorder.
+pub const HUMAN_ACTION: &str = "teleop/human_action";
+/// [`crate::AssistRequest`], ik-blend -> assist.
+pub const ASSIST_REQUEST: &str = "teleop/assist_request";
+/// [`crate::AssistReply`], assist -> ik-blend.
+pub const ASSIST_REPLY: &str = "teleop/assist_reply";
+/// [`crate::Command`], ik-blend -> driver, recorder.
+pub const COMMAND: &str = "teleop/command";
+/// [`crate::CommandReceipt`], driver -> clock (lockstep), launcher.
+pub const COMMAND_RECEIPT: &str = "teleop/command_receipt";
+/// [`crate::EpisodeEvent`], driver -> recorder, clock, launcher.
+pub const EPISODE_EVENT: &str = "teleop/episode_event";
+/// [`crate::RecorderStatus`], recorder -> launcher.
+pub const RECORDER_STATUS: &str = "teleop/recorder_status";
+
+/// Every data service, in graph order.
+pub const ALL: [&str; 10] = [
+    TICK,
+    OBSERVATION,
+    OPERATOR_INPUT,
+    HUMAN_ACTION,
+    ASSIST_REQUEST,
+    ASSIST_REPLY,
+    COMMAND,
+    COMMAND_RECEIPT,
+    EPISODE_EVENT,
+    RECORDER_STATUS,
+];
+
+/// The event service that accompanies data service `name`.
+pub fn event_of(name: &str) -> String {
+    format!("{name}{EVENT_SUFFIX}")
+}

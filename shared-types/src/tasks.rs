@@ -1,0 +1,285 @@
+//! The task catalog: the six tasks of the paper, with the meaning of every
+//! index of their observation and action vectors.
+//!
+//! The sim, the operator, the agent and the recorder read layouts from here,
+//! so they agree on what index means what. Only
+//! [`TaskId::GripperPickPlace`] is simulated so far; the others are listed
+//! so datasets and models name their task unambiguously.
+
+/// A named, contiguous range of a vector.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Field {
+    /// Snake-case name.
+    pub name: &'static str,
+    /// First index.
+    pub start: usize,
+    /// Number of entries.
+    pub len: usize,
+}
+
+impl Field {
+    /// The index range of the field.
+    pub const fn range(&self) -> core::ops::Range<usize> {
+        self.start..self.start + self.len
+    }
+}
+
+const fn field(name: &'static str, start: usize, len: usize) -> Field {
+    Field { name, start, len }
+}
+
+/// Which task a message, dataset or model belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u32)]
+pub enum TaskId {
+    /// Shadow hand: pick an object and place it into a container.
+    HandPickPlace = 0,
+    /// Shadow hand: grasp, twist and pull a door handle.
+    HandArticulated = 1,
+    /// Shadow hand: drive a nail with a hammer.
+    HandToolUse = 2,
+    /// Panda with a parallel gripper: pick a cube, place it in a container.
+    GripperPickPlace = 3,
+    /// Panda: open a drawer.
+    GripperArticulated = 4,
+    /// Panda: push a cube to a target.
+    GripperCubePush = 5,
+}
+
+/// Layout and facts of one task.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TaskSpec {
+    /// The task.
+    pub id: TaskId,
+    /// Kebab-case name used in profiles and files.
+    pub name: &'static str,
+    /// Observation dimension.
+    pub observation_dim: usize,
+    /// Action dimension.
+    pub action_dim: usize,
+    /// Named ranges of the observation, covering it exactly.
+    pub observation: &'static [Field],
+    /// Named ranges of the action, covering it exactly.
+    pub action: &'static [Field],
+    /// Side of the square the object (or door, nail) start is drawn in (m).
+    pub randomisation_side: f32,
+    /// Whether this build simulates the task.
+    pub simulated: bool,
+}
+
+impl TaskSpec {
+    /// The observation field called `name`.
+    pub fn observation_field(&self, name: &str) -> Option<Field> {
+        self.observation.iter().copied().find(|f| f.name == name)
+    }
+
+    /// The action field called `name`.
+    pub fn action_field(&self, name: &str) -> Option<Field> {
+        self.action.iter().copied().find(|f| f.name == name)
+    }
+}
+
+/// Gripper pick-and-place observation (27): vectors from five gripper bodies
+/// to the cube, the finger separation, the cube position, and the vectors to
+/// the target (container centre at cube-resting height).
+pub const GRIPPER_PICK_PLACE_OBSERVATION: &[Field] = &[
+    field("cube_from_link7", 0, 3),
+    field("cube_from_hand", 3, 3),
+    field("cube_from_left_finger", 6, 3),
+    field("cube_from_right_finger", 9, 3),
+    field("cube_from_tcp", 12, 3),
+    field("left_from_right_finger", 15, 3),
+    field("cube_position", 18, 3),
+    field("target_from_cube", 21, 3),
+    field("target_from_flange", 24, 3),
+];
+
+/// Gripper pick-and-place action (8): joint deltas and gripper width delta.
+pub const GRIPPER_PICK_PLACE_ACTION: &[Field] = &[
+    field("joint_deltas", 0, 7),
+    field("gripper_width_delta", 7, 1),
+];
+
+const GRIPPER_JOINT_ACTION: &[Field] = &[field("joint_deltas", 0, 7)];
+
+const GRIPPER_ARTICULATED_OBSERVATION: &[Field] = &[
+    field("handle_from_gripper_bodies", 0, 15),
+    field("drawer_opening", 15, 1),
+];
+
+const GRIPPER_CUBE_PUSH_OBSERVATION: &[Field] = &[
+    field("cube_from_gripper_bodies", 0, 9),
+    field("flange_pose", 9, 7),
+    field("target_from_cube", 16, 3),
+    field("target_from_flange", 19, 3),
+];
+
+const HAND_ACTION: &[Field] = &[
+    field("finger_joint_deltas", 0, 22),
+    field("wrist_delta", 22, 6),
+];
+
+const HAND_PICK_PLACE_OBSERVATION: &[Field] = &[
+    field("fingertips", 0, 15),
+    field("wrist_position", 15, 3),
+    field("object_position", 18, 3),
+    field("container_position", 21, 3),
+];
+
+const HAND_ARTICULATED_OBSERVATION: &[Field] = &[
+    field("fingertips", 0, 15),
+    field("wrist_position", 15, 3),
+    field("handle_position", 18, 3),
+    field("handle_orientation", 21, 4),
+    field("door_base_position", 25, 3),
+    field("door_base_orientation", 28, 4),
+];
+
+// The seed lists 28 of the 32 values (hand 18, hammer 7, nail 3); the last 4
+// are unspecified there and kept as the nail's orientation.
+const HAND_TOOL_USE_OBSERVATION: &[Field] = &[
+    field("fingertips", 0, 15),
+    field("wrist_position", 15, 3),
+    field("hammer_position", 18, 3),
+    field("hammer_orientation", 21, 4),
+    field("nail_position", 25, 3),
+    field("nail_orientation", 28, 4),
+];
+
+/// Every task of the seed, indexed by `TaskId as usize`.
+pub const CATALOG: [TaskSpec; 6] = [
+    TaskSpec {
+        id: TaskId::HandPickPlace,
+        name: "hand-pick-place",
+        observation_dim: 24,
+        action_dim: 28,
+        observation: HAND_PICK_PLACE_OBSERVATION,
+        action: HAND_ACTION,
+        randomisation_side: 0.10,
+        simulated: false,
+    },
+    TaskSpec {
+        id: TaskId::HandArticulated,
+        name: "hand-articulated",
+        observation_dim: 32,
+        action_dim: 28,
+        observation: HAND_ARTICULATED_OBSERVATION,
+        action: HAND_ACTION,
+        randomisation_side: 0.40,
+        simulated: false,
+    },
+    TaskSpec {
+        id: TaskId::HandToolUse,
+        name: "hand-tool-use",
+        observation_dim: 32,
+        action_dim: 28,
+        observation: HAND_TOOL_USE_OBSERVATION,
+        action: HAND_ACTION,
+        randomisation_side: 0.10,
+        simulated: false,
+    },
+    TaskSpec {
+        id: TaskId::GripperPickPlace,
+        name: "gripper-pick-place",
+        observation_dim: 27,
+        action_dim: 8,
+        observation: GRIPPER_PICK_PLACE_OBSERVATION,
+        action: GRIPPER_PICK_PLACE_ACTION,
+        randomisation_side: 0.10,
+        simulated: true,
+    },
+    TaskSpec {
+        id: TaskId::GripperArticulated,
+        name: "gripper-articulated",
+        observation_dim: 16,
+        action_dim: 7,
+        observation: GRIPPER_ARTICULATED_OBSERVATION,
+        action: GRIPPER_JOINT_ACTION,
+        randomisation_side: 0.10,
+        simulated: false,
+    },
+    TaskSpec {
+        id: TaskId::GripperCubePush,
+        name: "gripper-cube-push",
+        observation_dim: 22,
+        action_dim: 7,
+        observation: GRIPPER_CUBE_PUSH_OBSERVATION,
+        action: GRIPPER_JOINT_ACTION,
+        randomisation_side: 0.05,
+        simulated: false,
+    },
+];
+
+impl TaskId {
+    /// The task's spec.
+    pub const fn spec(self) -> &'static TaskSpec {
+        &CATALOG[self as usize]
+    }
+
+    /// The task called `name` (kebab-case, as in [`TaskSpec::name`]).
+    pub fn from_name(name: &str) -> Option<TaskId> {
+        CATALOG.iter().find(|t| t.name == name).map(|t| t.id)
+    }
+
+    /// The task with wire value `value`.
+    pub fn from_u32(value: u32) -> Option<TaskId> {
+        CATALOG.get(value as usize).map(|t| t.id)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::messages::{ACTION_CAPACITY, STATE_CAPACITY};
+
+    fn covers_exactly(fields: &[Field], dim: usize) -> bool {
+        let mut next = 0;
+        for f in fields {
+            if f.start != next {
+                return false;
+            }
+            next += f.len;
+        }
+        next == dim
+    }
+
+    #[test]
+    fn every_layout_covers_its_vector_exactly() {
+        for (i, t) in CATALOG.iter().enumerate() {
+            assert_eq!(t.id as usize, i);
+            assert!(
+                covers_exactly(t.observation, t.observation_dim),
+                "{}",
+                t.name
+            );
+            assert!(covers_exactly(t.action, t.action_dim), "{}", t.name);
+            assert!(t.observation_dim <= STATE_CAPACITY && t.action_dim <= ACTION_CAPACITY);
+        }
+    }
+
+    #[test]
+    fn dimensions_match_the_seed() {
+        let dims: Vec<_> = CATALOG
+            .iter()
+            .map(|t| (t.observation_dim, t.action_dim))
+            .collect();
+        assert_eq!(
+            dims,
+            [(24, 28), (32, 28), (32, 28), (27, 8), (16, 7), (22, 7)]
+        );
+    }
+
+    #[test]
+    fn names_round_trip() {
+        for t in &CATALOG {
+            assert_eq!(TaskId::from_name(t.name), Some(t.id));
+            assert_eq!(TaskId::from_u32(t.id as u32), Some(t.id));
+        }
+        assert_eq!(TaskId::from_name("pick-place"), None);
+        assert_eq!(TaskId::from_u32(6), None);
+        let cube = TaskId::GripperPickPlace
+            .spec()
+            .observation_field("cube_position");
+        assert_eq!(cube.map(|f| f.range()), Some(18..21));
+    }
+}
