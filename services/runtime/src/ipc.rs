@@ -141,6 +141,17 @@ impl IpcContext {
             .map_err(err(format!("opening event service {event_name}")))
     }
 
+    /// Publishers and subscribers connected to data service `name` of `T`
+    /// right now (opens the service without adding a port).
+    pub fn port_counts<T: Debug + ZeroCopySend>(&self, name: &str) -> Result<PortCounts, IpcError> {
+        let service = self.pubsub::<T>(name)?;
+        let dynamic = service.dynamic_config();
+        Ok(PortCounts {
+            publishers: dynamic.number_of_publishers(),
+            subscribers: dynamic.number_of_subscribers(),
+        })
+    }
+
     /// A sender on data service `name`.
     pub fn outbox<T: Debug + ZeroCopySend>(&self, name: &str) -> Result<Outbox<T>, IpcError> {
         let service = self.pubsub::<T>(name)?;
@@ -185,6 +196,15 @@ impl IpcContext {
             listener,
         })
     }
+}
+
+/// Ports connected to a service.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct PortCounts {
+    /// Connected publishers.
+    pub publishers: usize,
+    /// Connected subscribers.
+    pub subscribers: usize,
 }
 
 /// Publishes `T` on a data service and wakes its receivers.

@@ -1,0 +1,169 @@
+//! The pacing logic of the clock, free of I/O so it can be tested alone.
+
+use shared_types::ClockMode;
+
+/// What the clock loop should do next.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PacerDecision {
+    /// Publish this tick now.
+    Emit(u64),
+    /// Nothing to do until the next wake-up.
+    Wait,
+    /// The episode budget is used up: stop ticking.
+    Finished,
+}
+
+/// Decides when ticks go out and counts deadline misses.
+#[derive(Debug, Clone)]
+pub struct Pacer {
+    mode: ClockMode,
+    next_tick: u64,
+    /// The last tick emitted and whether its receipt arrived.
+    outstanding: Option<(u64, bool)>,
+    misses: u64,
+    episodes_ended: u64,
+    max_episodes: u64,
+}
+
+impl Pacer {
+    /// A pacer in `mode` that stops after `max_episodes` ended episodes
+    /// (0: never).
+    pub fn new(mode: ClockMode, max_episodes: u64) -> Self {
+        Self {
+            mode,
+            next_tick: 0,
+            outstanding: None,
+            misses: 0,
+            episodes_ended: 0,
+            max_episodes,
+        }
+    }
+
+    /// Deadline misses so far.
+    pub fn misses(&self) -> u64 {
+        self.misses
+    }
+
+    /// Ticks emitted so far.
+    pub fn ticks(&self) -> u64 {
+        self.next_tick
+    }
+
+    /// Whether the episode budget is used up.
+    pub fn finished(&self) -> bool {
+        self.max_episodes > 0 && self.episodes_ended >= self.max_episodes
+    }
+
+    /// The driver's receipt for `tick` arrived.
+    pub fn on_receipt(&mut self, tick: u64) {
+        if let Some((t, received)) = &mut self.outstanding
+            && *t == tick
+        {
+            *received = true;
+        }
+    }
+
+    /// An episode ended.
+    pub fn on_episode_end(&mut self) {
+        self.episodes_ended += 1;
+    }
+
+    /// Whether the last emitted tick still waits for its receipt.
+    pub fn awaiting_receipt(&self) -> bool {
+        matches!(self.outstanding, Some((_, false)))
+    }
+
+    /// Fixed-rate: the period elapsed `periods` times since the last call
+    /// (more than once when the clock itself was descheduled). Lockstep:
+    /// called when a receipt arrived or the lockstep timeout passed, with
+    /// `periods` = 1 for a timeout and 0 otherwise.
+    pub fn decide(&mut self, periods: u64) -> PacerDecision {
+        if self.finished() {
+            return PacerDecision::Finished;
+        }
+        match self.mode {
+            ClockMode::FixedRate => {
+                if periods == 0 {
+                    return PacerDecision::Wait;
+                }
+                if self.awaiting_receipt() {
+                    self.misses += 1;
+                }
+                // Periods the clock slept through had no tick at all.
+                self.misses += periods - 1;
+                self.emit()
+            }
+            ClockMode::Lockstep => {
+                if self.awaiting_receipt() {
+                    if periods == 0 {
+                        return PacerDecision::Wait;
+                    }
+                    self.misses += 1;
+                }
+                self.emit()
+            }
+        }
+    }
+
+    fn emit(&mut self) -> PacerDecision {
+        let tick = self.next_tick;
+        self.next_tick += 1;
+        self.outstanding = Some((tick, false));
+        PacerDecision::Emit(tick)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lockstep_waits_for_the_receipt_of_the_previous_tick() {
+        let mut p = Pacer::new(ClockMode::Lockstep, 0);
+        assert_eq!(p.decide(0), PacerDecision::Emit(0));
+        assert_eq!(p.decide(0), PacerDecision::Wait);
+        p.on_receipt(7); // a stale receipt does not release tick 1
+        assert_eq!(p.decide(0), PacerDecision::Wait);
+        p.on_receipt(0);
+        assert_eq!(p.decide(0), PacerDecision::Emit(1));
+        assert_eq!(p.misses(), 0);
+    }
+
+    #[test]
+    fn lockstep_timeout_counts_a_miss_and_moves_on() {
+        let mut p = Pacer::new(ClockMode::Lockstep, 0);
+        assert_eq!(p.decide(0), PacerDecision::Emit(0));
+        assert_eq!(p.decide(1), PacerDecision::Emit(1));
+        assert_eq!(p.misses(), 1);
+    }
+
+    #[test]
+    fn fixed_rate_never_waits_for_a_late_stage() {
+        let mut p = Pacer::new(ClockMode::FixedRate, 0);
+        assert_eq!(p.decide(1), PacerDecision::Emit(0));
+        p.on_receipt(0);
+        assert_eq!(p.decide(0), PacerDecision::Wait);
+        assert_eq!(p.decide(1), PacerDecision::Emit(1));
+        assert_eq!(p.misses(), 0);
+        // No receipt for tick 1: tick 2 still goes out, one miss.
+        assert_eq!(p.decide(1), PacerDecision::Emit(2));
+        assert_eq!(p.misses(), 1);
+        // The clock overslept three periods: two had no tick.
+        p.on_receipt(2);
+        assert_eq!(p.decide(3), PacerDecision::Emit(3));
+        assert_eq!(p.misses(), 3);
+    }
+
+    #[test]
+    fn stops_after_the_episode_budget() {
+        let mut p = Pacer::new(ClockMode::Lockstep, 2);
+        assert_eq!(p.decide(0), PacerDecision::Emit(0));
+        p.on_episode_end();
+        p.on_receipt(0);
+        assert_eq!(p.decide(0), PacerDecision::Emit(1));
+        p.on_episode_end();
+        p.on_receipt(1);
+        assert_eq!(p.decide(0), PacerDecision::Finished);
+        assert!(p.finished());
+    }
+}

@@ -1,0 +1,9 @@
+//! The ik-blend process.
+
+use anyhow::Context;
+use teleop_runtime::ServiceArgs;
+
+fn main() -> anyhow::Result<()> {
+    let (args, ctx) = ServiceArgs::start("ik-blend")?;
+    teleop_ik_blend::run(&args.profile, &ctx).context("ik-blend failed")
+}

@@ -1,0 +1,132 @@
+//! ik-blend: from the operator's input to the command the driver applies.
+//!
+//! Each tick: the operator's wrist pose is retargeted to a TCP target and
+//! the damped-least-squares IK turns it into the human delta action `a_h`
+//! (7 joint deltas + gripper width delta) — [`retarget`]; the blend picks the
+//! command from `a_h` and the agent's shared action `a_s` when one arrived in
+//! time — [`blend`]; safety limits make the result fit to send to a motor —
+//! [`safety`]. [`IkBlend`] chains the three and is what both the process
+//! ([`run`]) and the in-process experiment runner call.
+
+pub mod blend;
+pub mod retarget;
+pub mod safety;
+mod service;
+
+pub use blend::{BlendDecision, blend};
+pub use retarget::{HumanActionOutput, HumanActionSolver, Retargeting};
+pub use safety::{SafetyCounters, SafetyLimits};
+pub use service::run;
+
+use shared_types::{CommandSource, OperatorInput};
+use teleop_kinematics::panda::DOF;
+
+/// Dimension of the gripper task's action: 7 joint deltas + gripper.
+pub const ACTION_DIM: usize = DOF + 1;
+
+/// What the robot measured, as far as ik-blend needs it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeasuredArm {
+    /// Joint positions (rad).
+    pub q: [f32; DOF],
+    /// Gripper opening (m).
+    pub gripper_width: f32,
+}
+
+/// The outcome of one tick of ik-blend.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TickOutput {
+    /// The human action `a_h` (after the per-tick limits of retargeting).
+    pub human_action: [f32; ACTION_DIM],
+    /// Whether the IK met its tolerance.
+    pub ik_converged: bool,
+    /// The command to send.
+    pub command: [f32; ACTION_DIM],
+    /// What the command was made from.
+    pub source: CommandSource,
+    /// `shared_types::Command::FLAG_*` bits.
+    pub flags: u32,
+}
+
+/// The whole per-tick pipeline of ik-blend, without I/O.
+#[derive(Debug, Clone)]
+pub struct IkBlend {
+    solver: HumanActionSolver,
+    limits: SafetyLimits,
+    counters: SafetyCounters,
+}
+
+impl IkBlend {
+    /// An ik-blend with `retargeting` and per-tick `limits`.
+    pub fn new(retargeting: Retargeting, limits: SafetyLimits) -> Self {
+        Self {
+            solver: HumanActionSolver::new(retargeting, limits),
+            limits,
+            counters: SafetyCounters::default(),
+        }
+    }
+
+    /// The safety counters so far.
+    pub fn counters(&self) -> &SafetyCounters {
+        &self.counters
+    }
+
+    /// The human action for `input` at the measured state, without blending.
+    pub fn human_action(&mut self, arm: &MeasuredArm, input: &OperatorInput) -> HumanActionOutput {
+        self.solver.solve(arm, input)
+    }
+
+    /// One tick: `a_h` from the input, blended with `shared` (the agent's
+    /// reply, when it came in time) at `gamma`, then made safe.
+    pub fn tick(
+        &mut self,
+        arm: &MeasuredArm,
+        input: &OperatorInput,
+        gamma: f32,
+        shared: Option<&[f32]>,
+    ) -> TickOutput {
+        let human = self.human_action(arm, input);
+        self.command(arm, &human, gamma, shared)
+    }
+
+    /// The second half of [`IkBlend::tick`], for callers that ask the agent
+    /// for `shared` after seeing `human`.
+    pub fn command(
+        &mut self,
+        arm: &MeasuredArm,
+        human: &HumanActionOutput,
+        gamma: f32,
+        shared: Option<&[f32]>,
+    ) -> TickOutput {
+        let decision = if human.valid {
+            blend(&human.action, gamma, shared)
+        } else {
+            BlendDecision {
+                action: [0.0; ACTION_DIM],
+                source: CommandSource::Hold,
+            }
+        };
+        if decision.source == CommandSource::FallbackHuman {
+            self.counters.assist_fallbacks += 1;
+        }
+        let safe = self
+            .limits
+            .apply(&arm.q, decision.action, &mut self.counters);
+        TickOutput {
+            human_action: human.action,
+            ik_converged: human.converged,
+            command: safe.action,
+            source: if safe.rejected {
+                CommandSource::Hold
+            } else {
+                decision.source
+            },
+            flags: safe.flags,
+        }
+    }
+
+    /// Counts an operator input that had no observation of its tick.
+    pub fn count_stale_input(&mut self) {
+        self.counters.stale_inputs += 1;
+    }
+}

@@ -1,0 +1,285 @@
+//! Builds complete episodes from the per-tick messages.
+//!
+//! Messages of one tick arrive on different services; rows are keyed by
+//! tick and filled as parts arrive. The driver publishes an episode's end
+//! after it received the command of the episode's last tick, so by the time
+//! the end event is handled (after draining every other service) all rows
+//! of the episode are present. An episode with a missing part is discarded
+//! and counted, never written half.
+
+use std::collections::BTreeMap;
+
+use shared_types::{
+    Command, EpisodeEvent, EpisodeEventKind, HumanAction, Observation, OperatorInput, TaskId,
+};
+
+use crate::format::{EpisodeMeta, EpisodeRecord, Row};
+
+#[derive(Debug, Default, Clone)]
+struct PartialRow {
+    episode: u64,
+    observation: Option<Row>,
+    operator_input: bool,
+    human_action: bool,
+    command: bool,
+}
+
+/// Why an episode was not written.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Discarded {
+    /// The episode.
+    pub episode: u64,
+    /// What was missing.
+    pub reason: String,
+    /// Rows that were missing a part.
+    pub missing_rows: u64,
+}
+
+/// Episode assembly state.
+#[derive(Debug)]
+pub struct EpisodeAssembler {
+    task: TaskId,
+    template: EpisodeMeta,
+    rows: BTreeMap<u64, PartialRow>,
+    started: BTreeMap<u64, EpisodeEvent>,
+}
+
+impl EpisodeAssembler {
+    /// An assembler whose episodes get `template`'s metadata (episode,
+    /// seed and outcome are filled per episode).
+    pub fn new(task: TaskId, template: EpisodeMeta) -> Self {
+        Self {
+            task,
+            template,
+            rows: BTreeMap::new(),
+            started: BTreeMap::new(),
+        }
+    }
+
+    fn row(&mut self, tick: u64) -> &mut PartialRow {
+        self.rows.entry(tick).or_default()
+    }
+
+    /// Records the observation of its tick.
+    pub fn on_observation(&mut self, obs: &Observation) {
+        let spec = self.task.spec();
+        let mut row = Row::zeros(spec.observation_dim, spec.action_dim);
+        row.tick = obs.tick;
+        row.observation = obs.values().to_vec();
+        row.robot_state[..7].copy_from_slice(&obs.robot.joint_positions[..7]);
+        row.robot_state[7] = obs.robot.gripper_width;
+        row.stamps = obs.stamps.ns;
+        let r = self.row(obs.tick);
+        r.episode = obs.episode;
+        r.observation = Some(row);
+    }
+
+    /// Records the operator input of its tick.
+    pub fn on_operator_input(&mut self, input: &OperatorInput) {
+        let r = self.row(input.tick);
+        if let Some(row) = &mut r.observation {
+            row.operator_input[..3].copy_from_slice(&input.wrist_position);
+            row.operator_input[3..7].copy_from_slice(&input.wrist_orientation);
+            row.operator_input[7] = input.grip;
+            r.operator_input = true;
+        }
+    }
+
+    /// Records the human action of its tick.
+    pub fn on_human_action(&mut self, action: &HumanAction) {
+        let r = self.row(action.tick);
+        if let Some(row) = &mut r.observation {
+            row.human_action = action.action().to_vec();
+            r.human_action = true;
+        }
+    }
+
+    /// Records the command of its tick.
+    pub fn on_command(&mut self, command: &Command) {
+        let r = self.row(command.tick);
+        if let Some(row) = &mut r.observation {
+            row.command = command.action().to_vec();
+            row.command_source = command.source;
+            // The command's stamps are a superset of the earlier stages'.
+            for (dst, src) in row.stamps.iter_mut().zip(command.stamps.ns) {
+                if src != 0 {
+                    *dst = src;
+                }
+            }
+            r.command = true;
+        }
+    }
+
+    /// Handles an episode event. An end event returns the finished episode,
+    /// or why it could not be assembled.
+    pub fn on_episode_event(
+        &mut self,
+        event: &EpisodeEvent,
+    ) -> Option<Result<EpisodeRecord, Discarded>> {
+        let kind = EpisodeEventKind::try_from(event.kind).ok()?;
+        if kind == EpisodeEventKind::Started {
+            self.started.insert(event.episode, *event);
+            return None;
+        }
+        let start = self.started.remove(&event.episode);
+        let first_tick = start.map_or(event.tick.saturating_sub(event.steps), |s| s.tick);
+        let end_tick = event.tick;
+        let spec = self.task.spec();
+        let mut meta = self.template.clone();
+        meta.episode = event.episode;
+        meta.seed = event.seed;
+        meta.outcome = kind.name().to_owned();
+        let mut record = EpisodeRecord::new(meta, spec.observation_dim, spec.action_dim);
+        let mut missing = 0u64;
+        for tick in first_tick..end_tick {
+            match self.rows.remove(&tick) {
+                Some(PartialRow {
+                    episode,
+                    observation: Some(row),
+                    operator_input: true,
+                    human_action: true,
+                    command: true,
+                }) if episode == event.episode => record.push_row(&row),
+                _ => missing += 1,
+            }
+        }
+        // Rows before the end belong to this or older episodes: done with them.
+        self.rows = self.rows.split_off(&end_tick);
+        if start.is_none() {
+            return Some(Err(Discarded {
+                episode: event.episode,
+                reason: "its start was not seen (the recorder joined mid-episode)".to_owned(),
+                missing_rows: missing,
+            }));
+        }
+        if missing > 0 || record.len() as u64 != event.steps {
+            return Some(Err(Discarded {
+                episode: event.episode,
+                reason: format!("{missing} of {} ticks incomplete", event.steps),
+                missing_rows: missing,
+            }));
+        }
+        Some(Ok(record))
+    }
+
+    /// Episodes started but not finished (what a shutdown discards).
+    pub fn in_progress(&self) -> usize {
+        self.started.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared_types::Stage;
+
+    fn event(kind: EpisodeEventKind, episode: u64, tick: u64, steps: u64) -> EpisodeEvent {
+        EpisodeEvent {
+            episode,
+            seed: 40 + episode,
+            tick,
+            steps,
+            kind: kind as u32,
+            task: 3,
+            time_ns: 1,
+        }
+    }
+
+    fn feed_tick(a: &mut EpisodeAssembler, episode: u64, tick: u64, skip_command: bool) {
+        let mut obs = Observation {
+            tick,
+            episode,
+            ..Observation::default()
+        };
+        obs.set_values(&[tick as f32; 27]);
+        obs.stamps.mark(Stage::Tick, 10 + tick);
+        a.on_observation(&obs);
+        a.on_operator_input(&OperatorInput {
+            tick,
+            episode,
+            grip: 0.5,
+            ..OperatorInput::default()
+        });
+        let mut h = HumanAction {
+            tick,
+            episode,
+            ..HumanAction::default()
+        };
+        h.set_action(&[0.1; 8]);
+        a.on_human_action(&h);
+        if !skip_command {
+            let mut c = Command {
+                tick,
+                episode,
+                ..Command::default()
+            };
+            c.set_action(&[0.2; 8]);
+            c.stamps.mark(Stage::Command, 20 + tick);
+            a.on_command(&c);
+        }
+    }
+
+    fn assembler() -> EpisodeAssembler {
+        EpisodeAssembler::new(TaskId::GripperPickPlace, EpisodeMeta::example())
+    }
+
+    #[test]
+    fn a_complete_episode_is_assembled_in_tick_order() {
+        let mut a = assembler();
+        assert!(
+            a.on_episode_event(&event(EpisodeEventKind::Started, 0, 0, 0))
+                .is_none()
+        );
+        for t in 0..5 {
+            feed_tick(&mut a, 0, t, false);
+        }
+        let r = a
+            .on_episode_event(&event(EpisodeEventKind::Succeeded, 0, 5, 5))
+            .expect("end")
+            .expect("complete");
+        assert_eq!(r.ticks, vec![0, 1, 2, 3, 4]);
+        assert_eq!(r.observation(3), &[3.0; 27]);
+        assert_eq!(r.command(4), &[0.2; 8]);
+        assert_eq!(r.stamps_of(2)[Stage::Tick as usize], 12);
+        assert_eq!(r.stamps_of(2)[Stage::Command as usize], 22);
+        assert!(r.meta.success() && r.meta.seed == 40);
+        assert_eq!(a.in_progress(), 0);
+    }
+
+    #[test]
+    fn an_episode_with_a_missing_command_is_discarded() {
+        let mut a = assembler();
+        a.on_episode_event(&event(EpisodeEventKind::Started, 0, 0, 0));
+        for t in 0..4 {
+            feed_tick(&mut a, 0, t, t == 2);
+        }
+        let d = a
+            .on_episode_event(&event(EpisodeEventKind::TimedOut, 0, 4, 4))
+            .expect("end")
+            .expect_err("gap");
+        assert_eq!(d.missing_rows, 1);
+    }
+
+    #[test]
+    fn an_episode_joined_midway_is_discarded_and_the_next_is_kept() {
+        let mut a = assembler();
+        for t in 3..6 {
+            feed_tick(&mut a, 0, t, false);
+        }
+        assert!(
+            a.on_episode_event(&event(EpisodeEventKind::Succeeded, 0, 6, 6))
+                .expect("end")
+                .is_err()
+        );
+        a.on_episode_event(&event(EpisodeEventKind::Started, 1, 6, 0));
+        for t in 6..9 {
+            feed_tick(&mut a, 1, t, false);
+        }
+        let r = a
+            .on_episode_event(&event(EpisodeEventKind::TimedOut, 1, 9, 3))
+            .expect("end")
+            .expect("ok");
+        assert_eq!(r.ticks, vec![6, 7, 8]);
+        assert!(!r.meta.success());
+    }
+}

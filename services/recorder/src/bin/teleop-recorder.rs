@@ -1,0 +1,9 @@
+//! The recorder process.
+
+use anyhow::Context;
+use teleop_runtime::ServiceArgs;
+
+fn main() -> anyhow::Result<()> {
+    let (args, ctx) = ServiceArgs::start("recorder")?;
+    teleop_recorder::run(&args.profile, &ctx).context("recorder failed")
+}

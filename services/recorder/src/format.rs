@@ -1,0 +1,634 @@
+//! The episode file: one safetensors file per episode.
+//!
+//! Tensors (T rows, one per tick, in tick order):
+//!
+//! | name | dtype | shape | content |
+//! |---|---|---|---|
+//! | `ticks` | U64 | [T] | tick numbers |
+//! | `observations` | F32 | [T, obs_dim] | the task observation `s` |
+//! | `robot_states` | F32 | [T, 8] | 7 joint positions, gripper width |
+//! | `operator_inputs` | F32 | [T, 8] | wrist position 3, quaternion (x, y, z, w) 4, grip 1 |
+//! | `human_actions` | F32 | [T, action_dim] | `a_h` |
+//! | `commands` | F32 | [T, action_dim] | the command applied |
+//! | `command_sources` | U32 | [T] | `shared_types::CommandSource` |
+//! | `stamps` | U64 | [T, 8] | stage timestamps, `shared_types::Stage` order |
+//!
+//! Metadata (all strings): `format` (= [`FORMAT_VERSION`]), `task`,
+//! `observation_dim`, `action_dim`, `episode`, `seed`, `outcome`,
+//! `success`, `steps`, `operator_profile`, `gamma`, `rate_hz`, `clock_mode`,
+//! `driver`, `run_id`, `profile` (the whole profile TOML).
+
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use shared_types::{Stage, TaskId};
+
+/// Version of the episode file layout.
+pub const FORMAT_VERSION: &str = "teleop-episode-1";
+/// File extension of an episode.
+pub const EXTENSION: &str = "safetensors";
+/// Values per row of `robot_states`.
+pub const ROBOT_STATE_DIM: usize = 8;
+/// Values per row of `operator_inputs`.
+pub const OPERATOR_INPUT_DIM: usize = 8;
+
+/// An episode file is unreadable or not what it should be.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    /// Reading or writing failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The file is not a valid safetensors file.
+    #[error("{path}: not a safetensors episode: {message}")]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// What the parser said.
+        message: String,
+    },
+    /// A tensor or metadata entry is missing or has the wrong type or shape.
+    #[error("{path}: {what}")]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        what: String,
+    },
+}
+
+/// What an episode was and how it ended.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EpisodeMeta {
+    /// Task name from the catalog.
+    pub task: String,
+    /// Episode index within its run.
+    pub episode: u64,
+    /// The episode's seed.
+    pub seed: u64,
+    /// `succeeded`, `timed-out` or `aborted`.
+    pub outcome: String,
+    /// Surrogate or human operator profile.
+    pub operator_profile: String,
+    /// Control ratio gamma during the episode.
+    pub gamma: f32,
+    /// Tick rate (Hz; in lockstep the simulated rate).
+    pub rate_hz: f64,
+    /// `fixed-rate` or `lockstep`.
+    pub clock_mode: String,
+    /// `sim` or `hardware`.
+    pub driver: String,
+    /// Identifier of the run that recorded it.
+    pub run_id: String,
+    /// The run's whole profile (TOML).
+    pub profile: String,
+}
+
+impl EpisodeMeta {
+    /// Whether the task was solved.
+    pub fn success(&self) -> bool {
+        self.outcome == shared_types::EpisodeEventKind::Succeeded.name()
+    }
+
+    /// A filled-in example (docs and tests).
+    pub fn example() -> Self {
+        Self {
+            task: TaskId::GripperPickPlace.spec().name.to_owned(),
+            episode: 0,
+            seed: 1,
+            outcome: "succeeded".to_owned(),
+            operator_profile: "skilled".to_owned(),
+            gamma: 0.0,
+            rate_hz: 20.0,
+            clock_mode: "lockstep".to_owned(),
+            driver: "sim".to_owned(),
+            run_id: "example".to_owned(),
+            profile: String::new(),
+        }
+    }
+}
+
+/// One tick of an episode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    /// Tick number.
+    pub tick: u64,
+    /// Observation (obs_dim values).
+    pub observation: Vec<f32>,
+    /// 7 joint positions and the gripper width.
+    pub robot_state: [f32; ROBOT_STATE_DIM],
+    /// Wrist position, quaternion, grip.
+    pub operator_input: [f32; OPERATOR_INPUT_DIM],
+    /// `a_h` (action_dim values).
+    pub human_action: Vec<f32>,
+    /// The command (action_dim values).
+    pub command: Vec<f32>,
+    /// `CommandSource` as u32.
+    pub command_source: u32,
+    /// Stage timestamps.
+    pub stamps: [u64; Stage::COUNT],
+}
+
+impl Row {
+    /// A row of zeros for the given dimensions.
+    pub fn zeros(observation_dim: usize, action_dim: usize) -> Self {
+        Self {
+            tick: 0,
+            observation: vec![0.0; observation_dim],
+            robot_state: [0.0; ROBOT_STATE_DIM],
+            operator_input: [0.0; OPERATOR_INPUT_DIM],
+            human_action: vec![0.0; action_dim],
+            command: vec![0.0; action_dim],
+            command_source: 0,
+            stamps: [0; Stage::COUNT],
+        }
+    }
+}
+
+/// A whole episode in memory, column-major by field.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EpisodeRecord {
+    /// Metadata.
+    pub meta: EpisodeMeta,
+    /// Observation dimension.
+    pub observation_dim: usize,
+    /// Action dimension.
+    pub action_dim: usize,
+    /// Tick of each row.
+    pub ticks: Vec<u64>,
+    /// Observations, row-major [T, observation_dim].
+    pub observations: Vec<f32>,
+    /// Robot states, row-major [T, 8].
+    pub robot_states: Vec<f32>,
+    /// Operator inputs, row-major [T, 8].
+    pub operator_inputs: Vec<f32>,
+    /// Human actions, row-major [T, action_dim].
+    pub human_actions: Vec<f32>,
+    /// Commands, row-major [T, action_dim].
+    pub commands: Vec<f32>,
+    /// Command sources [T].
+    pub command_sources: Vec<u32>,
+    /// Stage stamps, row-major [T, 8].
+    pub stamps: Vec<u64>,
+}
+
+impl EpisodeRecord {
+    /// An empty episode.
+    pub fn new(meta: EpisodeMeta, observation_dim: usize, action_dim: usize) -> Self {
+        Self {
+            meta,
+            observation_dim,
+            action_dim,
+            ticks: Vec::new(),
+            observations: Vec::new(),
+            robot_states: Vec::new(),
+            operator_inputs: Vec::new(),
+            human_actions: Vec::new(),
+            commands: Vec::new(),
+            command_sources: Vec::new(),
+            stamps: Vec::new(),
+        }
+    }
+
+    /// Appends a row (vectors are truncated or zero-padded to the dims).
+    pub fn push_row(&mut self, row: &Row) {
+        fn fit(dst: &mut Vec<f32>, src: &[f32], dim: usize) {
+            let n = src.len().min(dim);
+            dst.extend_from_slice(&src[..n]);
+            dst.extend(std::iter::repeat_n(0.0, dim - n));
+        }
+        self.ticks.push(row.tick);
+        fit(
+            &mut self.observations,
+            &row.observation,
+            self.observation_dim,
+        );
+        self.robot_states.extend_from_slice(&row.robot_state);
+        self.operator_inputs.extend_from_slice(&row.operator_input);
+        fit(&mut self.human_actions, &row.human_action, self.action_dim);
+        fit(&mut self.commands, &row.command, self.action_dim);
+        self.command_sources.push(row.command_source);
+        self.stamps.extend_from_slice(&row.stamps);
+    }
+
+    /// Number of rows (ticks).
+    pub fn len(&self) -> usize {
+        self.ticks.len()
+    }
+
+    /// Whether the episode has no rows.
+    pub fn is_empty(&self) -> bool {
+        self.ticks.is_empty()
+    }
+
+    /// Observation of row `t`.
+    pub fn observation(&self, t: usize) -> &[f32] {
+        &self.observations[t * self.observation_dim..(t + 1) * self.observation_dim]
+    }
+
+    /// Human action of row `t`.
+    pub fn human_action(&self, t: usize) -> &[f32] {
+        &self.human_actions[t * self.action_dim..(t + 1) * self.action_dim]
+    }
+
+    /// Command of row `t`.
+    pub fn command(&self, t: usize) -> &[f32] {
+        &self.commands[t * self.action_dim..(t + 1) * self.action_dim]
+    }
+
+    /// Stage stamps of row `t`.
+    pub fn stamps_of(&self, t: usize) -> &[u64] {
+        &self.stamps[t * Stage::COUNT..(t + 1) * Stage::COUNT]
+    }
+
+    /// The file name this episode is stored under.
+    pub fn file_name(&self) -> String {
+        format!("{}-e{:05}.{EXTENSION}", self.meta.run_id, self.meta.episode)
+    }
+
+    fn metadata(&self) -> HashMap<String, String> {
+        let m = &self.meta;
+        [
+            ("format", FORMAT_VERSION.to_owned()),
+            ("task", m.task.clone()),
+            ("observation_dim", self.observation_dim.to_string()),
+            ("action_dim", self.action_dim.to_string()),
+            ("episode", m.episode.to_string()),
+            ("seed", m.seed.to_string()),
+            ("outcome", m.outcome.clone()),
+            ("success", m.success().to_string()),
+            ("steps", self.len().to_string()),
+            ("operator_profile", m.operator_profile.clone()),
+            ("gamma", m.gamma.to_string()),
+            ("rate_hz", m.rate_hz.to_string()),
+            ("clock_mode", m.clock_mode.clone()),
+            ("driver", m.driver.clone()),
+            ("run_id", m.run_id.clone()),
+            ("profile", m.profile.clone()),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_owned(), v))
+        .collect()
+    }
+}
+
+fn f32_bytes(v: &[f32]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+fn u64_bytes(v: &[u64]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+fn u32_bytes(v: &[u32]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> RecordError + '_ {
+    move |source| RecordError::Io {
+        path: path.to_owned(),
+        source,
+    }
+}
+
+/// Writes `record` into `dir` atomically: a hidden temporary file is
+/// written, synced and renamed to the final name, then the directory is
+/// synced. Returns the final path.
+pub fn write_episode(dir: &Path, record: &EpisodeRecord) -> Result<PathBuf, RecordError> {
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    let t = record.len();
+    let buffers = [
+        ("ticks", Dtype::U64, vec![t], u64_bytes(&record.ticks)),
+        (
+            "observations",
+            Dtype::F32,
+            vec![t, record.observation_dim],
+            f32_bytes(&record.observations),
+        ),
+        (
+            "robot_states",
+            Dtype::F32,
+            vec![t, ROBOT_STATE_DIM],
+            f32_bytes(&record.robot_states),
+        ),
+        (
+            "operator_inputs",
+            Dtype::F32,
+            vec![t, OPERATOR_INPUT_DIM],
+            f32_bytes(&record.operator_inputs),
+        ),
+        (
+            "human_actions",
+            Dtype::F32,
+            vec![t, record.action_dim],
+            f32_bytes(&record.human_actions),
+        ),
+        (
+            "commands",
+            Dtype::F32,
+            vec![t, record.action_dim],
+            f32_bytes(&record.commands),
+        ),
+        (
+            "command_sources",
+            Dtype::U32,
+            vec![t],
+            u32_bytes(&record.command_sources),
+        ),
+        (
+            "stamps",
+            Dtype::U64,
+            vec![t, Stage::COUNT],
+            u64_bytes(&record.stamps),
+        ),
+    ];
+    let final_path = dir.join(record.file_name());
+    let mut views = Vec::with_capacity(buffers.len());
+    for (name, dtype, shape, bytes) in &buffers {
+        let view =
+            TensorView::new(*dtype, shape.clone(), bytes).map_err(|e| RecordError::Invalid {
+                path: final_path.clone(),
+                what: format!("tensor {name} does not match its shape: {e}"),
+            })?;
+        views.push((*name, view));
+    }
+    let bytes = safetensors::tensor::serialize(views, Some(record.metadata())).map_err(|e| {
+        RecordError::Format {
+            path: final_path.clone(),
+            message: e.to_string(),
+        }
+    })?;
+    let tmp_path = dir.join(format!(".{}.tmp", record.file_name()));
+    let mut file = std::fs::File::create(&tmp_path).map_err(io(&tmp_path))?;
+    file.write_all(&bytes).map_err(io(&tmp_path))?;
+    file.sync_all().map_err(io(&tmp_path))?;
+    drop(file);
+    std::fs::rename(&tmp_path, &final_path).map_err(io(&final_path))?;
+    if let Ok(d) = std::fs::File::open(dir) {
+        // A directory fsync makes the rename durable; not all filesystems
+        // support it, and the file is already complete either way.
+        let _ = d.sync_all();
+    }
+    Ok(final_path)
+}
+
+struct Reader<'a> {
+    path: &'a Path,
+    tensors: SafeTensors<'a>,
+    meta: HashMap<String, String>,
+}
+
+impl Reader<'_> {
+    fn invalid(&self, what: String) -> RecordError {
+        RecordError::Invalid {
+            path: self.path.to_owned(),
+            what,
+        }
+    }
+
+    fn meta(&self, key: &str) -> Result<String, RecordError> {
+        self.meta
+            .get(key)
+            .cloned()
+            .ok_or_else(|| self.invalid(format!("metadata `{key}` is missing")))
+    }
+
+    fn meta_parse<T: std::str::FromStr>(&self, key: &str) -> Result<T, RecordError> {
+        let text = self.meta(key)?;
+        text.parse()
+            .map_err(|_| self.invalid(format!("metadata `{key}` = {text:?} is not a valid number")))
+    }
+
+    fn tensor(&self, name: &str, dtype: Dtype, shape: &[usize]) -> Result<&[u8], RecordError> {
+        let view = self
+            .tensors
+            .tensor(name)
+            .map_err(|_| self.invalid(format!("tensor `{name}` is missing")))?;
+        if view.dtype() != dtype || view.shape() != shape {
+            return Err(self.invalid(format!(
+                "tensor `{name}` is {:?} {:?}, expected {dtype:?} {shape:?}",
+                view.dtype(),
+                view.shape()
+            )));
+        }
+        Ok(view.data())
+    }
+
+    fn f32s(&self, name: &str, shape: &[usize]) -> Result<Vec<f32>, RecordError> {
+        let data = self.tensor(name, Dtype::F32, shape)?;
+        Ok(data
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect())
+    }
+
+    fn u64s(&self, name: &str, shape: &[usize]) -> Result<Vec<u64>, RecordError> {
+        let data = self.tensor(name, Dtype::U64, shape)?;
+        Ok(data
+            .chunks_exact(8)
+            .map(|c| u64::from_le_bytes(c.try_into().unwrap_or([0; 8])))
+            .collect())
+    }
+
+    fn u32s(&self, name: &str, shape: &[usize]) -> Result<Vec<u32>, RecordError> {
+        let data = self.tensor(name, Dtype::U32, shape)?;
+        Ok(data
+            .chunks_exact(4)
+            .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect())
+    }
+}
+
+/// Reads and checks one episode file.
+pub fn read_episode(path: &Path) -> Result<EpisodeRecord, RecordError> {
+    let bytes = std::fs::read(path).map_err(io(path))?;
+    let format_err = |e: safetensors::SafeTensorError| RecordError::Format {
+        path: path.to_owned(),
+        message: e.to_string(),
+    };
+    let (_, header) = SafeTensors::read_metadata(&bytes).map_err(format_err)?;
+    let meta = header.metadata().clone().unwrap_or_default();
+    let tensors = SafeTensors::deserialize(&bytes).map_err(format_err)?;
+    let r = Reader {
+        path,
+        tensors,
+        meta,
+    };
+    let format = r.meta("format")?;
+    if format != FORMAT_VERSION {
+        return Err(r.invalid(format!(
+            "format {format:?}, this build reads {FORMAT_VERSION:?}"
+        )));
+    }
+    let task = r.meta("task")?;
+    let Some(task_id) = TaskId::from_name(&task) else {
+        return Err(r.invalid(format!("unknown task {task:?}")));
+    };
+    let (obs_dim, act_dim): (usize, usize) = (
+        r.meta_parse("observation_dim")?,
+        r.meta_parse("action_dim")?,
+    );
+    let spec = task_id.spec();
+    if (obs_dim, act_dim) != (spec.observation_dim, spec.action_dim) {
+        return Err(r.invalid(format!(
+            "dimensions {obs_dim}/{act_dim} do not match task {task} ({}/{})",
+            spec.observation_dim, spec.action_dim
+        )));
+    }
+    let t: usize = r.meta_parse("steps")?;
+    let record = EpisodeRecord {
+        meta: EpisodeMeta {
+            task,
+            episode: r.meta_parse("episode")?,
+            seed: r.meta_parse("seed")?,
+            outcome: r.meta("outcome")?,
+            operator_profile: r.meta("operator_profile")?,
+            gamma: r.meta_parse("gamma")?,
+            rate_hz: r.meta_parse("rate_hz")?,
+            clock_mode: r.meta("clock_mode")?,
+            driver: r.meta("driver")?,
+            run_id: r.meta("run_id")?,
+            profile: r.meta("profile")?,
+        },
+        observation_dim: obs_dim,
+        action_dim: act_dim,
+        ticks: r.u64s("ticks", &[t])?,
+        observations: r.f32s("observations", &[t, obs_dim])?,
+        robot_states: r.f32s("robot_states", &[t, ROBOT_STATE_DIM])?,
+        operator_inputs: r.f32s("operator_inputs", &[t, OPERATOR_INPUT_DIM])?,
+        human_actions: r.f32s("human_actions", &[t, act_dim])?,
+        commands: r.f32s("commands", &[t, act_dim])?,
+        command_sources: r.u32s("command_sources", &[t])?,
+        stamps: r.u64s("stamps", &[t, Stage::COUNT])?,
+    };
+    Ok(record)
+}
+
+/// A dataset directory: its complete episode files, in name order.
+#[derive(Debug, Clone)]
+pub struct Dataset {
+    dir: PathBuf,
+    files: Vec<PathBuf>,
+}
+
+impl Dataset {
+    /// Lists the episodes of `dir` (temporary files of episodes being
+    /// written are not episodes).
+    pub fn open(dir: &Path) -> Result<Self, RecordError> {
+        let mut files = Vec::new();
+        for entry in std::fs::read_dir(dir).map_err(io(dir))? {
+            let path = entry.map_err(io(dir))?.path();
+            let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+            if !name.starts_with('.') && path.extension().is_some_and(|e| e == EXTENSION) {
+                files.push(path);
+            }
+        }
+        files.sort();
+        Ok(Self {
+            dir: dir.to_owned(),
+            files,
+        })
+    }
+
+    /// The directory.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Episode file paths.
+    pub fn files(&self) -> &[PathBuf] {
+        &self.files
+    }
+
+    /// Number of episodes.
+    pub fn len(&self) -> usize {
+        self.files.len()
+    }
+
+    /// Whether the dataset has no episodes.
+    pub fn is_empty(&self) -> bool {
+        self.files.is_empty()
+    }
+
+    /// Reads episode `i`.
+    pub fn load(&self, i: usize) -> Result<EpisodeRecord, RecordError> {
+        let path = self.files.get(i).ok_or_else(|| RecordError::Invalid {
+            path: self.dir.clone(),
+            what: format!("no episode {i} (the dataset has {})", self.files.len()),
+        })?;
+        read_episode(path)
+    }
+
+    /// Reads every episode.
+    pub fn load_all(&self) -> Result<Vec<EpisodeRecord>, RecordError> {
+        self.files.iter().map(|p| read_episode(p)).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(rows: usize) -> EpisodeRecord {
+        let mut r = EpisodeRecord::new(EpisodeMeta::example(), 27, 8);
+        for t in 0..rows {
+            let mut row = Row::zeros(27, 8);
+            row.tick = 100 + t as u64;
+            row.observation = (0..27).map(|i| (t * 27 + i) as f32).collect();
+            row.human_action = vec![t as f32; 8];
+            row.command = vec![-(t as f32); 8];
+            row.command_source = 1;
+            row.stamps[0] = 7 + t as u64;
+            r.push_row(&row);
+        }
+        r
+    }
+
+    #[test]
+    fn round_trips_every_field() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let r = record(5);
+        let path = write_episode(dir.path(), &r).expect("write");
+        assert_eq!(read_episode(&path).expect("read"), r);
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .expect("ls")
+            .map(|e| e.expect("e").file_name())
+            .collect();
+        assert_eq!(names.len(), 1, "no temporary file stays behind: {names:?}");
+    }
+
+    #[test]
+    fn temporary_files_are_not_episodes() {
+        let dir = tempfile::tempdir().expect("tmp");
+        write_episode(dir.path(), &record(2)).expect("write");
+        std::fs::write(dir.path().join(".x-e00001.safetensors.tmp"), b"partial").expect("tmp");
+        let ds = Dataset::open(dir.path()).expect("open");
+        assert_eq!(ds.len(), 1);
+        assert_eq!(ds.load_all().expect("load").len(), 1);
+    }
+
+    #[test]
+    fn corrupt_or_foreign_files_are_clear_errors() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let junk = dir.path().join("junk.safetensors");
+        std::fs::write(&junk, b"not a tensor file").expect("write");
+        let e = read_episode(&junk).expect_err("junk");
+        assert!(e.to_string().contains("not a safetensors episode"), "{e}");
+
+        let mut wrong = record(2);
+        wrong.meta.task = "gripper-cube-push".to_owned();
+        let path = write_episode(dir.path(), &wrong).expect("write");
+        let e = read_episode(&path).expect_err("dims");
+        assert!(
+            e.to_string()
+                .contains("do not match task gripper-cube-push"),
+            "{e}"
+        );
+    }
+}

@@ -1,0 +1,33 @@
+//! The recorder and the dataset format.
+//!
+//! A dataset is a directory of episodes, one safetensors file each (tensors
+//! plus string metadata; readable by candle, numpy and torch). An episode
+//! appears only when complete: it is written to a hidden temporary file,
+//! synced and renamed, so a crash at any moment loses at most the episode
+//! in progress and never leaves a partial file under a final name.
+//!
+//! - [`format`]: [`EpisodeRecord`], [`write_episode`], [`read_episode`],
+//!   [`Dataset`] — the API the tests and the trainer use.
+//! - [`assembler`]: turns the per-tick messages into complete episodes.
+//! - [`run`]: the recorder process.
+//!
+//! ```
+//! use teleop_recorder::{Dataset, EpisodeRecord, EpisodeMeta, write_episode};
+//!
+//! let dir = tempfile::tempdir()?;
+//! let mut record = EpisodeRecord::new(EpisodeMeta::example(), 27, 8);
+//! record.push_row(&teleop_recorder::format::Row::zeros(27, 8));
+//! write_episode(dir.path(), &record)?;
+//! let dataset = Dataset::open(dir.path())?;
+//! assert_eq!(dataset.len(), 1);
+//! assert_eq!(dataset.load(0)?.len(), 1);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+pub mod assembler;
+pub mod format;
+mod service;
+
+pub use assembler::{Discarded, EpisodeAssembler};
+pub use format::{Dataset, EpisodeMeta, EpisodeRecord, RecordError, read_episode, write_episode};
+pub use service::run;

@@ -1,0 +1,193 @@
+//! The recorder process: drains every service of the graph on each wake,
+//! hands finished episodes to a writer thread (disk I/O never stalls the
+//! draining), and publishes its progress.
+
+use std::path::PathBuf;
+use std::thread;
+
+use anyhow::{Context, Result};
+use crossbeam_channel::{Receiver, Sender};
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use shared_types::{
+    Command, EpisodeEvent, HumanAction, Observation, OperatorInput, RecorderStatus, services,
+};
+use teleop_runtime::ipc::{IpcContext, MAX_BUFFER};
+use teleop_runtime::profile::{ClockModeSetting, Profile};
+
+use crate::assembler::EpisodeAssembler;
+use crate::format::{EpisodeMeta, EpisodeRecord, write_episode};
+
+/// Environment variable with the run id (set by the launcher).
+pub const RUN_ID_ENV: &str = "TELEOP_RUN_ID";
+
+enum Written {
+    Ok(u64, PathBuf),
+    Failed(u64, String),
+}
+
+fn spawn_writer(
+    dir: PathBuf,
+    episodes: Receiver<EpisodeRecord>,
+    done: Sender<Written>,
+) -> std::io::Result<thread::JoinHandle<()>> {
+    thread::Builder::new()
+        .name("episode-writer".into())
+        .spawn(move || {
+            for record in episodes {
+                let episode = record.meta.episode;
+                let result = match write_episode(&dir, &record) {
+                    Ok(path) => Written::Ok(episode, path),
+                    Err(e) => Written::Failed(episode, e.to_string()),
+                };
+                if done.send(result).is_err() {
+                    break;
+                }
+            }
+        })
+}
+
+fn template(profile: &Profile) -> EpisodeMeta {
+    let run_id = std::env::var(RUN_ID_ENV).unwrap_or_else(|_| {
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap_or_default();
+        format!("run{:x}", now.as_millis())
+    });
+    EpisodeMeta {
+        task: profile.task.clone(),
+        episode: 0,
+        seed: 0,
+        outcome: String::new(),
+        operator_profile: profile.operator.profile.name().to_owned(),
+        gamma: profile.agent.gamma,
+        rate_hz: profile.clock.rate_hz,
+        clock_mode: match profile.clock.mode {
+            ClockModeSetting::FixedRate => "fixed-rate",
+            ClockModeSetting::Lockstep => "lockstep",
+        }
+        .to_owned(),
+        driver: "sim".to_owned(),
+        run_id,
+        profile: profile.to_toml_string(),
+    }
+}
+
+/// Runs the recorder until SIGINT/SIGTERM, then writes every episode that
+/// had finished before it stops.
+pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
+    let task = profile.task_id()?;
+    let mut assembler = EpisodeAssembler::new(task, template(profile));
+    let observations = ctx.inbox::<Observation>(services::OBSERVATION, MAX_BUFFER)?;
+    let inputs = ctx.inbox::<OperatorInput>(services::OPERATOR_INPUT, MAX_BUFFER)?;
+    let human_actions = ctx.inbox::<HumanAction>(services::HUMAN_ACTION, MAX_BUFFER)?;
+    let commands = ctx.inbox::<Command>(services::COMMAND, MAX_BUFFER)?;
+    let events = ctx.inbox::<EpisodeEvent>(services::EPISODE_EVENT, MAX_BUFFER)?;
+    let status_out = ctx.outbox::<RecorderStatus>(services::RECORDER_STATUS)?;
+
+    let waitset = WaitSetBuilder::new()
+        .create::<ipc::Service>()
+        .context("creating the recorder's WaitSet")?;
+    let _command_guard = waitset
+        .attach_notification(commands.listener())
+        .context("attaching commands")?;
+    let _event_guard = waitset
+        .attach_notification(events.listener())
+        .context("attaching episode events")?;
+
+    let (episode_tx, episode_rx) = crossbeam_channel::unbounded();
+    let (done_tx, done_rx) = crossbeam_channel::unbounded();
+    let dir = profile.recorder.dataset.clone();
+    std::fs::create_dir_all(&dir)
+        .with_context(|| format!("creating the dataset directory {}", dir.display()))?;
+    let writer = spawn_writer(dir.clone(), episode_rx, done_tx)
+        .context("spawning the episode writer thread")?;
+    let mut status = RecorderStatus::default();
+
+    let publish_progress = |status: &mut RecorderStatus, block: bool| -> Result<()> {
+        let mut changed = false;
+        let handle = |w: Written, status: &mut RecorderStatus| match w {
+            Written::Ok(episode, path) => {
+                status.episodes_written += 1;
+                status.last_episode = episode;
+                tracing::info!(episode, path = %path.display(), "episode written");
+            }
+            Written::Failed(episode, error) => {
+                status.episodes_discarded += 1;
+                tracing::error!(episode, %error, "episode could not be written");
+            }
+        };
+        if block {
+            for w in done_rx.iter() {
+                handle(w, status);
+                changed = true;
+            }
+        } else {
+            while let Ok(w) = done_rx.try_recv() {
+                handle(w, status);
+                changed = true;
+            }
+        }
+        if changed {
+            status_out.send(status)?;
+        }
+        Ok(())
+    };
+
+    loop {
+        let result = waitset
+            .wait_and_process_once(|_| CallbackProgression::Continue)
+            .context("waiting on the recorder's WaitSet")?;
+        let stop = matches!(
+            result,
+            WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
+        );
+        commands.drain_events();
+        events.drain_events();
+        // Order matters: every part of a tick before the episode events.
+        observations.for_each(|o| assembler.on_observation(o))?;
+        inputs.for_each(|i| assembler.on_operator_input(i))?;
+        human_actions.for_each(|h| assembler.on_human_action(h))?;
+        commands.for_each(|c| assembler.on_command(c))?;
+        let mut finished = Vec::new();
+        events.for_each(|e| finished.extend(assembler.on_episode_event(e)))?;
+        for outcome in finished {
+            match outcome {
+                Ok(record) => {
+                    episode_tx
+                        .send(record)
+                        .context("the episode writer thread stopped")?;
+                }
+                Err(d) => {
+                    status.episodes_discarded += 1;
+                    status.samples_lost += d.missing_rows;
+                    tracing::warn!(episode = d.episode, reason = %d.reason, "episode discarded");
+                }
+            }
+        }
+        publish_progress(&mut status, false)?;
+        if stop {
+            break;
+        }
+    }
+    let in_progress = assembler.in_progress();
+    if in_progress > 0 {
+        status.episodes_discarded += in_progress as u64;
+        tracing::info!(
+            in_progress,
+            "episodes in progress at shutdown are not written"
+        );
+    }
+    drop(episode_tx);
+    publish_progress(&mut status, true)?;
+    writer
+        .join()
+        .map_err(|_| anyhow::anyhow!("the episode writer thread panicked"))?;
+    status_out.send(&status)?;
+    tracing::info!(
+        written = status.episodes_written,
+        discarded = status.episodes_discarded,
+        "recorder stopped"
+    );
+    Ok(())
+}
