@@ -22,13 +22,34 @@ pub struct JointOrigin {
 
 /// Joint frames of link1..link7, each relative to the previous one.
 pub const JOINT_ORIGINS: [JointOrigin; DOF] = [
-    JointOrigin { translation: [0.0, 0.0, 0.333], rot_x: 0.0 },
-    JointOrigin { translation: [0.0, 0.0, 0.0], rot_x: -FRAC_PI_2 },
-    JointOrigin { translation: [0.0, -0.316, 0.0], rot_x: FRAC_PI_2 },
-    JointOrigin { translation: [0.0825, 0.0, 0.0], rot_x: FRAC_PI_2 },
-    JointOrigin { translation: [-0.0825, 0.384, 0.0], rot_x: -FRAC_PI_2 },
-    JointOrigin { translation: [0.0, 0.0, 0.0], rot_x: FRAC_PI_2 },
-    JointOrigin { translation: [0.088, 0.0, 0.0], rot_x: FRAC_PI_2 },
+    JointOrigin {
+        translation: [0.0, 0.0, 0.333],
+        rot_x: 0.0,
+    },
+    JointOrigin {
+        translation: [0.0, 0.0, 0.0],
+        rot_x: -FRAC_PI_2,
+    },
+    JointOrigin {
+        translation: [0.0, -0.316, 0.0],
+        rot_x: FRAC_PI_2,
+    },
+    JointOrigin {
+        translation: [0.0825, 0.0, 0.0],
+        rot_x: FRAC_PI_2,
+    },
+    JointOrigin {
+        translation: [-0.0825, 0.384, 0.0],
+        rot_x: -FRAC_PI_2,
+    },
+    JointOrigin {
+        translation: [0.0, 0.0, 0.0],
+        rot_x: FRAC_PI_2,
+    },
+    JointOrigin {
+        translation: [0.088, 0.0, 0.0],
+        rot_x: FRAC_PI_2,
+    },
 ];
 
 /// Flange distance from the link7 frame along its z axis (m).
@@ -51,7 +72,9 @@ pub const GRIPPER_MAX_WIDTH: f64 = 2.0 * FINGER_TRAVEL;
 pub const TCP_OFFSET_Z: f64 = 0.1034;
 
 /// Lower joint limits (rad).
-pub const Q_MIN: [f64; DOF] = [-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973];
+pub const Q_MIN: [f64; DOF] = [
+    -2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973,
+];
 
 /// Upper joint limits (rad).
 pub const Q_MAX: [f64; DOF] = [2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973];
@@ -60,6 +83,9 @@ pub const Q_MAX: [f64; DOF] = [2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 
 pub const QD_MAX: [f64; DOF] = [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61];
 
 /// The arm's home pose (rad): TCP pointing down in front of the base.
+///
+/// These are the published rounded values (not exactly pi/2 and pi/4).
+#[allow(clippy::approx_constant)]
 pub const HOME: [f64; DOF] = [0.0, 0.0, 0.0, -1.5708, 0.0, 1.5708, -0.7854];
 
 /// Clamps a joint vector into [`Q_MIN`, `Q_MAX`].

@@ -1,0 +1,29 @@
+//! The operator: what a hand tracker reports each tick (wrist pose, grip).
+//!
+//! Here the human is a surrogate: [`SurrogateOperator`] watches the
+//! observation like a person watching the robot and moves its "hand"
+//! through the pick-and-place phases. Two seeded profiles ([`OperatorParams`]):
+//! `skilled` (smooth, accurate, prompt) and `unskilled` (noise and tremor,
+//! reaction lag, hesitation, overshoot, occasional wrong moves, early
+//! grip, sloppy placement). A real device bridge publishes the same
+//! [`shared_types::OperatorInput`], so nothing downstream can tell.
+
+mod params;
+mod service;
+mod surrogate;
+mod view;
+
+pub use params::OperatorParams;
+pub use service::run;
+pub use surrogate::{Phase, SurrogateOperator};
+pub use view::SceneView;
+
+/// Seed of the operator's randomness for one episode: derived from the
+/// episode's seed so every episode is reproducible on its own.
+pub fn operator_seed(episode_seed: u64) -> u64 {
+    // SplitMix64 finaliser: decorrelates the operator stream from the sim's.
+    let mut z = episode_seed ^ 0x6f70_6572_6174_6f72; // "operator"
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}

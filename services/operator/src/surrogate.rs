@@ -1,0 +1,404 @@
+//! The surrogate operator: a phase machine that picks a goal for its hand,
+//! a spring-damper hand that moves toward it, and the errors of its profile
+//! layered on top. It sees the scene with its reaction lag, like a person.
+
+use std::collections::VecDeque;
+
+use nalgebra::{UnitQuaternion, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use shared_types::{OperatorInput, OperatorSource};
+use teleop_kinematics::fk::forward_kinematics;
+use teleop_kinematics::panda::HOME;
+
+use crate::params::OperatorParams;
+use crate::view::SceneView;
+
+/// Hand dynamics are integrated at this step whatever the tick rate.
+const INNER_DT: f64 = 0.005;
+/// Height above the cube of the approach point (m).
+const APPROACH_HEIGHT: f64 = 0.10;
+/// Carry height of the TCP (m).
+const CARRY_HEIGHT: f64 = 0.17;
+/// TCP height above the target when releasing (m).
+const RELEASE_HEIGHT: f64 = 0.035;
+/// Further than this from the TCP, the cube is not in the hand (m).
+const CUBE_IN_HAND: f64 = 0.045;
+
+/// Where the surrogate is in the task.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// Move above the cube, gripper open.
+    ReachAbove,
+    /// Lower the open gripper around the cube.
+    Descend,
+    /// Close the hand and wait for the grip.
+    Close,
+    /// Lift the cube.
+    Lift,
+    /// Carry it above the container.
+    Carry,
+    /// Lower it into the container.
+    Lower,
+    /// Open the hand.
+    Release,
+    /// Move up and away; watch whether the cube stayed.
+    Retreat,
+}
+
+/// A seeded surrogate human operator (see the crate docs).
+#[derive(Debug, Clone)]
+pub struct SurrogateOperator {
+    params: OperatorParams,
+    period: f64,
+    rng: ChaCha8Rng,
+    phase: Phase,
+    phase_time: f64,
+    time: f64,
+    hand: Vector3<f64>,
+    velocity: Vector3<f64>,
+    grip: f32,
+    orientation: UnitQuaternion<f64>,
+    seen: VecDeque<SceneView>,
+    lag_ticks: usize,
+    hesitation_left: f64,
+    wrong_move: Option<(f64, Vector3<f64>)>,
+    aim: Vector3<f64>,
+    place_offset: Vector3<f64>,
+    close_early: bool,
+    anchor: Vector3<f64>,
+    tremor_phase: f64,
+}
+
+/// The fixed top-down hand orientation: the TCP at home, turned about the
+/// vertical so the fingers close along a world axis (the cube's faces).
+fn top_down_orientation() -> UnitQuaternion<f64> {
+    let home = forward_kinematics(&HOME).rotation;
+    let finger_axis = home * Vector3::y();
+    let yaw = finger_axis.y.atan2(finger_axis.x);
+    let snapped = (yaw / core::f64::consts::FRAC_PI_2).round() * core::f64::consts::FRAC_PI_2;
+    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), snapped - yaw) * home
+}
+
+fn v3(a: [f32; 3]) -> Vector3<f64> {
+    Vector3::new(f64::from(a[0]), f64::from(a[1]), f64::from(a[2]))
+}
+
+impl SurrogateOperator {
+    /// A surrogate with `params` for ticks of `period` seconds. Call
+    /// [`SurrogateOperator::reset`] at each episode start.
+    pub fn new(params: OperatorParams, period: f64) -> Self {
+        Self {
+            params,
+            period,
+            rng: ChaCha8Rng::seed_from_u64(0),
+            phase: Phase::ReachAbove,
+            phase_time: 0.0,
+            time: 0.0,
+            hand: Vector3::zeros(),
+            velocity: Vector3::zeros(),
+            grip: 0.0,
+            orientation: top_down_orientation(),
+            seen: VecDeque::new(),
+            lag_ticks: (params.reaction_lag / period).round() as usize,
+            hesitation_left: 0.0,
+            wrong_move: None,
+            aim: Vector3::zeros(),
+            place_offset: Vector3::zeros(),
+            close_early: false,
+            anchor: Vector3::zeros(),
+            tremor_phase: 0.0,
+        }
+    }
+
+    /// The current phase.
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// Starts an episode: the hand where the robot's TCP is, open, with the
+    /// randomness of `seed`.
+    pub fn reset(&mut self, seed: u64, view: &SceneView) {
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+        self.time = 0.0;
+        self.hand = v3(view.tcp);
+        self.velocity = Vector3::zeros();
+        self.grip = 0.0;
+        self.seen.clear();
+        self.hesitation_left = 0.0;
+        self.wrong_move = None;
+        self.tremor_phase = self.rng.random_range(0.0..core::f64::consts::TAU);
+        self.enter(Phase::ReachAbove, view);
+    }
+
+    fn gauss(&mut self, std: f64) -> f64 {
+        if std <= 0.0 {
+            return 0.0;
+        }
+        let z: f64 = StandardNormal.sample(&mut self.rng);
+        z * std
+    }
+
+    fn enter(&mut self, phase: Phase, view: &SceneView) {
+        self.phase = phase;
+        self.phase_time = 0.0;
+        match phase {
+            Phase::ReachAbove => {
+                let (dz, dxy) = self.params.grasp_error;
+                self.aim = Vector3::new(self.gauss(dxy), self.gauss(dxy), self.gauss(dz));
+                self.close_early = self
+                    .rng
+                    .random_bool(self.params.early_close.clamp(0.0, 1.0));
+                self.grip = 0.0;
+            }
+            Phase::Carry => {
+                let e = self.params.place_error;
+                self.place_offset = Vector3::new(self.gauss(e), self.gauss(e), 0.0);
+            }
+            Phase::Lift | Phase::Release | Phase::Retreat | Phase::Close => {
+                self.anchor = v3(view.tcp)
+            }
+            Phase::Descend | Phase::Lower => {}
+        }
+    }
+
+    /// The phase machine: the goal of the hand for what the operator sees,
+    /// moving on when a phase's goal is reached.
+    fn goal(&mut self, view: &SceneView) -> Vector3<f64> {
+        let cube = v3(view.cube);
+        let target = v3(view.target);
+        let tcp = v3(view.tcp);
+        let tol = self.params.tolerance;
+        let cube_in_hand = (cube - tcp).norm() < CUBE_IN_HAND;
+        match self.phase {
+            Phase::ReachAbove => {
+                let goal = cube + Vector3::new(self.aim.x, self.aim.y, APPROACH_HEIGHT);
+                if (tcp - goal).norm() < tol {
+                    self.enter(Phase::Descend, view);
+                }
+                goal
+            }
+            Phase::Descend => {
+                let goal = cube + self.aim;
+                if self.close_early && tcp.z - cube.z < 0.045 {
+                    self.enter(Phase::Close, view);
+                } else if (tcp - goal).norm() < 0.6 * tol {
+                    self.enter(Phase::Close, view);
+                }
+                goal
+            }
+            Phase::Close => {
+                self.grip = 1.0;
+                if self.phase_time >= self.params.grip_wait {
+                    self.enter(Phase::Lift, view);
+                }
+                self.anchor
+            }
+            Phase::Lift => {
+                let goal = Vector3::new(self.anchor.x, self.anchor.y, CARRY_HEIGHT);
+                if self.phase_time > 0.6 && !cube_in_hand {
+                    self.enter(Phase::ReachAbove, view);
+                } else if tcp.z > CARRY_HEIGHT - tol {
+                    self.enter(Phase::Carry, view);
+                }
+                goal
+            }
+            Phase::Carry => {
+                let over = target + self.place_offset;
+                let goal = Vector3::new(over.x, over.y, CARRY_HEIGHT);
+                if !cube_in_hand {
+                    self.enter(Phase::ReachAbove, view);
+                } else if (tcp - goal).norm() < tol {
+                    self.enter(Phase::Lower, view);
+                }
+                goal
+            }
+            Phase::Lower => {
+                let goal = target + self.place_offset + Vector3::new(0.0, 0.0, RELEASE_HEIGHT);
+                if !cube_in_hand {
+                    self.enter(Phase::Retreat, view);
+                } else if (tcp - goal).norm() < tol {
+                    self.enter(Phase::Release, view);
+                }
+                goal
+            }
+            Phase::Release => {
+                self.grip = 0.0;
+                if self.phase_time >= self.params.grip_wait {
+                    self.enter(Phase::Retreat, view);
+                }
+                self.anchor
+            }
+            Phase::Retreat => {
+                self.grip = 0.0;
+                let goal = self.anchor + Vector3::new(0.0, 0.0, 0.10);
+                // The cube is not in the container and not moving: try again.
+                let placed = (cube.xy() - target.xy()).norm() < 0.06 && cube.z < target.z + 0.03;
+                if self.phase_time > 1.5 && !placed {
+                    self.enter(Phase::ReachAbove, view);
+                }
+                goal
+            }
+        }
+    }
+
+    /// Moves the hand one tick toward `goal`, with hesitations and wrong
+    /// moves of the profile.
+    fn move_hand(&mut self, goal: Vector3<f64>) {
+        let p = self.params;
+        let (rate, duration) = p.hesitation;
+        if self.hesitation_left <= 0.0
+            && rate > 0.0
+            && self.rng.random_bool((rate * self.period).min(1.0))
+        {
+            self.hesitation_left = duration * self.rng.random_range(0.5..1.5);
+        }
+        let (wrong_rate, wrong_duration, wrong_speed) = p.wrong_move;
+        if self.wrong_move.is_none()
+            && wrong_rate > 0.0
+            && self.rng.random_bool((wrong_rate * self.period).min(1.0))
+        {
+            let dir = Vector3::new(self.gauss(1.0), self.gauss(1.0), self.gauss(0.5));
+            let dir = if dir.norm() > 1e-9 {
+                dir.normalize()
+            } else {
+                Vector3::x()
+            };
+            self.wrong_move = Some((wrong_duration, dir * wrong_speed));
+        }
+        let steps = (self.period / INNER_DT).ceil().max(1.0) as usize;
+        let dt = self.period / steps as f64;
+        for _ in 0..steps {
+            if self.hesitation_left > 0.0 {
+                self.hesitation_left -= dt;
+                self.velocity = Vector3::zeros();
+                continue;
+            }
+            if let Some((left, v)) = &mut self.wrong_move {
+                self.hand += *v * dt;
+                *left -= dt;
+                if *left <= 0.0 {
+                    self.wrong_move = None;
+                }
+                continue;
+            }
+            let wn = p.natural_frequency;
+            let accel = (goal - self.hand) * wn * wn - self.velocity * (2.0 * p.damping_ratio * wn);
+            self.velocity += accel * dt;
+            let speed = self.velocity.norm();
+            if speed > p.max_speed {
+                self.velocity *= p.max_speed / speed;
+            }
+            self.hand += self.velocity * dt;
+        }
+    }
+
+    /// One tick: what the tracker reports for the operator's hand.
+    pub fn act(&mut self, view: &SceneView) -> OperatorInput {
+        self.seen.push_back(*view);
+        while self.seen.len() > self.lag_ticks + 1 {
+            self.seen.pop_front();
+        }
+        let perceived = self.seen.front().copied().unwrap_or(*view);
+        let goal = self.goal(&perceived);
+        self.move_hand(goal);
+        self.time += self.period;
+        self.phase_time += self.period;
+
+        let (amp, hz) = self.params.tremor;
+        let tremor = (core::f64::consts::TAU * hz * self.time + self.tremor_phase).sin() * amp;
+        let noise = self.params.position_noise;
+        let reported = self.hand
+            + Vector3::new(
+                self.gauss(noise) + tremor,
+                self.gauss(noise) - 0.5 * tremor,
+                self.gauss(noise),
+            );
+        let q = self.orientation.into_inner();
+        OperatorInput {
+            wrist_position: [reported.x as f32, reported.y as f32, reported.z as f32],
+            wrist_orientation: [q.i as f32, q.j as f32, q.k as f32, q.w as f32],
+            grip: self.grip,
+            source: OperatorSource::Surrogate as u32,
+            valid: 1,
+            ..OperatorInput::default()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use teleop_runtime::profile::OperatorSkill;
+
+    fn view() -> SceneView {
+        SceneView {
+            cube: [0.5, -0.15, 0.025],
+            target: [0.5, 0.2, 0.035],
+            tcp: [0.31, 0.0, 0.49],
+            gripper_width: 0.08,
+        }
+    }
+
+    #[test]
+    fn same_seed_same_inputs() {
+        let params = OperatorParams::for_skill(OperatorSkill::Unskilled);
+        let run = |seed| {
+            let mut op = SurrogateOperator::new(params, 0.05);
+            op.reset(seed, &view());
+            (0..200)
+                .map(|_| op.act(&view()).wrist_position)
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(run(3), run(3));
+        assert_ne!(run(3), run(4));
+    }
+
+    #[test]
+    fn the_hand_heads_for_the_cube_and_the_orientation_is_top_down() {
+        let params = OperatorParams::for_skill(OperatorSkill::Skilled);
+        let mut op = SurrogateOperator::new(params, 0.05);
+        op.reset(1, &view());
+        let mut input = op.act(&view());
+        for _ in 0..60 {
+            input = op.act(&view());
+        }
+        let p = input.wrist_position;
+        let above = [0.5, -0.15, 0.025 + APPROACH_HEIGHT as f32];
+        let d: f32 = p
+            .iter()
+            .zip(above)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum::<f32>()
+            .sqrt();
+        assert!(d < 0.03, "hand at {p:?}");
+        let q = input.wrist_orientation;
+        let rot = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            f64::from(q[3]),
+            f64::from(q[0]),
+            f64::from(q[1]),
+            f64::from(q[2]),
+        ));
+        let approach = rot * Vector3::z();
+        assert!(approach.z < -0.99, "TCP z axis points down: {approach:?}");
+        let fingers = rot * Vector3::y();
+        assert!(
+            fingers.x.abs() > 0.999 || fingers.y.abs() > 0.999,
+            "fingers along a world axis: {fingers:?}"
+        );
+    }
+
+    #[test]
+    fn the_unskilled_hand_is_noisier() {
+        let jitter = |skill| {
+            let mut op = SurrogateOperator::new(OperatorParams::for_skill(skill), 0.05);
+            let mut v = view();
+            v.tcp = [0.5, -0.15, 0.125];
+            op.reset(9, &v);
+            let xs: Vec<f32> = (0..100).map(|_| op.act(&v).wrist_position[2]).collect();
+            xs.windows(2).map(|w| (w[1] - w[0]).abs()).sum::<f32>()
+        };
+        assert!(jitter(OperatorSkill::Unskilled) > 3.0 * jitter(OperatorSkill::Skilled));
+    }
+}
