@@ -11,7 +11,7 @@
 pub mod blend;
 pub mod retarget;
 pub mod safety;
-mod service;
+pub mod service;
 
 pub use blend::{BlendDecision, blend};
 pub use retarget::{HumanActionOutput, HumanActionSolver, Retargeting};

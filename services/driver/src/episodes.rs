@@ -1,0 +1,273 @@
+//! Episode management on top of any [`Robot`]: one call per tick.
+//!
+//! Each episode's first observation is the reset state. A command answers
+//! the observation of its tick and is applied at the next tick, before the
+//! step. When a step ends the episode, the end event goes out at that tick;
+//! the next episode is reset at once and its first observation is that
+//! tick's observation, unless the episode budget is used up, in which case
+//! the tick has no observation and the loop comes to rest.
+
+use shared_types::{EpisodeEvent, EpisodeEventKind, Observation, monotonic_ns};
+
+use crate::robot::{ApplyOutcome, Robot, StepStatus};
+
+/// The seed of episode `episode` of a run seeded `run_seed`.
+pub fn episode_seed(run_seed: u64, episode: u64) -> u64 {
+    let mut z = run_seed
+        .wrapping_mul(0x9e37_79b9_7f4a_7c15)
+        .wrapping_add(episode);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// What one tick produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TickOutcome {
+    /// Episode events of this tick, in order (an end, then a start).
+    pub events: Vec<EpisodeEvent>,
+    /// The tick's observation; None once the episode budget is used up.
+    pub observation: Option<Observation>,
+    /// The tick stepped on held setpoints (no fresh command).
+    pub held: bool,
+    /// The fresh command was refused.
+    pub rejected: bool,
+}
+
+/// Runs episodes on a robot.
+#[derive(Debug)]
+pub struct EpisodeRunner<R: Robot> {
+    robot: R,
+    run_seed: u64,
+    max_episodes: u64,
+    episode: u64,
+    step: u64,
+    started_at: u64,
+    seed: u64,
+    active: bool,
+    done: bool,
+}
+
+impl<R: Robot> EpisodeRunner<R> {
+    /// Episodes of `robot` seeded from `run_seed`; stops after
+    /// `max_episodes` (0: never).
+    pub fn new(robot: R, run_seed: u64, max_episodes: u64) -> Self {
+        Self {
+            robot,
+            run_seed,
+            max_episodes,
+            episode: 0,
+            step: 0,
+            started_at: 0,
+            seed: 0,
+            active: false,
+            done: false,
+        }
+    }
+
+    /// The robot.
+    pub fn robot(&self) -> &R {
+        &self.robot
+    }
+
+    /// Whether the episode budget is used up.
+    pub fn done(&self) -> bool {
+        self.done
+    }
+
+    fn event(&self, kind: EpisodeEventKind, tick: u64) -> EpisodeEvent {
+        EpisodeEvent {
+            episode: self.episode,
+            seed: self.seed,
+            tick,
+            steps: if kind.is_end() {
+                tick - self.started_at
+            } else {
+                0
+            },
+            kind: kind as u32,
+            task: self.robot.task() as u32,
+            time_ns: monotonic_ns(),
+        }
+    }
+
+    fn start(&mut self, tick: u64, events: &mut Vec<EpisodeEvent>) {
+        self.seed = episode_seed(self.run_seed, self.episode);
+        self.robot.reset(self.seed);
+        self.step = 0;
+        self.started_at = tick;
+        self.active = true;
+        events.push(self.event(EpisodeEventKind::Started, tick));
+    }
+
+    /// One tick: applies `command` (the answer to the previous tick's
+    /// observation, if one came), steps, and observes.
+    pub fn on_tick(&mut self, tick: u64, command: Option<&[f32]>) -> TickOutcome {
+        let mut out = TickOutcome {
+            events: Vec::new(),
+            observation: None,
+            held: false,
+            rejected: false,
+        };
+        if self.done {
+            return out;
+        }
+        if !self.active {
+            self.start(tick, &mut out.events);
+        } else {
+            match command.map(|c| self.robot.apply(c)) {
+                Some(ApplyOutcome::Applied { .. }) => {}
+                Some(ApplyOutcome::Rejected) => {
+                    out.rejected = true;
+                    out.held = true;
+                }
+                None => out.held = true,
+            }
+            self.step += 1;
+            let end = match self.robot.step() {
+                StepStatus::Running => None,
+                StepStatus::Succeeded => Some(EpisodeEventKind::Succeeded),
+                StepStatus::TimedOut => Some(EpisodeEventKind::TimedOut),
+            };
+            if let Some(kind) = end {
+                out.events.push(self.event(kind, tick));
+                self.episode += 1;
+                self.active = false;
+                if self.max_episodes > 0 && self.episode >= self.max_episodes {
+                    self.done = true;
+                    return out;
+                }
+                self.start(tick, &mut out.events);
+            }
+        }
+        let mut obs = Observation {
+            tick,
+            episode: self.episode,
+            episode_step: self.step,
+            episode_seed: self.seed,
+            ..Observation::default()
+        };
+        self.robot.observe(&mut obs);
+        out.observation = Some(obs);
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared_types::{DriverKind, TaskId};
+
+    /// A robot whose episodes succeed after `length` steps.
+    struct Scripted {
+        length: u64,
+        steps: u64,
+        applied: Vec<f32>,
+        seeds: Vec<u64>,
+    }
+
+    impl Robot for Scripted {
+        fn kind(&self) -> DriverKind {
+            DriverKind::Sim
+        }
+        fn task(&self) -> TaskId {
+            TaskId::GripperPickPlace
+        }
+        fn reset(&mut self, seed: u64) {
+            self.steps = 0;
+            self.seeds.push(seed);
+        }
+        fn apply(&mut self, action: &[f32]) -> ApplyOutcome {
+            if action.iter().all(|v| v.is_finite()) {
+                self.applied.push(action[0]);
+                ApplyOutcome::Applied { clamped: false }
+            } else {
+                ApplyOutcome::Rejected
+            }
+        }
+        fn step(&mut self) -> StepStatus {
+            self.steps += 1;
+            if self.steps >= self.length {
+                StepStatus::Succeeded
+            } else {
+                StepStatus::Running
+            }
+        }
+        fn observe(&self, out: &mut Observation) {
+            out.set_values(&[self.steps as f32]);
+        }
+    }
+
+    fn runner(max: u64) -> EpisodeRunner<Scripted> {
+        EpisodeRunner::new(
+            Scripted {
+                length: 3,
+                steps: 0,
+                applied: vec![],
+                seeds: vec![],
+            },
+            5,
+            max,
+        )
+    }
+
+    fn kinds(o: &TickOutcome) -> Vec<EpisodeEventKind> {
+        o.events
+            .iter()
+            .map(|e| EpisodeEventKind::try_from(e.kind).expect("kind"))
+            .collect()
+    }
+
+    #[test]
+    fn episodes_start_end_and_chain_on_the_same_tick() {
+        let mut r = runner(0);
+        let first = r.on_tick(0, None);
+        assert_eq!(kinds(&first), [EpisodeEventKind::Started]);
+        assert_eq!(first.observation.as_ref().map(|o| o.episode_step), Some(0));
+        r.on_tick(1, Some(&[0.1]));
+        r.on_tick(2, Some(&[0.2]));
+        let end = r.on_tick(3, Some(&[0.3]));
+        assert_eq!(
+            kinds(&end),
+            [EpisodeEventKind::Succeeded, EpisodeEventKind::Started]
+        );
+        assert_eq!((end.events[0].episode, end.events[0].steps), (0, 3));
+        let obs = end.observation.expect("next episode's first observation");
+        assert_eq!((obs.episode, obs.episode_step), (1, 0));
+        assert_eq!(r.robot().applied, [0.1, 0.2, 0.3]);
+    }
+
+    #[test]
+    fn the_budget_ends_the_loop_without_a_new_episode() {
+        let mut r = runner(1);
+        for t in 0..3 {
+            assert!(r.on_tick(t, Some(&[0.0])).observation.is_some());
+        }
+        let last = r.on_tick(3, Some(&[0.0]));
+        assert_eq!(kinds(&last), [EpisodeEventKind::Succeeded]);
+        assert!(last.observation.is_none() && r.done());
+        assert!(r.on_tick(4, None).events.is_empty());
+    }
+
+    #[test]
+    fn missing_and_rejected_commands_hold() {
+        let mut r = runner(0);
+        r.on_tick(0, None);
+        let held = r.on_tick(1, None);
+        assert!(held.held && !held.rejected);
+        let bad = r.on_tick(2, Some(&[f32::NAN]));
+        assert!(bad.held && bad.rejected);
+        assert!(r.robot().applied.is_empty());
+    }
+
+    #[test]
+    fn episode_seeds_are_distinct_and_reproducible() {
+        let seeds: Vec<u64> = (0..100).map(|e| episode_seed(7, e)).collect();
+        let mut unique = seeds.clone();
+        unique.sort_unstable();
+        unique.dedup();
+        assert_eq!(unique.len(), 100);
+        assert_eq!(episode_seed(7, 3), seeds[3]);
+        assert_ne!(episode_seed(8, 3), seeds[3]);
+    }
+}

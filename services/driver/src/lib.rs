@@ -1,0 +1,20 @@
+//! The driver: the one seam between the process group and a robot.
+//!
+//! As in ros2_control, a robot is one interface ([`Robot`]): reset, apply a
+//! command, step one control period, read the observation. The simulation
+//! ([`SimRobot`]) implements it now; a hardware driver implements the same
+//! trait, and nothing above the seam can tell them apart except the
+//! `driver` field of each observation.
+//!
+//! [`EpisodeRunner`] owns the episode logic (seeds, starts, ends, the
+//! episode budget) on top of any [`Robot`]; [`run`] is the process loop.
+
+mod episodes;
+mod robot;
+mod service;
+mod sim_robot;
+
+pub use episodes::{EpisodeRunner, TickOutcome, episode_seed};
+pub use robot::{ApplyOutcome, Robot, StepStatus};
+pub use service::run;
+pub use sim_robot::SimRobot;

@@ -1,0 +1,49 @@
+//! The interface every driver's robot implements.
+
+use shared_types::{DriverKind, Observation, TaskId};
+
+/// What happened to a command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ApplyOutcome {
+    /// New setpoints are in force; `clamped` when a limit cut the action.
+    Applied {
+        /// A joint, velocity or gripper limit cut the action.
+        clamped: bool,
+    },
+    /// The command was refused (wrong size, non-finite); setpoints held.
+    Rejected,
+}
+
+/// State of the episode after a control period.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StepStatus {
+    /// The episode goes on.
+    Running,
+    /// The task is solved.
+    Succeeded,
+    /// The episode ran out of time.
+    TimedOut,
+}
+
+/// A robot and its task, as the driver sees it: the hardware interface.
+pub trait Robot {
+    /// Which kind of driver this is (reported in every observation).
+    fn kind(&self) -> DriverKind;
+
+    /// The task it runs.
+    fn task(&self) -> TaskId;
+
+    /// Puts the robot and the scene in the start state of an episode.
+    fn reset(&mut self, episode_seed: u64);
+
+    /// Applies a delta-action command (the task's action layout). Must
+    /// refuse anything not finite or of the wrong size and hold the last
+    /// setpoints; must clamp to the robot's own limits.
+    fn apply(&mut self, action: &[f32]) -> ApplyOutcome;
+
+    /// Advances one control period on the setpoints in force.
+    fn step(&mut self) -> StepStatus;
+
+    /// Writes the task observation and the robot state into `out`.
+    fn observe(&self, out: &mut Observation);
+}
