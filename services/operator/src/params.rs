@@ -32,6 +32,8 @@ pub struct OperatorParams {
     pub tolerance: f64,
     /// How long the operator waits for the gripper to close or open (s).
     pub grip_wait: f64,
+    /// Accidental hand openings per second while holding the cube.
+    pub drop_rate: f64,
 }
 
 impl OperatorParams {
@@ -52,21 +54,23 @@ impl OperatorParams {
                 place_error: 0.01,
                 tolerance: 0.012,
                 grip_wait: 0.6,
+                drop_rate: 0.0,
             },
             OperatorSkill::Unskilled => Self {
-                max_speed: 0.18,
+                max_speed: 0.12,
                 natural_frequency: 4.0,
                 damping_ratio: 0.35,
                 position_noise: 0.003,
                 tremor: (0.004, 7.0),
-                reaction_lag: 0.35,
-                hesitation: (0.15, 1.2),
-                wrong_move: (0.08, 0.6, 0.12),
-                grasp_error: (0.008, 0.012),
-                early_close: 0.25,
-                place_error: 0.04,
+                reaction_lag: 0.5,
+                hesitation: (0.25, 1.5),
+                wrong_move: (0.15, 0.6, 0.15),
+                grasp_error: (0.01, 0.015),
+                early_close: 0.35,
+                place_error: 0.05,
                 tolerance: 0.02,
                 grip_wait: 0.4,
+                drop_rate: 0.08,
             },
         }
     }

@@ -195,6 +195,16 @@ impl SurrogateOperator {
                 }
                 self.anchor
             }
+            Phase::Lift | Phase::Carry | Phase::Lower
+                if self.params.drop_rate > 0.0
+                    && self
+                        .rng
+                        .random_bool((self.params.drop_rate * self.period).min(1.0)) =>
+            {
+                // A slip of the hand: it opens while carrying.
+                self.enter(Phase::Release, view);
+                self.anchor
+            }
             Phase::Lift => {
                 let goal = Vector3::new(self.anchor.x, self.anchor.y, CARRY_HEIGHT);
                 if self.phase_time > 0.6 && !cube_in_hand {
