@@ -407,7 +407,8 @@ mod tests {
             v.tcp = [0.5, -0.15, 0.125];
             op.reset(9, &v);
             let xs: Vec<f32> = (0..100).map(|_| op.act(&v).wrist_position[2]).collect();
-            xs.windows(2).map(|w| (w[1] - w[0]).abs()).sum::<f32>()
+            // Second differences: tremor and noise, not purposeful motion.
+            xs.windows(3).map(|w| (w[2] - 2.0 * w[1] + w[0]).abs()).sum::<f32>()
         };
         assert!(jitter(OperatorSkill::Unskilled) > 3.0 * jitter(OperatorSkill::Skilled));
     }
