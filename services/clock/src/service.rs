@@ -181,6 +181,7 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
             }
         })?;
         if mode == ClockMode::Lockstep
+            && !pacer.finished()
             && pacer.awaiting_receipt()
             && monotonic_ns() - last_emit_ns >= lockstep_timeout.as_nanos() as u64
         {

@@ -408,7 +408,9 @@ mod tests {
             op.reset(9, &v);
             let xs: Vec<f32> = (0..100).map(|_| op.act(&v).wrist_position[2]).collect();
             // Second differences: tremor and noise, not purposeful motion.
-            xs.windows(3).map(|w| (w[2] - 2.0 * w[1] + w[0]).abs()).sum::<f32>()
+            xs.windows(3)
+                .map(|w| (w[2] - 2.0 * w[1] + w[0]).abs())
+                .sum::<f32>()
         };
         assert!(jitter(OperatorSkill::Unskilled) > 3.0 * jitter(OperatorSkill::Skilled));
     }

@@ -3,6 +3,7 @@
 //! draining), and publishes its progress.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::thread;
 
 use anyhow::{Context, Result};
@@ -14,6 +15,7 @@ use shared_types::{
 };
 use teleop_runtime::ipc::{IpcContext, MAX_BUFFER};
 use teleop_runtime::profile::{ClockModeSetting, Profile};
+use teleop_runtime::wakeup::Wakeup;
 
 use crate::assembler::EpisodeAssembler;
 use crate::format::{EpisodeMeta, EpisodeRecord, write_episode};
@@ -30,6 +32,7 @@ fn spawn_writer(
     dir: PathBuf,
     episodes: Receiver<EpisodeRecord>,
     done: Sender<Written>,
+    wakeup: Arc<Wakeup>,
 ) -> std::io::Result<thread::JoinHandle<()>> {
     thread::Builder::new()
         .name("episode-writer".into())
@@ -43,6 +46,7 @@ fn spawn_writer(
                 if done.send(result).is_err() {
                     break;
                 }
+                wakeup.wake();
             }
         })
 }
@@ -95,12 +99,18 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
         .attach_notification(events.listener())
         .context("attaching episode events")?;
 
+    // The writer thread wakes the loop after each episode it wrote, so the
+    // progress goes out even when no more ticks come.
+    let written_wakeup = Arc::new(Wakeup::new().context("creating the writer's wake-up")?);
+    let _written_guard = waitset
+        .attach_notification(written_wakeup.as_ref())
+        .context("attaching the writer's wake-up")?;
     let (episode_tx, episode_rx) = crossbeam_channel::unbounded();
     let (done_tx, done_rx) = crossbeam_channel::unbounded();
     let dir = profile.recorder.dataset.clone();
     std::fs::create_dir_all(&dir)
         .with_context(|| format!("creating the dataset directory {}", dir.display()))?;
-    let writer = spawn_writer(dir.clone(), episode_rx, done_tx)
+    let writer = spawn_writer(dir.clone(), episode_rx, done_tx, written_wakeup.clone())
         .context("spawning the episode writer thread")?;
     let mut status = RecorderStatus::default();
 
@@ -144,6 +154,7 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
         );
         commands.drain_events();
         events.drain_events();
+        written_wakeup.take();
         // Order matters: every part of a tick before the episode events.
         observations.for_each(|o| assembler.on_observation(o))?;
         inputs.for_each(|i| assembler.on_operator_input(i))?;

@@ -14,6 +14,7 @@ pub mod ipc;
 pub mod logging;
 pub mod profile;
 pub mod timer;
+pub mod wakeup;
 
 pub use cli::ServiceArgs;
 pub use ipc::{Inbox, IpcContext, IpcError, Outbox};

@@ -114,6 +114,16 @@ impl Default for ClockSection {
     }
 }
 
+impl ClockSection {
+    /// The clock mode's kebab-case name.
+    pub fn mode_name(&self) -> &'static str {
+        match self.mode {
+            ClockModeSetting::FixedRate => "fixed-rate",
+            ClockModeSetting::Lockstep => "lockstep",
+        }
+    }
+}
+
 /// `[driver]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]

@@ -1,0 +1,212 @@
+//! The launcher's command line.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use teleop_runtime::profile::{ClockModeSetting, OperatorSkill, Profile};
+
+/// Usage text.
+pub const USAGE: &str = "\
+usage: teleop run --profile PATH [options]
+       teleop check --profile PATH
+
+run options (each overrides the profile):
+  --episodes N          stop after N episodes (0: until Ctrl-C)
+  --seed N              run seed
+  --operator NAME       skilled | unskilled
+  --mode NAME           fixed-rate | lockstep
+  --rate-hz HZ          tick rate
+  --dataset DIR         dataset directory
+  --runs-dir DIR        parent of the run directory
+  --prefix NAME         iceoryx2 prefix of the run (default: unique per run)
+  --quiet               no live status line, only the final summary";
+
+/// Profile fields the command line can override.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Overrides {
+    /// `--episodes`.
+    pub episodes: Option<u64>,
+    /// `--seed`.
+    pub seed: Option<u64>,
+    /// `--operator`.
+    pub operator: Option<OperatorSkill>,
+    /// `--mode`.
+    pub mode: Option<ClockModeSetting>,
+    /// `--rate-hz`.
+    pub rate_hz: Option<f64>,
+    /// `--dataset`.
+    pub dataset: Option<PathBuf>,
+    /// `--runs-dir`.
+    pub runs_dir: Option<PathBuf>,
+}
+
+impl Overrides {
+    /// Applies the overrides and re-validates.
+    pub fn apply(&self, profile: &mut Profile) -> Result<()> {
+        if let Some(v) = self.episodes {
+            profile.episodes = v;
+        }
+        if let Some(v) = self.seed {
+            profile.seed = v;
+        }
+        if let Some(v) = self.operator {
+            profile.operator.profile = v;
+        }
+        if let Some(v) = self.mode {
+            profile.clock.mode = v;
+        }
+        if let Some(v) = self.rate_hz {
+            profile.clock.rate_hz = v;
+        }
+        if let Some(v) = &self.dataset {
+            profile.recorder.dataset = v.clone();
+        }
+        if let Some(v) = &self.runs_dir {
+            profile.logging.runs_dir = v.clone();
+        }
+        profile
+            .validate()
+            .context("after applying the command-line overrides")?;
+        Ok(())
+    }
+}
+
+/// A parsed `teleop` command line.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LaunchArgs {
+    /// Start the group.
+    Run {
+        /// The profile file.
+        profile: PathBuf,
+        /// Overrides of its fields.
+        overrides: Overrides,
+        /// iceoryx2 prefix, if given.
+        prefix: Option<String>,
+        /// No live status line.
+        quiet: bool,
+    },
+    /// Validate a profile and print it resolved.
+    Check {
+        /// The profile file.
+        profile: PathBuf,
+    },
+}
+
+impl LaunchArgs {
+    /// Parses the arguments after the program name.
+    pub fn parse(args: impl IntoIterator<Item = String>) -> Result<Self> {
+        let mut args = args.into_iter();
+        let command = args
+            .next()
+            .with_context(|| format!("missing command\n{USAGE}"))?;
+        let mut profile = None;
+        let mut overrides = Overrides::default();
+        let mut prefix = None;
+        let mut quiet = false;
+        while let Some(arg) = args.next() {
+            let mut value = || {
+                args.next()
+                    .with_context(|| format!("{arg} needs a value\n{USAGE}"))
+            };
+            match arg.as_str() {
+                "--profile" => profile = Some(PathBuf::from(value()?)),
+                "--episodes" => {
+                    overrides.episodes = Some(value()?.parse().context("--episodes takes a count")?)
+                }
+                "--seed" => {
+                    overrides.seed = Some(value()?.parse().context("--seed takes an integer")?)
+                }
+                "--operator" => {
+                    overrides.operator = Some(match value()?.as_str() {
+                        "skilled" => OperatorSkill::Skilled,
+                        "unskilled" => OperatorSkill::Unskilled,
+                        other => {
+                            bail!("--operator: unknown profile {other:?} (skilled, unskilled)")
+                        }
+                    })
+                }
+                "--mode" => {
+                    overrides.mode = Some(match value()?.as_str() {
+                        "fixed-rate" => ClockModeSetting::FixedRate,
+                        "lockstep" => ClockModeSetting::Lockstep,
+                        other => bail!("--mode: unknown mode {other:?} (fixed-rate, lockstep)"),
+                    })
+                }
+                "--rate-hz" => {
+                    overrides.rate_hz = Some(value()?.parse().context("--rate-hz takes a number")?)
+                }
+                "--dataset" => overrides.dataset = Some(PathBuf::from(value()?)),
+                "--runs-dir" => overrides.runs_dir = Some(PathBuf::from(value()?)),
+                "--prefix" => prefix = Some(value()?),
+                "--quiet" => quiet = true,
+                "-h" | "--help" => bail!("{USAGE}"),
+                other => bail!("unknown argument {other:?}\n{USAGE}"),
+            }
+        }
+        let profile = profile.with_context(|| format!("missing --profile\n{USAGE}"))?;
+        match command.as_str() {
+            "run" => Ok(LaunchArgs::Run {
+                profile,
+                overrides,
+                prefix,
+                quiet,
+            }),
+            "check" => Ok(LaunchArgs::Check { profile }),
+            other => bail!("unknown command {other:?}\n{USAGE}"),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(s: &str) -> Result<LaunchArgs> {
+        LaunchArgs::parse(s.split_whitespace().map(String::from))
+    }
+
+    #[test]
+    fn run_with_overrides() {
+        let a =
+            parse("run --profile p.toml --episodes 3 --operator unskilled --mode lockstep --quiet")
+                .expect("ok");
+        let LaunchArgs::Run {
+            profile,
+            overrides,
+            quiet,
+            ..
+        } = a
+        else {
+            panic!("not run")
+        };
+        assert_eq!(profile, PathBuf::from("p.toml"));
+        assert_eq!(overrides.episodes, Some(3));
+        assert_eq!(overrides.operator, Some(OperatorSkill::Unskilled));
+        assert!(quiet);
+        let mut p = Profile::default();
+        overrides.apply(&mut p).expect("valid");
+        assert_eq!((p.episodes, p.clock.mode), (3, ClockModeSetting::Lockstep));
+    }
+
+    #[test]
+    fn bad_arguments_are_named() {
+        for (line, needle) in [
+            ("run", "missing --profile"),
+            ("fly --profile p", "unknown command"),
+            ("run --profile p --episodes x", "--episodes"),
+            ("run --profile p --operator expert", "expert"),
+            ("run --profile p --bogus", "--bogus"),
+        ] {
+            let e = parse(line).expect_err(line);
+            assert!(format!("{e:#}").contains(needle), "{line}: {e:#}");
+        }
+        let mut p = Profile::default();
+        let e = Overrides {
+            rate_hz: Some(5000.0),
+            ..Overrides::default()
+        }
+        .apply(&mut p)
+        .expect_err("range");
+        assert!(format!("{e:#}").contains("clock.rate-hz"), "{e:#}");
+    }
+}

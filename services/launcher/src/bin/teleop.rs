@@ -1,0 +1,30 @@
+//! `teleop`: start the process group from a profile (`teleop run`) or
+//! check a profile (`teleop check`).
+
+use anyhow::Result;
+use teleop_launcher::{LaunchArgs, launch};
+use teleop_runtime::Profile;
+
+fn main() -> Result<()> {
+    match LaunchArgs::parse(std::env::args().skip(1))? {
+        LaunchArgs::Check { profile } => {
+            let p = Profile::load(&profile)?;
+            print!("{}", p.to_toml_string());
+            eprintln!("{}: valid", profile.display());
+            Ok(())
+        }
+        LaunchArgs::Run {
+            profile,
+            overrides,
+            prefix,
+            quiet,
+        } => {
+            let summary = launch(&profile, &overrides, prefix, quiet)?;
+            println!("{}", summary.report());
+            if summary.ended.starts_with("failed") {
+                std::process::exit(1);
+            }
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,242 @@
+//! `teleop run`: start the group, watch it, stop it.
+
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use shared_types::{CommandReceipt, EpisodeEvent, RecorderStatus, Tick, services};
+use teleop_runtime::ipc as rt_ipc;
+use teleop_runtime::ipc::{IpcContext, MAX_BUFFER};
+use teleop_runtime::profile::Profile;
+
+use crate::args::Overrides;
+use crate::children::{Service, SpawnContext, bin_dir};
+use crate::monitor::Monitor;
+use crate::summary::RunSummary;
+
+/// How often the status line is refreshed.
+const STATUS_INTERVAL: Duration = Duration::from_millis(250);
+/// How long a service gets to stop after SIGTERM before it is killed.
+const STOP_GRACE: Duration = Duration::from_secs(5);
+/// How long the launcher waits for the recorder to write the last episodes.
+const RECORDER_FLUSH: Duration = Duration::from_secs(10);
+
+/// The services in start order: consumers first, the clock last.
+fn services_of(profile: &Profile) -> Vec<(&'static str, &'static str)> {
+    let mut list = Vec::new();
+    if profile.recorder.enabled {
+        list.push(("recorder", "teleop-recorder"));
+    }
+    list.extend([
+        ("ik-blend", "teleop-ik-blend"),
+        ("operator", "teleop-operator"),
+        ("driver-sim", "teleop-driver-sim"),
+        ("clock", "teleop-clock"),
+    ]);
+    list
+}
+
+fn make_run_dir(runs_dir: &Path) -> Result<(PathBuf, String)> {
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap_or_default();
+    let run_id = format!("run{:x}-{}", now.as_millis(), std::process::id());
+    let dir = runs_dir.join(&run_id);
+    std::fs::create_dir_all(dir.join("logs"))
+        .with_context(|| format!("creating the run directory {}", dir.display()))?;
+    Ok((dir, run_id))
+}
+
+/// Starts the group for `profile_path` and runs it to the end. Returns the
+/// summary; the caller prints it.
+pub fn launch(
+    profile_path: &Path,
+    overrides: &Overrides,
+    prefix: Option<String>,
+    quiet: bool,
+) -> Result<RunSummary> {
+    let mut profile = Profile::load(profile_path)?;
+    overrides.apply(&mut profile)?;
+    let (run_dir, run_id) = make_run_dir(&profile.logging.runs_dir)?;
+    let effective = run_dir.join("profile.toml");
+    std::fs::write(&effective, profile.to_toml_string())
+        .context("writing the effective profile")?;
+    let prefix = prefix
+        .or_else(|| std::env::var(rt_ipc::PREFIX_ENV).ok())
+        .unwrap_or_else(|| format!("tlp{}_", std::process::id()));
+    teleop_runtime::logging::init("launcher", Some(&run_dir), "warn")?;
+    let stale = rt_ipc::remove_stale_nodes(&prefix)?;
+    if stale.removed > 0 {
+        tracing::warn!(
+            removed = stale.removed,
+            "removed stale iceoryx2 nodes of an earlier run"
+        );
+    }
+    // SAFETY: setting an environment variable before any thread of ours
+    // reads it; the services inherit it.
+    unsafe { std::env::set_var(rt_ipc::PREFIX_ENV, &prefix) };
+    let (monitor, ended, duration, killed) =
+        supervise(&profile, &prefix, &run_dir, run_id, effective, quiet)?;
+    let removed = rt_ipc::remove_run_resources(&prefix).unwrap_or_else(|e| {
+        tracing::warn!(error = %e, "could not remove the run's iceoryx2 resources");
+        0
+    });
+    tracing::info!(removed, "iceoryx2 resources of the run removed");
+    let mut summary =
+        RunSummary::from_monitor(&monitor, run_dir.clone(), prefix.clone(), ended, duration);
+    summary.killed = killed;
+    summary.leftover_shared_memory = rt_ipc::shared_memory_files(&prefix).len();
+    let json = serde_json::to_string_pretty(&summary).context("serialising the summary")?;
+    std::fs::write(run_dir.join("summary.json"), json).context("writing summary.json")?;
+    Ok(summary)
+}
+
+/// Starts the services, watches them until the run ends, stops them. The
+/// launcher's own ports live only inside, so they are gone before cleanup.
+fn supervise(
+    profile: &Profile,
+    prefix: &str,
+    run_dir: &Path,
+    run_id: String,
+    effective: PathBuf,
+    quiet: bool,
+) -> Result<(Monitor, String, f64, Vec<String>)> {
+    let ctx = IpcContext::new("launcher", prefix)?;
+    let ticks = ctx.inbox::<Tick>(services::TICK, MAX_BUFFER)?;
+    let receipts = ctx.inbox::<CommandReceipt>(services::COMMAND_RECEIPT, MAX_BUFFER)?;
+    let episodes = ctx.inbox::<EpisodeEvent>(services::EPISODE_EVENT, MAX_BUFFER)?;
+    let recorder_status = ctx.inbox::<RecorderStatus>(services::RECORDER_STATUS, 16)?;
+
+    let spawn = SpawnContext {
+        bin_dir: bin_dir()?,
+        profile: effective,
+        run_dir: run_dir.to_owned(),
+        prefix: prefix.to_owned(),
+        run_id,
+    };
+    eprintln!(
+        "teleop: {} at {} Hz ({}), operator {}, {} episodes, run dir {}",
+        profile.task,
+        profile.clock.rate_hz,
+        profile.clock.mode_name(),
+        profile.operator.profile.name(),
+        if profile.episodes > 0 {
+            profile.episodes.to_string()
+        } else {
+            "unlimited".to_owned()
+        },
+        run_dir.display()
+    );
+    let mut group = Vec::new();
+    for (name, binary) in services_of(profile) {
+        match Service::spawn(name, binary, &spawn) {
+            Ok(s) => {
+                tracing::info!(name, pid = s.pid(), "started");
+                group.push(s);
+            }
+            Err(e) => {
+                stop_all(&mut group);
+                return Err(e);
+            }
+        }
+    }
+
+    let waitset = WaitSetBuilder::new()
+        .create::<ipc::Service>()
+        .context("creating the launcher's WaitSet")?;
+    let _episode_guard = waitset
+        .attach_notification(episodes.listener())
+        .context("attaching episode events")?;
+    let _status_guard = waitset
+        .attach_notification(recorder_status.listener())
+        .context("attaching recorder status")?;
+    let _interval = waitset
+        .attach_interval(STATUS_INTERVAL)
+        .context("attaching the status interval")?;
+
+    let tty = std::io::stderr().is_terminal() && !quiet;
+    let mut monitor = Monitor::new();
+    let mut started: Option<Instant> = None;
+    let mut last_plain_status = Instant::now();
+    let mut budget_reached_at: Option<Instant> = None;
+    let ended = loop {
+        let result = waitset
+            .wait_and_process_once(|_| CallbackProgression::Continue)
+            .context("waiting on the launcher's WaitSet")?;
+        if matches!(
+            result,
+            WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
+        ) {
+            break "interrupted".to_owned();
+        }
+        episodes.drain_events();
+        recorder_status.drain_events();
+        ticks.for_each(|t| monitor.on_tick(t))?;
+        receipts.for_each(|r| monitor.on_receipt(r))?;
+        episodes.for_each(|e| monitor.on_episode(e))?;
+        if let Some(s) = recorder_status.latest()? {
+            monitor.recorder = s;
+        }
+        if started.is_none() && monitor.ticks > 0 {
+            started = Some(Instant::now());
+        }
+        if let Some(dead) = group
+            .iter_mut()
+            .find_map(|s| s.poll_exit().map(|st| (s.name, st)))
+        {
+            break format!("failed: {} exited ({})", dead.0, dead.1);
+        }
+        let elapsed = started.map_or(0.0, |s| s.elapsed().as_secs_f64());
+        monitor.update_rate(shared_types::monotonic_ns());
+        if tty {
+            eprint!(
+                "\r\x1b[2K{}",
+                monitor.status_line(elapsed, profile.episodes, profile.agent.gamma)
+            );
+            let _ = std::io::stderr().flush();
+        } else if !quiet && last_plain_status.elapsed() >= Duration::from_secs(2) {
+            eprintln!(
+                "{}",
+                monitor.status_line(elapsed, profile.episodes, profile.agent.gamma)
+            );
+            last_plain_status = Instant::now();
+        }
+        if profile.episodes > 0 && monitor.episodes_ended() >= profile.episodes {
+            let since = *budget_reached_at.get_or_insert_with(Instant::now);
+            let recorded = monitor.recorder.episodes_written + monitor.recorder.episodes_discarded;
+            if !profile.recorder.enabled || recorded >= profile.episodes {
+                break "completed".to_owned();
+            }
+            if since.elapsed() > RECORDER_FLUSH {
+                break "completed (recorder did not confirm every episode)".to_owned();
+            }
+        }
+    };
+    if tty {
+        eprintln!();
+    }
+    let duration = started.map_or(0.0, |s| s.elapsed().as_secs_f64());
+    let killed = stop_all(&mut group);
+    // The recorder's last status arrives while it stops.
+    if let Some(s) = recorder_status.latest()? {
+        monitor.recorder = s;
+    }
+    Ok((monitor, ended, duration, killed))
+}
+
+/// Stops every service, the clock first and the recorder last (so it
+/// writes what finished). Returns the names of those that had to be killed.
+fn stop_all(group: &mut [Service]) -> Vec<String> {
+    let mut killed = Vec::new();
+    for service in group.iter_mut().rev() {
+        let (status, was_killed) = service.stop(STOP_GRACE);
+        tracing::info!(name = service.name, ?status, was_killed, "stopped");
+        if was_killed {
+            killed.push(service.name.to_owned());
+        }
+    }
+    killed
+}

@@ -1,0 +1,135 @@
+//! The run's summary: printed at the end and written to
+//! `<run dir>/summary.json`, which tests and the pipeline bench read.
+
+use std::path::PathBuf;
+
+use serde::Serialize;
+use shared_types::EpisodeEventKind;
+
+use crate::monitor::{Monitor, Percentiles};
+
+/// One finished episode.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct EpisodeOutcome {
+    /// Episode index.
+    pub episode: u64,
+    /// Its seed.
+    pub seed: u64,
+    /// `succeeded`, `timed-out` or `aborted`.
+    pub outcome: String,
+    /// Ticks it lasted.
+    pub steps: u64,
+}
+
+/// Everything a run measured.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunSummary {
+    /// The run directory.
+    pub run_dir: PathBuf,
+    /// The iceoryx2 prefix.
+    pub prefix: String,
+    /// Why the run ended: `completed` (episode budget), `interrupted`
+    /// (signal) or `failed: ...`.
+    pub ended: String,
+    /// Wall time from the first tick (s).
+    pub duration_s: f64,
+    /// Ticks seen.
+    pub ticks: u64,
+    /// Ticks per second over the whole run.
+    pub ticks_per_s: f64,
+    /// Deadline misses reported by the clock.
+    pub deadline_misses: u64,
+    /// Tick-to-command latency at the driver (ns).
+    pub tick_to_command_ns: Percentiles,
+    /// Commands the driver rejected.
+    pub rejected_commands: u64,
+    /// Ticks stepped on a held setpoint.
+    pub held_ticks: u64,
+    /// Episodes, in order.
+    pub episodes: Vec<EpisodeOutcome>,
+    /// Fraction of episodes that succeeded.
+    pub success_rate: f64,
+    /// Episodes the recorder wrote.
+    pub episodes_written: u64,
+    /// Episodes the recorder discarded.
+    pub episodes_discarded: u64,
+    /// Services that had to be killed at shutdown.
+    pub killed: Vec<String>,
+    /// Shared-memory files of the run left after cleanup.
+    pub leftover_shared_memory: usize,
+}
+
+impl RunSummary {
+    /// Builds the summary from what `monitor` saw.
+    pub fn from_monitor(
+        monitor: &Monitor,
+        run_dir: PathBuf,
+        prefix: String,
+        ended: String,
+        duration_s: f64,
+    ) -> Self {
+        let episodes: Vec<EpisodeOutcome> = monitor
+            .episodes
+            .iter()
+            .map(|e| EpisodeOutcome {
+                episode: e.episode,
+                seed: e.seed,
+                outcome: EpisodeEventKind::try_from(e.kind)
+                    .map(|k| k.name())
+                    .unwrap_or("unknown")
+                    .to_owned(),
+                steps: e.steps,
+            })
+            .collect();
+        let success_rate = if episodes.is_empty() {
+            0.0
+        } else {
+            monitor.successes() as f64 / episodes.len() as f64
+        };
+        Self {
+            run_dir,
+            prefix,
+            ended,
+            duration_s,
+            ticks: monitor.ticks,
+            ticks_per_s: if duration_s > 0.0 {
+                monitor.ticks as f64 / duration_s
+            } else {
+                0.0
+            },
+            deadline_misses: monitor.deadline_misses,
+            tick_to_command_ns: monitor.latency(),
+            rejected_commands: monitor.rejected_commands,
+            held_ticks: monitor.held_ticks,
+            episodes,
+            success_rate,
+            episodes_written: monitor.recorder.episodes_written,
+            episodes_discarded: monitor.recorder.episodes_discarded,
+            killed: Vec::new(),
+            leftover_shared_memory: 0,
+        }
+    }
+
+    /// The human-readable closing lines.
+    pub fn report(&self) -> String {
+        let l = &self.tick_to_command_ns;
+        format!(
+            "run {}: {}\n  {} episodes, success {:.0}%, {} written, {} discarded\n  {} ticks in {:.1} s ({:.0} ticks/s), {} deadline misses\n  tick->command p50 {:.3} ms, p99 {:.3} ms, p99.9 {:.3} ms, max {:.3} ms\n  summary: {}",
+            self.run_dir.display(),
+            self.ended,
+            self.episodes.len(),
+            self.success_rate * 100.0,
+            self.episodes_written,
+            self.episodes_discarded,
+            self.ticks,
+            self.duration_s,
+            self.ticks_per_s,
+            self.deadline_misses,
+            l.p50 as f64 / 1e6,
+            l.p99 as f64 / 1e6,
+            l.p999 as f64 / 1e6,
+            l.max as f64 / 1e6,
+            self.run_dir.join("summary.json").display(),
+        )
+    }
+}
