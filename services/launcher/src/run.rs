@@ -78,7 +78,7 @@ pub fn launch(
     // SAFETY: setting an environment variable before any thread of ours
     // reads it; the services inherit it.
     unsafe { std::env::set_var(rt_ipc::PREFIX_ENV, &prefix) };
-    let (monitor, ended, duration, killed) =
+    let (monitor, ended, duration, killed, pids) =
         supervise(&profile, &prefix, &run_dir, run_id, effective, quiet)?;
     let removed = rt_ipc::remove_run_resources(&prefix).unwrap_or_else(|e| {
         tracing::warn!(error = %e, "could not remove the run's iceoryx2 resources");
@@ -88,6 +88,7 @@ pub fn launch(
     let mut summary =
         RunSummary::from_monitor(&monitor, run_dir.clone(), prefix.clone(), ended, duration);
     summary.killed = killed;
+    summary.service_pids = pids;
     summary.leftover_shared_memory = rt_ipc::shared_memory_files(&prefix).len();
     let json = serde_json::to_string_pretty(&summary).context("serialising the summary")?;
     std::fs::write(run_dir.join("summary.json"), json).context("writing summary.json")?;
@@ -103,7 +104,7 @@ fn supervise(
     run_id: String,
     effective: PathBuf,
     quiet: bool,
-) -> Result<(Monitor, String, f64, Vec<String>)> {
+) -> Result<(Monitor, String, f64, Vec<String>, Vec<u32>)> {
     let ctx = IpcContext::new("launcher", prefix)?;
     let ticks = ctx.inbox::<Tick>(services::TICK, MAX_BUFFER)?;
     let receipts = ctx.inbox::<CommandReceipt>(services::COMMAND_RECEIPT, MAX_BUFFER)?;
@@ -224,7 +225,8 @@ fn supervise(
     if let Some(s) = recorder_status.latest()? {
         monitor.recorder = s;
     }
-    Ok((monitor, ended, duration, killed))
+    let pids = group.iter().map(Service::pid).collect();
+    Ok((monitor, ended, duration, killed, pids))
 }
 
 /// Stops every service, the clock first and the recorder last (so it

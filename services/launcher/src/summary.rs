@@ -55,6 +55,8 @@ pub struct RunSummary {
     pub episodes_discarded: u64,
     /// Services that had to be killed at shutdown.
     pub killed: Vec<String>,
+    /// Process ids of the services (all reaped when the run ends).
+    pub service_pids: Vec<u32>,
     /// Shared-memory files of the run left after cleanup.
     pub leftover_shared_memory: usize,
 }
@@ -106,6 +108,7 @@ impl RunSummary {
             episodes_written: monitor.recorder.episodes_written,
             episodes_discarded: monitor.recorder.episodes_discarded,
             killed: Vec::new(),
+            service_pids: Vec::new(),
             leftover_shared_memory: 0,
         }
     }

@@ -1,0 +1,176 @@
+//! Helpers of the end-to-end tests: run the real deploy script in an
+//! isolated iceoryx2 prefix and temporary directories, read its summary,
+//! and check that nothing of the run is left behind.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::Once;
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+/// The workspace root.
+pub fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_default()
+}
+
+/// Builds the release binaries once per test process (a no-op when
+/// `cargo test --release` already built them).
+pub fn build_binaries() {
+    static BUILD: Once = Once::new();
+    BUILD.call_once(|| {
+        let status = Command::new(env!("CARGO"))
+            .args(["build", "--release", "--bins", "--quiet"])
+            .current_dir(workspace_root())
+            .status()
+            .expect("running cargo build");
+        assert!(status.success(), "cargo build --release --bins failed");
+    });
+}
+
+/// One isolated run of the deploy script.
+pub struct Run {
+    /// iceoryx2 prefix of the run.
+    pub prefix: String,
+    /// Temporary directory holding the runs dir and the dataset.
+    pub dir: tempfile::TempDir,
+}
+
+impl Run {
+    /// A fresh isolation for test `tag`.
+    pub fn new(tag: &str) -> Self {
+        build_binaries();
+        Self {
+            prefix: format!("tlpit_{tag}_{}_", std::process::id()),
+            dir: tempfile::tempdir().expect("temporary directory"),
+        }
+    }
+
+    /// The dataset directory of this run.
+    pub fn dataset(&self) -> PathBuf {
+        self.dir.path().join("dataset")
+    }
+
+    /// The runs directory of this run.
+    pub fn runs_dir(&self) -> PathBuf {
+        self.dir.path().join("runs")
+    }
+
+    /// The deploy-script command for `profile` with `extra` options.
+    pub fn command(&self, profile: &str, extra: &[&str]) -> Command {
+        let mut c = Command::new(workspace_root().join("deploy/run.sh"));
+        c.arg(workspace_root().join(profile))
+            .arg("--runs-dir")
+            .arg(self.runs_dir())
+            .arg("--dataset")
+            .arg(self.dataset())
+            .arg("--prefix")
+            .arg(&self.prefix)
+            .arg("--quiet")
+            .args(extra)
+            .env("TELEOP_SKIP_BUILD", "1")
+            .current_dir(workspace_root());
+        c
+    }
+
+    /// Runs the deploy script to the end (bounded by `limit`).
+    pub fn run(&self, profile: &str, extra: &[&str], limit: Duration) -> Output {
+        let child = self
+            .command(profile, extra)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("starting deploy/run.sh");
+        wait_bounded(child, limit)
+    }
+
+    /// The `summary.json` of the (single) run made so far.
+    pub fn summary(&self) -> Value {
+        let runs: Vec<_> = std::fs::read_dir(self.runs_dir())
+            .expect("runs dir")
+            .map(|e| e.expect("entry").path())
+            .collect();
+        assert_eq!(runs.len(), 1, "exactly one run directory: {runs:?}");
+        let text = std::fs::read_to_string(runs[0].join("summary.json")).expect("summary.json");
+        serde_json::from_str(&text).expect("summary.json is JSON")
+    }
+
+    /// Asserts that the run left no process, node or shared memory behind.
+    pub fn assert_clean(&self, summary: &Value) {
+        assert_eq!(summary["leftover_shared_memory"], 0, "{summary}");
+        assert!(teleop_runtime::ipc::shared_memory_files(&self.prefix).is_empty());
+        assert!(
+            !Path::new(&format!("/tmp/iceoryx2/{}", self.prefix)).exists(),
+            "discovery dir left"
+        );
+        assert_eq!(
+            teleop_runtime::ipc::count_nodes(&self.prefix).unwrap_or(0),
+            0
+        );
+        let pids = summary["service_pids"].as_array().expect("service_pids");
+        assert!(!pids.is_empty());
+        for pid in pids {
+            let pid = pid.as_u64().expect("pid");
+            assert!(
+                !Path::new(&format!("/proc/{pid}")).exists() || is_zombie_free(pid),
+                "process {pid} still runs"
+            );
+        }
+        assert_eq!(
+            summary["killed"].as_array().map(Vec::len),
+            Some(0),
+            "every service stopped on SIGTERM"
+        );
+    }
+}
+
+/// A pid that exists again belongs to another process (reused) only if it
+/// is not one of ours; ours were reaped, so /proc/pid/stat of a live one
+/// would show our command name.
+fn is_zombie_free(pid: u64) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/comm"))
+        .map(|c| !c.starts_with("teleop"))
+        .unwrap_or(true)
+}
+
+impl Drop for Run {
+    fn drop(&mut self) {
+        // Whatever a failed test left: remove it so later runs start clean.
+        let _ = teleop_runtime::ipc::remove_run_resources(&self.prefix);
+    }
+}
+
+/// Waits for `child` at most `limit`, killing it past that.
+pub fn wait_bounded(mut child: Child, limit: Duration) -> Output {
+    let start = Instant::now();
+    loop {
+        match child.try_wait() {
+            Ok(Some(_)) => return child.wait_with_output().expect("output"),
+            Ok(None) if start.elapsed() > limit => {
+                let _ = child.kill();
+                let out = child.wait_with_output().expect("output");
+                panic!(
+                    "timed out after {limit:?}\nstdout:\n{}\nstderr:\n{}",
+                    String::from_utf8_lossy(&out.stdout),
+                    String::from_utf8_lossy(&out.stderr)
+                );
+            }
+            Ok(None) => std::thread::sleep(Duration::from_millis(20)),
+            Err(e) => panic!("waiting for the child: {e}"),
+        }
+    }
+}
+
+/// Panics with the output unless the process succeeded.
+pub fn assert_success(out: &Output) {
+    assert!(
+        out.status.success(),
+        "exit {:?}\nstdout:\n{}\nstderr:\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

@@ -1,0 +1,91 @@
+//! The process group in lockstep through the deploy script: seeded
+//! episodes with each surrogate, recorded and read back, no misses, and a
+//! clean shutdown. The two runs go in parallel, each in its own iceoryx2
+//! prefix, which also checks that runs cannot see each other.
+
+use std::time::Duration;
+
+use teleop_integration_tests::{Run, assert_success};
+use teleop_recorder::Dataset;
+
+const EPISODES: usize = 10;
+
+fn run_operator(operator: &'static str) -> (Run, serde_json::Value) {
+    let run = Run::new(operator);
+    let out = run.run(
+        "deploy/profiles/lockstep.toml",
+        &["--operator", operator, "--episodes", &EPISODES.to_string()],
+        Duration::from_secs(240),
+    );
+    assert_success(&out);
+    let summary = run.summary();
+    (run, summary)
+}
+
+#[test]
+fn skilled_and_unskilled_operators_through_the_deploy_script() {
+    let unskilled = std::thread::spawn(|| run_operator("unskilled"));
+    let (skilled_run, skilled) = run_operator("skilled");
+    let (unskilled_run, unskilled) = unskilled.join().expect("unskilled run");
+
+    for (run, summary, operator) in [
+        (&skilled_run, &skilled, "skilled"),
+        (&unskilled_run, &unskilled, "unskilled"),
+    ] {
+        assert_eq!(summary["ended"], "completed", "{summary}");
+        assert_eq!(
+            summary["episodes"].as_array().map(Vec::len),
+            Some(EPISODES),
+            "{summary}"
+        );
+        assert_eq!(
+            summary["deadline_misses"], 0,
+            "lockstep never misses: {summary}"
+        );
+        assert_eq!(summary["rejected_commands"], 0, "{summary}");
+        assert_eq!(summary["episodes_written"], EPISODES as u64, "{summary}");
+        assert_eq!(summary["episodes_discarded"], 0, "{summary}");
+        run.assert_clean(summary);
+
+        // The recorded dataset reads back and agrees with what the run saw.
+        let dataset = Dataset::open(&run.dataset()).expect("dataset");
+        assert_eq!(dataset.len(), EPISODES);
+        let records = dataset.load_all().expect("episodes read back");
+        let outcomes = summary["episodes"].as_array().expect("episodes");
+        for (record, outcome) in records.iter().zip(outcomes) {
+            assert_eq!(Some(record.meta.episode), outcome["episode"].as_u64());
+            assert_eq!(Some(record.len() as u64), outcome["steps"].as_u64());
+            assert_eq!(
+                record.meta.outcome,
+                outcome["outcome"].as_str().unwrap_or_default()
+            );
+            assert_eq!(record.meta.operator_profile, operator);
+            assert_eq!(record.meta.clock_mode, "lockstep");
+            assert_eq!((record.observation_dim, record.action_dim), (27, 8));
+            // Rows are consecutive ticks, each with its stage stamps in order.
+            assert!(record.ticks.windows(2).all(|w| w[1] == w[0] + 1));
+            for t in 0..record.len() {
+                let s = record.stamps_of(t);
+                assert!(
+                    s[0] > 0 && s[0] <= s[1] && s[1] <= s[2] && s[2] <= s[3] && s[3] <= s[6],
+                    "{s:?}"
+                );
+            }
+            assert!(
+                record
+                    .observations
+                    .iter()
+                    .chain(&record.commands)
+                    .all(|v| v.is_finite())
+            );
+        }
+    }
+
+    let skilled_rate = skilled["success_rate"].as_f64().expect("rate");
+    let unskilled_rate = unskilled["success_rate"].as_f64().expect("rate");
+    assert!(skilled_rate >= 0.8, "skilled success {skilled_rate}");
+    assert!(
+        (0.1..=0.6).contains(&unskilled_rate) && unskilled_rate <= skilled_rate - 0.3,
+        "unskilled success {unskilled_rate} must be clearly below skilled {skilled_rate}"
+    );
+}
