@@ -23,10 +23,15 @@ impl SimRobot {
     /// A simulation with `control_period` seconds per tick and episodes of
     /// at most `episode_timeout` seconds.
     pub fn new(control_period: f64, episode_timeout: f64) -> Result<Self, SimError> {
+        let defaults = PickPlaceConfig::default();
+        // Above 240 Hz a tick is shorter than the nominal physics step: one
+        // physics step per tick then.
+        let physics_dt = defaults.physics_dt.min(control_period);
         let config = PickPlaceConfig {
             control_period,
             episode_timeout,
-            ..PickPlaceConfig::default()
+            physics_dt,
+            ..defaults
         };
         Ok(Self {
             sim: PickPlace::new(config)?,

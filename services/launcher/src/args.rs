@@ -18,6 +18,7 @@ run options (each overrides the profile):
   --rate-hz HZ          tick rate
   --dataset DIR         dataset directory
   --runs-dir DIR        parent of the run directory
+  --duration-s SECONDS  stop after this long of ticking (0: no limit)
   --prefix NAME         iceoryx2 prefix of the run (default: unique per run)
   --quiet               no live status line, only the final summary";
 
@@ -82,6 +83,8 @@ pub enum LaunchArgs {
         overrides: Overrides,
         /// iceoryx2 prefix, if given.
         prefix: Option<String>,
+        /// Stop after this long of ticking.
+        duration: Option<std::time::Duration>,
         /// No live status line.
         quiet: bool,
     },
@@ -103,6 +106,7 @@ impl LaunchArgs {
         let mut overrides = Overrides::default();
         let mut prefix = None;
         let mut quiet = false;
+        let mut duration = None;
         while let Some(arg) = args.next() {
             let mut value = || {
                 args.next()
@@ -138,6 +142,13 @@ impl LaunchArgs {
                 "--dataset" => overrides.dataset = Some(PathBuf::from(value()?)),
                 "--runs-dir" => overrides.runs_dir = Some(PathBuf::from(value()?)),
                 "--prefix" => prefix = Some(value()?),
+                "--duration-s" => {
+                    let s: f64 = value()?.parse().context("--duration-s takes seconds")?;
+                    if !(s.is_finite() && s >= 0.0) {
+                        bail!("--duration-s must be a non-negative number of seconds");
+                    }
+                    duration = (s > 0.0).then(|| std::time::Duration::from_secs_f64(s));
+                }
                 "--quiet" => quiet = true,
                 "-h" | "--help" => bail!("{USAGE}"),
                 other => bail!("unknown argument {other:?}\n{USAGE}"),
@@ -150,6 +161,7 @@ impl LaunchArgs {
                 overrides,
                 prefix,
                 quiet,
+                duration,
             }),
             "check" => Ok(LaunchArgs::Check { profile }),
             other => bail!("unknown command {other:?}\n{USAGE}"),

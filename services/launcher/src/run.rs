@@ -50,13 +50,15 @@ fn make_run_dir(runs_dir: &Path) -> Result<(PathBuf, String)> {
     Ok((dir, run_id))
 }
 
-/// Starts the group for `profile_path` and runs it to the end. Returns the
+/// Starts the group for `profile_path` and runs it to the end (the
+/// episode budget, a signal, or `duration` of ticking). Returns the
 /// summary; the caller prints it.
 pub fn launch(
     profile_path: &Path,
     overrides: &Overrides,
     prefix: Option<String>,
     quiet: bool,
+    duration: Option<Duration>,
 ) -> Result<RunSummary> {
     let mut profile = Profile::load(profile_path)?;
     overrides.apply(&mut profile)?;
@@ -78,8 +80,9 @@ pub fn launch(
     // SAFETY: setting an environment variable before any thread of ours
     // reads it; the services inherit it.
     unsafe { std::env::set_var(rt_ipc::PREFIX_ENV, &prefix) };
-    let (monitor, ended, duration, killed, pids) =
-        supervise(&profile, &prefix, &run_dir, run_id, effective, quiet)?;
+    let (monitor, ended, duration, killed, pids) = supervise(
+        &profile, &prefix, &run_dir, run_id, effective, quiet, duration,
+    )?;
     let removed = rt_ipc::remove_run_resources(&prefix).unwrap_or_else(|e| {
         tracing::warn!(error = %e, "could not remove the run's iceoryx2 resources");
         0
@@ -104,6 +107,7 @@ fn supervise(
     run_id: String,
     effective: PathBuf,
     quiet: bool,
+    duration_limit: Option<Duration>,
 ) -> Result<(Monitor, String, f64, Vec<String>, Vec<u32>)> {
     let ctx = IpcContext::new("launcher", prefix)?;
     let ticks = ctx.inbox::<Tick>(services::TICK, MAX_BUFFER)?;
@@ -204,6 +208,11 @@ fn supervise(
                 monitor.status_line(elapsed, profile.episodes, profile.agent.gamma)
             );
             last_plain_status = Instant::now();
+        }
+        if let (Some(limit), Some(t0)) = (duration_limit, started)
+            && t0.elapsed() >= limit
+        {
+            break "completed (duration)".to_owned();
         }
         if profile.episodes > 0 && monitor.episodes_ended() >= profile.episodes {
             let since = *budget_reached_at.get_or_insert_with(Instant::now);

@@ -93,6 +93,8 @@ pub struct PickPlace {
     /// Physics steps taken since the current setpoint was commanded.
     segment_substep: usize,
     width_setpoint: f64,
+    /// Measured gripper width when the current setpoint was commanded.
+    width_segment_start: f64,
     elapsed_ticks: u64,
     elapsed_substeps: u64,
     success_time: f64,
@@ -148,6 +150,7 @@ impl PickPlace {
             segment_start: HOME,
             segment_substep: usize::MAX,
             width_setpoint: GRIPPER_MAX_WIDTH,
+            width_segment_start: GRIPPER_MAX_WIDTH,
             elapsed_ticks: 0,
             elapsed_substeps: 0,
             success_time: 0.0,
@@ -172,6 +175,7 @@ impl PickPlace {
         self.segment_start = HOME;
         self.segment_substep = usize::MAX;
         self.width_setpoint = GRIPPER_MAX_WIDTH;
+        self.width_segment_start = GRIPPER_MAX_WIDTH;
         self.elapsed_ticks = 0;
         self.elapsed_substeps = 0;
         self.success_time = 0.0;
@@ -226,6 +230,7 @@ impl PickPlace {
         self.segment_start = q;
         self.joint_setpoint = setpoint;
         self.segment_substep = 0;
+        self.width_segment_start = self.measured_width();
         self.width_setpoint = sp_w;
         ActionReport {
             rejected: false,
@@ -279,8 +284,11 @@ impl PickPlace {
     /// value made every joint run ~5% faster than commanded). Afterwards the
     /// setpoint is held at zero velocity.
     ///
-    /// Fingers: both (coupled) fingers get the velocity target
-    /// `clamp(gain * (width_setpoint - width) / 2, +-gripper_max_speed / 2)`.
+    /// Fingers: like the arm, a feed-forward velocity that covers the
+    /// commanded width change in one control period, plus a proportional
+    /// correction toward the setpoint, each finger capped at
+    /// `gripper_max_speed / 2`: the width moves at the commanded rate at any
+    /// tick rate, and a finger blocked by the cube pushes at full force.
     fn drive_motors(&mut self) {
         let n = self.substeps;
         let t = self.config.control_period;
@@ -310,9 +318,14 @@ impl PickPlace {
                 ARM_MOTOR_DAMPING as f32,
             );
         }
+        let feed_forward = if moving {
+            0.5 * (self.width_setpoint - self.width_segment_start) / t
+        } else {
+            0.0
+        };
         for k in 0..2 {
             let err = 0.5 * (self.width_setpoint - width);
-            let vel = (gain * err).clamp(-vmax, vmax);
+            let vel = (feed_forward + gain * err).clamp(-vmax, vmax);
             let (mb, id) = world
                 .multibody_joints
                 .get_mut(self.scene.finger_joints[k])

@@ -18,8 +18,9 @@ fn main() -> Result<()> {
             overrides,
             prefix,
             quiet,
+            duration,
         } => {
-            let summary = launch(&profile, &overrides, prefix, quiet)?;
+            let summary = launch(&profile, &overrides, prefix, quiet, duration)?;
             println!("{}", summary.report());
             if summary.ended.starts_with("failed") {
                 std::process::exit(1);
