@@ -1,0 +1,68 @@
+//! Cost of one control tick of the pick-and-place simulation (the physics
+//! substeps of one tick), at the rates the pipeline runs, plus one ik-blend
+//! tick (retargeting, IK, safety) for scale.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use shared_types::OperatorInput;
+use teleop_ik_blend::{IkBlend, MeasuredArm, Retargeting, SafetyLimits};
+use teleop_kinematics::fk::forward_kinematics;
+use teleop_kinematics::panda::HOME;
+use teleop_sim::{PickPlace, PickPlaceConfig};
+
+fn sim_ticks(c: &mut Criterion) {
+    for hz in [10.0, 20.0, 100.0, 1000.0] {
+        let control_period = 1.0 / hz;
+        let defaults = PickPlaceConfig::default();
+        let config = PickPlaceConfig {
+            control_period,
+            physics_dt: defaults.physics_dt.min(control_period),
+            ..defaults
+        };
+        let mut sim = PickPlace::new(config).expect("valid config");
+        sim.reset(1);
+        // A slow joint motion so the solver has work but the arm stays in range.
+        let mut action = [0.0f32; 8];
+        action[0] = 0.0005;
+        let mut n = 0u64;
+        c.bench_function(&format!("sim_tick_{hz}hz"), |b| {
+            b.iter(|| {
+                n += 1;
+                if n.is_multiple_of(2000) {
+                    sim.reset(n);
+                }
+                sim.apply_action(black_box(&action));
+                black_box(sim.step())
+            })
+        });
+    }
+}
+
+fn ik_blend_tick(c: &mut Criterion) {
+    let mut ik_blend = IkBlend::new(
+        Retargeting::default(),
+        SafetyLimits::for_period(0.05, 0.5, 0.1),
+    );
+    let arm = MeasuredArm {
+        q: HOME.map(|v| v as f32),
+        gripper_width: 0.08,
+    };
+    let mut target = forward_kinematics(&HOME);
+    target.translation.vector.z -= 0.01;
+    let t = target.translation.vector;
+    let q = target.rotation.into_inner();
+    let input = OperatorInput {
+        wrist_position: [t.x as f32, t.y as f32, t.z as f32],
+        wrist_orientation: [q.i as f32, q.j as f32, q.k as f32, q.w as f32],
+        grip: 1.0,
+        valid: 1,
+        ..OperatorInput::default()
+    };
+    c.bench_function("ik_blend_tick", |b| {
+        b.iter(|| ik_blend.tick(black_box(&arm), black_box(&input), 0.0, None))
+    });
+}
+
+criterion_group!(benches, sim_ticks, ik_blend_tick);
+criterion_main!(benches);
