@@ -39,6 +39,17 @@ fn sim_ticks(c: &mut Criterion) {
     }
 }
 
+fn sim_reset(c: &mut Criterion) {
+    let mut sim = PickPlace::new(PickPlaceConfig::default()).expect("valid config");
+    let mut seed = 0;
+    c.bench_function("sim_reset", |b| {
+        b.iter(|| {
+            seed += 1;
+            sim.reset(black_box(seed));
+        })
+    });
+}
+
 fn ik_blend_tick(c: &mut Criterion) {
     let mut ik_blend = IkBlend::new(
         Retargeting::default(),
@@ -64,5 +75,5 @@ fn ik_blend_tick(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, sim_ticks, ik_blend_tick);
+criterion_group!(benches, sim_ticks, sim_reset, ik_blend_tick);
 criterion_main!(benches);

@@ -820,8 +820,10 @@ mod tests {
 
     #[test]
     fn lengths_from_the_wire_are_clamped() {
-        let mut c = Command::default();
-        c.len = 10_000;
+        let mut c = Command {
+            len: 10_000,
+            ..Command::default()
+        };
         assert_eq!(c.action().len(), ACTION_CAPACITY);
         c.set_action(&[1.0; 40]);
         assert_eq!(c.len as usize, ACTION_CAPACITY);

@@ -164,8 +164,8 @@ mod tests {
         target.translation.vector.z -= 0.02;
         let out = solver.solve(&home_arm(), &input_at(&target, 1.0));
         let mut q = HOME;
-        for i in 0..DOF {
-            q[i] += f64::from(out.action[i]);
+        for (qi, a) in q.iter_mut().zip(out.action) {
+            *qi += f64::from(a);
         }
         let reached = forward_kinematics(&q).translation.vector;
         assert!(

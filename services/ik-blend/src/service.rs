@@ -3,6 +3,7 @@
 //! an assist process is connected, and publishes `a_h` and the command.
 
 use core::time::Duration;
+use std::collections::VecDeque;
 
 use anyhow::{Context, Result};
 use iceoryx2::prelude::*;
@@ -16,6 +17,9 @@ use teleop_runtime::ipc::{Inbox, IpcContext};
 use teleop_runtime::profile::Profile;
 
 use crate::{ACTION_DIM, HumanActionOutput, IkBlend, MeasuredArm, Retargeting, SafetyLimits};
+
+/// How many past observations ik-blend keeps to pair late inputs.
+const RECENT_OBSERVATIONS: usize = 8;
 
 /// The measured arm in an observation.
 pub fn measured_arm(obs: &Observation) -> MeasuredArm {
@@ -95,7 +99,9 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
         .attach_notification(replies.listener())
         .context("attaching assist replies")?;
 
-    let mut latest_obs: Option<Observation> = None;
+    // Observations of the last few ticks, by tick: a late input is paired
+    // with its own observation, not the newest one.
+    let mut recent: VecDeque<Observation> = VecDeque::with_capacity(RECENT_OBSERVATIONS);
     let mut request = AssistRequest::default();
     let mut human_msg = HumanAction::default();
     let mut command = Command::default();
@@ -112,13 +118,18 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
         }
         inputs.drain_events();
         observations.drain_events();
-        observations.for_each(|o| latest_obs = Some(*o))?;
+        observations.for_each(|o| {
+            if recent.len() == RECENT_OBSERVATIONS {
+                recent.pop_front();
+            }
+            recent.push_back(*o);
+        })?;
         let mut pending = Vec::new();
         inputs.for_each(|i| pending.push(*i))?;
         for input in pending {
-            let obs = match latest_obs {
-                Some(o) if o.tick == input.tick => o,
-                _ => {
+            let obs = match recent.iter().rev().find(|o| o.tick == input.tick) {
+                Some(o) => *o,
+                None => {
                     // Keep the loop flowing (the driver and the recorder
                     // expect a command per tick): hold still this tick.
                     ik_blend.count_stale_input();

@@ -69,7 +69,7 @@ pub fn launch(
     let prefix = prefix
         .or_else(|| std::env::var(rt_ipc::PREFIX_ENV).ok())
         .unwrap_or_else(|| format!("tlp{}_", std::process::id()));
-    teleop_runtime::logging::init("launcher", Some(&run_dir), "warn")?;
+    let _log = teleop_runtime::logging::init("launcher", Some(&run_dir), "warn")?;
     let stale = rt_ipc::remove_stale_nodes(&prefix)?;
     if stale.removed > 0 {
         tracing::warn!(
@@ -80,7 +80,7 @@ pub fn launch(
     // SAFETY: setting an environment variable before any thread of ours
     // reads it; the services inherit it.
     unsafe { std::env::set_var(rt_ipc::PREFIX_ENV, &prefix) };
-    let (monitor, ended, duration, killed, pids) = supervise(
+    let run = supervise(
         &profile, &prefix, &run_dir, run_id, effective, quiet, duration,
     )?;
     let removed = rt_ipc::remove_run_resources(&prefix).unwrap_or_else(|e| {
@@ -88,14 +88,28 @@ pub fn launch(
         0
     });
     tracing::info!(removed, "iceoryx2 resources of the run removed");
-    let mut summary =
-        RunSummary::from_monitor(&monitor, run_dir.clone(), prefix.clone(), ended, duration);
-    summary.killed = killed;
-    summary.service_pids = pids;
+    let mut summary = RunSummary::from_monitor(
+        &run.monitor,
+        run_dir.clone(),
+        prefix.clone(),
+        run.ended,
+        run.duration_s,
+    );
+    summary.killed = run.killed;
+    summary.service_pids = run.pids;
     summary.leftover_shared_memory = rt_ipc::shared_memory_files(&prefix).len();
     let json = serde_json::to_string_pretty(&summary).context("serialising the summary")?;
     std::fs::write(run_dir.join("summary.json"), json).context("writing summary.json")?;
     Ok(summary)
+}
+
+/// What [`supervise`] saw of a run.
+struct Supervised {
+    monitor: Monitor,
+    ended: String,
+    duration_s: f64,
+    killed: Vec<String>,
+    pids: Vec<u32>,
 }
 
 /// Starts the services, watches them until the run ends, stops them. The
@@ -108,7 +122,7 @@ fn supervise(
     effective: PathBuf,
     quiet: bool,
     duration_limit: Option<Duration>,
-) -> Result<(Monitor, String, f64, Vec<String>, Vec<u32>)> {
+) -> Result<Supervised> {
     let ctx = IpcContext::new("launcher", prefix)?;
     let ticks = ctx.inbox::<Tick>(services::TICK, MAX_BUFFER)?;
     let receipts = ctx.inbox::<CommandReceipt>(services::COMMAND_RECEIPT, MAX_BUFFER)?;
@@ -235,7 +249,13 @@ fn supervise(
         monitor.recorder = s;
     }
     let pids = group.iter().map(Service::pid).collect();
-    Ok((monitor, ended, duration, killed, pids))
+    Ok(Supervised {
+        monitor,
+        ended,
+        duration_s: duration,
+        killed,
+        pids,
+    })
 }
 
 /// Stops every service, the clock first and the recorder last (so it

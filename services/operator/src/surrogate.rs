@@ -181,9 +181,9 @@ impl SurrogateOperator {
             }
             Phase::Descend => {
                 let goal = cube + self.aim;
-                if self.close_early && tcp.z - cube.z < 0.045 {
-                    self.enter(Phase::Close, view);
-                } else if (tcp - goal).norm() < 0.6 * tol {
+                // An early closer grips while still well above the cube.
+                let early = self.close_early && tcp.z - cube.z < 0.045;
+                if early || (tcp - goal).norm() < 0.6 * tol {
                     self.enter(Phase::Close, view);
                 }
                 goal

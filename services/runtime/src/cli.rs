@@ -5,6 +5,7 @@
 use std::path::PathBuf;
 
 use crate::ipc::{IpcContext, IpcError};
+use crate::logging::LogGuard;
 use crate::profile::{Profile, ProfileError};
 
 /// Environment variable with the run directory.
@@ -73,11 +74,12 @@ impl ServiceArgs {
 
     /// Parses the process's own arguments, installs logging and creates the
     /// iceoryx2 node: the common start of every service `main`.
-    pub fn start(process: &str) -> Result<(Self, IpcContext), CliError> {
+    /// Keep the returned [`LogGuard`] alive until the process ends.
+    pub fn start(process: &str) -> Result<(Self, IpcContext, LogGuard), CliError> {
         let args = Self::parse(process, std::env::args().skip(1))?;
-        crate::logging::init(process, args.run_dir.as_deref(), "warn")?;
+        let guard = crate::logging::init(process, args.run_dir.as_deref(), "warn")?;
         let ctx = IpcContext::from_env(process)?;
         tracing::info!(profile = %args.profile_path.display(), "{process} starting");
-        Ok((args, ctx))
+        Ok((args, ctx, guard))
     }
 }

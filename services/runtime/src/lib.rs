@@ -13,6 +13,7 @@ pub mod cli;
 pub mod ipc;
 pub mod logging;
 pub mod profile;
+pub mod realtime;
 pub mod timer;
 pub mod wakeup;
 

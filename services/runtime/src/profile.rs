@@ -215,6 +215,26 @@ impl Default for RecorderSection {
     }
 }
 
+/// `[realtime]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+#[non_exhaustive]
+pub struct RealtimeSection {
+    /// Run the loop's stages under `SCHED_FIFO` in fixed-rate mode.
+    pub enabled: bool,
+    /// Their `SCHED_FIFO` priority (1..=99).
+    pub priority: i32,
+}
+
+impl Default for RealtimeSection {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            priority: 20,
+        }
+    }
+}
+
 /// `[logging]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
@@ -255,6 +275,8 @@ pub struct Profile {
     pub ik_blend: IkBlendSection,
     /// `[recorder]`.
     pub recorder: RecorderSection,
+    /// `[realtime]`.
+    pub realtime: RealtimeSection,
     /// `[logging]`.
     pub logging: LoggingSection,
 }
@@ -271,6 +293,7 @@ impl Default for Profile {
             agent: AgentSection::default(),
             ik_blend: IkBlendSection::default(),
             recorder: RecorderSection::default(),
+            realtime: RealtimeSection::default(),
             logging: LoggingSection::default(),
         }
     }
@@ -381,6 +404,12 @@ impl Profile {
                 format!("{speed} is outside (0, 0.2] m/s"),
             ));
         }
+        if !(1..=99).contains(&self.realtime.priority) {
+            return Err(invalid(
+                "realtime.priority",
+                format!("{} is outside 1..=99", self.realtime.priority),
+            ));
+        }
         if self.recorder.enabled && self.recorder.dataset.as_os_str().is_empty() {
             return Err(invalid(
                 "recorder.dataset",
@@ -449,8 +478,10 @@ mod tests {
 
     #[test]
     fn round_trips_through_toml() {
-        let mut p = Profile::default();
-        p.seed = 11;
+        let mut p = Profile {
+            seed: 11,
+            ..Profile::default()
+        };
         p.operator.profile = OperatorSkill::Unskilled;
         p.clock.mode = ClockModeSetting::Lockstep;
         assert_eq!(

@@ -4,6 +4,7 @@ use anyhow::Context;
 use teleop_runtime::ServiceArgs;
 
 fn main() -> anyhow::Result<()> {
-    let (args, ctx) = ServiceArgs::start("clock")?;
+    let (args, ctx, _log) = ServiceArgs::start("clock")?;
+    teleop_runtime::realtime::promote_and_log(&args.profile, "clock");
     teleop_clock::run(&args.profile, &ctx).context("clock failed")
 }

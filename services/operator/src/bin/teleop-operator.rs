@@ -4,6 +4,7 @@ use anyhow::Context;
 use teleop_runtime::ServiceArgs;
 
 fn main() -> anyhow::Result<()> {
-    let (args, ctx) = ServiceArgs::start("operator")?;
+    let (args, ctx, _log) = ServiceArgs::start("operator")?;
+    teleop_runtime::realtime::promote_and_log(&args.profile, "operator");
     teleop_operator::run(&args.profile, &ctx).context("operator failed")
 }
