@@ -7,8 +7,8 @@ use anyhow::{Context, Result};
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use shared_types::{
-    ClockMode, Command, CommandReceipt, EpisodeEvent, EpisodeEventKind, Observation, OperatorInput,
-    Stage, Tick, monotonic_ns, services,
+    ClockMode, Command, CommandReceipt, EpisodeEvent, EpisodeEventKind, HumanAction, Observation,
+    OperatorInput, Stage, Tick, monotonic_ns, services,
 };
 use teleop_runtime::ipc::{IpcContext, PortCounts};
 use teleop_runtime::profile::{ClockModeSetting, Profile};
@@ -20,12 +20,27 @@ use crate::pacer::{Pacer, PacerDecision};
 /// start of the first episode.
 fn pipeline_ready(ctx: &IpcContext, recorder: bool) -> Result<Option<String>> {
     let extra = usize::from(recorder);
-    let checks: [(&str, PortCounts, usize, usize); 5] = [
+    // (service, counts, publishers needed, subscribers needed). The clock
+    // itself subscribes to episode events; the recorder subscribes to them
+    // last of all its inputs, so that check also waits for the recorder.
+    let checks: [(&str, PortCounts, usize, usize); 7] = [
         (
             services::TICK,
             ctx.port_counts::<Tick>(services::TICK)?,
             0,
             1,
+        ),
+        (
+            services::HUMAN_ACTION,
+            ctx.port_counts::<HumanAction>(services::HUMAN_ACTION)?,
+            1,
+            extra,
+        ),
+        (
+            services::EPISODE_EVENT,
+            ctx.port_counts::<EpisodeEvent>(services::EPISODE_EVENT)?,
+            1,
+            1 + extra,
         ),
         (
             services::OBSERVATION,

@@ -97,6 +97,10 @@ pub fn launch(
     );
     summary.killed = run.killed;
     summary.service_pids = run.pids;
+    summary.services_cpu_s = children_cpu_seconds();
+    if run.wall_s > 0.0 {
+        summary.services_cpu_percent = 100.0 * summary.services_cpu_s / run.wall_s;
+    }
     summary.leftover_shared_memory = rt_ipc::shared_memory_files(&prefix).len();
     let json = serde_json::to_string_pretty(&summary).context("serialising the summary")?;
     std::fs::write(run_dir.join("summary.json"), json).context("writing summary.json")?;
@@ -110,6 +114,8 @@ struct Supervised {
     duration_s: f64,
     killed: Vec<String>,
     pids: Vec<u32>,
+    /// From the first service's start to the last one's exit (s).
+    wall_s: f64,
 }
 
 /// Starts the services, watches them until the run ends, stops them. The
@@ -150,6 +156,7 @@ fn supervise(
         run_dir.display()
     );
     let mut group = Vec::new();
+    let spawned = Instant::now();
     for (name, binary) in services_of(profile) {
         match Service::spawn(name, binary, &spawn) {
             Ok(s) => {
@@ -255,7 +262,20 @@ fn supervise(
         duration_s: duration,
         killed,
         pids,
+        wall_s: spawned.elapsed().as_secs_f64(),
     })
+}
+
+/// CPU seconds (user + system) used by the reaped services.
+fn children_cpu_seconds() -> f64 {
+    // SAFETY: rusage is plain old data; all-zero is a valid value.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    // SAFETY: getrusage writes into the valid, zeroed rusage struct.
+    if unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut usage) } != 0 {
+        return 0.0;
+    }
+    let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    secs(usage.ru_utime) + secs(usage.ru_stime)
 }
 
 /// Stops every service, the clock first and the recorder last (so it

@@ -57,6 +57,10 @@ pub struct RunSummary {
     pub killed: Vec<String>,
     /// Process ids of the services (all reaped when the run ends).
     pub service_pids: Vec<u32>,
+    /// CPU time (user + system) all services used, in seconds.
+    pub services_cpu_s: f64,
+    /// That CPU time as a share of one core over the run's wall time (%).
+    pub services_cpu_percent: f64,
     /// Shared-memory files of the run left after cleanup.
     pub leftover_shared_memory: usize,
 }
@@ -109,6 +113,8 @@ impl RunSummary {
             episodes_discarded: monitor.recorder.episodes_discarded,
             killed: Vec::new(),
             service_pids: Vec::new(),
+            services_cpu_s: 0.0,
+            services_cpu_percent: 0.0,
             leftover_shared_memory: 0,
         }
     }
@@ -117,9 +123,10 @@ impl RunSummary {
     pub fn report(&self) -> String {
         let l = &self.tick_to_command_ns;
         format!(
-            "run {}: {}\n  {} episodes, success {:.0}%, {} written, {} discarded\n  {} ticks in {:.1} s ({:.0} ticks/s), {} deadline misses\n  tick->command p50 {:.3} ms, p99 {:.3} ms, p99.9 {:.3} ms, max {:.3} ms\n  summary: {}",
+            "run {}: {}\n  services used {:.1}% of one core\n  {} episodes, success {:.0}%, {} written, {} discarded\n  {} ticks in {:.1} s ({:.0} ticks/s), {} deadline misses\n  tick->command p50 {:.3} ms, p99 {:.3} ms, p99.9 {:.3} ms, max {:.3} ms\n  summary: {}",
             self.run_dir.display(),
             self.ended,
+            self.services_cpu_percent,
             self.episodes.len(),
             self.success_rate * 100.0,
             self.episodes_written,
