@@ -4,8 +4,11 @@
 //! tick and filled as parts arrive. The driver publishes an episode's end
 //! after it received the command of the episode's last tick, so by the time
 //! the end event is handled (after draining every other service) all rows
-//! of the episode are present. An episode with a missing part is discarded
-//! and counted, never written half.
+//! of the episode are present. The episode spans the `steps` ticks before
+//! the end event, and its first row must be the episode's step 0 (from the
+//! observation): the start event is not needed, so a recorder that
+//! subscribed to episode events a moment late loses nothing. An episode with
+//! a missing part is discarded and counted, never written half.
 
 use std::collections::BTreeMap;
 
@@ -18,6 +21,7 @@ use crate::format::{EpisodeMeta, EpisodeRecord, Row};
 #[derive(Debug, Default, Clone)]
 struct PartialRow {
     episode: u64,
+    episode_step: u64,
     observation: Option<Row>,
     operator_input: bool,
     human_action: bool,
@@ -71,6 +75,7 @@ impl EpisodeAssembler {
         row.stamps = obs.stamps.ns;
         let r = self.row(obs.tick);
         r.episode = obs.episode;
+        r.episode_step = obs.episode_step;
         r.observation = Some(row);
     }
 
@@ -121,9 +126,12 @@ impl EpisodeAssembler {
             self.started.insert(event.episode, *event);
             return None;
         }
-        let start = self.started.remove(&event.episode);
-        let first_tick = start.map_or(event.tick.saturating_sub(event.steps), |s| s.tick);
+        self.started.remove(&event.episode);
         let end_tick = event.tick;
+        let first_tick = end_tick.saturating_sub(event.steps);
+        let begins_at_step_zero = self.rows.get(&first_tick).is_some_and(|r| {
+            r.episode == event.episode && r.episode_step == 0 && r.observation.is_some()
+        });
         let spec = self.task.spec();
         let mut meta = self.template.clone();
         meta.episode = event.episode;
@@ -139,16 +147,17 @@ impl EpisodeAssembler {
                     operator_input: true,
                     human_action: true,
                     command: true,
+                    ..
                 }) if episode == event.episode => record.push_row(&row),
                 _ => missing += 1,
             }
         }
         // Rows before the end belong to this or older episodes: done with them.
         self.rows = self.rows.split_off(&end_tick);
-        if start.is_none() {
+        if !begins_at_step_zero {
             return Some(Err(Discarded {
                 episode: event.episode,
-                reason: "its start was not seen (the recorder joined mid-episode)".to_owned(),
+                reason: "its first tick was not seen (the recorder joined mid-episode)".to_owned(),
                 missing_rows: missing,
             }));
         }
@@ -185,10 +194,18 @@ mod tests {
         }
     }
 
-    fn feed_tick(a: &mut EpisodeAssembler, episode: u64, tick: u64, skip_command: bool) {
+    /// Feeds every part of `tick`, of an episode that began at `first`.
+    fn feed_tick(
+        a: &mut EpisodeAssembler,
+        episode: u64,
+        tick: u64,
+        first: u64,
+        skip_command: bool,
+    ) {
         let mut obs = Observation {
             tick,
             episode,
+            episode_step: tick - first,
             ..Observation::default()
         };
         obs.set_values(&[tick as f32; 27]);
@@ -230,8 +247,9 @@ mod tests {
             a.on_episode_event(&event(EpisodeEventKind::Started, 0, 0, 0))
                 .is_none()
         );
+        assert_eq!(a.in_progress(), 1);
         for t in 0..5 {
-            feed_tick(&mut a, 0, t, false);
+            feed_tick(&mut a, 0, t, 0, false);
         }
         let r = a
             .on_episode_event(&event(EpisodeEventKind::Succeeded, 0, 5, 5))
@@ -247,11 +265,24 @@ mod tests {
     }
 
     #[test]
+    fn the_start_event_is_not_needed() {
+        let mut a = assembler();
+        for t in 0..4 {
+            feed_tick(&mut a, 0, t, 0, false);
+        }
+        let r = a
+            .on_episode_event(&event(EpisodeEventKind::Succeeded, 0, 4, 4))
+            .expect("end")
+            .expect("complete");
+        assert_eq!(r.ticks, vec![0, 1, 2, 3]);
+    }
+
+    #[test]
     fn an_episode_with_a_missing_command_is_discarded() {
         let mut a = assembler();
         a.on_episode_event(&event(EpisodeEventKind::Started, 0, 0, 0));
         for t in 0..4 {
-            feed_tick(&mut a, 0, t, t == 2);
+            feed_tick(&mut a, 0, t, 0, t == 2);
         }
         let d = a
             .on_episode_event(&event(EpisodeEventKind::TimedOut, 0, 4, 4))
@@ -263,17 +294,18 @@ mod tests {
     #[test]
     fn an_episode_joined_midway_is_discarded_and_the_next_is_kept() {
         let mut a = assembler();
+        // Ticks 3..6 of an episode that began at tick 0: its start is missing.
         for t in 3..6 {
-            feed_tick(&mut a, 0, t, false);
+            feed_tick(&mut a, 0, t, 0, false);
         }
-        assert!(
-            a.on_episode_event(&event(EpisodeEventKind::Succeeded, 0, 6, 6))
-                .expect("end")
-                .is_err()
-        );
+        let d = a
+            .on_episode_event(&event(EpisodeEventKind::Succeeded, 0, 6, 6))
+            .expect("end")
+            .expect_err("partial");
+        assert!(d.reason.contains("first tick"), "{}", d.reason);
         a.on_episode_event(&event(EpisodeEventKind::Started, 1, 6, 0));
         for t in 6..9 {
-            feed_tick(&mut a, 1, t, false);
+            feed_tick(&mut a, 1, t, 6, false);
         }
         let r = a
             .on_episode_event(&event(EpisodeEventKind::TimedOut, 1, 9, 3))

@@ -82,11 +82,13 @@ fn template(profile: &Profile) -> EpisodeMeta {
 pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
     let task = profile.task_id()?;
     let mut assembler = EpisodeAssembler::new(task, template(profile));
+    // Episode events first: the clock counts the recorder's data
+    // subscriptions before it starts, and this one then already exists.
+    let events = ctx.inbox::<EpisodeEvent>(services::EPISODE_EVENT, MAX_BUFFER)?;
     let observations = ctx.inbox::<Observation>(services::OBSERVATION, MAX_BUFFER)?;
     let inputs = ctx.inbox::<OperatorInput>(services::OPERATOR_INPUT, MAX_BUFFER)?;
     let human_actions = ctx.inbox::<HumanAction>(services::HUMAN_ACTION, MAX_BUFFER)?;
     let commands = ctx.inbox::<Command>(services::COMMAND, MAX_BUFFER)?;
-    let events = ctx.inbox::<EpisodeEvent>(services::EPISODE_EVENT, MAX_BUFFER)?;
     let status_out = ctx.outbox::<RecorderStatus>(services::RECORDER_STATUS)?;
 
     let waitset = WaitSetBuilder::new()
