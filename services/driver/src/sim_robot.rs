@@ -94,3 +94,72 @@ impl Robot for SimRobot {
         robot.flange_position = state.flange_position;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use teleop_sim::layout;
+
+    /// The sim writes the observation, shared-types says what each index
+    /// means to everyone else: they must agree index for index.
+    #[test]
+    fn the_sim_layout_is_the_catalog_layout() {
+        let spec = TaskId::GripperPickPlace.spec();
+        assert_eq!(spec.observation_dim, layout::OBS_DIM);
+        let pairs = [
+            ("cube_from_link7", layout::CUBE_MINUS_LINK7),
+            ("cube_from_hand", layout::CUBE_MINUS_HAND),
+            ("cube_from_left_finger", layout::CUBE_MINUS_LEFT_FINGER),
+            ("cube_from_right_finger", layout::CUBE_MINUS_RIGHT_FINGER),
+            ("cube_from_tcp", layout::CUBE_MINUS_TCP),
+            ("left_from_right_finger", layout::LEFT_MINUS_RIGHT_FINGER),
+            ("cube_position", layout::CUBE_POSITION),
+            ("target_from_cube", layout::TARGET_MINUS_CUBE),
+            ("target_from_flange", layout::TARGET_MINUS_FLANGE),
+        ];
+        for (name, range) in pairs {
+            assert_eq!(
+                spec.observation_field(name).map(|f| f.range()),
+                Some(range),
+                "{name}"
+            );
+        }
+    }
+
+    #[test]
+    fn observations_carry_the_catalog_layout_and_the_robot_state() {
+        let mut robot = SimRobot::new(0.05, 30.0).expect("sim");
+        robot.reset(3);
+        let mut obs = Observation::default();
+        robot.observe(&mut obs);
+        let spec = TaskId::GripperPickPlace.spec();
+        assert_eq!(obs.values().len(), spec.observation_dim);
+        assert_eq!(
+            (obs.task, obs.driver),
+            (TaskId::GripperPickPlace as u32, DriverKind::Sim as u32)
+        );
+        let cube = spec
+            .observation_field("cube_position")
+            .expect("field")
+            .range();
+        assert_eq!(&obs.values()[cube], &robot.sim().cube_position());
+        assert_eq!(obs.robot.joint_count as usize, DOF);
+        assert!(
+            (obs.robot.gripper_width - 0.08).abs() < 1e-3,
+            "{}",
+            obs.robot.gripper_width
+        );
+    }
+
+    #[test]
+    fn wrong_sized_commands_are_rejected() {
+        let mut robot = SimRobot::new(0.05, 30.0).expect("sim");
+        robot.reset(1);
+        assert_eq!(robot.apply(&[0.0; 7]), ApplyOutcome::Rejected);
+        assert_eq!(robot.apply(&[f32::NAN; 8]), ApplyOutcome::Rejected);
+        assert!(matches!(
+            robot.apply(&[0.0; 8]),
+            ApplyOutcome::Applied { .. }
+        ));
+    }
+}
