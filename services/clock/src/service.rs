@@ -4,13 +4,11 @@
 use core::time::Duration;
 
 use anyhow::{Context, Result};
-use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
 use shared_types::{
     ClockMode, Command, CommandReceipt, EpisodeEvent, EpisodeEventKind, HumanAction, Observation,
     OperatorInput, Stage, Tick, monotonic_ns, services,
 };
-use teleop_runtime::ipc::{IpcContext, PortCounts};
+use teleop_runtime::ipc::{IpcContext, PortCounts, new_waitset, wait_for_events};
 use teleop_runtime::profile::{ClockModeSetting, Profile};
 use teleop_runtime::timer::PeriodicTimer;
 
@@ -120,9 +118,7 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
         "pipeline connected, ticking"
     );
 
-    let waitset = WaitSetBuilder::new()
-        .create::<ipc::Service>()
-        .context("creating the clock's WaitSet")?;
+    let waitset = new_waitset().context("creating the clock's WaitSet")?;
     let _receipt_guard = waitset
         .attach_notification(receipts.listener())
         .context("attaching receipts")?;
@@ -165,28 +161,14 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
     }
 
     loop {
-        let mut periods = 0;
         let timeout = match mode {
-            ClockMode::FixedRate => Duration::MAX,
-            ClockMode::Lockstep => lockstep_timeout,
+            ClockMode::FixedRate => None,
+            ClockMode::Lockstep => Some(lockstep_timeout),
         };
-        let result = waitset
-            .wait_and_process_once_with_timeout(
-                |_| {
-                    if let Some(t) = &timer {
-                        periods += t.expirations();
-                    }
-                    CallbackProgression::Continue
-                },
-                timeout,
-            )
-            .context("waiting on the clock's WaitSet")?;
-        if matches!(
-            result,
-            WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
-        ) {
+        if !wait_for_events(&waitset, timeout)? {
             break;
         }
+        let mut periods = timer.as_ref().map_or(0, PeriodicTimer::expirations);
         receipts.drain_events();
         receipts.for_each(|r| pacer.on_receipt(r.tick))?;
         episodes.drain_events();

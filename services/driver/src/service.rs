@@ -3,12 +3,10 @@
 //! lockstep the clock can send the next tick as soon as the command is in.
 
 use anyhow::{Context, Result};
-use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
 use shared_types::{
     Command, CommandReceipt, EpisodeEvent, Observation, Stage, Tick, monotonic_ns, services,
 };
-use teleop_runtime::ipc::IpcContext;
+use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
 use teleop_runtime::profile::Profile;
 
 use crate::episodes::EpisodeRunner;
@@ -33,9 +31,7 @@ pub fn run<R: Robot>(profile: &Profile, ctx: &IpcContext, robot: R) -> Result<()
     let receipts = ctx.outbox::<CommandReceipt>(services::COMMAND_RECEIPT)?;
     let episode_events = ctx.outbox::<EpisodeEvent>(services::EPISODE_EVENT)?;
 
-    let waitset = WaitSetBuilder::new()
-        .create::<ipc::Service>()
-        .context("creating the driver's WaitSet")?;
+    let waitset = new_waitset().context("creating the driver's WaitSet")?;
     let _tick_guard = waitset
         .attach_notification(ticks.listener())
         .context("attaching ticks")?;
@@ -52,13 +48,7 @@ pub fn run<R: Robot>(profile: &Profile, ctx: &IpcContext, robot: R) -> Result<()
     };
 
     loop {
-        let result = waitset
-            .wait_and_process_once(|_| CallbackProgression::Continue)
-            .context("waiting on the driver's WaitSet")?;
-        if matches!(
-            result,
-            WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
-        ) {
+        if !wait_for_events(&waitset, None)? {
             break;
         }
         commands.drain_events();

@@ -6,14 +6,12 @@ use core::time::Duration;
 use std::collections::VecDeque;
 
 use anyhow::{Context, Result};
-use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
 use shared_types::{
     AssistReply, AssistRequest, Command, HumanAction, Observation, OperatorInput, Stage,
     monotonic_ns, services,
 };
 use teleop_kinematics::panda::DOF;
-use teleop_runtime::ipc::{Inbox, IpcContext};
+use teleop_runtime::ipc::{Inbox, IpcContext, ServiceWaitSet, new_waitset, wait_for_events};
 use teleop_runtime::profile::Profile;
 
 use crate::{ACTION_DIM, HumanActionOutput, IkBlend, MeasuredArm, Retargeting, SafetyLimits};
@@ -33,7 +31,7 @@ pub fn measured_arm(obs: &Observation) -> MeasuredArm {
 
 /// Waits for the assist reply to `tick` until `deadline_ns`.
 fn await_reply(
-    waitset: &WaitSet<ipc::Service>,
+    waitset: &ServiceWaitSet,
     replies: &Inbox<AssistReply>,
     tick: u64,
     deadline_ns: u64,
@@ -53,16 +51,7 @@ fn await_reply(
         if now >= deadline_ns {
             return Ok(None);
         }
-        let result = waitset
-            .wait_and_process_once_with_timeout(
-                |_| CallbackProgression::Continue,
-                Duration::from_nanos(deadline_ns - now),
-            )
-            .context("waiting for the assist reply")?;
-        if matches!(
-            result,
-            WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
-        ) {
+        if !wait_for_events(waitset, Some(Duration::from_nanos(deadline_ns - now)))? {
             return Ok(None);
         }
     }
@@ -86,15 +75,11 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
     let human_actions = ctx.outbox::<HumanAction>(services::HUMAN_ACTION)?;
     let commands = ctx.outbox::<Command>(services::COMMAND)?;
 
-    let waitset = WaitSetBuilder::new()
-        .create::<ipc::Service>()
-        .context("creating ik-blend's WaitSet")?;
+    let waitset = new_waitset().context("creating ik-blend's WaitSet")?;
     let _input_guard = waitset
         .attach_notification(inputs.listener())
         .context("attaching operator inputs")?;
-    let reply_waitset = WaitSetBuilder::new()
-        .create::<ipc::Service>()
-        .context("creating the reply WaitSet")?;
+    let reply_waitset = new_waitset().context("creating the reply WaitSet")?;
     let _reply_guard = reply_waitset
         .attach_notification(replies.listener())
         .context("attaching assist replies")?;
@@ -107,13 +92,7 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
     let mut command = Command::default();
 
     loop {
-        let result = waitset
-            .wait_and_process_once(|_| CallbackProgression::Continue)
-            .context("waiting on ik-blend's WaitSet")?;
-        if matches!(
-            result,
-            WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
-        ) {
+        if !wait_for_events(&waitset, None)? {
             break;
         }
         inputs.drain_events();
@@ -202,7 +181,7 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
 struct AgentCall<'a> {
     requests: &'a teleop_runtime::Outbox<AssistRequest>,
     replies: &'a Inbox<AssistReply>,
-    waitset: &'a WaitSet<ipc::Service>,
+    waitset: &'a ServiceWaitSet,
     request: &'a mut AssistRequest,
     obs: &'a Observation,
     human: &'a HumanActionOutput,

@@ -5,11 +5,9 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
-use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
 use shared_types::{CommandReceipt, EpisodeEvent, RecorderStatus, Tick, services};
 use teleop_runtime::ipc as rt_ipc;
-use teleop_runtime::ipc::{IpcContext, MAX_BUFFER};
+use teleop_runtime::ipc::{IpcContext, MAX_BUFFER, new_waitset, wait_for_events};
 use teleop_runtime::profile::Profile;
 
 use crate::args::Overrides;
@@ -170,9 +168,7 @@ fn supervise(
         }
     }
 
-    let waitset = WaitSetBuilder::new()
-        .create::<ipc::Service>()
-        .context("creating the launcher's WaitSet")?;
+    let waitset = new_waitset().context("creating the launcher's WaitSet")?;
     let _episode_guard = waitset
         .attach_notification(episodes.listener())
         .context("attaching episode events")?;
@@ -189,13 +185,7 @@ fn supervise(
     let mut last_plain_status = Instant::now();
     let mut budget_reached_at: Option<Instant> = None;
     let ended = loop {
-        let result = waitset
-            .wait_and_process_once(|_| CallbackProgression::Continue)
-            .context("waiting on the launcher's WaitSet")?;
-        if matches!(
-            result,
-            WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
-        ) {
+        if !wait_for_events(&waitset, None)? {
             break "interrupted".to_owned();
         }
         episodes.drain_events();

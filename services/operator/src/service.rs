@@ -2,10 +2,8 @@
 //! surrogate's input for the same tick.
 
 use anyhow::{Context, Result};
-use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
 use shared_types::{Observation, OperatorInput, Stage, services};
-use teleop_runtime::ipc::IpcContext;
+use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
 use teleop_runtime::profile::Profile;
 
 use crate::{OperatorParams, SceneView, SurrogateOperator, operator_seed};
@@ -16,21 +14,13 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
     let mut operator = SurrogateOperator::new(params, profile.tick_period_s());
     let observations = ctx.inbox::<Observation>(services::OBSERVATION, 8)?;
     let inputs = ctx.outbox::<OperatorInput>(services::OPERATOR_INPUT)?;
-    let waitset = WaitSetBuilder::new()
-        .create::<ipc::Service>()
-        .context("creating the operator's WaitSet")?;
+    let waitset = new_waitset().context("creating the operator's WaitSet")?;
     let _guard = waitset
         .attach_notification(observations.listener())
         .context("attaching observations")?;
     let mut episode = None;
     loop {
-        let result = waitset
-            .wait_and_process_once(|_| CallbackProgression::Continue)
-            .context("waiting on the operator's WaitSet")?;
-        if matches!(
-            result,
-            WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
-        ) {
+        if !wait_for_events(&waitset, None)? {
             break;
         }
         observations.drain_events();

@@ -8,12 +8,10 @@ use std::thread;
 
 use anyhow::{Context, Result};
 use crossbeam_channel::{Receiver, Sender};
-use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
 use shared_types::{
     Command, EpisodeEvent, HumanAction, Observation, OperatorInput, RecorderStatus, services,
 };
-use teleop_runtime::ipc::{IpcContext, MAX_BUFFER};
+use teleop_runtime::ipc::{IpcContext, MAX_BUFFER, new_waitset, wait_for_events};
 use teleop_runtime::profile::{ClockModeSetting, Profile};
 use teleop_runtime::wakeup::Wakeup;
 
@@ -91,9 +89,7 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
     let commands = ctx.inbox::<Command>(services::COMMAND, MAX_BUFFER)?;
     let status_out = ctx.outbox::<RecorderStatus>(services::RECORDER_STATUS)?;
 
-    let waitset = WaitSetBuilder::new()
-        .create::<ipc::Service>()
-        .context("creating the recorder's WaitSet")?;
+    let waitset = new_waitset().context("creating the recorder's WaitSet")?;
     let _command_guard = waitset
         .attach_notification(commands.listener())
         .context("attaching commands")?;
@@ -147,13 +143,7 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
     };
 
     loop {
-        let result = waitset
-            .wait_and_process_once(|_| CallbackProgression::Continue)
-            .context("waiting on the recorder's WaitSet")?;
-        let stop = matches!(
-            result,
-            WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
-        );
+        let stop = !wait_for_events(&waitset, None)?;
         commands.drain_events();
         events.drain_events();
         written_wakeup.take();

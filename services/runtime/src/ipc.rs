@@ -16,6 +16,7 @@
 //! ```
 
 use core::fmt::Debug;
+use core::time::Duration;
 
 use iceoryx2::node::NodeState;
 use iceoryx2::port::listener::Listener;
@@ -25,6 +26,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::PortFactory as _;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
+use iceoryx2::waitset::WaitSetRunResult;
 use shared_types::services;
 
 /// Environment variable that names the run's iceoryx2 prefix.
@@ -315,6 +317,34 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Inbox<T> {
     pub fn subscribers(&self) -> usize {
         self.service.dynamic_config().number_of_subscribers()
     }
+}
+
+/// The WaitSet type of every service's event loop.
+pub type ServiceWaitSet = WaitSet<ipc::Service>;
+
+/// A WaitSet for a process's event loop.
+pub fn new_waitset() -> Result<ServiceWaitSet, IpcError> {
+    WaitSetBuilder::new()
+        .create::<ipc::Service>()
+        .map_err(err("creating a WaitSet"))
+}
+
+/// Blocks until an attachment of `waitset` fires (or `timeout` passes).
+/// Returns false when the process was asked to stop (SIGINT or SIGTERM):
+/// the one way every service loop ends.
+pub fn wait_for_events(
+    waitset: &WaitSet<ipc::Service>,
+    timeout: Option<Duration>,
+) -> Result<bool, IpcError> {
+    let result = match timeout {
+        None => waitset.wait_and_process_once(|_| CallbackProgression::Continue),
+        Some(t) => waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, t),
+    }
+    .map_err(err("waiting on a WaitSet"))?;
+    Ok(!matches!(
+        result,
+        WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
+    ))
 }
 
 /// What [`remove_stale_nodes`] found.
