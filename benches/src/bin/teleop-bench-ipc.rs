@@ -19,10 +19,11 @@ use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
 use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
 use shared_types::{Observation, Stage, monotonic_ns};
 use teleop_benches::{histogram, percentiles_us};
-use teleop_runtime::ipc::{IpcContext, remove_run_resources, run_config};
+use teleop_runtime::ipc::{
+    IpcContext, ServiceWaitSet, new_waitset, remove_run_resources, run_config, wait_for_events,
+};
 
 const PING: &str = "bench/ping";
 const PONG: &str = "bench/pong";
@@ -48,119 +49,104 @@ fn raw_node(prefix: &str, name: &str) -> Result<Node<ipc::Service>> {
         .map_err(|e| anyhow::anyhow!("creating node: {e:?}"))
 }
 
+/// Waits for the next ping: through a WaitSet (as the services do) or by
+/// blocking on the listener itself. False when asked to stop.
+fn await_ping(
+    waitset: Option<&ServiceWaitSet>,
+    listener: &iceoryx2::port::listener::Listener<ipc::Service>,
+    node: &Node<ipc::Service>,
+) -> Result<bool> {
+    match waitset {
+        Some(ws) => Ok(wait_for_events(ws, None)?),
+        None => {
+            if listener
+                .timed_wait(|_| {}, Duration::from_millis(100))
+                .is_err()
+            {
+                // Interrupted by the stop signal.
+                return Ok(false);
+            }
+            // Checked after the wait returns, never before a reply is sent.
+            Ok(node.wait(Duration::ZERO).is_ok())
+        }
+    }
+}
+
+/// The typed echo peer: answers every ping with the same message.
+fn echo_typed(prefix: &str, use_waitset: bool) -> Result<()> {
+    let ctx = IpcContext::new("echo", prefix)?;
+    let ping = ctx.inbox::<Observation>(PING, 4)?;
+    let pong = ctx.outbox::<Observation>(PONG)?;
+    let waitset = new_waitset()?;
+    let _g = waitset
+        .attach_notification(ping.listener())
+        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    loop {
+        let mut replied = false;
+        while let Some(mut msg) = ping.receive()? {
+            msg.stamps.mark_now(Stage::Observation);
+            pong.send(&msg)?;
+            replied = true;
+        }
+        if !replied && !await_ping(use_waitset.then_some(&waitset), ping.listener(), ctx.node())? {
+            return Ok(());
+        }
+        ping.drain_events();
+    }
+}
+
+/// The raw echo peer: answers every notification with one, after
+/// `work_ns` of busy work (the control for the idle-state cliff).
+fn echo_raw(prefix: &str, use_waitset: bool, work_ns: u64) -> Result<()> {
+    let node = raw_node(prefix, "echo")?;
+    let listener = raw_event(&node, RAW_PING)?
+        .listener_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    let notifier = raw_event(&node, RAW_PONG)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    let waitset = new_waitset()?;
+    let _g = waitset
+        .attach_notification(&listener)
+        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    loop {
+        let mut n = 0;
+        if use_waitset {
+            if !wait_for_events(&waitset, None)? {
+                return Ok(());
+            }
+            let _ = listener.try_wait(|_| n += 1);
+        } else {
+            if listener
+                .timed_wait(|_| n += 1, Duration::from_millis(100))
+                .is_err()
+            {
+                // Interrupted by the stop signal.
+                return Ok(());
+            }
+        }
+        let t = monotonic_ns();
+        while n > 0 && monotonic_ns() - t < work_ns {
+            core::hint::spin_loop();
+        }
+        for _ in 0..n {
+            notifier.notify().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        }
+        if !use_waitset && node.wait(Duration::ZERO).is_err() {
+            return Ok(());
+        }
+    }
+}
+
 /// The echo peer: answers every ping until terminated.
 fn echo(mode: &str, prefix: &str, work_ns: u64) -> Result<()> {
     match mode {
-        "typed" => {
-            let ctx = IpcContext::new("echo", prefix)?;
-            let ping = ctx.inbox::<Observation>(PING, 4)?;
-            let pong = ctx.outbox::<Observation>(PONG)?;
-            let waitset = WaitSetBuilder::new()
-                .create::<ipc::Service>()
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            let _g = waitset
-                .attach_notification(ping.listener())
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            loop {
-                let r = waitset
-                    .wait_and_process_once(|_| CallbackProgression::Continue)
-                    .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-                if matches!(
-                    r,
-                    WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
-                ) {
-                    return Ok(());
-                }
-                let woke = monotonic_ns();
-                ping.drain_events();
-                while let Some(mut msg) = ping.receive()? {
-                    msg.stamps.mark(Stage::Observation, woke);
-                    msg.stamps.mark_now(Stage::OperatorInput);
-                    pong.send(&msg)?;
-                }
-            }
-        }
-        "typed-listener" => {
-            let ctx = IpcContext::new("echo", prefix)?;
-            let ping = ctx.inbox::<Observation>(PING, 4)?;
-            let pong = ctx.outbox::<Observation>(PONG)?;
-            loop {
-                if ping
-                    .listener()
-                    .timed_wait(|_| {}, Duration::from_millis(100))
-                    .is_err()
-                    || ctx.node().wait(Duration::ZERO).is_err()
-                {
-                    return Ok(());
-                }
-                while let Some(mut msg) = ping.receive()? {
-                    msg.stamps.mark_now(Stage::Observation);
-                    pong.send(&msg)?;
-                }
-            }
-        }
-        "raw-waitset" => {
-            let node = raw_node(prefix, "echo")?;
-            let listener = raw_event(&node, RAW_PING)?
-                .listener_builder()
-                .create()
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            let notifier = raw_event(&node, RAW_PONG)?
-                .notifier_builder()
-                .create()
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            let waitset = WaitSetBuilder::new()
-                .create::<ipc::Service>()
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            let _g = waitset
-                .attach_notification(&listener)
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            loop {
-                let r = waitset
-                    .wait_and_process_once(|_| CallbackProgression::Continue)
-                    .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-                if matches!(
-                    r,
-                    WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
-                ) {
-                    return Ok(());
-                }
-                let mut n = 0;
-                let _ = listener.try_wait(|_| n += 1);
-                for _ in 0..n {
-                    notifier.notify().map_err(|e| anyhow::anyhow!("{e:?}"))?;
-                }
-            }
-        }
-        "raw" => {
-            let node = raw_node(prefix, "echo")?;
-            let listener = raw_event(&node, RAW_PING)?
-                .listener_builder()
-                .create()
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            let notifier = raw_event(&node, RAW_PONG)?
-                .notifier_builder()
-                .create()
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            loop {
-                let mut n = 0;
-                match listener.timed_wait(|_| n += 1, Duration::from_millis(100)) {
-                    Ok(_) => {}
-                    Err(_) => return Ok(()),
-                }
-                // Control: the same ping-pong with `work_ns` of work per leg.
-                let t = monotonic_ns();
-                while monotonic_ns() - t < work_ns {
-                    core::hint::spin_loop();
-                }
-                for _ in 0..n {
-                    notifier.notify().map_err(|e| anyhow::anyhow!("{e:?}"))?;
-                }
-                if node.wait(Duration::ZERO).is_err() {
-                    return Ok(());
-                }
-            }
-        }
+        "typed" => echo_typed(prefix, true),
+        "typed-listener" => echo_typed(prefix, false),
+        "raw-waitset" => echo_raw(prefix, true, work_ns),
+        "raw" => echo_raw(prefix, false, work_ns),
         other => bail!("unknown echo mode {other:?}"),
     }
 }
@@ -203,9 +189,7 @@ fn typed_block(
     while ping.subscribers() == 0 || pong.publishers() == 0 {
         std::thread::sleep(Duration::from_millis(1));
     }
-    let waitset = WaitSetBuilder::new()
-        .create::<ipc::Service>()
-        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    let waitset = new_waitset()?;
     let _g = waitset
         .attach_notification(pong.listener())
         .map_err(|e| anyhow::anyhow!("{e:?}"))?;
@@ -219,12 +203,7 @@ fn typed_block(
         let mut got = false;
         while !got {
             if waitset_mode {
-                waitset
-                    .wait_and_process_once_with_timeout(
-                        |_| CallbackProgression::Continue,
-                        Duration::from_secs(1),
-                    )
-                    .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+                wait_for_events(&waitset, Some(Duration::from_secs(1)))?;
                 pong.drain_events();
             } else {
                 pong.listener()
@@ -266,9 +245,7 @@ fn raw_block(
         prefix,
         work_ns,
     )?;
-    let waitset = WaitSetBuilder::new()
-        .create::<ipc::Service>()
-        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    let waitset = new_waitset()?;
     let _g = waitset
         .attach_notification(&listener)
         .map_err(|e| anyhow::anyhow!("{e:?}"))?;
@@ -282,12 +259,7 @@ fn raw_block(
         let mut got = 0;
         while got == 0 {
             if waitset_mode {
-                waitset
-                    .wait_and_process_once_with_timeout(
-                        |_| CallbackProgression::Continue,
-                        Duration::from_secs(1),
-                    )
-                    .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+                wait_for_events(&waitset, Some(Duration::from_secs(1)))?;
                 let _ = listener.try_wait(|_| got += 1);
             } else {
                 listener
