@@ -115,13 +115,16 @@ impl Monitor {
         }
     }
 
-    /// Updates the tick rate for an interval that ends at `now_ns`.
+    /// Updates the tick rate; it is measured over windows of at least a
+    /// second, so a 10 Hz loop reads 10/s rather than 8 or 12.
     pub fn update_rate(&mut self, now_ns: u64) {
         let (t0, n0) = self.rate_window;
-        if t0 > 0 && now_ns > t0 {
+        if t0 == 0 {
+            self.rate_window = (now_ns, self.ticks);
+        } else if now_ns >= t0 + 1_000_000_000 {
             self.tick_rate = (self.ticks - n0) as f64 * 1e9 / (now_ns - t0) as f64;
+            self.rate_window = (now_ns, self.ticks);
         }
-        self.rate_window = (now_ns, self.ticks);
     }
 
     /// The status line.

@@ -78,6 +78,9 @@ pub fn launch(
     // SAFETY: setting an environment variable before any thread of ours
     // reads it; the services inherit it.
     unsafe { std::env::set_var(rt_ipc::PREFIX_ENV, &prefix) };
+    // deploy/run.sh execs the launcher after `cargo build`: that child's CPU
+    // time is already counted, so only the difference is the services'.
+    let cpu_before = children_cpu_seconds();
     let run = supervise(
         &profile, &prefix, &run_dir, run_id, effective, quiet, duration,
     )?;
@@ -95,7 +98,7 @@ pub fn launch(
     );
     summary.killed = run.killed;
     summary.service_pids = run.pids;
-    summary.services_cpu_s = children_cpu_seconds();
+    summary.services_cpu_s = children_cpu_seconds() - cpu_before;
     if run.wall_s > 0.0 {
         summary.services_cpu_percent = 100.0 * summary.services_cpu_s / run.wall_s;
     }
