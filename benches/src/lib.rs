@@ -1,6 +1,8 @@
 //! Shared pieces of the project's own benchmarks (the criterion benches
 //! live in `benches/benches/`).
 
+#![warn(missing_docs)]
+
 use hdrhistogram::Histogram;
 
 /// A latency histogram of nanoseconds, 1 ns to 10 s at 3 significant digits.

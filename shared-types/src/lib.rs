@@ -23,6 +23,8 @@
 //! assert_eq!(services::COMMAND, "teleop/command");
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod messages;
 pub mod services;
 pub mod stamps;

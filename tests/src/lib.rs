@@ -2,6 +2,8 @@
 //! isolated iceoryx2 prefix and temporary directories, read its summary,
 //! and check that nothing of the run is left behind.
 
+#![warn(missing_docs)]
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::Once;

@@ -10,6 +10,8 @@
 //!
 //! [`Pacer`] holds that logic without any I/O; [`run`] wires it to iceoryx2.
 
+#![warn(missing_docs)]
+
 mod pacer;
 mod service;
 

@@ -9,6 +9,8 @@
 //! [`EpisodeRunner`] owns the episode logic (seeds, starts, ends, the
 //! episode budget) on top of any [`Robot`]; [`run`] is the process loop.
 
+#![warn(missing_docs)]
+
 mod episodes;
 mod robot;
 mod service;

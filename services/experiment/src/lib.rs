@@ -9,6 +9,8 @@
 //! [`EpisodeAssembler`], so a lockstep run of the process group and an
 //! in-process run of the same profile give the same episodes.
 
+#![warn(missing_docs)]
+
 use anyhow::{Context, Result};
 use shared_types::{
     Command, EpisodeEventKind, HumanAction, Observation, OperatorInput, OperatorSource, TaskId,

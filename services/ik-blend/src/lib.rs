@@ -8,6 +8,8 @@
 //! [`safety`]. [`IkBlend`] chains the three and is what both the process
 //! ([`run`]) and the in-process experiment runner call.
 
+#![warn(missing_docs)]
+
 pub mod blend;
 pub mod retarget;
 pub mod safety;

@@ -7,6 +7,8 @@
 //! gamma) and stops every process cleanly on Ctrl-C, SIGTERM or when the
 //! profile's episode budget is reached, leaving no shared memory behind.
 
+#![warn(missing_docs)]
+
 pub mod args;
 pub mod children;
 pub mod monitor;

@@ -8,6 +8,8 @@
 //! grip, sloppy placement). A real device bridge publishes the same
 //! [`shared_types::OperatorInput`], so nothing downstream can tell.
 
+#![warn(missing_docs)]
+
 mod params;
 mod service;
 mod surrogate;

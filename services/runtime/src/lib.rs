@@ -9,6 +9,8 @@
 //! - [`timer`]: a `timerfd` that a WaitSet can wait on, for precise periods.
 //! - [`cli`]: the arguments and environment every service `main` takes.
 
+#![warn(missing_docs)]
+
 pub mod cli;
 pub mod ipc;
 pub mod logging;
