@@ -1,0 +1,73 @@
+//! Sampling latency of the agent: one shared-control sample at gamma 0.25,
+//! 0.5, 0.75 and 1, and one autonomous sample; batch 1, one thread, on an
+//! untrained network with the gripper pick-and-place dimensions (27 / 8),
+//! plus gamma 1 with the hand articulated dimensions (32 / 28).
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use shared_types::TaskId;
+use teleop_agent::{Agent, AgentMeta, Normalizer, TrainingSummary, Weights};
+
+fn make_agent(task: TaskId) -> Agent {
+    let spec = task.spec();
+    let (s, a) = (spec.observation_dim, spec.action_dim);
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let w = Weights::init(a, s, 128, 50, &mut rng);
+    let meta = AgentMeta {
+        task: spec.name.to_string(),
+        state_dim: s,
+        action_dim: a,
+        hidden: 128,
+        steps: 50,
+        beta_min: 1e-4,
+        beta_max: 0.1,
+        noise_ratio: 0.1,
+        training: TrainingSummary::default(),
+    };
+    let sn = Normalizer::from_bounds(vec![-1.0; s], vec![1.0; s]).expect("bounds");
+    let an = Normalizer::from_bounds(vec![-1.0; a], vec![1.0; a]).expect("bounds");
+    Agent::new(meta, w, sn, an).expect("agent")
+}
+
+fn bench(c: &mut Criterion) {
+    let agent = make_agent(TaskId::GripperPickPlace);
+    let state = vec![0.1f32; agent.meta().state_dim];
+    let human = vec![0.2f32; agent.meta().action_dim];
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    let mut g = c.benchmark_group("sampling");
+    for gamma in [0.25f32, 0.5, 0.75, 1.0] {
+        g.bench_function(format!("shared_gamma_{gamma}"), |b| {
+            b.iter(|| agent.shared(black_box(&state), black_box(&human), gamma, &mut rng))
+        });
+    }
+    g.bench_function("autonomous", |b| {
+        b.iter(|| agent.autonomous(black_box(&state), &mut rng))
+    });
+    let mut scratch = agent.scratch();
+    let mut out = vec![0.0f32; agent.meta().action_dim];
+    g.bench_function("shared_into_gamma_1.0_no_alloc", |b| {
+        b.iter(|| {
+            agent.shared_into(
+                black_box(&state),
+                black_box(&human),
+                1.0,
+                &mut rng,
+                &mut scratch,
+                &mut out,
+            )
+        })
+    });
+    let hand = make_agent(TaskId::HandArticulated);
+    let hstate = vec![0.1f32; hand.meta().state_dim];
+    let hhuman = vec![0.2f32; hand.meta().action_dim];
+    g.bench_function("hand_32x28_shared_gamma_1.0", |b| {
+        b.iter(|| hand.shared(black_box(&hstate), black_box(&hhuman), 1.0, &mut rng))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

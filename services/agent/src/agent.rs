@@ -1,0 +1,360 @@
+//! The trained agent and its samplers: shared control (diffuse the human
+//! action forward to step `k(gamma)`, then denoise back to 0 conditioned on the
+//! state) and autonomous sampling (denoise from pure noise).
+//!
+//! Reverse step (DDPM, epsilon prediction):
+//! `a_{k-1} = (a_k - beta_k / sqrt(1 - alpha_bar_k) eps_theta) / sqrt(1 - beta_k) + sigma_k z`
+//! with `sigma_k^2` the posterior variance (diffusers' "fixed small"), and no
+//! noise at the last step. The result is denormalised but not clipped: at
+//! `gamma = 0` the shared action stays the human's, even outside the
+//! training range. All sampling runs on [`FastNet`] (plain f32, one thread,
+//! no allocation per denoising step; the `_into` variants allocate nothing at
+//! all).
+
+use rand::Rng;
+use rand_distr::StandardNormal;
+
+use crate::AgentError;
+use crate::model::{FastNet, FastScratch, Weights};
+use crate::normalize::Normalizer;
+use crate::schedule::NoiseSchedule;
+
+/// What the training data was.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TrainingSummary {
+    /// Episodes the pairs came from.
+    pub episodes: usize,
+    /// (state, action) pairs trained on.
+    pub pairs: usize,
+    /// Fraction of those episodes that succeeded.
+    pub success_rate: f32,
+    /// Epochs trained.
+    pub epochs: usize,
+    /// Mean loss of the last epoch.
+    pub final_loss: f32,
+}
+
+/// Everything about an agent besides its weights.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AgentMeta {
+    /// Task name (kebab-case, as `shared_types::TaskSpec::name`), or a free
+    /// label for synthetic data.
+    pub task: String,
+    /// State (observation) dimensions.
+    pub state_dim: usize,
+    /// Action dimensions.
+    pub action_dim: usize,
+    /// Hidden width of the network.
+    pub hidden: usize,
+    /// Diffusion steps `K`.
+    pub steps: usize,
+    /// Schedule `beta_min`.
+    pub beta_min: f64,
+    /// Schedule `beta_max`.
+    pub beta_max: f64,
+    /// State noise ratio `r = u / v` used in training.
+    pub noise_ratio: f32,
+    /// Training data summary.
+    pub training: TrainingSummary,
+}
+
+/// A noise-prediction agent ready to sample: EMA weights, normalisers,
+/// schedule and metadata.
+#[derive(Debug, Clone)]
+pub struct Agent {
+    meta: AgentMeta,
+    weights: Weights,
+    schedule: NoiseSchedule,
+    state_norm: Normalizer,
+    action_norm: Normalizer,
+    fast: FastNet,
+    /// `1 / sqrt(alpha_k)`.
+    c_mean: Vec<f32>,
+    /// `beta_k / sqrt(1 - alpha_bar_k)`.
+    c_eps: Vec<f32>,
+    /// `sqrt(posterior variance_k)`.
+    sigma: Vec<f32>,
+    /// `sqrt(alpha_bar_k)`.
+    sqrt_ab: Vec<f32>,
+    /// `sqrt(1 - alpha_bar_k)`.
+    sqrt_one_minus_ab: Vec<f32>,
+}
+
+/// Working memory for [`Agent::shared_into`] / [`Agent::autonomous_into`].
+#[derive(Debug, Clone)]
+pub struct Scratch {
+    net: FastScratch,
+    s: Vec<f32>,
+    x: Vec<f32>,
+    eps: Vec<f32>,
+}
+
+impl Agent {
+    /// Assembles an agent; checks that all parts agree on the dimensions.
+    pub fn new(
+        meta: AgentMeta,
+        weights: Weights,
+        state_norm: Normalizer,
+        action_norm: Normalizer,
+    ) -> Result<Self, AgentError> {
+        let bad = |what: String| Err(AgentError::Data(what));
+        if weights.action_dim != meta.action_dim
+            || weights.state_dim != meta.state_dim
+            || weights.hidden != meta.hidden
+            || weights.steps != meta.steps
+        {
+            return bad(format!(
+                "weights are {}x{} (hidden {}, K {}), metadata says {}x{} (hidden {}, K {})",
+                weights.state_dim,
+                weights.action_dim,
+                weights.hidden,
+                weights.steps,
+                meta.state_dim,
+                meta.action_dim,
+                meta.hidden,
+                meta.steps
+            ));
+        }
+        if state_norm.dim() != meta.state_dim || action_norm.dim() != meta.action_dim {
+            return bad(format!(
+                "normalisers are {}/{}-dimensional, metadata says {}/{}",
+                state_norm.dim(),
+                action_norm.dim(),
+                meta.state_dim,
+                meta.action_dim
+            ));
+        }
+        if meta.steps == 0 || meta.action_dim == 0 {
+            return bad("an agent needs at least one step and one action dimension".into());
+        }
+        let schedule = NoiseSchedule::sigmoid(meta.steps, meta.beta_min, meta.beta_max);
+        if schedule.alpha_bars.iter().any(|&a| !(a > 0.0 && a < 1.0)) {
+            return bad(format!(
+                "schedule beta range [{}, {}] is invalid",
+                meta.beta_min, meta.beta_max
+            ));
+        }
+        let fast = FastNet::new(&weights)?;
+        let f = |v: f64| v as f32;
+        let c_mean = schedule.alphas.iter().map(|a| f(1.0 / a.sqrt())).collect();
+        let c_eps = schedule
+            .betas
+            .iter()
+            .zip(&schedule.alpha_bars)
+            .map(|(b, ab)| f(b / (1.0 - ab).sqrt()))
+            .collect();
+        let sigma = schedule
+            .posterior_variance
+            .iter()
+            .map(|v| f(v.sqrt()))
+            .collect();
+        let sqrt_ab = schedule.alpha_bars.iter().map(|a| f(a.sqrt())).collect();
+        let sqrt_one_minus_ab = schedule
+            .alpha_bars
+            .iter()
+            .map(|a| f((1.0 - a).sqrt()))
+            .collect();
+        Ok(Self {
+            meta,
+            weights,
+            schedule,
+            state_norm,
+            action_norm,
+            fast,
+            c_mean,
+            c_eps,
+            sigma,
+            sqrt_ab,
+            sqrt_one_minus_ab,
+        })
+    }
+
+    /// Metadata.
+    pub fn meta(&self) -> &AgentMeta {
+        &self.meta
+    }
+
+    /// The (EMA) weights sampled with.
+    pub fn weights(&self) -> &Weights {
+        &self.weights
+    }
+
+    /// The noise schedule.
+    pub fn schedule(&self) -> &NoiseSchedule {
+        &self.schedule
+    }
+
+    /// The state normaliser.
+    pub fn state_normalizer(&self) -> &Normalizer {
+        &self.state_norm
+    }
+
+    /// The action normaliser.
+    pub fn action_normalizer(&self) -> &Normalizer {
+        &self.action_norm
+    }
+
+    /// The fast inference network.
+    pub fn fast_net(&self) -> &FastNet {
+        &self.fast
+    }
+
+    /// Fresh working memory for the `_into` samplers.
+    pub fn scratch(&self) -> Scratch {
+        Scratch {
+            net: self.fast.scratch(),
+            s: vec![0.0; self.meta.state_dim],
+            x: vec![0.0; self.meta.action_dim],
+            eps: vec![0.0; self.meta.action_dim],
+        }
+    }
+
+    /// Shared-control action for `state` and the human's `human_action` at
+    /// control ratio `gamma` (0 human, 1 nearly autonomous).
+    ///
+    /// Returns `None` if an input has the wrong length or is not finite, or if
+    /// the result is not finite: the caller falls back to the human action.
+    pub fn shared<R: Rng + ?Sized>(
+        &self,
+        state: &[f32],
+        human_action: &[f32],
+        gamma: f32,
+        rng: &mut R,
+    ) -> Option<Vec<f32>> {
+        let mut scratch = self.scratch();
+        let mut out = vec![0.0; self.meta.action_dim];
+        self.shared_into(state, human_action, gamma, rng, &mut scratch, &mut out)
+            .then_some(out)
+    }
+
+    /// Autonomous action for `state`: DDPM sampling from pure noise at
+    /// `k = K - 1`. `None` as for [`Self::shared`].
+    pub fn autonomous<R: Rng + ?Sized>(&self, state: &[f32], rng: &mut R) -> Option<Vec<f32>> {
+        let mut scratch = self.scratch();
+        let mut out = vec![0.0; self.meta.action_dim];
+        self.autonomous_into(state, rng, &mut scratch, &mut out)
+            .then_some(out)
+    }
+
+    /// [`Self::shared`] without allocation: writes into `out`
+    /// (`action_dim` values) and returns whether it succeeded (on `false`,
+    /// `out` is unspecified).
+    pub fn shared_into<R: Rng + ?Sized>(
+        &self,
+        state: &[f32],
+        human_action: &[f32],
+        gamma: f32,
+        rng: &mut R,
+        scratch: &mut Scratch,
+        out: &mut [f32],
+    ) -> bool {
+        if human_action.len() != self.meta.action_dim
+            || !human_action.iter().all(|v| v.is_finite())
+            || !self.prepare(state, scratch, out)
+        {
+            return false;
+        }
+        let k = self.schedule.step_for_gamma(gamma);
+        self.action_norm
+            .normalize_into(human_action, &mut scratch.x);
+        self.forward_diffuse(&mut scratch.x, k, rng);
+        self.finish(k, rng, scratch, out)
+    }
+
+    /// Forward diffusion in place on a normalised action:
+    /// `a_k = sqrt(alpha_bar_k) a + sqrt(1 - alpha_bar_k) eps`,
+    /// `eps ~ N(0, I)` (`k` is clamped to `K - 1`).
+    pub fn forward_diffuse<R: Rng + ?Sized>(&self, a: &mut [f32], k: usize, rng: &mut R) {
+        let k = k.min(self.meta.steps - 1);
+        let (c0, c1) = (self.sqrt_ab[k], self.sqrt_one_minus_ab[k]);
+        for v in a.iter_mut() {
+            let z: f32 = rng.sample(StandardNormal);
+            *v = c0 * *v + c1 * z;
+        }
+    }
+
+    /// [`Self::autonomous`] without allocation (see [`Self::shared_into`]).
+    pub fn autonomous_into<R: Rng + ?Sized>(
+        &self,
+        state: &[f32],
+        rng: &mut R,
+        scratch: &mut Scratch,
+        out: &mut [f32],
+    ) -> bool {
+        if !self.prepare(state, scratch, out) {
+            return false;
+        }
+        for v in scratch.x.iter_mut() {
+            *v = rng.sample(StandardNormal);
+        }
+        self.finish(self.meta.steps - 1, rng, scratch, out)
+    }
+
+    fn prepare(&self, state: &[f32], scratch: &mut Scratch, out: &[f32]) -> bool {
+        if state.len() != self.meta.state_dim
+            || out.len() != self.meta.action_dim
+            || scratch.x.len() != self.meta.action_dim
+            || scratch.s.len() != self.meta.state_dim
+            || !state.iter().all(|v| v.is_finite())
+        {
+            return false;
+        }
+        self.state_norm.normalize_into(state, &mut scratch.s);
+        true
+    }
+
+    fn finish<R: Rng + ?Sized>(
+        &self,
+        k: usize,
+        rng: &mut R,
+        scratch: &mut Scratch,
+        out: &mut [f32],
+    ) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if self.fast.uses_avx2() {
+            // SAFETY: the CPU supports AVX2 and FMA (checked when the network
+            // was built).
+            unsafe { self.denoise_avx2(k, rng, scratch) };
+        } else {
+            self.denoise(k, rng, scratch);
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        self.denoise(k, rng, scratch);
+        if !scratch.x.iter().all(|v| v.is_finite()) {
+            return false;
+        }
+        self.action_norm.denormalize_into(&scratch.x, out);
+        out.iter().all(|v| v.is_finite())
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn denoise_avx2<R: Rng + ?Sized>(&self, k: usize, rng: &mut R, scratch: &mut Scratch) {
+        self.denoise_body(k, rng, scratch);
+    }
+
+    fn denoise<R: Rng + ?Sized>(&self, k: usize, rng: &mut R, scratch: &mut Scratch) {
+        self.denoise_body(k, rng, scratch);
+    }
+
+    /// DDPM reverse steps `k, k-1, ..., 0` on `scratch.x` (normalised).
+    #[inline(always)]
+    fn denoise_body<R: Rng + ?Sized>(&self, k: usize, rng: &mut R, scratch: &mut Scratch) {
+        let Scratch { net, s, x, eps } = scratch;
+        self.fast.set_state(s, net);
+        for t in (0..=k).rev() {
+            self.fast.eval(x, t, net, eps);
+            let (cm, ce) = (self.c_mean[t], self.c_eps[t]);
+            for (v, &e) in x.iter_mut().zip(eps.iter()) {
+                *v = (*v - ce * e) * cm;
+            }
+            if t > 0 {
+                let sg = self.sigma[t];
+                for v in x.iter_mut() {
+                    let z: f32 = rng.sample(StandardNormal);
+                    *v += sg * z;
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,194 @@
+//! Agent model files: one safetensors file holding the network's f32
+//! tensors (names as [`Weights::named`]) and, in the safetensors header's
+//! metadata, `format` (`"teleop-agent"`), `format_version` and `agent` (the
+//! JSON of [`FileMeta`]: task, dimensions, schedule, normaliser bounds, state
+//! noise ratio, training-data summary).
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use shared_types::TaskId;
+
+use crate::AgentError;
+use crate::agent::{Agent, AgentMeta};
+use crate::model::{HIDDEN_LAYERS, LAYERS, Weights};
+use crate::normalize::Normalizer;
+
+/// Version of the file layout written by [`save`].
+pub const FORMAT_VERSION: u32 = 1;
+/// Value of the `format` metadata entry.
+pub const FORMAT_NAME: &str = "teleop-agent";
+
+/// The JSON metadata of a model file.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FileMeta {
+    /// Agent metadata.
+    pub agent: AgentMeta,
+    /// State normaliser minima.
+    pub state_min: Vec<f32>,
+    /// State normaliser maxima.
+    pub state_max: Vec<f32>,
+    /// Action normaliser minima.
+    pub action_min: Vec<f32>,
+    /// Action normaliser maxima.
+    pub action_max: Vec<f32>,
+}
+
+/// Writes `agent` to `path` (atomically: a temporary file, then a rename).
+pub fn save(agent: &Agent, path: &Path) -> Result<(), AgentError> {
+    let meta = FileMeta {
+        agent: agent.meta().clone(),
+        state_min: agent.state_normalizer().min().to_vec(),
+        state_max: agent.state_normalizer().max().to_vec(),
+        action_min: agent.action_normalizer().min().to_vec(),
+        action_max: agent.action_normalizer().max().to_vec(),
+    };
+    let json = serde_json::to_string(&meta).map_err(|e| malformed(path, e.to_string()))?;
+    let mut info = HashMap::new();
+    info.insert("format".to_string(), FORMAT_NAME.to_string());
+    info.insert("format_version".to_string(), FORMAT_VERSION.to_string());
+    info.insert("agent".to_string(), json);
+    let named = agent.weights().named();
+    let bytes: Vec<(String, Vec<usize>, Vec<u8>)> = named
+        .into_iter()
+        .map(|(name, shape, values)| {
+            let b = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+            (name, shape, b)
+        })
+        .collect();
+    let views = bytes
+        .iter()
+        .map(|(name, shape, b)| {
+            TensorView::new(Dtype::F32, shape.clone(), b)
+                .map(|v| (name.clone(), v))
+                .map_err(|e| malformed(path, e.to_string()))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let buffer =
+        safetensors::serialize(views, Some(info)).map_err(|e| malformed(path, e.to_string()))?;
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, &buffer).map_err(|source| AgentError::Io {
+        path: tmp.clone(),
+        source,
+    })?;
+    std::fs::rename(&tmp, path).map_err(|source| AgentError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Reads a model file for `expected_task`; fails (naming the file) if it is
+/// malformed, for another task, or has dimensions other than the task's.
+pub fn load(path: &Path, expected_task: TaskId) -> Result<Agent, AgentError> {
+    let agent = load_any(path)?;
+    let spec = expected_task.spec();
+    let meta = agent.meta();
+    if meta.task != spec.name {
+        return Err(AgentError::WrongTask {
+            path: path.to_path_buf(),
+            expected: spec.name.to_string(),
+            found: meta.task.clone(),
+        });
+    }
+    if meta.state_dim != spec.observation_dim || meta.action_dim != spec.action_dim {
+        return Err(AgentError::WrongDims {
+            path: path.to_path_buf(),
+            task: spec.name.to_string(),
+            expected_state: spec.observation_dim,
+            expected_action: spec.action_dim,
+            found_state: meta.state_dim,
+            found_action: meta.action_dim,
+        });
+    }
+    Ok(agent)
+}
+
+/// Reads a model file without checking which task it is for (synthetic
+/// models, tools).
+pub fn load_any(path: &Path) -> Result<Agent, AgentError> {
+    let buffer = std::fs::read(path).map_err(|source| AgentError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let (_, header) =
+        SafeTensors::read_metadata(&buffer).map_err(|e| malformed(path, e.to_string()))?;
+    let info = header
+        .metadata()
+        .as_ref()
+        .ok_or_else(|| malformed(path, "no metadata".into()))?;
+    match info.get("format") {
+        Some(f) if f == FORMAT_NAME => {}
+        other => {
+            return Err(malformed(
+                path,
+                format!("format is {other:?}, expected '{FORMAT_NAME}'"),
+            ));
+        }
+    }
+    let version = info.get("format_version").map(String::as_str);
+    if version != Some(FORMAT_VERSION.to_string().as_str()) {
+        return Err(malformed(
+            path,
+            format!("format version {version:?}, this build reads {FORMAT_VERSION}"),
+        ));
+    }
+    let json = info
+        .get("agent")
+        .ok_or_else(|| malformed(path, "no 'agent' metadata".into()))?;
+    let meta: FileMeta =
+        serde_json::from_str(json).map_err(|e| malformed(path, format!("metadata: {e}")))?;
+    let tensors = SafeTensors::deserialize(&buffer).map_err(|e| malformed(path, e.to_string()))?;
+    let a = &meta.agent;
+    let mut w = Weights {
+        action_dim: a.action_dim,
+        state_dim: a.state_dim,
+        hidden: a.hidden,
+        steps: a.steps,
+        weights: Default::default(),
+        biases: Default::default(),
+        step_scale: Default::default(),
+        step_shift: Default::default(),
+    };
+    let read = |name: &str, shape: &[usize]| -> Result<Vec<f32>, AgentError> {
+        let t = tensors
+            .tensor(name)
+            .map_err(|e| malformed(path, format!("tensor {name}: {e}")))?;
+        if t.dtype() != Dtype::F32 || t.shape() != shape {
+            return Err(malformed(
+                path,
+                format!(
+                    "tensor {name} is {:?} {:?}, expected F32 {shape:?}",
+                    t.dtype(),
+                    t.shape()
+                ),
+            ));
+        }
+        Ok(t.data()
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect())
+    };
+    for l in 0..LAYERS {
+        let (o, i) = w.layer_shape(l);
+        w.weights[l] = read(&format!("l{l}.weight"), &[o, i])?;
+        w.biases[l] = read(&format!("l{l}.bias"), &[o])?;
+    }
+    for l in 0..HIDDEN_LAYERS {
+        w.step_scale[l] = read(&format!("l{l}.step_scale"), &[w.steps, w.hidden])?;
+        w.step_shift[l] = read(&format!("l{l}.step_shift"), &[w.steps, w.hidden])?;
+    }
+    w.validate().map_err(|e| malformed(path, e))?;
+    let state_norm = Normalizer::from_bounds(meta.state_min, meta.state_max)
+        .map_err(|e| malformed(path, format!("state normaliser: {e}")))?;
+    let action_norm = Normalizer::from_bounds(meta.action_min, meta.action_max)
+        .map_err(|e| malformed(path, format!("action normaliser: {e}")))?;
+    Agent::new(meta.agent, w, state_norm, action_norm).map_err(|e| malformed(path, e.to_string()))
+}
+
+fn malformed(path: &Path, what: String) -> AgentError {
+    AgentError::Malformed {
+        path: PathBuf::from(path),
+        what,
+    }
+}

@@ -1,0 +1,86 @@
+//! The diffusion shared-control agent (seed section I.C, after Yoneda et al.,
+//! "To the Noise and Back", RSS 2023).
+//!
+//! - [`schedule`]: the sigmoid DDPM noise schedule and `gamma -> k`.
+//! - [`normalize`]: per-dimension min-max normalisation to `[-1, 1]`.
+//! - [`model`]: the noise predictor `eps_theta(a_k, k, s)`, in candle (training,
+//!   reference) and as a plain-f32 fast path (inference).
+//! - [`mod@train`]: epsilon-prediction training with state noise, AdamW and EMA.
+//! - [`agent`]: the [`Agent`] and its shared-control and autonomous samplers.
+//! - [`mod@file`]: model files (safetensors weights plus JSON metadata).
+
+#![warn(missing_docs)]
+
+pub mod agent;
+pub mod file;
+pub mod model;
+pub mod normalize;
+pub mod schedule;
+pub mod train;
+
+use std::path::PathBuf;
+
+pub use agent::{Agent, AgentMeta, Scratch, TrainingSummary};
+pub use file::{FORMAT_VERSION, load, load_any, save};
+pub use model::{CandleNet, FastNet, Weights};
+pub use normalize::Normalizer;
+pub use schedule::NoiseSchedule;
+pub use train::{TrainConfig, TrainedAgent, TrainingPairs, train};
+
+/// Everything that can go wrong in this crate.
+#[derive(Debug, thiserror::Error)]
+pub enum AgentError {
+    /// A candle operation failed.
+    #[error("candle: {0}")]
+    Candle(#[from] candle_core::Error),
+    /// Training data or parameters are unusable.
+    #[error("invalid data: {0}")]
+    Data(String),
+    /// The dataset could not be read.
+    #[error("dataset: {0}")]
+    Dataset(#[from] teleop_recorder::RecordError),
+    /// A model file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// A model file is not a valid agent model file.
+    #[error("{path}: malformed agent model file: {what}")]
+    Malformed {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        what: String,
+    },
+    /// A model file is for another task.
+    #[error("{path}: model is for task '{found}', expected '{expected}'")]
+    WrongTask {
+        /// The file.
+        path: PathBuf,
+        /// The task asked for.
+        expected: String,
+        /// The task in the file.
+        found: String,
+    },
+    /// A model file's dimensions do not match the task.
+    #[error(
+        "{path}: model dimensions are state {found_state} / action {found_action}, task '{task}' needs {expected_state} / {expected_action}"
+    )]
+    WrongDims {
+        /// The file.
+        path: PathBuf,
+        /// The task.
+        task: String,
+        /// Task state dimensions.
+        expected_state: usize,
+        /// Task action dimensions.
+        expected_action: usize,
+        /// File state dimensions.
+        found_state: usize,
+        /// File action dimensions.
+        found_action: usize,
+    },
+}

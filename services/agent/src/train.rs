@@ -1,0 +1,384 @@
+//! Training the noise predictor: epsilon prediction with uniformly sampled
+//! steps, Gaussian noise on the normalised state (ratio `r`), AdamW, and an
+//! exponential moving average of the weights kept for inference.
+//!
+//! Reproducibility: parameter initialisation, shuffling, step and noise
+//! sampling all come from one ChaCha RNG seeded by [`TrainConfig::seed`]
+//! (candle's own CPU RNG is never used), so the same data, configuration and
+//! seed give bit-identical weights on the same machine.
+
+use std::time::{Duration, Instant};
+
+use candle_core::{Device, Tensor, Var};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW};
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+use shared_types::TaskId;
+use teleop_recorder::{Dataset, EpisodeRecord};
+
+use crate::AgentError;
+use crate::agent::{Agent, AgentMeta, TrainingSummary};
+use crate::model::{CandleNet, DEFAULT_HIDDEN, Weights};
+use crate::normalize::Normalizer;
+use crate::schedule::{NoiseSchedule, PAPER_BETA_MAX, PAPER_BETA_MIN, PAPER_STEPS};
+
+/// Training hyper-parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainConfig {
+    /// Passes over the data.
+    pub epochs: usize,
+    /// Pairs per optimiser step.
+    pub batch_size: usize,
+    /// AdamW learning rate (paper: 1e-3).
+    pub lr: f64,
+    /// AdamW weight decay.
+    pub weight_decay: f64,
+    /// State noise ratio `r = u / v` (paper default 0.1): the normalised
+    /// state gets `r * N(0, I)` added, the action's diffusion noise has `v = 1`.
+    pub noise_ratio: f32,
+    /// EMA decay of the inference weights (with the usual warm-up
+    /// `min(decay, (1 + t) / (10 + t))` at optimiser step `t`).
+    pub ema_decay: f32,
+    /// Seed of every random choice in training.
+    pub seed: u64,
+    /// Hidden width.
+    pub hidden: usize,
+    /// Diffusion steps `K`.
+    pub steps: usize,
+    /// Schedule `beta_min`.
+    pub beta_min: f64,
+    /// Schedule `beta_max`.
+    pub beta_max: f64,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            epochs: 100,
+            batch_size: 256,
+            lr: 1e-3,
+            weight_decay: 0.01,
+            noise_ratio: 0.1,
+            ema_decay: 0.995,
+            seed: 0,
+            hidden: DEFAULT_HIDDEN,
+            steps: PAPER_STEPS,
+            beta_min: PAPER_BETA_MIN,
+            beta_max: PAPER_BETA_MAX,
+        }
+    }
+}
+
+/// (state, action) training pairs, row-major, plus where they came from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainingPairs {
+    /// Task name (or a free label for synthetic data).
+    pub task: String,
+    /// State dimensions.
+    pub state_dim: usize,
+    /// Action dimensions.
+    pub action_dim: usize,
+    /// `len * state_dim` states.
+    pub states: Vec<f32>,
+    /// `len * action_dim` actions.
+    pub actions: Vec<f32>,
+    /// Episodes the pairs came from.
+    pub episodes: usize,
+    /// Of those, how many succeeded.
+    pub successes: usize,
+    /// Rows left out because a value was not finite.
+    pub skipped_rows: usize,
+}
+
+impl TrainingPairs {
+    /// No pairs yet.
+    pub fn new(task: impl Into<String>, state_dim: usize, action_dim: usize) -> Self {
+        Self {
+            task: task.into(),
+            state_dim,
+            action_dim,
+            states: Vec::new(),
+            actions: Vec::new(),
+            episodes: 0,
+            successes: 0,
+            skipped_rows: 0,
+        }
+    }
+
+    /// Adds one pair; a pair with a wrong length is an error, one with a
+    /// non-finite value is skipped (counted in `skipped_rows`).
+    pub fn push(&mut self, state: &[f32], action: &[f32]) -> Result<(), AgentError> {
+        if state.len() != self.state_dim || action.len() != self.action_dim {
+            return Err(AgentError::Data(format!(
+                "pair has {} state / {} action values, expected {} / {}",
+                state.len(),
+                action.len(),
+                self.state_dim,
+                self.action_dim
+            )));
+        }
+        if state.iter().chain(action).all(|v| v.is_finite()) {
+            self.states.extend_from_slice(state);
+            self.actions.extend_from_slice(action);
+        } else {
+            self.skipped_rows += 1;
+        }
+        Ok(())
+    }
+
+    /// Number of pairs.
+    pub fn len(&self) -> usize {
+        self.actions.len() / self.action_dim.max(1)
+    }
+
+    /// Whether there are no pairs.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Pair `i`'s state.
+    pub fn state(&self, i: usize) -> &[f32] {
+        &self.states[i * self.state_dim..(i + 1) * self.state_dim]
+    }
+
+    /// Pair `i`'s action.
+    pub fn action(&self, i: usize) -> &[f32] {
+        &self.actions[i * self.action_dim..(i + 1) * self.action_dim]
+    }
+
+    /// Fraction of source episodes that succeeded (0 with no episodes).
+    pub fn success_rate(&self) -> f32 {
+        if self.episodes == 0 {
+            0.0
+        } else {
+            self.successes as f32 / self.episodes as f32
+        }
+    }
+
+    /// Pairs `(observation(t), command(t))` for every row of every record.
+    /// Every record must be for `task` and have its dimensions.
+    pub fn from_records(records: &[EpisodeRecord], task: TaskId) -> Result<Self, AgentError> {
+        let spec = task.spec();
+        let mut pairs = Self::new(spec.name, spec.observation_dim, spec.action_dim);
+        for r in records {
+            if r.meta.task != spec.name {
+                return Err(AgentError::Data(format!(
+                    "episode {} is for task '{}', expected '{}'",
+                    r.meta.episode, r.meta.task, spec.name
+                )));
+            }
+            if r.observation_dim != spec.observation_dim || r.action_dim != spec.action_dim {
+                return Err(AgentError::Data(format!(
+                    "episode {} has {} observation / {} action dims, task '{}' has {} / {}",
+                    r.meta.episode,
+                    r.observation_dim,
+                    r.action_dim,
+                    spec.name,
+                    spec.observation_dim,
+                    spec.action_dim
+                )));
+            }
+            let rows = r.len();
+            if r.observations.len() < rows * r.observation_dim
+                || r.commands.len() < rows * r.action_dim
+            {
+                return Err(AgentError::Data(format!(
+                    "episode {} is truncated",
+                    r.meta.episode
+                )));
+            }
+            for t in 0..rows {
+                pairs.push(r.observation(t), r.command(t))?;
+            }
+            pairs.episodes += 1;
+            if r.meta.success() {
+                pairs.successes += 1;
+            }
+        }
+        Ok(pairs)
+    }
+
+    /// [`Self::from_records`] over every episode of a dataset directory.
+    pub fn from_dataset(dataset: &Dataset, task: TaskId) -> Result<Self, AgentError> {
+        Self::from_records(&dataset.load_all()?, task)
+    }
+}
+
+/// The result of [`train`].
+#[derive(Debug, Clone)]
+pub struct TrainedAgent {
+    /// The agent, sampling with the EMA weights.
+    pub agent: Agent,
+    /// Mean loss of each epoch (raw, not EMA, weights).
+    pub epoch_losses: Vec<f32>,
+    /// Wall time of the training loop.
+    pub elapsed: Duration,
+}
+
+/// Trains a noise predictor on `pairs`.
+///
+/// `progress(epoch, mean_loss, elapsed)` is called after each epoch
+/// (0-based).
+pub fn train(
+    pairs: &TrainingPairs,
+    config: &TrainConfig,
+    mut progress: impl FnMut(usize, f32, Duration),
+) -> Result<TrainedAgent, AgentError> {
+    let n = pairs.len();
+    let (sd, ad) = (pairs.state_dim, pairs.action_dim);
+    if n == 0 || ad == 0 {
+        return Err(AgentError::Data("no training pairs".into()));
+    }
+    if config.batch_size == 0 || config.epochs == 0 || config.steps == 0 || config.hidden == 0 {
+        return Err(AgentError::Data(
+            "epochs, batch size, steps and hidden width must be positive".into(),
+        ));
+    }
+    if !(config.noise_ratio.is_finite() && config.noise_ratio >= 0.0) {
+        return Err(AgentError::Data(format!(
+            "noise ratio {} is invalid",
+            config.noise_ratio
+        )));
+    }
+    let start = Instant::now();
+    let dev = Device::Cpu;
+    let schedule = NoiseSchedule::sigmoid(config.steps, config.beta_min, config.beta_max);
+    let sqrt_ab: Vec<f32> = schedule
+        .alpha_bars
+        .iter()
+        .map(|a| a.sqrt() as f32)
+        .collect();
+    let sqrt_1mab: Vec<f32> = schedule
+        .alpha_bars
+        .iter()
+        .map(|a| (1.0 - a).sqrt() as f32)
+        .collect();
+
+    let state_norm = Normalizer::fit((0..n).map(|i| pairs.state(i)), sd)?;
+    let action_norm = Normalizer::fit((0..n).map(|i| pairs.action(i)), ad)?;
+    let mut s_n = vec![0.0f32; n * sd];
+    let mut a_n = vec![0.0f32; n * ad];
+    for i in 0..n {
+        state_norm.normalize_into(pairs.state(i), &mut s_n[i * sd..(i + 1) * sd]);
+        action_norm.normalize_into(pairs.action(i), &mut a_n[i * ad..(i + 1) * ad]);
+    }
+
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+    let init = Weights::init(ad, sd, config.hidden, config.steps, &mut rng);
+    let init_net = CandleNet::from_weights(&init, &dev)?;
+    let vars: Vec<Var> = init_net
+        .tensors()
+        .into_iter()
+        .map(Var::from_tensor)
+        .collect::<Result<_, _>>()?;
+    let net = net_from(&vars);
+    let mut ema: Vec<Tensor> = vars.iter().map(|v| v.as_tensor().detach()).collect();
+    let mut opt = AdamW::new(
+        vars.clone(),
+        ParamsAdamW {
+            lr: config.lr,
+            weight_decay: config.weight_decay,
+            ..Default::default()
+        },
+    )?;
+
+    let bs = config.batch_size.min(n);
+    let mut order: Vec<usize> = (0..n).collect();
+    let mut xs = Vec::with_capacity(bs * (ad + sd));
+    let mut ks: Vec<u32> = Vec::with_capacity(bs);
+    let mut targets = Vec::with_capacity(bs * ad);
+    let mut epoch_losses = Vec::with_capacity(config.epochs);
+    let mut step = 0u64;
+    let r = config.noise_ratio;
+    for epoch in 0..config.epochs {
+        order.shuffle(&mut rng);
+        let mut sum = 0.0f64;
+        let mut batches = 0usize;
+        for chunk in order.chunks(bs) {
+            xs.clear();
+            ks.clear();
+            targets.clear();
+            for &i in chunk {
+                let k = rng.random_range(0..config.steps);
+                ks.push(k as u32);
+                for j in 0..ad {
+                    let e: f32 = rng.sample(StandardNormal);
+                    targets.push(e);
+                    xs.push(sqrt_ab[k] * a_n[i * ad + j] + sqrt_1mab[k] * e);
+                }
+                for j in 0..sd {
+                    let z: f32 = rng.sample(StandardNormal);
+                    xs.push(s_n[i * sd + j] + r * z);
+                }
+            }
+            let b = chunk.len();
+            let x = Tensor::from_slice(&xs, (b, ad + sd), &dev)?;
+            let k = Tensor::from_slice(&ks, b, &dev)?;
+            let target = Tensor::from_slice(&targets, (b, ad), &dev)?;
+            let pred = net.forward(&x, &k)?;
+            let loss = candle_nn::loss::mse(&pred, &target)?;
+            opt.backward_step(&loss)?;
+            let l = loss.to_scalar::<f32>()?;
+            sum += f64::from(l);
+            batches += 1;
+            let d = f64::from(config.ema_decay).min((1.0 + step as f64) / (10.0 + step as f64));
+            for (e, v) in ema.iter_mut().zip(&vars) {
+                *e = (e.affine(d, 0.0)? + v.as_tensor().affine(1.0 - d, 0.0)?)?.detach();
+            }
+            step += 1;
+        }
+        let mean = (sum / batches.max(1) as f64) as f32;
+        if !mean.is_finite() {
+            return Err(AgentError::Data(format!(
+                "training diverged at epoch {epoch} (loss {mean})"
+            )));
+        }
+        epoch_losses.push(mean);
+        progress(epoch, mean, start.elapsed());
+    }
+
+    let ema_net = CandleNet {
+        weights: ema[0..8].iter().step_by(2).cloned().collect(),
+        biases: ema[1..8].iter().step_by(2).cloned().collect(),
+        step_scale: ema[8..].iter().step_by(2).cloned().collect(),
+        step_shift: ema[9..].iter().step_by(2).cloned().collect(),
+    };
+    let weights = ema_net.to_weights(ad, sd, config.hidden, config.steps)?;
+    let meta = AgentMeta {
+        task: pairs.task.clone(),
+        state_dim: sd,
+        action_dim: ad,
+        hidden: config.hidden,
+        steps: config.steps,
+        beta_min: config.beta_min,
+        beta_max: config.beta_max,
+        noise_ratio: r,
+        training: TrainingSummary {
+            episodes: pairs.episodes,
+            pairs: n,
+            success_rate: pairs.success_rate(),
+            epochs: config.epochs,
+            final_loss: epoch_losses.last().copied().unwrap_or(f32::NAN),
+        },
+    };
+    let agent = Agent::new(meta, weights, state_norm, action_norm)?;
+    Ok(TrainedAgent {
+        agent,
+        epoch_losses,
+        elapsed: start.elapsed(),
+    })
+}
+
+/// A [`CandleNet`] view of the trainable variables (in [`Weights::named`]
+/// order: weight/bias per layer, then scale/shift per hidden layer).
+fn net_from(vars: &[Var]) -> CandleNet {
+    let t: Vec<Tensor> = vars.iter().map(|v| v.as_tensor().clone()).collect();
+    CandleNet {
+        weights: t[0..8].iter().step_by(2).cloned().collect(),
+        biases: t[1..8].iter().step_by(2).cloned().collect(),
+        step_scale: t[8..].iter().step_by(2).cloned().collect(),
+        step_shift: t[9..].iter().step_by(2).cloned().collect(),
+    }
+}
