@@ -84,3 +84,15 @@ pub enum AgentError {
         found_action: usize,
     },
 }
+
+/// Seed of the agent's sampling noise for one request: derived from the run
+/// seed, the episode and the tick, so the assist process and an in-process
+/// run draw the same noise for the same tick.
+pub fn sampling_seed(run_seed: u64, episode: u64, tick: u64) -> u64 {
+    let mut z = run_seed
+        ^ episode.wrapping_mul(0x9e37_79b9_7f4a_7c15)
+        ^ tick.wrapping_mul(0xc2b2_ae3d_27d4_eb4f);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
