@@ -12,9 +12,12 @@
 #![warn(missing_docs)]
 
 use anyhow::{Context, Result};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use shared_types::{
     Command, EpisodeEventKind, HumanAction, Observation, OperatorInput, OperatorSource, TaskId,
 };
+use teleop_agent::{Agent, sampling_seed};
 use teleop_driver::{EpisodeRunner, SimRobot};
 use teleop_ik_blend::{IkBlend, Retargeting, SafetyLimits, service::measured_arm};
 use teleop_operator::{OperatorParams, SceneView, SurrogateOperator, operator_seed};
@@ -60,6 +63,17 @@ pub struct InProcessGroup {
     operator: SurrogateOperator,
     ik_blend: IkBlend,
     assembler: Option<EpisodeAssembler>,
+    agent: Option<(Agent, AgentMode)>,
+}
+
+/// How the agent takes part in an in-process run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AgentMode {
+    /// Shared control at the profile's gamma, as the assist process does.
+    Shared,
+    /// The agent alone, sampling from pure noise (the DP policy); the
+    /// operator still runs but its action is ignored.
+    Autonomous,
 }
 
 impl InProcessGroup {
@@ -95,7 +109,15 @@ impl InProcessGroup {
             ),
             ik_blend: IkBlend::new(Retargeting::default(), limits),
             assembler,
+            agent: None,
         })
+    }
+
+    /// Lets `agent` share control (or act alone) as the assist process
+    /// would, with the same per-tick noise seeds.
+    pub fn with_agent(mut self, agent: Agent, mode: AgentMode) -> Self {
+        self.agent = Some((agent, mode));
+        self
     }
 
     /// Runs until the profile's episode budget is used up (it must be > 0),
@@ -109,7 +131,10 @@ impl InProcessGroup {
             self.profile.episodes > 0,
             "an in-process run needs `episodes` > 0"
         );
-        let gamma = self.profile.agent.gamma;
+        let gamma = match self.agent {
+            Some((_, AgentMode::Autonomous)) => 1.0,
+            _ => self.profile.agent.gamma,
+        };
         let mut summaries = Vec::new();
         let mut records = Vec::new();
         let mut command: Option<Command> = None;
@@ -169,7 +194,25 @@ impl InProcessGroup {
         input.tick = obs.tick;
         input.episode = obs.episode;
         let arm = measured_arm(obs);
-        let out = self.ik_blend.tick(&arm, &input, gamma, None);
+        let human = self.ik_blend.human_action(&arm, &input);
+        // What ik-blend asks the assist process for, and what it answers.
+        let shared = match &self.agent {
+            Some((agent, mode)) if gamma > 0.0 && human.valid => {
+                let mut rng = ChaCha8Rng::seed_from_u64(sampling_seed(
+                    self.profile.seed,
+                    obs.episode,
+                    obs.tick,
+                ));
+                match mode {
+                    AgentMode::Shared => agent.shared(obs.values(), &human.action, gamma, &mut rng),
+                    AgentMode::Autonomous => agent.autonomous(obs.values(), &mut rng),
+                }
+            }
+            _ => None,
+        };
+        let out = self
+            .ik_blend
+            .command(&arm, &human, gamma, shared.as_deref());
         let mut human = HumanAction {
             tick: obs.tick,
             episode: obs.episode,

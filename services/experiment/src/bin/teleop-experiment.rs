@@ -1,12 +1,13 @@
 //! Runs a profile's episodes in one process and prints the outcomes.
 //!
-//! `teleop-experiment --profile PATH [--episodes N] [--operator skilled|unskilled] [--dataset DIR]`
+//! `teleop-experiment --profile PATH [--episodes N] [--operator skilled|unskilled] [--dataset DIR]
+//!  [--model PATH [--gamma G | --autonomous]]`
 
 use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use teleop_experiment::{InProcessGroup, success_stats};
+use teleop_experiment::{AgentMode, InProcessGroup, success_stats};
 use teleop_runtime::profile::{OperatorSkill, Profile};
 
 fn main() -> Result<()> {
@@ -15,6 +16,9 @@ fn main() -> Result<()> {
     let mut episodes = None;
     let mut operator = None;
     let mut dataset: Option<PathBuf> = None;
+    let mut model: Option<PathBuf> = None;
+    let mut gamma = None;
+    let mut autonomous = false;
     while let Some(arg) = args.next() {
         let mut value = |name: &str| args.next().with_context(|| format!("{name} needs a value"));
         match arg.as_str() {
@@ -30,6 +34,15 @@ fn main() -> Result<()> {
                 })
             }
             "--dataset" => dataset = Some(PathBuf::from(value("--dataset")?)),
+            "--model" => model = Some(PathBuf::from(value("--model")?)),
+            "--gamma" => {
+                gamma = Some(
+                    value("--gamma")?
+                        .parse::<f32>()
+                        .context("--gamma takes a number")?,
+                )
+            }
+            "--autonomous" => autonomous = true,
             other => bail!(
                 "unknown argument {other:?}\nusage: teleop-experiment --profile PATH [--episodes N] [--operator skilled|unskilled] [--dataset DIR]"
             ),
@@ -46,7 +59,27 @@ fn main() -> Result<()> {
     if let Some(o) = operator {
         profile.operator.profile = o;
     }
-    let group = InProcessGroup::new(&profile, dataset.is_some())?;
+    if let Some(g) = gamma {
+        profile.agent.gamma = g;
+    }
+    profile.validate()?;
+    let mut group = InProcessGroup::new(&profile, dataset.is_some())?;
+    let mode = if autonomous {
+        AgentMode::Autonomous
+    } else {
+        AgentMode::Shared
+    };
+    match &model {
+        Some(path) => {
+            let agent = teleop_agent::load(path, profile.task_id()?)
+                .with_context(|| format!("loading {}", path.display()))?;
+            group = group.with_agent(agent, mode);
+        }
+        None if autonomous || profile.agent.gamma > 0.0 => {
+            bail!("--autonomous and gamma > 0 need --model")
+        }
+        None => {}
+    }
     let start = Instant::now();
     let (summaries, records) = group.run(|s| {
         eprintln!(
@@ -60,9 +93,14 @@ fn main() -> Result<()> {
     let (rate, mean) = success_stats(&summaries);
     let ticks: u64 = summaries.iter().map(|s| s.steps).sum();
     println!(
-        "{} episodes, operator {}, success {:.0}%, mean ticks per success {:.1}, {:.1} s ({:.0} ticks/s)",
+        "{} episodes, operator {}, {}, success {:.0}%, mean ticks per success {:.1}, {:.1} s ({:.0} ticks/s)",
         summaries.len(),
         profile.operator.profile.name(),
+        if autonomous {
+            "autonomous agent".to_owned()
+        } else {
+            format!("gamma {:.2}", profile.agent.gamma)
+        },
         rate * 100.0,
         mean,
         start.elapsed().as_secs_f64(),

@@ -1,0 +1,80 @@
+//! Trains the diffusion agent on a recorded dataset and writes a model file.
+//!
+//! `teleop-train --dataset DIR --out PATH [--task NAME] [--epochs N] [--seed N] [--batch N] [--noise-ratio R]`
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use shared_types::TaskId;
+use teleop_agent::{TrainConfig, TrainingPairs, save, train};
+use teleop_recorder::Dataset;
+
+const USAGE: &str = "usage: teleop-train --dataset DIR --out PATH [--task NAME] [--epochs N] [--seed N] [--batch N] [--noise-ratio R]";
+
+fn main() -> Result<()> {
+    let mut dataset = None;
+    let mut out = None;
+    let mut task = TaskId::GripperPickPlace;
+    let mut config = TrainConfig::default();
+    let mut args = std::env::args().skip(1);
+    while let Some(arg) = args.next() {
+        let mut value = || {
+            args.next()
+                .with_context(|| format!("{arg} needs a value\n{USAGE}"))
+        };
+        match arg.as_str() {
+            "--dataset" => dataset = Some(PathBuf::from(value()?)),
+            "--out" => out = Some(PathBuf::from(value()?)),
+            "--task" => {
+                let name = value()?;
+                task =
+                    TaskId::from_name(&name).with_context(|| format!("unknown task {name:?}"))?;
+            }
+            "--epochs" => config.epochs = value()?.parse().context("--epochs takes a count")?,
+            "--seed" => config.seed = value()?.parse().context("--seed takes an integer")?,
+            "--batch" => config.batch_size = value()?.parse().context("--batch takes a count")?,
+            "--noise-ratio" => {
+                config.noise_ratio = value()?.parse().context("--noise-ratio takes a number")?
+            }
+            other => bail!("unknown argument {other:?}\n{USAGE}"),
+        }
+    }
+    let dataset_dir = dataset.with_context(|| format!("missing --dataset\n{USAGE}"))?;
+    let out = out.with_context(|| format!("missing --out\n{USAGE}"))?;
+    let data = Dataset::open(&dataset_dir)
+        .with_context(|| format!("opening {}", dataset_dir.display()))?;
+    if data.is_empty() {
+        bail!("{} holds no episodes", dataset_dir.display());
+    }
+    let pairs = TrainingPairs::from_dataset(&data, task).context("reading the training pairs")?;
+    eprintln!(
+        "teleop-train: {} episodes, {} (state, action) pairs from {}; {} epochs, batch {}, r {}, seed {}",
+        data.len(),
+        pairs.len(),
+        dataset_dir.display(),
+        config.epochs,
+        config.batch_size,
+        config.noise_ratio,
+        config.seed
+    );
+    let every = (config.epochs / 20).max(1);
+    let epochs = config.epochs;
+    let trained = train(&pairs, &config, |epoch, loss, elapsed| {
+        if epoch % every == 0 || epoch + 1 == epochs {
+            eprintln!(
+                "  epoch {:>5}/{epochs}  loss {loss:.4}  {:.1} s",
+                epoch + 1,
+                elapsed.as_secs_f64()
+            );
+        }
+    })
+    .context("training")?;
+    save(&trained.agent, &out).with_context(|| format!("writing {}", out.display()))?;
+    println!(
+        "model written to {} ({:.1} s, final loss {:.4})",
+        out.display(),
+        trained.elapsed.as_secs_f64(),
+        trained.epoch_losses.last().copied().unwrap_or(f32::NAN)
+    );
+    Ok(())
+}
