@@ -2,7 +2,9 @@
 //! recorder's progress, folded into the numbers of the status line.
 
 use hdrhistogram::Histogram;
-use shared_types::{CommandReceipt, EpisodeEvent, EpisodeEventKind, RecorderStatus, Tick};
+use shared_types::{
+    CommandReceipt, CommandSource, EpisodeEvent, EpisodeEventKind, RecorderStatus, Tick,
+};
 
 /// Latency percentiles (ns).
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
@@ -17,6 +19,36 @@ pub struct Percentiles {
     pub p999: u64,
     /// Largest.
     pub max: u64,
+}
+
+/// Commands that reached the driver, by what they were made from
+/// ([`CommandReceipt::source`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct SourceCounts {
+    /// The human action (gamma 0, or no assist connected).
+    pub human: u64,
+    /// The agent's shared action.
+    pub shared: u64,
+    /// The human action because the assist reply was late, missing or
+    /// invalid.
+    pub fallback_human: u64,
+    /// A zero action (invalid or missing operator input).
+    pub hold: u64,
+    /// A source value this launcher does not know.
+    pub unknown: u64,
+}
+
+impl SourceCounts {
+    /// Counts one command of `source` (a [`CommandSource`] as u32).
+    pub fn count(&mut self, source: u32) {
+        match CommandSource::try_from(source) {
+            Ok(CommandSource::Human) => self.human += 1,
+            Ok(CommandSource::Shared) => self.shared += 1,
+            Ok(CommandSource::FallbackHuman) => self.fallback_human += 1,
+            Ok(CommandSource::Hold) => self.hold += 1,
+            Err(_) => self.unknown += 1,
+        }
+    }
 }
 
 /// Running totals of a run.
@@ -40,6 +72,10 @@ pub struct Monitor {
     rate_window: (u64, u64),
     /// Ticks per second over the last status interval.
     pub tick_rate: f64,
+    /// Commands by source.
+    pub sources: SourceCounts,
+    /// When the optional assist process was lost (s since the first tick).
+    pub assist_lost_at_s: Option<f64>,
 }
 
 impl Default for Monitor {
@@ -64,6 +100,8 @@ impl Monitor {
             held_ticks: 0,
             rate_window: (0, 0),
             tick_rate: 0.0,
+            sources: SourceCounts::default(),
+            assist_lost_at_s: None,
         }
     }
 
@@ -81,6 +119,7 @@ impl Monitor {
         }
         self.rejected_commands = receipt.rejected_commands;
         self.held_ticks = receipt.held_ticks;
+        self.sources.count(receipt.source);
     }
 
     /// An episode started or ended.
@@ -141,8 +180,18 @@ impl Monitor {
         } else {
             String::new()
         };
+        let mut agent = String::new();
+        if self.sources.shared + self.sources.fallback_human > 0 {
+            agent = format!(
+                "  shared {} fallback {}",
+                self.sources.shared, self.sources.fallback_human
+            );
+        }
+        if let Some(t) = self.assist_lost_at_s {
+            agent.push_str(&format!("  assist LOST at {t:.1}s"));
+        }
         format!(
-            "{elapsed_s:6.1}s  ticks {} ({:.0}/s)  misses {}  tick->cmd p50 {:.2} p99 {:.2} p99.9 {:.2} max {:.2} ms  episodes {ended}{budget}  success {success:.0}%  gamma {gamma:.2}",
+            "{elapsed_s:6.1}s  ticks {} ({:.0}/s)  misses {}  tick->cmd p50 {:.2} p99 {:.2} p99.9 {:.2} max {:.2} ms  episodes {ended}{budget}  success {success:.0}%  gamma {gamma:.2}{agent}",
             self.ticks,
             self.tick_rate,
             self.deadline_misses,
@@ -170,6 +219,7 @@ mod tests {
             m.on_receipt(&CommandReceipt {
                 tick: n,
                 tick_to_command_ns: 1_000_000 * (n + 1),
+                source: (n % 3) as u32,
                 ..Default::default()
             });
         }
@@ -203,5 +253,14 @@ mod tests {
             line.contains("episodes 2/5") && line.contains("success 50%"),
             "{line}"
         );
+        // Sources 0, 1, 2, 0: human, shared, fallback-human, human.
+        assert_eq!(
+            (m.sources.human, m.sources.shared, m.sources.fallback_human),
+            (2, 1, 1)
+        );
+        assert!(line.contains("shared 1 fallback 1"), "{line}");
+        m.assist_lost_at_s = Some(2.5);
+        let line = m.status_line(3.0, 5, 0.5);
+        assert!(line.contains("assist LOST at 2.5s"), "{line}");
     }
 }

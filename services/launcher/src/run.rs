@@ -22,14 +22,26 @@ const STOP_GRACE: Duration = Duration::from_secs(5);
 /// How long the launcher waits for the recorder to write the last episodes.
 const RECORDER_FLUSH: Duration = Duration::from_secs(10);
 
+/// Name of the optional assist service: if it dies the run goes on
+/// (ik-blend falls back to the human action on its own).
+pub const ASSIST: &str = "assist";
+
+/// Whether `profile` runs the assist process: a model and gamma > 0.
+pub fn wants_assist(profile: &Profile) -> bool {
+    profile.agent.model.is_some() && profile.agent.gamma > 0.0
+}
+
 /// The services in start order: consumers first, the clock last.
 fn services_of(profile: &Profile) -> Vec<(&'static str, &'static str)> {
     let mut list = Vec::new();
     if profile.recorder.enabled {
         list.push(("recorder", "teleop-recorder"));
     }
+    list.push(("ik-blend", "teleop-ik-blend"));
+    if wants_assist(profile) {
+        list.push((ASSIST, "teleop-assist"));
+    }
     list.extend([
-        ("ik-blend", "teleop-ik-blend"),
         ("operator", "teleop-operator"),
         ("driver-sim", "teleop-driver-sim"),
         ("clock", "teleop-clock"),
@@ -97,6 +109,7 @@ pub fn launch(
         run.duration_s,
     );
     summary.killed = run.killed;
+    summary.assist = wants_assist(&profile);
     summary.service_pids = run.pids;
     summary.services_cpu_s = children_cpu_seconds() - cpu_before;
     if run.wall_s > 0.0 {
@@ -202,13 +215,18 @@ fn supervise(
         if started.is_none() && monitor.ticks > 0 {
             started = Some(Instant::now());
         }
+        let elapsed = started.map_or(0.0, |s| s.elapsed().as_secs_f64());
+        let assist_lost = monitor.assist_lost_at_s.is_some();
         if let Some(dead) = group
             .iter_mut()
+            .filter(|s| !(assist_lost && s.name == ASSIST))
             .find_map(|s| s.poll_exit().map(|st| (s.name, st)))
         {
-            break format!("failed: {} exited ({})", dead.0, dead.1);
+            if dead.0 != ASSIST {
+                break format!("failed: {} exited ({})", dead.0, dead.1);
+            }
+            on_assist_lost(&mut monitor, prefix, elapsed, dead.1, quiet);
         }
-        let elapsed = started.map_or(0.0, |s| s.elapsed().as_secs_f64());
         monitor.update_rate(shared_types::monotonic_ns());
         if tty {
             eprint!(
@@ -259,6 +277,33 @@ fn supervise(
     })
 }
 
+/// The optional assist process is gone: note it and let the run go on.
+/// Its dead node's ports are removed so ik-blend sees no subscriber on the
+/// request service and stops asking (human-only control, no waiting).
+fn on_assist_lost(
+    monitor: &mut Monitor,
+    prefix: &str,
+    elapsed_s: f64,
+    status: std::process::ExitStatus,
+    quiet: bool,
+) {
+    monitor.assist_lost_at_s = Some(elapsed_s);
+    tracing::warn!(
+        %status,
+        at_s = elapsed_s,
+        "assist exited: the run goes on with human-only control"
+    );
+    if !quiet {
+        eprintln!(
+            "\nteleop: warning: assist exited ({status}) at {elapsed_s:.1} s; the run goes on with human-only control"
+        );
+    }
+    match rt_ipc::remove_stale_nodes(prefix) {
+        Ok(c) => tracing::info!(removed = c.removed, "assist's iceoryx2 node removed"),
+        Err(e) => tracing::warn!(error = %e, "could not remove the assist's iceoryx2 node"),
+    }
+}
+
 /// CPU seconds (user + system) used by the reaped services.
 fn children_cpu_seconds() -> f64 {
     // SAFETY: rusage is plain old data; all-zero is a valid value.
@@ -283,4 +328,35 @@ fn stop_all(group: &mut [Service]) -> Vec<String> {
         }
     }
     killed
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn names(profile: &Profile) -> Vec<&'static str> {
+        services_of(profile).into_iter().map(|(n, _)| n).collect()
+    }
+
+    #[test]
+    fn the_assist_starts_after_ik_blend_only_with_a_model_and_gamma() {
+        let mut p = Profile::default();
+        assert!(!names(&p).contains(&ASSIST));
+        p.agent.model = Some(PathBuf::from("agent.safetensors"));
+        assert!(!names(&p).contains(&ASSIST), "gamma 0 needs no agent");
+        p.agent.gamma = 0.5;
+        assert_eq!(
+            names(&p),
+            [
+                "recorder",
+                "ik-blend",
+                ASSIST,
+                "operator",
+                "driver-sim",
+                "clock"
+            ]
+        );
+        p.agent.model = None;
+        assert!(!names(&p).contains(&ASSIST), "no model, no assist");
+    }
 }

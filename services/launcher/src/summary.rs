@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use serde::Serialize;
 use shared_types::EpisodeEventKind;
 
-use crate::monitor::{Monitor, Percentiles};
+use crate::monitor::{Monitor, Percentiles, SourceCounts};
 
 /// One finished episode.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
@@ -53,6 +53,15 @@ pub struct RunSummary {
     pub episodes_written: u64,
     /// Episodes the recorder discarded.
     pub episodes_discarded: u64,
+    /// Commands that reached the driver, by source (human, shared,
+    /// fallback-human, hold).
+    pub command_sources: SourceCounts,
+    /// Whether the run had the optional assist process.
+    pub assist: bool,
+    /// When the assist process exited or was killed during the run (s since
+    /// the first tick); the run went on with human-only control. `None`
+    /// when it ran to the end or was not started.
+    pub assist_lost_at_s: Option<f64>,
     /// Services that had to be killed at shutdown.
     pub killed: Vec<String>,
     /// Process ids of the services (all reaped when the run ends).
@@ -111,6 +120,9 @@ impl RunSummary {
             success_rate,
             episodes_written: monitor.recorder.episodes_written,
             episodes_discarded: monitor.recorder.episodes_discarded,
+            command_sources: monitor.sources,
+            assist: false,
+            assist_lost_at_s: monitor.assist_lost_at_s,
             killed: Vec::new(),
             service_pids: Vec::new(),
             services_cpu_s: 0.0,
@@ -122,8 +134,21 @@ impl RunSummary {
     /// The human-readable closing lines.
     pub fn report(&self) -> String {
         let l = &self.tick_to_command_ns;
+        let c = &self.command_sources;
+        let mut agent = String::new();
+        if self.assist || c.shared + c.fallback_human > 0 {
+            agent = format!(
+                "\n  commands: {} shared, {} fallback-human, {} human, {} hold",
+                c.shared, c.fallback_human, c.human, c.hold
+            );
+        }
+        if let Some(t) = self.assist_lost_at_s {
+            agent.push_str(&format!(
+                "\n  assist lost at {t:.1} s: human-only control from then on"
+            ));
+        }
         format!(
-            "run {}: {}\n  services used {:.1}% of one core\n  {} episodes, success {:.0}%, {} written, {} discarded\n  {} ticks in {:.1} s ({:.0} ticks/s), {} deadline misses\n  tick->command p50 {:.3} ms, p99 {:.3} ms, p99.9 {:.3} ms, max {:.3} ms\n  summary: {}",
+            "run {}: {}\n  services used {:.1}% of one core\n  {} episodes, success {:.0}%, {} written, {} discarded\n  {} ticks in {:.1} s ({:.0} ticks/s), {} deadline misses\n  tick->command p50 {:.3} ms, p99 {:.3} ms, p99.9 {:.3} ms, max {:.3} ms{}\n  summary: {}",
             self.run_dir.display(),
             self.ended,
             self.services_cpu_percent,
@@ -139,6 +164,7 @@ impl RunSummary {
             l.p99 as f64 / 1e6,
             l.p999 as f64 / 1e6,
             l.max as f64 / 1e6,
+            agent,
             self.run_dir.join("summary.json").display(),
         )
     }

@@ -162,6 +162,11 @@ pub struct AgentSection {
     pub gamma: f32,
     /// How long ik-blend waits for an assist reply (ms) before falling back.
     pub assist_deadline_ms: f64,
+    /// The agent's model file (`teleop_agent::save` format; relative paths
+    /// are relative to the working directory). The launcher starts the
+    /// assist process when it is set and gamma > 0; it must exist then.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model: Option<PathBuf>,
 }
 
 impl Default for AgentSection {
@@ -169,6 +174,7 @@ impl Default for AgentSection {
         Self {
             gamma: 0.0,
             assist_deadline_ms: 2.0,
+            model: None,
         }
     }
 }
@@ -390,6 +396,15 @@ impl Profile {
                 format!("{deadline} must be positive"),
             ));
         }
+        if gamma > 0.0
+            && let Some(model) = &self.agent.model
+            && !model.is_file()
+        {
+            return Err(invalid(
+                "agent.model",
+                format!("model file {} does not exist", model.display()),
+            ));
+        }
         let fraction = self.ik_blend.max_velocity_fraction;
         if !(fraction.is_finite() && fraction > 0.0 && fraction <= 1.0) {
             return Err(invalid(
@@ -486,6 +501,26 @@ mod tests {
         p.clock.mode = ClockModeSetting::Lockstep;
         assert_eq!(
             Profile::from_toml_str(&p.to_toml_string()).expect("parses"),
+            p
+        );
+    }
+
+    #[test]
+    fn agent_model_must_exist_when_gamma_is_positive() {
+        let e = Profile::from_toml_str(
+            "[agent]\ngamma = 0.5\nmodel = \"/nonexistent/agent.safetensors\"\n",
+        )
+        .expect_err("missing model");
+        assert!(e.to_string().contains("`agent.model`"), "{e}");
+        // gamma 0: the model is not used, so it need not exist.
+        let p = Profile::from_toml_str("[agent]\nmodel = \"/nonexistent/agent.safetensors\"\n")
+            .expect("gamma 0");
+        assert_eq!(
+            p.agent.model,
+            Some(PathBuf::from("/nonexistent/agent.safetensors"))
+        );
+        assert_eq!(
+            Profile::from_toml_str(&p.to_toml_string()).expect("round trip"),
             p
         );
     }

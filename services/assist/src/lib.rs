@@ -1,0 +1,312 @@
+//! The assist process: woken by each [`AssistRequest`] from ik-blend, it
+//! runs the diffusion agent's shared-control sampler on the request's state
+//! and human action and answers with an [`AssistReply`] for the same tick.
+//!
+//! The per-request work is [`AssistStage::reply`], free of IPC so it can be
+//! tested in-process; [`run`] is the process loop around it.
+
+#![warn(missing_docs)]
+
+use anyhow::{Context, Result};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use shared_types::{AssistReply, AssistRequest, Stage, monotonic_ns, services};
+use teleop_agent::{Agent, Scratch, sampling_seed};
+use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
+use teleop_runtime::profile::Profile;
+
+/// [`AssistReply::status`]: `values` holds a valid shared action.
+pub const STATUS_OK: u32 = 0;
+/// [`AssistReply::status`]: the agent could not produce a finite action
+/// (wrong dimensions or non-finite input or output); no values.
+pub const STATUS_REJECTED: u32 = 1;
+
+/// Running totals of the assist stage.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct AssistCounters {
+    /// Requests answered with a shared action.
+    pub answered: u64,
+    /// Requests answered with [`STATUS_REJECTED`].
+    pub rejected: u64,
+    /// Requests dropped because their deadline had passed on arrival.
+    pub expired: u64,
+}
+
+/// The agent and its working memory: turns requests into replies without
+/// allocating.
+#[derive(Debug)]
+pub struct AssistStage {
+    agent: Agent,
+    scratch: Scratch,
+    out: Vec<f32>,
+    run_seed: u64,
+    counters: AssistCounters,
+}
+
+impl AssistStage {
+    /// A stage sampling with `agent`, its noise seeded from `run_seed`
+    /// (the profile's `seed`).
+    pub fn new(agent: Agent, run_seed: u64) -> Self {
+        let scratch = agent.scratch();
+        let out = vec![0.0; agent.meta().action_dim];
+        Self {
+            agent,
+            scratch,
+            out,
+            run_seed,
+            counters: AssistCounters::default(),
+        }
+    }
+
+    /// The agent.
+    pub fn agent(&self) -> &Agent {
+        &self.agent
+    }
+
+    /// The totals so far.
+    pub fn counters(&self) -> AssistCounters {
+        self.counters
+    }
+
+    /// The reply to `request` at monotonic time `now_ns`, or `None` (counted
+    /// as expired) if the request's deadline has already passed: ik-blend no
+    /// longer waits for it.
+    ///
+    /// The sampling noise is seeded with
+    /// `sampling_seed(run_seed, request.episode, request.tick)`, so the same
+    /// request always gets the same reply. The reply carries the request's
+    /// tick, episode and stamps plus [`Stage::AssistReply`]; its values are
+    /// always finite (a failed sample is [`STATUS_REJECTED`] with no values).
+    pub fn reply(&mut self, request: &AssistRequest, now_ns: u64) -> Option<AssistReply> {
+        if request.deadline_ns != 0 && now_ns >= request.deadline_ns {
+            self.counters.expired += 1;
+            return None;
+        }
+        let mut rng =
+            ChaCha8Rng::seed_from_u64(sampling_seed(self.run_seed, request.episode, request.tick));
+        let gamma = request.gamma.clamp(0.0, 1.0);
+        let ok = self.agent.shared_into(
+            request.state(),
+            request.human_action(),
+            gamma,
+            &mut rng,
+            &mut self.scratch,
+            &mut self.out,
+        ) && self.out.iter().all(|v| v.is_finite());
+        let mut reply = AssistReply {
+            tick: request.tick,
+            episode: request.episode,
+            denoise_steps: self.agent.schedule().step_for_gamma(gamma) as u32 + 1,
+            stamps: request.stamps,
+            ..AssistReply::default()
+        };
+        if ok {
+            reply.set_action(&self.out);
+            reply.status = STATUS_OK;
+            self.counters.answered += 1;
+        } else {
+            reply.status = STATUS_REJECTED;
+            reply.denoise_steps = 0;
+            self.counters.rejected += 1;
+        }
+        reply.stamps.mark_now(Stage::AssistReply);
+        Some(reply)
+    }
+}
+
+/// Loads the profile's `agent.model` for the profile's task.
+pub fn load_stage(profile: &Profile) -> Result<AssistStage> {
+    let path = profile
+        .agent
+        .model
+        .as_deref()
+        .context("the profile has no `agent.model`: the assist process has nothing to run")?;
+    let task = profile.task_id()?;
+    let agent = teleop_agent::load(path, task).with_context(|| {
+        format!(
+            "loading the agent model {} (`agent.model`) for task {}",
+            path.display(),
+            profile.task
+        )
+    })?;
+    tracing::info!(
+        model = %path.display(),
+        state_dim = agent.meta().state_dim,
+        action_dim = agent.meta().action_dim,
+        steps = agent.meta().steps,
+        "agent loaded"
+    );
+    Ok(AssistStage::new(agent, profile.seed))
+}
+
+/// Loads the profile's model and answers assist requests until
+/// SIGINT/SIGTERM.
+pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
+    serve(ctx, load_stage(profile)?)
+}
+
+/// Answers assist requests with `stage` until SIGINT/SIGTERM.
+pub fn serve(ctx: &IpcContext, mut stage: AssistStage) -> Result<()> {
+    let requests = ctx.inbox::<AssistRequest>(services::ASSIST_REQUEST, 8)?;
+    let replies = ctx.outbox::<AssistReply>(services::ASSIST_REPLY)?;
+    let waitset = new_waitset().context("creating the assist's WaitSet")?;
+    let _guard = waitset
+        .attach_notification(requests.listener())
+        .context("attaching assist requests")?;
+    let mut pending: Vec<AssistRequest> = Vec::with_capacity(8);
+    loop {
+        if !wait_for_events(&waitset, None)? {
+            break;
+        }
+        requests.drain_events();
+        pending.clear();
+        requests.for_each(|r| pending.push(*r))?;
+        for request in &pending {
+            let expired = stage.counters().expired;
+            match stage.reply(request, monotonic_ns()) {
+                Some(reply) => replies.send(&reply)?,
+                None if expired == 0 => {
+                    tracing::warn!(
+                        tick = request.tick,
+                        "assist request past its deadline: dropped"
+                    )
+                }
+                None => {}
+            }
+        }
+    }
+    let c = stage.counters();
+    tracing::info!(
+        answered = c.answered,
+        rejected = c.rejected,
+        expired = c.expired,
+        "assist stopped"
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::Rng;
+    use rand_distr::StandardNormal;
+    use shared_types::TaskId;
+    use teleop_agent::{TrainConfig, TrainingPairs, train};
+
+    fn tiny_agent() -> Agent {
+        let spec = TaskId::GripperPickPlace.spec();
+        agent_for(spec.name, spec.observation_dim, spec.action_dim)
+    }
+
+    fn agent_for(task: &str, sd: usize, ad: usize) -> Agent {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut pairs = TrainingPairs::new(task, sd, ad);
+        for _ in 0..128 {
+            let s: Vec<f32> = (0..sd).map(|_| rng.sample(StandardNormal)).collect();
+            let a: Vec<f32> = (0..ad).map(|_| rng.random_range(-0.5..0.5)).collect();
+            pairs.push(&s, &a).expect("pair");
+        }
+        pairs.episodes = 1;
+        pairs.successes = 1;
+        let config = TrainConfig {
+            epochs: 2,
+            batch_size: 64,
+            hidden: 32,
+            steps: 10,
+            seed: 1,
+            ..TrainConfig::default()
+        };
+        train(&pairs, &config, |_, _, _| {}).expect("train").agent
+    }
+
+    fn request(tick: u64, gamma: f32) -> AssistRequest {
+        let spec = TaskId::GripperPickPlace.spec();
+        let mut r = AssistRequest {
+            tick,
+            episode: 2,
+            gamma,
+            deadline_ns: u64::MAX,
+            ..AssistRequest::default()
+        };
+        let state: Vec<f32> = (0..spec.observation_dim).map(|i| 0.01 * i as f32).collect();
+        let action = vec![0.1; spec.action_dim];
+        r.set(&state, &action);
+        r.stamps.mark(Stage::Tick, 10);
+        r.stamps.mark(Stage::AssistRequest, 20);
+        r
+    }
+
+    #[test]
+    fn a_request_gets_a_finite_reply_for_its_tick() {
+        let mut stage = AssistStage::new(tiny_agent(), 7);
+        let req = request(41, 0.5);
+        let reply = stage.reply(&req, 100).expect("in time");
+        assert_eq!(
+            (reply.tick, reply.episode, reply.status),
+            (41, 2, STATUS_OK)
+        );
+        assert_eq!(reply.len as usize, req.human_action().len());
+        assert!(reply.action().iter().all(|v| v.is_finite()));
+        let k = stage.agent().schedule().step_for_gamma(0.5);
+        assert_eq!(reply.denoise_steps as usize, k + 1);
+        assert_eq!(reply.stamps.get(Stage::Tick), Some(10));
+        assert_eq!(reply.stamps.get(Stage::AssistRequest), Some(20));
+        assert!(reply.stamps.get(Stage::AssistReply).is_some());
+        // Same request, same noise: the same reply values.
+        let again = stage.reply(&req, 100).expect("in time");
+        assert_eq!(again.action(), reply.action());
+        // Another tick draws other noise.
+        let other = stage.reply(&request(42, 0.5), 100).expect("in time");
+        assert_ne!(other.action(), reply.action());
+        assert_eq!(stage.counters().answered, 3);
+    }
+
+    #[test]
+    fn load_stage_reads_the_model_and_names_a_wrong_one() {
+        let dir = tempfile::tempdir().expect("temporary directory");
+        let good = dir.path().join("good.safetensors");
+        teleop_agent::save(&tiny_agent(), &good).expect("save");
+        let bad = dir.path().join("bad.safetensors");
+        teleop_agent::save(&agent_for("synthetic", 2, 2), &bad).expect("save");
+        let mut profile = Profile::default();
+        profile.agent.gamma = 0.5;
+        profile.agent.model = Some(good);
+        let stage = load_stage(&profile).expect("loads");
+        assert_eq!(stage.agent().meta().action_dim, 8);
+        profile.agent.model = Some(bad);
+        let e = format!("{:#}", load_stage(&profile).expect_err("wrong task"));
+        assert!(
+            e.contains("agent.model") && e.contains("bad.safetensors"),
+            "{e}"
+        );
+        profile.agent.model = None;
+        let e = format!("{:#}", load_stage(&profile).expect_err("no model"));
+        assert!(e.contains("agent.model"), "{e}");
+    }
+
+    #[test]
+    fn expired_requests_are_dropped_and_counted() {
+        let mut stage = AssistStage::new(tiny_agent(), 7);
+        let mut req = request(5, 0.5);
+        req.deadline_ns = 1_000;
+        assert!(stage.reply(&req, 1_000).is_none());
+        assert!(stage.reply(&req, 999).is_some());
+        assert_eq!(stage.counters().expired, 1);
+    }
+
+    #[test]
+    fn bad_inputs_get_a_rejection_without_values() {
+        let mut stage = AssistStage::new(tiny_agent(), 7);
+        let mut nan = request(1, 0.5);
+        nan.human_action[0] = f32::NAN;
+        let mut short = request(2, 0.5);
+        short.state_len = 3;
+        for req in [nan, short] {
+            let reply = stage.reply(&req, 0).expect("answered");
+            assert_eq!(reply.status, STATUS_REJECTED);
+            assert_eq!(reply.len, 0);
+            assert!(reply.values.iter().all(|v| *v == 0.0));
+        }
+        assert_eq!(stage.counters().rejected, 2);
+    }
+}

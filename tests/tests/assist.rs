@@ -1,0 +1,181 @@
+//! The assist process through the deploy script: a small agent trained in
+//! the test from a short recorded run drives the shared commands; killing
+//! the assist mid-run leaves the run going on human-only control, noted in
+//! the summary, with nothing left behind.
+
+use std::path::{Path, PathBuf};
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+use shared_types::{CommandSource, TaskId};
+use teleop_agent::{TrainConfig, TrainingPairs, train};
+use teleop_integration_tests::{Run, assert_success, wait_bounded};
+use teleop_recorder::Dataset;
+
+const EPISODES: u64 = 3;
+
+/// Records two skilled lockstep episodes and trains a small agent on them.
+fn trained_model(dir: &Path) -> PathBuf {
+    let data = Run::new("assist_data");
+    let out = data.run(
+        "deploy/profiles/lockstep.toml",
+        &["--episodes", "2"],
+        Duration::from_secs(60),
+    );
+    assert_success(&out);
+    let dataset = Dataset::open(&data.dataset()).expect("dataset");
+    let pairs =
+        TrainingPairs::from_dataset(&dataset, TaskId::GripperPickPlace).expect("training pairs");
+    assert!(pairs.len() > 50, "{} pairs", pairs.len());
+    let config = TrainConfig {
+        epochs: 20,
+        batch_size: 128,
+        hidden: 64,
+        steps: 20,
+        seed: 3,
+        ..TrainConfig::default()
+    };
+    let trained = train(&pairs, &config, |_, _, _| {}).expect("training");
+    let path = dir.join("agent.safetensors");
+    teleop_agent::save(&trained.agent, &path).expect("saving the agent");
+    path
+}
+
+fn write_profile(dir: &Path, model: &Path, episodes: u64) -> PathBuf {
+    let text = format!(
+        "task = \"gripper-pick-place\"\nseed = 4\nepisodes = {episodes}\n\n\
+         [clock]\nmode = \"lockstep\"\nrate-hz = 20\n\n\
+         [driver]\nepisode-timeout-s = 10\n\n\
+         [agent]\ngamma = 0.5\nassist-deadline-ms = 200\nmodel = {:?}\n",
+        model.to_str().expect("utf-8 path")
+    );
+    let path = dir.join("assist.toml");
+    std::fs::write(&path, text).expect("writing the profile");
+    path
+}
+
+/// The pid of the run's `teleop-assist` process (by comm and prefix).
+fn assist_pid(prefix: &str) -> Option<i32> {
+    let needle = format!("{}={prefix}\0", teleop_runtime::ipc::PREFIX_ENV);
+    std::fs::read_dir("/proc").ok()?.find_map(|e| {
+        let e = e.ok()?;
+        let pid: i32 = e.file_name().to_str()?.parse().ok()?;
+        let comm = std::fs::read_to_string(e.path().join("comm")).ok()?;
+        if comm.trim_end() != "teleop-assist" {
+            return None;
+        }
+        let environ = std::fs::read(e.path().join("environ")).ok()?;
+        environ
+            .windows(needle.len())
+            .any(|w| w == needle.as_bytes())
+            .then_some(pid)
+    })
+}
+
+fn sources(summary: &serde_json::Value, key: &str) -> u64 {
+    summary["command_sources"][key].as_u64().unwrap_or(0)
+}
+
+#[test]
+fn the_agent_shares_control_and_its_loss_falls_back_to_the_human() {
+    let models = tempfile::tempdir().expect("temporary directory");
+    let model = trained_model(models.path());
+
+    // 1. With the assist: commands made from the agent.
+    let run = Run::new("assist_on");
+    let profile = write_profile(run.dir.path(), &model, EPISODES);
+    let out = run.run(
+        profile.to_str().expect("utf-8 path"),
+        &[],
+        Duration::from_secs(60),
+    );
+    assert_success(&out);
+    let summary = run.summary();
+    eprintln!("assist on: {summary}");
+    assert_eq!(summary["ended"], "completed", "{summary}");
+    assert_eq!(summary["assist"], true, "{summary}");
+    assert!(summary["assist_lost_at_s"].is_null(), "{summary}");
+    assert_eq!(
+        summary["episodes"].as_array().map(Vec::len),
+        Some(EPISODES as usize),
+        "{summary}"
+    );
+    assert!(sources(&summary, "shared") > 0, "{summary}");
+    run.assert_clean(&summary);
+    let records = Dataset::open(&run.dataset())
+        .expect("dataset")
+        .load_all()
+        .expect("episodes");
+    assert_eq!(records.len() as u64, EPISODES);
+    assert!(
+        records
+            .iter()
+            .flat_map(|r| &r.command_sources)
+            .any(|s| *s == CommandSource::Shared as u32),
+        "no shared command recorded"
+    );
+
+    // 2. SIGKILL the assist once the first episode is written.
+    let episodes = 5;
+    let run = Run::new("assist_kill");
+    let profile = write_profile(run.dir.path(), &model, episodes);
+    let child = run
+        .command(profile.to_str().expect("utf-8 path"), &[])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("deploy/run.sh");
+    let start = Instant::now();
+    let pid = loop {
+        let written = Dataset::open(&run.dataset()).map_or(0, |d| d.len());
+        if written >= 1
+            && let Some(pid) = assist_pid(&run.prefix)
+        {
+            break pid;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "no assist process or no episode written"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    // SAFETY: signalling the assist process of our own run, by pid.
+    assert_eq!(unsafe { libc::kill(pid, libc::SIGKILL) }, 0);
+    let out = wait_bounded(child, Duration::from_secs(60));
+    assert_success(&out);
+    let summary = run.summary();
+    eprintln!("assist killed: {summary}");
+    assert_eq!(summary["ended"], "completed", "{summary}");
+    assert_eq!(
+        summary["episodes"].as_array().map(Vec::len),
+        Some(episodes as usize),
+        "{summary}"
+    );
+    assert!(
+        summary["assist_lost_at_s"].as_f64().is_some(),
+        "the summary notes the lost assist: {summary}"
+    );
+    assert!(sources(&summary, "shared") > 0, "{summary}");
+    assert!(
+        sources(&summary, "human") + sources(&summary, "fallback_human") > 0,
+        "{summary}"
+    );
+    let report = String::from_utf8_lossy(&out.stdout);
+    assert!(report.contains("assist lost at"), "{report}");
+    run.assert_clean(&summary);
+    let records = Dataset::open(&run.dataset())
+        .expect("dataset")
+        .load_all()
+        .expect("episodes");
+    assert_eq!(records.len() as u64, episodes);
+    let last = records.last().expect("an episode");
+    let human = [
+        CommandSource::Human as u32,
+        CommandSource::FallbackHuman as u32,
+    ];
+    assert!(
+        !last.command_sources.is_empty() && last.command_sources.iter().all(|s| human.contains(s)),
+        "the last episode is human-only: {:?}",
+        last.command_sources
+    );
+}
