@@ -710,6 +710,28 @@ pub struct RecorderStatus {
     pub samples_lost: u64,
 }
 
+/// A change of the run's settings while it runs (`teleop set-gamma`),
+/// applied by ik-blend from its next tick.
+///
+/// | offset | field | type |
+/// |---|---|---|
+/// | 0 | sequence | u64 (increasing per sender) |
+/// | 8 | gamma | f32 (control ratio, [0, 1]) |
+/// | 12 | _reserved | u32 |
+///
+/// Size 16, alignment 8.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("teleop.ControlUpdate.v1")]
+#[repr(C)]
+pub struct ControlUpdate {
+    /// Sequence number of the update.
+    pub sequence: u64,
+    /// The new control ratio gamma.
+    pub gamma: f32,
+    /// Always 0.
+    pub _reserved: u32,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -760,6 +782,11 @@ mod tests {
             (size_of::<RecorderStatus>(), align_of::<RecorderStatus>()),
             (32, 8)
         );
+        assert_eq!(
+            (size_of::<ControlUpdate>(), align_of::<ControlUpdate>()),
+            (16, 8)
+        );
+        assert_eq!(offset_of!(ControlUpdate, gamma), 8);
     }
 
     #[test]
@@ -808,6 +835,7 @@ mod tests {
                 CommandReceipt::type_name(),
                 EpisodeEvent::type_name(),
                 RecorderStatus::type_name(),
+                ControlUpdate::type_name(),
             ]
         };
         for name in names {

@@ -28,8 +28,11 @@ pub const EPISODE_EVENT: &str = "teleop/episode_event";
 /// [`crate::RecorderStatus`], recorder -> launcher.
 pub const RECORDER_STATUS: &str = "teleop/recorder_status";
 
+/// [`crate::ControlUpdate`], `teleop set-gamma` -> ik-blend, launcher.
+pub const CONTROL: &str = "teleop/control";
+
 /// Every data service, in graph order.
-pub const ALL: [&str; 10] = [
+pub const ALL: [&str; 11] = [
     TICK,
     OBSERVATION,
     OPERATOR_INPUT,
@@ -40,6 +43,7 @@ pub const ALL: [&str; 10] = [
     COMMAND_RECEIPT,
     EPISODE_EVENT,
     RECORDER_STATUS,
+    CONTROL,
 ];
 
 /// The event service that accompanies data service `name`.

@@ -166,6 +166,36 @@ pub fn wait_bounded(mut child: Child, limit: Duration) -> Output {
     }
 }
 
+/// Records two skilled lockstep episodes through the deploy script and
+/// trains a small agent on them (for tests of the plumbing, not of skill);
+/// returns the model file written into `dir`.
+pub fn trained_model(dir: &Path) -> PathBuf {
+    let data = Run::new("assist_data");
+    let out = data.run(
+        "deploy/profiles/lockstep.toml",
+        &["--episodes", "2"],
+        Duration::from_secs(60),
+    );
+    assert_success(&out);
+    let dataset = teleop_recorder::Dataset::open(&data.dataset()).expect("dataset");
+    let pairs =
+        teleop_agent::TrainingPairs::from_dataset(&dataset, shared_types::TaskId::GripperPickPlace)
+            .expect("training pairs");
+    assert!(pairs.len() > 50, "{} pairs", pairs.len());
+    let config = teleop_agent::TrainConfig {
+        epochs: 20,
+        batch_size: 128,
+        hidden: 64,
+        steps: 20,
+        seed: 3,
+        ..teleop_agent::TrainConfig::default()
+    };
+    let trained = teleop_agent::train(&pairs, &config, |_, _, _| {}).expect("training");
+    let path = dir.join("agent.safetensors");
+    teleop_agent::save(&trained.agent, &path).expect("saving the agent");
+    path
+}
+
 /// Panics with the output unless the process succeeded.
 pub fn assert_success(out: &Output) {
     assert!(

@@ -7,39 +7,11 @@ use std::path::{Path, PathBuf};
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-use shared_types::{CommandSource, TaskId};
-use teleop_agent::{TrainConfig, TrainingPairs, train};
-use teleop_integration_tests::{Run, assert_success, wait_bounded};
+use shared_types::CommandSource;
+use teleop_integration_tests::{Run, assert_success, trained_model, wait_bounded};
 use teleop_recorder::Dataset;
 
 const EPISODES: u64 = 3;
-
-/// Records two skilled lockstep episodes and trains a small agent on them.
-fn trained_model(dir: &Path) -> PathBuf {
-    let data = Run::new("assist_data");
-    let out = data.run(
-        "deploy/profiles/lockstep.toml",
-        &["--episodes", "2"],
-        Duration::from_secs(60),
-    );
-    assert_success(&out);
-    let dataset = Dataset::open(&data.dataset()).expect("dataset");
-    let pairs =
-        TrainingPairs::from_dataset(&dataset, TaskId::GripperPickPlace).expect("training pairs");
-    assert!(pairs.len() > 50, "{} pairs", pairs.len());
-    let config = TrainConfig {
-        epochs: 20,
-        batch_size: 128,
-        hidden: 64,
-        steps: 20,
-        seed: 3,
-        ..TrainConfig::default()
-    };
-    let trained = train(&pairs, &config, |_, _, _| {}).expect("training");
-    let path = dir.join("agent.safetensors");
-    teleop_agent::save(&trained.agent, &path).expect("saving the agent");
-    path
-}
 
 fn write_profile(dir: &Path, model: &Path, episodes: u64) -> PathBuf {
     let text = format!(

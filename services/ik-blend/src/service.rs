@@ -7,14 +7,28 @@ use std::collections::VecDeque;
 
 use anyhow::{Context, Result};
 use shared_types::{
-    AssistReply, AssistRequest, Command, HumanAction, Observation, OperatorInput, Stage,
-    monotonic_ns, services,
+    AssistReply, AssistRequest, Command, ControlUpdate, HumanAction, Observation, OperatorInput,
+    Stage, monotonic_ns, services,
 };
 use teleop_kinematics::panda::DOF;
 use teleop_runtime::ipc::{Inbox, IpcContext, ServiceWaitSet, new_waitset, wait_for_events};
 use teleop_runtime::profile::Profile;
 
 use crate::{ACTION_DIM, HumanActionOutput, IkBlend, MeasuredArm, Retargeting, SafetyLimits};
+
+/// The gamma after a control update: the update's when it is a valid
+/// control ratio, else the current one (the update is logged and ignored).
+pub fn apply_control(current: f32, update: &ControlUpdate, tick: Option<u64>) -> f32 {
+    if update.gamma.is_finite() && (0.0..=1.0).contains(&update.gamma) {
+        if update.gamma != current {
+            tracing::info!(tick = ?tick, from = current, to = update.gamma, "gamma changed");
+        }
+        update.gamma
+    } else {
+        tracing::warn!(tick = ?tick, gamma = update.gamma, "control update with a gamma outside [0, 1] ignored");
+        current
+    }
+}
 
 /// How many past observations ik-blend keeps to pair late inputs.
 const RECENT_OBSERVATIONS: usize = 8;
@@ -65,7 +79,8 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
         profile.ik_blend.gripper_speed,
     );
     let mut ik_blend = IkBlend::new(Retargeting::default(), limits);
-    let gamma = profile.agent.gamma;
+    // From the profile, then from `teleop set-gamma` while running.
+    let mut gamma = profile.agent.gamma;
     let assist_deadline = (profile.agent.assist_deadline_ms * 1e6) as u64;
 
     let observations = ctx.inbox::<Observation>(services::OBSERVATION, 8)?;
@@ -74,6 +89,7 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
     let requests = ctx.outbox::<AssistRequest>(services::ASSIST_REQUEST)?;
     let human_actions = ctx.outbox::<HumanAction>(services::HUMAN_ACTION)?;
     let commands = ctx.outbox::<Command>(services::COMMAND)?;
+    let controls = ctx.inbox::<ControlUpdate>(services::CONTROL, 4)?;
 
     let waitset = new_waitset().context("creating ik-blend's WaitSet")?;
     let _input_guard = waitset
@@ -105,6 +121,9 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
         })?;
         let mut pending = Vec::new();
         inputs.for_each(|i| pending.push(*i))?;
+        if let Some(update) = controls.latest()? {
+            gamma = apply_control(gamma, &update, pending.first().map(|i| i.tick));
+        }
         for input in pending {
             let obs = match recent.iter().rev().find(|o| o.tick == input.tick) {
                 Some(o) => *o,
@@ -218,4 +237,22 @@ fn ask_agent(call: &mut AgentCall<'_>) -> Result<Option<AssistReply>> {
         call.stamps.mark(Stage::AssistReply, t);
     }
     Ok(reply)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_valid_update_sets_gamma_and_a_bad_one_is_ignored() {
+        let update = |gamma| ControlUpdate {
+            sequence: 1,
+            gamma,
+            _reserved: 0,
+        };
+        assert_eq!(apply_control(0.0, &update(0.5), Some(3)), 0.5);
+        for bad in [f32::NAN, -0.1, 1.5, f32::INFINITY] {
+            assert_eq!(apply_control(0.25, &update(bad), None), 0.25, "{bad}");
+        }
+    }
 }

@@ -9,6 +9,7 @@ use teleop_runtime::profile::{ClockModeSetting, OperatorSkill, Profile};
 pub const USAGE: &str = "\
 usage: teleop run --profile PATH [options]
        teleop check --profile PATH
+       teleop set-gamma --prefix NAME GAMMA    change gamma of a running group
 
 run options (each overrides the profile):
   --episodes N          stop after N episodes (0: until Ctrl-C)
@@ -93,6 +94,13 @@ pub enum LaunchArgs {
         /// The profile file.
         profile: PathBuf,
     },
+    /// Change gamma of the running group under an iceoryx2 prefix.
+    SetGamma {
+        /// The run's iceoryx2 prefix (printed by `teleop run`).
+        prefix: String,
+        /// The new control ratio.
+        gamma: f32,
+    },
 }
 
 impl LaunchArgs {
@@ -102,6 +110,9 @@ impl LaunchArgs {
         let command = args
             .next()
             .with_context(|| format!("missing command\n{USAGE}"))?;
+        if command == "set-gamma" {
+            return Self::parse_set_gamma(args);
+        }
         let mut profile = None;
         let mut overrides = Overrides::default();
         let mut prefix = None;
@@ -167,6 +178,34 @@ impl LaunchArgs {
             other => bail!("unknown command {other:?}\n{USAGE}"),
         }
     }
+
+    fn parse_set_gamma(mut args: impl Iterator<Item = String>) -> Result<Self> {
+        let mut prefix = None;
+        let mut gamma = None;
+        while let Some(arg) = args.next() {
+            match arg.as_str() {
+                "--prefix" => {
+                    prefix = Some(
+                        args.next()
+                            .with_context(|| format!("--prefix needs a value\n{USAGE}"))?,
+                    )
+                }
+                value => {
+                    let g: f32 = value.parse().with_context(|| {
+                        format!("set-gamma: {value:?} is not a number\n{USAGE}")
+                    })?;
+                    if !(g.is_finite() && (0.0..=1.0).contains(&g)) {
+                        bail!("set-gamma: gamma {g} is outside [0, 1]");
+                    }
+                    gamma = Some(g);
+                }
+            }
+        }
+        Ok(LaunchArgs::SetGamma {
+            prefix: prefix.with_context(|| format!("set-gamma needs --prefix\n{USAGE}"))?,
+            gamma: gamma.with_context(|| format!("set-gamma needs a gamma\n{USAGE}"))?,
+        })
+    }
 }
 
 #[cfg(test)]
@@ -198,6 +237,26 @@ mod tests {
         let mut p = Profile::default();
         overrides.apply(&mut p).expect("valid");
         assert_eq!((p.episodes, p.clock.mode), (3, ClockModeSetting::Lockstep));
+    }
+
+    #[test]
+    fn set_gamma_takes_a_prefix_and_a_ratio() {
+        let a = parse("set-gamma --prefix tlp1_ 0.5").expect("ok");
+        assert_eq!(
+            a,
+            LaunchArgs::SetGamma {
+                prefix: "tlp1_".into(),
+                gamma: 0.5
+            }
+        );
+        for bad in [
+            "set-gamma 0.5",
+            "set-gamma --prefix p",
+            "set-gamma --prefix p 1.5",
+            "set-gamma --prefix p x",
+        ] {
+            assert!(parse(bad).is_err(), "{bad}");
+        }
     }
 
     #[test]

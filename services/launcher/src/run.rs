@@ -26,9 +26,59 @@ const RECORDER_FLUSH: Duration = Duration::from_secs(10);
 /// (ik-blend falls back to the human action on its own).
 pub const ASSIST: &str = "assist";
 
-/// Whether `profile` runs the assist process: a model and gamma > 0.
+/// Whether `profile` runs the assist process: whenever it names a model,
+/// so gamma can be raised from 0 while running (ik-blend only asks the
+/// agent while gamma > 0).
 pub fn wants_assist(profile: &Profile) -> bool {
-    profile.agent.model.is_some() && profile.agent.gamma > 0.0
+    profile.agent.model.is_some()
+}
+
+/// How long `teleop set-gamma` waits for a command made with the new gamma.
+const SET_GAMMA_CONFIRM: Duration = Duration::from_secs(2);
+
+/// `teleop set-gamma`: publishes the new gamma to the group running under
+/// `prefix` and waits until a command made with it reaches the wire (the
+/// update lives in this process's shared memory until ik-blend has read it,
+/// so the process must not exit before). Returns the first tick with the
+/// new gamma.
+pub fn set_gamma(prefix: &str, gamma: f32) -> Result<u64> {
+    let ctx = IpcContext::new("set-gamma", prefix)?;
+    let commands = ctx.inbox::<shared_types::Command>(services::COMMAND, 16)?;
+    let control = ctx.outbox::<shared_types::ControlUpdate>(services::CONTROL)?;
+    if control.subscribers() == 0 {
+        anyhow::bail!(
+            "no group is running under iceoryx2 prefix {prefix:?} (nothing listens on {})",
+            services::CONTROL
+        );
+    }
+    control.send(&shared_types::ControlUpdate {
+        sequence: shared_types::monotonic_ns(),
+        gamma,
+        _reserved: 0,
+    })?;
+    let waitset = new_waitset()?;
+    let _guard = waitset
+        .attach_notification(commands.listener())
+        .context("attaching commands")?;
+    let deadline = Instant::now() + SET_GAMMA_CONFIRM;
+    while Instant::now() < deadline {
+        if !wait_for_events(&waitset, Some(Duration::from_millis(50)))? {
+            anyhow::bail!("interrupted before gamma {gamma} was confirmed");
+        }
+        commands.drain_events();
+        let mut confirmed = None;
+        commands.for_each(|c| {
+            if confirmed.is_none() && (c.gamma - gamma).abs() < 1e-6 {
+                confirmed = Some(c.tick);
+            }
+        })?;
+        if let Some(tick) = confirmed {
+            return Ok(tick);
+        }
+    }
+    anyhow::bail!(
+        "gamma {gamma} was sent but no command made with it arrived within {SET_GAMMA_CONFIRM:?} (is the loop ticking?)"
+    )
 }
 
 /// The services in start order: consumers first, the clock last.
@@ -148,6 +198,8 @@ fn supervise(
     let receipts = ctx.inbox::<CommandReceipt>(services::COMMAND_RECEIPT, MAX_BUFFER)?;
     let episodes = ctx.inbox::<EpisodeEvent>(services::EPISODE_EVENT, MAX_BUFFER)?;
     let recorder_status = ctx.inbox::<RecorderStatus>(services::RECORDER_STATUS, 16)?;
+    let controls = ctx.inbox::<shared_types::ControlUpdate>(services::CONTROL, 4)?;
+    let mut gamma = profile.agent.gamma;
 
     let spawn = SpawnContext {
         bin_dir: bin_dir()?,
@@ -157,7 +209,7 @@ fn supervise(
         run_id,
     };
     eprintln!(
-        "teleop: {} at {} Hz ({}), operator {}, {} episodes, run dir {}",
+        "teleop: {} at {} Hz ({}), operator {}, {} episodes, run dir {}, iceoryx2 prefix {prefix}",
         profile.task,
         profile.clock.rate_hz,
         profile.clock.mode_name(),
@@ -206,6 +258,12 @@ fn supervise(
         }
         episodes.drain_events();
         recorder_status.drain_events();
+        if let Some(update) = controls.latest()?
+            && update.gamma.is_finite()
+            && (0.0..=1.0).contains(&update.gamma)
+        {
+            gamma = update.gamma;
+        }
         ticks.for_each(|t| monitor.on_tick(t))?;
         receipts.for_each(|r| monitor.on_receipt(r))?;
         episodes.for_each(|e| monitor.on_episode(e))?;
@@ -231,14 +289,11 @@ fn supervise(
         if tty {
             eprint!(
                 "\r\x1b[2K{}",
-                monitor.status_line(elapsed, profile.episodes, profile.agent.gamma)
+                monitor.status_line(elapsed, profile.episodes, gamma)
             );
             let _ = std::io::stderr().flush();
         } else if !quiet && last_plain_status.elapsed() >= Duration::from_secs(2) {
-            eprintln!(
-                "{}",
-                monitor.status_line(elapsed, profile.episodes, profile.agent.gamma)
-            );
+            eprintln!("{}", monitor.status_line(elapsed, profile.episodes, gamma));
             last_plain_status = Instant::now();
         }
         if let (Some(limit), Some(t0)) = (duration_limit, started)
@@ -339,12 +394,11 @@ mod tests {
     }
 
     #[test]
-    fn the_assist_starts_after_ik_blend_only_with_a_model_and_gamma() {
+    fn the_assist_starts_after_ik_blend_whenever_a_model_is_set() {
         let mut p = Profile::default();
         assert!(!names(&p).contains(&ASSIST));
         p.agent.model = Some(PathBuf::from("agent.safetensors"));
-        assert!(!names(&p).contains(&ASSIST), "gamma 0 needs no agent");
-        p.agent.gamma = 0.5;
+        // With a model the assist runs even at gamma 0: gamma can be raised live.
         assert_eq!(
             names(&p),
             [

@@ -396,8 +396,9 @@ impl Profile {
                 format!("{deadline} must be positive"),
             ));
         }
-        if gamma > 0.0
-            && let Some(model) = &self.agent.model
+        // A named model is loaded by the assist process even at gamma 0, since
+        // gamma can be raised while running.
+        if let Some(model) = &self.agent.model
             && !model.is_file()
         {
             return Err(invalid(
@@ -506,19 +507,20 @@ mod tests {
     }
 
     #[test]
-    fn agent_model_must_exist_when_gamma_is_positive() {
-        let e = Profile::from_toml_str(
-            "[agent]\ngamma = 0.5\nmodel = \"/nonexistent/agent.safetensors\"\n",
-        )
-        .expect_err("missing model");
-        assert!(e.to_string().contains("`agent.model`"), "{e}");
-        // gamma 0: the model is not used, so it need not exist.
-        let p = Profile::from_toml_str("[agent]\nmodel = \"/nonexistent/agent.safetensors\"\n")
-            .expect("gamma 0");
-        assert_eq!(
-            p.agent.model,
-            Some(PathBuf::from("/nonexistent/agent.safetensors"))
+    fn a_named_agent_model_must_exist() {
+        for gamma in ["0.0", "0.5"] {
+            let text =
+                format!("[agent]\ngamma = {gamma}\nmodel = \"/nonexistent/agent.safetensors\"\n");
+            let e = Profile::from_toml_str(&text).expect_err("missing model");
+            assert!(e.to_string().contains("`agent.model`"), "{e}");
+        }
+        let file = tempfile::NamedTempFile::new().expect("temp file");
+        let text = format!(
+            "[agent]\nmodel = {:?}\n",
+            file.path().to_str().expect("utf-8")
         );
+        let p = Profile::from_toml_str(&text).expect("existing model");
+        assert_eq!(p.agent.model.as_deref(), Some(file.path()));
         assert_eq!(
             Profile::from_toml_str(&p.to_toml_string()).expect("round trip"),
             p

@@ -7,6 +7,11 @@ use teleop_runtime::Profile;
 
 fn main() -> Result<()> {
     match LaunchArgs::parse(std::env::args().skip(1))? {
+        LaunchArgs::SetGamma { prefix, gamma } => {
+            let tick = teleop_launcher::run::set_gamma(&prefix, gamma)?;
+            eprintln!("gamma {gamma} in force under {prefix} from tick {tick}");
+            Ok(())
+        }
         LaunchArgs::Check { profile } => {
             let p = Profile::load(&profile)?;
             print!("{}", p.to_toml_string());
