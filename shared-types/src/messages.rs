@@ -710,6 +710,12 @@ pub struct RecorderStatus {
     pub samples_lost: u64,
 }
 
+/// Whether `gamma` is a valid control ratio: finite and in [0, 1]. The
+/// contract of every `gamma` field and setting.
+pub fn is_valid_gamma(gamma: f32) -> bool {
+    gamma.is_finite() && (0.0..=1.0).contains(&gamma)
+}
+
 /// A change of the run's settings while it runs (`teleop set-gamma`),
 /// applied by ik-blend from its next tick.
 ///
@@ -858,6 +864,16 @@ mod tests {
         c.set_action(&[2.0; 3]);
         assert_eq!(c.action(), &[2.0; 3]);
         assert_eq!(c.values[3], 0.0);
+    }
+
+    #[test]
+    fn gamma_must_be_a_finite_ratio() {
+        for ok in [0.0, 0.25, 1.0] {
+            assert!(is_valid_gamma(ok), "{ok}");
+        }
+        for bad in [-0.01, 1.01, f32::NAN, f32::INFINITY] {
+            assert!(!is_valid_gamma(bad), "{bad}");
+        }
     }
 
     #[test]

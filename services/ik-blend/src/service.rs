@@ -19,7 +19,7 @@ use crate::{ACTION_DIM, HumanActionOutput, IkBlend, MeasuredArm, Retargeting, Sa
 /// The gamma after a control update: the update's when it is a valid
 /// control ratio, else the current one (the update is logged and ignored).
 pub fn apply_control(current: f32, update: &ControlUpdate, tick: Option<u64>) -> f32 {
-    if update.gamma.is_finite() && (0.0..=1.0).contains(&update.gamma) {
+    if shared_types::is_valid_gamma(update.gamma) {
         if update.gamma != current {
             tracing::info!(tick = ?tick, from = current, to = update.gamma, "gamma changed");
         }

@@ -194,7 +194,7 @@ impl LaunchArgs {
                     let g: f32 = value.parse().with_context(|| {
                         format!("set-gamma: {value:?} is not a number\n{USAGE}")
                     })?;
-                    if !(g.is_finite() && (0.0..=1.0).contains(&g)) {
+                    if !shared_types::is_valid_gamma(g) {
                         bail!("set-gamma: gamma {g} is outside [0, 1]");
                     }
                     gamma = Some(g);

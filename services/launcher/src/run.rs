@@ -259,8 +259,7 @@ fn supervise(
         episodes.drain_events();
         recorder_status.drain_events();
         if let Some(update) = controls.latest()?
-            && update.gamma.is_finite()
-            && (0.0..=1.0).contains(&update.gamma)
+            && shared_types::is_valid_gamma(update.gamma)
         {
             gamma = update.gamma;
         }

@@ -386,7 +386,7 @@ impl Profile {
             ));
         }
         let gamma = self.agent.gamma;
-        if !(gamma.is_finite() && (0.0..=1.0).contains(&gamma)) {
+        if !shared_types::is_valid_gamma(gamma) {
             return Err(invalid("agent.gamma", format!("{gamma} is outside [0, 1]")));
         }
         let deadline = self.agent.assist_deadline_ms;
