@@ -129,6 +129,16 @@ impl EpisodeEventKind {
     pub const fn is_end(self) -> bool {
         !matches!(self, EpisodeEventKind::Started)
     }
+
+    /// Whether this event ends an episode that counts toward the episode
+    /// budget: succeeded or timed out. An aborted episode (its driver
+    /// stopped) is run again under the next number.
+    pub const fn counts_as_completed(self) -> bool {
+        matches!(
+            self,
+            EpisodeEventKind::Succeeded | EpisodeEventKind::TimedOut
+        )
+    }
 }
 
 /// Copies `src` into the front of `dst` (truncating to the capacity) and
@@ -738,6 +748,28 @@ pub struct ControlUpdate {
     pub _reserved: u32,
 }
 
+/// A request to the launcher to replace the running driver by another
+/// kind (`teleop swap-driver`), keeping every other process running.
+///
+/// | offset | field | type |
+/// |---|---|---|
+/// | 0 | sequence | u64 (increasing per sender) |
+/// | 8 | driver | u32 ([`DriverKind`] to run from now on) |
+/// | 12 | _reserved | u32 |
+///
+/// Size 16, alignment 8.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("teleop.DriverSwap.v1")]
+#[repr(C)]
+pub struct DriverSwap {
+    /// Sequence number of the request.
+    pub sequence: u64,
+    /// The [`DriverKind`] (as u32) to swap to.
+    pub driver: u32,
+    /// Always 0.
+    pub _reserved: u32,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -793,6 +825,8 @@ mod tests {
             (16, 8)
         );
         assert_eq!(offset_of!(ControlUpdate, gamma), 8);
+        assert_eq!((size_of::<DriverSwap>(), align_of::<DriverSwap>()), (16, 8));
+        assert_eq!(offset_of!(DriverSwap, driver), 8);
     }
 
     #[test]
@@ -842,6 +876,7 @@ mod tests {
                 EpisodeEvent::type_name(),
                 RecorderStatus::type_name(),
                 ControlUpdate::type_name(),
+                DriverSwap::type_name(),
             ]
         };
         for name in names {

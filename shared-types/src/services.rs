@@ -31,8 +31,11 @@ pub const RECORDER_STATUS: &str = "teleop/recorder_status";
 /// [`crate::ControlUpdate`], `teleop set-gamma` -> ik-blend, launcher.
 pub const CONTROL: &str = "teleop/control";
 
+/// [`crate::DriverSwap`], `teleop swap-driver` -> launcher.
+pub const DRIVER_SWAP: &str = "teleop/driver_swap";
+
 /// Every data service, in graph order.
-pub const ALL: [&str; 11] = [
+pub const ALL: [&str; 12] = [
     TICK,
     OBSERVATION,
     OPERATOR_INPUT,
@@ -44,6 +47,7 @@ pub const ALL: [&str; 11] = [
     EPISODE_EVENT,
     RECORDER_STATUS,
     CONTROL,
+    DRIVER_SWAP,
 ];
 
 /// The event service that accompanies data service `name`.

@@ -196,6 +196,27 @@ pub fn trained_model(dir: &Path) -> PathBuf {
     path
 }
 
+/// The pid of the process running binary `binary` (by the file name of its
+/// argv[0]) in the run with iceoryx2 prefix `prefix` (by its environment).
+pub fn service_pid(prefix: &str, binary: &str) -> Option<i32> {
+    let needle = format!("{}={prefix}\0", teleop_runtime::ipc::PREFIX_ENV);
+    std::fs::read_dir("/proc").ok()?.find_map(|e| {
+        let e = e.ok()?;
+        let pid: i32 = e.file_name().to_str()?.parse().ok()?;
+        let cmdline = std::fs::read(e.path().join("cmdline")).ok()?;
+        let argv0 = cmdline.split(|b| *b == 0).next()?;
+        let name = Path::new(std::str::from_utf8(argv0).ok()?).file_name()?;
+        if name != binary {
+            return None;
+        }
+        let environ = std::fs::read(e.path().join("environ")).ok()?;
+        environ
+            .windows(needle.len())
+            .any(|w| w == needle.as_bytes())
+            .then_some(pid)
+    })
+}
+
 /// Panics with the output unless the process succeeded.
 pub fn assert_success(out: &Output) {
     assert!(

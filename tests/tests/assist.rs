@@ -1,14 +1,15 @@
 //! The assist process through the deploy script: a small agent trained in
 //! the test from a short recorded run drives the shared commands; killing
-//! the assist mid-run leaves the run going on human-only control, noted in
-//! the summary, with nothing left behind.
+//! the assist mid-run leaves the run going on human-only control until the
+//! launcher has restarted it, noted in the summary, with nothing left
+//! behind.
 
 use std::path::{Path, PathBuf};
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
 use shared_types::CommandSource;
-use teleop_integration_tests::{Run, assert_success, trained_model, wait_bounded};
+use teleop_integration_tests::{Run, assert_success, service_pid, trained_model, wait_bounded};
 use teleop_recorder::Dataset;
 
 const EPISODES: u64 = 3;
@@ -26,30 +27,12 @@ fn write_profile(dir: &Path, model: &Path, episodes: u64) -> PathBuf {
     path
 }
 
-/// The pid of the run's `teleop-assist` process (by comm and prefix).
-fn assist_pid(prefix: &str) -> Option<i32> {
-    let needle = format!("{}={prefix}\0", teleop_runtime::ipc::PREFIX_ENV);
-    std::fs::read_dir("/proc").ok()?.find_map(|e| {
-        let e = e.ok()?;
-        let pid: i32 = e.file_name().to_str()?.parse().ok()?;
-        let comm = std::fs::read_to_string(e.path().join("comm")).ok()?;
-        if comm.trim_end() != "teleop-assist" {
-            return None;
-        }
-        let environ = std::fs::read(e.path().join("environ")).ok()?;
-        environ
-            .windows(needle.len())
-            .any(|w| w == needle.as_bytes())
-            .then_some(pid)
-    })
-}
-
 fn sources(summary: &serde_json::Value, key: &str) -> u64 {
     summary["command_sources"][key].as_u64().unwrap_or(0)
 }
 
 #[test]
-fn the_agent_shares_control_and_its_loss_falls_back_to_the_human() {
+fn the_agent_shares_control_and_its_loss_falls_back_to_the_human_until_restarted() {
     let models = tempfile::tempdir().expect("temporary directory");
     let model = trained_model(models.path());
 
@@ -101,7 +84,7 @@ fn the_agent_shares_control_and_its_loss_falls_back_to_the_human() {
     let pid = loop {
         let written = Dataset::open(&run.dataset()).map_or(0, |d| d.len());
         if written >= 1
-            && let Some(pid) = assist_pid(&run.prefix)
+            && let Some(pid) = service_pid(&run.prefix, "teleop-assist")
         {
             break pid;
         }
@@ -140,14 +123,23 @@ fn the_agent_shares_control_and_its_loss_falls_back_to_the_human() {
         .load_all()
         .expect("episodes");
     assert_eq!(records.len() as u64, episodes);
+    let assist = summary["services"]
+        .as_array()
+        .and_then(|s| s.iter().find(|s| s["name"] == "assist"))
+        .expect("the assist's record");
+    assert_eq!(assist["restarts"], 1, "{summary}");
+    assert_eq!(
+        assist["recovery_ms"].as_array().map(Vec::len),
+        Some(1),
+        "{summary}"
+    );
+    // Once restarted, the agent shares control again.
     let last = records.last().expect("an episode");
-    let human = [
-        CommandSource::Human as u32,
-        CommandSource::FallbackHuman as u32,
-    ];
     assert!(
-        !last.command_sources.is_empty() && last.command_sources.iter().all(|s| human.contains(s)),
-        "the last episode is human-only: {:?}",
+        last.command_sources
+            .iter()
+            .any(|s| *s == CommandSource::Shared as u32),
+        "the last episode has shared commands again: {:?}",
         last.command_sources
     );
 }

@@ -29,12 +29,23 @@ impl Pacer {
     /// A pacer in `mode` that stops after `max_episodes` ended episodes
     /// (0: never).
     pub fn new(mode: ClockMode, max_episodes: u64) -> Self {
+        Self::resumed(mode, max_episodes, 0, 0)
+    }
+
+    /// A pacer for a clock that replaces one that stopped: ticks go on from
+    /// `next_tick` and `episodes_ended` episodes of the budget are done.
+    pub fn resumed(
+        mode: ClockMode,
+        max_episodes: u64,
+        next_tick: u64,
+        episodes_ended: u64,
+    ) -> Self {
         Self {
             mode,
-            next_tick: 0,
+            next_tick,
             outstanding: None,
             misses: 0,
-            episodes_ended: 0,
+            episodes_ended,
             max_episodes,
         }
     }
@@ -44,7 +55,8 @@ impl Pacer {
         self.misses
     }
 
-    /// Ticks emitted so far.
+    /// The number of the next tick (the ticks emitted so far, for a clock
+    /// that was not restarted).
     pub fn ticks(&self) -> u64 {
         self.next_tick
     }
@@ -63,7 +75,8 @@ impl Pacer {
         }
     }
 
-    /// An episode ended.
+    /// An episode completed (succeeded or timed out; an aborted episode
+    /// does not count toward the budget).
     pub fn on_episode_end(&mut self) {
         self.episodes_ended += 1;
     }
@@ -152,6 +165,15 @@ mod tests {
         p.on_receipt(2);
         assert_eq!(p.decide(3), PacerDecision::Emit(3));
         assert_eq!(p.misses(), 3);
+    }
+
+    #[test]
+    fn a_resumed_pacer_continues_the_ticks_and_the_budget() {
+        let mut p = Pacer::resumed(ClockMode::Lockstep, 2, 500, 1);
+        assert_eq!(p.decide(0), PacerDecision::Emit(500));
+        p.on_episode_end();
+        p.on_receipt(500);
+        assert_eq!(p.decide(0), PacerDecision::Finished);
     }
 
     #[test]

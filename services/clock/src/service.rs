@@ -8,6 +8,7 @@ use shared_types::{
     ClockMode, Command, CommandReceipt, EpisodeEvent, EpisodeEventKind, HumanAction, Observation,
     OperatorInput, Stage, Tick, monotonic_ns, services,
 };
+use teleop_runtime::Resume;
 use teleop_runtime::ipc::{IpcContext, PortCounts, new_waitset, wait_for_events};
 use teleop_runtime::profile::{ClockModeSetting, Profile};
 use teleop_runtime::timer::PeriodicTimer;
@@ -97,8 +98,9 @@ fn wait_for_pipeline(ctx: &IpcContext, recorder: bool) -> Result<bool> {
     }
 }
 
-/// Runs the clock until SIGINT/SIGTERM.
-pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
+/// Runs the clock until SIGINT/SIGTERM; a clock that replaces one that
+/// stopped continues from `resume`.
+pub fn run(profile: &Profile, ctx: &IpcContext, resume: &Resume) -> Result<()> {
     let mode = match profile.clock.mode {
         ClockModeSetting::FixedRate => ClockMode::FixedRate,
         ClockModeSetting::Lockstep => ClockMode::Lockstep,
@@ -138,7 +140,12 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
         .transpose()
         .context("attaching the tick timer")?;
 
-    let mut pacer = Pacer::new(mode, profile.episodes);
+    let mut pacer = Pacer::resumed(
+        mode,
+        profile.episodes,
+        resume.next_tick,
+        resume.completed_episodes,
+    );
     let mut tick = Tick {
         period_ns: period.as_nanos() as u64,
         mode: mode as u32,
@@ -173,7 +180,7 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
         receipts.for_each(|r| pacer.on_receipt(r.tick))?;
         episodes.drain_events();
         episodes.for_each(|e| {
-            if EpisodeEventKind::try_from(e.kind).is_ok_and(EpisodeEventKind::is_end) {
+            if EpisodeEventKind::try_from(e.kind).is_ok_and(EpisodeEventKind::counts_as_completed) {
                 pacer.on_episode_end();
             }
         })?;

@@ -8,6 +8,7 @@
 //! the tick has no observation and the loop comes to rest.
 
 use shared_types::{EpisodeEvent, EpisodeEventKind, Observation, monotonic_ns};
+use teleop_runtime::Resume;
 
 use crate::robot::{ApplyOutcome, Robot, StepStatus};
 
@@ -41,6 +42,7 @@ pub struct EpisodeRunner<R: Robot> {
     run_seed: u64,
     max_episodes: u64,
     episode: u64,
+    completed: u64,
     step: u64,
     started_at: u64,
     seed: u64,
@@ -52,11 +54,20 @@ impl<R: Robot> EpisodeRunner<R> {
     /// Episodes of `robot` seeded from `run_seed`; stops after
     /// `max_episodes` (0: never).
     pub fn new(robot: R, run_seed: u64, max_episodes: u64) -> Self {
+        Self::resumed(robot, run_seed, max_episodes, &Resume::default())
+    }
+
+    /// Like [`new`](Self::new), for a driver that replaces one that
+    /// stopped: the first episode is `resume.next_episode` (its seed is that
+    /// of an uninterrupted run's episode of the same number) and the
+    /// episodes already completed count toward the budget.
+    pub fn resumed(robot: R, run_seed: u64, max_episodes: u64, resume: &Resume) -> Self {
         Self {
             robot,
             run_seed,
             max_episodes,
-            episode: 0,
+            episode: resume.next_episode,
+            completed: resume.completed_episodes,
             step: 0,
             started_at: 0,
             seed: 0,
@@ -73,6 +84,20 @@ impl<R: Robot> EpisodeRunner<R> {
     /// Whether the episode budget is used up.
     pub fn done(&self) -> bool {
         self.done
+    }
+
+    /// The aborted-episode event for `episode`, which an earlier driver
+    /// started and never ended.
+    pub fn aborted_event(&self, episode: u64, tick: u64) -> EpisodeEvent {
+        EpisodeEvent {
+            episode,
+            seed: episode_seed(self.run_seed, episode),
+            tick,
+            steps: 0,
+            kind: EpisodeEventKind::Aborted as u32,
+            task: self.robot.task() as u32,
+            time_ns: monotonic_ns(),
+        }
     }
 
     fn event(&self, kind: EpisodeEventKind, tick: u64) -> EpisodeEvent {
@@ -132,8 +157,9 @@ impl<R: Robot> EpisodeRunner<R> {
             if let Some(kind) = end {
                 out.events.push(self.event(kind, tick));
                 self.episode += 1;
+                self.completed += 1;
                 self.active = false;
-                if self.max_episodes > 0 && self.episode >= self.max_episodes {
+                if self.max_episodes > 0 && self.completed >= self.max_episodes {
                     self.done = true;
                     return out;
                 }
@@ -247,6 +273,35 @@ mod tests {
         assert_eq!(kinds(&last), [EpisodeEventKind::Succeeded]);
         assert!(last.observation.is_none() && r.done());
         assert!(r.on_tick(4, None).events.is_empty());
+    }
+
+    #[test]
+    fn a_resumed_runner_continues_the_numbering_and_the_budget() {
+        let resume = Resume {
+            next_tick: 40,
+            next_episode: 3,
+            completed_episodes: 1,
+            lost_episode: Some(2),
+        };
+        let mut r = EpisodeRunner::resumed(runner(0).robot, 5, 2, &resume);
+        let first = r.on_tick(40, None);
+        assert_eq!(first.events[0].episode, 3);
+        assert_eq!(first.events[0].seed, episode_seed(5, 3));
+        assert_eq!(r.robot().seeds, [episode_seed(5, 3)]);
+        let aborted = r.aborted_event(2, 40);
+        assert_eq!(aborted.kind, EpisodeEventKind::Aborted as u32);
+        for t in 41..43 {
+            assert!(
+                !r.on_tick(t, Some(&[0.0]))
+                    .events
+                    .iter()
+                    .any(|e| e.kind != 0)
+            );
+        }
+        // One completed before the restart plus this one: the budget of 2.
+        let end = r.on_tick(43, Some(&[0.0]));
+        assert_eq!(kinds(&end), [EpisodeEventKind::Succeeded]);
+        assert!(r.done());
     }
 
     #[test]

@@ -6,6 +6,7 @@ use anyhow::{Context, Result};
 use shared_types::{
     Command, CommandReceipt, EpisodeEvent, Observation, Stage, Tick, monotonic_ns, services,
 };
+use teleop_runtime::Resume;
 use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
 use teleop_runtime::profile::Profile;
 
@@ -20,16 +21,24 @@ struct Counters {
     stale: u64,
 }
 
-/// Runs the driver on `robot` until SIGINT/SIGTERM.
-pub fn run<R: Robot>(profile: &Profile, ctx: &IpcContext, robot: R) -> Result<()> {
+/// Runs the driver on `robot` until SIGINT/SIGTERM. A driver that
+/// replaces one that stopped gets the group's progress in `resume`.
+pub fn run<R: Robot>(profile: &Profile, ctx: &IpcContext, robot: R, resume: &Resume) -> Result<()> {
     let action_dim = robot.task().spec().action_dim;
     let driver_kind = robot.kind() as u32;
-    let mut runner = EpisodeRunner::new(robot, profile.seed, profile.episodes);
+    let mut runner = EpisodeRunner::resumed(robot, profile.seed, profile.episodes, resume);
     let ticks = ctx.inbox::<Tick>(services::TICK, 8)?;
     let commands = ctx.inbox::<Command>(services::COMMAND, 8)?;
     let observations = ctx.outbox::<Observation>(services::OBSERVATION)?;
     let receipts = ctx.outbox::<CommandReceipt>(services::COMMAND_RECEIPT)?;
     let episode_events = ctx.outbox::<EpisodeEvent>(services::EPISODE_EVENT)?;
+
+    if let Some(lost) = resume.lost_episode {
+        // The episode the previous driver was running cannot go on (the
+        // robot state went with it): say so, so every stage drops it.
+        episode_events.send(&runner.aborted_event(lost, resume.next_tick))?;
+        tracing::info!(episode = lost, "episode of the previous driver aborted");
+    }
 
     let waitset = new_waitset().context("creating the driver's WaitSet")?;
     let _tick_guard = waitset

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
+use shared_types::DriverKind;
 use teleop_runtime::profile::{ClockModeSetting, OperatorSkill, Profile};
 
 /// Usage text.
@@ -10,6 +11,8 @@ pub const USAGE: &str = "\
 usage: teleop run --profile PATH [options]
        teleop check --profile PATH
        teleop set-gamma --prefix NAME GAMMA    change gamma of a running group
+       teleop swap-driver --prefix NAME sim|hardware
+                                               replace the running group's driver
 
 run options (each overrides the profile):
   --episodes N          stop after N episodes (0: until Ctrl-C)
@@ -101,6 +104,13 @@ pub enum LaunchArgs {
         /// The new control ratio.
         gamma: f32,
     },
+    /// Replace the driver of the running group under an iceoryx2 prefix.
+    SwapDriver {
+        /// The run's iceoryx2 prefix (printed by `teleop run`).
+        prefix: String,
+        /// The driver kind to run from now on.
+        driver: DriverKind,
+    },
 }
 
 impl LaunchArgs {
@@ -112,6 +122,9 @@ impl LaunchArgs {
             .with_context(|| format!("missing command\n{USAGE}"))?;
         if command == "set-gamma" {
             return Self::parse_set_gamma(args);
+        }
+        if command == "swap-driver" {
+            return Self::parse_swap_driver(args);
         }
         let mut profile = None;
         let mut overrides = Overrides::default();
@@ -206,6 +219,29 @@ impl LaunchArgs {
             gamma: gamma.with_context(|| format!("set-gamma needs a gamma\n{USAGE}"))?,
         })
     }
+
+    fn parse_swap_driver(mut args: impl Iterator<Item = String>) -> Result<Self> {
+        let mut prefix = None;
+        let mut driver = None;
+        while let Some(arg) = args.next() {
+            match arg.as_str() {
+                "--prefix" => {
+                    prefix = Some(
+                        args.next()
+                            .with_context(|| format!("--prefix needs a value\n{USAGE}"))?,
+                    )
+                }
+                "sim" => driver = Some(DriverKind::Sim),
+                "hardware" => driver = Some(DriverKind::Hardware),
+                other => bail!("swap-driver: unknown driver {other:?} (sim, hardware)\n{USAGE}"),
+            }
+        }
+        Ok(LaunchArgs::SwapDriver {
+            prefix: prefix.with_context(|| format!("swap-driver needs --prefix\n{USAGE}"))?,
+            driver: driver
+                .with_context(|| format!("swap-driver needs a driver (sim, hardware)\n{USAGE}"))?,
+        })
+    }
 }
 
 #[cfg(test)]
@@ -254,6 +290,24 @@ mod tests {
             "set-gamma --prefix p",
             "set-gamma --prefix p 1.5",
             "set-gamma --prefix p x",
+        ] {
+            assert!(parse(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn swap_driver_takes_a_prefix_and_a_driver_kind() {
+        assert_eq!(
+            parse("swap-driver --prefix tlp1_ hardware").expect("ok"),
+            LaunchArgs::SwapDriver {
+                prefix: "tlp1_".into(),
+                driver: DriverKind::Hardware
+            }
+        );
+        for bad in [
+            "swap-driver sim",
+            "swap-driver --prefix p",
+            "swap-driver --prefix p mars",
         ] {
             assert!(parse(bad).is_err(), "{bad}");
         }

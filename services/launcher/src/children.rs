@@ -42,6 +42,17 @@ pub struct SpawnContext {
 impl Service {
     /// Starts binary `binary` as service `name`.
     pub fn spawn(name: &'static str, binary: &str, ctx: &SpawnContext) -> Result<Self> {
+        Self::spawn_with(name, binary, ctx, &[])
+    }
+
+    /// Starts binary `binary` as service `name`, with `extra` arguments
+    /// after the common ones.
+    pub fn spawn_with(
+        name: &'static str,
+        binary: &str,
+        ctx: &SpawnContext,
+        extra: &[String],
+    ) -> Result<Self> {
         let path = ctx.bin_dir.join(binary);
         let mut command = Command::new(&path);
         command
@@ -49,6 +60,7 @@ impl Service {
             .arg(&ctx.profile)
             .arg("--run-dir")
             .arg(&ctx.run_dir)
+            .args(extra)
             .env(teleop_runtime::ipc::PREFIX_ENV, &ctx.prefix)
             .env("TELEOP_RUN_ID", &ctx.run_id)
             .stdin(Stdio::null())

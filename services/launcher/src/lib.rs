@@ -6,11 +6,16 @@
 //! (tick rate, misses, tick-to-command percentiles, episodes, success rate,
 //! gamma) and stops every process cleanly on Ctrl-C, SIGTERM or when the
 //! profile's episode budget is reached, leaving no shared memory behind.
+//! While it runs, it restarts any service that dies (with backoff, where
+//! the group is: [`group`]) and swaps the driver on request
+//! (`teleop swap-driver`).
 
 #![warn(missing_docs)]
 
 pub mod args;
+pub mod backoff;
 pub mod children;
+pub mod group;
 pub mod monitor;
 pub mod run;
 pub mod summary;

@@ -3,8 +3,35 @@
 
 use hdrhistogram::Histogram;
 use shared_types::{
-    CommandReceipt, CommandSource, EpisodeEvent, EpisodeEventKind, RecorderStatus, Tick,
+    CommandReceipt, CommandSource, EpisodeEvent, EpisodeEventKind, RecorderStatus, Stage, Tick,
 };
+use teleop_runtime::Resume;
+
+/// A counter a service reports as its own running total, summed over the
+/// service's restarts (a replacement counts from 0 again).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RestartSum {
+    base: u64,
+    current: u64,
+}
+
+impl RestartSum {
+    /// The running process reports its total `value`.
+    pub fn report(&mut self, value: u64) {
+        self.current = self.current.max(value);
+    }
+
+    /// The process was replaced: what it counted stays in the sum.
+    pub fn restarted(&mut self) {
+        self.base += self.current;
+        self.current = 0;
+    }
+
+    /// The total over every process so far.
+    pub fn total(&self) -> u64 {
+        self.base + self.current
+    }
+}
 
 /// Latency percentiles (ns).
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
@@ -58,17 +85,33 @@ pub struct Monitor {
     pub last_tick: Option<Tick>,
     /// Ticks seen.
     pub ticks: u64,
-    /// Deadline misses reported by the clock.
-    pub deadline_misses: u64,
+    /// Deadline misses reported by the clock(s).
+    pub deadline_misses: RestartSum,
     latency: Histogram<u64>,
-    /// Episodes ended, in order.
+    /// Episodes ended (completed or aborted), in order.
     pub episodes: Vec<EpisodeEvent>,
+    /// The episode started and not ended yet.
+    pub episode_in_progress: Option<u64>,
+    /// The highest episode number seen.
+    pub last_episode: Option<u64>,
     /// The recorder's latest status.
     pub recorder: RecorderStatus,
-    /// Commands the driver rejected so far.
-    pub rejected_commands: u64,
-    /// Ticks the driver stepped on a held setpoint.
-    pub held_ticks: u64,
+    /// Episodes written, over every recorder of the run.
+    pub episodes_written: RestartSum,
+    /// Episodes discarded, over every recorder of the run.
+    pub episodes_discarded: RestartSum,
+    /// Commands the driver(s) rejected so far.
+    pub rejected_commands: RestartSum,
+    /// Ticks the driver(s) stepped on a held setpoint.
+    pub held_ticks: RestartSum,
+    /// The last tick a receipt was for.
+    pub last_receipt_tick: Option<u64>,
+    /// When the last command reached the driver (monotonic ns).
+    pub last_command_ns: Option<u64>,
+    /// The largest gap between two commands reaching the driver (ns).
+    pub max_command_gap_ns: u64,
+    /// Episodes ended since the current recorder started.
+    ends_for_recorder: u64,
     rate_window: (u64, u64),
     /// Ticks per second over the last status interval.
     pub tick_rate: f64,
@@ -76,6 +119,12 @@ pub struct Monitor {
     pub sources: SourceCounts,
     /// When the optional assist process was lost (s since the first tick).
     pub assist_lost_at_s: Option<f64>,
+    /// Services restarted by the launcher so far.
+    pub restarts: u64,
+    /// Services down right now (waiting for their restart).
+    pub down: Vec<&'static str>,
+    /// The last driver swap, as the status line shows it.
+    pub last_swap: Option<String>,
 }
 
 impl Default for Monitor {
@@ -90,26 +139,91 @@ impl Monitor {
         Self {
             last_tick: None,
             ticks: 0,
-            deadline_misses: 0,
+            deadline_misses: RestartSum::default(),
             // 1 ns .. 60 s at 3 significant digits; the bounds are constants.
             latency: Histogram::new_with_bounds(1, 60_000_000_000, 3)
                 .expect("valid histogram bounds"),
             episodes: Vec::new(),
+            episode_in_progress: None,
+            last_episode: None,
             recorder: RecorderStatus::default(),
-            rejected_commands: 0,
-            held_ticks: 0,
+            episodes_written: RestartSum::default(),
+            episodes_discarded: RestartSum::default(),
+            rejected_commands: RestartSum::default(),
+            held_ticks: RestartSum::default(),
+            last_receipt_tick: None,
+            last_command_ns: None,
+            max_command_gap_ns: 0,
+            ends_for_recorder: 0,
             rate_window: (0, 0),
             tick_rate: 0.0,
             sources: SourceCounts::default(),
             assist_lost_at_s: None,
+            restarts: 0,
+            down: Vec::new(),
+            last_swap: None,
         }
     }
 
     /// A tick went out.
     pub fn on_tick(&mut self, tick: &Tick) {
         self.ticks += 1;
-        self.deadline_misses = self.deadline_misses.max(tick.deadline_misses);
+        self.deadline_misses.report(tick.deadline_misses);
         self.last_tick = Some(*tick);
+    }
+
+    /// The recorder reported its progress.
+    pub fn on_recorder_status(&mut self, status: &RecorderStatus) {
+        self.recorder = *status;
+        self.episodes_written.report(status.episodes_written);
+        self.episodes_discarded.report(status.episodes_discarded);
+    }
+
+    /// Service `name` died: its running totals stay in the sums, and its
+    /// replacement counts from 0.
+    pub fn on_service_replaced(&mut self, name: &str) {
+        match name {
+            "clock" => self.deadline_misses.restarted(),
+            "recorder" => {
+                self.episodes_written.restarted();
+                self.episodes_discarded.restarted();
+                self.recorder = RecorderStatus::default();
+            }
+            n if n.starts_with("driver") => {
+                self.rejected_commands.restarted();
+                self.held_ticks.restarted();
+            }
+            _ => {}
+        }
+    }
+
+    /// A replacement for service `name` was started.
+    pub fn on_service_started(&mut self, name: &str) {
+        if name == "recorder" {
+            // It can only account for episodes that end from now on.
+            self.ends_for_recorder = 0;
+        }
+    }
+
+    /// Whether the recorder has written or discarded every episode that
+    /// ended while it ran.
+    pub fn recorder_caught_up(&self) -> bool {
+        self.recorder.episodes_written + self.recorder.episodes_discarded >= self.ends_for_recorder
+    }
+
+    /// Where a replacement service picks up.
+    pub fn resume(&self) -> Resume {
+        let next_tick = self
+            .last_tick
+            .map(|t| t.tick)
+            .max(self.last_receipt_tick)
+            .map_or(0, |t| t + 1);
+        Resume {
+            next_tick,
+            next_episode: self.last_episode.map_or(0, |e| e + 1),
+            completed_episodes: self.episodes_completed(),
+            lost_episode: self.episode_in_progress,
+        }
     }
 
     /// A command reached the driver.
@@ -117,21 +231,48 @@ impl Monitor {
         if receipt.tick_to_command_ns > 0 {
             self.latency.saturating_record(receipt.tick_to_command_ns);
         }
-        self.rejected_commands = receipt.rejected_commands;
-        self.held_ticks = receipt.held_ticks;
+        self.rejected_commands.report(receipt.rejected_commands);
+        self.held_ticks.report(receipt.held_ticks);
         self.sources.count(receipt.source);
+        self.last_receipt_tick = self.last_receipt_tick.max(Some(receipt.tick));
+        if let Some(at) = receipt.stamps.get(Stage::CommandReceived) {
+            if let Some(last) = self.last_command_ns {
+                self.max_command_gap_ns = self.max_command_gap_ns.max(at.saturating_sub(last));
+            }
+            self.last_command_ns = Some(at);
+        }
     }
 
     /// An episode started or ended.
     pub fn on_episode(&mut self, event: &EpisodeEvent) {
-        if EpisodeEventKind::try_from(event.kind).is_ok_and(EpisodeEventKind::is_end) {
-            self.episodes.push(*event);
+        self.last_episode = self.last_episode.max(Some(event.episode));
+        match EpisodeEventKind::try_from(event.kind) {
+            Ok(EpisodeEventKind::Started) => self.episode_in_progress = Some(event.episode),
+            Ok(_) => {
+                if self.episode_in_progress == Some(event.episode) {
+                    self.episode_in_progress = None;
+                }
+                self.episodes.push(*event);
+                self.ends_for_recorder += 1;
+            }
+            Err(_) => {}
         }
     }
 
-    /// Episodes ended so far.
-    pub fn episodes_ended(&self) -> u64 {
-        self.episodes.len() as u64
+    /// Episodes completed (succeeded or timed out) so far: what the budget
+    /// counts.
+    pub fn episodes_completed(&self) -> u64 {
+        self.episodes
+            .iter()
+            .filter(|e| {
+                EpisodeEventKind::try_from(e.kind).is_ok_and(EpisodeEventKind::counts_as_completed)
+            })
+            .count() as u64
+    }
+
+    /// Episodes aborted so far (their driver stopped).
+    pub fn episodes_aborted(&self) -> u64 {
+        self.episodes.len() as u64 - self.episodes_completed()
     }
 
     /// Episodes that succeeded.
@@ -169,7 +310,7 @@ impl Monitor {
     /// The status line.
     pub fn status_line(&self, elapsed_s: f64, episodes_budget: u64, gamma: f32) -> String {
         let l = self.latency();
-        let ended = self.episodes_ended();
+        let ended = self.episodes_completed();
         let success = if ended > 0 {
             100.0 * self.successes() as f64 / ended as f64
         } else {
@@ -190,11 +331,20 @@ impl Monitor {
         if let Some(t) = self.assist_lost_at_s {
             agent.push_str(&format!("  assist LOST at {t:.1}s"));
         }
+        if self.restarts > 0 {
+            agent.push_str(&format!("  restarts {}", self.restarts));
+        }
+        if !self.down.is_empty() {
+            agent.push_str(&format!("  DOWN {}", self.down.join(",")));
+        }
+        if let Some(swap) = &self.last_swap {
+            agent.push_str(&format!("  {swap}"));
+        }
         format!(
             "{elapsed_s:6.1}s  ticks {} ({:.0}/s)  misses {}  tick->cmd p50 {:.2} p99 {:.2} p99.9 {:.2} max {:.2} ms  episodes {ended}{budget}  success {success:.0}%  gamma {gamma:.2}{agent}",
             self.ticks,
             self.tick_rate,
-            self.deadline_misses,
+            self.deadline_misses.total(),
             l.p50 as f64 / 1e6,
             l.p99 as f64 / 1e6,
             l.p999 as f64 / 1e6,
@@ -238,8 +388,8 @@ mod tests {
         assert_eq!(
             (
                 m.ticks,
-                m.deadline_misses,
-                m.episodes_ended(),
+                m.deadline_misses.total(),
+                m.episodes_completed(),
                 m.successes()
             ),
             (4, 1, 2, 1)
@@ -262,5 +412,71 @@ mod tests {
         m.assist_lost_at_s = Some(2.5);
         let line = m.status_line(3.0, 5, 0.5);
         assert!(line.contains("assist LOST at 2.5s"), "{line}");
+        m.restarts = 2;
+        m.down = vec!["clock"];
+        assert!(
+            m.status_line(3.0, 5, 0.5)
+                .contains("restarts 2  DOWN clock"),
+            "{line}"
+        );
+    }
+
+    #[test]
+    fn a_replacement_resumes_after_what_the_group_did() {
+        let mut m = Monitor::new();
+        let event = |kind: EpisodeEventKind, episode| EpisodeEvent {
+            kind: kind as u32,
+            episode,
+            ..Default::default()
+        };
+        m.on_episode(&event(EpisodeEventKind::Started, 0));
+        m.on_episode(&event(EpisodeEventKind::Succeeded, 0));
+        m.on_episode(&event(EpisodeEventKind::Started, 1));
+        m.on_tick(&Tick {
+            tick: 41,
+            deadline_misses: 3,
+            ..Tick::default()
+        });
+        let mut receipt = CommandReceipt {
+            tick: 42,
+            ..Default::default()
+        };
+        receipt.stamps.mark(Stage::CommandReceived, 1_000);
+        m.on_receipt(&receipt);
+        receipt.stamps.mark(Stage::CommandReceived, 251_000);
+        m.on_receipt(&receipt);
+        assert_eq!(m.max_command_gap_ns, 250_000);
+        assert_eq!(
+            m.resume(),
+            Resume {
+                next_tick: 43,
+                next_episode: 2,
+                completed_episodes: 1,
+                lost_episode: Some(1),
+            }
+        );
+        // The replacement clock counts its misses from 0 again.
+        m.on_service_replaced("clock");
+        m.on_tick(&Tick {
+            tick: 43,
+            deadline_misses: 2,
+            ..Tick::default()
+        });
+        assert_eq!(m.deadline_misses.total(), 5);
+        // The new driver aborts episode 1: not counted, not in progress.
+        m.on_episode(&event(EpisodeEventKind::Aborted, 1));
+        assert_eq!((m.episodes_completed(), m.episodes_aborted()), (1, 1));
+        assert_eq!(m.resume().lost_episode, None);
+        // A restarted recorder only owes the episodes that end after it.
+        m.on_service_replaced("recorder");
+        m.on_service_started("recorder");
+        assert!(m.recorder_caught_up());
+        m.on_episode(&event(EpisodeEventKind::TimedOut, 2));
+        assert!(!m.recorder_caught_up());
+        m.on_recorder_status(&RecorderStatus {
+            episodes_written: 1,
+            ..Default::default()
+        });
+        assert!(m.recorder_caught_up());
     }
 }

@@ -5,13 +5,17 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
-use shared_types::{CommandReceipt, EpisodeEvent, RecorderStatus, Tick, services};
+use shared_types::{
+    CommandReceipt, DriverKind, DriverSwap, EpisodeEvent, RecorderStatus, Tick, services,
+};
 use teleop_runtime::ipc as rt_ipc;
 use teleop_runtime::ipc::{IpcContext, MAX_BUFFER, new_waitset, wait_for_events};
-use teleop_runtime::profile::Profile;
+use teleop_runtime::profile::{DriverSetting, Profile};
 
 use crate::args::Overrides;
-use crate::children::{Service, SpawnContext, bin_dir};
+use crate::backoff::RestartPolicy;
+use crate::children::{SpawnContext, bin_dir};
+use crate::group::{Group, ServiceRecord, SwapRecord, driver_of};
 use crate::monitor::Monitor;
 use crate::summary::RunSummary;
 
@@ -22,8 +26,8 @@ const STOP_GRACE: Duration = Duration::from_secs(5);
 /// How long the launcher waits for the recorder to write the last episodes.
 const RECORDER_FLUSH: Duration = Duration::from_secs(10);
 
-/// Name of the optional assist service: if it dies the run goes on
-/// (ik-blend falls back to the human action on its own).
+/// Name of the assist service: while it is down ik-blend falls back to the
+/// human action on its own.
 pub const ASSIST: &str = "assist";
 
 /// Whether `profile` runs the assist process: whenever it names a model,
@@ -81,6 +85,76 @@ pub fn set_gamma(prefix: &str, gamma: f32) -> Result<u64> {
     )
 }
 
+/// How long `teleop swap-driver` waits for the new driver's observations.
+const SWAP_CONFIRM: Duration = Duration::from_secs(20);
+
+/// What `teleop swap-driver` saw.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SwapSeen {
+    /// The first tick observed by the new driver.
+    pub first_tick: u64,
+    /// From the last observation of the old driver to the first of the new
+    /// one, as this tool saw them (ms); `None` if it saw none of the old.
+    pub gap_ms: Option<f64>,
+}
+
+/// `teleop swap-driver`: asks the launcher of the group under `prefix` to
+/// replace its driver by one of kind `to`, and waits for the first
+/// observation from the new driver (the request lives in this process's
+/// shared memory until the launcher read it).
+pub fn swap_driver(prefix: &str, to: DriverKind) -> Result<SwapSeen> {
+    let ctx = IpcContext::new("swap-driver", prefix)?;
+    let observations = ctx.inbox::<shared_types::Observation>(services::OBSERVATION, 16)?;
+    let requests = ctx.outbox::<DriverSwap>(services::DRIVER_SWAP)?;
+    if requests.subscribers() == 0 {
+        anyhow::bail!(
+            "no group is running under iceoryx2 prefix {prefix:?} (nothing listens on {})",
+            services::DRIVER_SWAP
+        );
+    }
+    requests.send(&DriverSwap {
+        sequence: shared_types::monotonic_ns(),
+        driver: to as u32,
+        _reserved: 0,
+    })?;
+    let waitset = new_waitset()?;
+    let _guard = waitset
+        .attach_notification(observations.listener())
+        .context("attaching observations")?;
+    let deadline = Instant::now() + SWAP_CONFIRM;
+    let mut last_old_ns = None;
+    while Instant::now() < deadline {
+        if !wait_for_events(&waitset, Some(Duration::from_millis(50)))? {
+            anyhow::bail!("interrupted before the swap to {} was confirmed", to.name());
+        }
+        observations.drain_events();
+        let mut seen = None;
+        observations.for_each(|o| {
+            if seen.is_some() {
+                return;
+            }
+            let at = o.stamps.get(shared_types::Stage::Observation);
+            if o.driver == to as u32 {
+                seen = Some(SwapSeen {
+                    first_tick: o.tick,
+                    gap_ms: last_old_ns
+                        .zip(at)
+                        .map(|(old, new): (u64, u64)| new.saturating_sub(old) as f64 / 1e6),
+                });
+            } else {
+                last_old_ns = at.or(last_old_ns);
+            }
+        })?;
+        if let Some(seen) = seen {
+            return Ok(seen);
+        }
+    }
+    anyhow::bail!(
+        "the swap to {} was requested but no observation from it arrived within {SWAP_CONFIRM:?} (see the run's launcher and driver logs)",
+        to.name()
+    )
+}
+
 /// The services in start order: consumers first, the clock last.
 fn services_of(profile: &Profile) -> Vec<(&'static str, &'static str)> {
     let mut list = Vec::new();
@@ -91,11 +165,9 @@ fn services_of(profile: &Profile) -> Vec<(&'static str, &'static str)> {
     if wants_assist(profile) {
         list.push((ASSIST, "teleop-assist"));
     }
-    list.extend([
-        ("operator", "teleop-operator"),
-        ("driver-sim", "teleop-driver-sim"),
-        ("clock", "teleop-clock"),
-    ]);
+    list.push(("operator", "teleop-operator"));
+    list.push(driver_of(driver_kind(profile)));
+    list.push(("clock", "teleop-clock"));
     list
 }
 
@@ -161,6 +233,8 @@ pub fn launch(
     summary.killed = run.killed;
     summary.assist = wants_assist(&profile);
     summary.service_pids = run.pids;
+    summary.services = run.services;
+    summary.swaps = run.swaps;
     summary.services_cpu_s = children_cpu_seconds() - cpu_before;
     if run.wall_s > 0.0 {
         summary.services_cpu_percent = 100.0 * summary.services_cpu_s / run.wall_s;
@@ -178,12 +252,19 @@ struct Supervised {
     duration_s: f64,
     killed: Vec<String>,
     pids: Vec<u32>,
+    services: Vec<ServiceRecord>,
+    swaps: Vec<SwapRecord>,
     /// From the first service's start to the last one's exit (s).
     wall_s: f64,
 }
 
-/// Starts the services, watches them until the run ends, stops them. The
-/// launcher's own ports live only inside, so they are gone before cleanup.
+/// How often the launcher reaps and restarts services (and reads its
+/// inboxes when nothing else wakes it).
+const SUPERVISION_INTERVAL: Duration = Duration::from_millis(20);
+
+/// Starts the services, watches them until the run ends, restarts those
+/// that die, swaps the driver on request, stops them. The launcher's own
+/// ports live only inside, so they are gone before cleanup.
 fn supervise(
     profile: &Profile,
     prefix: &str,
@@ -199,6 +280,7 @@ fn supervise(
     let episodes = ctx.inbox::<EpisodeEvent>(services::EPISODE_EVENT, MAX_BUFFER)?;
     let recorder_status = ctx.inbox::<RecorderStatus>(services::RECORDER_STATUS, 16)?;
     let controls = ctx.inbox::<shared_types::ControlUpdate>(services::CONTROL, 4)?;
+    let swap_requests = ctx.inbox::<DriverSwap>(services::DRIVER_SWAP, 4)?;
     let mut gamma = profile.agent.gamma;
 
     let spawn = SpawnContext {
@@ -209,10 +291,11 @@ fn supervise(
         run_id,
     };
     eprintln!(
-        "teleop: {} at {} Hz ({}), operator {}, {} episodes, run dir {}, iceoryx2 prefix {prefix}",
+        "teleop: {} at {} Hz ({}), {} driver, operator {}, {} episodes, run dir {}, iceoryx2 prefix {prefix}",
         profile.task,
         profile.clock.rate_hz,
         profile.clock.mode_name(),
+        driver_kind(profile).name(),
         profile.operator.profile.name(),
         if profile.episodes > 0 {
             profile.episodes.to_string()
@@ -221,20 +304,13 @@ fn supervise(
         },
         run_dir.display()
     );
-    let mut group = Vec::new();
     let spawned = Instant::now();
-    for (name, binary) in services_of(profile) {
-        match Service::spawn(name, binary, &spawn) {
-            Ok(s) => {
-                tracing::info!(name, pid = s.pid(), "started");
-                group.push(s);
-            }
-            Err(e) => {
-                stop_all(&mut group);
-                return Err(e);
-            }
-        }
-    }
+    let mut group = Group::start(
+        &services_of(profile),
+        driver_kind(profile),
+        spawn,
+        RestartPolicy::default(),
+    )?;
 
     let waitset = new_waitset().context("creating the launcher's WaitSet")?;
     let _episode_guard = waitset
@@ -243,13 +319,17 @@ fn supervise(
     let _status_guard = waitset
         .attach_notification(recorder_status.listener())
         .context("attaching recorder status")?;
+    let _swap_guard = waitset
+        .attach_notification(swap_requests.listener())
+        .context("attaching driver swap requests")?;
     let _interval = waitset
-        .attach_interval(STATUS_INTERVAL)
-        .context("attaching the status interval")?;
+        .attach_interval(SUPERVISION_INTERVAL)
+        .context("attaching the supervision interval")?;
 
     let tty = std::io::stderr().is_terminal() && !quiet;
     let mut monitor = Monitor::new();
     let mut started: Option<Instant> = None;
+    let mut last_status = Instant::now();
     let mut last_plain_status = Instant::now();
     let mut budget_reached_at: Option<Instant> = None;
     let ended = loop {
@@ -258,52 +338,82 @@ fn supervise(
         }
         episodes.drain_events();
         recorder_status.drain_events();
+        swap_requests.drain_events();
         if let Some(update) = controls.latest()?
             && shared_types::is_valid_gamma(update.gamma)
         {
             gamma = update.gamma;
         }
         ticks.for_each(|t| monitor.on_tick(t))?;
-        receipts.for_each(|r| monitor.on_receipt(r))?;
+        receipts.for_each(|r| {
+            monitor.on_receipt(r);
+            if let Some(at) = r.stamps.get(shared_types::Stage::CommandReceived) {
+                group.on_command(at, &mut monitor);
+            }
+        })?;
         episodes.for_each(|e| monitor.on_episode(e))?;
         if let Some(s) = recorder_status.latest()? {
-            monitor.recorder = s;
+            monitor.on_recorder_status(&s);
         }
         if started.is_none() && monitor.ticks > 0 {
             started = Some(Instant::now());
         }
         let elapsed = started.map_or(0.0, |s| s.elapsed().as_secs_f64());
-        let assist_lost = monitor.assist_lost_at_s.is_some();
-        if let Some(dead) = group
-            .iter_mut()
-            .filter(|s| !(assist_lost && s.name == ASSIST))
-            .find_map(|s| s.poll_exit().map(|st| (s.name, st)))
-        {
-            if dead.0 != ASSIST {
-                break format!("failed: {} exited ({})", dead.0, dead.1);
+
+        match group.reap(&mut monitor, started.is_some(), prefix) {
+            Err(reason) => break reason,
+            Ok(died) => {
+                for name in died {
+                    on_death(&mut monitor, name, elapsed, quiet);
+                }
             }
-            on_assist_lost(&mut monitor, prefix, elapsed, dead.1, quiet);
         }
-        monitor.update_rate(shared_types::monotonic_ns());
-        if tty {
-            eprint!(
-                "\r\x1b[2K{}",
-                monitor.status_line(elapsed, profile.episodes, gamma)
-            );
-            let _ = std::io::stderr().flush();
-        } else if !quiet && last_plain_status.elapsed() >= Duration::from_secs(2) {
-            eprintln!("{}", monitor.status_line(elapsed, profile.episodes, gamma));
-            last_plain_status = Instant::now();
+        if let Some(reason) = group.restart_due(&mut monitor) {
+            break reason;
+        }
+        if let Some(request) = swap_requests.latest()? {
+            match DriverKind::try_from(request.driver) {
+                Ok(to) => {
+                    if !quiet {
+                        eprintln!(
+                            "\nteleop: swapping the driver {} -> {}",
+                            group.driver().name(),
+                            to.name()
+                        );
+                    }
+                    if let Err(e) = group.swap_driver(to, &mut monitor, prefix) {
+                        break format!("failed: driver swap: {e:#}");
+                    }
+                }
+                Err(_) => tracing::warn!(
+                    driver = request.driver,
+                    "swap request for an unknown driver kind dropped"
+                ),
+            }
+        }
+
+        if last_status.elapsed() >= STATUS_INTERVAL {
+            last_status = Instant::now();
+            monitor.update_rate(shared_types::monotonic_ns());
+            if tty {
+                eprint!(
+                    "\r\x1b[2K{}",
+                    monitor.status_line(elapsed, profile.episodes, gamma)
+                );
+                let _ = std::io::stderr().flush();
+            } else if !quiet && last_plain_status.elapsed() >= Duration::from_secs(2) {
+                eprintln!("{}", monitor.status_line(elapsed, profile.episodes, gamma));
+                last_plain_status = Instant::now();
+            }
         }
         if let (Some(limit), Some(t0)) = (duration_limit, started)
             && t0.elapsed() >= limit
         {
             break "completed (duration)".to_owned();
         }
-        if profile.episodes > 0 && monitor.episodes_ended() >= profile.episodes {
+        if profile.episodes > 0 && monitor.episodes_completed() >= profile.episodes {
             let since = *budget_reached_at.get_or_insert_with(Instant::now);
-            let recorded = monitor.recorder.episodes_written + monitor.recorder.episodes_discarded;
-            if !profile.recorder.enabled || recorded >= profile.episodes {
+            if !profile.recorder.enabled || monitor.recorder_caught_up() {
                 break "completed".to_owned();
             }
             if since.elapsed() > RECORDER_FLUSH {
@@ -315,46 +425,47 @@ fn supervise(
         eprintln!();
     }
     let duration = started.map_or(0.0, |s| s.elapsed().as_secs_f64());
-    let killed = stop_all(&mut group);
+    let killed = group.stop_all(STOP_GRACE);
     // The recorder's last status arrives while it stops.
     if let Some(s) = recorder_status.latest()? {
-        monitor.recorder = s;
+        monitor.on_recorder_status(&s);
     }
-    let pids = group.iter().map(Service::pid).collect();
     Ok(Supervised {
         monitor,
         ended,
         duration_s: duration,
         killed,
-        pids,
+        pids: group.all_pids(),
+        services: group.records(),
+        swaps: group.swaps().to_vec(),
         wall_s: spawned.elapsed().as_secs_f64(),
     })
 }
 
-/// The optional assist process is gone: note it and let the run go on.
-/// Its dead node's ports are removed so ik-blend sees no subscriber on the
-/// request service and stops asking (human-only control, no waiting).
-fn on_assist_lost(
-    monitor: &mut Monitor,
-    prefix: &str,
-    elapsed_s: f64,
-    status: std::process::ExitStatus,
-    quiet: bool,
-) {
-    monitor.assist_lost_at_s = Some(elapsed_s);
-    tracing::warn!(
-        %status,
-        at_s = elapsed_s,
-        "assist exited: the run goes on with human-only control"
-    );
-    if !quiet {
-        eprintln!(
-            "\nteleop: warning: assist exited ({status}) at {elapsed_s:.1} s; the run goes on with human-only control"
-        );
+/// Service `name` died and will be restarted: say so. The assist's death
+/// is also noted in the summary (ik-blend falls back to the human action
+/// while it is gone).
+fn on_death(monitor: &mut Monitor, name: &str, elapsed_s: f64, quiet: bool) {
+    if name == ASSIST && monitor.assist_lost_at_s.is_none() {
+        monitor.assist_lost_at_s = Some(elapsed_s);
     }
-    match rt_ipc::remove_stale_nodes(prefix) {
-        Ok(c) => tracing::info!(removed = c.removed, "assist's iceoryx2 node removed"),
-        Err(e) => tracing::warn!(error = %e, "could not remove the assist's iceoryx2 node"),
+    if !quiet {
+        let fallback = match name {
+            ASSIST => "human-only control until it is back",
+            "recorder" => "episodes in progress are not recorded",
+            "clock" => "no ticks until it is back",
+            "operator" | "ik-blend" => "the robot holds its last command",
+            _ => "the loop waits for its driver",
+        };
+        eprintln!("\nteleop: warning: {name} died at {elapsed_s:.1} s; restarting it ({fallback})");
+    }
+}
+
+/// The driver kind `profile` starts with.
+fn driver_kind(profile: &Profile) -> DriverKind {
+    match profile.driver.kind {
+        DriverSetting::Sim => DriverKind::Sim,
+        DriverSetting::Hardware => DriverKind::Hardware,
     }
 }
 
@@ -368,20 +479,6 @@ fn children_cpu_seconds() -> f64 {
     }
     let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
     secs(usage.ru_utime) + secs(usage.ru_stime)
-}
-
-/// Stops every service, the clock first and the recorder last (so it
-/// writes what finished). Returns the names of those that had to be killed.
-fn stop_all(group: &mut [Service]) -> Vec<String> {
-    let mut killed = Vec::new();
-    for service in group.iter_mut().rev() {
-        let (status, was_killed) = service.stop(STOP_GRACE);
-        tracing::info!(name = service.name, ?status, was_killed, "stopped");
-        if was_killed {
-            killed.push(service.name.to_owned());
-        }
-    }
-    killed
 }
 
 #[cfg(test)]

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use serde::Serialize;
 use shared_types::EpisodeEventKind;
 
+use crate::group::{ServiceRecord, SwapRecord};
 use crate::monitor::{Monitor, Percentiles, SourceCounts};
 
 /// One finished episode.
@@ -45,9 +46,11 @@ pub struct RunSummary {
     pub rejected_commands: u64,
     /// Ticks stepped on a held setpoint.
     pub held_ticks: u64,
-    /// Episodes, in order.
+    /// Episodes, in order (aborted ones included).
     pub episodes: Vec<EpisodeOutcome>,
-    /// Fraction of episodes that succeeded.
+    /// Episodes aborted because their driver stopped (not in the budget).
+    pub episodes_aborted: u64,
+    /// Fraction of the completed (not aborted) episodes that succeeded.
     pub success_rate: f64,
     /// Episodes the recorder wrote.
     pub episodes_written: u64,
@@ -62,6 +65,12 @@ pub struct RunSummary {
     /// the first tick); the run went on with human-only control. `None`
     /// when it ran to the end or was not started.
     pub assist_lost_at_s: Option<f64>,
+    /// Per service: restarts and recovery times.
+    pub services: Vec<ServiceRecord>,
+    /// Driver swaps, in order.
+    pub swaps: Vec<SwapRecord>,
+    /// The largest gap between two commands reaching the driver (ms).
+    pub max_command_gap_ms: f64,
     /// Services that had to be killed at shutdown.
     pub killed: Vec<String>,
     /// Process ids of the services (all reaped when the run ends).
@@ -96,10 +105,11 @@ impl RunSummary {
                 steps: e.steps,
             })
             .collect();
-        let success_rate = if episodes.is_empty() {
+        let completed = monitor.episodes_completed();
+        let success_rate = if completed == 0 {
             0.0
         } else {
-            monitor.successes() as f64 / episodes.len() as f64
+            monitor.successes() as f64 / completed as f64
         };
         Self {
             run_dir,
@@ -112,17 +122,21 @@ impl RunSummary {
             } else {
                 0.0
             },
-            deadline_misses: monitor.deadline_misses,
+            deadline_misses: monitor.deadline_misses.total(),
             tick_to_command_ns: monitor.latency(),
-            rejected_commands: monitor.rejected_commands,
-            held_ticks: monitor.held_ticks,
+            rejected_commands: monitor.rejected_commands.total(),
+            held_ticks: monitor.held_ticks.total(),
             episodes,
+            episodes_aborted: monitor.episodes_aborted(),
             success_rate,
-            episodes_written: monitor.recorder.episodes_written,
-            episodes_discarded: monitor.recorder.episodes_discarded,
+            episodes_written: monitor.episodes_written.total(),
+            episodes_discarded: monitor.episodes_discarded.total(),
             command_sources: monitor.sources,
             assist: false,
             assist_lost_at_s: monitor.assist_lost_at_s,
+            services: Vec::new(),
+            swaps: Vec::new(),
+            max_command_gap_ms: monitor.max_command_gap_ns as f64 / 1e6,
             killed: Vec::new(),
             service_pids: Vec::new(),
             services_cpu_s: 0.0,
@@ -144,7 +158,36 @@ impl RunSummary {
         }
         if let Some(t) = self.assist_lost_at_s {
             agent.push_str(&format!(
-                "\n  assist lost at {t:.1} s: human-only control from then on"
+                "\n  assist lost at {t:.1} s: human-only control until it was back"
+            ));
+        }
+        for s in self.services.iter().filter(|s| s.restarts > 0) {
+            agent.push_str(&format!(
+                "\n  {} restarted {} times, recovery {} ms",
+                s.name,
+                s.restarts,
+                s.recovery_ms
+                    .iter()
+                    .map(|ms| format!("{ms:.0}"))
+                    .collect::<Vec<_>>()
+                    .join("/")
+            ));
+        }
+        for s in &self.swaps {
+            agent.push_str(&format!(
+                "\n  driver swap {} -> {}: gap {}",
+                s.from,
+                s.to,
+                s.gap_ms
+                    .map_or("- (no command after it)".to_owned(), |g| format!(
+                        "{g:.0} ms"
+                    ))
+            ));
+        }
+        if self.episodes_aborted > 0 {
+            agent.push_str(&format!(
+                "\n  {} episodes aborted (driver stopped), not counted",
+                self.episodes_aborted
             ));
         }
         format!(

@@ -13,7 +13,8 @@
 use std::collections::BTreeMap;
 
 use shared_types::{
-    Command, EpisodeEvent, EpisodeEventKind, HumanAction, Observation, OperatorInput, TaskId,
+    Command, DriverKind, EpisodeEvent, EpisodeEventKind, HumanAction, Observation, OperatorInput,
+    TaskId,
 };
 
 use crate::format::{EpisodeMeta, EpisodeRecord, Row};
@@ -22,6 +23,7 @@ use crate::format::{EpisodeMeta, EpisodeRecord, Row};
 struct PartialRow {
     episode: u64,
     episode_step: u64,
+    driver: u32,
     observation: Option<Row>,
     operator_input: bool,
     human_action: bool,
@@ -60,6 +62,11 @@ impl EpisodeAssembler {
         }
     }
 
+    /// The run id episodes are written under.
+    pub fn run_id(&self) -> &str {
+        &self.template.run_id
+    }
+
     fn row(&mut self, tick: u64) -> &mut PartialRow {
         self.rows.entry(tick).or_default()
     }
@@ -76,6 +83,7 @@ impl EpisodeAssembler {
         let r = self.row(obs.tick);
         r.episode = obs.episode;
         r.episode_step = obs.episode_step;
+        r.driver = obs.driver;
         r.observation = Some(row);
     }
 
@@ -127,13 +135,27 @@ impl EpisodeAssembler {
             return None;
         }
         self.started.remove(&event.episode);
+        if kind == EpisodeEventKind::Aborted {
+            // Its driver stopped mid-episode: whatever arrived is dropped.
+            let before = self.rows.len();
+            self.rows.retain(|_, r| r.episode != event.episode);
+            return Some(Err(Discarded {
+                episode: event.episode,
+                reason: "aborted (its driver stopped mid-episode)".to_owned(),
+                missing_rows: (before - self.rows.len()) as u64,
+            }));
+        }
         let end_tick = event.tick;
         let first_tick = end_tick.saturating_sub(event.steps);
         let begins_at_step_zero = self.rows.get(&first_tick).is_some_and(|r| {
             r.episode == event.episode && r.episode_step == 0 && r.observation.is_some()
         });
+        let driver = self.rows.get(&first_tick).map(|r| r.driver);
         let spec = self.task.spec();
         let mut meta = self.template.clone();
+        if let Some(kind) = driver.and_then(|d| DriverKind::try_from(d).ok()) {
+            meta.driver = kind.name().to_owned();
+        }
         meta.episode = event.episode;
         meta.seed = event.seed;
         meta.outcome = kind.name().to_owned();
@@ -313,5 +335,33 @@ mod tests {
             .expect("ok");
         assert_eq!(r.ticks, vec![6, 7, 8]);
         assert!(!r.meta.success());
+    }
+
+    #[test]
+    fn an_aborted_episode_is_dropped_and_the_next_one_is_kept() {
+        let mut a = assembler();
+        a.on_episode_event(&event(EpisodeEventKind::Started, 0, 0, 0));
+        for t in 0..3 {
+            feed_tick(&mut a, 0, t, 0, false);
+        }
+        // The driver died at tick 3; its replacement aborts episode 0 and
+        // starts episode 1 at tick 10 (on the hardware driver).
+        let d = a
+            .on_episode_event(&event(EpisodeEventKind::Aborted, 0, 10, 0))
+            .expect("end")
+            .expect_err("aborted");
+        assert_eq!(d.missing_rows, 3);
+        assert!(d.reason.contains("aborted"), "{}", d.reason);
+        assert_eq!(a.in_progress(), 0);
+        for t in 10..13 {
+            feed_tick(&mut a, 1, t, 10, false);
+            a.rows.get_mut(&t).expect("row").driver = DriverKind::Hardware as u32;
+        }
+        let r = a
+            .on_episode_event(&event(EpisodeEventKind::Succeeded, 1, 13, 3))
+            .expect("end")
+            .expect("ok");
+        assert_eq!(r.ticks, vec![10, 11, 12]);
+        assert_eq!(r.meta.driver, "hardware");
     }
 }

@@ -378,6 +378,28 @@ pub fn write_episode(dir: &Path, record: &EpisodeRecord) -> Result<PathBuf, Reco
     Ok(final_path)
 }
 
+/// Removes the temporary files of episodes of run `run_id` whose writer
+/// died mid-write (a killed recorder), so the dataset holds only complete
+/// episodes. Returns how many were removed.
+pub fn remove_unfinished(dir: &Path, run_id: &str) -> Result<usize, RecordError> {
+    let prefix = format!(".{run_id}-");
+    let mut removed = 0;
+    let entries = match std::fs::read_dir(dir) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(0),
+        Err(e) => return Err(io(dir)(e)),
+    };
+    for entry in entries {
+        let path = entry.map_err(io(dir))?.path();
+        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        if name.starts_with(&prefix) && name.ends_with(".tmp") {
+            std::fs::remove_file(&path).map_err(io(&path))?;
+            removed += 1;
+        }
+    }
+    Ok(removed)
+}
+
 struct Reader<'a> {
     path: &'a Path,
     tensors: SafeTensors<'a>,
@@ -611,6 +633,22 @@ mod tests {
         let ds = Dataset::open(dir.path()).expect("open");
         assert_eq!(ds.len(), 1);
         assert_eq!(ds.load_all().expect("load").len(), 1);
+    }
+
+    #[test]
+    fn unfinished_files_of_the_run_are_removed_and_nothing_else() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let done = write_episode(dir.path(), &record(2)).expect("write");
+        let ours = dir.path().join(".runA-e00003.safetensors.tmp");
+        let other_run = dir.path().join(".runB-e00003.safetensors.tmp");
+        std::fs::write(&ours, b"partial").expect("tmp");
+        std::fs::write(&other_run, b"partial").expect("tmp");
+        assert_eq!(remove_unfinished(dir.path(), "runA").expect("clean"), 1);
+        assert!(!ours.exists() && other_run.exists() && done.exists());
+        assert_eq!(
+            remove_unfinished(&dir.path().join("absent"), "runA").ok(),
+            Some(0)
+        );
     }
 
     #[test]

@@ -31,5 +31,8 @@ pub mod format;
 mod service;
 
 pub use assembler::{Discarded, EpisodeAssembler};
-pub use format::{Dataset, EpisodeMeta, EpisodeRecord, RecordError, read_episode, write_episode};
+pub use format::{
+    Dataset, EpisodeMeta, EpisodeRecord, RecordError, read_episode, remove_unfinished,
+    write_episode,
+};
 pub use service::run;

@@ -108,39 +108,49 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
     let dir = profile.recorder.dataset.clone();
     std::fs::create_dir_all(&dir)
         .with_context(|| format!("creating the dataset directory {}", dir.display()))?;
+    let run_id = assembler.run_id().to_owned();
+    let unfinished = crate::format::remove_unfinished(&dir, &run_id)
+        .context("removing unfinished episode files")?;
+    if unfinished > 0 {
+        tracing::warn!(
+            unfinished,
+            "removed episode files a killed recorder left half-written"
+        );
+    }
     let writer = spawn_writer(dir.clone(), episode_rx, done_tx, written_wakeup.clone())
         .context("spawning the episode writer thread")?;
     let mut status = RecorderStatus::default();
 
-    let publish_progress = |status: &mut RecorderStatus, block: bool| -> Result<()> {
-        let mut changed = false;
-        let handle = |w: Written, status: &mut RecorderStatus| match w {
-            Written::Ok(episode, path) => {
-                status.episodes_written += 1;
-                status.last_episode = episode;
-                tracing::info!(episode, path = %path.display(), "episode written");
+    // `changed`: the caller already changed the status (a discard).
+    let publish_progress =
+        |status: &mut RecorderStatus, block: bool, mut changed: bool| -> Result<()> {
+            let handle = |w: Written, status: &mut RecorderStatus| match w {
+                Written::Ok(episode, path) => {
+                    status.episodes_written += 1;
+                    status.last_episode = episode;
+                    tracing::info!(episode, path = %path.display(), "episode written");
+                }
+                Written::Failed(episode, error) => {
+                    status.episodes_discarded += 1;
+                    tracing::error!(episode, %error, "episode could not be written");
+                }
+            };
+            if block {
+                for w in done_rx.iter() {
+                    handle(w, status);
+                    changed = true;
+                }
+            } else {
+                while let Ok(w) = done_rx.try_recv() {
+                    handle(w, status);
+                    changed = true;
+                }
             }
-            Written::Failed(episode, error) => {
-                status.episodes_discarded += 1;
-                tracing::error!(episode, %error, "episode could not be written");
+            if changed {
+                status_out.send(status)?;
             }
+            Ok(())
         };
-        if block {
-            for w in done_rx.iter() {
-                handle(w, status);
-                changed = true;
-            }
-        } else {
-            while let Ok(w) = done_rx.try_recv() {
-                handle(w, status);
-                changed = true;
-            }
-        }
-        if changed {
-            status_out.send(status)?;
-        }
-        Ok(())
-    };
 
     loop {
         let stop = !wait_for_events(&waitset, None)?;
@@ -154,6 +164,7 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
         commands.for_each(|c| assembler.on_command(c))?;
         let mut finished = Vec::new();
         events.for_each(|e| finished.extend(assembler.on_episode_event(e)))?;
+        let mut discarded = false;
         for outcome in finished {
             match outcome {
                 Ok(record) => {
@@ -162,13 +173,14 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
                         .context("the episode writer thread stopped")?;
                 }
                 Err(d) => {
+                    discarded = true;
                     status.episodes_discarded += 1;
                     status.samples_lost += d.missing_rows;
                     tracing::warn!(episode = d.episode, reason = %d.reason, "episode discarded");
                 }
             }
         }
-        publish_progress(&mut status, false)?;
+        publish_progress(&mut status, false, discarded)?;
         if stop {
             break;
         }
@@ -182,7 +194,7 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
         );
     }
     drop(episode_tx);
-    publish_progress(&mut status, true)?;
+    publish_progress(&mut status, true, false)?;
     writer
         .join()
         .map_err(|_| anyhow::anyhow!("the episode writer thread panicked"))?;

@@ -1,12 +1,14 @@
 //! The arguments every service process takes: `--profile PATH` and,
 //! optionally, `--run-dir DIR` (or `TELEOP_RUN_DIR`), both set by the
-//! launcher; and its iceoryx2 prefix from `TELEOP_IOX_PREFIX`.
+//! launcher; `--resume ...` when the launcher restarts it; and its
+//! iceoryx2 prefix from `TELEOP_IOX_PREFIX`.
 
 use std::path::PathBuf;
 
 use crate::ipc::{IpcContext, IpcError};
 use crate::logging::LogGuard;
 use crate::profile::{Profile, ProfileError};
+use crate::resume::{Resume, ResumeParseError};
 
 /// Environment variable with the run directory.
 pub const RUN_DIR_ENV: &str = "TELEOP_RUN_DIR";
@@ -15,8 +17,11 @@ pub const RUN_DIR_ENV: &str = "TELEOP_RUN_DIR";
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {
     /// An argument is unknown or lacks its value.
-    #[error("{0}\nusage: {1} --profile PATH [--run-dir DIR]")]
+    #[error("{0}\nusage: {1} --profile PATH [--run-dir DIR] [--resume STATE]")]
     Usage(String, String),
+    /// The `--resume` value is malformed.
+    #[error(transparent)]
+    Resume(#[from] ResumeParseError),
     /// The profile is unreadable or invalid.
     #[error(transparent)]
     Profile(#[from] ProfileError),
@@ -37,6 +42,8 @@ pub struct ServiceArgs {
     pub profile_path: PathBuf,
     /// The run directory (logs), if any.
     pub run_dir: Option<PathBuf>,
+    /// Where the group is, when the launcher restarted this service.
+    pub resume: Resume,
 }
 
 impl ServiceArgs {
@@ -45,6 +52,7 @@ impl ServiceArgs {
         let usage = |msg: String| CliError::Usage(msg, process.to_owned());
         let mut profile_path = None;
         let mut run_dir = std::env::var_os(RUN_DIR_ENV).map(PathBuf::from);
+        let mut resume = Resume::default();
         let mut args = args.into_iter();
         while let Some(arg) = args.next() {
             match arg.as_str() {
@@ -60,6 +68,12 @@ impl ServiceArgs {
                             .ok_or_else(|| usage("--run-dir needs a path".into()))?,
                     ))
                 }
+                "--resume" => {
+                    resume = args
+                        .next()
+                        .ok_or_else(|| usage("--resume needs a value".into()))?
+                        .parse()?
+                }
                 other => return Err(usage(format!("unknown argument {other:?}"))),
             }
         }
@@ -69,6 +83,7 @@ impl ServiceArgs {
             profile,
             profile_path,
             run_dir,
+            resume,
         })
     }
 
@@ -79,7 +94,15 @@ impl ServiceArgs {
         let args = Self::parse(process, std::env::args().skip(1))?;
         let guard = crate::logging::init(process, args.run_dir.as_deref(), "warn")?;
         let ctx = IpcContext::from_env(process)?;
-        tracing::info!(profile = %args.profile_path.display(), "{process} starting");
+        if args.resume.is_fresh() {
+            tracing::info!(profile = %args.profile_path.display(), "{process} starting");
+        } else {
+            tracing::info!(
+                profile = %args.profile_path.display(),
+                resume = %args.resume,
+                "{process} restarted by the launcher"
+            );
+        }
         Ok((args, ctx, guard))
     }
 }

@@ -7,7 +7,8 @@
 //!   name the bad field.
 //! - [`logging`]: tracing to the console and to the run's log directory.
 //! - [`timer`]: a `timerfd` that a WaitSet can wait on, for precise periods.
-//! - [`cli`]: the arguments and environment every service `main` takes.
+//! - [`cli`]: the arguments and environment every service `main` takes;
+//!   [`resume`]: where a restarted service picks up.
 
 #![warn(missing_docs)]
 
@@ -16,9 +17,11 @@ pub mod ipc;
 pub mod logging;
 pub mod profile;
 pub mod realtime;
+pub mod resume;
 pub mod timer;
 pub mod wakeup;
 
 pub use cli::ServiceArgs;
 pub use ipc::{Inbox, IpcContext, IpcError, Outbox};
 pub use profile::{Profile, ProfileError};
+pub use resume::Resume;

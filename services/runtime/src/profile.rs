@@ -15,6 +15,7 @@
 //! # Ok::<(), teleop_runtime::ProfileError>(())
 //! ```
 
+use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -88,6 +89,9 @@ pub enum DriverSetting {
     /// The rapier3d simulation.
     #[default]
     Sim,
+    /// A robot controller over UDP (`[hardware]`): a real arm, or
+    /// `teleop-robot-emulator` (`[emulator]`).
+    Hardware,
 }
 
 /// `[clock]`.
@@ -140,6 +144,69 @@ impl Default for DriverSection {
         Self {
             kind: DriverSetting::Sim,
             episode_timeout_s: 30.0,
+        }
+    }
+}
+
+/// `[hardware]`: how the hardware driver reaches the robot controller.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+#[non_exhaustive]
+pub struct HardwareSection {
+    /// The controller's UDP address (`IP:port`).
+    pub controller: SocketAddr,
+    /// The driver's own UDP address (`IP:port`; port 0 picks a free one).
+    pub bind: SocketAddr,
+    /// How long a control period waits for the controller's state (ms)
+    /// before it reuses the last one and counts a watchdog miss. Keep it
+    /// below the tick period in fixed-rate mode.
+    pub state_timeout_ms: f64,
+    /// How long a reset waits for the controller's acknowledgement (ms).
+    pub reset_timeout_ms: u64,
+    /// Allow `controller` and `bind` off loopback (a robot on the network).
+    pub allow_non_loopback: bool,
+}
+
+impl Default for HardwareSection {
+    fn default() -> Self {
+        Self {
+            controller: SocketAddr::from(([127, 0, 0, 1], 49200)),
+            bind: SocketAddr::from(([127, 0, 0, 1], 0)),
+            state_timeout_ms: 10.0,
+            reset_timeout_ms: 2000,
+            allow_non_loopback: false,
+        }
+    }
+}
+
+/// `[emulator]`: the robot controller `teleop-robot-emulator` plays.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+#[non_exhaustive]
+pub struct EmulatorSection {
+    /// UDP port it listens on (loopback).
+    pub port: u16,
+    /// Delay from a command's arrival to the state reply (ms).
+    pub latency_ms: f64,
+    /// Uniform extra delay in [0, jitter-ms] on each reply (ms).
+    pub jitter_ms: f64,
+    /// Probability of losing a packet, each direction, in [0, 1).
+    pub loss: f64,
+    /// Control periods without a valid command before the safety stop.
+    pub watchdog_cycles: u32,
+    /// Seed of the jitter and the losses.
+    pub seed: u64,
+}
+
+impl Default for EmulatorSection {
+    fn default() -> Self {
+        Self {
+            port: 49200,
+            latency_ms: 0.5,
+            jitter_ms: 0.1,
+            loss: 0.0,
+            watchdog_cycles: 10,
+            seed: 0,
         }
     }
 }
@@ -273,6 +340,10 @@ pub struct Profile {
     pub clock: ClockSection,
     /// `[driver]`.
     pub driver: DriverSection,
+    /// `[hardware]`.
+    pub hardware: HardwareSection,
+    /// `[emulator]`.
+    pub emulator: EmulatorSection,
     /// `[operator]`.
     pub operator: OperatorSection,
     /// `[agent]`.
@@ -295,6 +366,8 @@ impl Default for Profile {
             episodes: 0,
             clock: ClockSection::default(),
             driver: DriverSection::default(),
+            hardware: HardwareSection::default(),
+            emulator: EmulatorSection::default(),
             operator: OperatorSection::default(),
             agent: AgentSection::default(),
             ik_blend: IkBlendSection::default(),
@@ -385,6 +458,8 @@ impl Profile {
                 format!("{timeout} is outside (0, 3600]"),
             ));
         }
+        self.validate_hardware()?;
+        self.validate_emulator()?;
         let gamma = self.agent.gamma;
         if !shared_types::is_valid_gamma(gamma) {
             return Err(invalid("agent.gamma", format!("{gamma} is outside [0, 1]")));
@@ -430,6 +505,73 @@ impl Profile {
             return Err(invalid(
                 "recorder.dataset",
                 "must not be empty while the recorder is enabled",
+            ));
+        }
+        Ok(())
+    }
+
+    /// `[hardware]`: addresses on loopback unless allowed off it, timeouts.
+    fn validate_hardware(&self) -> Result<(), ProfileError> {
+        let hw = &self.hardware;
+        for (field, addr) in [
+            ("hardware.controller", hw.controller),
+            ("hardware.bind", hw.bind),
+        ] {
+            if !hw.allow_non_loopback && !addr.ip().is_loopback() {
+                return Err(invalid(
+                    field,
+                    format!(
+                        "{addr} is not a loopback address; set hardware.allow-non-loopback = true to reach a robot on the network"
+                    ),
+                ));
+            }
+        }
+        if hw.controller.port() == 0 || hw.controller.ip().is_unspecified() {
+            return Err(invalid(
+                "hardware.controller",
+                format!("{} needs a concrete IP and a port", hw.controller),
+            ));
+        }
+        let state = hw.state_timeout_ms;
+        if !(state.is_finite() && state > 0.0 && state <= 10_000.0) {
+            return Err(invalid(
+                "hardware.state-timeout-ms",
+                format!("{state} is outside (0, 10000]"),
+            ));
+        }
+        if !(1..=60_000).contains(&hw.reset_timeout_ms) {
+            return Err(invalid(
+                "hardware.reset-timeout-ms",
+                format!("{} is outside 1..=60000", hw.reset_timeout_ms),
+            ));
+        }
+        Ok(())
+    }
+
+    /// `[emulator]`: delays, loss and the watchdog within sane ranges.
+    fn validate_emulator(&self) -> Result<(), ProfileError> {
+        let em = &self.emulator;
+        if em.port == 0 {
+            return Err(invalid("emulator.port", "must be 1..=65535"));
+        }
+        for (field, ms) in [
+            ("emulator.latency-ms", em.latency_ms),
+            ("emulator.jitter-ms", em.jitter_ms),
+        ] {
+            if !(ms.is_finite() && (0.0..=1000.0).contains(&ms)) {
+                return Err(invalid(field, format!("{ms} is outside [0, 1000]")));
+            }
+        }
+        if !(em.loss.is_finite() && (0.0..1.0).contains(&em.loss)) {
+            return Err(invalid(
+                "emulator.loss",
+                format!("{} is outside [0, 1)", em.loss),
+            ));
+        }
+        if !(1..=10_000).contains(&em.watchdog_cycles) {
+            return Err(invalid(
+                "emulator.watchdog-cycles",
+                format!("{} is outside 1..=10000", em.watchdog_cycles),
             ));
         }
         Ok(())
@@ -490,6 +632,57 @@ mod tests {
             let e = Profile::from_toml_str(text).expect_err(text);
             assert!(e.to_string().contains(&format!("`{field}`")), "{text}: {e}");
         }
+    }
+
+    #[test]
+    fn hardware_and_emulator_fields_are_checked_and_named() {
+        let p = Profile::from_toml_str(
+            "[driver]\nkind = \"hardware\"\n[hardware]\ncontroller = \"127.0.0.1:50000\"\n[emulator]\nport = 50000\nloss = 0.1\n",
+        )
+        .expect("parses");
+        assert_eq!(p.driver.kind, DriverSetting::Hardware);
+        assert_eq!(p.hardware.controller.port(), 50000);
+        assert_eq!(p.hardware.bind, HardwareSection::default().bind);
+        for (text, field) in [
+            (
+                "[hardware]\ncontroller = \"10.0.0.2:49200\"\n",
+                "hardware.controller",
+            ),
+            ("[hardware]\nbind = \"0.0.0.0:0\"\n", "hardware.bind"),
+            (
+                "[hardware]\ncontroller = \"127.0.0.1:0\"\n",
+                "hardware.controller",
+            ),
+            (
+                "[hardware]\nstate-timeout-ms = 0\n",
+                "hardware.state-timeout-ms",
+            ),
+            (
+                "[hardware]\nreset-timeout-ms = 0\n",
+                "hardware.reset-timeout-ms",
+            ),
+            ("[emulator]\nport = 0\n", "emulator.port"),
+            ("[emulator]\nlatency-ms = -1\n", "emulator.latency-ms"),
+            ("[emulator]\njitter-ms = nan\n", "emulator.jitter-ms"),
+            ("[emulator]\nloss = 1.0\n", "emulator.loss"),
+            (
+                "[emulator]\nwatchdog-cycles = 0\n",
+                "emulator.watchdog-cycles",
+            ),
+        ] {
+            let e = Profile::from_toml_str(text).expect_err(text);
+            assert!(e.to_string().contains(&format!("`{field}`")), "{text}: {e}");
+        }
+        let e = Profile::from_toml_str("[hardware]\nport = 1\n").expect_err("unknown");
+        assert!(e.to_string().contains("unknown field `port`"), "{e}");
+        let remote = Profile::from_toml_str(
+            "[hardware]\ncontroller = \"10.0.0.2:49200\"\nbind = \"0.0.0.0:0\"\nallow-non-loopback = true\n",
+        )
+        .expect("allowed off loopback");
+        assert_eq!(
+            Profile::from_toml_str(&remote.to_toml_string()).expect("round trip"),
+            remote
+        );
     }
 
     #[test]

@@ -6,5 +6,5 @@ use teleop_runtime::ServiceArgs;
 fn main() -> anyhow::Result<()> {
     let (args, ctx, _log) = ServiceArgs::start("clock")?;
     teleop_runtime::realtime::promote_and_log(&args.profile, "clock");
-    teleop_clock::run(&args.profile, &ctx).context("clock failed")
+    teleop_clock::run(&args.profile, &ctx, &args.resume).context("clock failed")
 }

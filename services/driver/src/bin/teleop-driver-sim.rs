@@ -10,5 +10,5 @@ fn main() -> anyhow::Result<()> {
     let p = &args.profile;
     let robot = SimRobot::new(p.tick_period_s(), p.driver.episode_timeout_s)
         .context("building the simulation")?;
-    teleop_driver::run(p, &ctx, robot).context("driver failed")
+    teleop_driver::run(p, &ctx, robot, &args.resume).context("driver failed")
 }

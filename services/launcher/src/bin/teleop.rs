@@ -1,5 +1,6 @@
-//! `teleop`: start the process group from a profile (`teleop run`) or
-//! check a profile (`teleop check`).
+//! `teleop`: start the process group from a profile (`teleop run`), check
+//! a profile (`teleop check`), or steer a running group (`teleop set-gamma`,
+//! `teleop swap-driver`).
 
 use anyhow::Result;
 use teleop_launcher::{LaunchArgs, launch};
@@ -10,6 +11,16 @@ fn main() -> Result<()> {
         LaunchArgs::SetGamma { prefix, gamma } => {
             let tick = teleop_launcher::run::set_gamma(&prefix, gamma)?;
             eprintln!("gamma {gamma} in force under {prefix} from tick {tick}");
+            Ok(())
+        }
+        LaunchArgs::SwapDriver { prefix, driver } => {
+            let seen = teleop_launcher::run::swap_driver(&prefix, driver)?;
+            let gap = seen.gap_ms.map_or("-".to_owned(), |g| format!("{g:.0} ms"));
+            eprintln!(
+                "{} driver running under {prefix} from tick {} (observation gap {gap})",
+                driver.name(),
+                seen.first_tick
+            );
             Ok(())
         }
         LaunchArgs::Check { profile } => {

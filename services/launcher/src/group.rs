@@ -1,0 +1,373 @@
+//! The supervised process group: every service is restarted with backoff
+//! when it dies, and the driver can be swapped for another kind while the
+//! rest keeps running.
+//!
+//! A replacement never meets its predecessor: the dead (or stopped)
+//! process is reaped and its iceoryx2 node removed before the replacement
+//! opens its ports, and the replacement gets the group's progress
+//! (`--resume`) so ticks and episode numbers go on where they were.
+
+use std::time::Instant;
+
+use anyhow::{Result, bail};
+use serde::Serialize;
+use shared_types::{DriverKind, monotonic_ns};
+use teleop_runtime::ipc as rt_ipc;
+
+use crate::backoff::{Backoff, RestartPolicy, Verdict};
+use crate::children::{Service, SpawnContext};
+use crate::monitor::Monitor;
+
+/// How long a stopped driver gets to exit during a swap before it is killed.
+const SWAP_GRACE: std::time::Duration = std::time::Duration::from_secs(2);
+
+/// The driver process of each driver kind: (service name, binary).
+pub fn driver_of(kind: DriverKind) -> (&'static str, &'static str) {
+    match kind {
+        DriverKind::Sim => ("driver-sim", "teleop-driver-sim"),
+        DriverKind::Hardware => ("driver-hw", "teleop-driver-hw"),
+    }
+}
+
+/// What a service's deaths cost, for the summary.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct ServiceRecord {
+    /// The service.
+    pub name: String,
+    /// Times it died and was started again.
+    pub restarts: u32,
+    /// Per death: from the launcher noticing it to the first command that
+    /// reached the driver after the replacement started (ms).
+    pub recovery_ms: Vec<f64>,
+}
+
+/// One driver swap, for the summary.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SwapRecord {
+    /// The driver kind before.
+    pub from: String,
+    /// The driver kind after.
+    pub to: String,
+    /// From the last command the old driver received to the first the new
+    /// one received (ms); `None` if no command came after the swap.
+    pub gap_ms: Option<f64>,
+}
+
+/// A service slot of the group, holding the current process if one runs.
+#[derive(Debug)]
+struct Member {
+    name: &'static str,
+    binary: &'static str,
+    process: Option<Service>,
+    backoff: Backoff,
+    restart_at: Option<Instant>,
+    /// When the launcher noticed the death, until the loop recovered.
+    died_ns: Option<u64>,
+    /// When the replacement was started (recovery counts from the first
+    /// command after this).
+    respawned_ns: Option<u64>,
+    record: ServiceRecord,
+    pids: Vec<u32>,
+}
+
+/// A swap in progress, waiting for the new driver's first command.
+#[derive(Debug)]
+struct PendingSwap {
+    index: usize,
+    last_command_ns: Option<u64>,
+    respawned_ns: u64,
+}
+
+/// The running group.
+#[derive(Debug)]
+pub struct Group {
+    members: Vec<Member>,
+    spawn: SpawnContext,
+    policy: RestartPolicy,
+    driver: DriverKind,
+    pending_swap: Option<PendingSwap>,
+    swaps: Vec<SwapRecord>,
+}
+
+impl Group {
+    /// Starts `services` (name, binary) in order; `driver` is the kind of
+    /// the driver among them. On a failed start, stops those started.
+    pub fn start(
+        services: &[(&'static str, &'static str)],
+        driver: DriverKind,
+        spawn: SpawnContext,
+        policy: RestartPolicy,
+    ) -> Result<Self> {
+        let mut group = Self {
+            members: Vec::new(),
+            spawn,
+            policy,
+            driver,
+            pending_swap: None,
+            swaps: Vec::new(),
+        };
+        for &(name, binary) in services {
+            match Service::spawn(name, binary, &group.spawn) {
+                Ok(s) => {
+                    tracing::info!(name, pid = s.pid(), "started");
+                    group.members.push(Member {
+                        name,
+                        binary,
+                        pids: vec![s.pid()],
+                        process: Some(s),
+                        backoff: Backoff::new(policy, Instant::now()),
+                        restart_at: None,
+                        died_ns: None,
+                        respawned_ns: None,
+                        record: ServiceRecord {
+                            // One record for the driver slot, whatever kind runs.
+                            name: if name.starts_with("driver") {
+                                "driver"
+                            } else {
+                                name
+                            }
+                            .to_owned(),
+                            ..ServiceRecord::default()
+                        },
+                    });
+                }
+                Err(e) => {
+                    group.stop_all(std::time::Duration::from_secs(5));
+                    return Err(e);
+                }
+            }
+        }
+        Ok(group)
+    }
+
+    /// The driver kind running (or being restarted).
+    pub fn driver(&self) -> DriverKind {
+        self.driver
+    }
+
+    /// Reaps services that died. Before the loop has started (`started`
+    /// false) a death is a start-up failure and ends the run; afterwards the
+    /// dead service's iceoryx2 node is removed and its restart scheduled.
+    /// Returns the services that died, or why the run must end.
+    pub fn reap(
+        &mut self,
+        monitor: &mut Monitor,
+        started: bool,
+        prefix: &str,
+    ) -> Result<Vec<&'static str>, String> {
+        let now = Instant::now();
+        let mut died = Vec::new();
+        for m in &mut self.members {
+            let Some(status) = m.process.as_mut().and_then(Service::poll_exit) else {
+                continue;
+            };
+            m.process = None;
+            if !started {
+                return Err(format!(
+                    "failed: {} exited ({status}) before the loop started",
+                    m.name
+                ));
+            }
+            died.push(m.name);
+            monitor.on_service_replaced(m.name);
+            m.died_ns = Some(monotonic_ns());
+            m.respawned_ns = None;
+            match m.backoff.on_death(now) {
+                Verdict::RestartAt(at) => {
+                    tracing::info!(name = m.name, %status, "died; restarting");
+                    m.restart_at = Some(at);
+                }
+                Verdict::GiveUp { deaths } => {
+                    return Err(format!(
+                        "failed: {} died {deaths} times in a row (last: {status})",
+                        m.name
+                    ));
+                }
+            }
+        }
+        if !died.is_empty() {
+            // The dead nodes' ports go now, so nobody waits on them and the
+            // replacement finds free publisher slots.
+            match rt_ipc::remove_stale_nodes(prefix) {
+                Ok(c) => tracing::info!(removed = c.removed, "dead iceoryx2 nodes removed"),
+                Err(e) => tracing::warn!(error = %e, "could not remove dead iceoryx2 nodes"),
+            }
+        }
+        monitor.down = self
+            .members
+            .iter()
+            .filter(|m| m.process.is_none())
+            .map(|m| m.name)
+            .collect();
+        Ok(died)
+    }
+
+    /// Starts the replacements whose backoff has passed. Returns why the
+    /// run must end, if a replacement cannot be started.
+    pub fn restart_due(&mut self, monitor: &mut Monitor) -> Option<String> {
+        let now = Instant::now();
+        let resume = monitor.resume();
+        for m in &mut self.members {
+            if m.process.is_some() || m.restart_at.is_none_or(|at| at > now) {
+                continue;
+            }
+            let args = ["--resume".to_owned(), resume.to_string()];
+            match Service::spawn_with(m.name, m.binary, &self.spawn, &args) {
+                Ok(s) => {
+                    tracing::info!(name = m.name, pid = s.pid(), %resume, "restarted");
+                    m.pids.push(s.pid());
+                    m.process = Some(s);
+                    m.restart_at = None;
+                    m.respawned_ns = Some(monotonic_ns());
+                    m.backoff.on_start(now);
+                    m.record.restarts += 1;
+                    monitor.restarts += 1;
+                    monitor.on_service_started(m.name);
+                }
+                Err(e) => return Some(format!("failed: restarting {}: {e:#}", m.name)),
+            }
+        }
+        monitor.down.retain(|name| {
+            self.members
+                .iter()
+                .any(|m| m.name == *name && m.process.is_none())
+        });
+        None
+    }
+
+    /// A command reached the driver at `at_ns`: completes the recovery of
+    /// replaced services and a pending swap.
+    pub fn on_command(&mut self, at_ns: u64, monitor: &mut Monitor) {
+        for m in &mut self.members {
+            if let (Some(died), Some(respawned)) = (m.died_ns, m.respawned_ns)
+                && at_ns > respawned
+            {
+                m.record
+                    .recovery_ms
+                    .push(at_ns.saturating_sub(died) as f64 / 1e6);
+                m.died_ns = None;
+                m.respawned_ns = None;
+            }
+        }
+        if let Some(p) = &self.pending_swap
+            && at_ns > p.respawned_ns
+        {
+            let gap_ms = p
+                .last_command_ns
+                .map(|t| at_ns.saturating_sub(t) as f64 / 1e6);
+            if let Some(swap) = self.swaps.last_mut() {
+                swap.gap_ms = gap_ms;
+                monitor.last_swap = Some(format!(
+                    "swap {}->{} gap {:.0} ms",
+                    swap.from,
+                    swap.to,
+                    gap_ms.unwrap_or(f64::NAN)
+                ));
+            }
+            tracing::info!(member = p.index, ?gap_ms, "driver swap complete");
+            self.pending_swap = None;
+        }
+    }
+
+    /// Replaces the driver by one of kind `to`: stops the running driver,
+    /// reaps it, removes its node, and starts the new one where the group
+    /// is. The other services keep running.
+    pub fn swap_driver(
+        &mut self,
+        to: DriverKind,
+        monitor: &mut Monitor,
+        prefix: &str,
+    ) -> Result<()> {
+        if to == self.driver {
+            tracing::info!(
+                driver = to.name(),
+                "swap requested to the running driver: ignored"
+            );
+            return Ok(());
+        }
+        let (old_name, _) = driver_of(self.driver);
+        let Some(index) = self.members.iter().position(|m| m.name == old_name) else {
+            bail!("no {old_name} in the group");
+        };
+        let last_command_ns = monitor.last_command_ns;
+        let m = &mut self.members[index];
+        if let Some(mut old) = m.process.take() {
+            let (status, killed) = old.stop(SWAP_GRACE);
+            tracing::info!(
+                name = m.name,
+                ?status,
+                killed,
+                "driver stopped for the swap"
+            );
+        }
+        monitor.on_service_replaced(m.name);
+        rt_ipc::remove_stale_nodes(prefix)?;
+        let (name, binary) = driver_of(to);
+        let resume = monitor.resume();
+        let args = ["--resume".to_owned(), resume.to_string()];
+        let new = Service::spawn_with(name, binary, &self.spawn, &args)?;
+        tracing::info!(from = m.name, to = name, pid = new.pid(), %resume, "driver swapped");
+        m.name = name;
+        m.binary = binary;
+        m.pids.push(new.pid());
+        m.process = Some(new);
+        m.restart_at = None;
+        m.died_ns = None;
+        m.backoff = Backoff::new(self.policy, Instant::now());
+        self.swaps.push(SwapRecord {
+            from: self.driver.name().to_owned(),
+            to: to.name().to_owned(),
+            gap_ms: None,
+        });
+        monitor.last_swap = Some(format!("swap {}->{} ...", self.driver.name(), to.name()));
+        self.driver = to;
+        self.pending_swap = Some(PendingSwap {
+            index,
+            last_command_ns,
+            respawned_ns: monotonic_ns(),
+        });
+        Ok(())
+    }
+
+    /// Stops every service, the last started first (the clock before the
+    /// recorder, so it writes what finished). Returns those that had to be
+    /// killed.
+    pub fn stop_all(&mut self, grace: std::time::Duration) -> Vec<String> {
+        let mut killed = Vec::new();
+        for m in self.members.iter_mut().rev() {
+            let Some(p) = m.process.as_mut() else {
+                continue;
+            };
+            let (status, was_killed) = p.stop(grace);
+            tracing::info!(name = m.name, ?status, was_killed, "stopped");
+            if was_killed {
+                killed.push(m.name.to_owned());
+            }
+        }
+        killed
+    }
+
+    /// The current process id of service `name`, if it runs.
+    pub fn pid_of(&self, name: &str) -> Option<u32> {
+        self.members
+            .iter()
+            .find(|m| m.name == name)
+            .and_then(|m| m.process.as_ref())
+            .map(Service::pid)
+    }
+
+    /// Every process id the group ever had (all reaped once stopped).
+    pub fn all_pids(&self) -> Vec<u32> {
+        self.members.iter().flat_map(|m| m.pids.clone()).collect()
+    }
+
+    /// Per service: restarts and recovery times.
+    pub fn records(&self) -> Vec<ServiceRecord> {
+        self.members.iter().map(|m| m.record.clone()).collect()
+    }
+
+    /// The driver swaps so far.
+    pub fn swaps(&self) -> &[SwapRecord] {
+        &self.swaps
+    }
+}

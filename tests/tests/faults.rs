@@ -1,0 +1,164 @@
+//! Fault injection through the deploy script: every service of the group is
+//! SIGKILLed at seeded random moments, twice each, while a lockstep run
+//! goes on. The launcher must restart each one where the group was, the run
+//! must finish its episode budget, and every episode written must be
+//! complete and readable: a kill may cost the episode in progress, never a
+//! finished one.
+
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+use teleop_integration_tests::{Run, assert_success, service_pid, wait_bounded};
+use teleop_recorder::Dataset;
+
+/// The services killed, by binary, with their name in the summary.
+const VICTIMS: [(&str, &str); 5] = [
+    ("teleop-clock", "clock"),
+    ("teleop-driver-sim", "driver"),
+    ("teleop-ik-blend", "ik-blend"),
+    ("teleop-operator", "operator"),
+    ("teleop-recorder", "recorder"),
+];
+const ROUNDS: usize = 2;
+const EPISODES: u64 = 60;
+
+/// splitmix64: the kill schedule is seeded, so a failure can be replayed.
+fn next(state: &mut u64) -> u64 {
+    *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+#[test]
+fn every_service_killed_twice_is_restarted_and_no_finished_episode_is_lost() {
+    let run = Run::new("faults");
+    let child = run
+        .command(
+            "deploy/profiles/lockstep.toml",
+            &["--episodes", &EPISODES.to_string()],
+        )
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("deploy/run.sh");
+
+    let mut rng = 0x5eed_u64;
+    let mut order: Vec<usize> = (0..VICTIMS.len() * ROUNDS)
+        .map(|i| i % VICTIMS.len())
+        .collect();
+    // Fisher-Yates with the seeded generator.
+    for i in (1..order.len()).rev() {
+        order.swap(i, (next(&mut rng) % (i as u64 + 1)) as usize);
+    }
+    // Wait for the first written episode: the loop is running.
+    let start = Instant::now();
+    while Dataset::open(&run.dataset()).map_or(0, |d| d.len()) == 0 {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "no episode written"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let mut kills = Vec::new();
+    for &victim in &order {
+        let (binary, _) = VICTIMS[victim];
+        std::thread::sleep(Duration::from_millis(100 + next(&mut rng) % 400));
+        let deadline = Instant::now() + Duration::from_secs(20);
+        // The previous kill's replacement may still be starting.
+        let pid = loop {
+            if let Some(pid) = service_pid(&run.prefix, binary) {
+                break pid;
+            }
+            assert!(Instant::now() < deadline, "{binary} did not come back");
+            std::thread::sleep(Duration::from_millis(5));
+        };
+        // SAFETY: signalling a service process of our own run, by pid.
+        assert_eq!(unsafe { libc::kill(pid, libc::SIGKILL) }, 0, "{binary}");
+        kills.push(binary);
+        // Wait for the replacement so the next kill hits a running group.
+        while service_pid(&run.prefix, binary) == Some(pid)
+            || service_pid(&run.prefix, binary).is_none()
+        {
+            assert!(Instant::now() < deadline, "{binary} was not restarted");
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+    let out = wait_bounded(child, Duration::from_secs(180));
+    assert_success(&out);
+    let summary = run.summary();
+    eprintln!("kills {kills:?}\nsummary: {summary}");
+    assert_eq!(summary["ended"], "completed", "{summary}");
+
+    // Each service: two restarts, each with a measured recovery.
+    let records = summary["services"].as_array().expect("services");
+    for (_, name) in VICTIMS {
+        let r = records
+            .iter()
+            .find(|r| r["name"] == name)
+            .unwrap_or_else(|| panic!("no record of {name}: {summary}"));
+        assert_eq!(r["restarts"], ROUNDS as u64, "{name}: {summary}");
+        let recoveries = r["recovery_ms"].as_array().expect("recovery_ms");
+        assert_eq!(recoveries.len(), ROUNDS, "{name}: {summary}");
+        for ms in recoveries {
+            let ms = ms.as_f64().expect("ms");
+            assert!(ms > 0.0 && ms < 10_000.0, "{name} recovered in {ms} ms");
+        }
+    }
+
+    // The budget counts completed episodes; the driver kills aborted theirs.
+    let episodes = summary["episodes"].as_array().expect("episodes");
+    let completed = episodes
+        .iter()
+        .filter(|e| e["outcome"] != "aborted")
+        .count() as u64;
+    let aborted = summary["episodes_aborted"].as_u64().expect("aborted");
+    assert_eq!(completed, EPISODES, "{summary}");
+    assert!(aborted <= ROUNDS as u64, "{summary}");
+
+    // Everything on disk is complete and readable, and only the episodes a
+    // kill hit are missing: each kill costs at most the episode in progress
+    // and (recorder) the one ending while it was down.
+    let dataset = Dataset::open(&run.dataset()).expect("dataset");
+    let written = dataset.load_all().expect("every episode file reads back");
+    assert_eq!(
+        written.len() as u64,
+        summary["episodes_written"].as_u64().expect("written"),
+        "{summary}"
+    );
+    let max_lost = (2 * kills.len()) as u64;
+    assert!(
+        written.len() as u64 + max_lost >= completed,
+        "{} of {completed} completed episodes written after {} kills",
+        written.len(),
+        kills.len()
+    );
+    for record in &written {
+        let steps = record.len();
+        assert!(steps > 0, "episode {} is empty", record.meta.episode);
+        assert!(
+            record.ticks.windows(2).all(|w| w[1] == w[0] + 1),
+            "episode {} has a gap in its ticks",
+            record.meta.episode
+        );
+        let outcome = episodes
+            .iter()
+            .find(|e| e["episode"] == record.meta.episode)
+            .expect("the written episode is in the summary");
+        assert_eq!(
+            outcome["steps"], steps as u64,
+            "episode {}",
+            record.meta.episode
+        );
+        assert_eq!(outcome["outcome"], record.meta.outcome.as_str());
+    }
+    // Episode numbers are never reused, whatever restarted.
+    let mut numbers: Vec<u64> = episodes
+        .iter()
+        .map(|e| e["episode"].as_u64().expect("n"))
+        .collect();
+    numbers.dedup();
+    assert_eq!(numbers.len(), episodes.len(), "{summary}");
+    run.assert_clean(&summary);
+}
