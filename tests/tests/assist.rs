@@ -137,8 +137,7 @@ fn the_agent_shares_control_and_its_loss_falls_back_to_the_human_until_restarted
     let last = records.last().expect("an episode");
     assert!(
         last.command_sources
-            .iter()
-            .any(|s| *s == CommandSource::Shared as u32),
+            .contains(&(CommandSource::Shared as u32)),
         "the last episode has shared commands again: {:?}",
         last.command_sources
     );

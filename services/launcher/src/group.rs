@@ -36,8 +36,9 @@ pub struct ServiceRecord {
     pub name: String,
     /// Times it died and was started again.
     pub restarts: u32,
-    /// Per death: from the launcher noticing it to the first command that
-    /// reached the driver after the replacement started (ms).
+    /// Per outage: from the launcher noticing the death to the first
+    /// command that reached the driver after the replacement started (ms).
+    /// A service that died again before the loop recovered has one outage.
     pub recovery_ms: Vec<f64>,
 }
 
@@ -170,7 +171,8 @@ impl Group {
             }
             died.push(m.name);
             monitor.on_service_replaced(m.name);
-            m.died_ns = Some(monotonic_ns());
+            // Dying again before the loop recovered extends the same outage.
+            m.died_ns = m.died_ns.or(Some(monotonic_ns()));
             m.respawned_ns = None;
             match m.backoff.on_death(now) {
                 Verdict::RestartAt(at) => {
@@ -211,7 +213,12 @@ impl Group {
             if m.process.is_some() || m.restart_at.is_none_or(|at| at > now) {
                 continue;
             }
-            let args = ["--resume".to_owned(), resume.to_string()];
+            // The emulator plays the robot: it has no group progress to resume.
+            let args = if m.name == crate::run::EMULATOR {
+                Vec::new()
+            } else {
+                vec!["--resume".to_owned(), resume.to_string()]
+            };
             match Service::spawn_with(m.name, m.binary, &self.spawn, &args) {
                 Ok(s) => {
                     tracing::info!(name = m.name, pid = s.pid(), %resume, "restarted");

@@ -30,6 +30,9 @@ const RECORDER_FLUSH: Duration = Duration::from_secs(10);
 /// human action on its own.
 pub const ASSIST: &str = "assist";
 
+/// Name of the robot emulator, started first when the profile enables it.
+pub const EMULATOR: &str = "robot-emulator";
+
 /// Whether `profile` runs the assist process: whenever it names a model,
 /// so gamma can be raised from 0 while running (ik-blend only asks the
 /// agent while gamma > 0).
@@ -93,9 +96,11 @@ const SWAP_CONFIRM: Duration = Duration::from_secs(20);
 pub struct SwapSeen {
     /// The first tick observed by the new driver.
     pub first_tick: u64,
-    /// From the last observation of the old driver to the first of the new
-    /// one, as this tool saw them (ms); `None` if it saw none of the old.
-    pub gap_ms: Option<f64>,
+    /// From the last observation of the old driver (or, if none came after
+    /// the request, from the request) to the first of the new one (ms).
+    pub gap_ms: f64,
+    /// Whether `gap_ms` starts at an observation of the old driver.
+    pub gap_from_observation: bool,
 }
 
 /// `teleop swap-driver`: asks the launcher of the group under `prefix` to
@@ -122,6 +127,7 @@ pub fn swap_driver(prefix: &str, to: DriverKind) -> Result<SwapSeen> {
         .attach_notification(observations.listener())
         .context("attaching observations")?;
     let deadline = Instant::now() + SWAP_CONFIRM;
+    let requested_ns = shared_types::monotonic_ns();
     let mut last_old_ns = None;
     while Instant::now() < deadline {
         if !wait_for_events(&waitset, Some(Duration::from_millis(50)))? {
@@ -135,11 +141,11 @@ pub fn swap_driver(prefix: &str, to: DriverKind) -> Result<SwapSeen> {
             }
             let at = o.stamps.get(shared_types::Stage::Observation);
             if o.driver == to as u32 {
+                let new = at.unwrap_or_else(shared_types::monotonic_ns);
                 seen = Some(SwapSeen {
                     first_tick: o.tick,
-                    gap_ms: last_old_ns
-                        .zip(at)
-                        .map(|(old, new): (u64, u64)| new.saturating_sub(old) as f64 / 1e6),
+                    gap_ms: new.saturating_sub(last_old_ns.unwrap_or(requested_ns)) as f64 / 1e6,
+                    gap_from_observation: last_old_ns.is_some(),
                 });
             } else {
                 last_old_ns = at.or(last_old_ns);
@@ -158,6 +164,10 @@ pub fn swap_driver(prefix: &str, to: DriverKind) -> Result<SwapSeen> {
 /// The services in start order: consumers first, the clock last.
 fn services_of(profile: &Profile) -> Vec<(&'static str, &'static str)> {
     let mut list = Vec::new();
+    if profile.emulator.enabled {
+        // The robot before its driver; not an iceoryx2 service.
+        list.push((EMULATOR, "teleop-robot-emulator"));
+    }
     if profile.recorder.enabled {
         list.push(("recorder", "teleop-recorder"));
     }

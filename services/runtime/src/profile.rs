@@ -184,6 +184,9 @@ impl Default for HardwareSection {
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
 #[non_exhaustive]
 pub struct EmulatorSection {
+    /// Whether the launcher starts the emulator with the group (before the
+    /// drivers, so `teleop swap-driver hardware` finds a robot).
+    pub enabled: bool,
     /// UDP port it listens on (loopback).
     pub port: u16,
     /// Delay from a command's arrival to the state reply (ms).
@@ -201,6 +204,7 @@ pub struct EmulatorSection {
 impl Default for EmulatorSection {
     fn default() -> Self {
         Self {
+            enabled: false,
             port: 49200,
             latency_ms: 0.5,
             jitter_ms: 0.1,

@@ -15,11 +15,16 @@ fn main() -> Result<()> {
         }
         LaunchArgs::SwapDriver { prefix, driver } => {
             let seen = teleop_launcher::run::swap_driver(&prefix, driver)?;
-            let gap = seen.gap_ms.map_or("-".to_owned(), |g| format!("{g:.0} ms"));
+            let from = if seen.gap_from_observation {
+                "since the old driver's last observation"
+            } else {
+                "since the request"
+            };
             eprintln!(
-                "{} driver running under {prefix} from tick {} (observation gap {gap})",
+                "{} driver running under {prefix} from tick {}, first observation {:.0} ms {from}",
                 driver.name(),
-                seen.first_tick
+                seen.first_tick,
+                seen.gap_ms
             );
             Ok(())
         }

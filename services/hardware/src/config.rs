@@ -1,0 +1,125 @@
+//! What the driver and the emulator are configured with, from the profile
+//! (`[hardware]`, `[emulator]`) or set directly by tests and tools.
+
+use std::net::{IpAddr, Ipv4Addr, SocketAddr};
+use std::time::Duration;
+
+use teleop_runtime::profile::Profile;
+
+use crate::error::HardwareError;
+
+/// How [`crate::UdpRobot`] reaches its controller.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UdpRobotConfig {
+    /// The controller's address.
+    pub controller: SocketAddr,
+    /// The driver's own address (port 0: any free one).
+    pub bind: SocketAddr,
+    /// How long a step waits for the controller's state.
+    pub state_timeout: Duration,
+    /// How long a reset waits for the acknowledgement.
+    pub reset_timeout: Duration,
+    /// Seconds per control period (the driver's per-tick rate limits).
+    pub control_period: f64,
+    /// Allow addresses off loopback.
+    pub allow_non_loopback: bool,
+}
+
+impl UdpRobotConfig {
+    /// The profile's `[hardware]` section and control period.
+    pub fn from_profile(p: &Profile) -> Self {
+        let hw = &p.hardware;
+        Self {
+            controller: hw.controller,
+            bind: hw.bind,
+            state_timeout: Duration::from_secs_f64(hw.state_timeout_ms / 1000.0),
+            reset_timeout: Duration::from_millis(hw.reset_timeout_ms),
+            control_period: p.tick_period_s(),
+            allow_non_loopback: hw.allow_non_loopback,
+        }
+    }
+
+    /// A loopback config for a controller at `controller`.
+    pub fn loopback(controller: SocketAddr, control_period: f64) -> Self {
+        Self {
+            controller,
+            bind: SocketAddr::new(IpAddr::V4(Ipv4Addr::LOCALHOST), 0),
+            state_timeout: Duration::from_millis(10),
+            reset_timeout: Duration::from_millis(2000),
+            control_period,
+            allow_non_loopback: false,
+        }
+    }
+
+    pub(crate) fn check(&self) -> Result<(), HardwareError> {
+        check_loopback(
+            "hardware.controller",
+            self.controller,
+            self.allow_non_loopback,
+        )?;
+        check_loopback("hardware.bind", self.bind, self.allow_non_loopback)
+    }
+}
+
+/// How [`crate::emulator::Emulator`] plays the controller.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EmulatorConfig {
+    /// Where it listens (port 0: any free one).
+    pub bind: SocketAddr,
+    /// Allow `bind` off loopback.
+    pub allow_non_loopback: bool,
+    /// Seconds per control period: each command steps this much.
+    pub control_period: f64,
+    /// Simulated seconds before an episode times out.
+    pub episode_timeout: f64,
+    /// Delay from a command's arrival to its state reply.
+    pub latency: Duration,
+    /// Uniform extra delay in [0, jitter] per reply.
+    pub jitter: Duration,
+    /// Probability of losing a packet, each direction.
+    pub loss: f64,
+    /// Control periods without a valid command before the safety stop.
+    pub watchdog_cycles: u32,
+    /// Seed of the jitter and the losses.
+    pub seed: u64,
+}
+
+impl EmulatorConfig {
+    /// The profile's `[emulator]` section, rate and episode timeout, on
+    /// loopback.
+    pub fn from_profile(p: &Profile) -> Self {
+        let em = &p.emulator;
+        Self {
+            bind: SocketAddr::new(IpAddr::V4(Ipv4Addr::LOCALHOST), em.port),
+            allow_non_loopback: false,
+            control_period: p.tick_period_s(),
+            episode_timeout: p.driver.episode_timeout_s,
+            latency: Duration::from_secs_f64(em.latency_ms / 1000.0),
+            jitter: Duration::from_secs_f64(em.jitter_ms / 1000.0),
+            loss: em.loss,
+            watchdog_cycles: em.watchdog_cycles,
+            seed: em.seed,
+        }
+    }
+
+    /// The watchdog's patience.
+    pub fn watchdog(&self) -> Duration {
+        Duration::from_secs_f64(self.control_period * f64::from(self.watchdog_cycles))
+    }
+
+    pub(crate) fn check(&self) -> Result<(), HardwareError> {
+        check_loopback("emulator bind address", self.bind, self.allow_non_loopback)
+    }
+}
+
+fn check_loopback(
+    field: &'static str,
+    addr: SocketAddr,
+    allowed: bool,
+) -> Result<(), HardwareError> {
+    if allowed || addr.ip().is_loopback() {
+        Ok(())
+    } else {
+        Err(HardwareError::NonLoopback { field, addr })
+    }
+}

@@ -1,0 +1,42 @@
+//! The errors of the hardware side.
+
+use std::net::SocketAddr;
+
+/// Setting up the driver's or the emulator's socket or robot failed.
+#[derive(Debug, thiserror::Error)]
+pub enum HardwareError {
+    /// The UDP socket could not be bound.
+    #[error("cannot bind UDP {addr}: {source}")]
+    Bind {
+        /// The address asked for.
+        addr: SocketAddr,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// A socket operation failed.
+    #[error("UDP socket {what}: {source}")]
+    Socket {
+        /// What was being done.
+        what: &'static str,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// An address is off loopback and that was not allowed.
+    #[error(
+        "`{field}` = {addr} is not a loopback address and non-loopback addresses are not allowed (hardware.allow-non-loopback)"
+    )]
+    NonLoopback {
+        /// The setting that holds the address.
+        field: &'static str,
+        /// The address.
+        addr: SocketAddr,
+    },
+    /// The emulator's simulation could not be built.
+    #[error("building the emulated robot: {0}")]
+    Sim(#[from] teleop_sim::SimError),
+}
+
+/// Wraps an OS error of a socket operation.
+pub(crate) fn io_err(what: &'static str) -> impl FnOnce(std::io::Error) -> HardwareError {
+    move |source| HardwareError::Socket { what, source }
+}

@@ -1,0 +1,31 @@
+//! The hardware side of the driver seam.
+//!
+//! - [`wire`]: the UDP packet format between the driver and an arm
+//!   controller (the shape of Franka FCI or UR RTDE at up to 1 kHz).
+//! - [`validate`]: drop reasons, their [`Counters`] and the sequence
+//!   check, shared by both ends.
+//! - [`UdpRobot`]: the driver's [`teleop_driver::Robot`] that talks to a
+//!   controller over UDP; `teleop-driver-hw` runs it in the process group.
+//! - [`emulator`]: a controller that plays the robot on loopback with its
+//!   own physics, latency, jitter, loss and a watchdog safety stop;
+//!   `teleop-robot-emulator` runs it as a program.
+//!
+//! Both ends bind to loopback unless the profile allows otherwise
+//! (`hardware.allow-non-loopback`).
+
+#![warn(missing_docs)]
+
+pub mod config;
+pub mod emulator;
+mod error;
+mod link;
+mod udp_robot;
+pub mod validate;
+pub mod wire;
+
+pub use config::{EmulatorConfig, UdpRobotConfig};
+pub use emulator::{Emulator, EmulatorReport, EmulatorStats, EmulatorThread};
+pub use error::HardwareError;
+pub use link::LinkStats;
+pub use udp_robot::UdpRobot;
+pub use validate::{Counters, DropReason};

@@ -1,0 +1,352 @@
+//! The hardware driver's robot: a controller on the other end of a UDP
+//! socket, behind the [`Robot`] seam.
+//!
+//! Each control period [`Robot::step`] sends one [`JointCommand`] and waits
+//! (at most the state timeout) for the [`JointState`] that answers it. A
+//! state that does not come is a watchdog miss: the last state stands in
+//! for it, as a real driver holds the last measurement. Every datagram is
+//! validated (source, format, ranges, session, sequence) before it counts;
+//! what fails is dropped and counted in [`Counters`].
+
+use std::net::{SocketAddr, UdpSocket};
+use std::time::Instant;
+
+use shared_types::{DriverKind, Observation, TaskId, monotonic_ns};
+use teleop_driver::{ApplyOutcome, Robot, StepStatus, episode_seed};
+use teleop_kinematics::panda::{DOF, QD_MAX};
+use teleop_runtime::profile::Profile;
+use teleop_sim::PickPlaceConfig;
+
+use crate::config::UdpRobotConfig;
+use crate::error::{HardwareError, io_err};
+use crate::link::LinkStats;
+use crate::validate::{Counters, DropReason, SequenceGuard};
+use crate::wire::{
+    ACTION_DIM, FLAG_RESET, FLAG_SETPOINT, Header, JointCommand, JointState, MAX_GRIPPER_DELTA,
+    Packet, WireStatus, decode,
+};
+
+/// Receive buffer: larger than any valid packet, so an oversized datagram
+/// shows up as a wrong size instead of being cut to a plausible one.
+const RECV_BUFFER: usize = 2048;
+
+/// A robot controller over UDP.
+#[derive(Debug)]
+pub struct UdpRobot {
+    socket: UdpSocket,
+    local: SocketAddr,
+    config: UdpRobotConfig,
+    session: u32,
+    /// Seq of the last command sent.
+    seq: u64,
+    states: SequenceGuard,
+    last: Option<JointState>,
+    /// The setpoint the next step sends, if a command came since the last.
+    setpoint: Option<[f32; ACTION_DIM]>,
+    gripper_max_speed: f64,
+    counters: Counters,
+    link: LinkStats,
+}
+
+impl UdpRobot {
+    /// Binds the driver's socket; nothing is sent until the first reset.
+    pub fn new(config: UdpRobotConfig) -> Result<Self, HardwareError> {
+        config.check()?;
+        let socket = UdpSocket::bind(config.bind).map_err(|source| HardwareError::Bind {
+            addr: config.bind,
+            source,
+        })?;
+        let local = socket.local_addr().map_err(io_err("local address"))?;
+        // An identifier, not a secret: distinct per process and start.
+        let session = (episode_seed(monotonic_ns(), u64::from(std::process::id())) as u32).max(1);
+        tracing::info!(%local, controller = %config.controller, session, "hardware driver socket bound");
+        Ok(Self {
+            socket,
+            local,
+            config,
+            session,
+            seq: 0,
+            states: SequenceGuard::default(),
+            last: None,
+            setpoint: None,
+            gripper_max_speed: PickPlaceConfig::default().gripper_max_speed,
+            counters: Counters::default(),
+            link: LinkStats::default(),
+        })
+    }
+
+    /// [`Self::new`] with the profile's `[hardware]` section.
+    pub fn from_profile(profile: &Profile) -> Result<Self, HardwareError> {
+        Self::new(UdpRobotConfig::from_profile(profile))
+    }
+
+    /// The driver's own address (where states must be sent).
+    pub fn local_addr(&self) -> SocketAddr {
+        self.local
+    }
+
+    /// This driver's session id (echoed in every valid state).
+    pub fn session(&self) -> u32 {
+        self.session
+    }
+
+    /// Dropped datagrams by reason.
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+
+    /// Link counters and round-trip times.
+    pub fn link(&self) -> &LinkStats {
+        &self.link
+    }
+
+    /// Mutable link stats (to clear the round-trip histogram).
+    pub fn link_mut(&mut self) -> &mut LinkStats {
+        &mut self.link
+    }
+
+    /// The last valid state, if any came.
+    pub fn last_state(&self) -> Option<&JointState> {
+        self.last.as_ref()
+    }
+
+    /// Logs the counters (also done when the robot is dropped).
+    pub fn log_counters(&self) {
+        let l = &self.link;
+        tracing::info!(
+            commands = l.commands_sent,
+            states = l.states_accepted,
+            watchdog_misses = l.watchdog_misses,
+            resets = l.resets,
+            reset_timeouts = l.reset_timeouts,
+            safety_stops = l.safety_stops,
+            rtt_p50_us = l.rtt_quantile(0.5).as_secs_f64() * 1e6,
+            rtt_p99_us = l.rtt_quantile(0.99).as_secs_f64() * 1e6,
+            "hardware link: {}",
+            self.counters
+        );
+    }
+
+    fn send(&mut self, flags: u32, episode_seed: u64, action: [f32; ACTION_DIM]) -> u64 {
+        self.seq += 1;
+        let command = JointCommand {
+            header: Header {
+                session: self.session,
+                flags,
+                seq: self.seq,
+                send_time_ns: monotonic_ns(),
+            },
+            episode_seed,
+            action,
+        };
+        match self
+            .socket
+            .send_to(&command.encode(), self.config.controller)
+        {
+            Ok(_) => self.link.commands_sent += 1,
+            // A lost send is a lost packet: the wait below times out.
+            Err(e) => tracing::warn!(seq = self.seq, error = %e, "sending a command failed"),
+        }
+        self.seq
+    }
+
+    /// Reads datagrams until a valid state answers command `want` (or a
+    /// later one), or until `deadline`.
+    fn receive_until(&mut self, want: u64, deadline: Instant) -> Option<JointState> {
+        let mut buf = [0u8; RECV_BUFFER];
+        loop {
+            let left = deadline.checked_duration_since(Instant::now())?;
+            if left.is_zero() {
+                return None;
+            }
+            if let Err(e) = self.socket.set_read_timeout(Some(left)) {
+                tracing::warn!(error = %e, "setting the receive timeout failed");
+                return None;
+            }
+            match self.socket.recv_from(&mut buf) {
+                Ok((n, src)) => {
+                    if let Some(state) = self.accept(&buf[..n], src)
+                        && state.command_seq >= want
+                    {
+                        return Some(state);
+                    }
+                }
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                    ) =>
+                {
+                    return None;
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => {
+                    tracing::debug!(error = %e, "receive failed");
+                }
+            }
+        }
+    }
+
+    /// Validates one datagram; a valid state becomes the last state.
+    fn accept(&mut self, bytes: &[u8], src: SocketAddr) -> Option<JointState> {
+        if src != self.config.controller {
+            return self.drop_packet(DropReason::Source, &src);
+        }
+        let state = match decode(bytes) {
+            Ok(Packet::State(s)) => s,
+            Ok(Packet::Command(_)) => return self.drop_packet(DropReason::Kind, &"a command"),
+            Err(e) => return self.drop_packet(DropReason::from(&e), &e),
+        };
+        // Foreign session, an ack of a command never sent, or an old seq.
+        if state.header.session != self.session
+            || state.command_seq > self.seq
+            || !self.states.accept(state.header.seq)
+        {
+            return self.drop_packet(DropReason::Sequence, &state.header.seq);
+        }
+        self.link.states_accepted += 1;
+        self.last = Some(state);
+        Some(state)
+    }
+
+    fn drop_packet(
+        &mut self,
+        reason: DropReason,
+        what: &dyn std::fmt::Display,
+    ) -> Option<JointState> {
+        self.counters.record(reason);
+        tracing::debug!(?reason, %what, "datagram dropped");
+        None
+    }
+}
+
+impl Drop for UdpRobot {
+    fn drop(&mut self) {
+        self.log_counters();
+    }
+}
+
+impl Robot for UdpRobot {
+    fn kind(&self) -> DriverKind {
+        DriverKind::Hardware
+    }
+
+    fn task(&self) -> TaskId {
+        TaskId::GripperPickPlace
+    }
+
+    /// Sends `RESET` (again every fifth of the reset timeout while no ack
+    /// comes: a reset is idempotent) until a state acknowledges one.
+    fn reset(&mut self, seed: u64) {
+        self.setpoint = None;
+        let start = Instant::now();
+        let deadline = start + self.config.reset_timeout;
+        let retry = (self.config.reset_timeout / 5).max(self.config.state_timeout);
+        let mut first = None;
+        while Instant::now() < deadline {
+            let seq = self.send(FLAG_RESET, seed, [0.0; ACTION_DIM]);
+            let first = *first.get_or_insert(seq);
+            let until = (Instant::now() + retry).min(deadline);
+            while let Some(state) = self.receive_until(first, until) {
+                if state.episode_seed == seed && !state.safety_stop() {
+                    self.link.resets += 1;
+                    tracing::debug!(seed, reset_count = state.reset_count, waited = ?start.elapsed(), "reset acknowledged");
+                    return;
+                }
+            }
+        }
+        self.link.reset_timeouts += 1;
+        tracing::error!(seed, timeout = ?self.config.reset_timeout, "the controller did not acknowledge the reset");
+    }
+
+    /// Refuses a wrong size or non-finite values; clamps each delta to the
+    /// velocity limits of one control period (the controller enforces the
+    /// joint and gripper ranges, where it knows the measured state).
+    fn apply(&mut self, action: &[f32]) -> ApplyOutcome {
+        let Ok(action) = <[f32; ACTION_DIM]>::try_from(action) else {
+            return ApplyOutcome::Rejected;
+        };
+        if !action.iter().all(|v| v.is_finite()) {
+            return ApplyOutcome::Rejected;
+        }
+        let t = self.config.control_period;
+        let mut out = action;
+        let mut clamped = false;
+        let limits = QD_MAX
+            .map(|qd| qd * t)
+            .into_iter()
+            .chain([(self.gripper_max_speed * t).min(f64::from(MAX_GRIPPER_DELTA))]);
+        for (v, max) in out.iter_mut().zip(limits) {
+            let raw = f64::from(*v);
+            if raw.abs() > max {
+                let mut c = raw.clamp(-max, max) as f32;
+                // Never round inside the limit: the controller clamps the
+                // sub-ulp excess to exactly the limit, as if it got `raw`.
+                if f64::from(c).abs() < max {
+                    c = if c > 0.0 { c.next_up() } else { c.next_down() };
+                }
+                *v = c;
+                clamped = true;
+            }
+        }
+        self.setpoint = Some(out);
+        ApplyOutcome::Applied { clamped }
+    }
+
+    fn step(&mut self) -> StepStatus {
+        let (flags, action) = match self.setpoint.take() {
+            Some(a) => (FLAG_SETPOINT, a),
+            None => (0, [0.0; ACTION_DIM]),
+        };
+        let seq = self.send(flags, 0, action);
+        let deadline = Instant::now() + self.config.state_timeout;
+        match self.receive_until(seq, deadline) {
+            Some(state) => {
+                let rtt = monotonic_ns().saturating_sub(state.command_send_time_ns);
+                self.link.record_rtt(rtt);
+            }
+            None => {
+                self.link.watchdog_misses += 1;
+                let misses = self.link.watchdog_misses;
+                if misses == 1 || misses.is_multiple_of(1000) {
+                    tracing::warn!(seq, misses, timeout = ?self.config.state_timeout, "no state in time; reusing the last one");
+                }
+            }
+        }
+        let Some(state) = self.last else {
+            return StepStatus::Running;
+        };
+        if state.safety_stop() {
+            // StepStatus has no abort: the episode ends as timed out and
+            // the next reset clears the stop.
+            self.link.safety_stops += 1;
+            tracing::warn!(seq, "controller safety stop; ending the episode");
+            return StepStatus::TimedOut;
+        }
+        match state.status {
+            WireStatus::Running => StepStatus::Running,
+            WireStatus::Succeeded => StepStatus::Succeeded,
+            WireStatus::TimedOut => StepStatus::TimedOut,
+        }
+    }
+
+    /// The last valid state; no values before the first one (so no stage
+    /// acts on a made-up observation).
+    fn observe(&self, out: &mut Observation) {
+        out.task = TaskId::GripperPickPlace as u32;
+        out.driver = DriverKind::Hardware as u32;
+        let Some(s) = &self.last else {
+            out.set_values(&[]);
+            return;
+        };
+        out.set_values(&s.observation);
+        let robot = &mut out.robot;
+        robot.joint_count = DOF as u32;
+        robot.joint_positions[..DOF].copy_from_slice(&s.q);
+        robot.joint_velocities[..DOF].copy_from_slice(&s.qd);
+        robot.gripper_width = s.gripper_width;
+        robot.tcp_position = s.tcp_position;
+        robot.tcp_orientation = s.tcp_orientation;
+        robot.flange_position = s.flange_position;
+    }
+}

@@ -1,0 +1,115 @@
+//! Shared by the integration tests: an in-thread emulator on an ephemeral
+//! loopback port, a driver for it, and the surrogate operator + ik-blend
+//! that answer observations as the process group would.
+
+#![allow(dead_code)]
+
+use std::net::{Ipv4Addr, SocketAddr};
+use std::time::Duration;
+
+use shared_types::{Observation, OperatorInput, OperatorSource};
+use teleop_driver::{EpisodeRunner, Robot, TickOutcome};
+use teleop_hardware::{EmulatorConfig, EmulatorThread, UdpRobot, UdpRobotConfig};
+use teleop_ik_blend::service::measured_arm;
+use teleop_ik_blend::{IkBlend, Retargeting, SafetyLimits};
+use teleop_operator::{OperatorParams, SceneView, SurrogateOperator, operator_seed};
+use teleop_runtime::profile::OperatorSkill;
+
+/// 10 Hz, as the paper's real robot.
+pub const PERIOD: f64 = 0.1;
+
+/// An emulator config on an ephemeral loopback port: no latency, no loss,
+/// a one-second watchdog.
+pub fn emulator_config(period: f64) -> EmulatorConfig {
+    EmulatorConfig {
+        bind: SocketAddr::from((Ipv4Addr::LOCALHOST, 0)),
+        allow_non_loopback: false,
+        control_period: period,
+        episode_timeout: 30.0,
+        latency: Duration::ZERO,
+        jitter: Duration::ZERO,
+        loss: 0.0,
+        watchdog_cycles: (1.0 / period).ceil() as u32,
+        seed: 0,
+    }
+}
+
+/// Starts an emulator.
+pub fn emulator(config: EmulatorConfig) -> EmulatorThread {
+    EmulatorThread::spawn(config).expect("emulator starts")
+}
+
+/// A driver for the controller at `addr`, with a generous state timeout
+/// (the machines running the tests are shared and slow).
+pub fn robot(addr: SocketAddr, period: f64, state_timeout: Duration) -> UdpRobot {
+    let config = UdpRobotConfig {
+        state_timeout,
+        ..UdpRobotConfig::loopback(addr, period)
+    };
+    UdpRobot::new(config).expect("driver socket binds")
+}
+
+/// The surrogate operator and ik-blend, answering observations.
+pub struct Answerer {
+    operator: SurrogateOperator,
+    ik_blend: IkBlend,
+    episode: Option<u64>,
+}
+
+impl Answerer {
+    /// The skilled surrogate at `period`, ik-blend at the default limits.
+    pub fn new(period: f64) -> Self {
+        Self {
+            operator: SurrogateOperator::new(
+                OperatorParams::for_skill(OperatorSkill::Skilled),
+                period,
+            ),
+            ik_blend: IkBlend::new(
+                Retargeting::default(),
+                SafetyLimits::for_period(period, 0.5, 0.1),
+            ),
+            episode: None,
+        }
+    }
+
+    /// The command answering `obs` (a hold when the scene is not visible).
+    pub fn answer(&mut self, obs: &Observation) -> Vec<f32> {
+        let input = match SceneView::from_observation(obs) {
+            Some(view) => {
+                if self.episode != Some(obs.episode) || obs.episode_step == 0 {
+                    self.operator.reset(operator_seed(obs.episode_seed), &view);
+                    self.episode = Some(obs.episode);
+                }
+                self.operator.act(&view)
+            }
+            None => OperatorInput {
+                source: OperatorSource::Surrogate as u32,
+                ..OperatorInput::default()
+            },
+        };
+        let arm = measured_arm(obs);
+        self.ik_blend.tick(&arm, &input, 0.0, None).command.to_vec()
+    }
+}
+
+/// Runs `runner` with the surrogate until its budget is used up or
+/// `max_ticks` pass; returns every tick's outcome.
+pub fn drive<R: Robot>(
+    runner: &mut EpisodeRunner<R>,
+    period: f64,
+    max_ticks: u64,
+) -> Vec<TickOutcome> {
+    let mut answerer = Answerer::new(period);
+    let mut command: Option<Vec<f32>> = None;
+    let mut out = Vec::new();
+    for tick in 0..max_ticks {
+        let outcome = runner.on_tick(tick, command.as_deref());
+        command = outcome.observation.as_ref().map(|o| answerer.answer(o));
+        let done = outcome.observation.is_none();
+        out.push(outcome);
+        if done {
+            break;
+        }
+    }
+    out
+}

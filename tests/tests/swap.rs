@@ -1,0 +1,138 @@
+//! The live driver swap through the deploy script: the group runs on the
+//! hardware driver against the robot emulator over UDP, is swapped to the
+//! simulated driver and back with `teleop swap-driver` while the operator
+//! keeps going. Only the driver is replaced; the gap between commands stays
+//! a few ticks; every episode recorded is complete, and says which driver
+//! ran it.
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use teleop_integration_tests::{Run, assert_success, wait_bounded, workspace_root};
+use teleop_recorder::Dataset;
+
+/// Episodes written so far, with the driver each ran on.
+fn drivers_written(dataset: &Path) -> Vec<String> {
+    Dataset::open(dataset)
+        .and_then(|d| d.load_all())
+        .map(|r| r.into_iter().map(|e| e.meta.driver).collect())
+        .unwrap_or_default()
+}
+
+/// Waits until an episode on `driver` is written after the first `after`.
+fn wait_for_episode_on(dataset: &Path, driver: &str, after: usize) -> usize {
+    let start = Instant::now();
+    loop {
+        let written = drivers_written(dataset);
+        if written.iter().skip(after).any(|d| d == driver) {
+            return written.len();
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "no {driver} episode written after the first {after}: {written:?}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+fn swap(prefix: &str, to: &str) {
+    let teleop = workspace_root().join("target/release/teleop");
+    let out = Command::new(teleop)
+        .args(["swap-driver", "--prefix", prefix, to])
+        .output()
+        .expect("teleop swap-driver");
+    assert_success(&out);
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert!(text.contains(&format!("{to} driver running")), "{text}");
+}
+
+/// The hardware profile with the emulator on a free port of its own, so
+/// parallel runs cannot talk to each other's robot.
+fn hardware_profile(dir: &Path) -> String {
+    let port = std::net::UdpSocket::bind("127.0.0.1:0")
+        .and_then(|s| s.local_addr())
+        .expect("a free port")
+        .port();
+    let text = std::fs::read_to_string(workspace_root().join("deploy/profiles/hardware.toml"))
+        .expect("hardware profile")
+        .replace("49200", &port.to_string());
+    let path = dir.join("hardware.toml");
+    std::fs::write(&path, text).expect("writing the profile");
+    path.to_str().expect("utf-8 path").to_owned()
+}
+
+#[test]
+fn the_driver_is_swapped_to_sim_and_back_while_the_rest_keeps_running() {
+    let run = Run::new("swap");
+    let profile = hardware_profile(run.dir.path());
+    let child = run
+        .command(&profile, &["--rate-hz", "20", "--episodes", "0"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("deploy/run.sh");
+    let dataset = run.dataset();
+
+    let n = wait_for_episode_on(&dataset, "hardware", 0);
+    swap(&run.prefix, "sim");
+    let n = wait_for_episode_on(&dataset, "sim", n);
+    swap(&run.prefix, "hardware");
+    wait_for_episode_on(&dataset, "hardware", n);
+    // SAFETY: signalling our own child (the launcher, after exec) by pid.
+    assert_eq!(
+        unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) },
+        0
+    );
+    let out = wait_bounded(child, Duration::from_secs(30));
+    assert_success(&out);
+    let summary = run.summary();
+    eprintln!("summary: {summary}");
+    assert_eq!(summary["ended"], "interrupted", "{summary}");
+
+    // Two swaps, each with a measured gap of a few ticks (50 ms each).
+    let swaps = summary["swaps"].as_array().expect("swaps");
+    assert_eq!(swaps.len(), 2, "{summary}");
+    assert_eq!(
+        (&swaps[0]["to"], &swaps[1]["to"]),
+        (&"sim".into(), &"hardware".into())
+    );
+    for s in swaps {
+        let gap = s["gap_ms"].as_f64().expect("a command came after the swap");
+        assert!(gap > 0.0 && gap < 2_000.0, "swap gap {gap} ms");
+    }
+    let max_gap = summary["max_command_gap_ms"].as_f64().expect("gap");
+    assert!(max_gap < 2_000.0, "largest command gap {max_gap} ms");
+
+    // No service restarted; only the driver slot had new processes (the
+    // two swaps), every other service kept its one process.
+    for s in summary["services"].as_array().expect("services") {
+        assert_eq!(s["restarts"], 0, "{s}");
+    }
+    let services = summary["services"].as_array().map_or(0, Vec::len);
+    let pids = summary["service_pids"].as_array().map_or(0, Vec::len);
+    assert_eq!(pids, services + 2, "{summary}");
+
+    // Every episode on disk is complete and says which driver ran it; an
+    // episode a swap cut short was aborted, not written.
+    let records = Dataset::open(&dataset)
+        .expect("dataset")
+        .load_all()
+        .expect("every episode file reads back");
+    let episodes = summary["episodes"].as_array().expect("episodes");
+    for r in &records {
+        let e = episodes
+            .iter()
+            .find(|e| e["episode"] == r.meta.episode)
+            .expect("written episode in the summary");
+        assert_ne!(e["outcome"], "aborted");
+        assert_eq!(e["steps"], r.len() as u64);
+        assert!(r.ticks.windows(2).all(|w| w[1] == w[0] + 1));
+    }
+    let drivers: Vec<&str> = records.iter().map(|r| r.meta.driver.as_str()).collect();
+    assert!(
+        drivers.contains(&"sim") && drivers.contains(&"hardware"),
+        "{drivers:?}"
+    );
+    run.assert_clean(&summary);
+}
