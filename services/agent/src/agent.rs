@@ -5,9 +5,12 @@
 //! Reverse step (DDPM, epsilon prediction):
 //! `a_{k-1} = (a_k - beta_k / sqrt(1 - alpha_bar_k) eps_theta) / sqrt(1 - beta_k) + sigma_k z`
 //! with `sigma_k^2` the posterior variance (diffusers' "fixed small"), and no
-//! noise at the last step. The result is denormalised but not clipped: at
-//! `gamma = 0` the shared action stays the human's, even outside the
-//! training range. All sampling runs on [`FastNet`] (plain f32, one thread,
+//! noise at the last step. For `k > 0` the normalised human action is first
+//! clamped to `[-1, 1]` ([`HUMAN_CLIP`], the normalisation bounds): the
+//! network has never seen actions outside them. The result is denormalised
+//! but not clipped, and at `k = 0` (`gamma < 1 / (K - 1)`, e.g. 0) nothing is
+//! clamped: the shared action stays the human's, even outside the training
+//! range. All sampling runs on [`FastNet`] (plain f32, one thread,
 //! no allocation per denoising step; the `_into` variants allocate nothing at
 //! all).
 
@@ -18,6 +21,10 @@ use crate::AgentError;
 use crate::model::{FastNet, FastScratch, Weights};
 use crate::normalize::Normalizer;
 use crate::schedule::NoiseSchedule;
+
+/// Bound (normalised units) the human action is clamped to before forward
+/// diffusion when `k > 0`.
+pub const HUMAN_CLIP: f32 = 1.0;
 
 /// What the training data was.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -257,6 +264,15 @@ impl Agent {
         let k = self.schedule.step_for_gamma(gamma);
         self.action_norm
             .normalize_into(human_action, &mut scratch.x);
+        if k > 0 {
+            // The network only knows actions inside the normalisation
+            // bounds; a larger a_h (e.g. ik-blend catching up with a hand
+            // the robot no longer follows) would start the reverse process
+            // where eps_theta is an extrapolation.
+            for v in scratch.x.iter_mut() {
+                *v = v.clamp(-HUMAN_CLIP, HUMAN_CLIP);
+            }
+        }
         self.forward_diffuse(&mut scratch.x, k, rng);
         self.finish(k, rng, scratch, out)
     }

@@ -25,13 +25,13 @@ pub const FORMAT_NAME: &str = "teleop-agent";
 pub struct FileMeta {
     /// Agent metadata.
     pub agent: AgentMeta,
-    /// State normaliser minima.
+    /// State normaliser lower bounds (map to -1).
     pub state_min: Vec<f32>,
-    /// State normaliser maxima.
+    /// State normaliser upper bounds (map to 1).
     pub state_max: Vec<f32>,
-    /// Action normaliser minima.
+    /// Action normaliser lower bounds (map to -1; percentiles by default).
     pub action_min: Vec<f32>,
-    /// Action normaliser maxima.
+    /// Action normaliser upper bounds (map to 1).
     pub action_max: Vec<f32>,
 }
 

@@ -2,7 +2,8 @@
 //! "To the Noise and Back", RSS 2023).
 //!
 //! - [`schedule`]: the sigmoid DDPM noise schedule and `gamma -> k`.
-//! - [`normalize`]: per-dimension min-max normalisation to `[-1, 1]`.
+//! - [`normalize`]: per-dimension normalisation to `[-1, 1]` (min-max,
+//!   percentile or z-score bounds).
 //! - [`model`]: the noise predictor `eps_theta(a_k, k, s)`, in candle (training,
 //!   reference) and as a plain-f32 fast path (inference).
 //! - [`mod@train`]: epsilon-prediction training with state noise, AdamW and EMA.
@@ -23,7 +24,7 @@ use std::path::PathBuf;
 pub use agent::{Agent, AgentMeta, Scratch, TrainingSummary};
 pub use file::{FORMAT_VERSION, load, load_any, save};
 pub use model::{CandleNet, FastNet, Weights};
-pub use normalize::Normalizer;
+pub use normalize::{NormalizationKind, Normalizer};
 pub use schedule::NoiseSchedule;
 pub use train::{TrainConfig, TrainedAgent, TrainingPairs, train};
 

@@ -1,12 +1,28 @@
-//! Per-dimension min-max normalisation to `[-1, 1]` (the Diffusion Policy /
-//! robomimic convention).
+//! Per-dimension affine normalisation: each dimension's bounds map to
+//! `[-1, 1]`. The bounds are the data's min and max (the Diffusion Policy /
+//! robomimic convention) or, robust to rare extreme values, percentiles or
+//! `mean -+ c std` ([`NormalizationKind`]). The agent's actions use
+//! 2nd..98th percentiles by default (see `TrainConfig`), its states min-max.
 
 use crate::AgentError;
+
+/// How [`Normalizer::fit_kind`] chooses each dimension's bounds (the
+/// values that map to -1 and 1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NormalizationKind {
+    /// The data's minimum and maximum.
+    MinMax,
+    /// The `p`-th and `(100 - p)`-th percentiles (`p` in percent).
+    Percentile(f32),
+    /// `mean -+ c * std`.
+    ZScore(f32),
+}
 
 /// Ranges smaller than this are treated as constant dimensions.
 pub const MIN_RANGE: f32 = 1e-6;
 
-/// Maps each dimension's fitted `[min, max]` to `[-1, 1]`.
+/// Maps each dimension's fitted bounds `[min, max]` to `[-1, 1]` (values
+/// outside the bounds map outside `[-1, 1]`).
 ///
 /// A dimension whose range is (near) zero normalises to 0 and denormalises to
 /// its midpoint, so a constant feature never divides by zero.
@@ -101,17 +117,59 @@ impl Normalizer {
         Self::from_bounds(min, max)
     }
 
+    /// Fits the bounds to `rows` by `kind` (see [`NormalizationKind`]);
+    /// [`NormalizationKind::MinMax`] is [`Self::fit`].
+    pub fn fit_kind<'a>(
+        rows: impl IntoIterator<Item = &'a [f32]>,
+        dim: usize,
+        kind: NormalizationKind,
+    ) -> Result<Self, AgentError> {
+        let rows: Vec<&[f32]> = rows.into_iter().collect();
+        let full = Self::fit(rows.iter().copied(), dim)?;
+        let (mut lo, mut hi) = (Vec::with_capacity(dim), Vec::with_capacity(dim));
+        match kind {
+            NormalizationKind::MinMax => return Ok(full),
+            NormalizationKind::Percentile(p) => {
+                let p = f64::from(p.clamp(0.0, 50.0)) / 100.0;
+                let mut col = Vec::with_capacity(rows.len());
+                for i in 0..dim {
+                    col.clear();
+                    col.extend(rows.iter().map(|r| r[i]));
+                    col.sort_by(f32::total_cmp);
+                    let at = |q: f64| col[((col.len() - 1) as f64 * q).round() as usize];
+                    lo.push(at(p));
+                    hi.push(at(1.0 - p));
+                }
+            }
+            NormalizationKind::ZScore(c) => {
+                let n = rows.len() as f64;
+                for i in 0..dim {
+                    let mean = rows.iter().map(|r| f64::from(r[i])).sum::<f64>() / n;
+                    let var = rows
+                        .iter()
+                        .map(|r| (f64::from(r[i]) - mean).powi(2))
+                        .sum::<f64>()
+                        / n;
+                    let half = f64::from(c) * var.sqrt();
+                    lo.push((mean - half) as f32);
+                    hi.push((mean + half) as f32);
+                }
+            }
+        }
+        Self::from_bounds(lo, hi)
+    }
+
     /// Number of dimensions.
     pub fn dim(&self) -> usize {
         self.min.len()
     }
 
-    /// Fitted minima.
+    /// Fitted lower bounds (what maps to -1).
     pub fn min(&self) -> &[f32] {
         &self.min
     }
 
-    /// Fitted maxima.
+    /// Fitted upper bounds (what maps to 1).
     pub fn max(&self) -> &[f32] {
         &self.max
     }
@@ -168,6 +226,25 @@ mod tests {
         }
         // The constant dimension maps back to its value.
         assert_eq!(n.denormalize(&[0.3, 0.3, 0.7])[2], 3.0);
+    }
+
+    #[test]
+    fn percentile_and_zscore_bounds() {
+        // 0..=100 plus one outlier.
+        let mut rows: Vec<Vec<f32>> = (0..=100).map(|i| vec![i as f32]).collect();
+        rows.push(vec![10_000.0]);
+        let it = || rows.iter().map(|r| r.as_slice());
+        let mm = Normalizer::fit_kind(it(), 1, NormalizationKind::MinMax).unwrap();
+        assert_eq!((mm.min()[0], mm.max()[0]), (0.0, 10_000.0));
+        let p = Normalizer::fit_kind(it(), 1, NormalizationKind::Percentile(2.0)).unwrap();
+        assert_eq!((p.min()[0], p.max()[0]), (2.0, 99.0));
+        let z = Normalizer::fit_kind(it(), 1, NormalizationKind::ZScore(2.0)).unwrap();
+        let mean = (5050.0 + 10_000.0) / 102.0;
+        assert!((0.5 * (z.min()[0] + z.max()[0]) - mean).abs() < 1e-2);
+        // A constant dimension stays constant.
+        let c = [[3.0f32], [3.0]];
+        let cz = Normalizer::fit_kind(c.iter().map(|r| &r[..]), 1, NormalizationKind::ZScore(2.0));
+        assert_eq!(cz.unwrap().normalize(&[3.0]), vec![0.0]);
     }
 
     #[test]

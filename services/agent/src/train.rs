@@ -21,7 +21,7 @@ use teleop_recorder::{Dataset, EpisodeRecord};
 use crate::AgentError;
 use crate::agent::{Agent, AgentMeta, TrainingSummary};
 use crate::model::{CandleNet, DEFAULT_HIDDEN, Weights};
-use crate::normalize::Normalizer;
+use crate::normalize::{NormalizationKind, Normalizer};
 use crate::schedule::{NoiseSchedule, PAPER_BETA_MAX, PAPER_BETA_MIN, PAPER_STEPS};
 
 /// Training hyper-parameters.
@@ -29,7 +29,9 @@ use crate::schedule::{NoiseSchedule, PAPER_BETA_MAX, PAPER_BETA_MIN, PAPER_STEPS
 pub struct TrainConfig {
     /// Passes over the data.
     pub epochs: usize,
-    /// Pairs per optimiser step.
+    /// Pairs per optimiser step (default 64: diffusion training needs many
+    /// optimiser steps, and small batches give more per epoch; 100 epochs of
+    /// 100 skilled episodes are about 23k steps).
     pub batch_size: usize,
     /// AdamW learning rate (paper: 1e-3).
     pub lr: f64,
@@ -43,6 +45,10 @@ pub struct TrainConfig {
     pub ema_decay: f32,
     /// Seed of every random choice in training.
     pub seed: u64,
+    /// How the action normalisation bounds are fitted (default: 2nd..98th
+    /// percentile; min-max puts typical joint deltas near 0.25, below the
+    /// diffusion noise, because of rare extreme actions).
+    pub action_normalization: NormalizationKind,
     /// Hidden width.
     pub hidden: usize,
     /// Diffusion steps `K`.
@@ -57,12 +63,13 @@ impl Default for TrainConfig {
     fn default() -> Self {
         Self {
             epochs: 100,
-            batch_size: 256,
+            batch_size: 64,
             lr: 1e-3,
             weight_decay: 0.01,
             noise_ratio: 0.1,
             ema_decay: 0.995,
             seed: 0,
+            action_normalization: NormalizationKind::Percentile(2.0),
             hidden: DEFAULT_HIDDEN,
             steps: PAPER_STEPS,
             beta_min: PAPER_BETA_MIN,
@@ -257,7 +264,11 @@ pub fn train(
         .collect();
 
     let state_norm = Normalizer::fit((0..n).map(|i| pairs.state(i)), sd)?;
-    let action_norm = Normalizer::fit((0..n).map(|i| pairs.action(i)), ad)?;
+    let action_norm = Normalizer::fit_kind(
+        (0..n).map(|i| pairs.action(i)),
+        ad,
+        config.action_normalization,
+    )?;
     let mut s_n = vec![0.0f32; n * sd];
     let mut a_n = vec![0.0f32; n * ad];
     for i in 0..n {

@@ -1,15 +1,15 @@
 //! Trains the diffusion agent on a recorded dataset and writes a model file.
 //!
-//! `teleop-train --dataset DIR --out PATH [--task NAME] [--epochs N] [--seed N] [--batch N] [--noise-ratio R]`
+//! `teleop-train --dataset DIR --out PATH [--task NAME] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--action-norm minmax|pct:P|z:C]`
 
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use shared_types::TaskId;
-use teleop_agent::{TrainConfig, TrainingPairs, save, train};
+use teleop_agent::{NormalizationKind, TrainConfig, TrainingPairs, save, train};
 use teleop_recorder::Dataset;
 
-const USAGE: &str = "usage: teleop-train --dataset DIR --out PATH [--task NAME] [--epochs N] [--seed N] [--batch N] [--noise-ratio R]";
+const USAGE: &str = "usage: teleop-train --dataset DIR --out PATH [--task NAME] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--action-norm minmax|pct:P|z:C]";
 
 fn main() -> Result<()> {
     let mut dataset = None;
@@ -36,6 +36,7 @@ fn main() -> Result<()> {
             "--noise-ratio" => {
                 config.noise_ratio = value()?.parse().context("--noise-ratio takes a number")?
             }
+            "--action-norm" => config.action_normalization = parse_norm(&value()?)?,
             other => bail!("unknown argument {other:?}\n{USAGE}"),
         }
     }
@@ -48,13 +49,14 @@ fn main() -> Result<()> {
     }
     let pairs = TrainingPairs::from_dataset(&data, task).context("reading the training pairs")?;
     eprintln!(
-        "teleop-train: {} episodes, {} (state, action) pairs from {}; {} epochs, batch {}, r {}, seed {}",
+        "teleop-train: {} episodes, {} (state, action) pairs from {}; {} epochs, batch {}, r {}, action norm {:?}, seed {}",
         data.len(),
         pairs.len(),
         dataset_dir.display(),
         config.epochs,
         config.batch_size,
         config.noise_ratio,
+        config.action_normalization,
         config.seed
     );
     let every = (config.epochs / 20).max(1);
@@ -77,4 +79,23 @@ fn main() -> Result<()> {
         trained.epoch_losses.last().copied().unwrap_or(f32::NAN)
     );
     Ok(())
+}
+
+/// `minmax`, `pct:P` (P-th..(100-P)-th percentile) or `z:C` (mean -+ C std).
+fn parse_norm(v: &str) -> Result<NormalizationKind> {
+    let num = |x: &str| -> Result<f32> {
+        let n: f32 = x
+            .parse()
+            .with_context(|| format!("--action-norm: {x:?} is not a number"))?;
+        if !(n.is_finite() && n >= 0.0) {
+            bail!("--action-norm: {x:?} must be a non-negative number");
+        }
+        Ok(n)
+    };
+    Ok(match v.split_once(':') {
+        None if v == "minmax" => NormalizationKind::MinMax,
+        Some(("pct", p)) if num(p)? < 50.0 => NormalizationKind::Percentile(num(p)?),
+        Some(("z", c)) if num(c)? > 0.0 => NormalizationKind::ZScore(num(c)?),
+        _ => bail!("--action-norm takes minmax, pct:P (0 <= P < 50) or z:C (C > 0), got {v:?}"),
+    })
 }
