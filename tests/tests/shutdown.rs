@@ -13,7 +13,7 @@ fn sigterm_stops_every_process_and_cleans_shared_memory() {
     let child = run
         .command(
             "deploy/profiles/default.toml",
-            &["--rate-hz", "100", "--episodes", "0"],
+            &["--rate-hz", "100", "--episodes", "0", "--no-agent"],
         )
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())

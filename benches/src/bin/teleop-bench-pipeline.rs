@@ -39,6 +39,7 @@ fn run_case(launcher: &Path, profile: &Path, case: &Case, scratch: &Path) -> Res
             "--duration-s",
             &case.seconds.to_string(),
             "--quiet",
+            "--no-agent",
             "--prefix",
             &prefix,
         ])

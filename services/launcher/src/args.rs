@@ -21,6 +21,11 @@ run options (each overrides the profile):
   --mode NAME           fixed-rate | lockstep
   --rate-hz HZ          tick rate
   --dataset DIR         dataset directory
+  --gamma G             control ratio in [0, 1]
+  --model PATH          agent model file
+  --bootstrap-episodes N  human-only episodes to collect and train on when
+                        the model file is missing (0: the model must exist)
+  --no-agent            human-only: no model, no assist, gamma 0
   --runs-dir DIR        parent of the run directory
   --duration-s SECONDS  stop after this long of ticking (0: no limit)
   --prefix NAME         iceoryx2 prefix of the run (default: unique per run)
@@ -43,6 +48,14 @@ pub struct Overrides {
     pub dataset: Option<PathBuf>,
     /// `--runs-dir`.
     pub runs_dir: Option<PathBuf>,
+    /// `--gamma`.
+    pub gamma: Option<f32>,
+    /// `--model`.
+    pub model: Option<PathBuf>,
+    /// `--bootstrap-episodes`.
+    pub bootstrap_episodes: Option<u64>,
+    /// `--no-agent` (applied after the agent options).
+    pub no_agent: bool,
 }
 
 impl Overrides {
@@ -68,6 +81,20 @@ impl Overrides {
         }
         if let Some(v) = &self.runs_dir {
             profile.logging.runs_dir = v.clone();
+        }
+        if let Some(v) = self.gamma {
+            profile.agent.gamma = v;
+        }
+        if let Some(v) = &self.model {
+            profile.agent.model = Some(v.clone());
+        }
+        if let Some(v) = self.bootstrap_episodes {
+            profile.agent.bootstrap_episodes = v;
+        }
+        if self.no_agent {
+            profile.agent.model = None;
+            profile.agent.bootstrap_episodes = 0;
+            profile.agent.gamma = 0.0;
         }
         profile
             .validate()
@@ -165,6 +192,18 @@ impl LaunchArgs {
                 }
                 "--dataset" => overrides.dataset = Some(PathBuf::from(value()?)),
                 "--runs-dir" => overrides.runs_dir = Some(PathBuf::from(value()?)),
+                "--gamma" => {
+                    overrides.gamma = Some(value()?.parse().context("--gamma takes a number")?)
+                }
+                "--model" => overrides.model = Some(PathBuf::from(value()?)),
+                "--bootstrap-episodes" => {
+                    overrides.bootstrap_episodes = Some(
+                        value()?
+                            .parse()
+                            .context("--bootstrap-episodes takes a count")?,
+                    )
+                }
+                "--no-agent" => overrides.no_agent = true,
                 "--prefix" => prefix = Some(value()?),
                 "--duration-s" => {
                     let s: f64 = value()?.parse().context("--duration-s takes seconds")?;
@@ -293,6 +332,34 @@ mod tests {
         ] {
             assert!(parse(bad).is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn agent_options_and_no_agent() {
+        let LaunchArgs::Run { overrides, .. } =
+            parse("run --profile p --gamma 0.25 --model m.safetensors --bootstrap-episodes 7")
+                .expect("ok")
+        else {
+            panic!("not run")
+        };
+        let mut p = Profile::default();
+        overrides.apply(&mut p).expect("valid");
+        assert_eq!(p.agent.gamma, 0.25);
+        assert_eq!(p.agent.bootstrap_episodes, 7);
+        assert_eq!(p.agent.model, Some(PathBuf::from("m.safetensors")));
+        let LaunchArgs::Run { overrides, .. } =
+            parse("run --profile p --model m.safetensors --no-agent").expect("ok")
+        else {
+            panic!("not run")
+        };
+        overrides.apply(&mut p).expect("valid");
+        assert_eq!((p.agent.model, p.agent.bootstrap_episodes), (None, 0));
+        let LaunchArgs::Run { overrides, .. } = parse("run --profile p --gamma 2").expect("ok")
+        else {
+            panic!("not run")
+        };
+        let e = overrides.apply(&mut Profile::default()).expect_err("range");
+        assert!(format!("{e:#}").contains("agent.gamma"), "{e:#}");
     }
 
     #[test]

@@ -14,6 +14,7 @@
 
 pub mod args;
 pub mod backoff;
+pub mod bootstrap;
 pub mod children;
 pub mod group;
 pub mod monitor;
@@ -21,5 +22,5 @@ pub mod run;
 pub mod summary;
 
 pub use args::{LaunchArgs, Overrides};
-pub use run::launch;
+pub use run::{launch, launch_profile};
 pub use summary::RunSummary;

@@ -204,6 +204,16 @@ pub fn launch(
 ) -> Result<RunSummary> {
     let mut profile = Profile::load(profile_path)?;
     overrides.apply(&mut profile)?;
+    launch_profile(&profile, prefix, quiet, duration)
+}
+
+/// [`launch`] for a profile already loaded (and validated).
+pub fn launch_profile(
+    profile: &Profile,
+    prefix: Option<String>,
+    quiet: bool,
+    duration: Option<Duration>,
+) -> Result<RunSummary> {
     let (run_dir, run_id) = make_run_dir(&profile.logging.runs_dir)?;
     let effective = run_dir.join("profile.toml");
     std::fs::write(&effective, profile.to_toml_string())
@@ -226,7 +236,7 @@ pub fn launch(
     // time is already counted, so only the difference is the services'.
     let cpu_before = children_cpu_seconds();
     let run = supervise(
-        &profile, &prefix, &run_dir, run_id, effective, quiet, duration,
+        profile, &prefix, &run_dir, run_id, effective, quiet, duration,
     )?;
     let removed = rt_ipc::remove_run_resources(&prefix).unwrap_or_else(|e| {
         tracing::warn!(error = %e, "could not remove the run's iceoryx2 resources");
@@ -241,7 +251,7 @@ pub fn launch(
         run.duration_s,
     );
     summary.killed = run.killed;
-    summary.assist = wants_assist(&profile);
+    summary.assist = wants_assist(profile);
     summary.service_pids = run.pids;
     summary.services = run.services;
     summary.swaps = run.swaps;

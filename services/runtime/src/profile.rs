@@ -235,9 +235,15 @@ pub struct AgentSection {
     pub assist_deadline_ms: f64,
     /// The agent's model file (`teleop_agent::save` format; relative paths
     /// are relative to the working directory). The launcher starts the
-    /// assist process when it is set and gamma > 0; it must exist then.
+    /// assist process whenever it is set. It must exist, unless
+    /// `bootstrap-episodes` says how to make it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub model: Option<PathBuf>,
+    /// When `model` names a file that does not exist yet: collect this many
+    /// human-only episodes first, train the agent on the successful ones,
+    /// write the model, then run the profile with it (human-agent joint
+    /// learning from scratch). 0: no bootstrap, the model must exist.
+    pub bootstrap_episodes: u64,
 }
 
 impl Default for AgentSection {
@@ -246,6 +252,7 @@ impl Default for AgentSection {
             gamma: 0.0,
             assist_deadline_ms: 2.0,
             model: None,
+            bootstrap_episodes: 0,
         }
     }
 }
@@ -479,10 +486,20 @@ impl Profile {
         // gamma can be raised while running.
         if let Some(model) = &self.agent.model
             && !model.is_file()
+            && self.agent.bootstrap_episodes == 0
         {
             return Err(invalid(
                 "agent.model",
-                format!("model file {} does not exist", model.display()),
+                format!(
+                    "model file {} does not exist (train one with teleop-train, or set agent.bootstrap-episodes to collect and train it first)",
+                    model.display()
+                ),
+            ));
+        }
+        if self.agent.bootstrap_episodes > 0 && self.agent.model.is_none() {
+            return Err(invalid(
+                "agent.bootstrap-episodes",
+                "needs agent.model: the file the bootstrap writes",
             ));
         }
         let fraction = self.ik_blend.max_velocity_fraction;
@@ -711,6 +728,12 @@ mod tests {
             let e = Profile::from_toml_str(&text).expect_err("missing model");
             assert!(e.to_string().contains("`agent.model`"), "{e}");
         }
+        // A missing model is fine when the bootstrap will make it.
+        let text = "[agent]\nmodel = \"/nonexistent/a.safetensors\"\nbootstrap-episodes = 5\n";
+        let p = Profile::from_toml_str(text).expect("bootstrapped model");
+        assert_eq!(p.agent.bootstrap_episodes, 5);
+        let e = Profile::from_toml_str("[agent]\nbootstrap-episodes = 5\n").expect_err("no model");
+        assert!(e.to_string().contains("agent.bootstrap-episodes"), "{e}");
         let file = tempfile::NamedTempFile::new().expect("temp file");
         let text = format!(
             "[agent]\nmodel = {:?}\n",
