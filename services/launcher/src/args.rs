@@ -231,55 +231,53 @@ impl LaunchArgs {
         }
     }
 
-    fn parse_set_gamma(mut args: impl Iterator<Item = String>) -> Result<Self> {
+    /// `--prefix NAME VALUE` (in any order) of the commands that steer a
+    /// running group.
+    fn prefix_and_value(
+        command: &str,
+        what: &str,
+        mut args: impl Iterator<Item = String>,
+    ) -> Result<(String, String)> {
         let mut prefix = None;
-        let mut gamma = None;
+        let mut value = None;
         while let Some(arg) = args.next() {
-            match arg.as_str() {
-                "--prefix" => {
-                    prefix = Some(
-                        args.next()
-                            .with_context(|| format!("--prefix needs a value\n{USAGE}"))?,
-                    )
-                }
-                value => {
-                    let g: f32 = value.parse().with_context(|| {
-                        format!("set-gamma: {value:?} is not a number\n{USAGE}")
-                    })?;
-                    if !shared_types::is_valid_gamma(g) {
-                        bail!("set-gamma: gamma {g} is outside [0, 1]");
-                    }
-                    gamma = Some(g);
-                }
+            if arg == "--prefix" {
+                prefix = Some(
+                    args.next()
+                        .with_context(|| format!("--prefix needs a value\n{USAGE}"))?,
+                );
+            } else if value.is_none() {
+                value = Some(arg);
+            } else {
+                bail!("{command}: unexpected argument {arg:?}\n{USAGE}");
             }
         }
-        Ok(LaunchArgs::SetGamma {
-            prefix: prefix.with_context(|| format!("set-gamma needs --prefix\n{USAGE}"))?,
-            gamma: gamma.with_context(|| format!("set-gamma needs a gamma\n{USAGE}"))?,
-        })
+        Ok((
+            prefix.with_context(|| format!("{command} needs --prefix\n{USAGE}"))?,
+            value.with_context(|| format!("{command} needs {what}\n{USAGE}"))?,
+        ))
     }
 
-    fn parse_swap_driver(mut args: impl Iterator<Item = String>) -> Result<Self> {
-        let mut prefix = None;
-        let mut driver = None;
-        while let Some(arg) = args.next() {
-            match arg.as_str() {
-                "--prefix" => {
-                    prefix = Some(
-                        args.next()
-                            .with_context(|| format!("--prefix needs a value\n{USAGE}"))?,
-                    )
-                }
-                "sim" => driver = Some(DriverKind::Sim),
-                "hardware" => driver = Some(DriverKind::Hardware),
-                other => bail!("swap-driver: unknown driver {other:?} (sim, hardware)\n{USAGE}"),
-            }
+    fn parse_set_gamma(args: impl Iterator<Item = String>) -> Result<Self> {
+        let (prefix, value) = Self::prefix_and_value("set-gamma", "a gamma", args)?;
+        let gamma: f32 = value
+            .parse()
+            .with_context(|| format!("set-gamma: {value:?} is not a number\n{USAGE}"))?;
+        if !shared_types::is_valid_gamma(gamma) {
+            bail!("set-gamma: gamma {gamma} is outside [0, 1]");
         }
-        Ok(LaunchArgs::SwapDriver {
-            prefix: prefix.with_context(|| format!("swap-driver needs --prefix\n{USAGE}"))?,
-            driver: driver
-                .with_context(|| format!("swap-driver needs a driver (sim, hardware)\n{USAGE}"))?,
-        })
+        Ok(LaunchArgs::SetGamma { prefix, gamma })
+    }
+
+    fn parse_swap_driver(args: impl Iterator<Item = String>) -> Result<Self> {
+        let (prefix, value) =
+            Self::prefix_and_value("swap-driver", "a driver (sim, hardware)", args)?;
+        let driver = match value.as_str() {
+            "sim" => DriverKind::Sim,
+            "hardware" => DriverKind::Hardware,
+            other => bail!("swap-driver: unknown driver {other:?} (sim, hardware)\n{USAGE}"),
+        };
+        Ok(LaunchArgs::SwapDriver { prefix, driver })
     }
 }
 
