@@ -1,6 +1,7 @@
 //! ik-blend: from the operator's input to the command the driver applies.
 //!
-//! Each tick: the operator's wrist pose is retargeted to a TCP target and
+//! Each tick: the operator's hand motion since the previous tick moves the
+//! measured TCP pose to a TCP target (relative, clutched retargeting) and
 //! the damped-least-squares IK turns it into the human delta action `a_h`
 //! (7 joint deltas + gripper width delta) — [`retarget`]; the blend picks the
 //! command from `a_h` and the agent's shared action `a_s` when one arrived in
@@ -74,6 +75,8 @@ impl IkBlend {
     }
 
     /// The human action for `input` at the measured state, without blending.
+    /// The mapping is relative to the previous input's hand pose, so call
+    /// this once per input, in order (as [`IkBlend::tick`] does).
     pub fn human_action(&mut self, arm: &MeasuredArm, input: &OperatorInput) -> HumanActionOutput {
         self.solver.solve(arm, input)
     }

@@ -1,14 +1,39 @@
-//! Retargeting: the operator's wrist pose drives the TCP target, hand
-//! closure drives the gripper, as in the seed's real-robot setup. The IK
-//! turns the target into joint deltas: the human action `a_h`.
+//! Retargeting: the operator's hand motion drives the TCP, hand closure
+//! drives the gripper, as in the seed's real-robot setup. The IK turns the
+//! TCP target into joint deltas: the human action `a_h`.
+//!
+//! Position is mapped *relative* (clutched): each tick the TCP target
+//! position is the measured TCP position (forward kinematics of the
+//! measured joints) moved by the hand's displacement since the previous
+//! tick, so the translation in `a_h` is the operator's frame-to-frame
+//! motion carried over to the robot, as in the paper. Where the hand is in
+//! absolute terms does not matter: when the robot does not follow the hand
+//! exactly (shared control, a clamped step, a contact), `a_h` stays "what
+//! the operator just did" instead of becoming "go back to where my hand
+//! is". The operator closes the loop by watching the robot.
+//!
+//! Orientation and grip stay absolute: the TCP target orientation is the
+//! hand's orientation, the gripper's target opening follows hand closure
+//! (as a bounded step from the measured width). Both are states the
+//! operator holds (the gripper turned like the hand, closed like it), not
+//! positions that drift apart: a relative orientation would let any
+//! rotation the agent adds stay for good, since the operator has no
+//! offset to undo it against.
 
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use shared_types::OperatorInput;
+use teleop_kinematics::fk::forward_kinematics;
 use teleop_kinematics::ik::{IkConfig, IkSolver};
 use teleop_kinematics::panda::{DOF, GRIPPER_MAX_WIDTH};
 
 use crate::safety::SafetyLimits;
 use crate::{ACTION_DIM, MeasuredArm};
+
+/// A hand displacement larger than this between two consecutive inputs (m,
+/// after scaling) is taken as a tracking jump (re-acquired tracker, a new
+/// episode whose input does not carry its index), not as motion: the
+/// mapping re-clutches and that tick moves nothing.
+pub const CLUTCH_JUMP: f64 = 0.15;
 
 /// Maps the tracker's wrist frame to the robot's base frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -30,8 +55,8 @@ impl Default for Retargeting {
 }
 
 impl Retargeting {
-    /// The TCP target for a wrist pose, or None when the pose is not finite
-    /// or its quaternion is degenerate.
+    /// The wrist pose of `input` in the robot's base frame, or None when
+    /// the pose is not finite or its quaternion is degenerate.
     pub fn target(&self, input: &OperatorInput) -> Option<Isometry3<f64>> {
         let p = input.wrist_position.map(f64::from);
         let q = input.wrist_orientation.map(f64::from);
@@ -64,12 +89,23 @@ pub struct HumanActionOutput {
     pub valid: bool,
 }
 
-/// Operator input -> `a_h`.
+/// The retargeted hand position of the last input the mapping used, and
+/// the episode it belonged to.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Clutch {
+    episode: u64,
+    hand: Vector3<f64>,
+}
+
+/// Operator input -> `a_h`, relative to the hand position of the previous input
+/// (see the module docs). Keeps that pose between calls: feed it every
+/// input of a run, in order.
 #[derive(Debug, Clone)]
 pub struct HumanActionSolver {
     retargeting: Retargeting,
     ik: IkSolver,
     limits: SafetyLimits,
+    clutch: Option<Clutch>,
 }
 
 impl HumanActionSolver {
@@ -79,25 +115,56 @@ impl HumanActionSolver {
             retargeting,
             ik: IkSolver::new(IkConfig::default()),
             limits,
+            clutch: None,
         }
     }
 
-    /// `a_h` for `input` from the measured state `arm`: the joint deltas to
-    /// the IK solution and the width delta to the grip's target opening,
-    /// each limited to what one tick may move.
-    pub fn solve(&self, arm: &MeasuredArm, input: &OperatorInput) -> HumanActionOutput {
+    /// Forgets the previous hand position: the next input moves nothing, the
+    /// ones after it move the robot by the hand's motion from there.
+    pub fn declutch(&mut self) {
+        self.clutch = None;
+    }
+
+    /// The hand's displacement since the previous input, and remembers
+    /// `hand` for the next call. Zero on the first input, on a new episode
+    /// and on a tracking jump.
+    fn hand_motion(&mut self, episode: u64, hand: Vector3<f64>) -> Vector3<f64> {
+        let motion = match self.clutch {
+            Some(prev) if prev.episode == episode => {
+                Some(hand - prev.hand).filter(|dp| dp.norm() <= CLUTCH_JUMP)
+            }
+            _ => None,
+        };
+        self.clutch = Some(Clutch { episode, hand });
+        motion.unwrap_or_else(Vector3::zeros)
+    }
+
+    /// `a_h` for `input` from the measured state `arm`: the joint deltas
+    /// that move the measured TCP by the hand's displacement since the
+    /// previous input and turn it to the hand's orientation, and the width delta to the grip's target opening, each
+    /// limited to what one tick may move. An invalid input (untracked, not
+    /// finite) or a non-finite arm gives no action and declutches.
+    pub fn solve(&mut self, arm: &MeasuredArm, input: &OperatorInput) -> HumanActionOutput {
         let invalid = HumanActionOutput {
             action: [0.0; ACTION_DIM],
             converged: false,
             valid: false,
         };
         if input.valid == 0 || !input.grip.is_finite() || !arm.q.iter().all(|v| v.is_finite()) {
+            self.declutch();
             return invalid;
         }
-        let Some(target) = self.retargeting.target(input) else {
+        let Some(hand) = self.retargeting.target(input) else {
+            self.declutch();
             return invalid;
         };
         let seed: [f64; DOF] = arm.q.map(f64::from);
+        let dp = self.hand_motion(input.episode, hand.translation.vector);
+        let tcp = forward_kinematics(&seed);
+        let target = Isometry3::from_parts(
+            Translation3::from(tcp.translation.vector + dp),
+            hand.rotation,
+        );
         let solution = self.ik.solve(&target, &seed);
         let mut action = [0.0f32; ACTION_DIM];
         for i in 0..DOF {
@@ -141,48 +208,108 @@ mod tests {
         }
     }
 
-    #[test]
-    fn holding_the_hand_still_gives_a_zero_action() {
-        let solver = HumanActionSolver::new(
+    fn solver() -> HumanActionSolver {
+        HumanActionSolver::new(
             Retargeting::default(),
             SafetyLimits::for_period(0.1, 0.5, 0.1),
-        );
-        let out = solver.solve(&home_arm(), &input_at(&forward_kinematics(&HOME), 0.0));
-        assert!(out.valid && out.converged);
-        assert!(
-            out.action.iter().all(|a| a.abs() < 1e-3),
-            "{:?}",
-            out.action
-        );
+        )
+    }
+
+    /// The TCP pose after applying the joint part of `action` at HOME.
+    fn reached(action: &[f32; ACTION_DIM]) -> Isometry3<f64> {
+        let mut q = HOME;
+        for (qi, a) in q.iter_mut().zip(action) {
+            *qi += f64::from(*a);
+        }
+        forward_kinematics(&q)
+    }
+
+    /// A hand position far from the TCP (its orientation the TCP's): the
+    /// mapping must not care.
+    fn away_from_the_tcp() -> Isometry3<f64> {
+        let mut pose = forward_kinematics(&HOME);
+        pose.translation.vector += Vector3::new(0.12, -0.2, -0.1);
+        pose
     }
 
     #[test]
-    fn moving_the_hand_moves_the_tcp_toward_it() {
-        let limits = SafetyLimits::for_period(0.1, 0.5, 0.1);
-        let solver = HumanActionSolver::new(Retargeting::default(), limits);
-        let mut target = forward_kinematics(&HOME);
-        target.translation.vector.z -= 0.02;
-        let out = solver.solve(&home_arm(), &input_at(&target, 1.0));
-        let mut q = HOME;
-        for (qi, a) in q.iter_mut().zip(out.action) {
-            *qi += f64::from(a);
+    fn holding_the_hand_still_gives_a_zero_action_wherever_it_is() {
+        let mut solver = solver();
+        let hand = input_at(&away_from_the_tcp(), 0.0);
+        for _ in 0..3 {
+            let out = solver.solve(&home_arm(), &hand);
+            assert!(out.valid && out.converged);
+            assert!(
+                out.action.iter().all(|a| a.abs() < 1e-3),
+                "{:?}",
+                out.action
+            );
         }
-        let reached = forward_kinematics(&q).translation.vector;
+    }
+
+    #[test]
+    fn the_tcp_moves_by_the_hands_motion_not_to_the_hand() {
+        let limits = SafetyLimits::for_period(0.1, 0.5, 0.1);
+        let mut solver = HumanActionSolver::new(Retargeting::default(), limits);
+        let start = away_from_the_tcp();
+        solver.solve(&home_arm(), &input_at(&start, 0.0));
+        let mut moved = start;
+        moved.translation.vector += Vector3::new(0.01, 0.0, -0.02);
+        let out = solver.solve(&home_arm(), &input_at(&moved, 1.0));
+        let tcp = forward_kinematics(&HOME);
+        let reached = reached(&out.action);
+        let expected = tcp.translation.vector + Vector3::new(0.01, 0.0, -0.02);
         assert!(
-            (reached - target.translation.vector).norm() < 2e-3,
+            (reached.translation.vector - expected).norm() < 2e-3,
             "{reached:?}"
         );
+        assert!(reached.rotation.angle_to(&tcp.rotation) < 1e-3);
         // Closing the hand closes the gripper at most one step per tick.
         assert!((out.action[DOF] + limits.max_gripper_step).abs() < 1e-6);
     }
 
     #[test]
-    fn an_untracked_or_non_finite_hand_gives_no_action() {
-        let solver = HumanActionSolver::new(
-            Retargeting::default(),
-            SafetyLimits::for_period(0.1, 0.5, 0.1),
-        );
-        let mut input = input_at(&forward_kinematics(&HOME), 0.0);
+    fn the_tcp_turns_to_the_hands_orientation() {
+        let mut solver = solver();
+        let start = away_from_the_tcp();
+        let turn = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.03);
+        let turned = Isometry3::from_parts(start.translation, turn * start.rotation);
+        // Orientation is absolute: already on the first input, and again
+        // on the next one with the hand held still (the robot did not turn).
+        for _ in 0..2 {
+            let out = solver.solve(&home_arm(), &input_at(&turned, 0.0));
+            let tcp = forward_kinematics(&HOME);
+            let reached = reached(&out.action);
+            assert!(reached.rotation.angle_to(&(turn * tcp.rotation)) < 2e-3);
+            assert!((reached.translation.vector - tcp.translation.vector).norm() < 2e-3);
+        }
+    }
+
+    #[test]
+    fn a_new_episode_or_a_tracking_jump_moves_nothing() {
+        let mut solver = solver();
+        let start = away_from_the_tcp();
+        solver.solve(&home_arm(), &input_at(&start, 0.0));
+        let mut moved = start;
+        moved.translation.vector.z -= 0.02;
+        let mut next = input_at(&moved, 0.0);
+        next.episode = 1;
+        let out = solver.solve(&home_arm(), &next);
+        assert!(out.valid && out.action.iter().all(|a| a.abs() < 1e-3));
+        let mut jumped = moved;
+        jumped.translation.vector.x += 1.5 * CLUTCH_JUMP;
+        let mut jump = input_at(&jumped, 0.0);
+        jump.episode = 1;
+        let out = solver.solve(&home_arm(), &jump);
+        assert!(out.valid && out.action.iter().all(|a| a.abs() < 1e-3));
+    }
+
+    #[test]
+    fn an_untracked_or_non_finite_hand_gives_no_action_and_declutches() {
+        let mut solver = solver();
+        let pose = forward_kinematics(&HOME);
+        let mut input = input_at(&pose, 0.0);
+        assert!(solver.solve(&home_arm(), &input).valid);
         input.valid = 0;
         assert!(!solver.solve(&home_arm(), &input).valid);
         input.valid = 1;
@@ -192,5 +319,10 @@ mod tests {
         input.wrist_position[1] = 0.0;
         input.wrist_orientation = [0.0; 4];
         assert!(!solver.solve(&home_arm(), &input).valid);
+        // Tracked again, somewhere else: the first input re-clutches.
+        let mut elsewhere = pose;
+        elsewhere.translation.vector.z -= 0.05;
+        let out = solver.solve(&home_arm(), &input_at(&elsewhere, 0.0));
+        assert!(out.valid && out.action.iter().all(|a| a.abs() < 1e-3));
     }
 }

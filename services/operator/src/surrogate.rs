@@ -1,6 +1,15 @@
-//! The surrogate operator: a phase machine that picks a goal for its hand,
-//! a spring-damper hand that moves toward it, and the errors of its profile
-//! layered on top. It sees the scene with its reaction lag, like a person.
+//! The surrogate operator: a phase machine that picks a goal for the
+//! robot's TCP, a spring-damper hand that moves so as to bring the TCP
+//! there, and the errors of its profile layered on top. It sees the scene
+//! with its reaction lag, like a person, and drives the robot by moving its
+//! hand (ik-blend maps hand *motion* to TCP motion), so what it steers is
+//! where it believes the robot's TCP to be: the TCP it last saw plus how
+//! far it has moved its hand since (a person's internal model of its own
+//! motion). When the robot does not follow the hand (the agent shares
+//! control, a step is clamped), what it sees corrects that belief after its
+//! reaction lag, and its hand motion aims from where the robot really is.
+//! Its hand stays top-down: ik-blend maps hand orientation absolutely, so
+//! that is the gripper orientation it asks for.
 
 use std::collections::VecDeque;
 
@@ -25,6 +34,8 @@ const CARRY_HEIGHT: f64 = 0.17;
 const RELEASE_HEIGHT: f64 = 0.035;
 /// Further than this from the TCP, the cube is not in the hand (m).
 const CUBE_IN_HAND: f64 = 0.045;
+/// The cube this far above where it rested is off the table (m).
+const LIFTED: f64 = 0.02;
 
 /// Where the surrogate is in the task.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -59,8 +70,12 @@ pub struct SurrogateOperator {
     hand: Vector3<f64>,
     velocity: Vector3<f64>,
     grip: f32,
+    /// The hand's orientation: top-down, fingers on a world axis.
     orientation: UnitQuaternion<f64>,
-    seen: VecDeque<SceneView>,
+    /// What it saw, each with where its hand was when that was observed.
+    seen: VecDeque<(SceneView, Vector3<f64>)>,
+    /// Where it believes the robot's TCP is now.
+    believed_tcp: Vector3<f64>,
     lag_ticks: usize,
     hesitation_left: f64,
     wrong_move: Option<(f64, Vector3<f64>)>,
@@ -68,6 +83,8 @@ pub struct SurrogateOperator {
     place_offset: Vector3<f64>,
     close_early: bool,
     anchor: Vector3<f64>,
+    /// Height of the cube's centre at rest on the table.
+    cube_rest_z: f64,
     tremor_phase: f64,
 }
 
@@ -101,6 +118,7 @@ impl SurrogateOperator {
             grip: 0.0,
             orientation: top_down_orientation(),
             seen: VecDeque::new(),
+            believed_tcp: Vector3::zeros(),
             lag_ticks: (params.reaction_lag / period).round() as usize,
             hesitation_left: 0.0,
             wrong_move: None,
@@ -108,6 +126,7 @@ impl SurrogateOperator {
             place_offset: Vector3::zeros(),
             close_early: false,
             anchor: Vector3::zeros(),
+            cube_rest_z: 0.0,
             tremor_phase: 0.0,
         }
     }
@@ -123,12 +142,14 @@ impl SurrogateOperator {
         self.rng = ChaCha8Rng::seed_from_u64(seed);
         self.time = 0.0;
         self.hand = v3(view.tcp);
+        self.believed_tcp = self.hand;
         self.velocity = Vector3::zeros();
         self.grip = 0.0;
         self.seen.clear();
         self.hesitation_left = 0.0;
         self.wrong_move = None;
         self.tremor_phase = self.rng.random_range(0.0..core::f64::consts::TAU);
+        self.cube_rest_z = f64::from(view.cube[2]);
         self.enter(Phase::ReachAbove, view);
     }
 
@@ -163,9 +184,32 @@ impl SurrogateOperator {
         }
     }
 
+    /// Moves the phase on to what the operator sees the robot has already
+    /// done, whoever did it: under shared control the agent may grasp,
+    /// lift or place ahead of the operator's own plan.
+    fn follow_the_scene(&mut self, view: &SceneView) {
+        let cube = v3(view.cube);
+        let target = v3(view.target);
+        let cube_in_hand = (cube - v3(view.tcp)).norm() < CUBE_IN_HAND;
+        let lifted = cube.z > self.cube_rest_z + LIFTED;
+        let placed = (cube.xy() - target.xy()).norm() < 0.06 && cube.z < target.z + 0.03;
+        match self.phase {
+            Phase::ReachAbove | Phase::Descend | Phase::Close if cube_in_hand && lifted => {
+                // The robot has the cube up: hold it and lift on.
+                self.grip = 1.0;
+                self.enter(Phase::Lift, view);
+            }
+            Phase::Lift | Phase::Carry if !cube_in_hand && placed => {
+                self.enter(Phase::Retreat, view);
+            }
+            _ => {}
+        }
+    }
+
     /// The phase machine: the goal of the hand for what the operator sees,
     /// moving on when a phase's goal is reached.
     fn goal(&mut self, view: &SceneView) -> Vector3<f64> {
+        self.follow_the_scene(view);
         let cube = v3(view.cube);
         let target = v3(view.target);
         let tcp = v3(view.tcp);
@@ -174,7 +218,9 @@ impl SurrogateOperator {
         match self.phase {
             Phase::ReachAbove => {
                 let goal = cube + Vector3::new(self.aim.x, self.aim.y, APPROACH_HEIGHT);
-                if (tcp - goal).norm() < tol {
+                // Already over the cube and lower (the agent went first).
+                let over = (tcp.xy() - goal.xy()).norm() < tol && tcp.z < goal.z;
+                if over || (tcp - goal).norm() < tol {
                     self.enter(Phase::Descend, view);
                 }
                 goal
@@ -253,8 +299,8 @@ impl SurrogateOperator {
         }
     }
 
-    /// Moves the hand one tick toward `goal`, with hesitations and wrong
-    /// moves of the profile.
+    /// Moves the hand one tick so that the believed TCP heads for `goal`,
+    /// with hesitations and wrong moves of the profile.
     fn move_hand(&mut self, goal: Vector3<f64>) {
         let p = self.params;
         let (rate, duration) = p.hesitation;
@@ -287,6 +333,7 @@ impl SurrogateOperator {
             }
             if let Some((left, v)) = &mut self.wrong_move {
                 self.hand += *v * dt;
+                self.believed_tcp += *v * dt;
                 *left -= dt;
                 if *left <= 0.0 {
                     self.wrong_move = None;
@@ -294,23 +341,28 @@ impl SurrogateOperator {
                 continue;
             }
             let wn = p.natural_frequency;
-            let accel = (goal - self.hand) * wn * wn - self.velocity * (2.0 * p.damping_ratio * wn);
+            let accel =
+                (goal - self.believed_tcp) * wn * wn - self.velocity * (2.0 * p.damping_ratio * wn);
             self.velocity += accel * dt;
             let speed = self.velocity.norm();
             if speed > p.max_speed {
                 self.velocity *= p.max_speed / speed;
             }
             self.hand += self.velocity * dt;
+            self.believed_tcp += self.velocity * dt;
         }
     }
 
     /// One tick: what the tracker reports for the operator's hand.
     pub fn act(&mut self, view: &SceneView) -> OperatorInput {
-        self.seen.push_back(*view);
+        // `view` shows the robot after the hand motion reported so far.
+        self.seen.push_back((*view, self.hand));
         while self.seen.len() > self.lag_ticks + 1 {
             self.seen.pop_front();
         }
-        let perceived = self.seen.front().copied().unwrap_or(*view);
+        let (perceived, hand_then) = self.seen.front().copied().unwrap_or((*view, self.hand));
+        // The TCP it saw, moved on by its own hand motion since.
+        self.believed_tcp = v3(perceived.tcp) + (self.hand - hand_then);
         let goal = self.goal(&perceived);
         self.move_hand(goal);
         self.time += self.period;
@@ -365,24 +417,53 @@ mod tests {
         assert_ne!(run(3), run(4));
     }
 
+    /// A robot whose TCP follows the reported hand's motion, as ik-blend's
+    /// relative retargeting makes it: `ticks` ticks from `view`, with
+    /// `push` added to the TCP (as if the agent moved it) at tick
+    /// `push_at`; stops early once the operator judges the approach point
+    /// reached (it leaves [`Phase::ReachAbove`]). Returns the last view and
+    /// input.
+    fn follow(
+        op: &mut SurrogateOperator,
+        mut view: SceneView,
+        ticks: usize,
+        push_at: usize,
+        push: [f32; 3],
+    ) -> (SceneView, OperatorInput) {
+        let mut input = op.act(&view);
+        for t in 0..ticks {
+            let next = op.act(&view);
+            let push = if t == push_at { push } else { [0.0; 3] };
+            for (i, p) in push.iter().enumerate() {
+                view.tcp[i] += next.wrist_position[i] - input.wrist_position[i] + p;
+            }
+            input = next;
+            if op.phase() != Phase::ReachAbove {
+                break;
+            }
+        }
+        (view, input)
+    }
+
+    fn distance(a: [f32; 3], b: [f32; 3]) -> f32 {
+        a.iter()
+            .zip(b)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum::<f32>()
+            .sqrt()
+    }
+
+    const ABOVE_THE_CUBE: [f32; 3] = [0.5, -0.15, 0.025 + APPROACH_HEIGHT as f32];
+
     #[test]
-    fn the_hand_heads_for_the_cube_and_the_orientation_is_top_down() {
+    fn the_robot_heads_for_the_cube_and_the_orientation_is_top_down() {
         let params = OperatorParams::for_skill(OperatorSkill::Skilled);
         let mut op = SurrogateOperator::new(params, 0.05);
         op.reset(1, &view());
-        let mut input = op.act(&view());
-        for _ in 0..60 {
-            input = op.act(&view());
-        }
-        let p = input.wrist_position;
-        let above = [0.5, -0.15, 0.025 + APPROACH_HEIGHT as f32];
-        let d: f32 = p
-            .iter()
-            .zip(above)
-            .map(|(a, b)| (a - b) * (a - b))
-            .sum::<f32>()
-            .sqrt();
-        assert!(d < 0.03, "hand at {p:?}");
+        let (seen, input) = follow(&mut op, view(), 60, usize::MAX, [0.0; 3]);
+        assert_eq!(op.phase(), Phase::Descend);
+        let d = distance(seen.tcp, ABOVE_THE_CUBE);
+        assert!(d < 0.03, "TCP at {:?}", seen.tcp);
         let q = input.wrist_orientation;
         let rot = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
             f64::from(q[3]),
@@ -397,6 +478,68 @@ mod tests {
             fingers.x.abs() > 0.999 || fingers.y.abs() > 0.999,
             "fingers along a world axis: {fingers:?}"
         );
+    }
+
+    #[test]
+    fn it_steers_the_robot_from_where_the_robot_is() {
+        let params = OperatorParams::for_skill(OperatorSkill::Skilled);
+        // The robot is pushed 8 cm off mid-reach: the operator, seeing it,
+        // brings it to the goal anyway instead of replaying its hand path.
+        let mut op = SurrogateOperator::new(params, 0.05);
+        op.reset(1, &view());
+        let (seen, _) = follow(&mut op, view(), 80, 20, [0.08, 0.0, 0.0]);
+        assert_eq!(op.phase(), Phase::Descend);
+        assert!(
+            distance(seen.tcp, ABOVE_THE_CUBE) < 0.03,
+            "TCP at {:?}",
+            seen.tcp
+        );
+        // A robot that does not move at all: the hand keeps pushing toward
+        // the goal from where the robot is.
+        let mut op = SurrogateOperator::new(params, 0.05);
+        op.reset(1, &view());
+        let first = op.act(&view());
+        let mut last = first;
+        for _ in 0..60 {
+            last = op.act(&view());
+        }
+        let moved: Vector3<f64> = v3(last.wrist_position) - v3(first.wrist_position);
+        let wanted = v3(ABOVE_THE_CUBE) - v3(view().tcp);
+        assert!(
+            moved.norm() > wanted.norm() && moved.normalize().dot(&wanted.normalize()) > 0.95,
+            "hand moved {moved:?}"
+        );
+    }
+
+    #[test]
+    fn it_goes_along_with_what_the_robot_has_done() {
+        for skill in [OperatorSkill::Skilled, OperatorSkill::Unskilled] {
+            let mut op = SurrogateOperator::new(OperatorParams::for_skill(skill), 0.05);
+            op.reset(5, &view());
+            assert_eq!(op.phase(), Phase::ReachAbove);
+            // The robot (the agent) has grasped and lifted the cube.
+            let mut v = view();
+            v.cube = [0.5, -0.15, 0.08];
+            v.tcp = [0.5, -0.15, 0.09];
+            v.gripper_width = 0.05;
+            for _ in 0..20 {
+                op.act(&v);
+            }
+            assert!(
+                matches!(op.phase(), Phase::Lift | Phase::Carry),
+                "{skill:?}"
+            );
+            assert_eq!(op.act(&v).grip, 1.0, "{skill:?} holds on");
+            // ... and put it into the container.
+            v.cube = [0.5, 0.2, 0.035];
+            v.tcp = [0.5, 0.2, 0.12];
+            v.gripper_width = 0.08;
+            for _ in 0..20 {
+                op.act(&v);
+            }
+            assert_eq!(op.phase(), Phase::Retreat, "{skill:?}");
+            assert_eq!(op.act(&v).grip, 0.0, "{skill:?} lets go");
+        }
     }
 
     #[test]
