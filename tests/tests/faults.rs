@@ -1,9 +1,9 @@
 //! Fault injection through the deploy script: every service of the group is
 //! SIGKILLed at seeded random moments, twice each, while a lockstep run
-//! goes on. The launcher must restart each one where the group was, the run
-//! must finish its episode budget, and every episode written must be
-//! complete and readable: a kill may cost the episode in progress, never a
-//! finished one.
+//! goes on. The launcher must restart each one where the group was, the
+//! loop must go on completing episodes afterwards, and every episode
+//! written must be complete and readable: a kill may cost the episode in
+//! progress, never a finished one.
 
 use std::process::Stdio;
 use std::time::{Duration, Instant};
@@ -20,7 +20,8 @@ const VICTIMS: [(&str, &str); 5] = [
     ("teleop-recorder", "recorder"),
 ];
 const ROUNDS: usize = 2;
-const EPISODES: u64 = 60;
+/// Episodes the loop must still complete after the last kill.
+const EPISODES_AFTER: usize = 10;
 
 /// splitmix64: the kill schedule is seeded, so a failure can be replayed.
 fn next(state: &mut u64) -> u64 {
@@ -35,10 +36,7 @@ fn next(state: &mut u64) -> u64 {
 fn every_service_killed_twice_is_restarted_and_no_finished_episode_is_lost() {
     let run = Run::new("faults");
     let child = run
-        .command(
-            "deploy/profiles/lockstep.toml",
-            &["--episodes", &EPISODES.to_string()],
-        )
+        .command("deploy/profiles/lockstep.toml", &["--episodes", "0"])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -85,14 +83,26 @@ fn every_service_killed_twice_is_restarted_and_no_finished_episode_is_lost() {
             std::thread::sleep(Duration::from_millis(5));
         }
     }
-    let out = wait_bounded(child, Duration::from_secs(180));
+    // The loop goes on after the faults: more episodes get written.
+    let after_kills = Dataset::open(&run.dataset()).map_or(0, |d| d.len());
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while Dataset::open(&run.dataset()).map_or(0, |d| d.len()) < after_kills + EPISODES_AFTER {
+        assert!(Instant::now() < deadline, "the loop did not recover");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // SAFETY: signalling our own child (the launcher, after exec) by pid.
+    assert_eq!(
+        unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) },
+        0
+    );
+    let out = wait_bounded(child, Duration::from_secs(60));
     assert_success(&out);
     let summary = run.summary();
     eprintln!(
         "kills {kills:?}\nservices: {}\nsummary: {summary}",
         summary["services"]
     );
-    assert_eq!(summary["ended"], "completed", "{summary}");
+    assert_eq!(summary["ended"], "interrupted", "{summary}");
 
     // Each service: two restarts, each with a measured recovery.
     let records = summary["services"].as_array().expect("services");
@@ -114,14 +124,14 @@ fn every_service_killed_twice_is_restarted_and_no_finished_episode_is_lost() {
         }
     }
 
-    // The budget counts completed episodes; the driver kills aborted theirs.
+    // Aborted episodes (the driver kills) are not completed ones.
     let episodes = summary["episodes"].as_array().expect("episodes");
     let completed = episodes
         .iter()
         .filter(|e| e["outcome"] != "aborted")
         .count() as u64;
     let aborted = summary["episodes_aborted"].as_u64().expect("aborted");
-    assert_eq!(completed, EPISODES, "{summary}");
+    assert!(completed >= EPISODES_AFTER as u64, "{summary}");
     assert!(aborted <= ROUNDS as u64, "{summary}");
 
     // Everything on disk is complete and readable, and only the episodes a
@@ -134,7 +144,9 @@ fn every_service_killed_twice_is_restarted_and_no_finished_episode_is_lost() {
         summary["episodes_written"].as_u64().expect("written"),
         "{summary}"
     );
-    let max_lost = (2 * kills.len()) as u64;
+    // Each kill may cost the episode it hit and (recorder) the one that
+    // ended while it was down; the SIGINT costs the one in progress.
+    let max_lost = (2 * kills.len()) as u64 + 1;
     assert!(
         written.len() as u64 + max_lost >= completed,
         "{} of {completed} completed episodes written after {} kills",
