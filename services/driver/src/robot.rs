@@ -46,4 +46,11 @@ pub trait Robot {
 
     /// Writes the task observation and the robot state into `out`.
     fn observe(&self, out: &mut Observation);
+
+    /// Whether the robot is in the episode the driver last reset it to (a
+    /// hardware robot whose controller has not acknowledged the reset is
+    /// not). The driver publishes no observation while it is not ready.
+    fn ready(&self) -> bool {
+        true
+    }
 }

@@ -19,6 +19,7 @@ struct Counters {
     rejected: u64,
     held: u64,
     stale: u64,
+    not_ready: u64,
 }
 
 /// Runs the driver on `robot` until SIGINT/SIGTERM. A driver that
@@ -119,7 +120,18 @@ pub fn run<R: Robot>(profile: &Profile, ctx: &IpcContext, robot: R, resume: &Res
                     "episode event"
                 );
             }
-            match outcome.observation {
+            let ready = runner.robot().ready();
+            if !ready {
+                counters.not_ready += 1;
+                if counters.not_ready % 100 == 1 {
+                    tracing::error!(
+                        tick = tick.tick,
+                        ticks = counters.not_ready,
+                        "the robot is not ready (its controller has not acknowledged the episode's reset): no observation published"
+                    );
+                }
+            }
+            match outcome.observation.filter(|_| ready) {
                 Some(mut obs) => {
                     obs.stamps = tick.stamps;
                     obs.stamps.mark_now(Stage::Observation);
@@ -134,6 +146,7 @@ pub fn run<R: Robot>(profile: &Profile, ctx: &IpcContext, robot: R, resume: &Res
         rejected = counters.rejected,
         held = counters.held,
         stale = counters.stale,
+        not_ready = counters.not_ready,
         "driver stopped"
     );
     Ok(())

@@ -43,6 +43,9 @@ pub struct UdpRobot {
     last: Option<JointState>,
     /// The setpoint the next step sends, if a command came since the last.
     setpoint: Option<[f32; ACTION_DIM]>,
+    /// The seed of a reset the controller has not acknowledged yet: until
+    /// it does, every step resends it and the robot is not ready.
+    pending_reset: Option<u64>,
     gripper_max_speed: f64,
     counters: Counters,
     link: LinkStats,
@@ -69,6 +72,7 @@ impl UdpRobot {
             states: SequenceGuard::default(),
             last: None,
             setpoint: None,
+            pending_reset: None,
             gripper_max_speed: PickPlaceConfig::default().gripper_max_speed,
             counters: Counters::default(),
             link: LinkStats::default(),
@@ -236,9 +240,11 @@ impl Robot for UdpRobot {
     }
 
     /// Sends `RESET` (again every fifth of the reset timeout while no ack
-    /// comes: a reset is idempotent) until a state acknowledges one.
+    /// comes: a reset is idempotent) until a state acknowledges one. Past
+    /// the reset timeout the robot stays not ready and each step resends it.
     fn reset(&mut self, seed: u64) {
         self.setpoint = None;
+        self.pending_reset = Some(seed);
         let start = Instant::now();
         let deadline = start + self.config.reset_timeout;
         let retry = (self.config.reset_timeout / 5).max(self.config.state_timeout);
@@ -250,13 +256,23 @@ impl Robot for UdpRobot {
             while let Some(state) = self.receive_until(first, until) {
                 if state.episode_seed == seed && !state.safety_stop() {
                     self.link.resets += 1;
+                    self.pending_reset = None;
                     tracing::debug!(seed, reset_count = state.reset_count, waited = ?start.elapsed(), "reset acknowledged");
                     return;
                 }
             }
         }
         self.link.reset_timeouts += 1;
-        tracing::error!(seed, timeout = ?self.config.reset_timeout, "the controller did not acknowledge the reset");
+        tracing::error!(
+            seed,
+            timeout = ?self.config.reset_timeout,
+            controller = %self.config.controller,
+            "the robot controller did not acknowledge the reset (is it running and reachable?); retrying every period"
+        );
+    }
+
+    fn ready(&self) -> bool {
+        self.pending_reset.is_none()
     }
 
     /// Refuses a wrong size or non-finite values; clamps each delta to the
@@ -294,6 +310,21 @@ impl Robot for UdpRobot {
     }
 
     fn step(&mut self) -> StepStatus {
+        if let Some(seed) = self.pending_reset {
+            // Not ready: this period only asks for the reset again.
+            let seq = self.send(FLAG_RESET, seed, [0.0; ACTION_DIM]);
+            let deadline = Instant::now() + self.config.state_timeout;
+            while let Some(state) = self.receive_until(seq, deadline) {
+                if state.episode_seed == seed && !state.safety_stop() {
+                    self.link.resets += 1;
+                    self.pending_reset = None;
+                    tracing::info!(seed, "reset acknowledged late: the robot is ready");
+                    break;
+                }
+            }
+            self.setpoint = None;
+            return StepStatus::Running;
+        }
         let (flags, action) = match self.setpoint.take() {
             Some(a) => (FLAG_SETPOINT, a),
             None => (0, [0.0; ACTION_DIM]),
@@ -330,12 +361,13 @@ impl Robot for UdpRobot {
         }
     }
 
-    /// The last valid state; no values before the first one (so no stage
-    /// acts on a made-up observation).
+    /// The last valid state; no values before the first one or while a
+    /// reset is unacknowledged (so no stage acts on a made-up or stale
+    /// observation).
     fn observe(&self, out: &mut Observation) {
         out.task = TaskId::GripperPickPlace as u32;
         out.driver = DriverKind::Hardware as u32;
-        let Some(s) = &self.last else {
+        let Some(s) = self.last.as_ref().filter(|_| self.pending_reset.is_none()) else {
             out.set_values(&[]);
             return;
         };

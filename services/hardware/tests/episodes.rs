@@ -106,7 +106,7 @@ fn an_unanswered_reset_times_out_and_leaves_no_observation() {
     robot.observe(&mut obs);
     assert!(obs.values().is_empty());
     assert_eq!(robot.step(), teleop_driver::StepStatus::Running);
-    assert_eq!(robot.link().watchdog_misses, 1);
+    assert!(!robot.ready(), "still waiting for the reset");
 }
 
 #[test]
