@@ -166,14 +166,15 @@ pub fn wait_bounded(mut child: Child, limit: Duration) -> Output {
     }
 }
 
-/// Records two skilled lockstep episodes through the deploy script and
-/// trains a small agent on them (for tests of the plumbing, not of skill);
-/// returns the model file written into `dir`.
-pub fn trained_model(dir: &Path) -> PathBuf {
+/// Records two skilled lockstep episodes at control rate `rate_hz` through
+/// the deploy script and trains a small agent on them (for tests of the
+/// plumbing, not of skill); returns the model file written into `dir`. A
+/// model is for one rate: use it in runs at `rate_hz`.
+pub fn trained_model(dir: &Path, rate_hz: u32) -> PathBuf {
     let data = Run::new("assist_data");
     let out = data.run(
         "deploy/profiles/lockstep.toml",
-        &["--episodes", "2"],
+        &["--episodes", "2", "--rate-hz", &rate_hz.to_string()],
         Duration::from_secs(60),
     );
     assert_success(&out);

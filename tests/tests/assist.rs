@@ -34,7 +34,7 @@ fn sources(summary: &serde_json::Value, key: &str) -> u64 {
 #[test]
 fn the_agent_shares_control_and_its_loss_falls_back_to_the_human_until_restarted() {
     let models = tempfile::tempdir().expect("temporary directory");
-    let model = trained_model(models.path());
+    let model = trained_model(models.path(), 20);
 
     // 1. With the assist: commands made from the agent.
     let run = Run::new("assist_on");

@@ -22,6 +22,10 @@ fn the_default_profile_bootstraps_its_agent_then_reuses_it() {
         "2",
         "--rate-hz",
         "20",
+        // A model from 6 episodes may time out its episodes: at sim rate
+        // that costs a second, not 30.
+        "--mode",
+        "lockstep",
     ];
 
     let run = Run::new("bootstrap");

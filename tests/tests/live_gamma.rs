@@ -9,7 +9,7 @@ use teleop_integration_tests::{Run, trained_model, wait_bounded, workspace_root}
 #[test]
 fn gamma_raised_while_running_hands_commands_to_the_agent() {
     let scratch = tempfile::tempdir().expect("temporary directory");
-    let model = trained_model(scratch.path());
+    let model = trained_model(scratch.path(), 100);
     let profile = scratch.path().join("live.toml");
     std::fs::write(
         &profile,

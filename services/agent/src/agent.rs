@@ -39,6 +39,10 @@ pub struct TrainingSummary {
     pub epochs: usize,
     /// Mean loss of the last epoch.
     pub final_loss: f32,
+    /// Control rate of the training episodes (Hz); `None` for data without
+    /// one (synthetic pairs, models from before it was recorded).
+    #[serde(default)]
+    pub rate_hz: Option<f64>,
 }
 
 /// Everything about an agent besides its weights.

@@ -104,6 +104,27 @@ pub fn load(path: &Path, expected_task: TaskId) -> Result<Agent, AgentError> {
     Ok(agent)
 }
 
+/// [`load`], and also refuses a model trained on episodes of another
+/// control rate than `rate_hz` (models from before the rate was recorded
+/// carry none and are accepted).
+pub fn load_for_rate(
+    path: &Path,
+    expected_task: TaskId,
+    rate_hz: f64,
+) -> Result<Agent, AgentError> {
+    let agent = load(path, expected_task)?;
+    if let Some(trained_hz) = agent.meta().training.rate_hz
+        && (trained_hz - rate_hz).abs() > 1e-6 * rate_hz.max(1.0)
+    {
+        return Err(AgentError::WrongRate {
+            path: path.to_path_buf(),
+            trained_hz,
+            run_hz: rate_hz,
+        });
+    }
+    Ok(agent)
+}
+
 /// Reads a model file without checking which task it is for (synthetic
 /// models, tools).
 pub fn load_any(path: &Path) -> Result<Agent, AgentError> {

@@ -22,7 +22,7 @@ pub mod train;
 use std::path::PathBuf;
 
 pub use agent::{Agent, AgentMeta, Scratch, TrainingSummary};
-pub use file::{FORMAT_VERSION, load, load_any, save};
+pub use file::{FORMAT_VERSION, load, load_any, load_for_rate, save};
 pub use model::{CandleNet, FastNet, Weights};
 pub use normalize::{NormalizationKind, Normalizer};
 pub use schedule::NoiseSchedule;
@@ -65,6 +65,19 @@ pub enum AgentError {
         expected: String,
         /// The task in the file.
         found: String,
+    },
+    /// A model was trained at another control rate than the run's: its
+    /// actions are per-tick deltas, so they mean other speeds.
+    #[error(
+        "{path}: model was trained on {trained_hz} Hz episodes, the run ticks at {run_hz} Hz (actions are per-tick deltas); train one for {run_hz} Hz"
+    )]
+    WrongRate {
+        /// The file.
+        path: PathBuf,
+        /// The rate of the training episodes.
+        trained_hz: f64,
+        /// The run's rate.
+        run_hz: f64,
     },
     /// A model file's dimensions do not match the task.
     #[error(

@@ -97,6 +97,9 @@ pub struct TrainingPairs {
     pub successes: usize,
     /// Rows left out because a value was not finite.
     pub skipped_rows: usize,
+    /// Control rate of the episodes (Hz), when they came from recordings:
+    /// all must share it, since actions are per-tick deltas.
+    pub rate_hz: Option<f64>,
 }
 
 impl TrainingPairs {
@@ -111,6 +114,7 @@ impl TrainingPairs {
             episodes: 0,
             successes: 0,
             skipped_rows: 0,
+            rate_hz: None,
         }
     }
 
@@ -186,6 +190,15 @@ impl TrainingPairs {
                     spec.observation_dim,
                     spec.action_dim
                 )));
+            }
+            match pairs.rate_hz {
+                Some(rate) if (rate - r.meta.rate_hz).abs() > 1e-6 * rate.max(1.0) => {
+                    return Err(AgentError::Data(format!(
+                        "episode {} was recorded at {} Hz, earlier ones at {rate} Hz: a model is for one control rate (actions are per-tick deltas)",
+                        r.meta.episode, r.meta.rate_hz
+                    )));
+                }
+                _ => pairs.rate_hz = Some(r.meta.rate_hz),
             }
             let rows = r.len();
             if r.observations.len() < rows * r.observation_dim
@@ -372,6 +385,7 @@ pub fn train(
             success_rate: pairs.success_rate(),
             epochs: config.epochs,
             final_loss: epoch_losses.last().copied().unwrap_or(f32::NAN),
+            rate_hz: pairs.rate_hz,
         },
     };
     let agent = Agent::new(meta, weights, state_norm, action_norm)?;

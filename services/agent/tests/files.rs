@@ -151,3 +151,29 @@ fn wrong_task_wrong_dims_and_malformed_files_are_clear_errors() {
     assert!(matches!(err, AgentError::Io { .. }), "{err}");
     assert!(err.to_string().contains("missing.safetensors"));
 }
+
+#[test]
+fn a_model_remembers_its_control_rate_and_refuses_another() {
+    let task = TaskId::GripperPickPlace;
+    let mut fast = record(task, 0, "succeeded", 40);
+    fast.meta.rate_hz = 20.0;
+    let pairs = TrainingPairs::from_records(std::slice::from_ref(&fast), task).unwrap();
+    assert_eq!(pairs.rate_hz, Some(20.0));
+    let trained = train(&pairs, &quick_config(), |_, _, _| {}).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("agent.safetensors");
+    save(&trained.agent, &path).unwrap();
+    assert!(teleop_agent::load_for_rate(&path, task, 20.0).is_ok());
+    let e = teleop_agent::load_for_rate(&path, task, 10.0).unwrap_err();
+    assert!(matches!(e, AgentError::WrongRate { .. }), "{e}");
+    assert!(
+        e.to_string().contains("20 Hz") && e.to_string().contains("10 Hz"),
+        "{e}"
+    );
+
+    // Episodes of two rates do not make one model.
+    let mut slow = record(task, 1, "succeeded", 40);
+    slow.meta.rate_hz = 10.0;
+    let e = TrainingPairs::from_records(&[fast, slow], task).unwrap_err();
+    assert!(e.to_string().contains("one control rate"), "{e}");
+}

@@ -122,13 +122,14 @@ pub fn load_stage(profile: &Profile) -> Result<AssistStage> {
         .as_deref()
         .context("the profile has no `agent.model`: the assist process has nothing to run")?;
     let task = profile.task_id()?;
-    let agent = teleop_agent::load(path, task).with_context(|| {
-        format!(
-            "loading the agent model {} (`agent.model`) for task {}",
-            path.display(),
-            profile.task
-        )
-    })?;
+    let agent =
+        teleop_agent::load_for_rate(path, task, profile.clock.rate_hz).with_context(|| {
+            format!(
+                "loading the agent model {} (`agent.model`) for task {}",
+                path.display(),
+                profile.task
+            )
+        })?;
     tracing::info!(
         model = %path.display(),
         state_dim = agent.meta().state_dim,

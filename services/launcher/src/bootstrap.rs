@@ -31,6 +31,22 @@ pub fn pending_model(profile: &Profile) -> Option<&Path> {
     (profile.agent.bootstrap_episodes > 0 && !model.exists()).then_some(model)
 }
 
+/// Checks the profile's model before anything starts: the right task, its
+/// dimensions, and the control rate it was trained at (a clear error here
+/// rather than an assist process that dies at start).
+pub fn check_model(profile: &Profile) -> Result<()> {
+    if let Some(model) = &profile.agent.model {
+        teleop_agent::load_for_rate(model, profile.task_id()?, profile.clock.rate_hz)
+            .with_context(|| {
+                format!(
+                    "checking the agent model (`agent.model`) {}",
+                    model.display()
+                )
+            })?;
+    }
+    Ok(())
+}
+
 /// The human-only collection run: the profile without the agent, in
 /// lockstep at the profile's control rate (the surrogate operator needs no
 /// wall-clock pacing, and the same rate gives the same per-tick actions).

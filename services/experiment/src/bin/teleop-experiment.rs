@@ -71,8 +71,9 @@ fn main() -> Result<()> {
     };
     match &model {
         Some(path) => {
-            let agent = teleop_agent::load(path, profile.task_id()?)
-                .with_context(|| format!("loading {}", path.display()))?;
+            let agent =
+                teleop_agent::load_for_rate(path, profile.task_id()?, profile.clock.rate_hz)
+                    .with_context(|| format!("loading {}", path.display()))?;
             group = group.with_agent(agent, mode);
         }
         None if autonomous || profile.agent.gamma > 0.0 => {

@@ -44,6 +44,7 @@ fn main() -> Result<()> {
             let mut p = Profile::load(&profile)?;
             overrides.apply(&mut p)?;
             teleop_launcher::bootstrap::bootstrap(&p, prefix.clone(), quiet)?;
+            teleop_launcher::bootstrap::check_model(&p)?;
             let summary = launch_profile(&p, prefix, quiet, duration)?;
             println!("{}", summary.report());
             if summary.ended.starts_with("failed") {
