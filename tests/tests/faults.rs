@@ -139,10 +139,13 @@ fn every_service_killed_twice_is_restarted_and_no_finished_episode_is_lost() {
     // and (recorder) the one ending while it was down.
     let dataset = Dataset::open(&run.dataset()).expect("dataset");
     let written = dataset.load_all().expect("every episode file reads back");
-    assert_eq!(
-        written.len() as u64,
-        summary["episodes_written"].as_u64().expect("written"),
-        "{summary}"
+    // A recorder killed between renaming a file and reporting it leaves a
+    // complete file it never counted: at most one per recorder kill.
+    let reported = summary["episodes_written"].as_u64().expect("written");
+    let on_disk = written.len() as u64;
+    assert!(
+        (reported..=reported + ROUNDS as u64).contains(&on_disk),
+        "{on_disk} files, {reported} reported: {summary}"
     );
     // Each kill may cost the episode it hit and (recorder) the one that
     // ended while it was down; the SIGINT costs the one in progress.
@@ -177,6 +180,7 @@ fn every_service_killed_twice_is_restarted_and_no_finished_episode_is_lost() {
         .iter()
         .map(|e| e["episode"].as_u64().expect("n"))
         .collect();
+    numbers.sort_unstable();
     numbers.dedup();
     assert_eq!(numbers.len(), episodes.len(), "{summary}");
     run.assert_clean(&summary);

@@ -72,7 +72,9 @@ impl<R: Robot> EpisodeRunner<R> {
             started_at: 0,
             seed: 0,
             active: false,
-            done: false,
+            // A replacement for a driver that already ran the budget starts
+            // nothing.
+            done: max_episodes > 0 && resume.completed_episodes >= max_episodes,
         }
     }
 
@@ -153,11 +155,12 @@ impl<R: Robot> EpisodeRunner<R> {
                 StepStatus::Running => None,
                 StepStatus::Succeeded => Some(EpisodeEventKind::Succeeded),
                 StepStatus::TimedOut => Some(EpisodeEventKind::TimedOut),
+                StepStatus::Aborted => Some(EpisodeEventKind::Aborted),
             };
             if let Some(kind) = end {
                 out.events.push(self.event(kind, tick));
                 self.episode += 1;
-                self.completed += 1;
+                self.completed += u64::from(kind.counts_as_completed());
                 self.active = false;
                 if self.max_episodes > 0 && self.completed >= self.max_episodes {
                     self.done = true;

@@ -23,6 +23,10 @@ pub enum StepStatus {
     Succeeded,
     /// The episode ran out of time.
     TimedOut,
+    /// The robot cannot go on with the episode (a controller's safety
+    /// stop, a controller that went silent): it ends as aborted, not in the
+    /// budget, and the next episode's reset brings the robot back.
+    Aborted,
 }
 
 /// A robot and its task, as the driver sees it: the hardware interface.

@@ -27,5 +27,5 @@ pub use config::{EmulatorConfig, UdpRobotConfig};
 pub use emulator::{Emulator, EmulatorReport, EmulatorStats, EmulatorThread};
 pub use error::HardwareError;
 pub use link::LinkStats;
-pub use udp_robot::UdpRobot;
+pub use udp_robot::{SILENT_PERIODS_ABORT, UdpRobot};
 pub use validate::{Counters, DropReason};

@@ -30,6 +30,11 @@ use crate::wire::{
 /// shows up as a wrong size instead of being cut to a plausible one.
 const RECV_BUFFER: usize = 2048;
 
+/// Periods in a row without a valid state after which the episode is
+/// aborted: the controller is gone or no longer serves this session (a
+/// lossy link that drops this many in a row is not one to control on).
+pub const SILENT_PERIODS_ABORT: u32 = 20;
+
 /// A robot controller over UDP.
 #[derive(Debug)]
 pub struct UdpRobot {
@@ -46,6 +51,8 @@ pub struct UdpRobot {
     /// The seed of a reset the controller has not acknowledged yet: until
     /// it does, every step resends it and the robot is not ready.
     pending_reset: Option<u64>,
+    /// Periods in a row without a valid state.
+    silent_periods: u32,
     gripper_max_speed: f64,
     counters: Counters,
     link: LinkStats,
@@ -73,6 +80,7 @@ impl UdpRobot {
             last: None,
             setpoint: None,
             pending_reset: None,
+            silent_periods: 0,
             gripper_max_speed: PickPlaceConfig::default().gripper_max_speed,
             counters: Counters::default(),
             link: LinkStats::default(),
@@ -245,6 +253,7 @@ impl Robot for UdpRobot {
     fn reset(&mut self, seed: u64) {
         self.setpoint = None;
         self.pending_reset = Some(seed);
+        self.silent_periods = 0;
         let start = Instant::now();
         let deadline = start + self.config.reset_timeout;
         let retry = (self.config.reset_timeout / 5).max(self.config.state_timeout);
@@ -335,24 +344,37 @@ impl Robot for UdpRobot {
             Some(state) => {
                 let rtt = monotonic_ns().saturating_sub(state.command_send_time_ns);
                 self.link.record_rtt(rtt);
+                self.silent_periods = 0;
             }
             None => {
                 self.link.watchdog_misses += 1;
+                self.silent_periods += 1;
                 let misses = self.link.watchdog_misses;
                 if misses == 1 || misses.is_multiple_of(1000) {
                     tracing::warn!(seq, misses, timeout = ?self.config.state_timeout, "no state in time; reusing the last one");
                 }
             }
         }
+        if self.silent_periods >= SILENT_PERIODS_ABORT {
+            // The controller went away (restarted, or lost our session):
+            // the last state is no longer the robot's. End the episode; the
+            // next one's reset opens a new session when it answers again.
+            tracing::error!(
+                periods = self.silent_periods,
+                controller = %self.config.controller,
+                "no state from the controller for {SILENT_PERIODS_ABORT} periods: episode aborted"
+            );
+            self.silent_periods = 0;
+            return StepStatus::Aborted;
+        }
         let Some(state) = self.last else {
             return StepStatus::Running;
         };
         if state.safety_stop() {
-            // StepStatus has no abort: the episode ends as timed out and
-            // the next reset clears the stop.
+            // The next episode's reset clears the stop.
             self.link.safety_stops += 1;
-            tracing::warn!(seq, "controller safety stop; ending the episode");
-            return StepStatus::TimedOut;
+            tracing::warn!(seq, "controller safety stop; episode aborted");
+            return StepStatus::Aborted;
         }
         match state.status {
             WireStatus::Running => StepStatus::Running,

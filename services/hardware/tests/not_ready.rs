@@ -2,7 +2,7 @@
 //! unacknowledged, the robot reports not ready and observes nothing (no
 //! stage may act on a stale or made-up state), and each step asks for the
 //! reset again, so the robot becomes ready as soon as the controller
-//! answers.
+//! answers; a controller that goes silent mid-episode aborts the episode.
 
 mod common;
 
@@ -11,7 +11,7 @@ use std::time::Duration;
 
 use shared_types::Observation;
 use teleop_driver::{Robot, StepStatus};
-use teleop_hardware::{EmulatorConfig, UdpRobot, UdpRobotConfig};
+use teleop_hardware::{EmulatorConfig, SILENT_PERIODS_ABORT, UdpRobot, UdpRobotConfig};
 
 use common::{PERIOD, emulator, emulator_config};
 
@@ -22,7 +22,7 @@ fn the_robot_is_not_ready_until_its_controller_acknowledges_the_reset() {
         .and_then(|s| s.local_addr())
         .expect("a free port");
     let mut robot = UdpRobot::new(UdpRobotConfig {
-        state_timeout: Duration::from_millis(200),
+        state_timeout: Duration::from_millis(50),
         reset_timeout: Duration::from_millis(300),
         ..UdpRobotConfig::loopback(addr, PERIOD)
     })
@@ -43,11 +43,21 @@ fn the_robot_is_not_ready_until_its_controller_acknowledges_the_reset() {
     let mut steps = 0;
     while !robot.ready() {
         steps += 1;
-        assert!(steps <= 10, "the late reset was never acknowledged");
+        assert!(steps <= 40, "the late reset was never acknowledged");
         robot.step();
     }
     robot.observe(&mut obs);
     assert_eq!(obs.values().len(), 27);
     assert_eq!(robot.link().reset_timeouts, 1);
+
+    // The controller goes away mid-episode: the last state is no longer
+    // the robot's, so after enough silent periods the episode is aborted.
     emu.stop().expect("emulator report");
+    let statuses: Vec<StepStatus> = (0..SILENT_PERIODS_ABORT).map(|_| robot.step()).collect();
+    assert_eq!(statuses.last(), Some(&StepStatus::Aborted), "{statuses:?}");
+    assert!(
+        statuses[..statuses.len() - 1]
+            .iter()
+            .all(|s| *s == StepStatus::Running)
+    );
 }

@@ -34,8 +34,8 @@ fn the_robot_halts_when_commands_stop_and_a_reset_clears_it() {
     ));
     assert_eq!(
         robot.step(),
-        StepStatus::TimedOut,
-        "a safety stop ends the episode"
+        StepStatus::Aborted,
+        "a safety stop aborts the episode"
     );
     let halted = *robot.last_state().expect("state");
     assert!(halted.safety_stop());
@@ -46,7 +46,7 @@ fn the_robot_halts_when_commands_stop_and_a_reset_clears_it() {
     assert_eq!(halted.q, before.q, "position held");
     for _ in 0..3 {
         robot.apply(&move_joint_1);
-        assert_eq!(robot.step(), StepStatus::TimedOut);
+        assert_eq!(robot.step(), StepStatus::Aborted);
     }
     assert_eq!(robot.last_state().expect("state").q, before.q);
     assert_eq!(robot.link().safety_stops, 4);

@@ -94,6 +94,7 @@ pub struct HumanActionOutput {
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Clutch {
     episode: u64,
+    tick: u64,
     hand: Vector3<f64>,
 }
 
@@ -126,16 +127,23 @@ impl HumanActionSolver {
     }
 
     /// The hand's displacement since the previous input, and remembers
-    /// `hand` for the next call. Zero on the first input, on a new episode
-    /// and on a tracking jump.
-    fn hand_motion(&mut self, episode: u64, hand: Vector3<f64>) -> Vector3<f64> {
+    /// `hand` for the next call. Zero on the first input, on a new episode,
+    /// after a tick gap and on a tracking jump.
+    fn hand_motion(&mut self, episode: u64, tick: u64, hand: Vector3<f64>) -> Vector3<f64> {
+        // Only the motion between consecutive ticks of one episode counts:
+        // after a gap (a missed tick, a restarted operator whose hand
+        // starts elsewhere) the mapping re-clutches.
         let motion = match self.clutch {
-            Some(prev) if prev.episode == episode => {
+            Some(prev) if prev.episode == episode && tick == prev.tick.wrapping_add(1) => {
                 Some(hand - prev.hand).filter(|dp| dp.norm() <= CLUTCH_JUMP)
             }
             _ => None,
         };
-        self.clutch = Some(Clutch { episode, hand });
+        self.clutch = Some(Clutch {
+            episode,
+            tick,
+            hand,
+        });
         motion.unwrap_or_else(Vector3::zeros)
     }
 
@@ -159,7 +167,7 @@ impl HumanActionSolver {
             return invalid;
         };
         let seed: [f64; DOF] = arm.q.map(f64::from);
-        let dp = self.hand_motion(input.episode, hand.translation.vector);
+        let dp = self.hand_motion(input.episode, input.tick, hand.translation.vector);
         let tcp = forward_kinematics(&seed);
         let target = Isometry3::from_parts(
             Translation3::from(tcp.translation.vector + dp),
@@ -255,7 +263,13 @@ mod tests {
         solver.solve(&home_arm(), &input_at(&start, 0.0));
         let mut moved = start;
         moved.translation.vector += Vector3::new(0.01, 0.0, -0.02);
-        let out = solver.solve(&home_arm(), &input_at(&moved, 1.0));
+        let out = solver.solve(
+            &home_arm(),
+            &OperatorInput {
+                tick: 1,
+                ..input_at(&moved, 1.0)
+            },
+        );
         let tcp = forward_kinematics(&HOME);
         let reached = reached(&out.action);
         let expected = tcp.translation.vector + Vector3::new(0.01, 0.0, -0.02);
@@ -293,15 +307,39 @@ mod tests {
         let mut moved = start;
         moved.translation.vector.z -= 0.02;
         let mut next = input_at(&moved, 0.0);
-        next.episode = 1;
+        (next.episode, next.tick) = (1, 1);
         let out = solver.solve(&home_arm(), &next);
         assert!(out.valid && out.action.iter().all(|a| a.abs() < 1e-3));
         let mut jumped = moved;
         jumped.translation.vector.x += 1.5 * CLUTCH_JUMP;
         let mut jump = input_at(&jumped, 0.0);
-        jump.episode = 1;
+        (jump.episode, jump.tick) = (1, 2);
         let out = solver.solve(&home_arm(), &jump);
         assert!(out.valid && out.action.iter().all(|a| a.abs() < 1e-3));
+    }
+
+    #[test]
+    fn a_tick_gap_re_clutches_and_consecutive_ticks_move() {
+        let mut solver = solver();
+        let start = away_from_the_tcp();
+        let step = |pose: &Isometry3<f64>, tick| OperatorInput {
+            tick,
+            ..input_at(pose, 0.0)
+        };
+        solver.solve(&home_arm(), &step(&start, 10));
+        let mut moved = start;
+        moved.translation.vector.z -= 0.02;
+        // Tick 12 after tick 10 (a restarted operator, a missed tick): its
+        // hand may have started elsewhere, so nothing moves.
+        let out = solver.solve(&home_arm(), &step(&moved, 12));
+        assert!(out.valid && out.action.iter().all(|a| a.abs() < 1e-3));
+        moved.translation.vector.z -= 0.02;
+        let out = solver.solve(&home_arm(), &step(&moved, 13));
+        assert!(
+            out.action.iter().any(|a| a.abs() > 1e-3),
+            "{:?}",
+            out.action
+        );
     }
 
     #[test]

@@ -80,9 +80,21 @@ pub fn bootstrap(profile: &Profile, prefix: Option<String>, quiet: bool) -> Resu
     );
     let summary = launch_profile(&collection, prefix, true, None)
         .context("bootstrap: the human-only collection run")?;
-    if summary.ended.starts_with("failed") {
-        bail!("bootstrap: the human-only collection run {}", summary.ended);
+    if !summary.ended.starts_with("completed") {
+        // Interrupted or failed: no model from a partial collection (a
+        // later run would reuse it).
+        bail!(
+            "bootstrap: the human-only collection run {}; no model written",
+            summary.ended
+        );
     }
+    // This run's episodes only: the directory may hold those of an earlier,
+    // interrupted bootstrap.
+    let run_id = summary
+        .run_dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     eprintln!(
         "teleop: bootstrap 1/3 done: {} episodes, success {:.0}%, {} written",
         summary.episodes.len(),
@@ -97,7 +109,7 @@ pub fn bootstrap(profile: &Profile, prefix: Option<String>, quiet: bool) -> Resu
         .load_all()
         .context("bootstrap: reading the collected episodes")?
         .into_iter()
-        .filter(|r| r.meta.success())
+        .filter(|r| r.meta.run_id == run_id && r.meta.success())
         .collect();
     if successful.is_empty() {
         bail!(

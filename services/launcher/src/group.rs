@@ -19,7 +19,9 @@ use crate::children::{Service, SpawnContext};
 use crate::monitor::Monitor;
 
 /// How long a stopped driver gets to exit during a swap before it is killed.
-const SWAP_GRACE: std::time::Duration = std::time::Duration::from_secs(2);
+/// Longer than a hardware driver's reset timeout (2 s by default), which it
+/// may be blocked in.
+const SWAP_GRACE: std::time::Duration = std::time::Duration::from_secs(5);
 
 /// The driver process of each driver kind: (service name, binary).
 pub fn driver_of(kind: DriverKind) -> (&'static str, &'static str) {
@@ -146,23 +148,35 @@ impl Group {
         self.driver
     }
 
-    /// Reaps services that died. Before the loop has started (`started`
-    /// false) a death is a start-up failure and ends the run; afterwards the
-    /// dead service's iceoryx2 node is removed and its restart scheduled.
-    /// Returns the services that died, or why the run must end.
-    pub fn reap(
+    /// Reaps the services that exited since the last call and returns them
+    /// (index and status). The caller reads what they published before
+    /// they died, then hands them to [`Group::on_exits`].
+    pub fn poll_exits(&mut self) -> Vec<(usize, std::process::ExitStatus)> {
+        let mut exited = Vec::new();
+        for (i, m) in self.members.iter_mut().enumerate() {
+            if let Some(status) = m.process.as_mut().and_then(Service::poll_exit) {
+                m.process = None;
+                exited.push((i, status));
+            }
+        }
+        exited
+    }
+
+    /// Handles services that exited. Before the loop has started
+    /// (`started` false) a death is a start-up failure and ends the run;
+    /// afterwards the dead services' iceoryx2 nodes are removed and their
+    /// restarts scheduled. Returns their names, or why the run must end.
+    pub fn on_exits(
         &mut self,
+        exited: &[(usize, std::process::ExitStatus)],
         monitor: &mut Monitor,
         started: bool,
         prefix: &str,
     ) -> Result<Vec<&'static str>, String> {
         let now = Instant::now();
         let mut died = Vec::new();
-        for m in &mut self.members {
-            let Some(status) = m.process.as_mut().and_then(Service::poll_exit) else {
-                continue;
-            };
-            m.process = None;
+        for &(i, status) in exited {
+            let m = &mut self.members[i];
             if !started {
                 return Err(format!(
                     "failed: {} exited ({status}) before the loop started",
@@ -276,28 +290,22 @@ impl Group {
         }
     }
 
-    /// Replaces the driver by one of kind `to`: stops the running driver,
-    /// reaps it, removes its node, and starts the new one where the group
-    /// is. The other services keep running.
-    pub fn swap_driver(
-        &mut self,
-        to: DriverKind,
-        monitor: &mut Monitor,
-        prefix: &str,
-    ) -> Result<()> {
+    /// First half of a swap to a driver of kind `to`: stops the running
+    /// driver (SIGTERM, then SIGKILL) and reaps it. Returns false when `to`
+    /// already runs (nothing to do). The caller reads what the old driver
+    /// published, then calls [`Group::start_swapped_driver`].
+    pub fn stop_driver_for_swap(&mut self, to: DriverKind) -> Result<bool> {
         if to == self.driver {
             tracing::info!(
                 driver = to.name(),
                 "swap requested to the running driver: ignored"
             );
-            return Ok(());
+            return Ok(false);
         }
         let (old_name, _) = driver_of(self.driver);
-        let Some(index) = self.members.iter().position(|m| m.name == old_name) else {
+        let Some(m) = self.members.iter_mut().find(|m| m.name == old_name) else {
             bail!("no {old_name} in the group");
         };
-        let last_command_ns = monitor.last_command_ns;
-        let m = &mut self.members[index];
         if let Some(mut old) = m.process.take() {
             let (status, killed) = old.stop(SWAP_GRACE);
             tracing::info!(
@@ -307,19 +315,38 @@ impl Group {
                 "driver stopped for the swap"
             );
         }
-        monitor.on_service_replaced(m.name);
+        Ok(true)
+    }
+
+    /// Second half of a swap: removes the old driver's node and starts the
+    /// driver of kind `to` where the group is. The other services keep
+    /// running.
+    pub fn start_swapped_driver(
+        &mut self,
+        to: DriverKind,
+        monitor: &mut Monitor,
+        prefix: &str,
+    ) -> Result<()> {
+        let (old_name, _) = driver_of(self.driver);
+        let Some(index) = self.members.iter().position(|m| m.name == old_name) else {
+            bail!("no {old_name} in the group");
+        };
+        let last_command_ns = monitor.last_command_ns;
+        monitor.on_service_replaced(old_name);
         rt_ipc::remove_stale_nodes(prefix)?;
         let (name, binary) = driver_of(to);
         let resume = monitor.resume();
         let args = ["--resume".to_owned(), resume.to_string()];
         let new = Service::spawn_with(name, binary, &self.spawn, &args)?;
+        let m = &mut self.members[index];
         tracing::info!(from = m.name, to = name, pid = new.pid(), %resume, "driver swapped");
         m.name = name;
         m.binary = binary;
         m.pids.push(new.pid());
         m.process = Some(new);
         m.restart_at = None;
-        m.died_ns = None;
+        // A driver that had died and waited for its restart recovers now.
+        m.respawned_ns = m.died_ns.map(|_| monotonic_ns());
         m.backoff = Backoff::new(self.policy, Instant::now());
         self.swaps.push(SwapRecord {
             from: self.driver.name().to_owned(),

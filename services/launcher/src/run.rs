@@ -278,6 +278,33 @@ struct Supervised {
     wall_s: f64,
 }
 
+/// The launcher's subscriptions to the loop's progress.
+struct Inboxes {
+    ticks: rt_ipc::Inbox<Tick>,
+    receipts: rt_ipc::Inbox<CommandReceipt>,
+    episodes: rt_ipc::Inbox<EpisodeEvent>,
+    recorder_status: rt_ipc::Inbox<RecorderStatus>,
+}
+
+impl Inboxes {
+    /// Folds everything that arrived into the monitor (and the group's
+    /// recovery and swap bookkeeping).
+    fn read(&self, monitor: &mut Monitor, group: &mut Group) -> Result<()> {
+        self.ticks.for_each(|t| monitor.on_tick(t))?;
+        self.receipts.for_each(|r| {
+            monitor.on_receipt(r);
+            if let Some(at) = r.stamps.get(shared_types::Stage::CommandReceived) {
+                group.on_command(at, monitor);
+            }
+        })?;
+        self.episodes.for_each(|e| monitor.on_episode(e))?;
+        if let Some(s) = self.recorder_status.latest()? {
+            monitor.on_recorder_status(&s);
+        }
+        Ok(())
+    }
+}
+
 /// How often the launcher reaps and restarts services (and reads its
 /// inboxes when nothing else wakes it).
 const SUPERVISION_INTERVAL: Duration = Duration::from_millis(20);
@@ -295,10 +322,12 @@ fn supervise(
     duration_limit: Option<Duration>,
 ) -> Result<Supervised> {
     let ctx = IpcContext::new("launcher", prefix)?;
-    let ticks = ctx.inbox::<Tick>(services::TICK, MAX_BUFFER)?;
-    let receipts = ctx.inbox::<CommandReceipt>(services::COMMAND_RECEIPT, MAX_BUFFER)?;
-    let episodes = ctx.inbox::<EpisodeEvent>(services::EPISODE_EVENT, MAX_BUFFER)?;
-    let recorder_status = ctx.inbox::<RecorderStatus>(services::RECORDER_STATUS, 16)?;
+    let inboxes = Inboxes {
+        ticks: ctx.inbox::<Tick>(services::TICK, MAX_BUFFER)?,
+        receipts: ctx.inbox::<CommandReceipt>(services::COMMAND_RECEIPT, MAX_BUFFER)?,
+        episodes: ctx.inbox::<EpisodeEvent>(services::EPISODE_EVENT, MAX_BUFFER)?,
+        recorder_status: ctx.inbox::<RecorderStatus>(services::RECORDER_STATUS, 16)?,
+    };
     let controls = ctx.inbox::<shared_types::ControlUpdate>(services::CONTROL, 4)?;
     let swap_requests = ctx.inbox::<DriverSwap>(services::DRIVER_SWAP, 4)?;
     let mut gamma = profile.agent.gamma;
@@ -334,10 +363,10 @@ fn supervise(
 
     let waitset = new_waitset().context("creating the launcher's WaitSet")?;
     let _episode_guard = waitset
-        .attach_notification(episodes.listener())
+        .attach_notification(inboxes.episodes.listener())
         .context("attaching episode events")?;
     let _status_guard = waitset
-        .attach_notification(recorder_status.listener())
+        .attach_notification(inboxes.recorder_status.listener())
         .context("attaching recorder status")?;
     let _swap_guard = waitset
         .attach_notification(swap_requests.listener())
@@ -356,31 +385,27 @@ fn supervise(
         if !wait_for_events(&waitset, None)? {
             break "interrupted".to_owned();
         }
-        episodes.drain_events();
-        recorder_status.drain_events();
+        inboxes.episodes.drain_events();
+        inboxes.recorder_status.drain_events();
         swap_requests.drain_events();
         if let Some(update) = controls.latest()?
             && shared_types::is_valid_gamma(update.gamma)
         {
             gamma = update.gamma;
         }
-        ticks.for_each(|t| monitor.on_tick(t))?;
-        receipts.for_each(|r| {
-            monitor.on_receipt(r);
-            if let Some(at) = r.stamps.get(shared_types::Stage::CommandReceived) {
-                group.on_command(at, &mut monitor);
-            }
-        })?;
-        episodes.for_each(|e| monitor.on_episode(e))?;
-        if let Some(s) = recorder_status.latest()? {
-            monitor.on_recorder_status(&s);
-        }
+        inboxes.read(&mut monitor, &mut group)?;
         if started.is_none() && monitor.ticks > 0 {
             started = Some(Instant::now());
         }
         let elapsed = started.map_or(0.0, |s| s.elapsed().as_secs_f64());
 
-        match group.reap(&mut monitor, started.is_some(), prefix) {
+        let exited = group.poll_exits();
+        if !exited.is_empty() {
+            // What they published just before dying counts toward their
+            // totals, before their replacements start from 0.
+            inboxes.read(&mut monitor, &mut group)?;
+        }
+        match group.on_exits(&exited, &mut monitor, started.is_some(), prefix) {
             Err(reason) => break reason,
             Ok(died) => {
                 for name in died {
@@ -401,7 +426,15 @@ fn supervise(
                             to.name()
                         );
                     }
-                    if let Err(e) = group.swap_driver(to, &mut monitor, prefix) {
+                    let swapped = group.stop_driver_for_swap(to).and_then(|stopped| {
+                        if stopped {
+                            // The old driver's last messages, then where to resume.
+                            inboxes.read(&mut monitor, &mut group)?;
+                            group.start_swapped_driver(to, &mut monitor, prefix)?;
+                        }
+                        Ok(())
+                    });
+                    if let Err(e) = swapped {
                         break format!("failed: driver swap: {e:#}");
                     }
                 }
@@ -447,7 +480,7 @@ fn supervise(
     let duration = started.map_or(0.0, |s| s.elapsed().as_secs_f64());
     let killed = group.stop_all(STOP_GRACE);
     // The recorder's last status arrives while it stops.
-    if let Some(s) = recorder_status.latest()? {
+    if let Some(s) = inboxes.recorder_status.latest()? {
         monitor.on_recorder_status(&s);
     }
     Ok(Supervised {

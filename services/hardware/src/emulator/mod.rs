@@ -284,7 +284,8 @@ impl Emulator {
         self.status = match self.robot.step() {
             StepStatus::Running => WireStatus::Running,
             StepStatus::Succeeded => WireStatus::Succeeded,
-            StepStatus::TimedOut => WireStatus::TimedOut,
+            // The simulation never aborts; the wire has no such status.
+            StepStatus::TimedOut | StepStatus::Aborted => WireStatus::TimedOut,
         };
         self.episode_tick += 1;
         self.report.stats.steps += 1;

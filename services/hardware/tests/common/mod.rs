@@ -87,6 +87,12 @@ impl Answerer {
                 ..OperatorInput::default()
             },
         };
+        // As the operator process stamps its inputs.
+        let input = OperatorInput {
+            tick: obs.tick,
+            episode: obs.episode,
+            ..input
+        };
         let arm = measured_arm(obs);
         self.ik_blend.tick(&arm, &input, 0.0, None).command.to_vec()
     }
