@@ -199,6 +199,19 @@ impl UdpRobot {
         }
     }
 
+    /// Reads states until one acknowledges the reset to `seed` (sent as
+    /// command `first` or later) or `until`; on an ack the robot is ready.
+    fn await_reset_ack(&mut self, first: u64, seed: u64, until: Instant) -> bool {
+        while let Some(state) = self.receive_until(first, until) {
+            if state.episode_seed == seed && !state.safety_stop() {
+                self.link.resets += 1;
+                self.pending_reset = None;
+                return true;
+            }
+        }
+        false
+    }
+
     /// Validates one datagram; a valid state becomes the last state.
     fn accept(&mut self, bytes: &[u8], src: SocketAddr) -> Option<JointState> {
         if src != self.config.controller {
@@ -262,13 +275,9 @@ impl Robot for UdpRobot {
             let seq = self.send(FLAG_RESET, seed, [0.0; ACTION_DIM]);
             let first = *first.get_or_insert(seq);
             let until = (Instant::now() + retry).min(deadline);
-            while let Some(state) = self.receive_until(first, until) {
-                if state.episode_seed == seed && !state.safety_stop() {
-                    self.link.resets += 1;
-                    self.pending_reset = None;
-                    tracing::debug!(seed, reset_count = state.reset_count, waited = ?start.elapsed(), "reset acknowledged");
-                    return;
-                }
+            if self.await_reset_ack(first, seed, until) {
+                tracing::debug!(seed, waited = ?start.elapsed(), "reset acknowledged");
+                return;
             }
         }
         self.link.reset_timeouts += 1;
@@ -323,13 +332,8 @@ impl Robot for UdpRobot {
             // Not ready: this period only asks for the reset again.
             let seq = self.send(FLAG_RESET, seed, [0.0; ACTION_DIM]);
             let deadline = Instant::now() + self.config.state_timeout;
-            while let Some(state) = self.receive_until(seq, deadline) {
-                if state.episode_seed == seed && !state.safety_stop() {
-                    self.link.resets += 1;
-                    self.pending_reset = None;
-                    tracing::info!(seed, "reset acknowledged late: the robot is ready");
-                    break;
-                }
+            if self.await_reset_ack(seq, seed, deadline) {
+                tracing::info!(seed, "reset acknowledged late: the robot is ready");
             }
             self.setpoint = None;
             return StepStatus::Running;
