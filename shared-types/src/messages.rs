@@ -714,7 +714,9 @@ pub struct RecorderStatus {
     pub episodes_written: u64,
     /// Episodes not written (incomplete or with missing ticks).
     pub episodes_discarded: u64,
-    /// Index of the last episode written.
+    /// The highest episode number handled so far: written, or discarded
+    /// at its end (a launcher waits for this to reach the last episode that
+    /// ended before it stops the group).
     pub last_episode: u64,
     /// Samples known to be lost (tick gaps).
     pub samples_lost: u64,

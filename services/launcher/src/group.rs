@@ -243,7 +243,6 @@ impl Group {
                     m.backoff.on_start(now);
                     m.record.restarts += 1;
                     monitor.restarts += 1;
-                    monitor.on_service_started(m.name);
                 }
                 Err(e) => return Some(format!("failed: restarting {}: {e:#}", m.name)),
             }

@@ -110,8 +110,8 @@ pub struct Monitor {
     pub last_command_ns: Option<u64>,
     /// The largest gap between two commands reaching the driver (ns).
     pub max_command_gap_ns: u64,
-    /// Episodes ended since the current recorder started.
-    ends_for_recorder: u64,
+    /// Whether the current recorder has reported since it started.
+    recorder_reported: bool,
     rate_window: (u64, u64),
     /// Ticks per second over the last status interval.
     pub tick_rate: f64,
@@ -154,7 +154,7 @@ impl Monitor {
             last_receipt_tick: None,
             last_command_ns: None,
             max_command_gap_ns: 0,
-            ends_for_recorder: 0,
+            recorder_reported: false,
             rate_window: (0, 0),
             tick_rate: 0.0,
             sources: SourceCounts::default(),
@@ -175,6 +175,7 @@ impl Monitor {
     /// The recorder reported its progress.
     pub fn on_recorder_status(&mut self, status: &RecorderStatus) {
         self.recorder = *status;
+        self.recorder_reported = true;
         self.episodes_written.report(status.episodes_written);
         self.episodes_discarded.report(status.episodes_discarded);
     }
@@ -188,6 +189,7 @@ impl Monitor {
                 self.episodes_written.restarted();
                 self.episodes_discarded.restarted();
                 self.recorder = RecorderStatus::default();
+                self.recorder_reported = false;
             }
             n if n.starts_with("driver") => {
                 self.rejected_commands.restarted();
@@ -197,18 +199,14 @@ impl Monitor {
         }
     }
 
-    /// A replacement for service `name` was started.
-    pub fn on_service_started(&mut self, name: &str) {
-        if name == "recorder" {
-            // It can only account for episodes that end from now on.
-            self.ends_for_recorder = 0;
-        }
-    }
-
-    /// Whether the recorder has written or discarded every episode that
-    /// ended while it ran.
+    /// Whether the recorder has handled (written or discarded) the last
+    /// episode that ended. A restarted recorder that missed the end of the
+    /// last episode never will: the caller bounds the wait.
     pub fn recorder_caught_up(&self) -> bool {
-        self.recorder.episodes_written + self.recorder.episodes_discarded >= self.ends_for_recorder
+        match self.episodes.iter().map(|e| e.episode).max() {
+            None => true,
+            Some(last) => self.recorder_reported && self.recorder.last_episode >= last,
+        }
     }
 
     /// Where a replacement service picks up.
@@ -253,7 +251,6 @@ impl Monitor {
                     self.episode_in_progress = None;
                 }
                 self.episodes.push(*event);
-                self.ends_for_recorder += 1;
             }
             Err(_) => {}
         }
@@ -467,14 +464,24 @@ mod tests {
         m.on_episode(&event(EpisodeEventKind::Aborted, 1));
         assert_eq!((m.episodes_completed(), m.episodes_aborted()), (1, 1));
         assert_eq!(m.resume().lost_episode, None);
-        // A restarted recorder only owes the episodes that end after it.
+        // The recorder must have handled the last episode that ended.
         m.on_service_replaced("recorder");
-        m.on_service_started("recorder");
+        assert!(
+            !m.recorder_caught_up(),
+            "no report from the new recorder yet"
+        );
+        m.on_recorder_status(&RecorderStatus {
+            episodes_discarded: 1,
+            last_episode: 1,
+            ..Default::default()
+        });
         assert!(m.recorder_caught_up());
         m.on_episode(&event(EpisodeEventKind::TimedOut, 2));
         assert!(!m.recorder_caught_up());
         m.on_recorder_status(&RecorderStatus {
             episodes_written: 1,
+            episodes_discarded: 1,
+            last_episode: 2,
             ..Default::default()
         });
         assert!(m.recorder_caught_up());

@@ -127,11 +127,12 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
             let handle = |w: Written, status: &mut RecorderStatus| match w {
                 Written::Ok(episode, path) => {
                     status.episodes_written += 1;
-                    status.last_episode = episode;
+                    status.last_episode = status.last_episode.max(episode);
                     tracing::info!(episode, path = %path.display(), "episode written");
                 }
                 Written::Failed(episode, error) => {
                     status.episodes_discarded += 1;
+                    status.last_episode = status.last_episode.max(episode);
                     tracing::error!(episode, %error, "episode could not be written");
                 }
             };
@@ -175,6 +176,7 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
                 Err(d) => {
                     discarded = true;
                     status.episodes_discarded += 1;
+                    status.last_episode = status.last_episode.max(d.episode);
                     status.samples_lost += d.missing_rows;
                     tracing::warn!(episode = d.episode, reason = %d.reason, "episode discarded");
                 }
