@@ -12,6 +12,7 @@ use std::time::Instant;
 use anyhow::{Result, bail};
 use serde::Serialize;
 use shared_types::{DriverKind, monotonic_ns};
+use teleop_runtime::Resume;
 use teleop_runtime::ipc as rt_ipc;
 
 use crate::backoff::{Backoff, RestartPolicy, Verdict};
@@ -29,6 +30,11 @@ pub fn driver_of(kind: DriverKind) -> (&'static str, &'static str) {
         DriverKind::Sim => ("driver-sim", "teleop-driver-sim"),
         DriverKind::Hardware => ("driver-hw", "teleop-driver-hw"),
     }
+}
+
+/// The arguments that start a replacement where the group is.
+fn resume_args(resume: &Resume) -> Vec<String> {
+    vec!["--resume".to_owned(), resume.to_string()]
 }
 
 /// What a service's deaths cost, for the summary.
@@ -76,7 +82,6 @@ struct Member {
 /// A swap in progress, waiting for the new driver's first command.
 #[derive(Debug)]
 struct PendingSwap {
-    index: usize,
     last_command_ns: Option<u64>,
     respawned_ns: u64,
 }
@@ -231,7 +236,7 @@ impl Group {
             let args = if m.name == crate::run::EMULATOR {
                 Vec::new()
             } else {
-                vec!["--resume".to_owned(), resume.to_string()]
+                resume_args(&resume)
             };
             match Service::spawn_with(m.name, m.binary, &self.spawn, &args) {
                 Ok(s) => {
@@ -284,7 +289,7 @@ impl Group {
                     gap_ms.unwrap_or(f64::NAN)
                 ));
             }
-            tracing::info!(member = p.index, ?gap_ms, "driver swap complete");
+            tracing::info!(driver = self.driver.name(), ?gap_ms, "driver swap complete");
             self.pending_swap = None;
         }
     }
@@ -335,8 +340,7 @@ impl Group {
         rt_ipc::remove_stale_nodes(prefix)?;
         let (name, binary) = driver_of(to);
         let resume = monitor.resume();
-        let args = ["--resume".to_owned(), resume.to_string()];
-        let new = Service::spawn_with(name, binary, &self.spawn, &args)?;
+        let new = Service::spawn_with(name, binary, &self.spawn, &resume_args(&resume))?;
         let m = &mut self.members[index];
         tracing::info!(from = m.name, to = name, pid = new.pid(), %resume, "driver swapped");
         m.name = name;
@@ -355,7 +359,6 @@ impl Group {
         monitor.last_swap = Some(format!("swap {}->{} ...", self.driver.name(), to.name()));
         self.driver = to;
         self.pending_swap = Some(PendingSwap {
-            index,
             last_command_ns,
             respawned_ns: monotonic_ns(),
         });

@@ -192,9 +192,11 @@ fn make_run_dir(runs_dir: &Path) -> Result<(PathBuf, String)> {
     Ok((dir, run_id))
 }
 
-/// Starts the group for `profile_path` and runs it to the end (the
-/// episode budget, a signal, or `duration` of ticking). Returns the
-/// summary; the caller prints it.
+/// `teleop run`: loads `profile_path` with `overrides`, bootstraps the
+/// agent model if the profile asks for a missing one, checks the model,
+/// then starts the group and runs it to the end (the episode budget, a
+/// signal, or `duration` of ticking). Returns the summary; the caller
+/// prints it.
 pub fn launch(
     profile_path: &Path,
     overrides: &Overrides,
@@ -204,10 +206,13 @@ pub fn launch(
 ) -> Result<RunSummary> {
     let mut profile = Profile::load(profile_path)?;
     overrides.apply(&mut profile)?;
+    crate::bootstrap::bootstrap(&profile, prefix.clone(), quiet)?;
+    crate::bootstrap::check_model(&profile)?;
     launch_profile(&profile, prefix, quiet, duration)
 }
 
-/// [`launch`] for a profile already loaded (and validated).
+/// Starts the group for a profile already loaded (and validated) and runs
+/// it to the end; no bootstrap (the bootstrap's own collection run).
 pub fn launch_profile(
     profile: &Profile,
     prefix: Option<String>,

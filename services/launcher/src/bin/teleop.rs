@@ -3,7 +3,7 @@
 //! `teleop swap-driver`).
 
 use anyhow::Result;
-use teleop_launcher::{LaunchArgs, launch_profile};
+use teleop_launcher::{LaunchArgs, launch};
 use teleop_runtime::Profile;
 
 fn main() -> Result<()> {
@@ -41,11 +41,7 @@ fn main() -> Result<()> {
             quiet,
             duration,
         } => {
-            let mut p = Profile::load(&profile)?;
-            overrides.apply(&mut p)?;
-            teleop_launcher::bootstrap::bootstrap(&p, prefix.clone(), quiet)?;
-            teleop_launcher::bootstrap::check_model(&p)?;
-            let summary = launch_profile(&p, prefix, quiet, duration)?;
+            let summary = launch(&profile, &overrides, prefix, quiet, duration)?;
             println!("{}", summary.report());
             if summary.ended.starts_with("failed") {
                 std::process::exit(1);
