@@ -1,21 +1,53 @@
-//! Cost of one control tick of the pick-and-place simulation (the physics
-//! substeps of one tick), at the rates the pipeline runs, plus one ik-blend
-//! tick (retargeting, IK, safety) for scale.
+//! Cost of one control tick of each simulated task (the physics substeps
+//! of one tick) at the rates the pipeline runs, one physics step of each
+//! task, plus one ik-blend tick (retargeting, IK, safety) for scale.
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use shared_types::OperatorInput;
+use shared_types::TaskId;
 use teleop_ik_blend::{IkBlend, MeasuredArm, Retargeting, SafetyLimits};
 use teleop_kinematics::fk::forward_kinematics;
 use teleop_kinematics::panda::HOME;
-use teleop_sim::{PickPlace, PickPlaceConfig};
+use teleop_sim::{PickPlace, SimConfig};
+
+const TASKS: [TaskId; 3] = [
+    TaskId::GripperPickPlace,
+    TaskId::GripperArticulated,
+    TaskId::GripperCubePush,
+];
+
+/// One physics step (a 240 Hz tick is one 1/240 s step) of each task.
+fn physics_step_per_task(c: &mut Criterion) {
+    for task in TASKS {
+        let config = SimConfig {
+            control_period: 1.0 / 240.0,
+            ..SimConfig::default()
+        };
+        let mut sim = teleop_sim::build(task, config).expect("simulated task");
+        sim.reset(1);
+        let mut action = vec![0.0f32; task.spec().action_dim];
+        action[0] = 0.0001;
+        let mut n = 0u64;
+        c.bench_function(&format!("physics_step_{}", task.spec().name), |b| {
+            b.iter(|| {
+                n += 1;
+                if n.is_multiple_of(4000) {
+                    sim.reset(n);
+                }
+                sim.apply_action(black_box(&action));
+                black_box(sim.step())
+            })
+        });
+    }
+}
 
 fn sim_ticks(c: &mut Criterion) {
     for hz in [10.0, 20.0, 100.0, 1000.0] {
         let control_period = 1.0 / hz;
-        let defaults = PickPlaceConfig::default();
-        let config = PickPlaceConfig {
+        let defaults = SimConfig::default();
+        let config = SimConfig {
             control_period,
             physics_dt: defaults.physics_dt.min(control_period),
             ..defaults
@@ -40,7 +72,7 @@ fn sim_ticks(c: &mut Criterion) {
 }
 
 fn sim_reset(c: &mut Criterion) {
-    let mut sim = PickPlace::new(PickPlaceConfig::default()).expect("valid config");
+    let mut sim = PickPlace::new(SimConfig::default()).expect("valid config");
     let mut seed = 0;
     c.bench_function("sim_reset", |b| {
         b.iter(|| {
@@ -75,5 +107,11 @@ fn ik_blend_tick(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, sim_ticks, sim_reset, ik_blend_tick);
+criterion_group!(
+    benches,
+    physics_step_per_task,
+    sim_ticks,
+    sim_reset,
+    ik_blend_tick
+);
 criterion_main!(benches);

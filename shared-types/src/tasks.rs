@@ -2,9 +2,9 @@
 //! index of their observation and action vectors.
 //!
 //! The sim, the operator, the agent and the recorder read layouts from here,
-//! so they agree on what index means what. Only
-//! [`TaskId::GripperPickPlace`] is simulated so far; the others are listed
-//! so datasets and models name their task unambiguously.
+//! so they agree on what index means what. The three gripper tasks are
+//! simulated; the hand tasks are listed so datasets and models name their
+//! task unambiguously.
 
 /// A named, contiguous range of a vector.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -100,16 +100,30 @@ pub const GRIPPER_PICK_PLACE_ACTION: &[Field] = &[
     field("gripper_width_delta", 7, 1),
 ];
 
-const GRIPPER_JOINT_ACTION: &[Field] = &[field("joint_deltas", 0, 7)];
+/// Action of the gripper tasks that hold the gripper still (7): joint deltas.
+pub const GRIPPER_JOINT_ACTION: &[Field] = &[field("joint_deltas", 0, 7)];
 
-const GRIPPER_ARTICULATED_OBSERVATION: &[Field] = &[
-    field("handle_from_gripper_bodies", 0, 15),
-    field("drawer_opening", 15, 1),
+/// Gripper drawer observation (16): vectors from five gripper bodies to
+/// the handle bar's centre, and the drawer's remaining distance to its
+/// target opening (m; negative past it).
+pub const GRIPPER_ARTICULATED_OBSERVATION: &[Field] = &[
+    field("handle_from_link7", 0, 3),
+    field("handle_from_hand", 3, 3),
+    field("handle_from_left_finger", 6, 3),
+    field("handle_from_right_finger", 9, 3),
+    field("handle_from_tcp", 12, 3),
+    field("remaining_opening", 15, 1),
 ];
 
-const GRIPPER_CUBE_PUSH_OBSERVATION: &[Field] = &[
-    field("cube_from_gripper_bodies", 0, 9),
-    field("flange_pose", 9, 7),
+/// Gripper cube-push observation (22): vectors from three gripper bodies
+/// to the cube, the flange pose (position, quaternion x, y, z, w), and the
+/// vectors to the target from the cube and from the flange.
+pub const GRIPPER_CUBE_PUSH_OBSERVATION: &[Field] = &[
+    field("cube_from_left_finger", 0, 3),
+    field("cube_from_right_finger", 3, 3),
+    field("cube_from_tcp", 6, 3),
+    field("flange_position", 9, 3),
+    field("flange_orientation", 12, 4),
     field("target_from_cube", 16, 3),
     field("target_from_flange", 19, 3),
 ];
@@ -196,7 +210,7 @@ pub const CATALOG: [TaskSpec; 6] = [
         observation: GRIPPER_ARTICULATED_OBSERVATION,
         action: GRIPPER_JOINT_ACTION,
         randomisation_side: 0.10,
-        simulated: false,
+        simulated: true,
     },
     TaskSpec {
         id: TaskId::GripperCubePush,
@@ -206,7 +220,7 @@ pub const CATALOG: [TaskSpec; 6] = [
         observation: GRIPPER_CUBE_PUSH_OBSERVATION,
         action: GRIPPER_JOINT_ACTION,
         randomisation_side: 0.05,
-        simulated: false,
+        simulated: true,
     },
 ];
 

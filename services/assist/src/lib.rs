@@ -32,21 +32,41 @@ pub struct AssistCounters {
     pub expired: u64,
 }
 
+/// How the stage answers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AssistMode {
+    /// Shared control: forward-diffuse the request's human action to the
+    /// request's gamma and denoise it (the process group's mode).
+    Shared,
+    /// The agent alone, from pure noise (the DP policy); the human action
+    /// is ignored. For evaluation runs.
+    Autonomous,
+}
+
 /// The agent and its working memory: turns requests into replies without
 /// allocating.
+///
+/// Time budget: [`AssistStage::reply`] at gamma 1 is about 0.13 ms on
+/// these machines (50 denoising steps), within the 0.5 ms budget.
 #[derive(Debug)]
 pub struct AssistStage {
     agent: Agent,
     scratch: Scratch,
     out: Vec<f32>,
     run_seed: u64,
+    mode: AssistMode,
     counters: AssistCounters,
 }
 
 impl AssistStage {
-    /// A stage sampling with `agent`, its noise seeded from `run_seed`
-    /// (the profile's `seed`).
+    /// A stage sampling with `agent` in shared control, its noise seeded
+    /// from `run_seed` (the profile's `seed`).
     pub fn new(agent: Agent, run_seed: u64) -> Self {
+        Self::with_mode(agent, run_seed, AssistMode::Shared)
+    }
+
+    /// Like [`Self::new`], answering in `mode`.
+    pub fn with_mode(agent: Agent, run_seed: u64, mode: AssistMode) -> Self {
         let scratch = agent.scratch();
         let out = vec![0.0; agent.meta().action_dim];
         Self {
@@ -54,6 +74,7 @@ impl AssistStage {
             scratch,
             out,
             run_seed,
+            mode,
             counters: AssistCounters::default(),
         }
     }
@@ -85,14 +106,23 @@ impl AssistStage {
         let mut rng =
             ChaCha8Rng::seed_from_u64(sampling_seed(self.run_seed, request.episode, request.tick));
         let gamma = request.gamma.clamp(0.0, 1.0);
-        let ok = self.agent.shared_into(
-            request.state(),
-            request.human_action(),
-            gamma,
-            &mut rng,
-            &mut self.scratch,
-            &mut self.out,
-        ) && self.out.iter().all(|v| v.is_finite());
+        let sampled = match self.mode {
+            AssistMode::Shared => self.agent.shared_into(
+                request.state(),
+                request.human_action(),
+                gamma,
+                &mut rng,
+                &mut self.scratch,
+                &mut self.out,
+            ),
+            AssistMode::Autonomous => self.agent.autonomous_into(
+                request.state(),
+                &mut rng,
+                &mut self.scratch,
+                &mut self.out,
+            ),
+        };
+        let ok = sampled && self.out.iter().all(|v| v.is_finite());
         let mut reply = AssistReply {
             tick: request.tick,
             episode: request.episode,

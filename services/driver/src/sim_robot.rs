@@ -1,46 +1,44 @@
-//! The simulated robot: [`teleop_sim::PickPlace`] behind the [`Robot`] seam.
+//! The simulated robot: the profile's task from [`teleop_sim::build`]
+//! behind the [`Robot`] seam.
 
-use shared_types::{DriverKind, Observation, TaskId};
+use shared_types::{DriverKind, Observation, STATE_CAPACITY, TaskId};
 use teleop_kinematics::panda::DOF;
-use teleop_sim::{EpisodeStatus, PickPlace, PickPlaceConfig, SimError};
+use teleop_sim::{EpisodeStatus, SimConfig, SimError, SimTask};
 
 use crate::robot::{ApplyOutcome, Robot, StepStatus};
 
-/// The rapier3d pick-and-place simulation as a [`Robot`].
+/// A rapier3d gripper-task simulation as a [`Robot`].
+#[derive(Debug)]
 pub struct SimRobot {
-    sim: PickPlace,
-}
-
-impl core::fmt::Debug for SimRobot {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("SimRobot")
-            .field("config", self.sim.config())
-            .finish_non_exhaustive()
-    }
+    sim: Box<dyn SimTask>,
 }
 
 impl SimRobot {
-    /// A simulation with `control_period` seconds per tick and episodes of
-    /// at most `episode_timeout` seconds.
-    pub fn new(control_period: f64, episode_timeout: f64) -> Result<Self, SimError> {
-        let defaults = PickPlaceConfig::default();
+    /// The simulation of `task` with `control_period` seconds per tick and
+    /// episodes of at most `episode_timeout` seconds.
+    pub fn new(task: TaskId, control_period: f64, episode_timeout: f64) -> Result<Self, SimError> {
+        Ok(Self {
+            sim: teleop_sim::build(task, Self::config(control_period, episode_timeout))?,
+        })
+    }
+
+    /// The simulation settings for a control period and an episode timeout.
+    pub fn config(control_period: f64, episode_timeout: f64) -> SimConfig {
+        let defaults = SimConfig::default();
         // Above 240 Hz a tick is shorter than the nominal physics step: one
         // physics step per tick then.
         let physics_dt = defaults.physics_dt.min(control_period);
-        let config = PickPlaceConfig {
+        SimConfig {
             control_period,
             episode_timeout,
             physics_dt,
             ..defaults
-        };
-        Ok(Self {
-            sim: PickPlace::new(config)?,
-        })
+        }
     }
 
     /// The simulation itself (tests and tools).
-    pub fn sim(&self) -> &PickPlace {
-        &self.sim
+    pub fn sim(&self) -> &dyn SimTask {
+        self.sim.as_ref()
     }
 }
 
@@ -50,7 +48,7 @@ impl Robot for SimRobot {
     }
 
     fn task(&self) -> TaskId {
-        TaskId::GripperPickPlace
+        self.sim.task()
     }
 
     fn reset(&mut self, episode_seed: u64) {
@@ -58,9 +56,6 @@ impl Robot for SimRobot {
     }
 
     fn apply(&mut self, action: &[f32]) -> ApplyOutcome {
-        let Ok(action) = <&[f32; DOF + 1]>::try_from(action) else {
-            return ApplyOutcome::Rejected;
-        };
         let report = self.sim.apply_action(action);
         if report.rejected {
             ApplyOutcome::Rejected
@@ -80,9 +75,13 @@ impl Robot for SimRobot {
     }
 
     fn observe(&self, out: &mut Observation) {
-        out.task = TaskId::GripperPickPlace as u32;
+        let task = self.sim.task();
+        out.task = task as u32;
         out.driver = DriverKind::Sim as u32;
-        out.set_values(&self.sim.observation());
+        let mut values = [0.0f32; STATE_CAPACITY];
+        let values = &mut values[..task.spec().observation_dim];
+        self.sim.observe(values);
+        out.set_values(values);
         let state = self.sim.robot_state();
         let robot = &mut out.robot;
         robot.joint_count = DOF as u32;
@@ -128,7 +127,7 @@ mod tests {
 
     #[test]
     fn observations_carry_the_catalog_layout_and_the_robot_state() {
-        let mut robot = SimRobot::new(0.05, 30.0).expect("sim");
+        let mut robot = SimRobot::new(TaskId::GripperPickPlace, 0.05, 30.0).expect("sim");
         robot.reset(3);
         let mut obs = Observation::default();
         robot.observe(&mut obs);
@@ -142,7 +141,9 @@ mod tests {
             .observation_field("cube_position")
             .expect("field")
             .range();
-        assert_eq!(&obs.values()[cube], &robot.sim().cube_position());
+        let mut sim = teleop_sim::PickPlace::new(SimRobot::config(0.05, 30.0)).expect("sim");
+        sim.reset(3);
+        assert_eq!(&obs.values()[cube], &sim.cube_position());
         assert_eq!(obs.robot.joint_count as usize, DOF);
         assert!(
             (obs.robot.gripper_width - 0.08).abs() < 1e-3,
@@ -153,7 +154,7 @@ mod tests {
 
     #[test]
     fn wrong_sized_commands_are_rejected() {
-        let mut robot = SimRobot::new(0.05, 30.0).expect("sim");
+        let mut robot = SimRobot::new(TaskId::GripperPickPlace, 0.05, 30.0).expect("sim");
         robot.reset(1);
         assert_eq!(robot.apply(&[0.0; 7]), ApplyOutcome::Rejected);
         assert_eq!(robot.apply(&[f32::NAN; 8]), ApplyOutcome::Rejected);

@@ -1,26 +1,25 @@
 //! The process group's per-tick logic in one process, for offline
 //! collection, evaluation and experiments.
 //!
-//! [`InProcessGroup`] calls the same library code as the processes, in the
-//! same order: the driver's [`EpisodeRunner`] applies the previous command
-//! and observes, the operator answers the observation, ik-blend turns the
-//! answer into the command. The messages it builds are the ones the
-//! processes exchange, and episodes are assembled by the recorder's own
-//! [`EpisodeAssembler`], so a lockstep run of the process group and an
-//! in-process run of the same profile give the same episodes.
+//! [`InProcessGroup`] drives the stages the processes drive, in the
+//! graph's order, with the same messages: the driver's [`EpisodeRunner`]
+//! applies the previous command and observes, the [`OperatorStage`]
+//! answers the observation, the [`IkBlendStage`] turns the answer into the
+//! human action and (when the agent has a say) an assist request, the
+//! [`AssistStage`] replies, ik-blend blends the reply into the command,
+//! and the recorder's [`EpisodeAssembler`] builds the episodes. Nothing
+//! per-tick lives here, so a lockstep run of the process group and an
+//! in-process run of the same profile give the same episodes, bit for bit.
 
 #![warn(missing_docs)]
 
 use anyhow::{Context, Result};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
-use shared_types::{
-    Command, EpisodeEventKind, HumanAction, Observation, OperatorInput, OperatorSource, TaskId,
-};
-use teleop_agent::{Agent, sampling_seed};
+use shared_types::{Command, EpisodeEventKind, Observation};
+use teleop_agent::Agent;
+use teleop_assist::{AssistMode, AssistStage};
 use teleop_driver::{EpisodeRunner, SimRobot};
-use teleop_ik_blend::{IkBlend, Retargeting, SafetyLimits, service::measured_arm};
-use teleop_operator::{OperatorParams, SceneView, SurrogateOperator, operator_seed};
+use teleop_ik_blend::{IkBlendStage, SafetyLimits};
+use teleop_operator::{OperatorParams, OperatorStage};
 use teleop_recorder::{EpisodeAssembler, EpisodeMeta, EpisodeRecord};
 use teleop_runtime::profile::Profile;
 
@@ -56,16 +55,6 @@ pub fn success_stats(summaries: &[EpisodeSummary]) -> (f64, f64) {
     (rate, mean)
 }
 
-/// The whole group's logic for one profile, in this process.
-pub struct InProcessGroup {
-    profile: Profile,
-    runner: EpisodeRunner<SimRobot>,
-    operator: SurrogateOperator,
-    ik_blend: IkBlend,
-    assembler: Option<EpisodeAssembler>,
-    agent: Option<(Agent, AgentMode)>,
-}
-
 /// How the agent takes part in an in-process run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum AgentMode {
@@ -76,12 +65,24 @@ pub enum AgentMode {
     Autonomous,
 }
 
+/// The whole group's logic for one profile, in this process.
+pub struct InProcessGroup {
+    profile: Profile,
+    runner: EpisodeRunner<SimRobot>,
+    operator: OperatorStage,
+    ik_blend: IkBlendStage,
+    assist: Option<AssistStage>,
+    assembler: Option<EpisodeAssembler>,
+}
+
 impl InProcessGroup {
-    /// Builds the group for `profile` (its seed, episodes, rate, operator).
-    /// With `record`, finished episodes are assembled like the recorder's.
+    /// Builds the group for `profile` (its task, seed, episodes, rate,
+    /// operator, gamma). With `record`, finished episodes are assembled
+    /// like the recorder's.
     pub fn new(profile: &Profile, record: bool) -> Result<Self> {
+        let task = profile.task_id()?;
         let period = profile.tick_period_s();
-        let robot = SimRobot::new(period, profile.driver.episode_timeout_s)
+        let robot = SimRobot::new(task, period, profile.driver.episode_timeout_s)
             .context("building the simulation")?;
         let limits = SafetyLimits::for_period(
             period,
@@ -89,35 +90,43 @@ impl InProcessGroup {
             profile.ik_blend.gripper_speed,
         );
         let assembler = record.then(|| {
-            let meta = EpisodeMeta {
-                operator_profile: profile.operator.profile.name().to_owned(),
-                gamma: profile.agent.gamma,
-                rate_hz: profile.clock.rate_hz,
-                clock_mode: "in-process".to_owned(),
-                run_id: format!("inproc-s{}", profile.seed),
-                profile: profile.to_toml_string(),
-                ..EpisodeMeta::example()
-            };
-            EpisodeAssembler::new(TaskId::GripperPickPlace, meta)
+            let run_id = format!("inproc-s{}", profile.seed);
+            EpisodeAssembler::new(
+                task,
+                EpisodeMeta::for_profile(profile, "in-process", run_id),
+            )
         });
         Ok(Self {
             profile: profile.clone(),
             runner: EpisodeRunner::new(robot, profile.seed, profile.episodes),
-            operator: SurrogateOperator::new(
+            operator: OperatorStage::new(
+                task,
                 OperatorParams::for_skill(profile.operator.profile),
                 period,
-            ),
-            ik_blend: IkBlend::new(Retargeting::default(), limits),
+            )?,
+            ik_blend: IkBlendStage::new(task, profile.agent.gamma, limits)?,
+            assist: None,
             assembler,
-            agent: None,
         })
     }
 
     /// Lets `agent` share control (or act alone) as the assist process
-    /// would, with the same per-tick noise seeds.
-    pub fn with_agent(mut self, agent: Agent, mode: AgentMode) -> Self {
-        self.agent = Some((agent, mode));
-        self
+    /// would, with the same per-tick noise seeds. Autonomous runs at gamma 1.
+    pub fn with_agent(mut self, agent: Agent, mode: AgentMode) -> Result<Self> {
+        let mode = match mode {
+            AgentMode::Shared => AssistMode::Shared,
+            AgentMode::Autonomous => {
+                let limits = SafetyLimits::for_period(
+                    self.profile.tick_period_s(),
+                    self.profile.ik_blend.max_velocity_fraction,
+                    self.profile.ik_blend.gripper_speed,
+                );
+                self.ik_blend = IkBlendStage::new(self.profile.task_id()?, 1.0, limits)?;
+                AssistMode::Autonomous
+            }
+        };
+        self.assist = Some(AssistStage::with_mode(agent, self.profile.seed, mode));
+        Ok(self)
     }
 
     /// Runs until the profile's episode budget is used up (it must be > 0),
@@ -131,14 +140,9 @@ impl InProcessGroup {
             self.profile.episodes > 0,
             "an in-process run needs `episodes` > 0"
         );
-        let gamma = match self.agent {
-            Some((_, AgentMode::Autonomous)) => 1.0,
-            _ => self.profile.agent.gamma,
-        };
         let mut summaries = Vec::new();
         let mut records = Vec::new();
         let mut command: Option<Command> = None;
-        let mut operator_episode = None;
         for tick in 0.. {
             let outcome = self
                 .runner
@@ -166,73 +170,25 @@ impl InProcessGroup {
             let Some(obs) = outcome.observation else {
                 break;
             };
-            command = Some(self.answer(&obs, gamma, &mut operator_episode));
+            command = Some(self.answer(&obs));
         }
         Ok((summaries, records))
     }
 
-    /// What the operator and ik-blend processes answer to `obs`.
-    fn answer(
-        &mut self,
-        obs: &Observation,
-        gamma: f32,
-        operator_episode: &mut Option<u64>,
-    ) -> Command {
-        let mut input = match SceneView::from_observation(obs) {
-            Some(view) => {
-                if *operator_episode != Some(obs.episode) || obs.episode_step == 0 {
-                    self.operator.reset(operator_seed(obs.episode_seed), &view);
-                    *operator_episode = Some(obs.episode);
-                }
-                self.operator.act(&view)
-            }
-            None => OperatorInput {
-                source: OperatorSource::Surrogate as u32,
-                ..OperatorInput::default()
-            },
-        };
-        input.tick = obs.tick;
-        input.episode = obs.episode;
-        let arm = measured_arm(obs);
-        let human = self.ik_blend.human_action(&arm, &input);
-        // What ik-blend asks the assist process for, and what it answers.
-        let shared = match &self.agent {
-            Some((agent, mode)) if gamma > 0.0 && human.valid => {
-                let mut rng = ChaCha8Rng::seed_from_u64(sampling_seed(
-                    self.profile.seed,
-                    obs.episode,
-                    obs.tick,
-                ));
-                match mode {
-                    AgentMode::Shared => agent.shared(obs.values(), &human.action, gamma, &mut rng),
-                    AgentMode::Autonomous => agent.autonomous(obs.values(), &mut rng),
-                }
-            }
+    /// What the operator, ik-blend and assist stages answer to `obs`.
+    fn answer(&mut self, obs: &Observation) -> Command {
+        let input = self.operator.on_observation(obs);
+        let step = self.ik_blend.on_input(obs, &input, self.assist.is_some());
+        // No deadline in process: the reply is always in time.
+        let reply = match (&mut self.assist, &step.request) {
+            (Some(assist), Some(request)) => assist.reply(request, 0),
             _ => None,
         };
-        let out = self
-            .ik_blend
-            .command(&arm, &human, gamma, shared.as_deref());
-        let mut human = HumanAction {
-            tick: obs.tick,
-            episode: obs.episode,
-            ..HumanAction::default()
-        };
-        human.ik_converged = u32::from(out.ik_converged);
-        human.set_action(&out.human_action);
-        let mut command = Command {
-            tick: obs.tick,
-            episode: obs.episode,
-            source: out.source as u32,
-            gamma,
-            flags: out.flags,
-            ..Command::default()
-        };
-        command.set_action(&out.command);
+        let command = self.ik_blend.on_reply(reply.as_ref());
         if let Some(a) = &mut self.assembler {
             a.on_observation(obs);
             a.on_operator_input(&input);
-            a.on_human_action(&human);
+            a.on_human_action(&step.human);
             a.on_command(&command);
         }
         command

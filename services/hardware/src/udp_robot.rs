@@ -13,9 +13,8 @@ use std::time::Instant;
 
 use shared_types::{DriverKind, Observation, TaskId, monotonic_ns};
 use teleop_driver::{ApplyOutcome, Robot, StepStatus, episode_seed};
-use teleop_kinematics::panda::{DOF, QD_MAX};
+use teleop_kinematics::panda::{DOF, GRIPPER_MAX_SPEED, QD_MAX};
 use teleop_runtime::profile::Profile;
-use teleop_sim::PickPlaceConfig;
 
 use crate::config::UdpRobotConfig;
 use crate::error::{HardwareError, io_err};
@@ -81,7 +80,7 @@ impl UdpRobot {
             setpoint: None,
             pending_reset: None,
             silent_periods: 0,
-            gripper_max_speed: PickPlaceConfig::default().gripper_max_speed,
+            gripper_max_speed: GRIPPER_MAX_SPEED,
             counters: Counters::default(),
             link: LinkStats::default(),
         })

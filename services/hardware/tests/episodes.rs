@@ -26,7 +26,7 @@ fn udp_episodes_are_the_simulations_step_for_step() {
     let mut hw_runner = EpisodeRunner::new(hw, 3, 2);
     let hw_run = drive(&mut hw_runner, PERIOD, 2000);
 
-    let sim = SimRobot::new(PERIOD, 30.0).expect("sim");
+    let sim = SimRobot::new(shared_types::TaskId::GripperPickPlace, PERIOD, 30.0).expect("sim");
     let mut sim_runner = EpisodeRunner::new(sim, 3, 2);
     let sim_run = drive(&mut sim_runner, PERIOD, 2000);
 

@@ -31,7 +31,7 @@ fn random_bytes(rng: &mut ChaCha8Rng, len: usize) -> Vec<u8> {
 
 /// A plausible state from the emulator's own physics.
 fn sim_state(session: u32, seq: u64, command_seq: u64, seed: u64) -> JointState {
-    let mut sim = SimRobot::new(PERIOD, 30.0).expect("sim");
+    let mut sim = SimRobot::new(shared_types::TaskId::GripperPickPlace, PERIOD, 30.0).expect("sim");
     sim.reset(seed);
     let r = sim.sim().robot_state();
     JointState {
@@ -53,7 +53,7 @@ fn sim_state(session: u32, seq: u64, command_seq: u64, seed: u64) -> JointState 
         tcp_position: r.tcp_position,
         tcp_orientation: r.tcp_orientation,
         flange_position: r.flange_position,
-        observation: sim.sim().observation(),
+        observation: sim.sim().observation().try_into().expect("27 values"),
     }
 }
 
@@ -242,13 +242,13 @@ fn the_emulator_drops_and_counts_hostile_commands() {
     assert_eq!((after.command_seq, after.episode_tick), (3, 2));
 
     // The same two periods in the simulation: bit for bit.
-    let mut sim = SimRobot::new(PERIOD, 30.0).expect("sim");
+    let mut sim = SimRobot::new(shared_types::TaskId::GripperPickPlace, PERIOD, 30.0).expect("sim");
     sim.reset(6);
     sim.apply(&a);
     sim.step();
     sim.step();
     assert_eq!(after.q, sim.sim().robot_state().q);
-    assert_eq!(after.observation, sim.sim().observation());
+    assert_eq!(after.observation[..], sim.sim().observation()[..]);
 
     let report = emu.stop().expect("report");
     assert_eq!(

@@ -19,8 +19,15 @@ pub struct BlendDecision {
     pub source: CommandSource,
 }
 
-/// Chooses between the human action and the agent's shared action.
-pub fn blend(human: &[f32; ACTION_DIM], gamma: f32, shared: Option<&[f32]>) -> BlendDecision {
+/// Chooses between the human action and the agent's shared action; the
+/// task's action is the first `action_dim` values (a task without a
+/// gripper leaves the last one to the human action).
+pub fn blend(
+    human: &[f32; ACTION_DIM],
+    action_dim: usize,
+    gamma: f32,
+    shared: Option<&[f32]>,
+) -> BlendDecision {
     if gamma <= 0.0 {
         return BlendDecision {
             action: *human,
@@ -28,9 +35,9 @@ pub fn blend(human: &[f32; ACTION_DIM], gamma: f32, shared: Option<&[f32]>) -> B
         };
     }
     match shared {
-        Some(a_s) if a_s.len() == ACTION_DIM && a_s.iter().all(|v| v.is_finite()) => {
-            let mut action = [0.0; ACTION_DIM];
-            action.copy_from_slice(a_s);
+        Some(a_s) if a_s.len() == action_dim && a_s.iter().all(|v| v.is_finite()) => {
+            let mut action = *human;
+            action[..action_dim].copy_from_slice(a_s);
             BlendDecision {
                 action,
                 source: CommandSource::Shared,
@@ -50,17 +57,31 @@ mod tests {
     #[test]
     fn gamma_zero_is_pure_human_control() {
         let a_h = [0.1; ACTION_DIM];
-        let d = blend(&a_h, 0.0, Some(&[0.5; ACTION_DIM]));
+        let d = blend(&a_h, ACTION_DIM, 0.0, Some(&[0.5; ACTION_DIM]));
         assert_eq!((d.action, d.source), (a_h, CommandSource::Human));
     }
 
     #[test]
     fn a_valid_reply_is_the_command() {
-        let d = blend(&[0.1; ACTION_DIM], 0.5, Some(&[0.2; ACTION_DIM]));
+        let d = blend(
+            &[0.1; ACTION_DIM],
+            ACTION_DIM,
+            0.5,
+            Some(&[0.2; ACTION_DIM]),
+        );
         assert_eq!(
             (d.action, d.source),
             ([0.2; ACTION_DIM], CommandSource::Shared)
         );
+    }
+
+    #[test]
+    fn a_task_without_gripper_blends_the_joints_only() {
+        let d = blend(&[0.1; ACTION_DIM], 7, 0.5, Some(&[0.2; 7]));
+        assert_eq!(d.source, CommandSource::Shared);
+        assert_eq!(&d.action[..7], &[0.2; 7]);
+        let d = blend(&[0.1; ACTION_DIM], 7, 0.5, Some(&[0.2; ACTION_DIM]));
+        assert_eq!(d.source, CommandSource::FallbackHuman);
     }
 
     #[test]
@@ -69,7 +90,7 @@ mod tests {
         let mut nan = [0.2; ACTION_DIM];
         nan[3] = f32::NAN;
         for shared in [None, Some(&[0.2f32; 3][..]), Some(&nan[..])] {
-            let d = blend(&a_h, 0.5, shared);
+            let d = blend(&a_h, ACTION_DIM, 0.5, shared);
             assert_eq!((d.action, d.source), (a_h, CommandSource::FallbackHuman));
         }
     }

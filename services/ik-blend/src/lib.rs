@@ -15,16 +15,20 @@ pub mod blend;
 pub mod retarget;
 pub mod safety;
 pub mod service;
+mod stage;
 
 pub use blend::{BlendDecision, blend};
 pub use retarget::{HumanActionOutput, HumanActionSolver, Retargeting};
 pub use safety::{SafetyCounters, SafetyLimits};
 pub use service::run;
+pub use stage::{HumanStep, IkBlendStage, UnsupportedTask, apply_control};
 
 use shared_types::{CommandSource, OperatorInput};
 use teleop_kinematics::panda::DOF;
 
-/// Dimension of the gripper task's action: 7 joint deltas + gripper.
+/// The widest gripper-task action: 7 joint deltas + the gripper width
+/// delta. A task whose action has no gripper uses the first 7 values (its
+/// gripper value is always 0 here).
 pub const ACTION_DIM: usize = DOF + 1;
 
 /// What the robot measured, as far as ik-blend needs it.
@@ -57,16 +61,43 @@ pub struct IkBlend {
     solver: HumanActionSolver,
     limits: SafetyLimits,
     counters: SafetyCounters,
+    action_dim: usize,
 }
 
 impl IkBlend {
-    /// An ik-blend with `retargeting` and per-tick `limits`.
+    /// An ik-blend with `retargeting` and per-tick `limits`, for a task
+    /// whose action is 7 joint deltas and the gripper's.
     pub fn new(retargeting: Retargeting, limits: SafetyLimits) -> Self {
+        Self::with_action_dim(retargeting, limits, ACTION_DIM)
+    }
+
+    /// Like [`IkBlend::new`] for a task whose action is the first
+    /// `action_dim` values (7: joints only, the gripper held by the task;
+    /// 8: joints and gripper).
+    ///
+    /// # Panics
+    /// If `action_dim` is not 7 or 8 (see [`IkBlendStage::new`] for the
+    /// checked way).
+    pub fn with_action_dim(
+        retargeting: Retargeting,
+        limits: SafetyLimits,
+        action_dim: usize,
+    ) -> Self {
+        assert!(
+            action_dim == DOF || action_dim == ACTION_DIM,
+            "ik-blend drives 7 joints and optionally the gripper, not {action_dim} values"
+        );
         Self {
             solver: HumanActionSolver::new(retargeting, limits),
             limits,
             counters: SafetyCounters::default(),
+            action_dim,
         }
+    }
+
+    /// How many values of [`TickOutput`]'s actions the task uses.
+    pub fn action_dim(&self) -> usize {
+        self.action_dim
     }
 
     /// The safety counters so far.
@@ -78,7 +109,9 @@ impl IkBlend {
     /// The mapping is relative to the previous input's hand pose, so call
     /// this once per input, in order (as [`IkBlend::tick`] does).
     pub fn human_action(&mut self, arm: &MeasuredArm, input: &OperatorInput) -> HumanActionOutput {
-        self.solver.solve(arm, input)
+        let mut out = self.solver.solve(arm, input);
+        out.action[self.action_dim..].fill(0.0);
+        out
     }
 
     /// One tick: `a_h` from the input, blended with `shared` (the agent's
@@ -104,7 +137,7 @@ impl IkBlend {
         shared: Option<&[f32]>,
     ) -> TickOutput {
         let decision = if human.valid {
-            blend(&human.action, gamma, shared)
+            blend(&human.action, self.action_dim, gamma, shared)
         } else {
             BlendDecision {
                 action: [0.0; ACTION_DIM],
@@ -114,9 +147,10 @@ impl IkBlend {
         if decision.source == CommandSource::FallbackHuman {
             self.counters.assist_fallbacks += 1;
         }
-        let safe = self
+        let mut safe = self
             .limits
             .apply(&arm.q, decision.action, &mut self.counters);
+        safe.action[self.action_dim..].fill(0.0);
         TickOutput {
             human_action: human.action,
             ik_converged: human.converged,

@@ -67,6 +67,9 @@ pub const FINGER_TRAVEL: f64 = 0.04;
 /// Largest opening between the two fingers (m).
 pub const GRIPPER_MAX_WIDTH: f64 = 2.0 * FINGER_TRAVEL;
 
+/// Fastest change of the gripper opening (m/s), the hand's own limit.
+pub const GRIPPER_MAX_SPEED: f64 = 0.1;
+
 /// Tool centre point (between the fingertip pads) from the flange along the
 /// hand's z axis (m): Franka's standard TCP.
 pub const TCP_OFFSET_Z: f64 = 0.1034;

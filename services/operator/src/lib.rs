@@ -2,22 +2,31 @@
 //!
 //! Here the human is a surrogate: [`SurrogateOperator`] watches the
 //! observation like a person watching the robot and moves its "hand"
-//! through the pick-and-place phases. Two seeded profiles ([`OperatorParams`]):
+//! through its task's phases ([`TaskPlan`], one per task in [`plans`],
+//! chosen by [`plan_for`]). Two seeded profiles ([`OperatorParams`]):
 //! `skilled` (smooth, accurate, prompt) and `unskilled` (noise and tremor,
 //! reaction lag, hesitation, overshoot, occasional wrong moves, early
-//! grip, sloppy placement). A real device bridge publishes the same
-//! [`shared_types::OperatorInput`], so nothing downstream can tell.
+//! grip, sloppy placement). [`OperatorStage`] is the per-observation entry
+//! point the process and the in-process runner share. A real device bridge
+//! publishes the same [`shared_types::OperatorInput`], so nothing
+//! downstream can tell.
 
 #![warn(missing_docs)]
 
 mod params;
+mod plan;
+pub mod plans;
 mod service;
+mod stage;
 mod surrogate;
 mod view;
 
 pub use params::OperatorParams;
+pub use plan::{Intent, PlanContext, TaskPlan};
+pub use plans::plan_for;
 pub use service::run;
-pub use surrogate::{Phase, SurrogateOperator};
+pub use stage::OperatorStage;
+pub use surrogate::{SurrogateError, SurrogateOperator};
 pub use view::SceneView;
 
 /// Seed of the operator's randomness for one episode: derived from the

@@ -1,50 +1,102 @@
-//! What the operator reads off an observation, by the task catalog's names.
+//! What the operator sees of the scene: the robot's TCP and gripper, and
+//! the task observation, read by the catalog's field names.
 
-use shared_types::{Observation, TaskId};
+use shared_types::{Observation, STATE_CAPACITY, TaskId};
 
 /// The scene as the operator sees it (base frame, metres).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SceneView {
-    /// Cube centre.
-    pub cube: [f32; 3],
-    /// Where the cube should end up (container centre at resting height).
-    pub target: [f32; 3],
+    /// The task the observation belongs to.
+    pub task: TaskId,
     /// The robot's tool centre point.
     pub tcp: [f32; 3],
     /// Gripper opening.
     pub gripper_width: f32,
+    values: [f32; STATE_CAPACITY],
+    len: usize,
 }
 
 impl SceneView {
-    /// Reads the gripper pick-and-place observation; None when it is not of
-    /// that task's size or not finite.
-    pub fn from_observation(obs: &Observation) -> Option<Self> {
-        let spec = TaskId::GripperPickPlace.spec();
+    /// The view of `obs` for `task`; None when the observation is not of
+    /// that task's size, or anything in it is not finite.
+    pub fn from_observation(task: TaskId, obs: &Observation) -> Option<Self> {
         let values = obs.values();
-        if values.len() != spec.observation_dim {
+        if values.len() != task.spec().observation_dim {
             return None;
         }
-        let cube_range = spec.observation_field("cube_position")?.range();
-        let to_target = spec.observation_field("target_from_cube")?.range();
-        let mut cube = [0.0; 3];
-        cube.copy_from_slice(&values[cube_range]);
-        let mut target = cube;
-        for (t, d) in target.iter_mut().zip(&values[to_target]) {
-            *t += d;
+        let finite = values
+            .iter()
+            .chain(&obs.robot.tcp_position)
+            .all(|v| v.is_finite())
+            && obs.robot.gripper_width.is_finite();
+        if !finite {
+            return None;
         }
-        let view = Self {
-            cube,
-            target,
+        let mut copy = [0.0; STATE_CAPACITY];
+        copy[..values.len()].copy_from_slice(values);
+        Some(Self {
+            task,
             tcp: obs.robot.tcp_position,
             gripper_width: obs.robot.gripper_width,
-        };
-        let finite = view
-            .cube
-            .iter()
-            .chain(&view.target)
-            .chain(&view.tcp)
-            .all(|v| v.is_finite())
-            && view.gripper_width.is_finite();
-        finite.then_some(view)
+            values: copy,
+            len: values.len(),
+        })
+    }
+
+    /// A view made of its parts (tests, tools).
+    pub fn new(task: TaskId, tcp: [f32; 3], gripper_width: f32, values: &[f32]) -> Self {
+        let mut copy = [0.0; STATE_CAPACITY];
+        let len = values.len().min(STATE_CAPACITY);
+        copy[..len].copy_from_slice(&values[..len]);
+        Self {
+            task,
+            tcp,
+            gripper_width,
+            values: copy,
+            len,
+        }
+    }
+
+    /// The observation values.
+    pub fn values(&self) -> &[f32] {
+        &self.values[..self.len]
+    }
+
+    /// The 3-vector field `name` of the task's observation layout.
+    ///
+    /// # Panics
+    /// If the task has no 3-value field of that name: plans name only the
+    /// fields of their own task (a test runs every plan).
+    pub fn vector(&self, name: &str) -> [f32; 3] {
+        let field = self
+            .task
+            .spec()
+            .observation_field(name)
+            .filter(|f| f.len == 3)
+            .unwrap_or_else(|| panic!("{} has no 3-vector `{name}`", self.task.spec().name));
+        let mut out = [0.0; 3];
+        out.copy_from_slice(&self.values[field.range()]);
+        out
+    }
+
+    /// The scalar field `name` of the task's observation layout.
+    ///
+    /// # Panics
+    /// If the task has no 1-value field of that name.
+    pub fn scalar(&self, name: &str) -> f32 {
+        let field = self
+            .task
+            .spec()
+            .observation_field(name)
+            .filter(|f| f.len == 1)
+            .unwrap_or_else(|| panic!("{} has no scalar `{name}`", self.task.spec().name));
+        self.values[field.start]
+    }
+
+    /// The TCP plus the field `name` (a "thing from TCP" vector): where
+    /// that thing is.
+    pub fn from_tcp(&self, name: &str) -> [f32; 3] {
+        let d = self.vector(name);
+        [self.tcp[0] + d[0], self.tcp[1] + d[1], self.tcp[2] + d[2]]
     }
 }

@@ -56,23 +56,11 @@ fn template(profile: &Profile) -> EpisodeMeta {
             .unwrap_or_default();
         format!("run{:x}", now.as_millis())
     });
-    EpisodeMeta {
-        task: profile.task.clone(),
-        episode: 0,
-        seed: 0,
-        outcome: String::new(),
-        operator_profile: profile.operator.profile.name().to_owned(),
-        gamma: profile.agent.gamma,
-        rate_hz: profile.clock.rate_hz,
-        clock_mode: match profile.clock.mode {
-            ClockModeSetting::FixedRate => "fixed-rate",
-            ClockModeSetting::Lockstep => "lockstep",
-        }
-        .to_owned(),
-        driver: "sim".to_owned(),
-        run_id,
-        profile: profile.to_toml_string(),
-    }
+    let clock_mode = match profile.clock.mode {
+        ClockModeSetting::FixedRate => "fixed-rate",
+        ClockModeSetting::Lockstep => "lockstep",
+    };
+    EpisodeMeta::for_profile(profile, clock_mode, run_id)
 }
 
 /// Runs the recorder until SIGINT/SIGTERM, then writes every episode that

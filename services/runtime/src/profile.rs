@@ -447,8 +447,9 @@ impl Profile {
             return Err(invalid(
                 "task",
                 format!(
-                    "task {:?} is in the catalog but not simulated yet; use gripper-pick-place",
-                    self.task
+                    "task {:?} is in the catalog but not simulated yet; simulated: {}",
+                    self.task,
+                    simulated_names().join(", ")
                 ),
             ));
         }
@@ -534,6 +535,18 @@ impl Profile {
     /// `[hardware]`: addresses on loopback unless allowed off it, timeouts.
     fn validate_hardware(&self) -> Result<(), ProfileError> {
         let hw = &self.hardware;
+        // The wire format carries the pick-and-place action (7 joints +
+        // gripper) and its 27-value observation.
+        let uses_hardware = self.driver.kind == DriverSetting::Hardware || self.emulator.enabled;
+        if uses_hardware && self.task_id()? != TaskId::GripperPickPlace {
+            return Err(invalid(
+                "driver.kind",
+                format!(
+                    "the hardware driver and its emulator speak gripper-pick-place only, not {:?}",
+                    self.task
+                ),
+            ));
+        }
         for (field, addr) in [
             ("hardware.controller", hw.controller),
             ("hardware.bind", hw.bind),
@@ -607,6 +620,15 @@ impl Profile {
     pub fn to_toml_string(&self) -> String {
         toml::to_string_pretty(self).unwrap_or_default()
     }
+}
+
+/// Names of the catalog's simulated tasks.
+fn simulated_names() -> Vec<&'static str> {
+    shared_types::tasks::CATALOG
+        .iter()
+        .filter(|t| t.simulated)
+        .map(|t| t.name)
+        .collect()
 }
 
 #[cfg(test)]

@@ -5,7 +5,7 @@ use thiserror::Error;
 /// Errors raised by the simulator.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum SimError {
-    /// A [`PickPlaceConfig`] field holds an unusable value.
+    /// A [`SimConfig`] field holds an unusable value.
     #[error("invalid config field `{field}`: {reason}")]
     InvalidConfig {
         /// Name of the offending field.
@@ -16,12 +16,15 @@ pub enum SimError {
     /// The rapier scene could not be assembled (a multibody joint was refused).
     #[error("scene construction failed: {0}")]
     Scene(String),
+    /// The task is in the catalog but this build does not simulate it.
+    #[error("task `{0}` is in the catalog but not simulated")]
+    NotSimulated(&'static str),
 }
 
-/// Timing and solver settings of a [`crate::PickPlace`] simulation.
+/// Timing and solver settings of a simulation.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PickPlaceConfig {
-    /// Simulated seconds per control tick (one [`crate::PickPlace::step`]),
+pub struct SimConfig {
+    /// Simulated seconds per control tick (one [`crate::SimTask::step`]),
     /// e.g. 0.1 at 10 Hz. Rounded to a whole number of physics steps.
     pub control_period: f64,
     /// Nominal physics time step (s). Default 1/240. The step used is
@@ -35,14 +38,14 @@ pub struct PickPlaceConfig {
     pub gripper_max_speed: f64,
 }
 
-impl Default for PickPlaceConfig {
+impl Default for SimConfig {
     fn default() -> Self {
         Self {
             control_period: 0.05,
             physics_dt: 1.0 / 240.0,
             solver_iterations: 4,
             episode_timeout: 30.0,
-            gripper_max_speed: 0.1,
+            gripper_max_speed: teleop_kinematics::panda::GRIPPER_MAX_SPEED,
         }
     }
 }
@@ -58,7 +61,7 @@ fn positive_finite(field: &'static str, v: f64) -> Result<(), SimError> {
     }
 }
 
-impl PickPlaceConfig {
+impl SimConfig {
     /// Checks every field; the error names the first bad one.
     ///
     /// Requirements: all times and speeds finite and positive, `physics_dt`

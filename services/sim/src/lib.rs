@@ -1,22 +1,54 @@
-//! Simulated Franka Panda with a parallel gripper and the gripper
-//! pick-and-place task, in rapier3d (reduced-coordinate multibody arm).
+//! Simulated Franka Panda with a parallel gripper and the gripper tasks of
+//! the paper (pick-and-place, drawer, cube push), in rapier3d
+//! (reduced-coordinate multibody arm).
 //!
-//! The library holds no process or transport logic: a driver owns a
-//! [`PickPlace`], feeds it 8-dim delta actions ([`PickPlace::apply_action`]),
-//! advances it one control tick at a time ([`PickPlace::step`]) and reads the
-//! 27-dim observation ([`PickPlace::observation`], layout in [`layout`]) and
-//! the [`RobotState`].
+//! The library holds no process or transport logic. A driver asks the
+//! registry ([`build`]) for the [`SimTask`] of the profile's task, feeds it
+//! delta actions in the task's action layout ([`SimTask::apply_action`]),
+//! advances it one control tick at a time ([`SimTask::step`]) and reads
+//! the observation in the catalog's layout ([`SimTask::observe`]), the
+//! [`RobotState`] and a [`SimTask::snapshot`] of every body.
 //!
-//! The grasp is purely frictional: no attachment joint ever links the cube to
-//! the gripper. Runs are single threaded and bit-identical for the same
-//! seed and action sequence; [`PickPlace::reset`] rebuilds the world.
+//! What the tasks share (the Panda and its gripper, setpoints, motors, the
+//! success hold, the timeout) is [`GripperEpisode`]; each task is one
+//! module of [`tasks`] that adds its objects, observation and success
+//! condition. Nothing attaches an object to the gripper: grasps, hooks and
+//! pushes are friction and contact. Runs are single threaded and
+//! bit-identical for the same seed and action sequence; a reset rebuilds
+//! the world.
+//!
+//! ```
+//! use shared_types::TaskId;
+//! use teleop_sim::{SimConfig, build};
+//!
+//! let mut sim = build(TaskId::GripperCubePush, SimConfig::default()).unwrap();
+//! sim.reset(7);
+//! sim.apply_action(&[0.0; 7]);
+//! sim.step();
+//! let mut obs = vec![0.0; TaskId::GripperCubePush.spec().observation_dim];
+//! sim.observe(&mut obs);
+//! assert!(obs.iter().all(|v| v.is_finite()));
+//! ```
 
 #![warn(missing_docs)]
 
+pub mod arm;
 pub mod config;
-pub mod layout;
-pub mod pick_place;
-pub mod scene;
+mod episode;
+mod registry;
+mod task;
+pub mod tasks;
+mod world;
 
-pub use config::{PickPlaceConfig, SimError};
-pub use pick_place::{ActionReport, EpisodeStatus, PickPlace, RobotState, cube_start_for_seed};
+pub use arm::{Arm, GripperBodies};
+pub use config::{SimConfig, SimError};
+pub use episode::GripperEpisode;
+pub use registry::{build, is_simulated};
+pub use task::{
+    ActionReport, BodyPose, EpisodeStatus, GripperTask, GripperUse, RobotState, SUCCESS_HOLD_TIME,
+    SimTask,
+};
+pub use tasks::cube_push::CubePush;
+pub use tasks::drawer::Drawer;
+pub use tasks::pick_place::{PickPlace, cube_start_for_seed, layout};
+pub use world::{CONTACT_NATURAL_FREQUENCY, PAD_FRICTION, square_offset};

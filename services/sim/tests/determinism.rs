@@ -4,10 +4,10 @@
 mod common;
 
 use common::{Scripted, Variant};
-use teleop_sim::scene::{CUBE_NOMINAL_START, CUBE_START_HALF_RANGE};
-use teleop_sim::{PickPlace, PickPlaceConfig, cube_start_for_seed};
+use teleop_sim::tasks::pick_place::{CUBE_NOMINAL_START, CUBE_START_HALF_RANGE};
+use teleop_sim::{PickPlace, SimConfig, cube_start_for_seed};
 
-fn run(sim: &mut PickPlace, seed: u64, ticks: usize) -> Vec<[u32; 27]> {
+fn run(sim: &mut PickPlace, seed: u64, ticks: usize) -> Vec<Vec<u32>> {
     sim.reset(seed);
     let mut ctl = Scripted::new(sim, Variant::Normal);
     let mut out = Vec::with_capacity(ticks);
@@ -15,14 +15,14 @@ fn run(sim: &mut PickPlace, seed: u64, ticks: usize) -> Vec<[u32; 27]> {
         let a = ctl.action(sim);
         sim.apply_action(&a);
         sim.step();
-        out.push(sim.observation().map(f32::to_bits));
+        out.push(sim.observation().into_iter().map(f32::to_bits).collect());
     }
     out
 }
 
 #[test]
 fn same_seed_same_actions_bit_identical() {
-    let cfg = PickPlaceConfig::default();
+    let cfg = SimConfig::default();
     let mut a = PickPlace::new(cfg).unwrap();
     let mut b = PickPlace::new(cfg).unwrap();
     // 100 ticks at 20 Hz run through the approach, the grasp and the lift.
@@ -43,7 +43,7 @@ fn same_seed_same_actions_bit_identical() {
 
 #[test]
 fn reset_leaves_no_history() {
-    let cfg = PickPlaceConfig::default();
+    let cfg = SimConfig::default();
     let mut used = PickPlace::new(cfg).unwrap();
     let _ = run(&mut used, 3, 90);
     let mut fresh = PickPlace::new(cfg).unwrap();
@@ -53,7 +53,7 @@ fn reset_leaves_no_history() {
 
 #[test]
 fn seeds_spread_the_cube_inside_the_square() {
-    let mut sim = PickPlace::new(PickPlaceConfig::default()).unwrap();
+    let mut sim = PickPlace::new(SimConfig::default()).unwrap();
     let mut starts = Vec::new();
     for seed in 0..50u64 {
         sim.reset(seed);

@@ -1,10 +1,10 @@
 //! Config validation, tick accounting and the timeout.
 
-use teleop_sim::{EpisodeStatus, PickPlace, PickPlaceConfig, SimError};
+use teleop_sim::{EpisodeStatus, PickPlace, SimConfig, SimError};
 
 #[test]
 fn default_config_is_valid() {
-    let c = PickPlaceConfig::default();
+    let c = SimConfig::default();
     assert!(c.validate().is_ok());
     assert_eq!(c.substeps_per_tick(), 12);
     assert_eq!(c.solver_iterations, 4);
@@ -13,31 +13,31 @@ fn default_config_is_valid() {
 
 #[test]
 fn bad_fields_are_named() {
-    let base = PickPlaceConfig::default();
-    let cases: Vec<(PickPlaceConfig, &str)> = vec![
+    let base = SimConfig::default();
+    let cases: Vec<(SimConfig, &str)> = vec![
         (
-            PickPlaceConfig {
+            SimConfig {
                 control_period: 0.0,
                 ..base
             },
             "control_period",
         ),
         (
-            PickPlaceConfig {
+            SimConfig {
                 control_period: f64::NAN,
                 ..base
             },
             "control_period",
         ),
         (
-            PickPlaceConfig {
+            SimConfig {
                 physics_dt: -1.0,
                 ..base
             },
             "physics_dt",
         ),
         (
-            PickPlaceConfig {
+            SimConfig {
                 physics_dt: 0.1,
                 control_period: 0.05,
                 ..base
@@ -45,21 +45,21 @@ fn bad_fields_are_named() {
             "physics_dt",
         ),
         (
-            PickPlaceConfig {
+            SimConfig {
                 solver_iterations: 0,
                 ..base
             },
             "solver_iterations",
         ),
         (
-            PickPlaceConfig {
+            SimConfig {
                 episode_timeout: f64::INFINITY,
                 ..base
             },
             "episode_timeout",
         ),
         (
-            PickPlaceConfig {
+            SimConfig {
                 gripper_max_speed: 0.0,
                 ..base
             },
@@ -79,7 +79,7 @@ fn bad_fields_are_named() {
 #[test]
 fn idle_episode_times_out_and_latches() {
     for period in [0.1, 0.05, 0.01] {
-        let cfg = PickPlaceConfig {
+        let cfg = SimConfig {
             control_period: period,
             episode_timeout: 1.0,
             ..Default::default()

@@ -4,8 +4,8 @@
 mod common;
 
 use common::{CUBE, LIFT, Phase, Variant, run_episode};
-use teleop_sim::scene::{CONTAINER_CENTRE, CONTAINER_INNER_SIZE, CONTAINER_WALL_TOP_Z};
-use teleop_sim::{EpisodeStatus, PickPlace, PickPlaceConfig};
+use teleop_sim::tasks::pick_place::{CONTAINER_CENTRE, CONTAINER_INNER_SIZE, CONTAINER_WALL_TOP_Z};
+use teleop_sim::{EpisodeStatus, PickPlace, SimConfig};
 
 fn check_success(period: f64, seeds: &[u64]) {
     for &seed in seeds {
@@ -83,7 +83,7 @@ fn a_cube_still_held_in_the_container_is_no_success() {
 
 #[test]
 fn no_attachment_joint_exists() {
-    let mut sim = PickPlace::new(PickPlaceConfig::default()).unwrap();
+    let mut sim = PickPlace::new(SimConfig::default()).unwrap();
     sim.reset(5);
     let world = sim.physics_world();
     assert_eq!(world.impulse_joints.len(), 0, "no impulse joints at all");

@@ -7,8 +7,8 @@ use nalgebra::{Point3, UnitQuaternion, Vector3};
 use teleop_kinematics::fk::{FLANGE, HAND, LINK7, TCP, forward_kinematics, link_frames};
 use teleop_kinematics::panda::{DOF, FINGER_BASE_Z, HOME, TCP_OFFSET_Z};
 use teleop_sim::layout::*;
-use teleop_sim::scene::TARGET_POSITION;
-use teleop_sim::{PickPlace, PickPlaceConfig};
+use teleop_sim::tasks::pick_place::TARGET_POSITION;
+use teleop_sim::{PickPlace, SimConfig};
 
 fn v(a: &[f32]) -> Vector3<f64> {
     Vector3::new(a[0] as f64, a[1] as f64, a[2] as f64)
@@ -106,7 +106,7 @@ fn check_against_fk(sim: &PickPlace, tol: f64) {
 
 #[test]
 fn layout_after_reset() {
-    let mut sim = PickPlace::new(PickPlaceConfig::default()).unwrap();
+    let mut sim = PickPlace::new(SimConfig::default()).unwrap();
     for seed in [0, 7, 123] {
         sim.reset(seed);
         check_layout(&sim);
@@ -129,7 +129,7 @@ fn layout_after_reset() {
 
 #[test]
 fn layout_and_fk_agree_after_motion() {
-    let mut sim = PickPlace::new(PickPlaceConfig::default()).unwrap();
+    let mut sim = PickPlace::new(SimConfig::default()).unwrap();
     sim.reset(1);
     let a = [0.05, 0.04, -0.03, 0.06, 0.05, -0.04, 0.08, -0.002];
     for _ in 0..15 {
@@ -148,7 +148,7 @@ fn layout_and_fk_agree_after_motion() {
 
 #[test]
 fn target_is_container_centre_at_resting_height() {
-    let sim = PickPlace::new(PickPlaceConfig::default()).unwrap();
+    let sim = PickPlace::new(SimConfig::default()).unwrap();
     let c = sim.container_position();
     let t = sim.target_position();
     assert_eq!([c[0], c[1]], [t[0], t[1]]);

@@ -5,12 +5,12 @@ mod common;
 
 use common::{Scripted, Variant};
 use std::time::Instant;
-use teleop_sim::{PickPlace, PickPlaceConfig};
+use teleop_sim::{PickPlace, SimConfig};
 
 #[test]
 fn report_step_cost() {
     for period in [0.1, 0.05, 0.01] {
-        let cfg = PickPlaceConfig {
+        let cfg = SimConfig {
             control_period: period,
             ..Default::default()
         };

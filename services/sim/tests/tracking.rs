@@ -1,7 +1,7 @@
 //! Joint tracking through delta actions and the action safety layer.
 
 use teleop_kinematics::panda::{DOF, HOME, Q_MAX, Q_MIN, QD_MAX};
-use teleop_sim::{PickPlace, PickPlaceConfig};
+use teleop_sim::{PickPlace, SimConfig};
 
 fn q_of(sim: &PickPlace) -> [f64; DOF] {
     sim.robot_state().q.map(f64::from)
@@ -10,7 +10,7 @@ fn q_of(sim: &PickPlace) -> [f64; DOF] {
 #[test]
 fn deltas_toward_a_target_reach_it() {
     for period in [0.05, 0.1, 0.01] {
-        let cfg = PickPlaceConfig {
+        let cfg = SimConfig {
             control_period: period,
             ..Default::default()
         };
@@ -68,7 +68,7 @@ fn deltas_toward_a_target_reach_it() {
 
 #[test]
 fn huge_delta_is_clamped_to_the_velocity_limit() {
-    let cfg = PickPlaceConfig {
+    let cfg = SimConfig {
         control_period: 0.05,
         ..Default::default()
     };
@@ -106,7 +106,7 @@ fn huge_delta_is_clamped_to_the_velocity_limit() {
 
 #[test]
 fn setpoints_stay_inside_the_joint_limits() {
-    let mut sim = PickPlace::new(PickPlaceConfig::default()).unwrap();
+    let mut sim = PickPlace::new(SimConfig::default()).unwrap();
     sim.reset(0);
     // Joint 4 starts at -1.5708, its upper limit is -0.0698: push it up.
     let mut a = [0.0f32; 8];
@@ -126,7 +126,7 @@ fn setpoints_stay_inside_the_joint_limits() {
 
 #[test]
 fn non_finite_action_is_rejected_and_setpoints_held() {
-    let mut sim = PickPlace::new(PickPlaceConfig::default()).unwrap();
+    let mut sim = PickPlace::new(SimConfig::default()).unwrap();
     sim.reset(0);
     let good = [0.05, 0.0, 0.0, 0.05, 0.0, 0.0, 0.0, -0.004];
     let rep = sim.apply_action(&good);
@@ -158,7 +158,7 @@ fn non_finite_action_is_rejected_and_setpoints_held() {
 
 #[test]
 fn gripper_delta_is_clamped_and_tracked() {
-    let cfg = PickPlaceConfig {
+    let cfg = SimConfig {
         control_period: 0.05,
         ..Default::default()
     };

@@ -1,4 +1,4 @@
-//! The simulated driver process: the rapier3d pick-and-place scene.
+//! The simulated driver process: the rapier3d scene of the profile's task.
 
 use anyhow::Context;
 use teleop_driver::SimRobot;
@@ -8,7 +8,7 @@ fn main() -> anyhow::Result<()> {
     let (args, ctx, _log) = ServiceArgs::start("driver-sim")?;
     teleop_runtime::realtime::promote_and_log(&args.profile, "driver-sim");
     let p = &args.profile;
-    let robot = SimRobot::new(p.tick_period_s(), p.driver.episode_timeout_s)
+    let robot = SimRobot::new(p.task_id()?, p.tick_period_s(), p.driver.episode_timeout_s)
         .context("building the simulation")?;
     teleop_driver::run(p, &ctx, robot, &args.resume).context("driver failed")
 }

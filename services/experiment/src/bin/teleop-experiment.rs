@@ -74,7 +74,7 @@ fn main() -> Result<()> {
             let agent =
                 teleop_agent::load_for_rate(path, profile.task_id()?, profile.clock.rate_hz)
                     .with_context(|| format!("loading {}", path.display()))?;
-            group = group.with_agent(agent, mode);
+            group = group.with_agent(agent, mode)?;
         }
         None if autonomous || profile.agent.gamma > 0.0 => {
             bail!("--autonomous and gamma > 0 need --model")

@@ -31,7 +31,7 @@ use std::time::{Duration, Instant};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use shared_types::monotonic_ns;
+use shared_types::{TaskId, monotonic_ns};
 use teleop_driver::{Robot, SimRobot, StepStatus};
 
 use crate::config::EmulatorConfig;
@@ -134,7 +134,11 @@ impl Emulator {
     /// Builds the physics and binds the socket.
     pub fn bind(config: EmulatorConfig) -> Result<Self, HardwareError> {
         config.check()?;
-        let robot = SimRobot::new(config.control_period, config.episode_timeout)?;
+        let robot = SimRobot::new(
+            TaskId::GripperPickPlace,
+            config.control_period,
+            config.episode_timeout,
+        )?;
         let socket = UdpSocket::bind(config.bind).map_err(|source| HardwareError::Bind {
             addr: config.bind,
             source,
@@ -314,7 +318,11 @@ impl Emulator {
             tcp_position: r.tcp_position,
             tcp_orientation: r.tcp_orientation,
             flange_position: r.flange_position,
-            observation: sim.observation(),
+            observation: {
+                let mut obs = [0.0; crate::wire::OBS_DIM];
+                sim.observe(&mut obs);
+                obs
+            },
         }
     }
 

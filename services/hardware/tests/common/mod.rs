@@ -7,12 +7,11 @@
 use std::net::{Ipv4Addr, SocketAddr};
 use std::time::Duration;
 
-use shared_types::{Observation, OperatorInput, OperatorSource};
+use shared_types::{Observation, TaskId};
 use teleop_driver::{EpisodeRunner, Robot, TickOutcome};
 use teleop_hardware::{EmulatorConfig, EmulatorThread, UdpRobot, UdpRobotConfig};
-use teleop_ik_blend::service::measured_arm;
-use teleop_ik_blend::{IkBlend, Retargeting, SafetyLimits};
-use teleop_operator::{OperatorParams, SceneView, SurrogateOperator, operator_seed};
+use teleop_ik_blend::{IkBlendStage, SafetyLimits};
+use teleop_operator::{OperatorParams, OperatorStage};
 use teleop_runtime::profile::OperatorSkill;
 
 /// 10 Hz, as the paper's real robot.
@@ -49,52 +48,34 @@ pub fn robot(addr: SocketAddr, period: f64, state_timeout: Duration) -> UdpRobot
     UdpRobot::new(config).expect("driver socket binds")
 }
 
-/// The surrogate operator and ik-blend, answering observations.
+/// The surrogate operator and ik-blend stages, answering observations as
+/// their processes do.
 pub struct Answerer {
-    operator: SurrogateOperator,
-    ik_blend: IkBlend,
-    episode: Option<u64>,
+    operator: OperatorStage,
+    ik_blend: IkBlendStage,
 }
 
 impl Answerer {
     /// The skilled surrogate at `period`, ik-blend at the default limits.
     pub fn new(period: f64) -> Self {
+        let task = TaskId::GripperPickPlace;
         Self {
-            operator: SurrogateOperator::new(
+            operator: OperatorStage::new(
+                task,
                 OperatorParams::for_skill(OperatorSkill::Skilled),
                 period,
-            ),
-            ik_blend: IkBlend::new(
-                Retargeting::default(),
-                SafetyLimits::for_period(period, 0.5, 0.1),
-            ),
-            episode: None,
+            )
+            .expect("operator"),
+            ik_blend: IkBlendStage::new(task, 0.0, SafetyLimits::for_period(period, 0.5, 0.1))
+                .expect("ik-blend"),
         }
     }
 
     /// The command answering `obs` (a hold when the scene is not visible).
     pub fn answer(&mut self, obs: &Observation) -> Vec<f32> {
-        let input = match SceneView::from_observation(obs) {
-            Some(view) => {
-                if self.episode != Some(obs.episode) || obs.episode_step == 0 {
-                    self.operator.reset(operator_seed(obs.episode_seed), &view);
-                    self.episode = Some(obs.episode);
-                }
-                self.operator.act(&view)
-            }
-            None => OperatorInput {
-                source: OperatorSource::Surrogate as u32,
-                ..OperatorInput::default()
-            },
-        };
-        // As the operator process stamps its inputs.
-        let input = OperatorInput {
-            tick: obs.tick,
-            episode: obs.episode,
-            ..input
-        };
-        let arm = measured_arm(obs);
-        self.ik_blend.tick(&arm, &input, 0.0, None).command.to_vec()
+        let input = self.operator.on_observation(obs);
+        self.ik_blend.on_input(obs, &input, false);
+        self.ik_blend.on_reply(None).action().to_vec()
     }
 }
 

@@ -8,8 +8,8 @@ use nalgebra::{Isometry3, Translation3, Vector3};
 use teleop_kinematics::fk::forward_kinematics;
 use teleop_kinematics::ik::IkSolver;
 use teleop_kinematics::panda::{DOF, HOME};
-use teleop_sim::scene::{CUBE_SIZE, TARGET_POSITION};
-use teleop_sim::{EpisodeStatus, PickPlace, PickPlaceConfig};
+use teleop_sim::tasks::pick_place::{CUBE_SIZE, TARGET_POSITION};
+use teleop_sim::{EpisodeStatus, PickPlace, SimConfig};
 
 /// Phases of the scripted controller.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -185,9 +185,9 @@ pub struct EpisodeResult {
 
 /// Runs one scripted episode to its end.
 pub fn run_episode(control_period: f64, seed: u64, variant: Variant) -> EpisodeResult {
-    let cfg = PickPlaceConfig {
+    let cfg = SimConfig {
         control_period,
-        ..PickPlaceConfig::default()
+        ..SimConfig::default()
     };
     let mut sim = PickPlace::new(cfg).expect("valid config");
     sim.reset(seed);

@@ -1,30 +1,21 @@
-//! The rapier scene: Panda multibody with a parallel gripper, table, cube and
-//! container, plus the geometry and physics constants that define them.
+//! The simulated Franka Panda with its parallel gripper, shared by every
+//! gripper task: building it into a world, driving its motors and reading
+//! its state.
 //!
-//! World frame = robot base frame, z up, table top at z = 0. Every rapier
-//! body of the arm has the frame of the matching Panda link (the joint frames
-//! of [`teleop_kinematics::panda`]), so body poses compare directly with
-//! `teleop_kinematics::fk`. The hand's colliders are attached to link7 (the
-//! hand frame is link7 moved [`FLANGE_OFFSET_Z`] along z and turned
-//! [`HAND_YAW`] about z); each finger is a body on a prismatic multibody
-//! joint sliding along the hand's y axis (left +y, right -y).
+//! Every rapier body of the arm has the frame of the matching Panda link
+//! (the joint frames of [`teleop_kinematics::panda`]), so body poses compare
+//! directly with `teleop_kinematics::fk`. The hand's colliders are attached
+//! to link7 (the hand frame is link7 moved [`FLANGE_OFFSET_Z`] along z and
+//! turned [`HAND_YAW`] about z); each finger is a body on a prismatic
+//! multibody joint sliding along the hand's y axis (left +y, right -y).
 //!
 //! The two finger joints are coupled (`right = left`, a multibody DoF
 //! coupling), like the single drive of the real hand; each carries a
 //! force-capped velocity motor, so a closed gripper squeezes with
 //! [`FINGER_MAX_FORCE`] per finger. Arm joints carry acceleration-based
-//! position motors, [`ARM_ARMATURE`] and no gravity.
-//!
-//! Only the hand, the fingers, the cube, the table and the container collide
-//! (collision groups): arm link colliders exist for mass and inertia only,
-//! gripper parts never touch each other, and multibody self-contacts and joint
-//! contacts are off.
-//!
-//! Layout: the cube starts within x 0.45..0.55, y -0.20..-0.10 (seeded), the
-//! container (14 x 14 cm inside, floor 1 cm, walls 4 cm above the floor) is
-//! centred at (0.50, 0.20). Both lie 0.5 m in front of the base, reached
-//! top-down with the hand's orientation at HOME (fingers along world x), far
-//! from the joint limits.
+//! position motors, [`ARM_ARMATURE`] and no gravity. Arm link colliders
+//! exist for mass and inertia only; gripper parts never touch each other,
+//! and multibody self-contacts and joint contacts are off.
 
 use rapier3d::prelude::*;
 use teleop_kinematics::panda::{
@@ -32,40 +23,8 @@ use teleop_kinematics::panda::{
     Q_MIN, TCP_OFFSET_Z,
 };
 
-use crate::config::{PickPlaceConfig, SimError};
-
-/// Edge length of the cube (m).
-pub const CUBE_SIZE: f64 = 0.05;
-/// Mass of the cube (kg).
-pub const CUBE_MASS: f64 = 0.1;
-/// Nominal cube start (centre), before randomisation (m).
-pub const CUBE_NOMINAL_START: [f64; 3] = [0.50, -0.15, 0.5 * CUBE_SIZE];
-/// The cube start is drawn uniformly within +- this of the nominal x and y (m).
-pub const CUBE_START_HALF_RANGE: f64 = 0.05;
-
-/// Container centre on the table (m); its floor bottom is at z = 0.
-pub const CONTAINER_CENTRE: [f64; 3] = [0.50, 0.20, 0.0];
-/// Inner side of the (square) container footprint (m).
-pub const CONTAINER_INNER_SIZE: f64 = 0.14;
-/// Thickness of the container walls (m).
-pub const CONTAINER_WALL_THICKNESS: f64 = 0.01;
-/// Thickness of the container floor (m): its top is at this height.
-pub const CONTAINER_FLOOR_THICKNESS: f64 = 0.01;
-/// Height of the walls above the floor top (m).
-pub const CONTAINER_WALL_HEIGHT: f64 = 0.04;
-/// World z of the wall tops (m).
-pub const CONTAINER_WALL_TOP_Z: f64 = CONTAINER_FLOOR_THICKNESS + CONTAINER_WALL_HEIGHT;
-/// Task target: the container centre at cube-resting height (m).
-pub const TARGET_POSITION: [f64; 3] = [
-    CONTAINER_CENTRE[0],
-    CONTAINER_CENTRE[1],
-    CONTAINER_FLOOR_THICKNESS + 0.5 * CUBE_SIZE,
-];
-
-/// Friction coefficient of the finger pads and the cube (combined with Max).
-pub const PAD_FRICTION: f64 = 1.0;
-/// Contact softness natural frequency (Hz); static contacts use twice this.
-pub const CONTACT_NATURAL_FREQUENCY: f64 = 300.0;
+use crate::config::SimError;
+use crate::world::{PAD_FRICTION, gripper_groups, v3, v3f};
 
 /// Arm joint motor stiffness (acceleration based, 1/s^2).
 pub const ARM_MOTOR_STIFFNESS: f64 = 1.0e4;
@@ -104,28 +63,51 @@ pub const FINGER_HALF_EXTENTS: [f64; 3] = [0.01, 0.006, 0.0285];
 /// Half extents of the hand box (m), from the flange up to the finger bases.
 pub const HAND_HALF_EXTENTS: [f64; 3] = [0.03, 0.1, 0.5 * FINGER_BASE_Z];
 
-/// World membership of static geometry (table and container).
-const GROUP_STATIC: Group = Group::GROUP_1;
-/// Membership of the cube.
-const GROUP_CUBE: Group = Group::GROUP_2;
-/// Membership of the hand and fingers.
-const GROUP_GRIPPER: Group = Group::GROUP_3;
-
-/// Handles of everything [`crate::PickPlace`] reads or drives.
-pub(crate) struct Scene {
-    pub world: PhysicsWorld,
+/// Handles of the arm's bodies and joints in its world.
+#[derive(Debug, Clone, Copy)]
+pub struct Arm {
     /// link1..link7 bodies.
-    pub links: [RigidBodyHandle; DOF],
+    pub(crate) links: [RigidBodyHandle; DOF],
     /// Left and right finger bodies.
-    pub fingers: [RigidBodyHandle; 2],
+    pub(crate) fingers: [RigidBodyHandle; 2],
     /// Arm joint handles (joint i moves link i+1).
-    pub arm_joints: [MultibodyJointHandle; DOF],
+    pub(crate) arm_joints: [MultibodyJointHandle; DOF],
     /// Finger joint handles (left, right).
-    pub finger_joints: [MultibodyJointHandle; 2],
+    pub(crate) finger_joints: [MultibodyJointHandle; 2],
     /// Finger collider handles (left, right).
-    pub finger_colliders: [ColliderHandle; 2],
-    pub cube: RigidBodyHandle,
-    pub cube_collider: ColliderHandle,
+    pub(crate) finger_colliders: [ColliderHandle; 2],
+}
+
+/// Where the gripper's five bodies are (world frame, m): the bodies the
+/// seed's observations measure from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GripperBodies {
+    /// link7's origin.
+    pub link7: [f32; 3],
+    /// The hand frame's origin (the flange).
+    pub hand: [f32; 3],
+    /// Left finger body origin.
+    pub left_finger: [f32; 3],
+    /// Right finger body origin.
+    pub right_finger: [f32; 3],
+    /// Tool centre point.
+    pub tcp: [f32; 3],
+    /// Hand / TCP orientation, unit quaternion `[x, y, z, w]`.
+    pub orientation: [f32; 4],
+}
+
+impl GripperBodies {
+    /// The five body positions in the seed's order: link7, hand, left
+    /// finger, right finger, TCP.
+    pub fn five(&self) -> [[f32; 3]; 5] {
+        [
+            self.link7,
+            self.hand,
+            self.left_finger,
+            self.right_finger,
+            self.tcp,
+        ]
+    }
 }
 
 /// Pose of the hand frame in link7's frame.
@@ -147,10 +129,6 @@ fn x_to_z() -> Rotation {
     Rotation::from_rotation_y(-core::f32::consts::FRAC_PI_2)
 }
 
-fn v3(a: [f64; 3]) -> Vec3 {
-    Vec3::new(a[0] as f32, a[1] as f32, a[2] as f32)
-}
-
 fn arm_link_collider(i: usize) -> ColliderBuilder {
     // A capsule from the link origin to the next joint origin (or the flange),
     // or a short one along z where the two coincide.
@@ -169,85 +147,17 @@ fn arm_link_collider(i: usize) -> ColliderBuilder {
         .collision_groups(InteractionGroups::none())
 }
 
-/// Builds the world with the arm at [`HOME`], the gripper open and the cube
-/// at rest at `cube_start`.
-pub(crate) fn build(config: &PickPlaceConfig, cube_start: [f64; 3]) -> Result<Scene, SimError> {
-    let mut world = PhysicsWorld::new();
-    world.gravity = Vec3::new(0.0, 0.0, -9.81);
-    let ip = &mut world.integration_parameters;
-    ip.dt = config.effective_physics_dt() as f32;
-    ip.num_solver_iterations = config.solver_iterations;
-    ip.contact_softness.natural_frequency = CONTACT_NATURAL_FREQUENCY as f32;
-    ip.static_contact_softness.natural_frequency = 2.0 * CONTACT_NATURAL_FREQUENCY as f32;
-    ip.friction_model = FrictionModel::Coulomb;
-    // Recycled contacts can be up to 5 cm stale: far too coarse at gripper scale.
-    ip.contact_recycling = false;
+fn assembly_id(mb: &Multibody, body: RigidBodyHandle) -> Result<usize, SimError> {
+    mb.links()
+        .find(|l| l.rigid_body_handle() == body)
+        .map(|l| l.assembly_id())
+        .ok_or_else(|| SimError::Scene("link not in multibody".to_string()))
+}
 
-    let static_groups = InteractionGroups::new(
-        GROUP_STATIC,
-        GROUP_CUBE | GROUP_GRIPPER,
-        InteractionTestMode::And,
-    );
-    let cube_groups = InteractionGroups::new(
-        GROUP_CUBE,
-        GROUP_STATIC | GROUP_GRIPPER,
-        InteractionTestMode::And,
-    );
-    let gripper_groups = InteractionGroups::new(
-        GROUP_GRIPPER,
-        GROUP_STATIC | GROUP_CUBE,
-        InteractionTestMode::And,
-    );
-
-    // Table: 1.2 x 1.2 m slab, top at z = 0.
-    world.insert(
-        RigidBodyBuilder::fixed().translation(Vec3::new(0.4, 0.0, -0.025)),
-        ColliderBuilder::cuboid(0.6, 0.6, 0.025).collision_groups(static_groups),
-    );
-
-    // Container: floor and four walls on one fixed body.
-    let container = world.insert_body(RigidBodyBuilder::fixed().translation(v3(CONTAINER_CENTRE)));
-    let inner = 0.5 * CONTAINER_INNER_SIZE as f32;
-    let wt = CONTAINER_WALL_THICKNESS as f32;
-    let ft = CONTAINER_FLOOR_THICKNESS as f32;
-    let wall_top = CONTAINER_WALL_TOP_Z as f32;
-    let outer = inner + wt;
-    world.insert_collider(
-        ColliderBuilder::cuboid(outer, outer, 0.5 * ft)
-            .translation(Vec3::new(0.0, 0.0, 0.5 * ft))
-            .collision_groups(static_groups),
-        Some(container),
-    );
-    let wall_hz = 0.5 * (wall_top - ft);
-    let wall_cz = ft + wall_hz;
-    for (hx, hy, cx, cy) in [
-        (0.5 * wt, outer, inner + 0.5 * wt, 0.0),
-        (0.5 * wt, outer, -(inner + 0.5 * wt), 0.0),
-        (inner, 0.5 * wt, 0.0, inner + 0.5 * wt),
-        (inner, 0.5 * wt, 0.0, -(inner + 0.5 * wt)),
-    ] {
-        world.insert_collider(
-            ColliderBuilder::cuboid(hx, hy, wall_hz)
-                .translation(Vec3::new(cx, cy, wall_cz))
-                .collision_groups(static_groups),
-            Some(container),
-        );
-    }
-
-    // Cube.
-    let half = 0.5 * CUBE_SIZE as f32;
-    let (cube, cube_collider) = world.insert(
-        RigidBodyBuilder::dynamic()
-            .translation(v3(cube_start))
-            .can_sleep(false),
-        ColliderBuilder::cuboid(half, half, half)
-            .mass(CUBE_MASS as f32)
-            .friction(PAD_FRICTION as f32)
-            .friction_combine_rule(CoefficientCombineRule::Max)
-            .collision_groups(cube_groups),
-    );
-
-    // Arm: fixed base link0, then link1..link7 on revolute multibody joints.
+/// Builds the arm into `world` at [`HOME`] with the gripper `width` open.
+pub(crate) fn build(world: &mut PhysicsWorld, width: f64) -> Result<Arm, SimError> {
+    let gripper_groups = gripper_groups();
+    // Fixed base link0, then link1..link7 on revolute multibody joints.
     let base = world.insert_body(RigidBodyBuilder::fixed());
     let mut parent = base;
     let mut links = [base; DOF];
@@ -350,9 +260,9 @@ pub(crate) fn build(config: &PickPlaceConfig, cube_start: [f64; 3]) -> Result<Sc
         .try_into()
         .map_err(|_| SimError::Scene("finger collider count".to_string()))?;
 
-    // Initial configuration: HOME and the gripper open. Joint coordinates
-    // start at zero; set them as displacements, then run the multibody's
-    // forward kinematics and write the poses back to the bodies.
+    // Initial configuration: HOME and the gripper `width` open. Joint
+    // coordinates start at zero; set them as displacements, then run the
+    // multibody's forward kinematics and write the poses back to the bodies.
     {
         let (mb, _) = world
             .multibody_joints
@@ -361,7 +271,7 @@ pub(crate) fn build(config: &PickPlaceConfig, cube_start: [f64; 3]) -> Result<Sc
         mb.set_self_contacts_enabled(false);
         // The two fingers move as one (the real hand drives both through one
         // mechanism): right = left. Without it, two force-saturated fingers
-        // let the squeezed cube slide freely along the finger axis.
+        // let a squeezed object slide freely along the finger axis.
         let link_id = |mb: &Multibody, body| {
             mb.links()
                 .find(|l| l.rigid_body_handle() == body)
@@ -387,63 +297,109 @@ pub(crate) fn build(config: &PickPlaceConfig, cube_start: [f64; 3]) -> Result<Sc
             mb.armature_mut()[dof] = ARM_ARMATURE as f32;
         }
         for &body in &fingers {
-            disp[assembly_id(mb, body)?] = FINGER_TRAVEL as f32;
+            disp[assembly_id(mb, body)?] = (0.5 * width) as f32;
         }
         mb.apply_displacements(&disp);
         mb.forward_kinematics(&world.bodies, true);
         mb.update_rigid_bodies(&mut world.bodies, true);
     }
 
-    Ok(Scene {
-        world,
+    Ok(Arm {
         links,
         fingers,
         arm_joints,
         finger_joints,
         finger_colliders,
-        cube,
-        cube_collider,
     })
 }
 
-fn assembly_id(mb: &Multibody, body: RigidBodyHandle) -> Result<usize, SimError> {
-    mb.links()
-        .find(|l| l.rigid_body_handle() == body)
-        .map(|l| l.assembly_id())
-        .ok_or_else(|| SimError::Scene("link not in multibody".to_string()))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Regression: calling `detect_collisions` on the freshly built world
-    /// (before the first step) left every body out of the active set, so
-    /// nothing ever moved. The world must simulate from its first step.
-    #[test]
-    fn bodies_are_simulated_from_the_first_step() {
-        let cfg = PickPlaceConfig::default();
-        let mut s = build(&cfg, [0.5, -0.15, 0.2]).unwrap();
-        for _ in 0..24 {
-            s.world.step();
-        }
-        let z = s.world.bodies[s.cube].translation().z;
-        assert!(z < 0.19, "a cube dropped from 0.2 m is still at z = {z}");
-        assert!(s.world.active_bodies().count() >= 10);
+impl Arm {
+    fn joint_state(world: &PhysicsWorld, h: MultibodyJointHandle, coord: usize) -> (f64, f64) {
+        let (mb, id) = world.multibody_joints.get(h).expect("joint handle");
+        let link = mb.link(id).expect("link");
+        let q = link.joint().coords()[coord];
+        let qd = mb.joint_velocity(link)[0];
+        (f64::from(q), f64::from(qd))
     }
 
-    #[test]
-    fn initial_pose_matches_home() {
-        let s = build(&PickPlaceConfig::default(), CUBE_NOMINAL_START).unwrap();
-        for (i, &h) in s.arm_joints.iter().enumerate() {
-            let (mb, id) = s.world.multibody_joints.get(h).unwrap();
-            let q = mb.link(id).unwrap().joint().coords()[3];
-            assert!((f64::from(q) - HOME[i]).abs() < 1e-6, "joint {i}");
+    /// Measured joint angles and velocities (rad, rad/s).
+    pub fn joints(&self, world: &PhysicsWorld) -> [(f64, f64); DOF] {
+        self.arm_joints.map(|h| Self::joint_state(world, h, 3))
+    }
+
+    /// Measured joint angles (rad).
+    pub fn q(&self, world: &PhysicsWorld) -> [f64; DOF] {
+        self.joints(world).map(|(q, _)| q)
+    }
+
+    /// Left and right finger joint positions (m).
+    pub fn finger_positions(&self, world: &PhysicsWorld) -> [f64; 2] {
+        self.finger_joints.map(|h| Self::joint_state(world, h, 0).0)
+    }
+
+    /// Measured gripper opening (m).
+    pub fn width(&self, world: &PhysicsWorld) -> f64 {
+        let d = self.finger_positions(world);
+        d[0] + d[1]
+    }
+
+    /// link7's pose.
+    pub fn link7_pose(&self, world: &PhysicsWorld) -> Pose {
+        *world.bodies[self.links[DOF - 1]].position()
+    }
+
+    /// Where the gripper's bodies are.
+    pub fn bodies(&self, world: &PhysicsWorld) -> GripperBodies {
+        let l7 = self.link7_pose(world);
+        let tcp = l7 * tcp_in_link7();
+        let r = tcp.rotation;
+        GripperBodies {
+            link7: v3f(l7.translation),
+            hand: v3f((l7 * hand_in_link7()).translation),
+            left_finger: v3f(world.bodies[self.fingers[0]].translation()),
+            right_finger: v3f(world.bodies[self.fingers[1]].translation()),
+            tcp: v3f(tcp.translation),
+            orientation: [r.x, r.y, r.z, r.w],
         }
-        for &h in &s.finger_joints {
-            let (mb, id) = s.world.multibody_joints.get(h).unwrap();
-            let d = mb.link(id).unwrap().joint().coords()[0];
-            assert!((f64::from(d) - FINGER_TRAVEL).abs() < 1e-7);
+    }
+
+    /// Sets the arm's motor targets: position `target` with feed-forward
+    /// velocity `velocity`, per joint.
+    pub fn drive_joints(
+        &self,
+        world: &mut PhysicsWorld,
+        target: &[f64; DOF],
+        velocity: &[f64; DOF],
+    ) {
+        for i in 0..DOF {
+            let (mb, id) = world
+                .multibody_joints
+                .get_mut(self.arm_joints[i])
+                .expect("arm joint handle");
+            mb.link_mut(id).expect("arm link").joint.data.set_motor(
+                JointAxis::AngX,
+                target[i] as f32,
+                velocity[i] as f32,
+                ARM_MOTOR_STIFFNESS as f32,
+                ARM_MOTOR_DAMPING as f32,
+            );
+        }
+    }
+
+    /// Sets both finger motors to velocity `velocity` (m/s, opening > 0).
+    pub fn drive_fingers(&self, world: &mut PhysicsWorld, velocity: f64) {
+        for k in 0..2 {
+            let (mb, id) = world
+                .multibody_joints
+                .get_mut(self.finger_joints[k])
+                .expect("finger joint handle");
+            mb.link_mut(id).expect("finger link").joint.data.set_motor(
+                JointAxis::LinX,
+                0.0,
+                velocity as f32,
+                0.0,
+                FINGER_MOTOR_DAMPING as f32,
+            );
         }
     }
 }

@@ -1,0 +1,268 @@
+//! The ik-blend stage: one entry point per message, for the process loop
+//! and the in-process runner alike.
+//!
+//! Per tick: [`IkBlendStage::on_input`] turns the operator's input (paired
+//! with the observation of its tick) into the human action message and,
+//! when the agent has a say (gamma > 0, a valid input, an agent
+//! connected), the assist request; [`IkBlendStage::on_reply`] blends the
+//! agent's reply (or its absence) with the human action and builds the
+//! command. [`IkBlendStage::on_missing_observation`] holds the robot when
+//! an input has no observation. Time budget: about 2 us per tick (the IK
+//! solve dominates), not counting the wait for the agent.
+
+use shared_types::{
+    AssistReply, AssistRequest, Command, ControlUpdate, HumanAction, Observation, OperatorInput,
+    TaskId,
+};
+use teleop_kinematics::panda::DOF;
+
+use crate::{ACTION_DIM, HumanActionOutput, IkBlend, MeasuredArm, Retargeting, SafetyLimits};
+
+/// The task's action is not 7 joint deltas with or without the gripper's.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "ik-blend drives a 7-joint arm and its gripper; task `{task}` has {action_dim} action values"
+)]
+pub struct UnsupportedTask {
+    /// The task's name.
+    pub task: &'static str,
+    /// Its action dimension.
+    pub action_dim: usize,
+}
+
+/// The gamma after a control update: the update's when it is a valid
+/// control ratio, else the current one (the update is logged and ignored).
+pub fn apply_control(current: f32, update: &ControlUpdate, tick: Option<u64>) -> f32 {
+    if shared_types::is_valid_gamma(update.gamma) {
+        if update.gamma != current {
+            tracing::info!(tick = ?tick, from = current, to = update.gamma, "gamma changed");
+        }
+        update.gamma
+    } else {
+        tracing::warn!(tick = ?tick, gamma = update.gamma, "control update with a gamma outside [0, 1] ignored");
+        current
+    }
+}
+
+impl MeasuredArm {
+    /// The measured arm in an observation.
+    pub fn from_observation(obs: &Observation) -> Self {
+        let mut q = [0.0; DOF];
+        q.copy_from_slice(&obs.robot.joint_positions[..DOF]);
+        Self {
+            q,
+            gripper_width: obs.robot.gripper_width,
+        }
+    }
+}
+
+/// What [`IkBlendStage::on_input`] produced.
+#[derive(Debug, Clone, Copy)]
+pub struct HumanStep {
+    /// The human action message of the tick.
+    pub human: HumanAction,
+    /// The request to send the agent, when it has a say this tick (its
+    /// deadline and stamps are the caller's to set).
+    pub request: Option<AssistRequest>,
+}
+
+/// The tick in progress: what the reply is blended with.
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    tick: u64,
+    episode: u64,
+    arm: MeasuredArm,
+    human: HumanActionOutput,
+}
+
+/// ik-blend's per-tick logic with its state: the retargeting clutch, the
+/// control ratio, the safety counters.
+#[derive(Debug, Clone)]
+pub struct IkBlendStage {
+    ik_blend: IkBlend,
+    gamma: f32,
+    pending: Option<Pending>,
+}
+
+impl IkBlendStage {
+    /// The stage for `task` at control ratio `gamma`, with per-tick `limits`.
+    pub fn new(task: TaskId, gamma: f32, limits: SafetyLimits) -> Result<Self, UnsupportedTask> {
+        let action_dim = task.spec().action_dim;
+        if action_dim != DOF && action_dim != ACTION_DIM {
+            return Err(UnsupportedTask {
+                task: task.spec().name,
+                action_dim,
+            });
+        }
+        Ok(Self {
+            ik_blend: IkBlend::with_action_dim(Retargeting::default(), limits, action_dim),
+            gamma,
+            pending: None,
+        })
+    }
+
+    /// The control ratio in force.
+    pub fn gamma(&self) -> f32 {
+        self.gamma
+    }
+
+    /// Applies a control update (`teleop set-gamma`); an invalid gamma is
+    /// ignored. `tick` is for the log.
+    pub fn on_control(&mut self, update: &ControlUpdate, tick: Option<u64>) {
+        self.gamma = apply_control(self.gamma, update, tick);
+    }
+
+    /// The pipeline and its counters.
+    pub fn ik_blend(&self) -> &IkBlend {
+        &self.ik_blend
+    }
+
+    /// The human action for `input` at `obs` (the observation of the same
+    /// tick), and the assist request when the agent has a say:
+    /// gamma > 0, a valid human action, and `agent_connected`.
+    pub fn on_input(
+        &mut self,
+        obs: &Observation,
+        input: &OperatorInput,
+        agent_connected: bool,
+    ) -> HumanStep {
+        let arm = MeasuredArm::from_observation(obs);
+        let human = self.ik_blend.human_action(&arm, input);
+        let dim = self.ik_blend.action_dim();
+        let mut msg = HumanAction {
+            tick: input.tick,
+            episode: input.episode,
+            ik_converged: u32::from(human.converged),
+            stamps: input.stamps,
+            ..HumanAction::default()
+        };
+        msg.set_action(&human.action[..dim]);
+        let request = (self.gamma > 0.0 && human.valid && agent_connected).then(|| {
+            let mut r = AssistRequest {
+                tick: obs.tick,
+                episode: obs.episode,
+                gamma: self.gamma,
+                stamps: input.stamps,
+                ..AssistRequest::default()
+            };
+            r.set(obs.values(), &human.action[..dim]);
+            r
+        });
+        self.pending = Some(Pending {
+            tick: input.tick,
+            episode: input.episode,
+            arm,
+            human,
+        });
+        HumanStep {
+            human: msg,
+            request,
+        }
+    }
+
+    /// The command of the tick [`Self::on_input`] started, from the
+    /// agent's `reply` (None: none came in time, or none was asked). A reply
+    /// for another tick, or one that is not OK, counts as none. Its stamps
+    /// are the input's; the caller adds its own.
+    ///
+    /// # Panics
+    /// If called without a preceding [`Self::on_input`].
+    pub fn on_reply(&mut self, reply: Option<&AssistReply>) -> Command {
+        let p = self
+            .pending
+            .take()
+            .expect("on_reply follows on_input for the same tick");
+        let shared = reply
+            .filter(|r| r.tick == p.tick && r.status == 0)
+            .map(|r| r.action());
+        let out = self.ik_blend.command(&p.arm, &p.human, self.gamma, shared);
+        let mut command = Command {
+            tick: p.tick,
+            episode: p.episode,
+            source: out.source as u32,
+            gamma: self.gamma,
+            flags: out.flags,
+            ..Command::default()
+        };
+        command.set_action(&out.command[..self.ik_blend.action_dim()]);
+        if out.flags & Command::FLAG_NON_FINITE != 0 {
+            tracing::warn!(tick = p.tick, "non-finite action rejected, holding");
+        }
+        command
+    }
+
+    /// The command for an input that has no observation of its tick: hold
+    /// still (the loop keeps flowing: the driver and the recorder expect a
+    /// command per tick). Counted as a stale input.
+    pub fn on_missing_observation(&mut self, input: &OperatorInput) -> Command {
+        self.ik_blend.count_stale_input();
+        let mut command = Command {
+            tick: input.tick,
+            episode: input.episode,
+            stamps: input.stamps,
+            ..Command::default()
+        };
+        command.set_action(&[0.0; ACTION_DIM][..self.ik_blend.action_dim()]);
+        command
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_valid_update_sets_gamma_and_a_bad_one_is_ignored() {
+        let update = |gamma| ControlUpdate {
+            sequence: 1,
+            gamma,
+            _reserved: 0,
+        };
+        assert_eq!(apply_control(0.0, &update(0.5), Some(3)), 0.5);
+        for bad in [f32::NAN, -0.1, 1.5, f32::INFINITY] {
+            assert_eq!(apply_control(0.25, &update(bad), None), 0.25, "{bad}");
+        }
+    }
+
+    #[test]
+    fn the_hand_tasks_are_refused() {
+        let limits = SafetyLimits::for_period(0.05, 0.5, 0.1);
+        assert!(IkBlendStage::new(TaskId::HandPickPlace, 0.0, limits).is_err());
+        for task in [
+            TaskId::GripperPickPlace,
+            TaskId::GripperArticulated,
+            TaskId::GripperCubePush,
+        ] {
+            assert!(IkBlendStage::new(task, 0.0, limits).is_ok());
+        }
+    }
+
+    #[test]
+    fn commands_and_requests_have_the_tasks_action_size() {
+        let limits = SafetyLimits::for_period(0.05, 0.5, 0.1);
+        let mut stage = IkBlendStage::new(TaskId::GripperCubePush, 0.5, limits).expect("stage");
+        let mut obs = Observation::default();
+        obs.set_values(&[0.0; 22]);
+        let home = teleop_kinematics::panda::HOME;
+        for (q, h) in obs.robot.joint_positions.iter_mut().zip(home) {
+            *q = h as f32;
+        }
+        let tcp = teleop_kinematics::fk::forward_kinematics(&home);
+        let mut input = OperatorInput {
+            valid: 1,
+            ..OperatorInput::default()
+        };
+        let p = tcp.translation.vector;
+        input.wrist_position = [p.x as f32, p.y as f32, p.z as f32];
+        let r = tcp.rotation;
+        input.wrist_orientation = [r.i as f32, r.j as f32, r.k as f32, r.w as f32];
+        let step = stage.on_input(&obs, &input, true);
+        assert_eq!(step.human.action().len(), 7);
+        let request = step.request.expect("the agent has a say");
+        assert_eq!(request.human_action().len(), 7);
+        assert_eq!(stage.on_reply(None).action().len(), 7);
+        // No agent connected: no request.
+        assert!(stage.on_input(&obs, &input, false).request.is_none());
+        stage.on_reply(None);
+    }
+}

@@ -1,0 +1,82 @@
+//! The task seam of the surrogate operator: a task's phase plan.
+//!
+//! The surrogate ([`crate::SurrogateOperator`]) owns what every task shares:
+//! the hand's dynamics, the reaction lag, noise and tremor, hesitations and
+//! wrong moves, and its belief of where the robot's TCP is. A task adds its
+//! plan: from what the operator sees, where the TCP should go next and how
+//! closed the hand is ([`TaskPlan::intent`]), moving through the task's
+//! phases. [`crate::plan_for`] maps a task to its plan.
+
+use nalgebra::Vector3;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use shared_types::TaskId;
+
+use crate::params::OperatorParams;
+use crate::view::SceneView;
+
+/// What the plan may use of the operator: its profile and its randomness.
+#[derive(Debug)]
+pub struct PlanContext<'a> {
+    /// The operator's profile (errors, tolerances, waits).
+    pub params: &'a OperatorParams,
+    /// The operator's seeded randomness (shared with the hand, in order).
+    pub rng: &'a mut ChaCha8Rng,
+    /// Seconds per tick.
+    pub period: f64,
+}
+
+impl PlanContext<'_> {
+    /// A normal sample with standard deviation `std` (0 draws nothing).
+    pub fn gauss(&mut self, std: f64) -> f64 {
+        if std <= 0.0 {
+            return 0.0;
+        }
+        let z: f64 = StandardNormal.sample(self.rng);
+        z * std
+    }
+
+    /// True with probability `p` (always draws, so the stream does not
+    /// depend on `p`).
+    pub fn chance(&mut self, p: f64) -> bool {
+        self.rng.random_bool(p.clamp(0.0, 1.0))
+    }
+
+    /// True on this tick for an event happening `rate` times a second (a
+    /// rate of 0 draws nothing).
+    pub fn per_second(&mut self, rate: f64) -> bool {
+        rate > 0.0 && self.rng.random_bool((rate * self.period).min(1.0))
+    }
+}
+
+/// What the operator intends this tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Intent {
+    /// Where the robot's TCP should go (base frame, m).
+    pub goal: Vector3<f64>,
+    /// Hand closure, 0 (open) to 1 (closed); ignored by tasks whose action
+    /// has no gripper.
+    pub grip: f32,
+}
+
+/// A task's phase plan for the surrogate operator.
+pub trait TaskPlan: Send + core::fmt::Debug {
+    /// The task it plans for.
+    fn task(&self) -> TaskId;
+
+    /// Starts an episode from its first view.
+    fn reset(&mut self, view: &SceneView, cx: &mut PlanContext<'_>);
+
+    /// One tick: the intent for what the operator sees (with its lag), and
+    /// the phase moved on when its goal is reached.
+    fn intent(&mut self, view: &SceneView, cx: &mut PlanContext<'_>) -> Intent;
+
+    /// The current phase's name (kebab-case).
+    fn phase(&self) -> &'static str;
+}
+
+/// `[f32; 3]` as a vector.
+pub(crate) fn v3(a: [f32; 3]) -> Vector3<f64> {
+    Vector3::new(f64::from(a[0]), f64::from(a[1]), f64::from(a[2]))
+}

@@ -1,0 +1,19 @@
+//! One phase plan per task, and the registry that maps a task to its plan.
+
+pub mod cube_push;
+pub mod drawer;
+pub mod pick_place;
+
+use shared_types::TaskId;
+
+use crate::plan::TaskPlan;
+
+/// The surrogate's plan for `task`; None for a task no plan exists for.
+pub fn plan_for(task: TaskId) -> Option<Box<dyn TaskPlan>> {
+    match task {
+        TaskId::GripperPickPlace => Some(Box::new(pick_place::PickPlacePlan::default())),
+        TaskId::GripperArticulated => Some(Box::new(drawer::DrawerPlan::default())),
+        TaskId::GripperCubePush => Some(Box::new(cube_push::CubePushPlan::default())),
+        TaskId::HandPickPlace | TaskId::HandArticulated | TaskId::HandToolUse => None,
+    }
+}

@@ -1,0 +1,31 @@
+//! The one place that maps a task of the catalog to its simulation.
+
+use shared_types::TaskId;
+
+use crate::config::{SimConfig, SimError};
+use crate::task::SimTask;
+use crate::tasks::{cube_push::CubePush, drawer::Drawer, pick_place::PickPlace};
+
+/// The simulation of `task` with `config`, reset with episode seed 0.
+///
+/// # Errors
+/// [`SimError::NotSimulated`] for a catalog task this build does not
+/// simulate; [`SimError::InvalidConfig`] for a bad `config`.
+pub fn build(task: TaskId, config: SimConfig) -> Result<Box<dyn SimTask>, SimError> {
+    Ok(match task {
+        TaskId::GripperPickPlace => Box::new(PickPlace::new(config)?),
+        TaskId::GripperArticulated => Box::new(Drawer::new(config)?),
+        TaskId::GripperCubePush => Box::new(CubePush::new(config)?),
+        TaskId::HandPickPlace | TaskId::HandArticulated | TaskId::HandToolUse => {
+            return Err(SimError::NotSimulated(task.spec().name));
+        }
+    })
+}
+
+/// Whether [`build`] simulates `task`.
+pub fn is_simulated(task: TaskId) -> bool {
+    matches!(
+        task,
+        TaskId::GripperPickPlace | TaskId::GripperArticulated | TaskId::GripperCubePush
+    )
+}

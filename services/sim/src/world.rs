@@ -1,0 +1,93 @@
+//! What every gripper task's world shares: the physics settings, the
+//! collision groups and the table.
+//!
+//! World frame = robot base frame, z up, table top at z = 0.
+
+use rapier3d::prelude::*;
+
+use crate::config::SimConfig;
+
+/// Friction coefficient of the finger pads and the objects they handle
+/// (combined with Max).
+pub const PAD_FRICTION: f64 = 1.0;
+/// Contact softness natural frequency (Hz); static contacts use twice this.
+pub const CONTACT_NATURAL_FREQUENCY: f64 = 300.0;
+
+/// Membership of static geometry (table, container, cabinet).
+pub(crate) const GROUP_STATIC: Group = Group::GROUP_1;
+/// Membership of the task's movable objects (cube, drawer).
+pub(crate) const GROUP_OBJECT: Group = Group::GROUP_2;
+/// Membership of the hand and fingers.
+pub(crate) const GROUP_GRIPPER: Group = Group::GROUP_3;
+
+/// Static geometry touches objects and the gripper.
+pub(crate) fn static_groups() -> InteractionGroups {
+    InteractionGroups::new(
+        GROUP_STATIC,
+        GROUP_OBJECT | GROUP_GRIPPER,
+        InteractionTestMode::And,
+    )
+}
+
+/// Objects touch static geometry and the gripper (not each other).
+pub(crate) fn object_groups() -> InteractionGroups {
+    InteractionGroups::new(
+        GROUP_OBJECT,
+        GROUP_STATIC | GROUP_GRIPPER,
+        InteractionTestMode::And,
+    )
+}
+
+/// The gripper touches static geometry and objects (never itself).
+pub(crate) fn gripper_groups() -> InteractionGroups {
+    InteractionGroups::new(
+        GROUP_GRIPPER,
+        GROUP_STATIC | GROUP_OBJECT,
+        InteractionTestMode::And,
+    )
+}
+
+/// An empty world with gravity and the solver settings of `config`, plus
+/// the table (a 1.2 x 1.2 m slab, top at z = 0).
+pub(crate) fn new_world(config: &SimConfig) -> PhysicsWorld {
+    let mut world = PhysicsWorld::new();
+    world.gravity = Vec3::new(0.0, 0.0, -9.81);
+    let ip = &mut world.integration_parameters;
+    ip.dt = config.effective_physics_dt() as f32;
+    ip.num_solver_iterations = config.solver_iterations;
+    ip.contact_softness.natural_frequency = CONTACT_NATURAL_FREQUENCY as f32;
+    ip.static_contact_softness.natural_frequency = 2.0 * CONTACT_NATURAL_FREQUENCY as f32;
+    ip.friction_model = FrictionModel::Coulomb;
+    // Recycled contacts can be up to 5 cm stale: far too coarse at gripper scale.
+    ip.contact_recycling = false;
+    world.insert(
+        RigidBodyBuilder::fixed().translation(Vec3::new(0.4, 0.0, -0.025)),
+        ColliderBuilder::cuboid(0.6, 0.6, 0.025).collision_groups(static_groups()),
+    );
+    world
+}
+
+/// `[f64; 3]` as rapier's vector.
+pub(crate) fn v3(a: [f64; 3]) -> Vec3 {
+    Vec3::new(a[0] as f32, a[1] as f32, a[2] as f32)
+}
+
+/// Rapier's vector as `[f32; 3]`.
+pub(crate) fn v3f(v: Vec3) -> [f32; 3] {
+    [v.x, v.y, v.z]
+}
+
+/// `a - b`.
+pub(crate) fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+/// A uniform offset in the square of side `side` centred on 0, drawn from
+/// `seed` (ChaCha8): how every task places its object.
+pub fn square_offset(seed: u64, side: f64) -> [f64; 2] {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let dx: f64 = rng.random::<f64>() * 2.0 - 1.0;
+    let dy: f64 = rng.random::<f64>() * 2.0 - 1.0;
+    [0.5 * side * dx, 0.5 * side * dy]
+}
