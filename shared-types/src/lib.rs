@@ -1,7 +1,8 @@
 //! The wire contract of the teleoperation process group.
 //!
 //! Every message that crosses a process boundary is defined here, together
-//! with the names of the iceoryx2 services that carry it and the catalog of
+//! with the names of the iceoryx2 services that carry it, the process graph
+//! ([`graph`]: who publishes and subscribes to what) and the catalog of
 //! tasks (what each index of an observation or action means). Nothing else
 //! is a contract: services may change freely as long as these types do not.
 //!
@@ -25,6 +26,7 @@
 
 #![warn(missing_docs)]
 
+pub mod graph;
 pub mod messages;
 pub mod services;
 pub mod stamps;

@@ -2,7 +2,8 @@
 //!
 //! Each data service `X` (publish-subscribe) has a companion event service
 //! `X` + [`EVENT_SUFFIX`] on which the publisher notifies after each send,
-//! so subscribers block on a WaitSet instead of polling.
+//! so subscribers block on a WaitSet instead of polling. Who publishes and
+//! subscribes to each is declared in [`crate::graph`].
 
 /// Suffix of the event service that accompanies each data service.
 pub const EVENT_SUFFIX: &str = ".event";

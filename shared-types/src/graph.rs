@@ -1,0 +1,1022 @@
+//! The process graph, declared once: every service of the group with its
+//! message type, its publisher, its subscribers (buffer depth, whether the
+//! message wakes them, and what they do with it), and the identity of every
+//! process. The start order, the clock's readiness check, the launcher's
+//! supervision and the in-process tick order are derived from here, so they
+//! cannot drift apart.
+//!
+//! Three kinds of identity:
+//!
+//! - [`Process`]: one executable of the group (its log and iceoryx2 node
+//!   name, its binary).
+//! - [`Role`]: the part a process plays in the graph. Every role is played
+//!   by one process, except the driver, played by [`Process::DriverSim`] or
+//!   [`Process::DriverHw`] (one at a time; a swap replaces one by the other).
+//!   Services name roles, so a swap changes nothing in the graph.
+//! - [`ServiceId`]: one data service (plus its event service, see
+//!   [`crate::services`]), described by its [`ServiceSpec`].
+//!
+//! ```
+//! use shared_types::graph::{GroupOptions, Process, Role, ServiceId, Flow};
+//!
+//! // Who subscribes to ticks, and what the driver does with them.
+//! let tick = ServiceId::Tick.spec();
+//! assert_eq!(tick.publisher, Role::Clock);
+//! let driver = tick.subscription(Role::Driver).expect("the driver reads ticks");
+//! assert!(driver.wakes && driver.flow == Flow::SameTick);
+//!
+//! // Consumers start first, the clock last.
+//! let order = GroupOptions { recorder: true, ..GroupOptions::default() }.start_order();
+//! assert_eq!(order.first(), Some(&Role::Recorder));
+//! assert_eq!(order.last(), Some(&Role::Clock));
+//! assert_eq!(Process::driver(shared_types::DriverKind::Sim).name(), "driver-sim");
+//! ```
+
+use crate::DriverKind;
+use crate::services;
+
+/// Largest subscriber buffer a service allows (the recorder's and the
+/// launcher's).
+pub const MAX_BUFFER: usize = 512;
+/// Subscribers per service: stages, recorder, launcher, tools and probes.
+pub const MAX_SUBSCRIBERS: usize = 8;
+/// Publishers per service: two while a driver is swapped.
+pub const MAX_PUBLISHERS: usize = 2;
+/// Nodes per service.
+pub const MAX_NODES: usize = 16;
+
+/// One executable of the group, or one of the launcher's commands that
+/// joins the group for a moment (`teleop set-gamma`, `teleop swap-driver`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Process {
+    /// `teleop-clock`: paces the loop.
+    Clock,
+    /// `teleop-driver-sim`: the simulated robot.
+    DriverSim,
+    /// `teleop-driver-hw`: a robot controller over UDP.
+    DriverHw,
+    /// `teleop-operator`: the surrogate human operator.
+    Operator,
+    /// `teleop-ik-blend`: retargeting, IK, blend and safety limits.
+    IkBlend,
+    /// `teleop-assist`: the diffusion agent's shared action.
+    Assist,
+    /// `teleop-recorder`: writes the episodes.
+    Recorder,
+    /// `teleop-robot-emulator`: plays the robot controller on loopback (no
+    /// iceoryx2 node; `teleop-driver-hw` talks to it over UDP).
+    RobotEmulator,
+    /// `teleop run`: starts, watches and supervises the group.
+    Launcher,
+    /// `teleop set-gamma`: changes gamma of a running group.
+    SetGamma,
+    /// `teleop swap-driver`: asks the launcher to swap the driver.
+    SwapDriver,
+}
+
+impl Process {
+    /// Every process.
+    pub const ALL: [Process; 11] = [
+        Process::Clock,
+        Process::DriverSim,
+        Process::DriverHw,
+        Process::Operator,
+        Process::IkBlend,
+        Process::Assist,
+        Process::Recorder,
+        Process::RobotEmulator,
+        Process::Launcher,
+        Process::SetGamma,
+        Process::SwapDriver,
+    ];
+
+    /// Its name: the iceoryx2 node name, the log file's name
+    /// (`logs/<name>.log`) and the name in log lines and the status line.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Process::Clock => "clock",
+            Process::DriverSim => "driver-sim",
+            Process::DriverHw => "driver-hw",
+            Process::Operator => "operator",
+            Process::IkBlend => "ik-blend",
+            Process::Assist => "assist",
+            Process::Recorder => "recorder",
+            Process::RobotEmulator => "robot-emulator",
+            Process::Launcher => "launcher",
+            Process::SetGamma => "set-gamma",
+            Process::SwapDriver => "swap-driver",
+        }
+    }
+
+    /// The binary that runs it (beside the launcher's own); the launcher's
+    /// commands are all `teleop`.
+    pub const fn binary(self) -> &'static str {
+        match self {
+            Process::Clock => "teleop-clock",
+            Process::DriverSim => "teleop-driver-sim",
+            Process::DriverHw => "teleop-driver-hw",
+            Process::Operator => "teleop-operator",
+            Process::IkBlend => "teleop-ik-blend",
+            Process::Assist => "teleop-assist",
+            Process::Recorder => "teleop-recorder",
+            Process::RobotEmulator => "teleop-robot-emulator",
+            Process::Launcher | Process::SetGamma | Process::SwapDriver => "teleop",
+        }
+    }
+
+    /// The role it plays in the graph.
+    pub const fn role(self) -> Role {
+        match self {
+            Process::Clock => Role::Clock,
+            Process::DriverSim | Process::DriverHw => Role::Driver,
+            Process::Operator => Role::Operator,
+            Process::IkBlend => Role::IkBlend,
+            Process::Assist => Role::Assist,
+            Process::Recorder => Role::Recorder,
+            Process::RobotEmulator => Role::Robot,
+            Process::Launcher => Role::Launcher,
+            Process::SetGamma => Role::SetGamma,
+            Process::SwapDriver => Role::SwapDriver,
+        }
+    }
+
+    /// The driver process of driver kind `kind`.
+    pub const fn driver(kind: DriverKind) -> Process {
+        match kind {
+            DriverKind::Sim => Process::DriverSim,
+            DriverKind::Hardware => Process::DriverHw,
+        }
+    }
+
+    /// The driver kind, if this is a driver.
+    pub const fn driver_kind(self) -> Option<DriverKind> {
+        match self {
+            Process::DriverSim => Some(DriverKind::Sim),
+            Process::DriverHw => Some(DriverKind::Hardware),
+            _ => None,
+        }
+    }
+}
+
+impl core::fmt::Display for Process {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The part a process plays in the graph; services name roles, not
+/// processes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Role {
+    /// Paces the loop: one tick per period (or per receipt, in lockstep).
+    Clock,
+    /// Steps the robot: applies the last command, observes, runs episodes.
+    Driver,
+    /// Turns each observation into the operator's hand motion.
+    Operator,
+    /// Retargets and solves IK to the human action, blends it with the
+    /// agent's, enforces the safety limits.
+    IkBlend,
+    /// Answers assist requests with the agent's shared action (optional:
+    /// ik-blend falls back to the human action without it).
+    Assist,
+    /// Writes the episodes.
+    Recorder,
+    /// The robot controller the hardware driver talks to over UDP; in the
+    /// group, the emulator. Not on iceoryx2.
+    Robot,
+    /// Supervises the group; reads its progress.
+    Launcher,
+    /// `teleop set-gamma`.
+    SetGamma,
+    /// `teleop swap-driver`.
+    SwapDriver,
+}
+
+impl Role {
+    /// Every role.
+    pub const ALL: [Role; 10] = [
+        Role::Clock,
+        Role::Driver,
+        Role::Operator,
+        Role::IkBlend,
+        Role::Assist,
+        Role::Recorder,
+        Role::Robot,
+        Role::Launcher,
+        Role::SetGamma,
+        Role::SwapDriver,
+    ];
+
+    /// The name of the slot in the launcher's records (`summary.json`):
+    /// its process's name, or `driver` whichever driver kind plays it.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Role::Driver => "driver",
+            Role::Clock => Process::Clock.name(),
+            Role::Operator => Process::Operator.name(),
+            Role::IkBlend => Process::IkBlend.name(),
+            Role::Assist => Process::Assist.name(),
+            Role::Recorder => Process::Recorder.name(),
+            Role::Robot => Process::RobotEmulator.name(),
+            Role::Launcher => Process::Launcher.name(),
+            Role::SetGamma => Process::SetGamma.name(),
+            Role::SwapDriver => Process::SwapDriver.name(),
+        }
+    }
+
+    /// The processes that can play it (one at a time).
+    pub const fn processes(self) -> &'static [Process] {
+        match self {
+            Role::Clock => &[Process::Clock],
+            Role::Driver => &[Process::DriverSim, Process::DriverHw],
+            Role::Operator => &[Process::Operator],
+            Role::IkBlend => &[Process::IkBlend],
+            Role::Assist => &[Process::Assist],
+            Role::Recorder => &[Process::Recorder],
+            Role::Robot => &[Process::RobotEmulator],
+            Role::Launcher => &[Process::Launcher],
+            Role::SetGamma => &[Process::SetGamma],
+            Role::SwapDriver => &[Process::SwapDriver],
+        }
+    }
+
+    /// What the loop does while this role's process is down (after a death,
+    /// until its replacement is up), as the launcher tells the user.
+    pub const fn while_down(self) -> &'static str {
+        match self {
+            Role::Assist => "human-only control until it is back",
+            Role::Recorder => "episodes in progress are not recorded",
+            Role::Clock => "no ticks until it is back",
+            Role::Operator | Role::IkBlend => "the robot holds its last command",
+            Role::Driver | Role::Robot => "the loop waits for its driver",
+            Role::Launcher => "the group stops",
+            Role::SetGamma | Role::SwapDriver => "nothing: it is a one-off command",
+        }
+    }
+
+    /// Whether a replacement takes the group's progress (`--resume`): every
+    /// iceoryx2 process of the group does; the robot has no group progress.
+    pub const fn resumes(self) -> bool {
+        !matches!(self, Role::Robot)
+    }
+
+    /// Its steps in the per-tick order ([`TICK_ORDER`]); empty for roles
+    /// outside the loop (robot, launcher, commands).
+    pub fn steps(self) -> impl Iterator<Item = (usize, Step)> {
+        TICK_ORDER
+            .iter()
+            .copied()
+            .enumerate()
+            .filter(move |(_, s)| s.role() == self)
+    }
+
+    /// Whether it is a stage of the loop (has a step in [`TICK_ORDER`]).
+    pub fn is_stage(self) -> bool {
+        self.steps().next().is_some()
+    }
+
+    /// Whether the clock waits for it before the first tick: a stage that
+    /// takes part in every tick, i.e. one that subscribes to something it
+    /// does not only get on demand. The assist is not waited for (ik-blend
+    /// asks it only while it is connected).
+    pub fn is_waited_for(self) -> bool {
+        self.is_stage()
+            && ServiceId::ALL.iter().any(|s| {
+                s.spec()
+                    .subscription(self)
+                    .is_some_and(|sub| sub.flow != Flow::OnDemand)
+            })
+    }
+
+    /// The position of its first step in [`TICK_ORDER`], if it has one.
+    fn first_step(self) -> Option<usize> {
+        self.steps().next().map(|(i, _)| i)
+    }
+}
+
+impl core::fmt::Display for Role {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// What a subscriber does with a service's messages, which says who must be
+/// connected first.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Flow {
+    /// The subscriber acts on each message later in the same tick: it must
+    /// be subscribed before the publisher starts (it starts first), and the
+    /// clock waits for it.
+    SameTick,
+    /// The subscriber reads it for a later tick or for bookkeeping (the
+    /// command applied at the next tick, the receipt that paces the next
+    /// tick, the launcher's progress): it may start after the publisher.
+    Later,
+    /// The publisher sends only while a subscriber is connected (ik-blend
+    /// asks the assist only then): neither waits for the other.
+    OnDemand,
+}
+
+/// One subscriber of a service.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Subscription {
+    /// Who subscribes.
+    pub role: Role,
+    /// Samples its subscriber buffers (1..=[`MAX_BUFFER`]).
+    pub buffer: usize,
+    /// Whether the message wakes it (its listener is on the subscriber's
+    /// WaitSet); otherwise it reads the samples when something else wakes it.
+    pub wakes: bool,
+    /// What it does with the messages.
+    pub flow: Flow,
+}
+
+/// A data service of the graph.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum ServiceId {
+    /// [`crate::Tick`].
+    Tick,
+    /// [`crate::Observation`].
+    Observation,
+    /// [`crate::OperatorInput`].
+    OperatorInput,
+    /// [`crate::HumanAction`].
+    HumanAction,
+    /// [`crate::AssistRequest`].
+    AssistRequest,
+    /// [`crate::AssistReply`].
+    AssistReply,
+    /// [`crate::Command`].
+    Command,
+    /// [`crate::CommandReceipt`].
+    CommandReceipt,
+    /// [`crate::EpisodeEvent`].
+    EpisodeEvent,
+    /// [`crate::RecorderStatus`].
+    RecorderStatus,
+    /// [`crate::ControlUpdate`].
+    Control,
+    /// [`crate::DriverSwap`].
+    DriverSwap,
+}
+
+/// How a data service is wired.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct ServiceSpec {
+    /// Which service.
+    pub id: ServiceId,
+    /// Its iceoryx2 name ([`crate::services`]).
+    pub name: &'static str,
+    /// The iceoryx2 `type_name` of its message.
+    pub type_name: &'static str,
+    /// Who publishes it.
+    pub publisher: Role,
+    /// Whether the publisher notifies the event service after each send
+    /// (otherwise no subscriber can be woken by it).
+    pub notifies: bool,
+    /// Who subscribes, in no particular order.
+    pub subscribers: &'static [Subscription],
+}
+
+impl ServiceSpec {
+    /// The subscription of `role`, if it subscribes.
+    pub fn subscription(&self, role: Role) -> Option<&'static Subscription> {
+        self.subscribers.iter().find(|s| s.role == role)
+    }
+}
+
+const fn sub(role: Role, buffer: usize, wakes: bool, flow: Flow) -> Subscription {
+    Subscription {
+        role,
+        buffer,
+        wakes,
+        flow,
+    }
+}
+
+use Flow::{Later, OnDemand, SameTick};
+
+static SPECS: [ServiceSpec; 12] = [
+    ServiceSpec {
+        id: ServiceId::Tick,
+        name: services::TICK,
+        type_name: "teleop.Tick.v1",
+        publisher: Role::Clock,
+        notifies: true,
+        subscribers: &[
+            sub(Role::Driver, 8, true, SameTick),
+            sub(Role::Launcher, MAX_BUFFER, false, Later),
+        ],
+    },
+    ServiceSpec {
+        id: ServiceId::Observation,
+        name: services::OBSERVATION,
+        type_name: "teleop.Observation.v1",
+        publisher: Role::Driver,
+        notifies: true,
+        subscribers: &[
+            sub(Role::Operator, 8, true, SameTick),
+            sub(Role::IkBlend, 8, false, SameTick),
+            sub(Role::Recorder, MAX_BUFFER, false, SameTick),
+            sub(Role::SwapDriver, 16, true, Later),
+        ],
+    },
+    ServiceSpec {
+        id: ServiceId::OperatorInput,
+        name: services::OPERATOR_INPUT,
+        type_name: "teleop.OperatorInput.v1",
+        publisher: Role::Operator,
+        notifies: true,
+        subscribers: &[
+            sub(Role::IkBlend, 8, true, SameTick),
+            sub(Role::Recorder, MAX_BUFFER, false, SameTick),
+        ],
+    },
+    ServiceSpec {
+        id: ServiceId::HumanAction,
+        name: services::HUMAN_ACTION,
+        type_name: "teleop.HumanAction.v1",
+        publisher: Role::IkBlend,
+        // Read with the command of the same tick, which wakes the recorder.
+        notifies: false,
+        subscribers: &[sub(Role::Recorder, MAX_BUFFER, false, SameTick)],
+    },
+    ServiceSpec {
+        id: ServiceId::AssistRequest,
+        name: services::ASSIST_REQUEST,
+        type_name: "teleop.AssistRequest.v1",
+        publisher: Role::IkBlend,
+        notifies: true,
+        subscribers: &[sub(Role::Assist, 8, true, OnDemand)],
+    },
+    ServiceSpec {
+        id: ServiceId::AssistReply,
+        name: services::ASSIST_REPLY,
+        type_name: "teleop.AssistReply.v1",
+        publisher: Role::Assist,
+        notifies: true,
+        subscribers: &[sub(Role::IkBlend, 8, true, SameTick)],
+    },
+    ServiceSpec {
+        id: ServiceId::Command,
+        name: services::COMMAND,
+        type_name: "teleop.Command.v1",
+        publisher: Role::IkBlend,
+        notifies: true,
+        subscribers: &[
+            // Applied at the next tick.
+            sub(Role::Driver, 8, true, Later),
+            sub(Role::Recorder, MAX_BUFFER, true, SameTick),
+            sub(Role::SetGamma, 16, true, Later),
+        ],
+    },
+    ServiceSpec {
+        id: ServiceId::CommandReceipt,
+        name: services::COMMAND_RECEIPT,
+        type_name: "teleop.CommandReceipt.v1",
+        publisher: Role::Driver,
+        notifies: true,
+        subscribers: &[
+            // Lockstep: the receipt of tick n starts tick n + 1.
+            sub(Role::Clock, 64, true, Later),
+            sub(Role::Launcher, MAX_BUFFER, false, Later),
+        ],
+    },
+    ServiceSpec {
+        id: ServiceId::EpisodeEvent,
+        name: services::EPISODE_EVENT,
+        type_name: "teleop.EpisodeEvent.v1",
+        publisher: Role::Driver,
+        notifies: true,
+        subscribers: &[
+            sub(Role::Clock, 64, true, Later),
+            sub(Role::Recorder, MAX_BUFFER, true, SameTick),
+            sub(Role::Launcher, MAX_BUFFER, true, Later),
+        ],
+    },
+    ServiceSpec {
+        id: ServiceId::RecorderStatus,
+        name: services::RECORDER_STATUS,
+        type_name: "teleop.RecorderStatus.v1",
+        publisher: Role::Recorder,
+        notifies: true,
+        subscribers: &[sub(Role::Launcher, 16, true, Later)],
+    },
+    ServiceSpec {
+        id: ServiceId::Control,
+        name: services::CONTROL,
+        type_name: "teleop.ControlUpdate.v1",
+        publisher: Role::SetGamma,
+        notifies: true,
+        subscribers: &[
+            sub(Role::IkBlend, 4, false, Later),
+            sub(Role::Launcher, 4, false, Later),
+        ],
+    },
+    ServiceSpec {
+        id: ServiceId::DriverSwap,
+        name: services::DRIVER_SWAP,
+        type_name: "teleop.DriverSwap.v1",
+        publisher: Role::SwapDriver,
+        notifies: true,
+        subscribers: &[sub(Role::Launcher, 4, true, Later)],
+    },
+];
+
+impl ServiceId {
+    /// Every data service, in graph order (the order of
+    /// [`crate::services::ALL`]).
+    pub const ALL: [ServiceId; 12] = [
+        ServiceId::Tick,
+        ServiceId::Observation,
+        ServiceId::OperatorInput,
+        ServiceId::HumanAction,
+        ServiceId::AssistRequest,
+        ServiceId::AssistReply,
+        ServiceId::Command,
+        ServiceId::CommandReceipt,
+        ServiceId::EpisodeEvent,
+        ServiceId::RecorderStatus,
+        ServiceId::Control,
+        ServiceId::DriverSwap,
+    ];
+
+    /// How it is wired.
+    pub fn spec(self) -> &'static ServiceSpec {
+        &SPECS[self as usize]
+    }
+
+    /// Its iceoryx2 name.
+    pub fn name(self) -> &'static str {
+        self.spec().name
+    }
+}
+
+impl core::fmt::Display for ServiceId {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// One step of a tick, in the order the stages act on it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Step {
+    /// The clock emits tick `n`.
+    Tick,
+    /// The driver applies command `n - 1`, steps the robot and observes.
+    Observe,
+    /// The operator answers the observation with its hand motion.
+    Operate,
+    /// ik-blend retargets and solves IK to the human action `a_h(n)` (and
+    /// asks the agent, when gamma > 0 and an assist is connected).
+    HumanAction,
+    /// The assist answers with the shared action `a_s(n)`.
+    Assist,
+    /// ik-blend blends, enforces the safety limits and sends command `n`.
+    Blend,
+    /// The recorder files the tick's rows (and finished episodes).
+    Record,
+}
+
+impl Step {
+    /// The role that performs it.
+    pub const fn role(self) -> Role {
+        match self {
+            Step::Tick => Role::Clock,
+            Step::Observe => Role::Driver,
+            Step::Operate => Role::Operator,
+            Step::HumanAction | Step::Blend => Role::IkBlend,
+            Step::Assist => Role::Assist,
+            Step::Record => Role::Recorder,
+        }
+    }
+}
+
+/// The steps of one tick in order: what the in-process runner calls, one
+/// after the other, and what the processes do through the services.
+pub const TICK_ORDER: [Step; 7] = [
+    Step::Tick,
+    Step::Observe,
+    Step::Operate,
+    Step::HumanAction,
+    Step::Assist,
+    Step::Blend,
+    Step::Record,
+];
+
+/// The per-tick stage order (for the in-process runner).
+pub fn tick_order() -> &'static [Step] {
+    &TICK_ORDER
+}
+
+/// Links outside iceoryx2: (server, client), the server started first.
+/// The robot controller must answer before its driver resets it.
+pub const EXTERNAL_LINKS: [(Role, Role); 1] = [(Role::Robot, Role::Driver)];
+
+/// Which optional members a group has (the clock, a driver, the operator
+/// and ik-blend always run).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct GroupOptions {
+    /// The robot emulator (hardware driver against an emulated robot).
+    pub robot_emulator: bool,
+    /// The recorder.
+    pub recorder: bool,
+    /// The assist.
+    pub assist: bool,
+}
+
+impl GroupOptions {
+    /// The roles of the group, in no particular order.
+    pub fn roles(self) -> Vec<Role> {
+        let mut roles = vec![Role::Clock, Role::Driver, Role::Operator, Role::IkBlend];
+        if self.robot_emulator {
+            roles.push(Role::Robot);
+        }
+        if self.recorder {
+            roles.push(Role::Recorder);
+        }
+        if self.assist {
+            roles.push(Role::Assist);
+        }
+        roles
+    }
+
+    /// The order the launcher starts the group in: see [`start_order`].
+    pub fn start_order(self) -> Vec<Role> {
+        start_order(&self.roles())
+    }
+
+    /// What the clock waits for before the first tick: see [`readiness`].
+    pub fn readiness(self) -> Vec<Requirement> {
+        readiness(&self.roles())
+    }
+}
+
+/// Whether `first` must be started before `then` when both are in the
+/// group: `first` subscribes to a service of `then` for use in the same
+/// tick, or serves it outside iceoryx2.
+fn must_start_before(first: Role, then: Role) -> bool {
+    ServiceId::ALL.iter().any(|s| {
+        let spec = s.spec();
+        spec.publisher == then
+            && spec
+                .subscription(first)
+                .is_some_and(|sub| sub.flow == Flow::SameTick)
+    }) || EXTERNAL_LINKS.contains(&(first, then))
+}
+
+/// The start order of a group of `roles`: every role after those that must
+/// be connected before it publishes (its [`Flow::SameTick`] subscribers,
+/// the robot before its driver). Among roles free to start, those outside
+/// the loop (the robot) go first, then the latest in the tick: so the
+/// consumers start first and the clock last. The launcher stops the group
+/// in the reverse order (the clock first, the recorder after every stage
+/// that feeds it).
+pub fn start_order(roles: &[Role]) -> Vec<Role> {
+    let mut left: Vec<Role> = Vec::new();
+    for &r in roles {
+        if !left.contains(&r) {
+            left.push(r);
+        }
+    }
+    // Outside the loop first, then the latest first step.
+    let rank = |r: Role| r.first_step().map_or(usize::MAX, |i| i + 1);
+    let mut order = Vec::with_capacity(left.len());
+    while !left.is_empty() {
+        let ready = left
+            .iter()
+            .copied()
+            .filter(|&r| {
+                !left
+                    .iter()
+                    .any(|&other| other != r && must_start_before(other, r))
+            })
+            .max_by_key(|&r| rank(r));
+        // A cycle cannot happen (a test checks the graph); should it, the
+        // rest starts in rank order rather than never.
+        let next = ready.unwrap_or_else(|| {
+            left.iter()
+                .copied()
+                .max_by_key(|&r| rank(r))
+                .unwrap_or(Role::Clock)
+        });
+        order.push(next);
+        left.retain(|&r| r != next);
+    }
+    order
+}
+
+/// The order the launcher stops a group of `roles`: the reverse of
+/// [`start_order`].
+pub fn stop_order(roles: &[Role]) -> Vec<Role> {
+    let mut order = start_order(roles);
+    order.reverse();
+    order
+}
+
+/// One condition of the clock's readiness check: at least `publishers`
+/// publishers and `subscribers` subscribers connected to `service`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Requirement {
+    /// The service.
+    pub service: ServiceId,
+    /// Publishers needed.
+    pub publishers: usize,
+    /// Subscribers needed.
+    pub subscribers: usize,
+}
+
+/// What must be connected before the first tick in a group of `roles`, so
+/// no stage misses the start of the first episode: for every service a
+/// waited-for role publishes ([`Role::is_waited_for`]), its publisher and
+/// every waited-for role that subscribes to it (not on demand). The
+/// launcher and the commands are not counted: the launcher subscribes
+/// before it starts anything.
+pub fn readiness(roles: &[Role]) -> Vec<Requirement> {
+    let waited = |r: Role| roles.contains(&r) && r.is_waited_for();
+    ServiceId::ALL
+        .iter()
+        .map(|s| s.spec())
+        .filter(|spec| waited(spec.publisher))
+        .map(|spec| Requirement {
+            service: spec.id,
+            publishers: 1,
+            subscribers: spec
+                .subscribers
+                .iter()
+                .filter(|sub| sub.flow != Flow::OnDemand && waited(sub.role))
+                .count(),
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::*;
+    use iceoryx2::prelude::ZeroCopySend;
+
+    fn full() -> GroupOptions {
+        GroupOptions {
+            robot_emulator: true,
+            recorder: true,
+            assist: true,
+        }
+    }
+
+    #[test]
+    fn the_specs_are_in_id_order_and_name_every_service_once() {
+        for (i, id) in ServiceId::ALL.iter().enumerate() {
+            assert_eq!(*id as usize, i);
+            assert_eq!(id.spec().id, *id);
+            assert_eq!(id.name(), services::ALL[i], "graph order is services::ALL");
+        }
+        assert_eq!(ServiceId::ALL.len(), services::ALL.len());
+    }
+
+    #[test]
+    fn each_type_name_is_its_messages() {
+        // SAFETY: type_name only returns a static string.
+        let names = unsafe {
+            [
+                Tick::type_name(),
+                Observation::type_name(),
+                OperatorInput::type_name(),
+                HumanAction::type_name(),
+                AssistRequest::type_name(),
+                AssistReply::type_name(),
+                Command::type_name(),
+                CommandReceipt::type_name(),
+                EpisodeEvent::type_name(),
+                RecorderStatus::type_name(),
+                ControlUpdate::type_name(),
+                DriverSwap::type_name(),
+            ]
+        };
+        for (id, name) in ServiceId::ALL.iter().zip(names) {
+            assert_eq!(id.spec().type_name, name, "{id}");
+        }
+    }
+
+    #[test]
+    fn every_service_has_one_publisher_and_distinct_existing_subscribers() {
+        for id in ServiceId::ALL {
+            let spec = id.spec();
+            assert!(!spec.publisher.processes().is_empty(), "{id}");
+            assert!(!spec.subscribers.is_empty(), "{id}: nobody subscribes");
+            assert!(
+                spec.publisher.processes().len() <= MAX_PUBLISHERS,
+                "{id}: more publishers than a swap needs"
+            );
+            let processes: usize = spec
+                .subscribers
+                .iter()
+                .map(|s| s.role.processes().len())
+                .sum();
+            assert!(
+                processes <= MAX_SUBSCRIBERS,
+                "{id}: {processes} subscribers"
+            );
+            for (i, s) in spec.subscribers.iter().enumerate() {
+                assert!(!s.role.processes().is_empty(), "{id}: {:?}", s.role);
+                assert_ne!(s.role, spec.publisher, "{id}: subscribes to itself");
+                assert!(
+                    spec.subscribers[..i].iter().all(|o| o.role != s.role),
+                    "{id}: {} subscribes twice",
+                    s.role
+                );
+                assert!((1..=MAX_BUFFER).contains(&s.buffer), "{id}: {}", s.role);
+                assert!(
+                    !s.wakes || spec.notifies,
+                    "{id}: {} waits for a wake-up that never comes",
+                    s.role
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn processes_and_roles_agree() {
+        for p in Process::ALL {
+            assert!(p.role().processes().contains(&p), "{p}");
+            assert_eq!(
+                p.driver_kind().map(Process::driver),
+                p.driver_kind().map(|_| p)
+            );
+        }
+        for r in Role::ALL {
+            for p in r.processes() {
+                assert_eq!(p.role(), r);
+            }
+        }
+        for kind in [DriverKind::Sim, DriverKind::Hardware] {
+            assert_eq!(Process::driver(kind).role(), Role::Driver);
+            assert_eq!(Process::driver(kind).driver_kind(), Some(kind));
+        }
+        let mut names: Vec<_> = Process::ALL.iter().map(|p| p.name()).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), Process::ALL.len(), "process names are unique");
+        let mut role_names: Vec<_> = Role::ALL.iter().map(|r| r.name()).collect();
+        role_names.sort_unstable();
+        role_names.dedup();
+        assert_eq!(role_names.len(), Role::ALL.len(), "role names are unique");
+    }
+
+    #[test]
+    fn same_tick_messages_flow_forward_and_later_ones_back() {
+        for id in ServiceId::ALL {
+            let spec = id.spec();
+            let Some(first_pub) = spec.publisher.first_step() else {
+                continue;
+            };
+            for s in spec.subscribers {
+                let steps: Vec<usize> = s.role.steps().map(|(i, _)| i).collect();
+                if steps.is_empty() {
+                    assert_eq!(s.flow, Flow::Later, "{id}: {} is outside the loop", s.role);
+                    continue;
+                }
+                match s.flow {
+                    Flow::SameTick | Flow::OnDemand => assert!(
+                        steps
+                            .iter()
+                            .any(|&i| spec.publisher.steps().any(|(p, _)| p < i)),
+                        "{id}: {} acts before {} published",
+                        s.role,
+                        spec.publisher
+                    ),
+                    Flow::Later => assert!(
+                        steps[0] < first_pub,
+                        "{id}: {} comes after {} in the tick: not a later-tick message",
+                        s.role,
+                        spec.publisher
+                    ),
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn every_stage_is_woken_by_something() {
+        for r in Role::ALL.into_iter().filter(|r| r.is_stage()) {
+            assert!(
+                ServiceId::ALL
+                    .iter()
+                    .any(|s| s.spec().subscription(r).is_some_and(|sub| sub.wakes)),
+                "{r} would never run"
+            );
+        }
+    }
+
+    #[test]
+    fn the_start_order_starts_subscribers_first_and_the_clock_last() {
+        let order = full().start_order();
+        assert_eq!(
+            order,
+            [
+                Role::Robot,
+                Role::Recorder,
+                Role::IkBlend,
+                Role::Assist,
+                Role::Operator,
+                Role::Driver,
+                Role::Clock
+            ]
+        );
+        let pos = |r: Role| order.iter().position(|&o| o == r).expect("in the order");
+        for id in ServiceId::ALL {
+            let spec = id.spec();
+            if !order.contains(&spec.publisher) {
+                continue;
+            }
+            for s in spec.subscribers.iter().filter(|s| order.contains(&s.role)) {
+                if s.flow == Flow::SameTick {
+                    assert!(pos(s.role) < pos(spec.publisher), "{id}: {}", s.role);
+                }
+            }
+        }
+        for (server, client) in EXTERNAL_LINKS {
+            assert!(pos(server) < pos(client));
+        }
+        assert_eq!(stop_order(&full().roles()).first(), Some(&Role::Clock));
+    }
+
+    #[test]
+    fn the_start_order_of_every_group_holds_each_role_once() {
+        for bits in 0..8u8 {
+            let options = GroupOptions {
+                robot_emulator: bits & 1 != 0,
+                recorder: bits & 2 != 0,
+                assist: bits & 4 != 0,
+            };
+            let mut order = options.start_order();
+            assert_eq!(order.last(), Some(&Role::Clock), "{options:?}");
+            assert_eq!(order.len(), options.roles().len(), "{options:?}");
+            order.sort();
+            order.dedup();
+            assert_eq!(order.len(), options.roles().len(), "{options:?}");
+        }
+        let minimal = GroupOptions::default().start_order();
+        assert_eq!(
+            minimal,
+            [Role::IkBlend, Role::Operator, Role::Driver, Role::Clock]
+        );
+    }
+
+    #[test]
+    fn the_clock_waits_for_every_stage_but_the_assist() {
+        let need = |options: GroupOptions, id: ServiceId| {
+            options
+                .readiness()
+                .into_iter()
+                .find(|r| r.service == id)
+                .map(|r| (r.publishers, r.subscribers))
+        };
+        let with = full();
+        let without = GroupOptions::default();
+        assert_eq!(need(with, ServiceId::Tick), Some((1, 1)));
+        assert_eq!(need(with, ServiceId::Observation), Some((1, 3)));
+        assert_eq!(need(without, ServiceId::Observation), Some((1, 2)));
+        assert_eq!(need(with, ServiceId::OperatorInput), Some((1, 2)));
+        assert_eq!(need(with, ServiceId::HumanAction), Some((1, 1)));
+        assert_eq!(need(without, ServiceId::HumanAction), Some((1, 0)));
+        assert_eq!(need(with, ServiceId::Command), Some((1, 2)));
+        assert_eq!(need(with, ServiceId::CommandReceipt), Some((1, 1)));
+        assert_eq!(need(with, ServiceId::EpisodeEvent), Some((1, 2)));
+        assert_eq!(need(without, ServiceId::EpisodeEvent), Some((1, 1)));
+        assert_eq!(need(with, ServiceId::AssistRequest), Some((1, 0)));
+        assert_eq!(
+            need(with, ServiceId::AssistReply),
+            None,
+            "the assist is optional"
+        );
+        assert_eq!(need(without, ServiceId::RecorderStatus), None);
+        assert_eq!(need(with, ServiceId::Control), None, "a command's service");
+        assert!(!Role::Assist.is_waited_for() && !Role::Launcher.is_waited_for());
+    }
+
+    #[test]
+    fn the_tick_order_runs_each_stage_after_its_same_tick_inputs() {
+        assert_eq!(tick_order().first().map(|s| s.role()), Some(Role::Clock));
+        assert_eq!(tick_order().last().map(|s| s.role()), Some(Role::Recorder));
+        for r in [
+            Role::Clock,
+            Role::Driver,
+            Role::Operator,
+            Role::IkBlend,
+            Role::Assist,
+            Role::Recorder,
+        ] {
+            assert!(r.is_stage(), "{r}");
+        }
+        for r in [
+            Role::Robot,
+            Role::Launcher,
+            Role::SetGamma,
+            Role::SwapDriver,
+        ] {
+            assert!(!r.is_stage(), "{r}");
+        }
+    }
+}
