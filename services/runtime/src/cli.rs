@@ -5,7 +5,9 @@
 
 use std::path::PathBuf;
 
-use crate::ipc::{IpcContext, IpcError};
+use shared_types::graph::Process;
+
+use crate::ipc::{IpcContext, NodeError};
 use crate::logging::LogGuard;
 use crate::profile::{Profile, ProfileError};
 use crate::resume::{Resume, ResumeParseError};
@@ -30,12 +32,14 @@ pub enum CliError {
     Log(#[from] std::io::Error),
     /// The iceoryx2 node could not be created.
     #[error(transparent)]
-    Ipc(#[from] IpcError),
+    Ipc(#[from] NodeError),
 }
 
 /// What a service process starts from.
 #[derive(Debug)]
 pub struct ServiceArgs {
+    /// Which process this is.
+    pub process: Process,
     /// The validated profile.
     pub profile: Profile,
     /// Where the profile was read from.
@@ -48,8 +52,11 @@ pub struct ServiceArgs {
 
 impl ServiceArgs {
     /// Parses `args` (without the program name) for `process`.
-    pub fn parse(process: &str, args: impl IntoIterator<Item = String>) -> Result<Self, CliError> {
-        let usage = |msg: String| CliError::Usage(msg, process.to_owned());
+    pub fn parse(
+        process: Process,
+        args: impl IntoIterator<Item = String>,
+    ) -> Result<Self, CliError> {
+        let usage = |msg: String| CliError::Usage(msg, process.name().to_owned());
         let mut profile_path = None;
         let mut run_dir = std::env::var_os(RUN_DIR_ENV).map(PathBuf::from);
         let mut resume = Resume::default();
@@ -80,6 +87,7 @@ impl ServiceArgs {
         let profile_path = profile_path.ok_or_else(|| usage("missing --profile".into()))?;
         let profile = Profile::load(&profile_path)?;
         Ok(Self {
+            process,
             profile,
             profile_path,
             run_dir,
@@ -87,13 +95,14 @@ impl ServiceArgs {
         })
     }
 
-    /// Parses the process's own arguments, installs logging and creates the
-    /// iceoryx2 node: the common start of every service `main`.
-    /// Keep the returned [`LogGuard`] alive until the process ends.
-    pub fn start(process: &str) -> Result<(Self, IpcContext, LogGuard), CliError> {
+    /// Parses the process's own arguments, installs logging (as
+    /// `process`'s log) and creates its iceoryx2 node: the common start of
+    /// every service `main`. Keep the returned [`LogGuard`] alive until the
+    /// process ends.
+    pub fn start(process: Process) -> Result<(Self, IpcContext, LogGuard), CliError> {
         let args = Self::parse(process, std::env::args().skip(1))?;
-        let guard = crate::logging::init(process, args.run_dir.as_deref(), "warn")?;
-        let ctx = IpcContext::from_env(process)?;
+        let guard = crate::logging::init(process.name(), args.run_dir.as_deref(), "warn")?;
+        let ctx = IpcContext::from_env(process.name())?;
         if args.resume.is_fresh() {
             tracing::info!(profile = %args.profile_path.display(), "{process} starting");
         } else {

@@ -27,6 +27,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::PortFactory as _;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
 use iceoryx2::waitset::WaitSetRunResult;
+use shared_types::graph::{Role, ServiceId};
 use shared_types::services;
 
 /// Environment variable that names the run's iceoryx2 prefix.
@@ -34,41 +35,27 @@ pub const PREFIX_ENV: &str = "TELEOP_IOX_PREFIX";
 /// Prefix used when [`PREFIX_ENV`] is not set.
 pub const DEFAULT_PREFIX: &str = "teleop_";
 
-/// Largest subscriber buffer a service allows (the recorder's).
-pub const MAX_BUFFER: usize = 512;
-/// Subscribers per service: stages, recorder, launcher, probes.
-pub const MAX_SUBSCRIBERS: usize = 8;
-/// Publishers per service: two while a driver is swapped.
-pub const MAX_PUBLISHERS: usize = 2;
-/// Nodes per service.
-pub const MAX_NODES: usize = 16;
+pub mod error;
 
-/// An iceoryx2 operation failed.
-#[derive(Debug, thiserror::Error)]
-#[error("{context}: {message}")]
-pub struct IpcError {
-    /// What was being done.
-    pub context: String,
-    /// iceoryx2's error.
-    pub message: String,
-}
-
-fn err<E: Debug>(context: impl Into<String>) -> impl FnOnce(E) -> IpcError {
-    move |e| IpcError {
-        context: context.into(),
-        message: format!("{e:?}"),
-    }
-}
+pub use error::{
+    CleanupError, ConfigError, GraphError, InboxError, IpcError, NodeError, NodeListError,
+    OutboxError, ReceiveError, SendError, ServiceError, WaitSetError,
+};
+/// Limits of every service (declared with the graph).
+pub use shared_types::graph::{MAX_BUFFER, MAX_NODES, MAX_PUBLISHERS, MAX_SUBSCRIBERS};
 
 /// The iceoryx2 configuration of a run: a private prefix and root path, so
 /// parallel runs (tests) never see each other's services.
-pub fn run_config(prefix: &str) -> Result<Config, IpcError> {
+pub fn run_config(prefix: &str) -> Result<Config, ConfigError> {
     let mut config = Config::default();
-    config.global.prefix = FileName::new(prefix.as_bytes())
-        .map_err(err(format!("invalid iceoryx2 prefix {prefix:?}")))?;
+    config.global.prefix =
+        FileName::new(prefix.as_bytes()).map_err(|source| ConfigError::InvalidPrefix {
+            prefix: prefix.to_owned(),
+            source,
+        })?;
     let root = format!("/tmp/iceoryx2/{prefix}/");
-    let root_path =
-        Path::new(root.as_bytes()).map_err(err(format!("invalid root path {root:?}")))?;
+    let root_path = Path::new(root.as_bytes())
+        .map_err(|source| ConfigError::InvalidRootPath { path: root, source })?;
     config.global.set_root_path(&root_path);
     Ok(config)
 }
@@ -82,19 +69,25 @@ pub struct IpcContext {
 
 impl IpcContext {
     /// Creates the node `name` under `prefix`.
-    pub fn new(name: &str, prefix: &str) -> Result<Self, IpcError> {
+    pub fn new(name: &str, prefix: &str) -> Result<Self, NodeError> {
         let config = run_config(prefix)?;
-        let node_name = NodeName::new(name).map_err(err(format!("invalid node name {name:?}")))?;
+        let node_name = NodeName::new(name).map_err(|source| NodeError::InvalidName {
+            name: name.to_owned(),
+            source,
+        })?;
         let node = NodeBuilder::new()
             .name(&node_name)
             .config(&config)
             .create::<ipc::Service>()
-            .map_err(err(format!("creating iceoryx2 node {name}")))?;
+            .map_err(|source| NodeError::Create {
+                name: name.to_owned(),
+                source,
+            })?;
         Ok(Self { node, config })
     }
 
     /// Creates the node `name` under the prefix from [`PREFIX_ENV`].
-    pub fn from_env(name: &str) -> Result<Self, IpcError> {
+    pub fn from_env(name: &str) -> Result<Self, NodeError> {
         let prefix = std::env::var(PREFIX_ENV).unwrap_or_else(|_| DEFAULT_PREFIX.to_owned());
         Self::new(name, &prefix)
     }
@@ -112,8 +105,11 @@ impl IpcContext {
     fn pubsub<T: Debug + ZeroCopySend>(
         &self,
         name: &str,
-    ) -> Result<PortFactory<ipc::Service, T, ()>, IpcError> {
-        let service_name = ServiceName::new(name).map_err(err(format!("service name {name}")))?;
+    ) -> Result<PortFactory<ipc::Service, T, ()>, ServiceError> {
+        let service_name = ServiceName::new(name).map_err(|source| ServiceError::InvalidName {
+            name: name.to_owned(),
+            source,
+        })?;
         self.node
             .service_builder(&service_name)
             .publish_subscribe::<T>()
@@ -123,16 +119,23 @@ impl IpcContext {
             .history_size(0)
             .max_nodes(MAX_NODES)
             .open_or_create()
-            .map_err(err(format!("opening service {name}")))
+            .map_err(|source| ServiceError::PublishSubscribe {
+                name: name.to_owned(),
+                source,
+            })
     }
 
     fn event(
         &self,
         name: &str,
-    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, IpcError> {
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, ServiceError>
+    {
         let event_name = services::event_of(name);
         let service_name =
-            ServiceName::new(&event_name).map_err(err(format!("service name {event_name}")))?;
+            ServiceName::new(&event_name).map_err(|source| ServiceError::InvalidName {
+                name: event_name.clone(),
+                source,
+            })?;
         self.node
             .service_builder(&service_name)
             .event()
@@ -140,12 +143,18 @@ impl IpcContext {
             .max_listeners(MAX_SUBSCRIBERS)
             .max_nodes(MAX_NODES)
             .open_or_create()
-            .map_err(err(format!("opening event service {event_name}")))
+            .map_err(|source| ServiceError::Event {
+                name: event_name,
+                source,
+            })
     }
 
     /// Publishers and subscribers connected to data service `name` of `T`
     /// right now (opens the service without adding a port).
-    pub fn port_counts<T: Debug + ZeroCopySend>(&self, name: &str) -> Result<PortCounts, IpcError> {
+    pub fn port_counts<T: Debug + ZeroCopySend>(
+        &self,
+        name: &str,
+    ) -> Result<PortCounts, ServiceError> {
         let service = self.pubsub::<T>(name)?;
         let dynamic = service.dynamic_config();
         Ok(PortCounts {
@@ -155,17 +164,24 @@ impl IpcContext {
     }
 
     /// A sender on data service `name`.
-    pub fn outbox<T: Debug + ZeroCopySend>(&self, name: &str) -> Result<Outbox<T>, IpcError> {
+    pub fn outbox<T: Debug + ZeroCopySend>(&self, name: &str) -> Result<Outbox<T>, OutboxError> {
         let service = self.pubsub::<T>(name)?;
-        let publisher = service
-            .publisher_builder()
-            .create()
-            .map_err(err(format!("creating publisher on {name}")))?;
+        let publisher =
+            service
+                .publisher_builder()
+                .create()
+                .map_err(|source| OutboxError::Publisher {
+                    name: name.to_owned(),
+                    source,
+                })?;
         let notifier = self
             .event(name)?
             .notifier_builder()
             .create()
-            .map_err(err(format!("creating notifier on {name}")))?;
+            .map_err(|source| OutboxError::Notifier {
+                name: name.to_owned(),
+                source,
+            })?;
         Ok(Outbox {
             name: name.to_owned(),
             service,
@@ -179,23 +195,89 @@ impl IpcContext {
         &self,
         name: &str,
         buffer: usize,
-    ) -> Result<Inbox<T>, IpcError> {
+    ) -> Result<Inbox<T>, InboxError> {
         let service = self.pubsub::<T>(name)?;
         let subscriber = service
             .subscriber_builder()
             .buffer_size(buffer.clamp(1, MAX_BUFFER))
             .create()
-            .map_err(err(format!("creating subscriber on {name}")))?;
+            .map_err(|source| InboxError::Subscriber {
+                name: name.to_owned(),
+                source,
+            })?;
         let listener = self
             .event(name)?
             .listener_builder()
             .create()
-            .map_err(err(format!("creating listener on {name}")))?;
+            .map_err(|source| InboxError::Listener {
+                name: name.to_owned(),
+                source,
+            })?;
         Ok(Inbox {
             name: name.to_owned(),
             service,
             subscriber,
             listener,
+        })
+    }
+}
+
+impl IpcContext {
+    /// The sender of `role` on graph service `service`: refused unless the
+    /// graph names `role` its publisher and `T` its message type.
+    pub fn outbox_for<T: Debug + ZeroCopySend>(
+        &self,
+        service: ServiceId,
+        role: Role,
+    ) -> Result<Outbox<T>, OutboxError> {
+        let spec = service.spec();
+        check_type::<T>(service)?;
+        if spec.publisher != role {
+            return Err(GraphError::NotThePublisher { service, role }.into());
+        }
+        self.outbox::<T>(spec.name)
+    }
+
+    /// The receiver of `role` on graph service `service`, with the buffer
+    /// depth the graph gives it: refused unless the graph names `role` a
+    /// subscriber and `T` the message type. Whether it should wake the
+    /// process is the subscription's [`wakes`](shared_types::graph::Subscription::wakes).
+    pub fn inbox_for<T: Debug + ZeroCopySend>(
+        &self,
+        service: ServiceId,
+        role: Role,
+    ) -> Result<Inbox<T>, InboxError> {
+        let spec = service.spec();
+        check_type::<T>(service)?;
+        let subscription = spec
+            .subscription(role)
+            .ok_or(GraphError::NotASubscriber { service, role })?;
+        self.inbox::<T>(spec.name, subscription.buffer)
+    }
+
+    /// Publishers and subscribers connected to graph service `service`
+    /// right now; `T` must be its message type.
+    pub fn graph_port_counts<T: Debug + ZeroCopySend>(
+        &self,
+        service: ServiceId,
+    ) -> Result<PortCounts, IpcError> {
+        check_type::<T>(service)?;
+        Ok(self.port_counts::<T>(service.name())?)
+    }
+}
+
+/// Checks that `T` is the message type of `service`.
+fn check_type<T: ZeroCopySend>(service: ServiceId) -> Result<(), GraphError> {
+    // SAFETY: type_name only returns the type's static name.
+    let actual = unsafe { <T as ZeroCopySend>::type_name() };
+    let expected = service.spec().type_name;
+    if actual == expected {
+        Ok(())
+    } else {
+        Err(GraphError::WrongType {
+            service,
+            expected,
+            actual,
         })
     }
 }
@@ -221,30 +303,37 @@ pub struct Outbox<T: Debug + ZeroCopySend + 'static> {
 impl<T: Debug + ZeroCopySend + Copy + 'static> Outbox<T> {
     /// Writes `value` into a loaned shared-memory sample, sends it and
     /// notifies the receivers.
-    pub fn send(&self, value: &T) -> Result<(), IpcError> {
+    pub fn send(&self, value: &T) -> Result<(), SendError> {
         self.publish(value)?;
         self.notify()
     }
 
     /// Sends `value` without waking anyone (receivers read it when woken by
     /// another service).
-    pub fn publish(&self, value: &T) -> Result<(), IpcError> {
+    pub fn publish(&self, value: &T) -> Result<(), SendError> {
         let sample = self
             .publisher
             .loan_uninit()
-            .map_err(err(format!("loaning a sample on {}", self.name)))?;
+            .map_err(|source| SendError::Loan {
+                name: self.name.clone(),
+                source,
+            })?;
         sample
             .write_payload(*value)
             .send()
-            .map_err(err(format!("sending on {}", self.name)))?;
+            .map_err(|source| SendError::Send {
+                name: self.name.clone(),
+                source,
+            })?;
         Ok(())
     }
 
     /// Wakes the receivers.
-    pub fn notify(&self) -> Result<(), IpcError> {
-        self.notifier
-            .notify()
-            .map_err(err(format!("notifying on {}", self.name)))?;
+    pub fn notify(&self) -> Result<(), SendError> {
+        self.notifier.notify().map_err(|source| SendError::Notify {
+            name: self.name.clone(),
+            source,
+        })?;
         Ok(())
     }
 
@@ -278,16 +367,23 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Inbox<T> {
     }
 
     /// The next buffered sample, if any.
-    pub fn receive(&self) -> Result<Option<T>, IpcError> {
+    pub fn receive(&self) -> Result<Option<T>, ReceiveError> {
         match self.subscriber.receive() {
             Ok(Some(sample)) => Ok(Some(*sample.payload())),
             Ok(None) => Ok(None),
-            Err(e) => Err(err(format!("receiving on {}", self.name))(e)),
+            Err(source) => Err(self.receive_error(source)),
+        }
+    }
+
+    fn receive_error(&self, source: iceoryx2::port::ReceiveError) -> ReceiveError {
+        ReceiveError {
+            name: self.name.clone(),
+            source,
         }
     }
 
     /// Every buffered sample, oldest first, passed to `f`.
-    pub fn for_each(&self, mut f: impl FnMut(&T)) -> Result<usize, IpcError> {
+    pub fn for_each(&self, mut f: impl FnMut(&T)) -> Result<usize, ReceiveError> {
         let mut n = 0;
         loop {
             match self.subscriber.receive() {
@@ -296,13 +392,13 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Inbox<T> {
                     n += 1;
                 }
                 Ok(None) => return Ok(n),
-                Err(e) => return Err(err(format!("receiving on {}", self.name))(e)),
+                Err(source) => return Err(self.receive_error(source)),
             }
         }
     }
 
     /// The newest buffered sample, discarding older ones.
-    pub fn latest(&self) -> Result<Option<T>, IpcError> {
+    pub fn latest(&self) -> Result<Option<T>, ReceiveError> {
         let mut last = None;
         self.for_each(|v| last = Some(*v))?;
         Ok(last)
@@ -323,10 +419,10 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Inbox<T> {
 pub type ServiceWaitSet = WaitSet<ipc::Service>;
 
 /// A WaitSet for a process's event loop.
-pub fn new_waitset() -> Result<ServiceWaitSet, IpcError> {
+pub fn new_waitset() -> Result<ServiceWaitSet, WaitSetError> {
     WaitSetBuilder::new()
         .create::<ipc::Service>()
-        .map_err(err("creating a WaitSet"))
+        .map_err(WaitSetError::Create)
 }
 
 /// Blocks until an attachment of `waitset` fires (or `timeout` passes).
@@ -335,12 +431,12 @@ pub fn new_waitset() -> Result<ServiceWaitSet, IpcError> {
 pub fn wait_for_events(
     waitset: &WaitSet<ipc::Service>,
     timeout: Option<Duration>,
-) -> Result<bool, IpcError> {
+) -> Result<bool, WaitSetError> {
     let result = match timeout {
         None => waitset.wait_and_process_once(|_| CallbackProgression::Continue),
         Some(t) => waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, t),
     }
-    .map_err(err("waiting on a WaitSet"))?;
+    .map_err(WaitSetError::Wait)?;
     Ok(!matches!(
         result,
         WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
@@ -358,7 +454,7 @@ pub struct StaleCleanup {
 
 /// Removes the resources of every dead node under `prefix` (processes that
 /// were killed without cleaning up) and counts the living ones.
-pub fn remove_stale_nodes(prefix: &str) -> Result<StaleCleanup, IpcError> {
+pub fn remove_stale_nodes(prefix: &str) -> Result<StaleCleanup, NodeListError> {
     let config = run_config(prefix)?;
     let mut dead = Vec::new();
     let mut alive = 0;
@@ -370,7 +466,7 @@ pub fn remove_stale_nodes(prefix: &str) -> Result<StaleCleanup, IpcError> {
         }
         CallbackProgression::Continue
     })
-    .map_err(err("listing iceoryx2 nodes"))?;
+    .map_err(NodeListError::List)?;
     let mut removed = 0;
     for view in dead {
         if view.try_remove_stale_resources().is_ok() {
@@ -381,14 +477,14 @@ pub fn remove_stale_nodes(prefix: &str) -> Result<StaleCleanup, IpcError> {
 }
 
 /// Number of nodes (alive or not) registered under `prefix`.
-pub fn count_nodes(prefix: &str) -> Result<usize, IpcError> {
+pub fn count_nodes(prefix: &str) -> Result<usize, NodeListError> {
     let config = run_config(prefix)?;
     let mut n = 0;
     Node::<ipc::Service>::list(&config, |_| {
         n += 1;
         CallbackProgression::Continue
     })
-    .map_err(err("listing iceoryx2 nodes"))?;
+    .map_err(NodeListError::List)?;
     Ok(n)
 }
 
@@ -396,12 +492,12 @@ pub fn count_nodes(prefix: &str) -> Result<usize, IpcError> {
 /// files iceoryx2 keeps per prefix after its last node closed (its global
 /// management segment) and the run's discovery directory. Refuses while a
 /// node under the prefix is still alive. Returns the number of paths removed.
-pub fn remove_run_resources(prefix: &str) -> Result<usize, IpcError> {
+pub fn remove_run_resources(prefix: &str) -> Result<usize, CleanupError> {
     let cleanup = remove_stale_nodes(prefix)?;
     if cleanup.alive > 0 {
-        return Err(IpcError {
-            context: format!("removing the resources of run {prefix}"),
-            message: format!("{} node(s) still alive", cleanup.alive),
+        return Err(CleanupError::StillAlive {
+            prefix: prefix.to_owned(),
+            alive: cleanup.alive,
         });
     }
     let mut removed = 0;
@@ -484,6 +580,75 @@ mod tests {
         drop((tx, rx, a, b));
         remove_run_resources(&prefix("iso_a")).expect("cleanup a");
         remove_run_resources(&prefix("iso_b")).expect("cleanup b");
+    }
+
+    #[test]
+    fn a_publisher_over_the_limit_can_be_matched() {
+        let p = prefix("maxpub");
+        let ctx = IpcContext::new("t", &p).expect("node");
+        let ports: Vec<_> = (0..MAX_PUBLISHERS)
+            .map(|_| ctx.outbox::<Tick>(services::TICK).expect("outbox"))
+            .collect();
+        let e = ctx
+            .outbox::<Tick>(services::TICK)
+            .expect_err("one too many");
+        assert!(
+            matches!(
+                e,
+                OutboxError::Publisher {
+                    source: iceoryx2::port::publisher::PublisherCreateError::ExceedsMaxSupportedPublishers,
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+        assert!(
+            std::error::Error::source(&e).is_some(),
+            "keeps iceoryx2's error"
+        );
+        drop((ports, ctx));
+        remove_run_resources(&p).expect("cleanup");
+    }
+
+    #[test]
+    fn ports_are_checked_against_the_graph() {
+        let p = prefix("graph");
+        let ctx = IpcContext::new("t", &p).expect("node");
+        let e = ctx
+            .inbox_for::<Tick>(ServiceId::Tick, Role::Operator)
+            .expect_err("the operator does not read ticks");
+        assert!(
+            matches!(e, InboxError::Graph(GraphError::NotASubscriber { .. })),
+            "{e:?}"
+        );
+        let e = ctx
+            .outbox_for::<Tick>(ServiceId::Tick, Role::Driver)
+            .expect_err("the driver does not tick");
+        assert!(
+            matches!(e, OutboxError::Graph(GraphError::NotThePublisher { .. })),
+            "{e:?}"
+        );
+        let e = ctx
+            .outbox_for::<shared_types::Command>(ServiceId::Tick, Role::Clock)
+            .expect_err("ticks are not commands");
+        assert!(
+            matches!(e, OutboxError::Graph(GraphError::WrongType { .. })),
+            "{e:?}"
+        );
+        let tx = ctx
+            .outbox_for::<Tick>(ServiceId::Tick, Role::Clock)
+            .expect("the clock ticks");
+        let rx = ctx
+            .inbox_for::<Tick>(ServiceId::Tick, Role::Driver)
+            .expect("the driver reads ticks");
+        tx.send(&Tick::default()).expect("send");
+        assert!(rx.latest().expect("rx").is_some());
+        let counts = ctx
+            .graph_port_counts::<Tick>(ServiceId::Tick)
+            .expect("counts");
+        assert_eq!((counts.publishers, counts.subscribers), (1, 1));
+        drop((tx, rx, ctx));
+        remove_run_resources(&p).expect("cleanup");
     }
 
     #[test]
