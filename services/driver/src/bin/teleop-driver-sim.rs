@@ -5,8 +5,8 @@ use teleop_driver::SimRobot;
 use teleop_runtime::ServiceArgs;
 
 fn main() -> anyhow::Result<()> {
-    let (args, ctx, _log) = ServiceArgs::start("driver-sim")?;
-    teleop_runtime::realtime::promote_and_log(&args.profile, "driver-sim");
+    let (args, ctx, _log) = ServiceArgs::start(shared_types::graph::Process::DriverSim)?;
+    teleop_runtime::realtime::promote_and_log(&args.profile, args.process.name());
     let p = &args.profile;
     let robot = SimRobot::new(p.tick_period_s(), p.driver.episode_timeout_s)
         .context("building the simulation")?;

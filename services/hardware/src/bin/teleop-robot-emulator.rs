@@ -82,8 +82,12 @@ fn parse() -> Result<Args> {
 
 fn main() -> Result<()> {
     let args = parse()?;
-    let _log = teleop_runtime::logging::init("robot-emulator", args.run_dir.as_deref(), "info")
-        .context("opening the log")?;
+    let _log = teleop_runtime::logging::init(
+        shared_types::graph::Process::RobotEmulator.name(),
+        args.run_dir.as_deref(),
+        "info",
+    )
+    .context("opening the log")?;
     let mut config = EmulatorConfig::from_profile(&args.profile);
     if let Some(ip) = args.bind {
         config.bind = SocketAddr::new(ip, config.bind.port());
