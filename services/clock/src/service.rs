@@ -4,9 +4,11 @@
 use core::time::Duration;
 
 use anyhow::{Context, Result};
+use shared_types::graph::{GroupOptions, Role, ServiceId};
 use shared_types::{
-    ClockMode, Command, CommandReceipt, EpisodeEvent, EpisodeEventKind, HumanAction, Observation,
-    OperatorInput, Stage, Tick, monotonic_ns, services,
+    AssistReply, AssistRequest, ClockMode, Command, CommandReceipt, ControlUpdate, DriverSwap,
+    EpisodeEvent, EpisodeEventKind, HumanAction, Observation, OperatorInput, RecorderStatus, Stage,
+    Tick, monotonic_ns,
 };
 use teleop_runtime::Resume;
 use teleop_runtime::ipc::{IpcContext, PortCounts, new_waitset, wait_for_events};
@@ -15,62 +17,44 @@ use teleop_runtime::timer::PeriodicTimer;
 
 use crate::pacer::{Pacer, PacerDecision};
 
+/// The connected ports of graph service `service` (typed by its message).
+fn port_counts(ctx: &IpcContext, service: ServiceId) -> Result<PortCounts> {
+    Ok(match service {
+        ServiceId::Tick => ctx.graph_port_counts::<Tick>(service),
+        ServiceId::Observation => ctx.graph_port_counts::<Observation>(service),
+        ServiceId::OperatorInput => ctx.graph_port_counts::<OperatorInput>(service),
+        ServiceId::HumanAction => ctx.graph_port_counts::<HumanAction>(service),
+        ServiceId::AssistRequest => ctx.graph_port_counts::<AssistRequest>(service),
+        ServiceId::AssistReply => ctx.graph_port_counts::<AssistReply>(service),
+        ServiceId::Command => ctx.graph_port_counts::<Command>(service),
+        ServiceId::CommandReceipt => ctx.graph_port_counts::<CommandReceipt>(service),
+        ServiceId::EpisodeEvent => ctx.graph_port_counts::<EpisodeEvent>(service),
+        ServiceId::RecorderStatus => ctx.graph_port_counts::<RecorderStatus>(service),
+        ServiceId::Control => ctx.graph_port_counts::<ControlUpdate>(service),
+        ServiceId::DriverSwap => ctx.graph_port_counts::<DriverSwap>(service),
+    }?)
+}
+
 /// What must be connected before the first tick, so no stage misses the
-/// start of the first episode.
+/// start of the first episode: the graph's readiness for the group (every
+/// stage but the optional assist, the recorder when it runs). The clock
+/// itself subscribes to receipts and episode events, so those checks
+/// count it too.
 fn pipeline_ready(ctx: &IpcContext, recorder: bool) -> Result<Option<String>> {
-    let extra = usize::from(recorder);
-    // (service, counts, publishers needed, subscribers needed). The clock
-    // itself subscribes to episode events; the recorder subscribes to them
-    // last of all its inputs, so that check also waits for the recorder.
-    let checks: [(&str, PortCounts, usize, usize); 7] = [
-        (
-            services::TICK,
-            ctx.port_counts::<Tick>(services::TICK)?,
-            0,
-            1,
-        ),
-        (
-            services::HUMAN_ACTION,
-            ctx.port_counts::<HumanAction>(services::HUMAN_ACTION)?,
-            1,
-            extra,
-        ),
-        (
-            services::EPISODE_EVENT,
-            ctx.port_counts::<EpisodeEvent>(services::EPISODE_EVENT)?,
-            1,
-            1 + extra,
-        ),
-        (
-            services::OBSERVATION,
-            ctx.port_counts::<Observation>(services::OBSERVATION)?,
-            1,
-            2 + extra,
-        ),
-        (
-            services::OPERATOR_INPUT,
-            ctx.port_counts::<OperatorInput>(services::OPERATOR_INPUT)?,
-            1,
-            1 + extra,
-        ),
-        (
-            services::COMMAND,
-            ctx.port_counts::<Command>(services::COMMAND)?,
-            1,
-            1 + extra,
-        ),
-        (
-            services::COMMAND_RECEIPT,
-            ctx.port_counts::<CommandReceipt>(services::COMMAND_RECEIPT)?,
-            1,
-            1,
-        ),
-    ];
-    for (name, counts, publishers, subscribers) in checks {
-        if counts.publishers < publishers || counts.subscribers < subscribers {
+    let group = GroupOptions {
+        recorder,
+        ..GroupOptions::default()
+    };
+    for need in group.readiness() {
+        let counts = port_counts(ctx, need.service)?;
+        if counts.publishers < need.publishers || counts.subscribers < need.subscribers {
             return Ok(Some(format!(
-                "{name}: {}/{publishers} publishers, {}/{subscribers} subscribers",
-                counts.publishers, counts.subscribers
+                "{}: {}/{} publishers, {}/{} subscribers",
+                need.service,
+                counts.publishers,
+                need.publishers,
+                counts.subscribers,
+                need.subscribers
             )));
         }
     }
@@ -107,9 +91,9 @@ pub fn run(profile: &Profile, ctx: &IpcContext, resume: &Resume) -> Result<()> {
     };
     let period = Duration::from_secs_f64(profile.tick_period_s());
     let lockstep_timeout = Duration::from_millis(profile.clock.lockstep_timeout_ms);
-    let ticks = ctx.outbox::<Tick>(services::TICK)?;
-    let receipts = ctx.inbox::<CommandReceipt>(services::COMMAND_RECEIPT, 64)?;
-    let episodes = ctx.inbox::<EpisodeEvent>(services::EPISODE_EVENT, 64)?;
+    let ticks = ctx.outbox_for::<Tick>(ServiceId::Tick, Role::Clock)?;
+    let receipts = ctx.inbox_for::<CommandReceipt>(ServiceId::CommandReceipt, Role::Clock)?;
+    let episodes = ctx.inbox_for::<EpisodeEvent>(ServiceId::EpisodeEvent, Role::Clock)?;
 
     if !wait_for_pipeline(ctx, profile.recorder.enabled)? {
         return Ok(());

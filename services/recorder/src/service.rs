@@ -8,10 +8,11 @@ use std::thread;
 
 use anyhow::{Context, Result};
 use crossbeam_channel::{Receiver, Sender};
+use shared_types::graph::{Role, ServiceId};
 use shared_types::{
-    Command, EpisodeEvent, HumanAction, Observation, OperatorInput, RecorderStatus, services,
+    Command, EpisodeEvent, HumanAction, Observation, OperatorInput, RecorderStatus,
 };
-use teleop_runtime::ipc::{IpcContext, MAX_BUFFER, new_waitset, wait_for_events};
+use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
 use teleop_runtime::profile::{ClockModeSetting, Profile};
 use teleop_runtime::wakeup::Wakeup;
 
@@ -80,22 +81,37 @@ fn template(profile: &Profile) -> EpisodeMeta {
 pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
     let task = profile.task_id()?;
     let mut assembler = EpisodeAssembler::new(task, template(profile));
-    // Episode events first: the clock counts the recorder's data
-    // subscriptions before it starts, and this one then already exists.
-    let events = ctx.inbox::<EpisodeEvent>(services::EPISODE_EVENT, MAX_BUFFER)?;
-    let observations = ctx.inbox::<Observation>(services::OBSERVATION, MAX_BUFFER)?;
-    let inputs = ctx.inbox::<OperatorInput>(services::OPERATOR_INPUT, MAX_BUFFER)?;
-    let human_actions = ctx.inbox::<HumanAction>(services::HUMAN_ACTION, MAX_BUFFER)?;
-    let commands = ctx.inbox::<Command>(services::COMMAND, MAX_BUFFER)?;
-    let status_out = ctx.outbox::<RecorderStatus>(services::RECORDER_STATUS)?;
+    // Its subscriptions as the graph declares them (buffer depth, which
+    // ones wake it). Episode events first: the clock counts the recorder's
+    // data subscriptions before it starts, and this one then already exists.
+    let me = Role::Recorder;
+    let events = ctx.inbox_for::<EpisodeEvent>(ServiceId::EpisodeEvent, me)?;
+    let observations = ctx.inbox_for::<Observation>(ServiceId::Observation, me)?;
+    let inputs = ctx.inbox_for::<OperatorInput>(ServiceId::OperatorInput, me)?;
+    let human_actions = ctx.inbox_for::<HumanAction>(ServiceId::HumanAction, me)?;
+    let commands = ctx.inbox_for::<Command>(ServiceId::Command, me)?;
+    let status_out = ctx.outbox_for::<RecorderStatus>(ServiceId::RecorderStatus, me)?;
 
     let waitset = new_waitset().context("creating the recorder's WaitSet")?;
-    let _command_guard = waitset
-        .attach_notification(commands.listener())
-        .context("attaching commands")?;
-    let _event_guard = waitset
-        .attach_notification(events.listener())
-        .context("attaching episode events")?;
+    let listeners = [
+        (ServiceId::Command, commands.listener()),
+        (ServiceId::EpisodeEvent, events.listener()),
+        (ServiceId::Observation, observations.listener()),
+        (ServiceId::OperatorInput, inputs.listener()),
+        (ServiceId::HumanAction, human_actions.listener()),
+    ];
+    let mut _wake_guards = Vec::new();
+    let mut waking = Vec::new();
+    for (service, listener) in listeners {
+        if service.spec().subscription(me).is_some_and(|s| s.wakes) {
+            waking.push(listener);
+            _wake_guards.push(
+                waitset
+                    .attach_notification(listener)
+                    .with_context(|| format!("attaching {service}"))?,
+            );
+        }
+    }
 
     // The writer thread wakes the loop after each episode it wrote, so the
     // progress goes out even when no more ticks come.
@@ -155,8 +171,10 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
 
     loop {
         let stop = !wait_for_events(&waitset, None)?;
-        commands.drain_events();
-        events.drain_events();
+        for listener in &waking {
+            // As Inbox::drain_events: a broken listener shows in the receive.
+            let _ = listener.try_wait(|_| {});
+        }
         written_wakeup.take();
         // Order matters: every part of a tick before the episode events.
         observations.for_each(|o| assembler.on_observation(o))?;
