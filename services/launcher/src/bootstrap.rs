@@ -13,7 +13,7 @@ use teleop_agent::{TrainConfig, TrainingPairs, save, train};
 use teleop_recorder::Dataset;
 use teleop_runtime::profile::{ClockModeSetting, Profile};
 
-use crate::run::launch_profile;
+use crate::session::launch_profile;
 
 /// Where the bootstrap's human-only episodes are recorded: beside the
 /// profile's own dataset, so they are not mixed with assisted episodes.

@@ -6,12 +6,13 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
+use shared_types::graph::Process;
 
 /// A service process of the group.
 #[derive(Debug)]
 pub struct Service {
-    /// Its name (also its log file's).
-    pub name: &'static str,
+    /// Which process it is (its name is also its log file's).
+    pub process: Process,
     child: Child,
     exited: Option<ExitStatus>,
 }
@@ -40,20 +41,15 @@ pub struct SpawnContext {
 }
 
 impl Service {
-    /// Starts binary `binary` as service `name`.
-    pub fn spawn(name: &'static str, binary: &str, ctx: &SpawnContext) -> Result<Self> {
-        Self::spawn_with(name, binary, ctx, &[])
+    /// Starts `process` from its binary.
+    pub fn spawn(process: Process, ctx: &SpawnContext) -> Result<Self> {
+        Self::spawn_with(process, ctx, &[])
     }
 
-    /// Starts binary `binary` as service `name`, with `extra` arguments
-    /// after the common ones.
-    pub fn spawn_with(
-        name: &'static str,
-        binary: &str,
-        ctx: &SpawnContext,
-        extra: &[String],
-    ) -> Result<Self> {
-        let path = ctx.bin_dir.join(binary);
+    /// Starts `process` from its binary, with `extra` arguments after the
+    /// common ones.
+    pub fn spawn_with(process: Process, ctx: &SpawnContext, extra: &[String]) -> Result<Self> {
+        let path = ctx.bin_dir.join(process.binary());
         let mut command = Command::new(&path);
         command
             .arg("--profile")
@@ -80,12 +76,12 @@ impl Service {
         }
         let child = command.spawn().with_context(|| {
             format!(
-                "starting {name} ({}); build it with `cargo build --release`",
+                "starting {process} ({}); build it with `cargo build --release`",
                 path.display()
             )
         })?;
         Ok(Self {
-            name,
+            process,
             child,
             exited: None,
         })

@@ -11,6 +11,7 @@ use std::time::Instant;
 
 use anyhow::{Result, bail};
 use serde::Serialize;
+use shared_types::graph::Process;
 use shared_types::{DriverKind, monotonic_ns};
 use teleop_runtime::Resume;
 use teleop_runtime::ipc as rt_ipc;
@@ -24,14 +25,6 @@ use crate::monitor::Monitor;
 /// may be blocked in.
 const SWAP_GRACE: std::time::Duration = std::time::Duration::from_secs(5);
 
-/// The driver process of each driver kind: (service name, binary).
-pub fn driver_of(kind: DriverKind) -> (&'static str, &'static str) {
-    match kind {
-        DriverKind::Sim => ("driver-sim", "teleop-driver-sim"),
-        DriverKind::Hardware => ("driver-hw", "teleop-driver-hw"),
-    }
-}
-
 /// The arguments that start a replacement where the group is.
 fn resume_args(resume: &Resume) -> Vec<String> {
     vec!["--resume".to_owned(), resume.to_string()]
@@ -40,7 +33,7 @@ fn resume_args(resume: &Resume) -> Vec<String> {
 /// What a service's deaths cost, for the summary.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct ServiceRecord {
-    /// The service.
+    /// The service: its role's name (`driver` whichever kind runs).
     pub name: String,
     /// Times it died and was started again.
     pub restarts: u32,
@@ -65,8 +58,7 @@ pub struct SwapRecord {
 /// A service slot of the group, holding the current process if one runs.
 #[derive(Debug)]
 struct Member {
-    name: &'static str,
-    binary: &'static str,
+    id: Process,
     process: Option<Service>,
     backoff: Backoff,
     restart_at: Option<Instant>,
@@ -98,10 +90,10 @@ pub struct Group {
 }
 
 impl Group {
-    /// Starts `services` (name, binary) in order; `driver` is the kind of
-    /// the driver among them. On a failed start, stops those started.
+    /// Starts `services` in order; `driver` is the kind of the driver
+    /// among them. On a failed start, stops those started.
     pub fn start(
-        services: &[(&'static str, &'static str)],
+        services: &[Process],
         driver: DriverKind,
         spawn: SpawnContext,
         policy: RestartPolicy,
@@ -114,13 +106,12 @@ impl Group {
             pending_swap: None,
             swaps: Vec::new(),
         };
-        for &(name, binary) in services {
-            match Service::spawn(name, binary, &group.spawn) {
+        for &id in services {
+            match Service::spawn(id, &group.spawn) {
                 Ok(s) => {
-                    tracing::info!(name, pid = s.pid(), "started");
+                    tracing::info!(name = id.name(), pid = s.pid(), "started");
                     group.members.push(Member {
-                        name,
-                        binary,
+                        id,
                         pids: vec![s.pid()],
                         process: Some(s),
                         backoff: Backoff::new(policy, Instant::now()),
@@ -129,12 +120,7 @@ impl Group {
                         respawned_ns: None,
                         record: ServiceRecord {
                             // One record for the driver slot, whatever kind runs.
-                            name: if name.starts_with("driver") {
-                                "driver"
-                            } else {
-                                name
-                            }
-                            .to_owned(),
+                            name: id.role().name().to_owned(),
                             ..ServiceRecord::default()
                         },
                     });
@@ -177,7 +163,7 @@ impl Group {
         monitor: &mut Monitor,
         started: bool,
         prefix: &str,
-    ) -> Result<Vec<&'static str>, String> {
+    ) -> Result<Vec<Process>, String> {
         let now = Instant::now();
         let mut died = Vec::new();
         for &(i, status) in exited {
@@ -185,23 +171,23 @@ impl Group {
             if !started {
                 return Err(format!(
                     "failed: {} exited ({status}) before the loop started",
-                    m.name
+                    m.id
                 ));
             }
-            died.push(m.name);
-            monitor.on_service_replaced(m.name);
+            died.push(m.id);
+            monitor.on_service_replaced(m.id);
             // Dying again before the loop recovered extends the same outage.
             m.died_ns = m.died_ns.or(Some(monotonic_ns()));
             m.respawned_ns = None;
             match m.backoff.on_death(now) {
                 Verdict::RestartAt(at) => {
-                    tracing::info!(name = m.name, %status, "died; restarting");
+                    tracing::info!(name = m.id.name(), %status, "died; restarting");
                     m.restart_at = Some(at);
                 }
                 Verdict::GiveUp { deaths } => {
                     return Err(format!(
                         "failed: {} died {deaths} times in a row (last: {status})",
-                        m.name
+                        m.id
                     ));
                 }
             }
@@ -218,7 +204,7 @@ impl Group {
             .members
             .iter()
             .filter(|m| m.process.is_none())
-            .map(|m| m.name)
+            .map(|m| m.id)
             .collect();
         Ok(died)
     }
@@ -233,14 +219,14 @@ impl Group {
                 continue;
             }
             // The emulator plays the robot: it has no group progress to resume.
-            let args = if m.name == crate::run::EMULATOR {
-                Vec::new()
-            } else {
+            let args = if m.id.role().resumes() {
                 resume_args(&resume)
+            } else {
+                Vec::new()
             };
-            match Service::spawn_with(m.name, m.binary, &self.spawn, &args) {
+            match Service::spawn_with(m.id, &self.spawn, &args) {
                 Ok(s) => {
-                    tracing::info!(name = m.name, pid = s.pid(), %resume, "restarted");
+                    tracing::info!(name = m.id.name(), pid = s.pid(), %resume, "restarted");
                     m.pids.push(s.pid());
                     m.process = Some(s);
                     m.restart_at = None;
@@ -249,13 +235,13 @@ impl Group {
                     m.record.restarts += 1;
                     monitor.restarts += 1;
                 }
-                Err(e) => return Some(format!("failed: restarting {}: {e:#}", m.name)),
+                Err(e) => return Some(format!("failed: restarting {}: {e:#}", m.id)),
             }
         }
-        monitor.down.retain(|name| {
+        monitor.down.retain(|id| {
             self.members
                 .iter()
-                .any(|m| m.name == *name && m.process.is_none())
+                .any(|m| m.id == *id && m.process.is_none())
         });
         None
     }
@@ -306,14 +292,14 @@ impl Group {
             );
             return Ok(false);
         }
-        let (old_name, _) = driver_of(self.driver);
-        let Some(m) = self.members.iter_mut().find(|m| m.name == old_name) else {
-            bail!("no {old_name} in the group");
+        let old = Process::driver(self.driver);
+        let Some(m) = self.members.iter_mut().find(|m| m.id == old) else {
+            bail!("no {old} in the group");
         };
         if let Some(mut old) = m.process.take() {
             let (status, killed) = old.stop(SWAP_GRACE);
             tracing::info!(
-                name = m.name,
+                name = m.id.name(),
                 ?status,
                 killed,
                 "driver stopped for the swap"
@@ -331,20 +317,19 @@ impl Group {
         monitor: &mut Monitor,
         prefix: &str,
     ) -> Result<()> {
-        let (old_name, _) = driver_of(self.driver);
-        let Some(index) = self.members.iter().position(|m| m.name == old_name) else {
-            bail!("no {old_name} in the group");
+        let old = Process::driver(self.driver);
+        let Some(index) = self.members.iter().position(|m| m.id == old) else {
+            bail!("no {old} in the group");
         };
         let last_command_ns = monitor.last_command_ns;
-        monitor.on_service_replaced(old_name);
+        monitor.on_service_replaced(old);
         rt_ipc::remove_stale_nodes(prefix)?;
-        let (name, binary) = driver_of(to);
+        let id = Process::driver(to);
         let resume = monitor.resume();
-        let new = Service::spawn_with(name, binary, &self.spawn, &resume_args(&resume))?;
+        let new = Service::spawn_with(id, &self.spawn, &resume_args(&resume))?;
         let m = &mut self.members[index];
-        tracing::info!(from = m.name, to = name, pid = new.pid(), %resume, "driver swapped");
-        m.name = name;
-        m.binary = binary;
+        tracing::info!(from = m.id.name(), to = id.name(), pid = new.pid(), %resume, "driver swapped");
+        m.id = id;
         m.pids.push(new.pid());
         m.process = Some(new);
         m.restart_at = None;
@@ -365,8 +350,9 @@ impl Group {
         Ok(())
     }
 
-    /// Stops every service, the last started first (the clock before the
-    /// recorder, so it writes what finished). Returns those that had to be
+    /// Stops every service in the graph's stop order, the reverse of the
+    /// start order (the clock before the recorder, so it writes what
+    /// finished). Returns those that had to be
     /// killed.
     pub fn stop_all(&mut self, grace: std::time::Duration) -> Vec<String> {
         let mut killed = Vec::new();
@@ -375,19 +361,19 @@ impl Group {
                 continue;
             };
             let (status, was_killed) = p.stop(grace);
-            tracing::info!(name = m.name, ?status, was_killed, "stopped");
+            tracing::info!(name = m.id.name(), ?status, was_killed, "stopped");
             if was_killed {
-                killed.push(m.name.to_owned());
+                killed.push(m.id.name().to_owned());
             }
         }
         killed
     }
 
-    /// The current process id of service `name`, if it runs.
-    pub fn pid_of(&self, name: &str) -> Option<u32> {
+    /// The current process id of `id`, if it runs.
+    pub fn pid_of(&self, id: Process) -> Option<u32> {
         self.members
             .iter()
-            .find(|m| m.name == name)
+            .find(|m| m.id == id)
             .and_then(|m| m.process.as_ref())
             .map(Service::pid)
     }

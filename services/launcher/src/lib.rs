@@ -9,6 +9,24 @@
 //! While it runs, it restarts any service that dies (with backoff, where
 //! the group is: [`group`]) and swaps the driver on request
 //! (`teleop swap-driver`).
+//!
+//! One job per module; each depends only on those listed after it:
+//!
+//! - [`launch`]: `teleop run`'s whole flow (load, [`bootstrap`], model
+//!   check, [`session`]).
+//! - [`bootstrap`]: the agent model from nothing (a [`session`] of
+//!   human-only collection, then training).
+//! - [`session`]: one run of the group: prefix, [`rundir`], [`supervise`],
+//!   cleanup, summary, [`rusage`].
+//! - [`supervise`]: the supervision loop over the [`group`], the
+//!   [`monitor`] and the status line.
+//! - [`group`]: the supervised processes ([`children`], [`backoff`]),
+//!   restarts and driver swaps.
+//! - [`plan`]: which processes a profile's group has, in start order (from
+//!   [`shared_types::graph`]).
+//! - [`monitor`], [`summary`], [`rundir`], [`rusage`], [`children`],
+//!   [`backoff`], [`args`]: what is measured, reported, written and parsed.
+//! - [`tools`]: the clients `teleop set-gamma` and `teleop swap-driver`.
 
 #![warn(missing_docs)]
 
@@ -17,10 +35,17 @@ pub mod backoff;
 pub mod bootstrap;
 pub mod children;
 pub mod group;
+pub mod launch;
 pub mod monitor;
-pub mod run;
+pub mod plan;
+pub mod rundir;
+pub mod rusage;
+pub mod session;
 pub mod summary;
+pub mod supervise;
+pub mod tools;
 
 pub use args::{LaunchArgs, Overrides};
-pub use run::{launch, launch_profile};
+pub use launch::launch;
+pub use session::launch_profile;
 pub use summary::RunSummary;

@@ -2,6 +2,7 @@
 //! recorder's progress, folded into the numbers of the status line.
 
 use hdrhistogram::Histogram;
+use shared_types::graph::{Process, Role};
 use shared_types::{
     CommandReceipt, CommandSource, EpisodeEvent, EpisodeEventKind, RecorderStatus, Stage, Tick,
 };
@@ -122,7 +123,7 @@ pub struct Monitor {
     /// Services restarted by the launcher so far.
     pub restarts: u64,
     /// Services down right now (waiting for their restart).
-    pub down: Vec<&'static str>,
+    pub down: Vec<Process>,
     /// The last driver swap, as the status line shows it.
     pub last_swap: Option<String>,
 }
@@ -180,18 +181,18 @@ impl Monitor {
         self.episodes_discarded.report(status.episodes_discarded);
     }
 
-    /// Service `name` died: its running totals stay in the sums, and its
-    /// replacement counts from 0.
-    pub fn on_service_replaced(&mut self, name: &str) {
-        match name {
-            "clock" => self.deadline_misses.restarted(),
-            "recorder" => {
+    /// `process` died or was swapped: its running totals stay in the
+    /// sums, and its replacement counts from 0.
+    pub fn on_service_replaced(&mut self, process: Process) {
+        match process.role() {
+            Role::Clock => self.deadline_misses.restarted(),
+            Role::Recorder => {
                 self.episodes_written.restarted();
                 self.episodes_discarded.restarted();
                 self.recorder = RecorderStatus::default();
                 self.recorder_reported = false;
             }
-            n if n.starts_with("driver") => {
+            Role::Driver => {
                 self.rejected_commands.restarted();
                 self.held_ticks.restarted();
             }
@@ -332,7 +333,8 @@ impl Monitor {
             agent.push_str(&format!("  restarts {}", self.restarts));
         }
         if !self.down.is_empty() {
-            agent.push_str(&format!("  DOWN {}", self.down.join(",")));
+            let down: Vec<&str> = self.down.iter().map(|p| p.name()).collect();
+            agent.push_str(&format!("  DOWN {}", down.join(",")));
         }
         if let Some(swap) = &self.last_swap {
             agent.push_str(&format!("  {swap}"));
@@ -410,7 +412,7 @@ mod tests {
         let line = m.status_line(3.0, 5, 0.5);
         assert!(line.contains("assist LOST at 2.5s"), "{line}");
         m.restarts = 2;
-        m.down = vec!["clock"];
+        m.down = vec![Process::Clock];
         assert!(
             m.status_line(3.0, 5, 0.5)
                 .contains("restarts 2  DOWN clock"),
@@ -453,7 +455,7 @@ mod tests {
             }
         );
         // The replacement clock counts its misses from 0 again.
-        m.on_service_replaced("clock");
+        m.on_service_replaced(Process::Clock);
         m.on_tick(&Tick {
             tick: 43,
             deadline_misses: 2,
@@ -465,7 +467,7 @@ mod tests {
         assert_eq!((m.episodes_completed(), m.episodes_aborted()), (1, 1));
         assert_eq!(m.resume().lost_episode, None);
         // The recorder must have handled the last episode that ended.
-        m.on_service_replaced("recorder");
+        m.on_service_replaced(Process::Recorder);
         assert!(
             !m.recorder_caught_up(),
             "no report from the new recorder yet"

@@ -9,12 +9,12 @@ use teleop_runtime::Profile;
 fn main() -> Result<()> {
     match LaunchArgs::parse(std::env::args().skip(1))? {
         LaunchArgs::SetGamma { prefix, gamma } => {
-            let tick = teleop_launcher::run::set_gamma(&prefix, gamma)?;
+            let tick = teleop_launcher::tools::set_gamma(&prefix, gamma)?;
             eprintln!("gamma {gamma} in force under {prefix} from tick {tick}");
             Ok(())
         }
         LaunchArgs::SwapDriver { prefix, driver } => {
-            let seen = teleop_launcher::run::swap_driver(&prefix, driver)?;
+            let seen = teleop_launcher::tools::swap_driver(&prefix, driver)?;
             let from = if seen.gap_from_observation {
                 "since the old driver's last observation"
             } else {

@@ -1,0 +1,78 @@
+//! One run of the group: its run directory and iceoryx2 prefix, the
+//! supervision loop, the cleanup and the summary.
+
+use std::time::Duration;
+
+use anyhow::Result;
+use shared_types::graph::Process;
+use teleop_runtime::ipc as rt_ipc;
+use teleop_runtime::profile::Profile;
+
+use crate::plan::wants_assist;
+use crate::rundir::RunDir;
+use crate::rusage::children_cpu_seconds;
+use crate::summary::RunSummary;
+use crate::supervise::supervise;
+
+/// Starts the group for a profile already loaded (and validated) and runs
+/// it to the end; no bootstrap (the bootstrap's own collection run).
+pub fn launch_profile(
+    profile: &Profile,
+    prefix: Option<String>,
+    quiet: bool,
+    duration: Option<Duration>,
+) -> Result<RunSummary> {
+    let dir = RunDir::create(&profile.logging.runs_dir)?;
+    let effective = dir.write_profile(profile)?;
+    let run_dir = dir.path.clone();
+    let prefix = prefix
+        .or_else(|| std::env::var(rt_ipc::PREFIX_ENV).ok())
+        .unwrap_or_else(|| format!("tlp{}_", std::process::id()));
+    let _log = teleop_runtime::logging::init(Process::Launcher.name(), Some(&run_dir), "warn")?;
+    let stale = rt_ipc::remove_stale_nodes(&prefix)?;
+    if stale.removed > 0 {
+        tracing::warn!(
+            removed = stale.removed,
+            "removed stale iceoryx2 nodes of an earlier run"
+        );
+    }
+    // SAFETY: setting an environment variable before any thread of ours
+    // reads it; the services inherit it.
+    unsafe { std::env::set_var(rt_ipc::PREFIX_ENV, &prefix) };
+    // deploy/run.sh execs the launcher after `cargo build`: that child's CPU
+    // time is already counted, so only the difference is the services'.
+    let cpu_before = children_cpu_seconds();
+    let run = supervise(
+        profile,
+        &prefix,
+        &run_dir,
+        dir.id.clone(),
+        effective,
+        quiet,
+        duration,
+    )?;
+    let removed = rt_ipc::remove_run_resources(&prefix).unwrap_or_else(|e| {
+        tracing::warn!(error = %e, "could not remove the run's iceoryx2 resources");
+        0
+    });
+    tracing::info!(removed, "iceoryx2 resources of the run removed");
+    let mut summary = RunSummary::from_monitor(
+        &run.monitor,
+        run_dir.clone(),
+        prefix.clone(),
+        run.ended,
+        run.duration_s,
+    );
+    summary.killed = run.killed;
+    summary.assist = wants_assist(profile);
+    summary.service_pids = run.pids;
+    summary.services = run.services;
+    summary.swaps = run.swaps;
+    summary.services_cpu_s = children_cpu_seconds() - cpu_before;
+    if run.wall_s > 0.0 {
+        summary.services_cpu_percent = 100.0 * summary.services_cpu_s / run.wall_s;
+    }
+    summary.leftover_shared_memory = rt_ipc::shared_memory_files(&prefix).len();
+    dir.write_summary(&summary)?;
+    Ok(summary)
+}

@@ -1,0 +1,283 @@
+//! The supervision loop of `teleop run`: starts the group, folds what it
+//! publishes into the [`Monitor`], shows the status line, restarts what
+//! dies, swaps the driver on request, and stops the group when the run
+//! ends.
+
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use shared_types::graph::{Process, Role, ServiceId};
+use shared_types::{CommandReceipt, DriverKind, DriverSwap, EpisodeEvent, RecorderStatus, Tick};
+use teleop_runtime::ipc as rt_ipc;
+use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
+use teleop_runtime::profile::Profile;
+
+use crate::backoff::RestartPolicy;
+use crate::children::{SpawnContext, bin_dir};
+use crate::group::{Group, ServiceRecord, SwapRecord};
+use crate::monitor::Monitor;
+use crate::plan::{driver_kind, processes_of};
+
+/// How often the status line is refreshed.
+const STATUS_INTERVAL: Duration = Duration::from_millis(250);
+/// How long a service gets to stop after SIGTERM before it is killed.
+const STOP_GRACE: Duration = Duration::from_secs(5);
+/// How long the launcher waits for the recorder to write the last episodes.
+const RECORDER_FLUSH: Duration = Duration::from_secs(10);
+
+/// What [`supervise`] saw of a run.
+#[derive(Debug)]
+pub struct Supervised {
+    /// Everything the group published, folded.
+    pub monitor: Monitor,
+    /// Why the run ended (see [`crate::RunSummary::ended`]).
+    pub ended: String,
+    /// From the first tick to the end (s).
+    pub duration_s: f64,
+    /// Services that had to be killed at shutdown.
+    pub killed: Vec<String>,
+    /// Every process id the group had.
+    pub pids: Vec<u32>,
+    /// Per service: restarts and recovery times.
+    pub services: Vec<ServiceRecord>,
+    /// The driver swaps.
+    pub swaps: Vec<SwapRecord>,
+    /// From the first service's start to the last one's exit (s).
+    pub wall_s: f64,
+}
+
+/// The launcher's subscriptions to the loop's progress.
+struct Inboxes {
+    ticks: rt_ipc::Inbox<Tick>,
+    receipts: rt_ipc::Inbox<CommandReceipt>,
+    episodes: rt_ipc::Inbox<EpisodeEvent>,
+    recorder_status: rt_ipc::Inbox<RecorderStatus>,
+}
+
+impl Inboxes {
+    /// Folds everything that arrived into the monitor (and the group's
+    /// recovery and swap bookkeeping).
+    fn read(&self, monitor: &mut Monitor, group: &mut Group) -> Result<()> {
+        self.ticks.for_each(|t| monitor.on_tick(t))?;
+        self.receipts.for_each(|r| {
+            monitor.on_receipt(r);
+            if let Some(at) = r.stamps.get(shared_types::Stage::CommandReceived) {
+                group.on_command(at, monitor);
+            }
+        })?;
+        self.episodes.for_each(|e| monitor.on_episode(e))?;
+        if let Some(s) = self.recorder_status.latest()? {
+            monitor.on_recorder_status(&s);
+        }
+        Ok(())
+    }
+}
+
+/// How often the launcher reaps and restarts services (and reads its
+/// inboxes when nothing else wakes it).
+const SUPERVISION_INTERVAL: Duration = Duration::from_millis(20);
+
+/// Starts the services, watches them until the run ends, restarts those
+/// that die, swaps the driver on request, stops them. The launcher's own
+/// ports live only inside, so they are gone before cleanup.
+pub fn supervise(
+    profile: &Profile,
+    prefix: &str,
+    run_dir: &Path,
+    run_id: String,
+    effective: PathBuf,
+    quiet: bool,
+    duration_limit: Option<Duration>,
+) -> Result<Supervised> {
+    let ctx = IpcContext::new(Process::Launcher.name(), prefix)?;
+    let me = Role::Launcher;
+    let inboxes = Inboxes {
+        ticks: ctx.inbox_for::<Tick>(ServiceId::Tick, me)?,
+        receipts: ctx.inbox_for::<CommandReceipt>(ServiceId::CommandReceipt, me)?,
+        episodes: ctx.inbox_for::<EpisodeEvent>(ServiceId::EpisodeEvent, me)?,
+        recorder_status: ctx.inbox_for::<RecorderStatus>(ServiceId::RecorderStatus, me)?,
+    };
+    let controls = ctx.inbox_for::<shared_types::ControlUpdate>(ServiceId::Control, me)?;
+    let swap_requests = ctx.inbox_for::<DriverSwap>(ServiceId::DriverSwap, me)?;
+    let mut gamma = profile.agent.gamma;
+
+    let spawn = SpawnContext {
+        bin_dir: bin_dir()?,
+        profile: effective,
+        run_dir: run_dir.to_owned(),
+        prefix: prefix.to_owned(),
+        run_id,
+    };
+    eprintln!(
+        "teleop: {} at {} Hz ({}), {} driver, operator {}, {} episodes, run dir {}, iceoryx2 prefix {prefix}",
+        profile.task,
+        profile.clock.rate_hz,
+        profile.clock.mode_name(),
+        driver_kind(profile).name(),
+        profile.operator.profile.name(),
+        if profile.episodes > 0 {
+            profile.episodes.to_string()
+        } else {
+            "unlimited".to_owned()
+        },
+        run_dir.display()
+    );
+    let spawned = Instant::now();
+    let mut group = Group::start(
+        &processes_of(profile),
+        driver_kind(profile),
+        spawn,
+        RestartPolicy::default(),
+    )?;
+
+    let waitset = new_waitset().context("creating the launcher's WaitSet")?;
+    let _episode_guard = waitset
+        .attach_notification(inboxes.episodes.listener())
+        .context("attaching episode events")?;
+    let _status_guard = waitset
+        .attach_notification(inboxes.recorder_status.listener())
+        .context("attaching recorder status")?;
+    let _swap_guard = waitset
+        .attach_notification(swap_requests.listener())
+        .context("attaching driver swap requests")?;
+    let _interval = waitset
+        .attach_interval(SUPERVISION_INTERVAL)
+        .context("attaching the supervision interval")?;
+
+    let tty = std::io::stderr().is_terminal() && !quiet;
+    let mut monitor = Monitor::new();
+    let mut started: Option<Instant> = None;
+    let mut last_status = Instant::now();
+    let mut last_plain_status = Instant::now();
+    let mut budget_reached_at: Option<Instant> = None;
+    let ended = loop {
+        if !wait_for_events(&waitset, None)? {
+            break "interrupted".to_owned();
+        }
+        inboxes.episodes.drain_events();
+        inboxes.recorder_status.drain_events();
+        swap_requests.drain_events();
+        if let Some(update) = controls.latest()?
+            && shared_types::is_valid_gamma(update.gamma)
+        {
+            gamma = update.gamma;
+        }
+        inboxes.read(&mut monitor, &mut group)?;
+        if started.is_none() && monitor.ticks > 0 {
+            started = Some(Instant::now());
+        }
+        let elapsed = started.map_or(0.0, |s| s.elapsed().as_secs_f64());
+
+        let exited = group.poll_exits();
+        if !exited.is_empty() {
+            // What they published just before dying counts toward their
+            // totals, before their replacements start from 0.
+            inboxes.read(&mut monitor, &mut group)?;
+        }
+        match group.on_exits(&exited, &mut monitor, started.is_some(), prefix) {
+            Err(reason) => break reason,
+            Ok(died) => {
+                for process in died {
+                    on_death(&mut monitor, process, elapsed, quiet);
+                }
+            }
+        }
+        if let Some(reason) = group.restart_due(&mut monitor) {
+            break reason;
+        }
+        if let Some(request) = swap_requests.latest()? {
+            match DriverKind::try_from(request.driver) {
+                Ok(to) => {
+                    if !quiet {
+                        eprintln!(
+                            "\nteleop: swapping the driver {} -> {}",
+                            group.driver().name(),
+                            to.name()
+                        );
+                    }
+                    let swapped = group.stop_driver_for_swap(to).and_then(|stopped| {
+                        if stopped {
+                            // The old driver's last messages, then where to resume.
+                            inboxes.read(&mut monitor, &mut group)?;
+                            group.start_swapped_driver(to, &mut monitor, prefix)?;
+                        }
+                        Ok(())
+                    });
+                    if let Err(e) = swapped {
+                        break format!("failed: driver swap: {e:#}");
+                    }
+                }
+                Err(_) => tracing::warn!(
+                    driver = request.driver,
+                    "swap request for an unknown driver kind dropped"
+                ),
+            }
+        }
+
+        if last_status.elapsed() >= STATUS_INTERVAL {
+            last_status = Instant::now();
+            monitor.update_rate(shared_types::monotonic_ns());
+            if tty {
+                eprint!(
+                    "\r\x1b[2K{}",
+                    monitor.status_line(elapsed, profile.episodes, gamma)
+                );
+                let _ = std::io::stderr().flush();
+            } else if !quiet && last_plain_status.elapsed() >= Duration::from_secs(2) {
+                eprintln!("{}", monitor.status_line(elapsed, profile.episodes, gamma));
+                last_plain_status = Instant::now();
+            }
+        }
+        if let (Some(limit), Some(t0)) = (duration_limit, started)
+            && t0.elapsed() >= limit
+        {
+            break "completed (duration)".to_owned();
+        }
+        if profile.episodes > 0 && monitor.episodes_completed() >= profile.episodes {
+            let since = *budget_reached_at.get_or_insert_with(Instant::now);
+            if !profile.recorder.enabled || monitor.recorder_caught_up() {
+                break "completed".to_owned();
+            }
+            if since.elapsed() > RECORDER_FLUSH {
+                break "completed (recorder did not confirm every episode)".to_owned();
+            }
+        }
+    };
+    if tty {
+        eprintln!();
+    }
+    let duration = started.map_or(0.0, |s| s.elapsed().as_secs_f64());
+    let killed = group.stop_all(STOP_GRACE);
+    // The recorder's last status arrives while it stops.
+    if let Some(s) = inboxes.recorder_status.latest()? {
+        monitor.on_recorder_status(&s);
+    }
+    Ok(Supervised {
+        monitor,
+        ended,
+        duration_s: duration,
+        killed,
+        pids: group.all_pids(),
+        services: group.records(),
+        swaps: group.swaps().to_vec(),
+        wall_s: spawned.elapsed().as_secs_f64(),
+    })
+}
+
+/// `process` died and will be restarted: say so, with what the loop does
+/// meanwhile (from the graph). The assist's death is also noted in the
+/// summary (ik-blend falls back to the human action while it is gone).
+fn on_death(monitor: &mut Monitor, process: Process, elapsed_s: f64, quiet: bool) {
+    let role = process.role();
+    if role == Role::Assist && monitor.assist_lost_at_s.is_none() {
+        monitor.assist_lost_at_s = Some(elapsed_s);
+    }
+    if !quiet {
+        let fallback = role.while_down();
+        eprintln!(
+            "\nteleop: warning: {process} died at {elapsed_s:.1} s; restarting it ({fallback})"
+        );
+    }
+}

@@ -1,0 +1,133 @@
+//! The launcher's clients of a running group: `teleop set-gamma` and
+//! `teleop swap-driver` join the group under its prefix for a moment, send
+//! their request and wait until it shows in the loop.
+
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use shared_types::DriverKind;
+use shared_types::graph::{Process, Role, ServiceId};
+use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
+
+/// How long `teleop set-gamma` waits for a command made with the new gamma.
+const SET_GAMMA_CONFIRM: Duration = Duration::from_secs(2);
+
+/// `teleop set-gamma`: publishes the new gamma to the group running under
+/// `prefix` and waits until a command made with it reaches the wire (the
+/// update lives in this process's shared memory until ik-blend has read it,
+/// so the process must not exit before). Returns the first tick with the
+/// new gamma.
+pub fn set_gamma(prefix: &str, gamma: f32) -> Result<u64> {
+    let ctx = IpcContext::new(Process::SetGamma.name(), prefix)?;
+    let me = Process::SetGamma.role();
+    let commands = ctx.inbox_for::<shared_types::Command>(ServiceId::Command, me)?;
+    let control = ctx.outbox_for::<shared_types::ControlUpdate>(ServiceId::Control, me)?;
+    if control.subscribers() == 0 {
+        anyhow::bail!(
+            "no group is running under iceoryx2 prefix {prefix:?} (nothing listens on {})",
+            ServiceId::Control
+        );
+    }
+    control.send(&shared_types::ControlUpdate {
+        sequence: shared_types::monotonic_ns(),
+        gamma,
+        _reserved: 0,
+    })?;
+    let waitset = new_waitset()?;
+    let _guard = waitset
+        .attach_notification(commands.listener())
+        .context("attaching commands")?;
+    let deadline = Instant::now() + SET_GAMMA_CONFIRM;
+    while Instant::now() < deadline {
+        if !wait_for_events(&waitset, Some(Duration::from_millis(50)))? {
+            anyhow::bail!("interrupted before gamma {gamma} was confirmed");
+        }
+        commands.drain_events();
+        let mut confirmed = None;
+        commands.for_each(|c| {
+            if confirmed.is_none() && (c.gamma - gamma).abs() < 1e-6 {
+                confirmed = Some(c.tick);
+            }
+        })?;
+        if let Some(tick) = confirmed {
+            return Ok(tick);
+        }
+    }
+    anyhow::bail!(
+        "gamma {gamma} was sent but no command made with it arrived within {SET_GAMMA_CONFIRM:?} (is the loop ticking?)"
+    )
+}
+
+/// How long `teleop swap-driver` waits for the new driver's observations.
+const SWAP_CONFIRM: Duration = Duration::from_secs(20);
+
+/// What `teleop swap-driver` saw.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SwapSeen {
+    /// The first tick observed by the new driver.
+    pub first_tick: u64,
+    /// From the last observation of the old driver (or, if none came after
+    /// the request, from the request) to the first of the new one (ms).
+    pub gap_ms: f64,
+    /// Whether `gap_ms` starts at an observation of the old driver.
+    pub gap_from_observation: bool,
+}
+
+/// `teleop swap-driver`: asks the launcher of the group under `prefix` to
+/// replace its driver by one of kind `to`, and waits for the first
+/// observation from the new driver (the request lives in this process's
+/// shared memory until the launcher read it).
+pub fn swap_driver(prefix: &str, to: DriverKind) -> Result<SwapSeen> {
+    let ctx = IpcContext::new(Process::SwapDriver.name(), prefix)?;
+    let me = Role::SwapDriver;
+    let observations = ctx.inbox_for::<shared_types::Observation>(ServiceId::Observation, me)?;
+    let requests = ctx.outbox_for::<shared_types::DriverSwap>(ServiceId::DriverSwap, me)?;
+    if requests.subscribers() == 0 {
+        anyhow::bail!(
+            "no group is running under iceoryx2 prefix {prefix:?} (nothing listens on {})",
+            ServiceId::DriverSwap
+        );
+    }
+    requests.send(&shared_types::DriverSwap {
+        sequence: shared_types::monotonic_ns(),
+        driver: to as u32,
+        _reserved: 0,
+    })?;
+    let waitset = new_waitset()?;
+    let _guard = waitset
+        .attach_notification(observations.listener())
+        .context("attaching observations")?;
+    let deadline = Instant::now() + SWAP_CONFIRM;
+    let requested_ns = shared_types::monotonic_ns();
+    let mut last_old_ns = None;
+    while Instant::now() < deadline {
+        if !wait_for_events(&waitset, Some(Duration::from_millis(50)))? {
+            anyhow::bail!("interrupted before the swap to {} was confirmed", to.name());
+        }
+        observations.drain_events();
+        let mut seen = None;
+        observations.for_each(|o| {
+            if seen.is_some() {
+                return;
+            }
+            let at = o.stamps.get(shared_types::Stage::Observation);
+            if o.driver == to as u32 {
+                let new = at.unwrap_or_else(shared_types::monotonic_ns);
+                seen = Some(SwapSeen {
+                    first_tick: o.tick,
+                    gap_ms: new.saturating_sub(last_old_ns.unwrap_or(requested_ns)) as f64 / 1e6,
+                    gap_from_observation: last_old_ns.is_some(),
+                });
+            } else {
+                last_old_ns = at.or(last_old_ns);
+            }
+        })?;
+        if let Some(seen) = seen {
+            return Ok(seen);
+        }
+    }
+    anyhow::bail!(
+        "the swap to {} was requested but no observation from it arrived within {SWAP_CONFIRM:?} (see the run's launcher and driver logs)",
+        to.name()
+    )
+}
