@@ -735,7 +735,7 @@ pub struct Requirement {
 /// before it starts anything.
 pub fn readiness(roles: &[Role]) -> Vec<Requirement> {
     let waited = |r: Role| roles.contains(&r) && r.is_waited_for();
-    ServiceId::ALL
+    let mut needs: Vec<Requirement> = ServiceId::ALL
         .iter()
         .map(|s| s.spec())
         .filter(|spec| waited(spec.publisher))
@@ -748,7 +748,18 @@ pub fn readiness(roles: &[Role]) -> Vec<Requirement> {
                 .filter(|sub| sub.flow != Flow::OnDemand && waited(sub.role))
                 .count(),
         })
-        .collect()
+        .collect();
+    // An assist the group runs is connected before the first tick: ik-blend
+    // decides a tick human-only while none is, so a lockstep run would not
+    // be the seed's run (the in-process runner asks its agent from tick 0).
+    if roles.contains(&Role::Assist)
+        && let Some(need) = needs
+            .iter_mut()
+            .find(|n| n.service == ServiceId::AssistRequest)
+    {
+        need.subscribers = need.subscribers.max(1);
+    }
+    needs
 }
 
 #[cfg(test)]

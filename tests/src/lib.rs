@@ -171,17 +171,25 @@ pub fn wait_bounded(mut child: Child, limit: Duration) -> Output {
 /// plumbing, not of skill); returns the model file written into `dir`. A
 /// model is for one rate: use it in runs at `rate_hz`.
 pub fn trained_model(dir: &Path, rate_hz: u32) -> PathBuf {
+    trained_model_for(dir, "deploy/profiles/lockstep.toml", rate_hz)
+}
+
+/// [`trained_model`] for the task of the lockstep profile `profile`
+/// (relative to the workspace root).
+pub fn trained_model_for(dir: &Path, profile: &str, rate_hz: u32) -> PathBuf {
+    let task = teleop_runtime::Profile::load(&workspace_root().join(profile))
+        .expect("profile")
+        .task_id()
+        .expect("task");
     let data = Run::new("assist_data");
     let out = data.run(
-        "deploy/profiles/lockstep.toml",
+        profile,
         &["--episodes", "2", "--rate-hz", &rate_hz.to_string()],
         Duration::from_secs(60),
     );
     assert_success(&out);
     let dataset = teleop_recorder::Dataset::open(&data.dataset()).expect("dataset");
-    let pairs =
-        teleop_agent::TrainingPairs::from_dataset(&dataset, shared_types::TaskId::GripperPickPlace)
-            .expect("training pairs");
+    let pairs = teleop_agent::TrainingPairs::from_dataset(&dataset, task).expect("training pairs");
     assert!(pairs.len() > 50, "{} pairs", pairs.len());
     let config = teleop_agent::TrainConfig {
         epochs: 20,
@@ -192,7 +200,7 @@ pub fn trained_model(dir: &Path, rate_hz: u32) -> PathBuf {
         ..teleop_agent::TrainConfig::default()
     };
     let trained = teleop_agent::train(&pairs, &config, |_, _, _| {}).expect("training");
-    let path = dir.join("agent.safetensors");
+    let path = dir.join(format!("agent-{}.safetensors", task.spec().name));
     teleop_agent::save(&trained.agent, &path).expect("saving the agent");
     path
 }

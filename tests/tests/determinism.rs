@@ -1,51 +1,107 @@
-//! Same seed, same episode: a lockstep run of the process group records
-//! bit-identical observations and commands to the in-process runner that
-//! calls the same libraries (and so to any other run with that seed).
+//! Same seed, same episode: a lockstep run of the process group with the
+//! assist sharing control at gamma 0.5 records bit-identical observations,
+//! inputs, human actions and commands to the in-process runner that drives
+//! the same stages, for each gripper task.
 
+use std::path::Path;
 use std::time::Duration;
 
-use teleop_experiment::InProcessGroup;
-use teleop_integration_tests::{Run, assert_success, workspace_root};
+use teleop_experiment::{AgentMode, InProcessGroup};
+use teleop_integration_tests::{Run, assert_success, trained_model_for, workspace_root};
 use teleop_recorder::Dataset;
 use teleop_runtime::Profile;
 
-#[test]
-fn the_process_group_and_the_in_process_runner_agree_bit_for_bit() {
+const SEED: u64 = 77;
+const EPISODES: u64 = 2;
+
+fn compare(deploy_profile: &str, model: &Path) {
     let run = Run::new("determinism");
+    // The deploy profile with an assist deadline no loaded test machine
+    // misses: in-process, the reply is always in time.
+    let text = std::fs::read_to_string(workspace_root().join(deploy_profile)).expect("profile");
+    let profile_file = run.dir.path().join("determinism.toml");
+    std::fs::write(
+        &profile_file,
+        format!("{text}\n[agent]\nassist-deadline-ms = 2000\n"),
+    )
+    .expect("writing the profile");
+    let profile_path = profile_file.to_str().expect("utf-8 path");
+    let model_arg = model.to_str().expect("utf-8 path");
+    let seed = SEED.to_string();
+    let episodes = EPISODES.to_string();
     let out = run.run(
-        "deploy/profiles/lockstep.toml",
-        &["--seed", "77", "--episodes", "2", "--operator", "unskilled"],
+        profile_path,
+        &[
+            "--seed",
+            &seed,
+            "--episodes",
+            &episodes,
+            "--operator",
+            "unskilled",
+            "--gamma",
+            "0.5",
+            "--model",
+            model_arg,
+        ],
         Duration::from_secs(120),
     );
     assert_success(&out);
+    let summary = run.summary();
+    assert_eq!(
+        summary["command_sources"]["fallback_human"]
+            .as_u64()
+            .unwrap_or(0),
+        0,
+        "every reply in time (lockstep): {summary}"
+    );
     let recorded = Dataset::open(&run.dataset())
         .expect("dataset")
         .load_all()
         .expect("episodes");
-    assert_eq!(recorded.len(), 2);
+    assert_eq!(recorded.len(), EPISODES as usize, "{deploy_profile}");
 
-    let mut profile =
-        Profile::load(&workspace_root().join("deploy/profiles/lockstep.toml")).expect("profile");
-    profile.seed = 77;
-    profile.episodes = 2;
+    let mut profile = Profile::load(&profile_file).expect("profile");
+    profile.seed = SEED;
+    profile.episodes = EPISODES;
     profile.operator.profile = teleop_runtime::profile::OperatorSkill::Unskilled;
+    profile.agent.gamma = 0.5;
+    let agent = teleop_agent::load(model, profile.task_id().expect("task")).expect("model");
     let (_, in_process) = InProcessGroup::new(&profile, true)
         .expect("group")
+        .with_agent(agent, AgentMode::Shared)
+        .expect("agent")
         .run(|_| {})
         .expect("run");
-    assert_eq!(in_process.len(), 2);
+    assert_eq!(in_process.len(), EPISODES as usize);
 
     for (a, b) in recorded.iter().zip(&in_process) {
-        assert_eq!(a.meta.seed, b.meta.seed);
-        assert_eq!(a.meta.outcome, b.meta.outcome);
-        assert_eq!(a.ticks, b.ticks);
-        assert_eq!(
-            a.observations, b.observations,
-            "observations differ in episode {}",
-            a.meta.episode
+        let what = format!("{deploy_profile}, episode {}", a.meta.episode);
+        assert_eq!(a.meta.task, b.meta.task, "{what}");
+        assert_eq!(a.meta.seed, b.meta.seed, "{what}");
+        assert_eq!(a.meta.outcome, b.meta.outcome, "{what}");
+        assert_eq!(a.ticks, b.ticks, "{what}");
+        assert_eq!(a.observations, b.observations, "observations: {what}");
+        assert_eq!(a.operator_inputs, b.operator_inputs, "inputs: {what}");
+        assert_eq!(a.human_actions, b.human_actions, "human actions: {what}");
+        assert_eq!(a.commands, b.commands, "commands: {what}");
+        assert_eq!(a.command_sources, b.command_sources, "sources: {what}");
+        assert!(
+            a.command_sources
+                .contains(&(shared_types::CommandSource::Shared as u32)),
+            "the agent shared control: {what}"
         );
-        assert_eq!(a.operator_inputs, b.operator_inputs);
-        assert_eq!(a.human_actions, b.human_actions);
-        assert_eq!(a.commands, b.commands);
+    }
+}
+
+#[test]
+fn the_process_group_and_the_in_process_runner_agree_bit_for_bit_on_every_gripper_task() {
+    let models = tempfile::tempdir().expect("temporary directory");
+    for profile in [
+        "deploy/profiles/lockstep.toml",
+        "deploy/profiles/lockstep-drawer.toml",
+        "deploy/profiles/lockstep-cube-push.toml",
+    ] {
+        let model = trained_model_for(models.path(), profile, 20);
+        compare(profile, &model);
     }
 }

@@ -37,14 +37,10 @@ fn port_counts(ctx: &IpcContext, service: ServiceId) -> Result<PortCounts> {
 
 /// What must be connected before the first tick, so no stage misses the
 /// start of the first episode: the graph's readiness for the group (every
-/// stage but the optional assist, the recorder when it runs). The clock
+/// stage, the recorder when it runs, the assist when the profile runs one). The clock
 /// itself subscribes to receipts and episode events, so those checks
 /// count it too.
-fn pipeline_ready(ctx: &IpcContext, recorder: bool) -> Result<Option<String>> {
-    let group = GroupOptions {
-        recorder,
-        ..GroupOptions::default()
-    };
+fn pipeline_ready(ctx: &IpcContext, group: GroupOptions) -> Result<Option<String>> {
     for need in group.readiness() {
         let counts = port_counts(ctx, need.service)?;
         if counts.publishers < need.publishers || counts.subscribers < need.subscribers {
@@ -63,10 +59,10 @@ fn pipeline_ready(ctx: &IpcContext, recorder: bool) -> Result<Option<String>> {
 
 /// Waits until every stage is connected. Returns false on a termination
 /// request.
-fn wait_for_pipeline(ctx: &IpcContext, recorder: bool) -> Result<bool> {
+fn wait_for_pipeline(ctx: &IpcContext, group: GroupOptions) -> Result<bool> {
     let mut last_report = 0;
     loop {
-        match pipeline_ready(ctx, recorder)? {
+        match pipeline_ready(ctx, group)? {
             None => return Ok(true),
             Some(missing) => {
                 let now = monotonic_ns();
@@ -95,7 +91,13 @@ pub fn run(profile: &Profile, ctx: &IpcContext, resume: &Resume) -> Result<()> {
     let receipts = ctx.inbox_for::<CommandReceipt>(ServiceId::CommandReceipt, Role::Clock)?;
     let episodes = ctx.inbox_for::<EpisodeEvent>(ServiceId::EpisodeEvent, Role::Clock)?;
 
-    if !wait_for_pipeline(ctx, profile.recorder.enabled)? {
+    // The launcher starts the assist when the profile names a model.
+    let group = GroupOptions {
+        recorder: profile.recorder.enabled,
+        assist: profile.agent.model.is_some(),
+        ..GroupOptions::default()
+    };
+    if !wait_for_pipeline(ctx, group)? {
         return Ok(());
     }
     tracing::info!(

@@ -1,0 +1,68 @@
+//! The drawer and cube-push tasks through the deploy script: the skilled
+//! surrogate succeeds in at least 80% of 20 seeded lockstep episodes of
+//! each, every episode is recorded with the task's dimensions, and nothing
+//! is left behind. The two runs go in parallel, each in its own prefix.
+
+use std::time::Duration;
+
+use teleop_integration_tests::{Run, assert_success};
+use teleop_recorder::Dataset;
+
+const EPISODES: usize = 20;
+
+fn run_task(tag: &str, profile: &'static str) -> (Run, serde_json::Value) {
+    // The tag names the run's iceoryx2 prefix: one per parallel run.
+    let run = Run::new(tag);
+    let out = run.run(
+        profile,
+        &[
+            "--operator",
+            "skilled",
+            "--episodes",
+            &EPISODES.to_string(),
+            "--seed",
+            "31",
+        ],
+        Duration::from_secs(300),
+    );
+    assert_success(&out);
+    let summary = run.summary();
+    (run, summary)
+}
+
+#[test]
+fn the_skilled_surrogate_solves_the_drawer_and_the_cube_push_through_the_process_group() {
+    let push =
+        std::thread::spawn(|| run_task("cube_push", "deploy/profiles/lockstep-cube-push.toml"));
+    let drawer = run_task("drawer", "deploy/profiles/lockstep-drawer.toml");
+    let push = push.join().expect("cube-push run");
+    for ((run, summary), (task, dims)) in [drawer, push].iter().zip([
+        ("gripper-articulated", (16, 7)),
+        ("gripper-cube-push", (22, 7)),
+    ]) {
+        assert_eq!(summary["ended"], "completed", "{summary}");
+        assert_eq!(summary["deadline_misses"], 0, "{summary}");
+        assert_eq!(summary["rejected_commands"], 0, "{summary}");
+        assert_eq!(summary["episodes_written"], EPISODES as u64, "{summary}");
+        run.assert_clean(summary);
+        let rate = summary["success_rate"].as_f64().expect("rate");
+        eprintln!("{task}: skilled success {rate}");
+        assert!(rate >= 0.8, "{task}: skilled success {rate}");
+        let records = Dataset::open(&run.dataset())
+            .expect("dataset")
+            .load_all()
+            .expect("episodes read back");
+        assert_eq!(records.len(), EPISODES);
+        for record in &records {
+            assert_eq!(record.meta.task, task);
+            assert_eq!((record.observation_dim, record.action_dim), dims);
+            assert!(
+                record
+                    .observations
+                    .iter()
+                    .chain(&record.commands)
+                    .all(|v| v.is_finite())
+            );
+        }
+    }
+}
