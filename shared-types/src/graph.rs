@@ -766,6 +766,7 @@ pub fn readiness(roles: &[Role]) -> Vec<Requirement> {
 mod tests {
     use super::*;
     use crate::*;
+    #[cfg(feature = "ipc")]
     use iceoryx2::prelude::ZeroCopySend;
 
     fn full() -> GroupOptions {
@@ -787,6 +788,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg(feature = "ipc")]
     fn each_type_name_is_its_messages() {
         // SAFETY: type_name only returns a static string.
         let names = unsafe {
@@ -976,7 +978,7 @@ mod tests {
     }
 
     #[test]
-    fn the_clock_waits_for_every_stage_but_the_assist() {
+    fn the_clock_waits_for_every_stage_and_a_running_assist() {
         let need = |options: GroupOptions, id: ServiceId| {
             options
                 .readiness()
@@ -996,11 +998,15 @@ mod tests {
         assert_eq!(need(with, ServiceId::CommandReceipt), Some((1, 1)));
         assert_eq!(need(with, ServiceId::EpisodeEvent), Some((1, 2)));
         assert_eq!(need(without, ServiceId::EpisodeEvent), Some((1, 1)));
-        assert_eq!(need(with, ServiceId::AssistRequest), Some((1, 0)));
+        // A group that runs the assist waits for it to take requests (a
+        // tick decided before it did would be human-only); one that does
+        // not never waits for it.
+        assert_eq!(need(with, ServiceId::AssistRequest), Some((1, 1)));
+        assert_eq!(need(without, ServiceId::AssistRequest), Some((1, 0)));
         assert_eq!(
             need(with, ServiceId::AssistReply),
             None,
-            "the assist is optional"
+            "its replies are on demand"
         );
         assert_eq!(need(without, ServiceId::RecorderStatus), None);
         assert_eq!(need(with, ServiceId::Control), None, "a command's service");

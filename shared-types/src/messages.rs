@@ -5,6 +5,7 @@
 //! Variable-length vectors are fixed-capacity arrays plus a length field;
 //! readers must clamp the length to the capacity (the accessors do).
 
+#[cfg(feature = "ipc")]
 use iceoryx2::prelude::ZeroCopySend;
 
 use crate::stamps::StageStamps;
@@ -167,8 +168,9 @@ fn view(src: &[f32], len: u32) -> &[f32] {
 /// | 32 | stamps | [`StageStamps`] (64) |
 ///
 /// Size 96, alignment 8.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[type_name("teleop.Tick.v1")]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "ipc", type_name("teleop.Tick.v1"))]
 #[repr(C)]
 pub struct Tick {
     /// Tick number, from 0, strictly increasing.
@@ -198,7 +200,8 @@ pub struct Tick {
 /// | 292 | flange_position | [f32; 3] |
 ///
 /// Size 304, alignment 4.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 #[repr(C)]
 pub struct RobotState {
     /// Joint positions; the first `joint_count` are valid.
@@ -255,8 +258,9 @@ impl RobotState {
 /// | 608 | stamps | [`StageStamps`] (64) |
 ///
 /// Size 672, alignment 8.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("teleop.Observation.v1")]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "ipc", type_name("teleop.Observation.v1"))]
 #[repr(C)]
 pub struct Observation {
     /// Tick this observation belongs to.
@@ -330,8 +334,9 @@ impl Observation {
 /// | 120 | stamps | [`StageStamps`] |
 ///
 /// Size 184, alignment 8.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("teleop.OperatorInput.v1")]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "ipc", type_name("teleop.OperatorInput.v1"))]
 #[repr(C)]
 pub struct OperatorInput {
     /// Tick of the observation this input answers.
@@ -403,8 +408,9 @@ macro_rules! action_accessors {
 /// | 152 | stamps | [`StageStamps`] |
 ///
 /// Size 216, alignment 8.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("teleop.HumanAction.v1")]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "ipc", type_name("teleop.HumanAction.v1"))]
 #[repr(C)]
 pub struct HumanAction {
     /// Tick.
@@ -450,8 +456,9 @@ action_accessors!(HumanAction);
 /// | 160 | stamps | [`StageStamps`] |
 ///
 /// Size 224, alignment 8.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("teleop.Command.v1")]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "ipc", type_name("teleop.Command.v1"))]
 #[repr(C)]
 pub struct Command {
     /// Tick this command answers.
@@ -512,8 +519,9 @@ action_accessors!(Command);
 /// | 424 | stamps | [`StageStamps`] |
 ///
 /// Size 488, alignment 8.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("teleop.AssistRequest.v1")]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "ipc", type_name("teleop.AssistRequest.v1"))]
 #[repr(C)]
 pub struct AssistRequest {
     /// Tick.
@@ -587,8 +595,9 @@ impl AssistRequest {
 /// | 160 | stamps | [`StageStamps`] |
 ///
 /// Size 224, alignment 8.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("teleop.AssistReply.v1")]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "ipc", type_name("teleop.AssistReply.v1"))]
 #[repr(C)]
 pub struct AssistReply {
     /// Tick of the request.
@@ -641,8 +650,9 @@ action_accessors!(AssistReply);
 /// | 48 | stamps | [`StageStamps`] (of the command, plus CommandReceived) |
 ///
 /// Size 112, alignment 8.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[type_name("teleop.CommandReceipt.v1")]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "ipc", type_name("teleop.CommandReceipt.v1"))]
 #[repr(C)]
 pub struct CommandReceipt {
     /// Tick of the command.
@@ -676,8 +686,9 @@ pub struct CommandReceipt {
 /// | 40 | time_ns | u64 (monotonic) |
 ///
 /// Size 48, alignment 8.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[type_name("teleop.EpisodeEvent.v1")]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "ipc", type_name("teleop.EpisodeEvent.v1"))]
 #[repr(C)]
 pub struct EpisodeEvent {
     /// Episode index.
@@ -706,8 +717,9 @@ pub struct EpisodeEvent {
 /// | 24 | samples_lost | u64 |
 ///
 /// Size 32, alignment 8.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[type_name("teleop.RecorderStatus.v1")]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "ipc", type_name("teleop.RecorderStatus.v1"))]
 #[repr(C)]
 pub struct RecorderStatus {
     /// Episodes written to the dataset in this run.
@@ -738,8 +750,9 @@ pub fn is_valid_gamma(gamma: f32) -> bool {
 /// | 12 | _reserved | u32 |
 ///
 /// Size 16, alignment 8.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[type_name("teleop.ControlUpdate.v1")]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "ipc", type_name("teleop.ControlUpdate.v1"))]
 #[repr(C)]
 pub struct ControlUpdate {
     /// Sequence number of the update.
@@ -760,8 +773,9 @@ pub struct ControlUpdate {
 /// | 12 | _reserved | u32 |
 ///
 /// Size 16, alignment 8.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[type_name("teleop.DriverSwap.v1")]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "ipc", type_name("teleop.DriverSwap.v1"))]
 #[repr(C)]
 pub struct DriverSwap {
     /// Sequence number of the request.
@@ -776,6 +790,7 @@ pub struct DriverSwap {
 mod tests {
     use super::*;
     use core::mem::{align_of, offset_of, size_of};
+    #[cfg(feature = "ipc")]
     use iceoryx2::prelude::ZeroCopySend;
 
     #[test]
@@ -863,6 +878,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg(feature = "ipc")]
     fn type_names_are_versioned() {
         // SAFETY: type_name only returns a static string.
         let names = unsafe {

@@ -1,6 +1,8 @@
 //! Stage timestamps carried by every message, so latency is measured from
 //! the data itself rather than from a side channel.
 
+#[cfg(feature = "ipc")]
+#[cfg(feature = "ipc")]
 use iceoryx2::prelude::ZeroCopySend;
 
 /// One stage of the process graph a message can pass through.
@@ -62,7 +64,8 @@ impl Stage {
 /// passed; 0 means the stage was not passed.
 ///
 /// Layout: `ns: [u64; 8]`, 64 bytes, indexed by [`Stage`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 #[repr(C)]
 pub struct StageStamps {
     /// Nanoseconds per stage, indexed by `Stage as usize`.

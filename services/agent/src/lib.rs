@@ -39,7 +39,7 @@ pub enum AgentError {
     Data(String),
     /// The dataset could not be read.
     #[error("dataset: {0}")]
-    Dataset(#[from] teleop_recorder::RecordError),
+    Dataset(#[from] teleop_dataset::RecordError),
     /// A model file could not be read or written.
     #[error("{path}: {source}")]
     Io {

@@ -16,7 +16,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 use shared_types::TaskId;
-use teleop_recorder::{Dataset, EpisodeRecord};
+use teleop_dataset::{Dataset, EpisodeRecord};
 
 use crate::AgentError;
 use crate::agent::{Agent, AgentMeta, TrainingSummary};

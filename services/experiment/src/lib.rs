@@ -20,7 +20,7 @@ use teleop_assist::{AssistMode, AssistStage};
 use teleop_driver::{EpisodeRunner, SimRobot};
 use teleop_ik_blend::{IkBlendStage, SafetyLimits};
 use teleop_operator::{OperatorParams, OperatorStage};
-use teleop_recorder::{EpisodeAssembler, EpisodeMeta, EpisodeRecord};
+use teleop_recorder::{EpisodeAssembler, EpisodeRecord, episode_meta};
 use teleop_runtime::profile::Profile;
 
 /// How one episode ended.
@@ -91,10 +91,7 @@ impl InProcessGroup {
         );
         let assembler = record.then(|| {
             let run_id = format!("inproc-s{}", profile.seed);
-            EpisodeAssembler::new(
-                task,
-                EpisodeMeta::for_profile(profile, "in-process", run_id),
-            )
+            EpisodeAssembler::new(task, episode_meta(profile, "in-process", run_id))
         });
         Ok(Self {
             profile: profile.clone(),

@@ -17,7 +17,7 @@ use shared_types::{
     TaskId,
 };
 
-use crate::format::{EpisodeMeta, EpisodeRecord, Row};
+use teleop_dataset::{EpisodeMeta, EpisodeRecord, Row};
 
 #[derive(Debug, Default, Clone)]
 struct PartialRow {

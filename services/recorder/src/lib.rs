@@ -27,12 +27,15 @@
 #![warn(missing_docs)]
 
 pub mod assembler;
-pub mod format;
+mod meta;
 mod service;
 
 pub use assembler::{Discarded, EpisodeAssembler};
-pub use format::{
-    Dataset, EpisodeMeta, EpisodeRecord, RecordError, read_episode, remove_unfinished,
-    write_episode,
-};
+pub use meta::episode_meta;
 pub use service::run;
+/// The episode format the recorder writes (the `teleop-dataset` crate,
+/// which readers such as the trainer use without linking any IPC).
+pub use teleop_dataset::{
+    self as format, Dataset, EpisodeMeta, EpisodeRecord, RecordError, read_episode,
+    remove_unfinished, write_episode,
+};

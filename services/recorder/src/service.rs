@@ -17,7 +17,7 @@ use teleop_runtime::profile::{ClockModeSetting, Profile};
 use teleop_runtime::wakeup::Wakeup;
 
 use crate::assembler::EpisodeAssembler;
-use crate::format::{EpisodeMeta, EpisodeRecord, write_episode};
+use teleop_dataset::{EpisodeMeta, EpisodeRecord, write_episode};
 
 /// Environment variable with the run id (set by the launcher).
 pub const RUN_ID_ENV: &str = "TELEOP_RUN_ID";
@@ -61,7 +61,7 @@ fn template(profile: &Profile) -> EpisodeMeta {
         ClockModeSetting::FixedRate => "fixed-rate",
         ClockModeSetting::Lockstep => "lockstep",
     };
-    EpisodeMeta::for_profile(profile, clock_mode, run_id)
+    crate::episode_meta(profile, clock_mode, run_id)
 }
 
 /// Runs the recorder until SIGINT/SIGTERM, then writes every episode that

@@ -1,20 +1,20 @@
 //! Trains the diffusion agent on a recorded dataset and writes a model file.
 //!
-//! `teleop-train --dataset DIR --out PATH [--task NAME] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--action-norm minmax|pct:P|z:C]`
+//! `teleop-train --dataset DIR --out PATH [--task NAME (default: the dataset's)] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--action-norm minmax|pct:P|z:C]`
 
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use shared_types::TaskId;
 use teleop_agent::{NormalizationKind, TrainConfig, TrainingPairs, save, train};
-use teleop_recorder::Dataset;
+use teleop_dataset::Dataset;
 
-const USAGE: &str = "usage: teleop-train --dataset DIR --out PATH [--task NAME] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--action-norm minmax|pct:P|z:C]";
+const USAGE: &str = "usage: teleop-train --dataset DIR --out PATH [--task NAME (default: the dataset's)] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--action-norm minmax|pct:P|z:C]";
 
 fn main() -> Result<()> {
     let mut dataset = None;
     let mut out = None;
-    let mut task = TaskId::GripperPickPlace;
+    let mut task = None;
     let mut config = TrainConfig::default();
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
@@ -27,8 +27,9 @@ fn main() -> Result<()> {
             "--out" => out = Some(PathBuf::from(value()?)),
             "--task" => {
                 let name = value()?;
-                task =
-                    TaskId::from_name(&name).with_context(|| format!("unknown task {name:?}"))?;
+                task = Some(
+                    TaskId::from_name(&name).with_context(|| format!("unknown task {name:?}"))?,
+                );
             }
             "--epochs" => config.epochs = value()?.parse().context("--epochs takes a count")?,
             "--seed" => config.seed = value()?.parse().context("--seed takes an integer")?,
@@ -47,6 +48,21 @@ fn main() -> Result<()> {
     if data.is_empty() {
         bail!("{} holds no episodes", dataset_dir.display());
     }
+    // The dataset's own task unless named: a file of another task is then
+    // refused while reading the pairs.
+    let task = match task {
+        Some(task) => task,
+        None => {
+            let first = data.load(0).context("reading the first episode")?;
+            TaskId::from_name(&first.meta.task).with_context(|| {
+                format!(
+                    "{}: unknown task {:?}",
+                    dataset_dir.display(),
+                    first.meta.task
+                )
+            })?
+        }
+    };
     let pairs = TrainingPairs::from_dataset(&data, task).context("reading the training pairs")?;
     eprintln!(
         "teleop-train: {} episodes, {} (state, action) pairs from {}; {} epochs, batch {}, r {}, action norm {:?}, seed {}",

@@ -18,13 +18,14 @@
 //! `success`, `steps`, `operator_profile`, `gamma`, `rate_hz`, `clock_mode`,
 //! `driver`, `run_id`, `profile` (the whole profile TOML).
 
+#![warn(missing_docs)]
+
 use std::collections::HashMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use shared_types::{Stage, TaskId};
-use teleop_runtime::profile::Profile;
 
 /// Version of the episode file layout.
 pub const FORMAT_VERSION: &str = "teleop-episode-1";
@@ -95,25 +96,6 @@ impl EpisodeMeta {
     /// Whether the task was solved.
     pub fn success(&self) -> bool {
         self.outcome == shared_types::EpisodeEventKind::Succeeded.name()
-    }
-
-    /// The metadata every episode of a run of `profile` shares (episode,
-    /// seed and outcome are filled per episode), for a run whose clock is
-    /// `clock_mode` (`fixed-rate`, `lockstep`, `in-process`).
-    pub fn for_profile(profile: &Profile, clock_mode: &str, run_id: String) -> Self {
-        Self {
-            task: profile.task.clone(),
-            episode: 0,
-            seed: 0,
-            outcome: String::new(),
-            operator_profile: profile.operator.profile.name().to_owned(),
-            gamma: profile.agent.gamma,
-            rate_hz: profile.clock.rate_hz,
-            clock_mode: clock_mode.to_owned(),
-            driver: "sim".to_owned(),
-            run_id,
-            profile: profile.to_toml_string(),
-        }
     }
 
     /// A filled-in example (tests, docs).
