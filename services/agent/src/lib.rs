@@ -13,31 +13,39 @@
 #![warn(missing_docs)]
 
 pub mod agent;
+#[cfg(feature = "train")]
+pub mod candle_net;
 pub mod file;
 pub mod model;
 pub mod normalize;
 pub mod schedule;
+#[cfg(feature = "train")]
 pub mod train;
 
 use std::path::PathBuf;
 
 pub use agent::{Agent, AgentMeta, Scratch, TrainingSummary};
+#[cfg(feature = "train")]
+pub use candle_net::CandleNet;
 pub use file::{FORMAT_VERSION, load, load_any, load_for_rate, save};
-pub use model::{CandleNet, FastNet, Weights};
+pub use model::{FastNet, Weights};
 pub use normalize::{NormalizationKind, Normalizer};
 pub use schedule::NoiseSchedule;
+#[cfg(feature = "train")]
 pub use train::{TrainConfig, TrainedAgent, TrainingPairs, train};
 
 /// Everything that can go wrong in this crate.
 #[derive(Debug, thiserror::Error)]
 pub enum AgentError {
     /// A candle operation failed.
+    #[cfg(feature = "train")]
     #[error("candle: {0}")]
     Candle(#[from] candle_core::Error),
     /// Training data or parameters are unusable.
     #[error("invalid data: {0}")]
     Data(String),
     /// The dataset could not be read.
+    #[cfg(feature = "train")]
     #[error("dataset: {0}")]
     Dataset(#[from] teleop_dataset::RecordError),
     /// A model file could not be read or written.

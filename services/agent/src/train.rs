@@ -20,7 +20,8 @@ use teleop_dataset::{Dataset, EpisodeRecord};
 
 use crate::AgentError;
 use crate::agent::{Agent, AgentMeta, TrainingSummary};
-use crate::model::{CandleNet, DEFAULT_HIDDEN, Weights};
+use crate::candle_net::CandleNet;
+use crate::model::{DEFAULT_HIDDEN, Weights};
 use crate::normalize::{NormalizationKind, Normalizer};
 use crate::schedule::{NoiseSchedule, PAPER_BETA_MAX, PAPER_BETA_MIN, PAPER_STEPS};
 
