@@ -7,18 +7,22 @@
 //! answers the observation, the [`IkBlendStage`] turns the answer into the
 //! human action and (when the agent has a say) an assist request, the
 //! [`AssistStage`] replies, ik-blend blends the reply into the command,
-//! and the recorder's [`EpisodeAssembler`] builds the episodes. Nothing
+//! and the recorder's [`EpisodeAssembler`] builds the episodes — the steps
+//! of the graph's [`tick_order`], one after the other. Nothing
 //! per-tick lives here, so a lockstep run of the process group and an
 //! in-process run of the same profile give the same episodes, bit for bit.
 
 #![warn(missing_docs)]
 
 use anyhow::{Context, Result};
-use shared_types::{Command, EpisodeEventKind, Observation};
+use shared_types::graph::{Step, tick_order};
+use shared_types::{
+    AssistReply, Command, EpisodeEvent, EpisodeEventKind, Observation, OperatorInput,
+};
 use teleop_agent::Agent;
 use teleop_assist::{AssistMode, AssistStage};
 use teleop_driver::{EpisodeRunner, SimRobot};
-use teleop_ik_blend::{IkBlendStage, SafetyLimits};
+use teleop_ik_blend::{HumanStep, IkBlendStage, SafetyLimits};
 use teleop_operator::{OperatorParams, OperatorStage};
 use teleop_recorder::{EpisodeAssembler, EpisodeRecord, episode_meta};
 use teleop_runtime::profile::Profile;
@@ -128,7 +132,8 @@ impl InProcessGroup {
 
     /// Runs until the profile's episode budget is used up (it must be > 0),
     /// calling `on_episode` after each; returns every summary and, when
-    /// recording, every assembled episode.
+    /// recording, every assembled episode. Each tick runs the graph's steps
+    /// in [`tick_order`].
     pub fn run(
         mut self,
         mut on_episode: impl FnMut(&EpisodeSummary),
@@ -140,54 +145,103 @@ impl InProcessGroup {
         let mut summaries = Vec::new();
         let mut records = Vec::new();
         let mut command: Option<Command> = None;
-        for tick in 0.. {
-            let outcome = self
-                .runner
-                .on_tick(tick, command.as_ref().map(|c| c.action()));
-            for event in &outcome.events {
-                let kind = EpisodeEventKind::try_from(event.kind)?;
-                if kind.is_end() {
-                    let s = EpisodeSummary {
-                        episode: event.episode,
-                        seed: event.seed,
-                        outcome: kind,
-                        steps: event.steps,
-                    };
-                    on_episode(&s);
-                    summaries.push(s);
-                }
-                if let Some(a) = &mut self.assembler
-                    && let Some(result) = a.on_episode_event(event)
-                {
-                    records.push(result.map_err(|d| {
-                        anyhow::anyhow!("episode {} incomplete: {}", d.episode, d.reason)
-                    })?);
+        let mut tick = 0;
+        loop {
+            let mut m = TickMessages::default();
+            for step in tick_order() {
+                match step {
+                    // The loop counter is the clock.
+                    Step::Tick => {}
+                    Step::Observe => {
+                        let out = self
+                            .runner
+                            .on_tick(tick, command.as_ref().map(|c| c.action()));
+                        m.events = out.events;
+                        m.observation = out.observation;
+                    }
+                    Step::Operate => {
+                        m.input = m
+                            .observation
+                            .as_ref()
+                            .map(|o| self.operator.on_observation(o))
+                    }
+                    Step::HumanAction => {
+                        if let (Some(obs), Some(input)) = (&m.observation, &m.input) {
+                            m.human =
+                                Some(self.ik_blend.on_input(obs, input, self.assist.is_some()));
+                        }
+                    }
+                    Step::Assist => {
+                        // No deadline in process: the reply is always in time.
+                        let request = m.human.as_ref().and_then(|h| h.request.as_ref());
+                        if let (Some(assist), Some(request)) = (&mut self.assist, request) {
+                            m.reply = assist.reply(request, 0);
+                        }
+                    }
+                    Step::Blend => {
+                        m.command = m
+                            .human
+                            .is_some()
+                            .then(|| self.ik_blend.on_reply(m.reply.as_ref()));
+                    }
+                    Step::Record => {
+                        for event in &m.events {
+                            let kind = EpisodeEventKind::try_from(event.kind)?;
+                            if kind.is_end() {
+                                let s = EpisodeSummary {
+                                    episode: event.episode,
+                                    seed: event.seed,
+                                    outcome: kind,
+                                    steps: event.steps,
+                                };
+                                on_episode(&s);
+                                summaries.push(s);
+                            }
+                            if let Some(a) = &mut self.assembler
+                                && let Some(result) = a.on_episode_event(event)
+                            {
+                                records.push(result.map_err(|d| {
+                                    anyhow::anyhow!(
+                                        "episode {} incomplete: {}",
+                                        d.episode,
+                                        d.reason
+                                    )
+                                })?);
+                            }
+                        }
+                        if let (Some(a), Some(obs), Some(input), Some(human), Some(cmd)) = (
+                            &mut self.assembler,
+                            &m.observation,
+                            &m.input,
+                            &m.human,
+                            &m.command,
+                        ) {
+                            a.on_observation(obs);
+                            a.on_operator_input(input);
+                            a.on_human_action(&human.human);
+                            a.on_command(cmd);
+                        }
+                    }
                 }
             }
-            let Some(obs) = outcome.observation else {
+            // No observation: the episode budget is used up, the loop rests.
+            if m.observation.is_none() {
                 break;
-            };
-            command = Some(self.answer(&obs));
+            }
+            command = m.command;
+            tick += 1;
         }
         Ok((summaries, records))
     }
+}
 
-    /// What the operator, ik-blend and assist stages answer to `obs`.
-    fn answer(&mut self, obs: &Observation) -> Command {
-        let input = self.operator.on_observation(obs);
-        let step = self.ik_blend.on_input(obs, &input, self.assist.is_some());
-        // No deadline in process: the reply is always in time.
-        let reply = match (&mut self.assist, &step.request) {
-            (Some(assist), Some(request)) => assist.reply(request, 0),
-            _ => None,
-        };
-        let command = self.ik_blend.on_reply(reply.as_ref());
-        if let Some(a) = &mut self.assembler {
-            a.on_observation(obs);
-            a.on_operator_input(&input);
-            a.on_human_action(&step.human);
-            a.on_command(&command);
-        }
-        command
-    }
+/// The messages of one tick, as the steps fill them in.
+#[derive(Default)]
+struct TickMessages {
+    events: Vec<EpisodeEvent>,
+    observation: Option<Observation>,
+    input: Option<OperatorInput>,
+    human: Option<HumanStep>,
+    reply: Option<AssistReply>,
+    command: Option<Command>,
 }
