@@ -81,6 +81,7 @@ fn compare(deploy_profile: &str, model: &Path) {
         assert_eq!(a.meta.outcome, b.meta.outcome, "{what}");
         assert_eq!(a.ticks, b.ticks, "{what}");
         assert_eq!(a.observations, b.observations, "observations: {what}");
+        assert_eq!(a.robot_states, b.robot_states, "robot states: {what}");
         assert_eq!(a.operator_inputs, b.operator_inputs, "inputs: {what}");
         assert_eq!(a.human_actions, b.human_actions, "human actions: {what}");
         assert_eq!(a.commands, b.commands, "commands: {what}");

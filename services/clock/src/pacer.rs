@@ -13,7 +13,11 @@ pub enum PacerDecision {
     Finished,
 }
 
-/// Decides when ticks go out and counts deadline misses.
+/// Decides when ticks go out and counts deadline misses: the clock stage
+/// (one entry point per wake-up: a timer expiry or a receipt).
+///
+/// Time budget: each decision is a few comparisons (nanoseconds); the
+/// clock's latency is its wake-up.
 #[derive(Debug, Clone)]
 pub struct Pacer {
     mode: ClockMode,

@@ -7,7 +7,9 @@
 //! `driver` field of each observation.
 //!
 //! [`EpisodeRunner`] owns the episode logic (seeds, starts, ends, the
-//! episode budget) on top of any [`Robot`]; [`run`] is the process loop.
+//! episode budget) on top of any [`Robot`]; [`DriverStage`] adds the checks
+//! of what arrives (one entry point per command and per tick), which the
+//! process loop ([`run`]) and the in-process runner both drive.
 
 #![warn(missing_docs)]
 
@@ -15,8 +17,10 @@ mod episodes;
 mod robot;
 mod service;
 mod sim_robot;
+mod stage;
 
 pub use episodes::{EpisodeRunner, TickOutcome, episode_seed};
 pub use robot::{ApplyOutcome, Robot, StepStatus};
 pub use service::run;
 pub use sim_robot::SimRobot;
+pub use stage::{CommandCheck, DriverCounters, DriverStage};

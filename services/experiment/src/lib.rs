@@ -2,8 +2,8 @@
 //! collection, evaluation and experiments.
 //!
 //! [`InProcessGroup`] drives the stages the processes drive, in the
-//! graph's order, with the same messages: the driver's [`EpisodeRunner`]
-//! applies the previous command and observes, the [`OperatorStage`]
+//! graph's order, with the same messages: the [`DriverStage`] checks the
+//! previous command, applies it and observes, the [`OperatorStage`]
 //! answers the observation, the [`IkBlendStage`] turns the answer into the
 //! human action and (when the agent has a say) an assist request, the
 //! [`AssistStage`] replies, ik-blend blends the reply into the command,
@@ -21,7 +21,7 @@ use shared_types::{
 };
 use teleop_agent::Agent;
 use teleop_assist::{AssistMode, AssistStage};
-use teleop_driver::{EpisodeRunner, SimRobot};
+use teleop_driver::{DriverStage, SimRobot};
 use teleop_ik_blend::{HumanStep, IkBlendStage, SafetyLimits};
 use teleop_operator::{OperatorParams, OperatorStage};
 use teleop_recorder::{EpisodeAssembler, EpisodeRecord, episode_meta};
@@ -72,7 +72,7 @@ pub enum AgentMode {
 /// The whole group's logic for one profile, in this process.
 pub struct InProcessGroup {
     profile: Profile,
-    runner: EpisodeRunner<SimRobot>,
+    driver: DriverStage<SimRobot>,
     operator: OperatorStage,
     ik_blend: IkBlendStage,
     assist: Option<AssistStage>,
@@ -99,7 +99,7 @@ impl InProcessGroup {
         });
         Ok(Self {
             profile: profile.clone(),
-            runner: EpisodeRunner::new(robot, profile.seed, profile.episodes),
+            driver: DriverStage::new(robot, profile.seed, profile.episodes, &Default::default()),
             operator: OperatorStage::new(
                 task,
                 OperatorParams::for_skill(profile.operator.profile),
@@ -153,9 +153,11 @@ impl InProcessGroup {
                     // The loop counter is the clock.
                     Step::Tick => {}
                     Step::Observe => {
-                        let out = self
-                            .runner
-                            .on_tick(tick, command.as_ref().map(|c| c.action()));
+                        // The command of the previous tick arrives, then the tick.
+                        if let Some(c) = &command {
+                            self.driver.on_command(c);
+                        }
+                        let out = self.driver.on_tick(tick);
                         m.events = out.events;
                         m.observation = out.observation;
                     }
@@ -185,6 +187,20 @@ impl InProcessGroup {
                             .then(|| self.ik_blend.on_reply(m.reply.as_ref()));
                     }
                     Step::Record => {
+                        // As the recorder: every part of a tick before the
+                        // episode events.
+                        if let (Some(a), Some(obs), Some(input), Some(human), Some(cmd)) = (
+                            &mut self.assembler,
+                            &m.observation,
+                            &m.input,
+                            &m.human,
+                            &m.command,
+                        ) {
+                            a.on_observation(obs);
+                            a.on_operator_input(input);
+                            a.on_human_action(&human.human);
+                            a.on_command(cmd);
+                        }
                         for event in &m.events {
                             let kind = EpisodeEventKind::try_from(event.kind)?;
                             if kind.is_end() {
@@ -208,18 +224,6 @@ impl InProcessGroup {
                                     )
                                 })?);
                             }
-                        }
-                        if let (Some(a), Some(obs), Some(input), Some(human), Some(cmd)) = (
-                            &mut self.assembler,
-                            &m.observation,
-                            &m.input,
-                            &m.human,
-                            &m.command,
-                        ) {
-                            a.on_observation(obs);
-                            a.on_operator_input(input);
-                            a.on_human_action(&human.human);
-                            a.on_command(cmd);
                         }
                     }
                 }

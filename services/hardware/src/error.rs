@@ -31,6 +31,10 @@ pub enum HardwareError {
         /// The address.
         addr: SocketAddr,
     },
+    /// The profile's task is not the one the wire format carries (a swap to
+    /// the hardware driver in a run of another task is refused here).
+    #[error("the hardware driver speaks gripper-pick-place only; the profile's task is `{0}`")]
+    WrongTask(String),
     /// The emulator's simulation could not be built.
     #[error("building the emulated robot: {0}")]
     Sim(#[from] teleop_sim::SimError),

@@ -88,6 +88,9 @@ impl UdpRobot {
 
     /// [`Self::new`] with the profile's `[hardware]` section.
     pub fn from_profile(profile: &Profile) -> Result<Self, HardwareError> {
+        if profile.task_id().ok() != Some(TaskId::GripperPickPlace) {
+            return Err(HardwareError::WrongTask(profile.task.clone()));
+        }
         Self::new(UdpRobotConfig::from_profile(profile))
     }
 

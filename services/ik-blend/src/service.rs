@@ -29,8 +29,10 @@ fn await_reply(
     loop {
         replies.drain_events();
         let mut found = None;
+        // Any reply for the tick ends the wait (a rejected sample too):
+        // the stage decides what it is worth.
         replies.for_each(|r| {
-            if r.tick == tick && r.status == 0 {
+            if r.tick == tick {
                 found = Some(*r);
             }
         })?;

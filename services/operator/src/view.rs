@@ -17,11 +17,11 @@ pub struct SceneView {
 }
 
 impl SceneView {
-    /// The view of `obs` for `task`; None when the observation is not of
-    /// that task's size, or anything in it is not finite.
+    /// The view of `obs` for `task`; None when the observation is of
+    /// another task or size, or anything in it is not finite.
     pub fn from_observation(task: TaskId, obs: &Observation) -> Option<Self> {
         let values = obs.values();
-        if values.len() != task.spec().observation_dim {
+        if obs.task != task as u32 || values.len() != task.spec().observation_dim {
             return None;
         }
         let finite = values

@@ -41,7 +41,13 @@ pub struct Discarded {
     pub missing_rows: u64,
 }
 
-/// Episode assembly state.
+/// Episode assembly state: the recorder stage, one entry point per message
+/// kind. Feed every part of a tick before the episode events that follow
+/// it (the recorder drains in that order; so does the in-process runner).
+///
+/// Time budget: each `on_*` call copies one message into its row (well
+/// under 10 us); an episode's end builds its record (about 1 ms for a
+/// 30 s episode), off the loop's critical path in the recorder process.
 #[derive(Debug)]
 pub struct EpisodeAssembler {
     task: TaskId,
@@ -71,9 +77,14 @@ impl EpisodeAssembler {
         self.rows.entry(tick).or_default()
     }
 
-    /// Records the observation of its tick.
+    /// Records the observation of its tick. An observation of another task
+    /// (a driver of another task) is not recorded, so its episode is
+    /// discarded as incomplete rather than written under the wrong layout.
     pub fn on_observation(&mut self, obs: &Observation) {
         let spec = self.task.spec();
+        if obs.task != self.task as u32 || obs.values().len() != spec.observation_dim {
+            return;
+        }
         let mut row = Row::zeros(spec.observation_dim, spec.action_dim);
         row.tick = obs.tick;
         row.observation = obs.values().to_vec();
@@ -228,6 +239,7 @@ mod tests {
             tick,
             episode,
             episode_step: tick - first,
+            task: TaskId::GripperPickPlace as u32,
             ..Observation::default()
         };
         obs.set_values(&[tick as f32; 27]);

@@ -60,8 +60,10 @@ pub const TARGET_POSITION: [f64; 3] = [
 ];
 /// Success: the cube centre this close to the target in the table plane (m).
 pub const TARGET_TOLERANCE: f64 = 0.02;
-/// The cube counts as at rest below this speed (m/s).
-pub const REST_SPEED: f64 = 0.02;
+/// The cube counts as at rest below this speed (m/s): over the
+/// success hold it moves at most 1 mm, so passing through the target
+/// window does not count.
+pub const REST_SPEED: f64 = 0.005;
 /// Friction coefficient of the cube (averaged with the table's 0.5; the
 /// finger pads' Max rule still grips it at 1.0). Low enough that a push
 /// at the cube's lower half slides it instead of tipping it.

@@ -64,8 +64,10 @@ pub const DRAWER_MASS: f64 = 1.0;
 pub const DRAWER_FRICTION: f64 = 3.0;
 /// Viscous damping of the drawer (1/s, rapier's linear damping).
 pub const DRAWER_DAMPING: f64 = 2.0;
-/// The drawer counts as at rest below this speed (m/s).
-pub const REST_SPEED: f64 = 0.02;
+/// The drawer counts as at rest below this speed (m/s): over the
+/// success hold it moves at most 1 mm, so passing through the target
+/// window does not count.
+pub const REST_SPEED: f64 = 0.005;
 /// The gripper's opening for this task (m): closed.
 pub const HELD_WIDTH: f64 = 0.0;
 
