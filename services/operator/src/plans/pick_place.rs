@@ -69,10 +69,13 @@ struct Seen {
 }
 
 fn seen(view: &SceneView) -> Seen {
-    let cube = v3(view.vector("cube_position"));
+    let cube = view.vector("cube_position");
+    let to_target = view.vector("target_from_cube");
+    // Summed in f32, as the observation's own values.
+    let target = [0, 1, 2].map(|i| cube[i] + to_target[i]);
     Seen {
-        cube,
-        target: cube + v3(view.vector("target_from_cube")),
+        cube: v3(cube),
+        target: v3(target),
         tcp: v3(view.tcp),
     }
 }
