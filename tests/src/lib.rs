@@ -189,17 +189,17 @@ pub fn trained_model_for(dir: &Path, profile: &str, rate_hz: u32) -> PathBuf {
     );
     assert_success(&out);
     let dataset = teleop_recorder::Dataset::open(&data.dataset()).expect("dataset");
-    let pairs = teleop_agent::TrainingPairs::from_dataset(&dataset, task).expect("training pairs");
+    let pairs = teleop_train::TrainingPairs::from_dataset(&dataset, task).expect("training pairs");
     assert!(pairs.len() > 50, "{} pairs", pairs.len());
-    let config = teleop_agent::TrainConfig {
+    let config = teleop_train::TrainConfig {
         epochs: 20,
         batch_size: 128,
         hidden: 64,
         steps: 20,
         seed: 3,
-        ..teleop_agent::TrainConfig::default()
+        ..teleop_train::TrainConfig::default()
     };
-    let trained = teleop_agent::train(&pairs, &config, |_, _, _| {}).expect("training");
+    let trained = teleop_train::train(&pairs, &config, |_, _, _| {}).expect("training");
     let path = dir.join(format!("agent-{}.safetensors", task.spec().name));
     teleop_agent::save(&trained.agent, &path).expect("saving the agent");
     path

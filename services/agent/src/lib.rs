@@ -4,50 +4,35 @@
 //! - [`schedule`]: the sigmoid DDPM noise schedule and `gamma -> k`.
 //! - [`normalize`]: per-dimension normalisation to `[-1, 1]` (min-max,
 //!   percentile or z-score bounds).
-//! - [`model`]: the noise predictor `eps_theta(a_k, k, s)`, in candle (training,
-//!   reference) and as a plain-f32 fast path (inference).
-//! - [`mod@train`]: epsilon-prediction training with state noise, AdamW and EMA.
+//! - [`model`]: the noise predictor `eps_theta(a_k, k, s)`: its weights and
+//!   the plain-f32 fast path (inference). Training and the candle version of
+//!   the network are the `teleop-train` crate's, so a process that samples
+//!   (the assist) links no candle.
 //! - [`agent`]: the [`Agent`] and its shared-control and autonomous samplers.
 //! - [`mod@file`]: model files (safetensors weights plus JSON metadata).
 
 #![warn(missing_docs)]
 
 pub mod agent;
-#[cfg(feature = "train")]
-pub mod candle_net;
 pub mod file;
 pub mod model;
 pub mod normalize;
 pub mod schedule;
-#[cfg(feature = "train")]
-pub mod train;
 
 use std::path::PathBuf;
 
 pub use agent::{Agent, AgentMeta, Scratch, TrainingSummary};
-#[cfg(feature = "train")]
-pub use candle_net::CandleNet;
 pub use file::{FORMAT_VERSION, load, load_any, load_for_rate, save};
 pub use model::{FastNet, Weights};
 pub use normalize::{NormalizationKind, Normalizer};
 pub use schedule::NoiseSchedule;
-#[cfg(feature = "train")]
-pub use train::{TrainConfig, TrainedAgent, TrainingPairs, train};
 
 /// Everything that can go wrong in this crate.
 #[derive(Debug, thiserror::Error)]
 pub enum AgentError {
-    /// A candle operation failed.
-    #[cfg(feature = "train")]
-    #[error("candle: {0}")]
-    Candle(#[from] candle_core::Error),
     /// Training data or parameters are unusable.
     #[error("invalid data: {0}")]
     Data(String),
-    /// The dataset could not be read.
-    #[cfg(feature = "train")]
-    #[error("dataset: {0}")]
-    Dataset(#[from] teleop_dataset::RecordError),
     /// A model file could not be read or written.
     #[error("{path}: {source}")]
     Io {

@@ -15,7 +15,7 @@
 //! Here live [`Weights`] (plain f32 parameters, the common currency of
 //! training, files and inference) and two implementations of the same
 //! function: `CandleNet` (candle tensors, used for training and as the
-//! reference; `crate::candle_net`, with the `train` feature) and [`FastNet`] (plain Rust f32, used by the sampler: weights
+//! reference; in the `teleop-train` crate) and [`FastNet`] (plain Rust f32, used by the sampler: weights
 //! transposed at load time, the state's first-layer contribution computed once
 //! per sample, no allocation and no candle in the per-step path, AVX2+FMA code
 //! generation selected at run time where the CPU has it).

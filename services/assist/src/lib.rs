@@ -222,7 +222,7 @@ mod tests {
     use rand::Rng;
     use rand_distr::StandardNormal;
     use shared_types::TaskId;
-    use teleop_agent::{TrainConfig, TrainingPairs, train};
+    use teleop_train::{TrainConfig, TrainingPairs, train};
 
     fn tiny_agent() -> Agent {
         let spec = TaskId::GripperPickPlace.spec();

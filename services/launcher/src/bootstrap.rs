@@ -1,7 +1,7 @@
 //! Human-agent joint learning from nothing: when the profile names an agent
 //! model that does not exist yet and `agent.bootstrap-episodes` is set, the
 //! launcher first runs the group human-only to collect demonstrations,
-//! trains the agent on the successful ones (the same `teleop_agent::train`
+//! trains the agent on the successful ones (the same `teleop_train::train`
 //! as `teleop-train`), writes the model, and only then starts the profile's
 //! assisted run. A later run finds the model and goes straight to it.
 
@@ -9,9 +9,10 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use teleop_agent::{TrainConfig, TrainingPairs, save, train};
+use teleop_agent::save;
 use teleop_recorder::Dataset;
 use teleop_runtime::profile::{ClockModeSetting, Profile};
+use teleop_train::{TrainConfig, TrainingPairs, train};
 
 use crate::session::launch_profile;
 

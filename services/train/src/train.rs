@@ -18,12 +18,14 @@ use rand_distr::StandardNormal;
 use shared_types::TaskId;
 use teleop_dataset::{Dataset, EpisodeRecord};
 
-use crate::AgentError;
-use crate::agent::{Agent, AgentMeta, TrainingSummary};
+use crate::TrainError;
 use crate::candle_net::CandleNet;
-use crate::model::{DEFAULT_HIDDEN, Weights};
-use crate::normalize::{NormalizationKind, Normalizer};
-use crate::schedule::{NoiseSchedule, PAPER_BETA_MAX, PAPER_BETA_MIN, PAPER_STEPS};
+use teleop_agent::NoiseSchedule;
+use teleop_agent::Weights;
+use teleop_agent::model::DEFAULT_HIDDEN;
+use teleop_agent::schedule::{PAPER_BETA_MAX, PAPER_BETA_MIN, PAPER_STEPS};
+use teleop_agent::{Agent, AgentMeta, TrainingSummary};
+use teleop_agent::{NormalizationKind, Normalizer};
 
 /// Training hyper-parameters.
 #[derive(Debug, Clone, PartialEq)]
@@ -121,9 +123,9 @@ impl TrainingPairs {
 
     /// Adds one pair; a pair with a wrong length is an error, one with a
     /// non-finite value is skipped (counted in `skipped_rows`).
-    pub fn push(&mut self, state: &[f32], action: &[f32]) -> Result<(), AgentError> {
+    pub fn push(&mut self, state: &[f32], action: &[f32]) -> Result<(), TrainError> {
         if state.len() != self.state_dim || action.len() != self.action_dim {
-            return Err(AgentError::Data(format!(
+            return Err(TrainError::Data(format!(
                 "pair has {} state / {} action values, expected {} / {}",
                 state.len(),
                 action.len(),
@@ -171,18 +173,18 @@ impl TrainingPairs {
 
     /// Pairs `(observation(t), command(t))` for every row of every record.
     /// Every record must be for `task` and have its dimensions.
-    pub fn from_records(records: &[EpisodeRecord], task: TaskId) -> Result<Self, AgentError> {
+    pub fn from_records(records: &[EpisodeRecord], task: TaskId) -> Result<Self, TrainError> {
         let spec = task.spec();
         let mut pairs = Self::new(spec.name, spec.observation_dim, spec.action_dim);
         for r in records {
             if r.meta.task != spec.name {
-                return Err(AgentError::Data(format!(
+                return Err(TrainError::Data(format!(
                     "episode {} is for task '{}', expected '{}'",
                     r.meta.episode, r.meta.task, spec.name
                 )));
             }
             if r.observation_dim != spec.observation_dim || r.action_dim != spec.action_dim {
-                return Err(AgentError::Data(format!(
+                return Err(TrainError::Data(format!(
                     "episode {} has {} observation / {} action dims, task '{}' has {} / {}",
                     r.meta.episode,
                     r.observation_dim,
@@ -194,7 +196,7 @@ impl TrainingPairs {
             }
             match pairs.rate_hz {
                 Some(rate) if (rate - r.meta.rate_hz).abs() > 1e-6 * rate.max(1.0) => {
-                    return Err(AgentError::Data(format!(
+                    return Err(TrainError::Data(format!(
                         "episode {} was recorded at {} Hz, earlier ones at {rate} Hz: a model is for one control rate (actions are per-tick deltas)",
                         r.meta.episode, r.meta.rate_hz
                     )));
@@ -205,7 +207,7 @@ impl TrainingPairs {
             if r.observations.len() < rows * r.observation_dim
                 || r.commands.len() < rows * r.action_dim
             {
-                return Err(AgentError::Data(format!(
+                return Err(TrainError::Data(format!(
                     "episode {} is truncated",
                     r.meta.episode
                 )));
@@ -222,7 +224,7 @@ impl TrainingPairs {
     }
 
     /// [`Self::from_records`] over every episode of a dataset directory.
-    pub fn from_dataset(dataset: &Dataset, task: TaskId) -> Result<Self, AgentError> {
+    pub fn from_dataset(dataset: &Dataset, task: TaskId) -> Result<Self, TrainError> {
         Self::from_records(&dataset.load_all()?, task)
     }
 }
@@ -246,19 +248,19 @@ pub fn train(
     pairs: &TrainingPairs,
     config: &TrainConfig,
     mut progress: impl FnMut(usize, f32, Duration),
-) -> Result<TrainedAgent, AgentError> {
+) -> Result<TrainedAgent, TrainError> {
     let n = pairs.len();
     let (sd, ad) = (pairs.state_dim, pairs.action_dim);
     if n == 0 || ad == 0 {
-        return Err(AgentError::Data("no training pairs".into()));
+        return Err(TrainError::Data("no training pairs".into()));
     }
     if config.batch_size == 0 || config.epochs == 0 || config.steps == 0 || config.hidden == 0 {
-        return Err(AgentError::Data(
+        return Err(TrainError::Data(
             "epochs, batch size, steps and hidden width must be positive".into(),
         ));
     }
     if !(config.noise_ratio.is_finite() && config.noise_ratio >= 0.0) {
-        return Err(AgentError::Data(format!(
+        return Err(TrainError::Data(format!(
             "noise ratio {} is invalid",
             config.noise_ratio
         )));
@@ -356,7 +358,7 @@ pub fn train(
         }
         let mean = (sum / batches.max(1) as f64) as f32;
         if !mean.is_finite() {
-            return Err(AgentError::Data(format!(
+            return Err(TrainError::Data(format!(
                 "training diverged at epoch {epoch} (loss {mean})"
             )));
         }

@@ -6,8 +6,9 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use shared_types::TaskId;
-use teleop_agent::{NormalizationKind, TrainConfig, TrainingPairs, save, train};
+use teleop_agent::{NormalizationKind, save};
 use teleop_dataset::Dataset;
+use teleop_train::{TrainConfig, TrainingPairs, train};
 
 const USAGE: &str = "usage: teleop-train --dataset DIR --out PATH [--task NAME (default: the dataset's)] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--action-norm minmax|pct:P|z:C]";
 

@@ -3,9 +3,10 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use shared_types::TaskId;
-use teleop_agent::{AgentError, TrainConfig, TrainingPairs, load, load_any, save, train};
+use teleop_agent::{AgentError, load, load_any, save};
 use teleop_dataset::Row;
 use teleop_dataset::{Dataset, EpisodeMeta, EpisodeRecord, write_episode};
+use teleop_train::{TrainConfig, TrainingPairs, train};
 
 fn record(task: TaskId, episode: u64, outcome: &str, rows: usize) -> EpisodeRecord {
     let spec = task.spec();

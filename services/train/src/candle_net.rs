@@ -1,14 +1,17 @@
-//! The network of [`crate::model`] as candle tensors: what training
+//! The network of [`teleop_agent::model`] as candle tensors: what training
 //! differentiates, and the reference the fast sampler is checked against.
 //! Only with the `train` feature (the assist process samples with
-//! [`crate::FastNet`] and links no candle).
+//! [`teleop_agent::FastNet`] and links no candle).
 
 use candle_core::{DType, Device, Tensor};
 
-use crate::AgentError;
+use crate::TrainError;
 #[cfg(test)]
-use crate::model::{FastNet, softplus_f32};
-use crate::model::{HIDDEN_LAYERS, LAYERS, Weights};
+use teleop_agent::FastNet;
+use teleop_agent::Weights;
+#[cfg(test)]
+use teleop_agent::model::softplus_f32;
+use teleop_agent::model::{HIDDEN_LAYERS, LAYERS};
 
 /// Numerically stable Softplus on a candle tensor:
 /// `max(x, 0) + ln(1 + exp(-|x|))` (never overflows; differentiable).
@@ -32,7 +35,7 @@ pub struct CandleNet {
 
 impl CandleNet {
     /// Tensors holding a copy of `w` on `device`.
-    pub fn from_weights(w: &Weights, device: &Device) -> Result<Self, AgentError> {
+    pub fn from_weights(w: &Weights, device: &Device) -> Result<Self, TrainError> {
         let mut weights = Vec::new();
         let mut biases = Vec::new();
         for l in 0..LAYERS {
@@ -83,8 +86,8 @@ impl CandleNet {
         state_dim: usize,
         hidden: usize,
         steps: usize,
-    ) -> Result<Weights, AgentError> {
-        let flat = |t: &Tensor| -> Result<Vec<f32>, AgentError> {
+    ) -> Result<Weights, TrainError> {
+        let flat = |t: &Tensor| -> Result<Vec<f32>, TrainError> {
             Ok(t.flatten_all()?.to_dtype(DType::F32)?.to_vec1::<f32>()?)
         };
         let mut w = Weights {
@@ -105,7 +108,7 @@ impl CandleNet {
             w.step_scale[l] = flat(&self.step_scale[l])?;
             w.step_shift[l] = flat(&self.step_shift[l])?;
         }
-        w.validate().map_err(AgentError::Data)?;
+        w.validate().map_err(TrainError::Data)?;
         Ok(w)
     }
 

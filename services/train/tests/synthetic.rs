@@ -9,7 +9,7 @@ use std::time::Duration;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
-use teleop_agent::{TrainConfig, TrainedAgent, TrainingPairs, train};
+use teleop_train::{TrainConfig, TrainedAgent, TrainingPairs, train};
 
 const MODE: f32 = 0.6;
 const SPREAD: f32 = 0.05;
@@ -154,7 +154,7 @@ fn gamma_zero_keeps_the_human_action_on_a_trained_model() {
 fn fast_path_matches_candle_on_trained_weights() {
     use candle_core::{Device, Tensor};
     let agent = &trained().agent;
-    let net = teleop_agent::CandleNet::from_weights(agent.weights(), &Device::Cpu).unwrap();
+    let net = teleop_train::CandleNet::from_weights(agent.weights(), &Device::Cpu).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let mut worst = 0.0f32;
     for k in 0..50usize {

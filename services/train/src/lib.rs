@@ -1,0 +1,31 @@
+//! Training the diffusion agent of [`teleop_agent`]: epsilon-prediction
+//! training with state noise, AdamW and EMA weights on candle tensors
+//! ([`train`], [`TrainingPairs`] from recorded datasets), and `CandleNet`,
+//! the network as candle tensors (the reference the fast sampler is checked
+//! against). The sampler and the model files stay in `teleop-agent`, so
+//! the assist process links no candle.
+
+#![warn(missing_docs)]
+
+pub mod candle_net;
+pub mod train;
+
+pub use candle_net::CandleNet;
+pub use train::{TrainConfig, TrainedAgent, TrainingPairs, train};
+
+/// Everything that can go wrong while training.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    /// A candle operation failed.
+    #[error("candle: {0}")]
+    Candle(#[from] candle_core::Error),
+    /// Training data or parameters are unusable.
+    #[error("invalid data: {0}")]
+    Data(String),
+    /// The dataset could not be read.
+    #[error("dataset: {0}")]
+    Dataset(#[from] teleop_dataset::RecordError),
+    /// Building or checking the agent failed.
+    #[error(transparent)]
+    Agent(#[from] teleop_agent::AgentError),
+}
