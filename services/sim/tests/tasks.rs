@@ -201,8 +201,9 @@ fn every_world_simulates_from_its_first_step_with_the_arm_at_home() {
         assert!(poses.len() >= 11, "links, fingers and the task's objects");
         assert!(poses.iter().any(|p| p.name == "link7"));
     }
-    // A body dropped into the world falls on its first steps (a regression:
-    // collision detection before the first step froze every body).
+    // Every body is simulated from the first step (the dropped-cube
+    // regression is a unit test of pick_place), and a cube at rest on the
+    // table stays there.
     let mut sim = CubePush::new(SimConfig::default()).expect("cube push");
     sim.reset(2);
     let z0 = sim.cube_position()[2];

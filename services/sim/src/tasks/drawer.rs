@@ -237,3 +237,77 @@ impl GripperEpisode<DrawerObjects> {
         self.task.front_closed
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::SimConfig;
+
+    fn drawer() -> Drawer {
+        let mut sim = Drawer::new(SimConfig::default()).unwrap();
+        sim.reset(3);
+        sim
+    }
+
+    /// Pushes the drawer along -x (out) with `force` N for `steps` steps.
+    fn pull(sim: &mut Drawer, force: f32, steps: usize) {
+        let h = sim.task.drawer;
+        for _ in 0..steps {
+            sim.world.bodies[h].reset_forces(true);
+            sim.world.bodies[h].add_force(Vec3::new(-force, 0.0, 0.0), true);
+            sim.world.step();
+        }
+    }
+
+    #[test]
+    fn friction_holds_the_drawer_against_a_light_pull_and_the_slide_ends_at_its_travel() {
+        let mut sim = drawer();
+        pull(&mut sim, 0.5 * DRAWER_FRICTION as f32, 240);
+        assert!(sim.opening().abs() < 2e-3, "moved {}", sim.opening());
+        pull(&mut sim, 4.0 * DRAWER_FRICTION as f32, 480);
+        assert!(
+            sim.opening() > 0.1,
+            "a firm pull opens it: {}",
+            sim.opening()
+        );
+        assert!(sim.opening() <= MAX_OPENING + 5e-3, "{}", sim.opening());
+        // Let go: it stops and stays (friction), not sliding on.
+        pull(&mut sim, 0.0, 240);
+        let rest = sim.opening();
+        pull(&mut sim, 0.0, 240);
+        assert!((sim.opening() - rest).abs() < 1e-4);
+        // The drawer slides straight out: no sideways or vertical drift.
+        let p = sim.world.bodies[sim.task.drawer].translation();
+        assert!((f64::from(p.y) - sim.front_closed()[1]).abs() < 1e-3);
+        assert!((f64::from(p.z) - sim.front_closed()[2]).abs() < 1e-3);
+    }
+
+    /// The handle the observation reports is where its bar collider is.
+    #[test]
+    fn the_reported_handle_is_the_bar_collider() {
+        let mut sim = drawer();
+        pull(&mut sim, 4.0 * DRAWER_FRICTION as f32, 120);
+        let bar = sim
+            .world
+            .colliders
+            .iter()
+            .filter(|(_, c)| c.parent() == Some(sim.task.drawer))
+            .find(|(_, c)| {
+                c.shape().as_cuboid().is_some_and(|b| {
+                    (f64::from(b.half_extents.y) - HANDLE_HALF_LENGTH).abs() < 1e-6
+                })
+            })
+            .map(|(_, c)| v3f(c.position().translation))
+            .expect("the bar collider");
+        let h = sim.handle_position();
+        for k in 0..3 {
+            assert!((h[k] - bar[k]).abs() < 1e-5, "{h:?} vs {bar:?}");
+        }
+        // Bar centre: standoff plus half the bar in front of the drawer, at
+        // the handle height.
+        let front_x = sim.front_closed()[0] - sim.opening();
+        let expected_x = front_x - HANDLE_STANDOFF - HANDLE_HALF_THICKNESS;
+        assert!((f64::from(h[0]) - expected_x).abs() < 1e-4);
+        assert!((f64::from(h[2]) - HANDLE_Z).abs() < 1e-3);
+    }
+}

@@ -289,3 +289,37 @@ impl GripperEpisode<PickPlaceObjects> {
         TARGET_POSITION.map(|x| x as f32)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::SimConfig;
+    use teleop_kinematics::panda::{FINGER_TRAVEL, HOME};
+
+    /// Regression: calling `detect_collisions` on the freshly built world
+    /// (before the first step) left every body out of the active set, so
+    /// nothing ever moved. The world must simulate from its first step.
+    #[test]
+    fn bodies_are_simulated_from_the_first_step() {
+        let mut sim = PickPlace::new(SimConfig::default()).unwrap();
+        let cube = sim.task.cube;
+        sim.world.bodies[cube].set_translation(Vec3::new(0.5, -0.15, 0.2), true);
+        for _ in 0..24 {
+            sim.world.step();
+        }
+        let z = sim.world.bodies[cube].translation().z;
+        assert!(z < 0.19, "a cube dropped from 0.2 m is still at z = {z}");
+        assert!(sim.world.active_bodies().count() >= 10);
+    }
+
+    #[test]
+    fn the_arm_starts_at_home_with_the_gripper_open() {
+        let sim = PickPlace::new(SimConfig::default()).unwrap();
+        for (q, h) in sim.robot_state().q.iter().zip(HOME) {
+            assert!((f64::from(*q) - h).abs() < 1e-6);
+        }
+        for d in sim.robot_state().finger_positions {
+            assert!((f64::from(d) - FINGER_TRAVEL).abs() < 1e-7);
+        }
+    }
+}
