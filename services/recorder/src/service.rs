@@ -164,13 +164,22 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
             let _ = listener.try_wait(|_| {});
         }
         written_wakeup.take();
-        // Order matters: every part of a tick before the episode events.
+        // Order matters. The events are taken first: the driver ends an
+        // episode only after the command of its last tick arrived, so every
+        // part of an episode whose end is taken here is already queued and
+        // is drained next. (Draining the parts first let an end event that
+        // came in between find its last command not drained yet, and
+        // discard a complete episode.)
+        let mut ended = Vec::new();
+        events.for_each(|e| ended.push(*e))?;
         observations.for_each(|o| assembler.on_observation(o))?;
         inputs.for_each(|i| assembler.on_operator_input(i))?;
         human_actions.for_each(|h| assembler.on_human_action(h))?;
         commands.for_each(|c| assembler.on_command(c))?;
         let mut finished = Vec::new();
-        events.for_each(|e| finished.extend(assembler.on_episode_event(e)))?;
+        for e in &ended {
+            finished.extend(assembler.on_episode_event(e));
+        }
         let mut discarded = false;
         for outcome in finished {
             match outcome {
