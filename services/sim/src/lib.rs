@@ -43,7 +43,7 @@ mod world;
 pub use arm::{Arm, GripperBodies};
 pub use config::{SimConfig, SimError};
 pub use episode::GripperEpisode;
-pub use registry::{build, is_simulated};
+pub use registry::build;
 pub use task::{
     ActionReport, BodyPose, EpisodeStatus, GripperTask, GripperUse, RobotState, SUCCESS_HOLD_TIME,
     SimTask,

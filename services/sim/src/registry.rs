@@ -6,7 +6,8 @@ use crate::config::{SimConfig, SimError};
 use crate::task::SimTask;
 use crate::tasks::{cube_push::CubePush, drawer::Drawer, pick_place::PickPlace};
 
-/// The simulation of `task` with `config`, reset with episode seed 0.
+/// The simulation of `task` with `config`, reset with episode seed 0. It
+/// builds exactly the catalog's `simulated` tasks (a test checks).
 ///
 /// # Errors
 /// [`SimError::NotSimulated`] for a catalog task this build does not
@@ -20,12 +21,4 @@ pub fn build(task: TaskId, config: SimConfig) -> Result<Box<dyn SimTask>, SimErr
             return Err(SimError::NotSimulated(task.spec().name));
         }
     })
-}
-
-/// Whether [`build`] simulates `task`.
-pub fn is_simulated(task: TaskId) -> bool {
-    matches!(
-        task,
-        TaskId::GripperPickPlace | TaskId::GripperArticulated | TaskId::GripperCubePush
-    )
 }

@@ -26,6 +26,24 @@ fn field<'a>(task: TaskId, obs: &'a [f32], name: &str) -> &'a [f32] {
 }
 
 #[test]
+fn the_squares_are_the_catalogs() {
+    let side = |t: TaskId| f64::from(t.spec().randomisation_side);
+    let close = |a: f64, b: f64| (a - b).abs() < 1e-6;
+    assert!(close(
+        drawer::RANDOMISATION_SIDE,
+        side(TaskId::GripperArticulated)
+    ));
+    assert!(close(
+        cube_push::RANDOMISATION_SIDE,
+        side(TaskId::GripperCubePush)
+    ));
+    assert!(close(
+        2.0 * teleop_sim::tasks::pick_place::CUBE_START_HALF_RANGE,
+        side(TaskId::GripperPickPlace)
+    ));
+}
+
+#[test]
 fn starts_are_seeded_inside_their_squares() {
     let mut drawers = Vec::new();
     let mut cubes = Vec::new();
