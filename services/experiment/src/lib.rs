@@ -22,8 +22,8 @@ use shared_types::{
 use teleop_agent::Agent;
 use teleop_assist::{AssistMode, AssistStage};
 use teleop_driver::{DriverStage, SimRobot};
-use teleop_ik_blend::{HumanStep, IkBlendStage, SafetyLimits};
-use teleop_operator::{OperatorParams, OperatorStage};
+use teleop_ik_blend::{HumanStep, IkBlendStage};
+use teleop_operator::OperatorStage;
 use teleop_recorder::{EpisodeAssembler, EpisodeRecord, episode_meta};
 use teleop_runtime::profile::Profile;
 
@@ -85,14 +85,7 @@ impl InProcessGroup {
     /// like the recorder's.
     pub fn new(profile: &Profile, record: bool) -> Result<Self> {
         let task = profile.task_id()?;
-        let period = profile.tick_period_s();
-        let robot = SimRobot::new(task, period, profile.driver.episode_timeout_s)
-            .context("building the simulation")?;
-        let limits = SafetyLimits::for_period(
-            period,
-            profile.ik_blend.max_velocity_fraction,
-            profile.ik_blend.gripper_speed,
-        );
+        let robot = SimRobot::for_profile(profile).context("building the simulation")?;
         let assembler = record.then(|| {
             let run_id = format!("inproc-s{}", profile.seed);
             EpisodeAssembler::new(task, episode_meta(profile, "in-process", run_id))
@@ -100,12 +93,8 @@ impl InProcessGroup {
         Ok(Self {
             profile: profile.clone(),
             driver: DriverStage::new(robot, profile.seed, profile.episodes, &Default::default()),
-            operator: OperatorStage::new(
-                task,
-                OperatorParams::for_skill(profile.operator.profile),
-                period,
-            )?,
-            ik_blend: IkBlendStage::new(task, profile.agent.gamma, limits)?,
+            operator: OperatorStage::for_profile(profile)?,
+            ik_blend: IkBlendStage::for_profile(profile)?,
             assist: None,
             assembler,
         })
@@ -117,12 +106,7 @@ impl InProcessGroup {
         let mode = match mode {
             AgentMode::Shared => AssistMode::Shared,
             AgentMode::Autonomous => {
-                let limits = SafetyLimits::for_period(
-                    self.profile.tick_period_s(),
-                    self.profile.ik_blend.max_velocity_fraction,
-                    self.profile.ik_blend.gripper_speed,
-                );
-                self.ik_blend = IkBlendStage::new(self.profile.task_id()?, 1.0, limits)?;
+                self.ik_blend = IkBlendStage::with_gamma(&self.profile, 1.0)?;
                 AssistMode::Autonomous
             }
         };

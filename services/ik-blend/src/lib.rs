@@ -21,7 +21,7 @@ pub use blend::{BlendDecision, blend};
 pub use retarget::{HumanActionOutput, HumanActionSolver, Retargeting};
 pub use safety::{SafetyCounters, SafetyLimits};
 pub use service::run;
-pub use stage::{HumanStep, IkBlendStage, UnsupportedTask, apply_control};
+pub use stage::{HumanStep, IkBlendSetupError, IkBlendStage, UnsupportedTask, apply_control};
 
 use shared_types::{CommandSource, OperatorInput};
 use teleop_kinematics::panda::DOF;

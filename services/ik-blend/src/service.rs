@@ -14,7 +14,7 @@ use shared_types::{
 use teleop_runtime::ipc::{Inbox, IpcContext, ServiceWaitSet, new_waitset, wait_for_events};
 use teleop_runtime::profile::Profile;
 
-use crate::{IkBlendStage, SafetyLimits};
+use crate::IkBlendStage;
 
 /// How many past observations ik-blend keeps to pair late inputs.
 const RECENT_OBSERVATIONS: usize = 8;
@@ -51,13 +51,8 @@ fn await_reply(
 
 /// Runs ik-blend until SIGINT/SIGTERM.
 pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
-    let limits = SafetyLimits::for_period(
-        profile.tick_period_s(),
-        profile.ik_blend.max_velocity_fraction,
-        profile.ik_blend.gripper_speed,
-    );
     // Gamma from the profile, then from `teleop set-gamma` while running.
-    let mut stage = IkBlendStage::new(profile.task_id()?, profile.agent.gamma, limits)?;
+    let mut stage = IkBlendStage::for_profile(profile)?;
     let assist_deadline = (profile.agent.assist_deadline_ms * 1e6) as u64;
 
     let observations = ctx.inbox::<Observation>(services::OBSERVATION, 8)?;

@@ -15,6 +15,7 @@ use shared_types::{
     TaskId,
 };
 use teleop_kinematics::panda::DOF;
+use teleop_runtime::profile::Profile;
 
 use crate::{ACTION_DIM, HumanActionOutput, IkBlend, MeasuredArm, Retargeting, SafetyLimits};
 
@@ -28,6 +29,17 @@ pub struct UnsupportedTask {
     pub task: &'static str,
     /// Its action dimension.
     pub action_dim: usize,
+}
+
+/// Why the stage of a profile could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum IkBlendSetupError {
+    /// The profile's task is unknown.
+    #[error(transparent)]
+    Profile(#[from] teleop_runtime::profile::ProfileError),
+    /// The task is not one ik-blend can drive.
+    #[error(transparent)]
+    Task(#[from] UnsupportedTask),
 }
 
 /// The gamma after a control update: the update's when it is a valid
@@ -99,6 +111,23 @@ impl IkBlendStage {
             gamma,
             pending: None,
         })
+    }
+
+    /// The stage a run of `profile` uses: its task, its gamma, its
+    /// `[ik-blend]` limits at its tick period.
+    pub fn for_profile(profile: &Profile) -> Result<Self, IkBlendSetupError> {
+        Self::with_gamma(profile, profile.agent.gamma)
+    }
+
+    /// [`Self::for_profile`] at control ratio `gamma` instead of the
+    /// profile's (an autonomous evaluation runs at 1).
+    pub fn with_gamma(profile: &Profile, gamma: f32) -> Result<Self, IkBlendSetupError> {
+        let limits = SafetyLimits::for_period(
+            profile.tick_period_s(),
+            profile.ik_blend.max_velocity_fraction,
+            profile.ik_blend.gripper_speed,
+        );
+        Ok(Self::new(profile.task_id()?, gamma, limits)?)
     }
 
     /// The control ratio in force.

@@ -25,7 +25,7 @@ pub use params::OperatorParams;
 pub use plan::{Intent, PlanContext, TaskPlan};
 pub use plans::plan_for;
 pub use service::run;
-pub use stage::OperatorStage;
+pub use stage::{OperatorSetupError, OperatorStage};
 pub use surrogate::{SurrogateError, SurrogateOperator};
 pub use view::SceneView;
 

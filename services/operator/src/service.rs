@@ -6,12 +6,11 @@ use shared_types::{Observation, OperatorInput, Stage, services};
 use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
 use teleop_runtime::profile::Profile;
 
-use crate::{OperatorParams, OperatorStage};
+use crate::OperatorStage;
 
 /// Runs the surrogate operator until SIGINT/SIGTERM.
 pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
-    let params = OperatorParams::for_skill(profile.operator.profile);
-    let mut stage = OperatorStage::new(profile.task_id()?, params, profile.tick_period_s())?;
+    let mut stage = OperatorStage::for_profile(profile)?;
     let observations = ctx.inbox::<Observation>(services::OBSERVATION, 8)?;
     let inputs = ctx.outbox::<OperatorInput>(services::OPERATOR_INPUT)?;
     let waitset = new_waitset().context("creating the operator's WaitSet")?;

@@ -2,9 +2,21 @@
 //! loop and the in-process runner alike.
 
 use shared_types::{Observation, OperatorInput, OperatorSource, TaskId};
+use teleop_runtime::profile::Profile;
 
 use crate::surrogate::{SurrogateError, SurrogateOperator};
 use crate::{OperatorParams, SceneView, operator_seed};
+
+/// Why the stage of a profile could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum OperatorSetupError {
+    /// The profile's task is unknown.
+    #[error(transparent)]
+    Profile(#[from] teleop_runtime::profile::ProfileError),
+    /// No surrogate plan for the task.
+    #[error(transparent)]
+    Plan(#[from] SurrogateError),
+}
 
 /// The surrogate operator with its episode policy: it starts each episode
 /// afresh (seeded from the episode's seed) on the episode's first
@@ -28,6 +40,17 @@ impl OperatorStage {
             operator: SurrogateOperator::new(task, params, period)?,
             episode: None,
         })
+    }
+
+    /// The stage a run of `profile` uses: its task, its operator profile,
+    /// its tick period.
+    pub fn for_profile(profile: &Profile) -> Result<Self, OperatorSetupError> {
+        let params = OperatorParams::for_skill(profile.operator.profile);
+        Ok(Self::new(
+            profile.task_id()?,
+            params,
+            profile.tick_period_s(),
+        )?)
     }
 
     /// The surrogate (its phase, for tools and tests).

@@ -8,7 +8,6 @@ fn main() -> anyhow::Result<()> {
     let (args, ctx, _log) = ServiceArgs::start(shared_types::graph::Process::DriverSim)?;
     teleop_runtime::realtime::promote_and_log(&args.profile, args.process.name());
     let p = &args.profile;
-    let robot = SimRobot::new(p.task_id()?, p.tick_period_s(), p.driver.episode_timeout_s)
-        .context("building the simulation")?;
+    let robot = SimRobot::for_profile(p).context("building the simulation")?;
     teleop_driver::run(p, &ctx, robot, &args.resume).context("driver failed")
 }
