@@ -108,8 +108,18 @@ impl IkBlend {
     /// The human action for `input` at the measured state, without blending.
     /// The mapping is relative to the previous input's hand pose, so call
     /// this once per input, in order (as [`IkBlend::tick`] does).
+    /// A task without a gripper value ignores the grip channel (a NaN
+    /// there does not invalidate the hand pose).
     pub fn human_action(&mut self, arm: &MeasuredArm, input: &OperatorInput) -> HumanActionOutput {
-        let mut out = self.solver.solve(arm, input);
+        let mut out = if self.action_dim == ACTION_DIM {
+            self.solver.solve(arm, input)
+        } else {
+            let input = OperatorInput {
+                grip: 0.0,
+                ..*input
+            };
+            self.solver.solve(arm, &input)
+        };
         out.action[self.action_dim..].fill(0.0);
         out
     }

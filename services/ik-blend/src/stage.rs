@@ -293,5 +293,22 @@ mod tests {
         // No agent connected: no request.
         assert!(stage.on_input(&obs, &input, false).request.is_none());
         stage.on_reply(None);
+        // The grip channel is unused here: a NaN in it changes nothing.
+        input.tick += 1;
+        let clean = stage.on_input(&obs, &input, false).human;
+        stage.on_reply(None);
+        let mut stage2 = stage.clone();
+        input.tick += 1;
+        input.wrist_position[2] -= 0.01; // the hand moved down 1 cm
+        let a = stage.on_input(&obs, &input, false).human;
+        assert!(
+            a.action().iter().any(|v| v.abs() > 1e-3),
+            "{:?}",
+            a.action()
+        );
+        input.grip = f32::NAN;
+        let b = stage2.on_input(&obs, &input, false).human;
+        assert_eq!(a.action(), b.action());
+        assert_eq!(clean.action().len(), 7);
     }
 }
