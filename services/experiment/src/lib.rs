@@ -84,12 +84,12 @@ impl InProcessGroup {
     /// operator, gamma). With `record`, finished episodes are assembled
     /// like the recorder's.
     pub fn new(profile: &Profile, record: bool) -> Result<Self> {
-        let task = profile.task_id()?;
         let robot = SimRobot::for_profile(profile).context("building the simulation")?;
-        let assembler = record.then(|| {
-            let run_id = format!("inproc-s{}", profile.seed);
-            EpisodeAssembler::new(task, episode_meta(profile, "in-process", run_id))
-        });
+        let assembler = if record {
+            Some(assembler_for(profile)?)
+        } else {
+            None
+        };
         Ok(Self {
             profile: profile.clone(),
             driver: DriverStage::new(robot, profile.seed, profile.episodes, &Default::default()),
@@ -106,7 +106,12 @@ impl InProcessGroup {
         let mode = match mode {
             AgentMode::Shared => AssistMode::Shared,
             AgentMode::Autonomous => {
-                self.ik_blend = IkBlendStage::with_gamma(&self.profile, 1.0)?;
+                // The agent alone acts at gamma 1, and its episodes say so.
+                self.profile.agent.gamma = 1.0;
+                self.ik_blend = IkBlendStage::for_profile(&self.profile)?;
+                if self.assembler.is_some() {
+                    self.assembler = Some(assembler_for(&self.profile)?);
+                }
                 AssistMode::Autonomous
             }
         };
@@ -221,6 +226,15 @@ impl InProcessGroup {
         }
         Ok((summaries, records))
     }
+}
+
+/// The recorder's assembler for an in-process run of `profile`.
+fn assembler_for(profile: &Profile) -> Result<EpisodeAssembler> {
+    let run_id = format!("inproc-s{}", profile.seed);
+    Ok(EpisodeAssembler::new(
+        profile.task_id()?,
+        episode_meta(profile, "in-process", run_id),
+    ))
 }
 
 /// The messages of one tick, as the steps fill them in.

@@ -116,18 +116,12 @@ impl IkBlendStage {
     /// The stage a run of `profile` uses: its task, its gamma, its
     /// `[ik-blend]` limits at its tick period.
     pub fn for_profile(profile: &Profile) -> Result<Self, IkBlendSetupError> {
-        Self::with_gamma(profile, profile.agent.gamma)
-    }
-
-    /// [`Self::for_profile`] at control ratio `gamma` instead of the
-    /// profile's (an autonomous evaluation runs at 1).
-    pub fn with_gamma(profile: &Profile, gamma: f32) -> Result<Self, IkBlendSetupError> {
         let limits = SafetyLimits::for_period(
             profile.tick_period_s(),
             profile.ik_blend.max_velocity_fraction,
             profile.ik_blend.gripper_speed,
         );
-        Ok(Self::new(profile.task_id()?, gamma, limits)?)
+        Ok(Self::new(profile.task_id()?, profile.agent.gamma, limits)?)
     }
 
     /// The control ratio in force.
