@@ -472,6 +472,7 @@ impl Profile {
         }
         self.validate_hardware()?;
         self.validate_emulator()?;
+        self.validate_state_timeout()?;
         let gamma = self.agent.gamma;
         if !shared_types::is_valid_gamma(gamma) {
             return Err(invalid("agent.gamma", format!("{gamma} is outside [0, 1]")));
@@ -577,6 +578,40 @@ impl Profile {
             return Err(invalid(
                 "hardware.reset-timeout-ms",
                 format!("{} is outside 1..=60000", hw.reset_timeout_ms),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The hardware driver waits up to `hardware.state-timeout-ms` inside
+    /// each tick for the robot's state: at a fixed rate that wait must fit
+    /// in the period, and with the emulator it must outlast the emulated
+    /// reply delay, or every period is a miss. Checked when the group can
+    /// run the hardware driver (after the other ranges, so both are sane).
+    fn validate_state_timeout(&self) -> Result<(), ProfileError> {
+        if self.driver.kind != DriverSetting::Hardware && !self.emulator.enabled {
+            return Ok(());
+        }
+        let state = self.hardware.state_timeout_ms;
+        let period_ms = 1000.0 * self.tick_period_s();
+        if self.clock.mode == ClockModeSetting::FixedRate && state >= period_ms {
+            return Err(invalid(
+                "hardware.state-timeout-ms",
+                format!(
+                    "{state} ms does not fit in the {period_ms} ms tick of clock.rate-hz = {}: the driver would wait past its own period",
+                    self.clock.rate_hz
+                ),
+            ));
+        }
+        let em = &self.emulator;
+        let reply_ms = em.latency_ms + em.jitter_ms;
+        if em.enabled && state <= reply_ms {
+            return Err(invalid(
+                "hardware.state-timeout-ms",
+                format!(
+                    "{state} ms is not longer than the emulator's reply delay ({} ms latency + {} ms jitter): every state would be late",
+                    em.latency_ms, em.jitter_ms
+                ),
             ));
         }
         Ok(())
@@ -773,5 +808,34 @@ mod tests {
     fn load_names_the_missing_file() {
         let e = Profile::load(Path::new("/nonexistent/profile.toml")).expect_err("missing");
         assert!(e.to_string().contains("/nonexistent/profile.toml"), "{e}");
+    }
+
+    #[test]
+    fn the_state_timeout_fits_the_tick_and_outlasts_the_emulated_reply() {
+        let parse = |text: &str| Profile::from_toml_str(text).and_then(|p| p.validate().map(|_| p));
+        let hw = "[driver]\nkind = \"hardware\"\n";
+        // 20 ms at 100 Hz (10 ms ticks): refused, naming the field.
+        let err = parse(&format!(
+            "{hw}[clock]\nrate-hz = 100\n[hardware]\nstate-timeout-ms = 20.0\n"
+        ))
+        .expect_err("too long for the tick");
+        assert!(
+            err.to_string().contains("hardware.state-timeout-ms"),
+            "{err}"
+        );
+        assert!(
+            parse(&format!(
+                "{hw}[clock]\nrate-hz = 100\n[hardware]\nstate-timeout-ms = 5.0\n"
+            ))
+            .is_ok()
+        );
+        // Shorter than the emulator's reply delay: refused.
+        let err = parse(&format!(
+            "{hw}[hardware]\nstate-timeout-ms = 1.0\n[emulator]\nenabled = true\nlatency-ms = 2.0\n"
+        ))
+        .expect_err("shorter than the reply");
+        assert!(err.to_string().contains("reply delay"), "{err}");
+        // A simulated group is not held to it.
+        assert!(parse("[clock]\nrate-hz = 1000\n").is_ok());
     }
 }
