@@ -30,11 +30,7 @@ pub struct PlanContext<'a> {
 impl PlanContext<'_> {
     /// A normal sample with standard deviation `std` (0 draws nothing).
     pub fn gauss(&mut self, std: f64) -> f64 {
-        if std <= 0.0 {
-            return 0.0;
-        }
-        let z: f64 = StandardNormal.sample(self.rng);
-        z * std
+        gauss(self.rng, std)
     }
 
     /// True with probability `p` (always draws, so the stream does not
@@ -74,6 +70,16 @@ pub trait TaskPlan: Send + core::fmt::Debug {
 
     /// The current phase's name (kebab-case).
     fn phase(&self) -> &'static str;
+}
+
+/// A normal sample with standard deviation `std` from `rng` (0 draws
+/// nothing): the operator's one source of Gaussian error.
+pub(crate) fn gauss(rng: &mut ChaCha8Rng, std: f64) -> f64 {
+    if std <= 0.0 {
+        return 0.0;
+    }
+    let z: f64 = StandardNormal.sample(rng);
+    z * std
 }
 
 /// `[f32; 3]` as a vector.

@@ -16,13 +16,12 @@ use std::collections::VecDeque;
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 use shared_types::{OperatorInput, OperatorSource, TaskId};
 use teleop_kinematics::fk::forward_kinematics;
 use teleop_kinematics::panda::HOME;
 
 use crate::params::OperatorParams;
-use crate::plan::{PlanContext, TaskPlan, v3};
+use crate::plan::{self, PlanContext, TaskPlan, v3};
 use crate::plans::plan_for;
 use crate::view::SceneView;
 
@@ -123,11 +122,7 @@ impl SurrogateOperator {
     }
 
     fn gauss(&mut self, std: f64) -> f64 {
-        if std <= 0.0 {
-            return 0.0;
-        }
-        let z: f64 = StandardNormal.sample(&mut self.rng);
-        z * std
+        plan::gauss(&mut self.rng, std)
     }
 
     /// Moves the hand one tick so that the believed TCP heads for `goal`,

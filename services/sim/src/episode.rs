@@ -11,7 +11,7 @@ use crate::task::{
     ActionReport, BodyPose, EpisodeStatus, GripperTask, GripperUse, RobotState, SUCCESS_HOLD_TIME,
     SimTask,
 };
-use crate::world::{new_world, v3f};
+use crate::world::new_world;
 
 const LINK_NAMES: [&str; DOF] = [
     "link1", "link2", "link3", "link4", "link5", "link6", "link7",
@@ -81,7 +81,13 @@ impl<T: GripperTask> GripperEpisode<T> {
     /// Validates `config` and builds the scene, reset with episode seed 0.
     pub fn new(config: SimConfig) -> Result<Self, SimError> {
         config.validate()?;
-        let (world, arm, task) = build_world::<T>(&config, 0)?;
+        Self::start(config, 0)
+    }
+
+    /// Episode `episode_seed` from scratch: the world built, the arm at
+    /// [`HOME`], setpoints at that state, the episode clock at zero.
+    fn start(config: SimConfig, episode_seed: u64) -> Result<Self, SimError> {
+        let (world, arm, task) = build_world::<T>(&config, episode_seed)?;
         let width = initial_width::<T>();
         Ok(Self {
             config,
@@ -89,7 +95,7 @@ impl<T: GripperTask> GripperEpisode<T> {
             world,
             arm,
             task,
-            seed: 0,
+            seed: episode_seed,
             joint_setpoint: HOME,
             segment_start: HOME,
             segment_substep: usize::MAX,
@@ -111,22 +117,7 @@ impl<T: GripperTask> GripperEpisode<T> {
     /// Never in practice: the scene was already built once by [`Self::new`]
     /// with the same topology.
     pub fn reset(&mut self, episode_seed: u64) {
-        let (world, arm, task) = build_world::<T>(&self.config, episode_seed)
-            .expect("scene built once in new() already");
-        let width = initial_width::<T>();
-        self.world = world;
-        self.arm = arm;
-        self.task = task;
-        self.seed = episode_seed;
-        self.joint_setpoint = HOME;
-        self.segment_start = HOME;
-        self.segment_substep = usize::MAX;
-        self.width_setpoint = width;
-        self.width_segment_start = width;
-        self.elapsed_ticks = 0;
-        self.elapsed_substeps = 0;
-        self.success_time = 0.0;
-        self.status = EpisodeStatus::Running;
+        *self = Self::start(self.config, episode_seed).expect("scene built once in new() already");
     }
 
     fn rejected(&self) -> ActionReport {
@@ -314,20 +305,19 @@ impl<T: GripperTask> GripperEpisode<T> {
 
     /// Appends every body's pose: the arm links, the fingers, the task's objects.
     pub fn snapshot(&self, out: &mut Vec<BodyPose>) {
-        let pose = |name, h: RigidBodyHandle| {
-            let p = self.world.bodies[h].position();
-            let r = p.rotation;
-            BodyPose {
-                name,
-                position: v3f(p.translation),
-                orientation: [r.x, r.y, r.z, r.w],
-            }
-        };
         for (name, &h) in LINK_NAMES.iter().zip(&self.arm.links) {
-            out.push(pose(name, h));
+            out.push(BodyPose::of(name, &self.world, h));
         }
-        out.push(pose("left_finger", self.arm.fingers[0]));
-        out.push(pose("right_finger", self.arm.fingers[1]));
+        out.push(BodyPose::of(
+            "left_finger",
+            &self.world,
+            self.arm.fingers[0],
+        ));
+        out.push(BodyPose::of(
+            "right_finger",
+            &self.world,
+            self.arm.fingers[1],
+        ));
         self.task.snapshot(&self.world, out);
     }
 

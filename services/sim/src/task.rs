@@ -82,6 +82,32 @@ pub struct BodyPose {
     pub orientation: [f32; 4],
 }
 
+impl BodyPose {
+    /// The pose of body `h` of `world`, called `name`.
+    pub fn of(
+        name: &'static str,
+        world: &PhysicsWorld,
+        h: rapier3d::prelude::RigidBodyHandle,
+    ) -> Self {
+        let p = world.bodies[h].position();
+        let r = p.rotation;
+        Self {
+            name,
+            position: [p.translation.x, p.translation.y, p.translation.z],
+            orientation: [r.x, r.y, r.z, r.w],
+        }
+    }
+
+    /// A body that never moves, at `position` and unrotated.
+    pub fn fixed(name: &'static str, position: [f32; 3]) -> Self {
+        Self {
+            name,
+            position,
+            orientation: [0.0, 0.0, 0.0, 1.0],
+        }
+    }
+}
+
 /// How a task uses the gripper.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum GripperUse {

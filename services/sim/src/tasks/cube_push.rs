@@ -133,18 +133,8 @@ impl GripperTask for CubePushObjects {
     }
 
     fn snapshot(&self, world: &PhysicsWorld, out: &mut Vec<BodyPose>) {
-        let p = world.bodies[self.cube].position();
-        let r = p.rotation;
-        out.push(BodyPose {
-            name: "cube",
-            position: v3f(p.translation),
-            orientation: [r.x, r.y, r.z, r.w],
-        });
-        out.push(BodyPose {
-            name: "target",
-            position: TARGET_POSITION.map(|x| x as f32),
-            orientation: [0.0, 0.0, 0.0, 1.0],
-        });
+        out.push(BodyPose::of("cube", world, self.cube));
+        out.push(BodyPose::fixed("target", TARGET_POSITION.map(|x| x as f32)));
     }
 }
 

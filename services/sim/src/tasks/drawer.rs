@@ -82,6 +82,15 @@ pub fn front_for_seed(episode_seed: u64) -> [f64; 3] {
     ]
 }
 
+/// Half the cabinet's footprint side (m): it stands this far behind the
+/// drawer front's centre, on the table.
+const CABINET_HALF_SIDE: f64 = 0.15;
+
+/// The cabinet's footprint centre on the table for a closed drawer front.
+fn cabinet_centre(front: [f64; 3]) -> [f32; 3] {
+    [(front[0] + CABINET_HALF_SIDE) as f32, front[1] as f32, 0.0]
+}
+
 /// Handle bar centre in the drawer body's frame (origin at the front's centre).
 fn handle_in_drawer() -> Vec3 {
     Vec3::new(
@@ -109,13 +118,12 @@ impl GripperTask for DrawerObjects {
         let front = front_for_seed(episode_seed);
         // Cabinet: 30 x 30 cm, 11 cm high, behind the front; its top is
         // below the hand when the fingers are hooked into the handle.
-        let cabinet = world.insert_body(RigidBodyBuilder::fixed().translation(v3([
-            front[0] + 0.15,
-            front[1],
-            0.0,
-        ])));
+        let cabinet = world.insert_body(
+            RigidBodyBuilder::fixed().translation(Vec3::from_array(cabinet_centre(front))),
+        );
+        let half = CABINET_HALF_SIDE as f32;
         world.insert_collider(
-            ColliderBuilder::cuboid(0.15, 0.15, 0.055)
+            ColliderBuilder::cuboid(half, half, 0.055)
                 .translation(Vec3::new(0.0, 0.0, 0.055))
                 .collision_groups(static_groups()),
             Some(cabinet),
@@ -191,22 +199,11 @@ impl GripperTask for DrawerObjects {
     }
 
     fn snapshot(&self, world: &PhysicsWorld, out: &mut Vec<BodyPose>) {
-        let p = world.bodies[self.drawer].position();
-        let r = p.rotation;
-        out.push(BodyPose {
-            name: "drawer",
-            position: v3f(p.translation),
-            orientation: [r.x, r.y, r.z, r.w],
-        });
-        out.push(BodyPose {
-            name: "cabinet",
-            position: [
-                (self.front_closed[0] + 0.15) as f32,
-                self.front_closed[1] as f32,
-                0.0,
-            ],
-            orientation: [0.0, 0.0, 0.0, 1.0],
-        });
+        out.push(BodyPose::of("drawer", world, self.drawer));
+        out.push(BodyPose::fixed(
+            "cabinet",
+            cabinet_centre(self.front_closed),
+        ));
     }
 }
 

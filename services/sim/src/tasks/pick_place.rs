@@ -196,18 +196,11 @@ impl GripperTask for PickPlaceObjects {
     }
 
     fn snapshot(&self, world: &PhysicsWorld, out: &mut Vec<BodyPose>) {
-        let p = world.bodies[self.cube].position();
-        let r = p.rotation;
-        out.push(BodyPose {
-            name: "cube",
-            position: v3f(p.translation),
-            orientation: [r.x, r.y, r.z, r.w],
-        });
-        out.push(BodyPose {
-            name: "container",
-            position: CONTAINER_CENTRE.map(|x| x as f32),
-            orientation: [0.0, 0.0, 0.0, 1.0],
-        });
+        out.push(BodyPose::of("cube", world, self.cube));
+        out.push(BodyPose::fixed(
+            "container",
+            CONTAINER_CENTRE.map(|x| x as f32),
+        ));
     }
 }
 
