@@ -100,6 +100,26 @@ impl Run {
         serde_json::from_str(&text).expect("summary.json is JSON")
     }
 
+    /// The lines of `process`'s log in the (single) run made so far that
+    /// contain `needle` (for failure messages: why an episode was dropped).
+    pub fn log_lines(&self, process: &str, needle: &str) -> Vec<String> {
+        let Ok(entries) = std::fs::read_dir(self.runs_dir()) else {
+            return Vec::new();
+        };
+        entries
+            .filter_map(|e| e.ok())
+            .filter_map(|e| {
+                std::fs::read_to_string(e.path().join("logs").join(format!("{process}.log"))).ok()
+            })
+            .flat_map(|text| {
+                text.lines()
+                    .filter(|l| l.contains(needle))
+                    .map(str::to_owned)
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    }
+
     /// Asserts that the run left no process, node or shared memory behind.
     pub fn assert_clean(&self, summary: &Value) {
         assert_eq!(summary["leftover_shared_memory"], 0, "{summary}");
@@ -177,7 +197,7 @@ pub fn trained_model(dir: &Path, rate_hz: u32) -> PathBuf {
 /// [`trained_model`] for the task of the lockstep profile `profile`
 /// (relative to the workspace root).
 pub fn trained_model_for(dir: &Path, profile: &str, rate_hz: u32) -> PathBuf {
-    let task = teleop_runtime::Profile::load(&workspace_root().join(profile))
+    let task = teleop_profile::Profile::load(&workspace_root().join(profile))
         .expect("profile")
         .task_id()
         .expect("task");

@@ -8,8 +8,8 @@ use std::time::Duration;
 
 use teleop_experiment::{AgentMode, InProcessGroup};
 use teleop_integration_tests::{Run, assert_success, trained_model_for, workspace_root};
+use teleop_profile::Profile;
 use teleop_recorder::Dataset;
-use teleop_runtime::Profile;
 
 const SEED: u64 = 77;
 const EPISODES: u64 = 2;
@@ -63,7 +63,7 @@ fn compare(deploy_profile: &str, model: &Path) {
     let mut profile = Profile::load(&profile_file).expect("profile");
     profile.seed = SEED;
     profile.episodes = EPISODES;
-    profile.operator.profile = teleop_runtime::profile::OperatorSkill::Unskilled;
+    profile.operator.profile = teleop_profile::OperatorSkill::Unskilled;
     profile.agent.gamma = 0.5;
     let agent = teleop_agent::load(model, profile.task_id().expect("task")).expect("model");
     let (_, in_process) = InProcessGroup::new(&profile, true)

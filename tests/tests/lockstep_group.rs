@@ -43,8 +43,18 @@ fn skilled_and_unskilled_operators_through_the_deploy_script() {
             "lockstep never misses: {summary}"
         );
         assert_eq!(summary["rejected_commands"], 0, "{summary}");
-        assert_eq!(summary["episodes_written"], EPISODES as u64, "{summary}");
-        assert_eq!(summary["episodes_discarded"], 0, "{summary}");
+        assert_eq!(
+            summary["episodes_written"],
+            EPISODES as u64,
+            "{summary}\n{:#?}",
+            run.log_lines("recorder", "discarded")
+        );
+        assert_eq!(
+            summary["episodes_discarded"],
+            0,
+            "{summary}\n{:#?}",
+            run.log_lines("recorder", "discarded")
+        );
         run.assert_clean(summary);
 
         // The recorded dataset reads back and agrees with what the run saw.

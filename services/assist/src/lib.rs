@@ -10,10 +10,13 @@
 use anyhow::{Context, Result};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use shared_types::{AssistReply, AssistRequest, Stage, monotonic_ns, services};
+use shared_types::{AssistReply, AssistRequest, Stage, TaskId, monotonic_ns, services};
 use teleop_agent::{Agent, Scratch, sampling_seed};
 use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
-use teleop_runtime::profile::Profile;
+
+mod settings;
+
+pub use settings::AgentSettings;
 
 /// [`AssistReply::status`]: `values` holds a valid shared action.
 pub const STATUS_OK: u32 = 0;
@@ -144,22 +147,25 @@ impl AssistStage {
     }
 }
 
-/// Loads the profile's `agent.model` for the profile's task.
-pub fn load_stage(profile: &Profile) -> Result<AssistStage> {
-    let path = profile
-        .agent
+/// Loads `agent.model` of `settings` for a run of `task` at `rate_hz`,
+/// its noise seeded from the run's `seed`.
+pub fn load_stage(
+    settings: &AgentSettings,
+    task: TaskId,
+    rate_hz: f64,
+    seed: u64,
+) -> Result<AssistStage> {
+    let path = settings
         .model
         .as_deref()
         .context("the profile has no `agent.model`: the assist process has nothing to run")?;
-    let task = profile.task_id()?;
-    let agent =
-        teleop_agent::load_for_rate(path, task, profile.clock.rate_hz).with_context(|| {
-            format!(
-                "loading the agent model {} (`agent.model`) for task {}",
-                path.display(),
-                profile.task
-            )
-        })?;
+    let agent = teleop_agent::load_for_rate(path, task, rate_hz).with_context(|| {
+        format!(
+            "loading the agent model {} (`agent.model`) for task {}",
+            path.display(),
+            task.spec().name
+        )
+    })?;
     tracing::info!(
         model = %path.display(),
         state_dim = agent.meta().state_dim,
@@ -167,13 +173,7 @@ pub fn load_stage(profile: &Profile) -> Result<AssistStage> {
         steps = agent.meta().steps,
         "agent loaded"
     );
-    Ok(AssistStage::new(agent, profile.seed))
-}
-
-/// Loads the profile's model and answers assist requests until
-/// SIGINT/SIGTERM.
-pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
-    serve(ctx, load_stage(profile)?)
+    Ok(AssistStage::new(agent, seed))
 }
 
 /// Answers assist requests with `stage` until SIGINT/SIGTERM.
@@ -299,19 +299,28 @@ mod tests {
         teleop_agent::save(&tiny_agent(), &good).expect("save");
         let bad = dir.path().join("bad.safetensors");
         teleop_agent::save(&agent_for("synthetic", 2, 2), &bad).expect("save");
-        let mut profile = Profile::default();
-        profile.agent.gamma = 0.5;
-        profile.agent.model = Some(good);
-        let stage = load_stage(&profile).expect("loads");
+        let mut settings = AgentSettings {
+            gamma: 0.5,
+            model: Some(good),
+            ..AgentSettings::default()
+        };
+        let task = TaskId::GripperPickPlace;
+        let stage = load_stage(&settings, task, 10.0, 0).expect("loads");
         assert_eq!(stage.agent().meta().action_dim, 8);
-        profile.agent.model = Some(bad);
-        let e = format!("{:#}", load_stage(&profile).expect_err("wrong task"));
+        settings.model = Some(bad);
+        let e = format!(
+            "{:#}",
+            load_stage(&settings, task, 10.0, 0).expect_err("wrong task")
+        );
         assert!(
             e.contains("agent.model") && e.contains("bad.safetensors"),
             "{e}"
         );
-        profile.agent.model = None;
-        let e = format!("{:#}", load_stage(&profile).expect_err("no model"));
+        settings.model = None;
+        let e = format!(
+            "{:#}",
+            load_stage(&settings, task, 10.0, 0).expect_err("no model")
+        );
         assert!(e.contains("agent.model"), "{e}");
     }
 

@@ -14,6 +14,8 @@
 
 mod pacer;
 mod service;
+mod settings;
 
 pub use pacer::{Pacer, PacerDecision};
-pub use service::run;
+pub use service::{ClockRun, run};
+pub use settings::{ClockModeSetting, ClockSettings};

@@ -12,10 +12,21 @@ use shared_types::{
 };
 use teleop_runtime::Resume;
 use teleop_runtime::ipc::{IpcContext, PortCounts, new_waitset, wait_for_events};
-use teleop_runtime::profile::{ClockModeSetting, Profile};
 use teleop_runtime::timer::PeriodicTimer;
 
 use crate::pacer::{Pacer, PacerDecision};
+use crate::settings::ClockSettings;
+
+/// What the clock of a run needs to know.
+#[derive(Debug, Clone)]
+pub struct ClockRun {
+    /// `[clock]`.
+    pub settings: ClockSettings,
+    /// Stop after this many episodes; 0 runs until stopped.
+    pub episodes: u64,
+    /// Which optional stages the group runs (the readiness check waits for them).
+    pub group: GroupOptions,
+}
 
 /// The connected ports of graph service `service` (typed by its message).
 fn port_counts(ctx: &IpcContext, service: ServiceId) -> Result<PortCounts> {
@@ -80,29 +91,22 @@ fn wait_for_pipeline(ctx: &IpcContext, group: GroupOptions) -> Result<bool> {
 
 /// Runs the clock until SIGINT/SIGTERM; a clock that replaces one that
 /// stopped continues from `resume`.
-pub fn run(profile: &Profile, ctx: &IpcContext, resume: &Resume) -> Result<()> {
-    let mode = match profile.clock.mode {
-        ClockModeSetting::FixedRate => ClockMode::FixedRate,
-        ClockModeSetting::Lockstep => ClockMode::Lockstep,
-    };
-    let period = Duration::from_secs_f64(profile.tick_period_s());
-    let lockstep_timeout = Duration::from_millis(profile.clock.lockstep_timeout_ms);
+pub fn run(run: &ClockRun, ctx: &IpcContext, resume: &Resume) -> Result<()> {
+    let clock = &run.settings;
+    let mode = clock.mode.wire();
+    let period = Duration::from_secs_f64(clock.period_s());
+    let lockstep_timeout = Duration::from_millis(clock.lockstep_timeout_ms);
     let ticks = ctx.outbox_for::<Tick>(ServiceId::Tick, Role::Clock)?;
     let receipts = ctx.inbox_for::<CommandReceipt>(ServiceId::CommandReceipt, Role::Clock)?;
     let episodes = ctx.inbox_for::<EpisodeEvent>(ServiceId::EpisodeEvent, Role::Clock)?;
 
-    // The launcher starts the assist when the profile names a model.
-    let group = GroupOptions {
-        recorder: profile.recorder.enabled,
-        assist: profile.agent.model.is_some(),
-        ..GroupOptions::default()
-    };
+    let group = run.group;
     if !wait_for_pipeline(ctx, group)? {
         return Ok(());
     }
     tracing::info!(
         mode = mode.name(),
-        rate_hz = profile.clock.rate_hz,
+        rate_hz = clock.rate_hz,
         "pipeline connected, ticking"
     );
 
@@ -128,7 +132,7 @@ pub fn run(profile: &Profile, ctx: &IpcContext, resume: &Resume) -> Result<()> {
 
     let mut pacer = Pacer::resumed(
         mode,
-        profile.episodes,
+        run.episodes,
         resume.next_tick,
         resume.completed_episodes,
     );

@@ -16,11 +16,13 @@
 mod episodes;
 mod robot;
 mod service;
+mod settings;
 mod sim_robot;
 mod stage;
 
 pub use episodes::{EpisodeRunner, TickOutcome, episode_seed};
 pub use robot::{ApplyOutcome, Robot, StepStatus};
 pub use service::run;
+pub use settings::{DriverSetting, DriverSettings};
 pub use sim_robot::SimRobot;
 pub use stage::{CommandCheck, DriverCounters, DriverStage};

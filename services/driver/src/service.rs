@@ -8,15 +8,21 @@ use shared_types::{
 };
 use teleop_runtime::Resume;
 use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
-use teleop_runtime::profile::Profile;
 
 use crate::robot::Robot;
 use crate::stage::{CommandCheck, DriverStage};
 
-/// Runs the driver on `robot` until SIGINT/SIGTERM. A driver that
-/// replaces one that stopped gets the group's progress in `resume`.
-pub fn run<R: Robot>(profile: &Profile, ctx: &IpcContext, robot: R, resume: &Resume) -> Result<()> {
-    let mut stage = DriverStage::new(robot, profile.seed, profile.episodes, resume);
+/// Runs the driver on `robot` until SIGINT/SIGTERM: the episodes of run
+/// `seed`, `episodes` of them (0: until stopped). A driver that replaces
+/// one that stopped gets the group's progress in `resume`.
+pub fn run<R: Robot>(
+    seed: u64,
+    episodes: u64,
+    ctx: &IpcContext,
+    robot: R,
+    resume: &Resume,
+) -> Result<()> {
+    let mut stage = DriverStage::new(robot, seed, episodes, resume);
     let ticks = ctx.inbox::<Tick>(services::TICK, 8)?;
     let commands = ctx.inbox::<Command>(services::COMMAND, 8)?;
     let observations = ctx.outbox::<Observation>(services::OBSERVATION)?;

@@ -22,16 +22,6 @@ impl SimRobot {
         })
     }
 
-    /// The simulation of a run of `profile`: its task, tick period and
-    /// episode timeout.
-    pub fn for_profile(profile: &teleop_runtime::profile::Profile) -> anyhow::Result<Self> {
-        Ok(Self::new(
-            profile.task_id()?,
-            profile.tick_period_s(),
-            profile.driver.episode_timeout_s,
-        )?)
-    }
-
     /// The simulation settings for a control period and an episode timeout.
     pub fn config(control_period: f64, episode_timeout: f64) -> SimConfig {
         let defaults = SimConfig::default();

@@ -24,8 +24,8 @@ use teleop_assist::{AssistMode, AssistStage};
 use teleop_driver::{DriverStage, SimRobot};
 use teleop_ik_blend::{HumanStep, IkBlendStage};
 use teleop_operator::OperatorStage;
-use teleop_recorder::{EpisodeAssembler, EpisodeRecord, episode_meta};
-use teleop_runtime::profile::Profile;
+use teleop_profile::{Profile, stages};
+use teleop_recorder::{EpisodeAssembler, EpisodeRecord};
 
 /// How one episode ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -84,7 +84,7 @@ impl InProcessGroup {
     /// operator, gamma). With `record`, finished episodes are assembled
     /// like the recorder's.
     pub fn new(profile: &Profile, record: bool) -> Result<Self> {
-        let robot = SimRobot::for_profile(profile).context("building the simulation")?;
+        let robot = stages::sim_robot(profile).context("building the simulation")?;
         let assembler = if record {
             Some(assembler_for(profile)?)
         } else {
@@ -93,8 +93,8 @@ impl InProcessGroup {
         Ok(Self {
             profile: profile.clone(),
             driver: DriverStage::new(robot, profile.seed, profile.episodes, &Default::default()),
-            operator: OperatorStage::for_profile(profile)?,
-            ik_blend: IkBlendStage::for_profile(profile)?,
+            operator: stages::operator(profile)?,
+            ik_blend: stages::ik_blend(profile)?,
             assist: None,
             assembler,
         })
@@ -108,7 +108,7 @@ impl InProcessGroup {
             AgentMode::Autonomous => {
                 // The agent alone acts at gamma 1, and its episodes say so.
                 self.profile.agent.gamma = 1.0;
-                self.ik_blend = IkBlendStage::for_profile(&self.profile)?;
+                self.ik_blend = stages::ik_blend(&self.profile)?;
                 if self.assembler.is_some() {
                     self.assembler = Some(assembler_for(&self.profile)?);
                 }
@@ -233,7 +233,7 @@ fn assembler_for(profile: &Profile) -> Result<EpisodeAssembler> {
     let run_id = format!("inproc-s{}", profile.seed);
     Ok(EpisodeAssembler::new(
         profile.task_id()?,
-        episode_meta(profile, "in-process", run_id),
+        profile.episode_meta("in-process", run_id),
     ))
 }
 

@@ -5,8 +5,8 @@
 use std::path::Path;
 
 use teleop_experiment::{InProcessGroup, success_stats};
-use teleop_runtime::Profile;
-use teleop_runtime::profile::OperatorSkill;
+use teleop_profile::OperatorSkill;
+use teleop_profile::Profile;
 
 fn profile(name: &str, skill: OperatorSkill, seed: u64) -> Profile {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");

@@ -1,10 +1,10 @@
-//! What the driver and the emulator are configured with, from the profile
-//! (`[hardware]`, `[emulator]`) or set directly by tests and tools.
+//! What the driver and the emulator are configured with, from their
+//! settings (`[hardware]`, `[emulator]`) or set directly by tests and tools.
 
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 use std::time::Duration;
 
-use teleop_runtime::profile::Profile;
+use crate::settings::{EmulatorSettings, HardwareSettings};
 
 use crate::error::HardwareError;
 
@@ -26,15 +26,14 @@ pub struct UdpRobotConfig {
 }
 
 impl UdpRobotConfig {
-    /// The profile's `[hardware]` section and control period.
-    pub fn from_profile(p: &Profile) -> Self {
-        let hw = &p.hardware;
+    /// `[hardware]` at `control_period` seconds per tick.
+    pub fn from_settings(hw: &HardwareSettings, control_period: f64) -> Self {
         Self {
             controller: hw.controller,
             bind: hw.bind,
             state_timeout: Duration::from_secs_f64(hw.state_timeout_ms / 1000.0),
             reset_timeout: Duration::from_millis(hw.reset_timeout_ms),
-            control_period: p.tick_period_s(),
+            control_period,
             allow_non_loopback: hw.allow_non_loopback,
         }
     }
@@ -85,15 +84,14 @@ pub struct EmulatorConfig {
 }
 
 impl EmulatorConfig {
-    /// The profile's `[emulator]` section, rate and episode timeout, on
-    /// loopback.
-    pub fn from_profile(p: &Profile) -> Self {
-        let em = &p.emulator;
+    /// `[emulator]` on loopback, at `control_period` seconds per tick,
+    /// with episodes of at most `episode_timeout` seconds.
+    pub fn from_settings(em: &EmulatorSettings, control_period: f64, episode_timeout: f64) -> Self {
         Self {
             bind: SocketAddr::new(IpAddr::V4(Ipv4Addr::LOCALHOST), em.port),
             allow_non_loopback: false,
-            control_period: p.tick_period_s(),
-            episode_timeout: p.driver.episode_timeout_s,
+            control_period,
+            episode_timeout,
             latency: Duration::from_secs_f64(em.latency_ms / 1000.0),
             jitter: Duration::from_secs_f64(em.jitter_ms / 1000.0),
             loss: em.loss,

@@ -14,7 +14,6 @@ use std::time::Instant;
 use shared_types::{DriverKind, Observation, TaskId, monotonic_ns};
 use teleop_driver::{ApplyOutcome, Robot, StepStatus, episode_seed};
 use teleop_kinematics::panda::{DOF, GRIPPER_MAX_SPEED, QD_MAX};
-use teleop_runtime::profile::Profile;
 
 use crate::config::UdpRobotConfig;
 use crate::error::{HardwareError, io_err};
@@ -86,12 +85,13 @@ impl UdpRobot {
         })
     }
 
-    /// [`Self::new`] with the profile's `[hardware]` section.
-    pub fn from_profile(profile: &Profile) -> Result<Self, HardwareError> {
-        if profile.task_id().ok() != Some(TaskId::GripperPickPlace) {
-            return Err(HardwareError::WrongTask(profile.task.clone()));
+    /// [`Self::new`] for a run of `task`: refused unless the wire format
+    /// carries it (gripper pick-and-place only).
+    pub fn for_task(task: TaskId, config: UdpRobotConfig) -> Result<Self, HardwareError> {
+        if task != TaskId::GripperPickPlace {
+            return Err(HardwareError::WrongTask(task.spec().name.to_owned()));
         }
-        Self::new(UdpRobotConfig::from_profile(profile))
+        Self::new(config)
     }
 
     /// The driver's own address (where states must be sent).

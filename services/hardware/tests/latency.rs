@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use common::{emulator, emulator_config, robot};
 use teleop_driver::Robot;
-use teleop_runtime::Profile;
+use teleop_hardware::EmulatorSettings;
 
 const PERIOD: f64 = 0.001;
 const CYCLES: usize = 2000;
@@ -44,7 +44,7 @@ fn measure(latency: Duration, jitter: Duration) -> (Duration, Duration, Duration
 
 #[test]
 fn round_trip_latency_on_loopback() {
-    let defaults = Profile::default().emulator;
+    let defaults = EmulatorSettings::default();
     let cases = [
         ("latency 0", Duration::ZERO, Duration::ZERO),
         (

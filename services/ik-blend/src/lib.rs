@@ -15,13 +15,15 @@ pub mod blend;
 pub mod retarget;
 pub mod safety;
 pub mod service;
+mod settings;
 mod stage;
 
 pub use blend::{BlendDecision, blend};
 pub use retarget::{HumanActionOutput, HumanActionSolver, Retargeting};
 pub use safety::{SafetyCounters, SafetyLimits};
 pub use service::run;
-pub use stage::{HumanStep, IkBlendSetupError, IkBlendStage, UnsupportedTask, apply_control};
+pub use settings::IkBlendSettings;
+pub use stage::{HumanStep, IkBlendStage, UnsupportedTask, apply_control};
 
 use shared_types::{CommandSource, OperatorInput};
 use teleop_kinematics::panda::DOF;

@@ -12,7 +12,6 @@ use shared_types::{
     Stage, monotonic_ns, services,
 };
 use teleop_runtime::ipc::{Inbox, IpcContext, ServiceWaitSet, new_waitset, wait_for_events};
-use teleop_runtime::profile::Profile;
 
 use crate::IkBlendStage;
 
@@ -49,11 +48,11 @@ fn await_reply(
     }
 }
 
-/// Runs ik-blend until SIGINT/SIGTERM.
-pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
-    // Gamma from the profile, then from `teleop set-gamma` while running.
-    let mut stage = IkBlendStage::for_profile(profile)?;
-    let assist_deadline = (profile.agent.assist_deadline_ms * 1e6) as u64;
+/// Runs `stage` until SIGINT/SIGTERM, waiting up to `assist_deadline` for
+/// each assist reply. Gamma starts at the stage's and follows
+/// `teleop set-gamma` while running.
+pub fn run(ctx: &IpcContext, mut stage: IkBlendStage, assist_deadline: Duration) -> Result<()> {
+    let assist_deadline = assist_deadline.as_nanos() as u64;
 
     let observations = ctx.inbox::<Observation>(services::OBSERVATION, 8)?;
     let inputs = ctx.inbox::<OperatorInput>(services::OPERATOR_INPUT, 8)?;

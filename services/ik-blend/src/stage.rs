@@ -15,9 +15,10 @@ use shared_types::{
     TaskId,
 };
 use teleop_kinematics::panda::DOF;
-use teleop_runtime::profile::Profile;
 
-use crate::{ACTION_DIM, HumanActionOutput, IkBlend, MeasuredArm, Retargeting, SafetyLimits};
+use crate::{
+    ACTION_DIM, HumanActionOutput, IkBlend, IkBlendSettings, MeasuredArm, Retargeting, SafetyLimits,
+};
 
 /// The task's action is not 7 joint deltas with or without the gripper's.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
@@ -29,17 +30,6 @@ pub struct UnsupportedTask {
     pub task: &'static str,
     /// Its action dimension.
     pub action_dim: usize,
-}
-
-/// Why the stage of a profile could not be set up.
-#[derive(Debug, thiserror::Error)]
-pub enum IkBlendSetupError {
-    /// The profile's task is unknown.
-    #[error(transparent)]
-    Profile(#[from] teleop_runtime::profile::ProfileError),
-    /// The task is not one ik-blend can drive.
-    #[error(transparent)]
-    Task(#[from] UnsupportedTask),
 }
 
 /// The gamma after a control update: the update's when it is a valid
@@ -113,15 +103,15 @@ impl IkBlendStage {
         })
     }
 
-    /// The stage a run of `profile` uses: its task, its gamma, its
-    /// `[ik-blend]` limits at its tick period.
-    pub fn for_profile(profile: &Profile) -> Result<Self, IkBlendSetupError> {
-        let limits = SafetyLimits::for_period(
-            profile.tick_period_s(),
-            profile.ik_blend.max_velocity_fraction,
-            profile.ik_blend.gripper_speed,
-        );
-        Ok(Self::new(profile.task_id()?, profile.agent.gamma, limits)?)
+    /// The stage for `task` at control ratio `gamma` with the
+    /// `[ik-blend]` limits of `settings` at `period` seconds per tick.
+    pub fn from_settings(
+        task: TaskId,
+        gamma: f32,
+        settings: &IkBlendSettings,
+        period: f64,
+    ) -> Result<Self, UnsupportedTask> {
+        Self::new(task, gamma, settings.limits(period))
     }
 
     /// The control ratio in force.

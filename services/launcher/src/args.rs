@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use shared_types::DriverKind;
-use teleop_runtime::profile::{ClockModeSetting, OperatorSkill, Profile};
+use teleop_profile::{ClockModeSetting, OperatorSkill, Profile};
 
 /// Usage text.
 pub const USAGE: &str = "\

@@ -10,8 +10,8 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use teleop_agent::save;
+use teleop_profile::{ClockModeSetting, Profile};
 use teleop_recorder::Dataset;
-use teleop_runtime::profile::{ClockModeSetting, Profile};
 use teleop_train::{TrainConfig, TrainingPairs, train};
 
 use crate::session::launch_profile;

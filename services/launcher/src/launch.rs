@@ -5,7 +5,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use anyhow::Result;
-use teleop_runtime::profile::Profile;
+use teleop_profile::Profile;
 
 use crate::args::Overrides;
 use crate::session::launch_profile;

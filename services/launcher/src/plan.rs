@@ -3,14 +3,14 @@
 //! profile's optional members, each role played by its process.
 
 use shared_types::DriverKind;
-use shared_types::graph::{GroupOptions, Process, Role};
-use teleop_runtime::profile::{DriverSetting, Profile};
+use shared_types::graph::{Process, Role};
+use teleop_profile::{DriverSetting, Profile};
 
 /// Whether `profile` runs the assist process: whenever it names a model,
 /// so gamma can be raised from 0 while running (ik-blend only asks the
 /// agent while gamma > 0).
 pub fn wants_assist(profile: &Profile) -> bool {
-    profile.agent.model.is_some()
+    profile.group_options().assist
 }
 
 /// The driver kind `profile` starts with.
@@ -18,16 +18,6 @@ pub fn driver_kind(profile: &Profile) -> DriverKind {
     match profile.driver.kind {
         DriverSetting::Sim => DriverKind::Sim,
         DriverSetting::Hardware => DriverKind::Hardware,
-    }
-}
-
-/// The optional members of `profile`'s group.
-pub fn group_options(profile: &Profile) -> GroupOptions {
-    GroupOptions {
-        // The robot before its driver; not an iceoryx2 service.
-        robot_emulator: profile.emulator.enabled,
-        recorder: profile.recorder.enabled,
-        assist: wants_assist(profile),
     }
 }
 
@@ -43,7 +33,8 @@ fn process_of(role: Role, driver: DriverKind) -> Option<Process> {
 /// clock last (stopped in the reverse order).
 pub fn processes_of(profile: &Profile) -> Vec<Process> {
     let driver = driver_kind(profile);
-    group_options(profile)
+    profile
+        .group_options()
         .start_order()
         .into_iter()
         .filter_map(|role| process_of(role, driver))

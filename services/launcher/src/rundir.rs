@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use teleop_runtime::Profile;
+use teleop_profile::Profile;
 
 use crate::summary::RunSummary;
 

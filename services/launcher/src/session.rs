@@ -5,8 +5,8 @@ use std::time::Duration;
 
 use anyhow::Result;
 use shared_types::graph::Process;
+use teleop_profile::Profile;
 use teleop_runtime::ipc as rt_ipc;
-use teleop_runtime::profile::Profile;
 
 use crate::plan::wants_assist;
 use crate::rundir::RunDir;

@@ -10,9 +10,9 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result};
 use shared_types::graph::{Process, Role, ServiceId};
 use shared_types::{CommandReceipt, DriverKind, DriverSwap, EpisodeEvent, RecorderStatus, Tick};
+use teleop_profile::Profile;
 use teleop_runtime::ipc as rt_ipc;
 use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
-use teleop_runtime::profile::Profile;
 
 use crate::backoff::RestartPolicy;
 use crate::children::{SpawnContext, bin_dir};

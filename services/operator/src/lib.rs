@@ -17,6 +17,7 @@ mod params;
 mod plan;
 pub mod plans;
 mod service;
+mod settings;
 mod stage;
 mod surrogate;
 mod view;
@@ -25,7 +26,8 @@ pub use params::OperatorParams;
 pub use plan::{Intent, PlanContext, TaskPlan};
 pub use plans::plan_for;
 pub use service::run;
-pub use stage::{OperatorSetupError, OperatorStage};
+pub use settings::{OperatorSettings, OperatorSkill};
+pub use stage::OperatorStage;
 pub use surrogate::{SurrogateError, SurrogateOperator};
 pub use view::SceneView;
 

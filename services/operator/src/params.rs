@@ -1,7 +1,7 @@
 //! The two surrogate profiles. Times are in seconds and speeds in m/s so a
 //! profile behaves the same at any tick rate.
 
-use teleop_runtime::profile::OperatorSkill;
+use crate::OperatorSkill;
 
 /// How a surrogate operator moves and errs.
 #[derive(Debug, Clone, Copy, PartialEq)]

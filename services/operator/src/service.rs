@@ -4,13 +4,11 @@
 use anyhow::{Context, Result};
 use shared_types::{Observation, OperatorInput, Stage, services};
 use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
-use teleop_runtime::profile::Profile;
 
 use crate::OperatorStage;
 
-/// Runs the surrogate operator until SIGINT/SIGTERM.
-pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
-    let mut stage = OperatorStage::for_profile(profile)?;
+/// Runs `stage` until SIGINT/SIGTERM.
+pub fn run(ctx: &IpcContext, mut stage: OperatorStage) -> Result<()> {
     let observations = ctx.inbox::<Observation>(services::OBSERVATION, 8)?;
     let inputs = ctx.outbox::<OperatorInput>(services::OPERATOR_INPUT)?;
     let waitset = new_waitset().context("creating the operator's WaitSet")?;

@@ -2,21 +2,9 @@
 //! loop and the in-process runner alike.
 
 use shared_types::{Observation, OperatorInput, OperatorSource, TaskId};
-use teleop_runtime::profile::Profile;
 
 use crate::surrogate::{SurrogateError, SurrogateOperator};
-use crate::{OperatorParams, SceneView, operator_seed};
-
-/// Why the stage of a profile could not be set up.
-#[derive(Debug, thiserror::Error)]
-pub enum OperatorSetupError {
-    /// The profile's task is unknown.
-    #[error(transparent)]
-    Profile(#[from] teleop_runtime::profile::ProfileError),
-    /// No surrogate plan for the task.
-    #[error(transparent)]
-    Plan(#[from] SurrogateError),
-}
+use crate::{OperatorParams, OperatorSettings, SceneView, operator_seed};
 
 /// The surrogate operator with its episode policy: it starts each episode
 /// afresh (seeded from the episode's seed) on the episode's first
@@ -42,15 +30,13 @@ impl OperatorStage {
         })
     }
 
-    /// The stage a run of `profile` uses: its task, its operator profile,
-    /// its tick period.
-    pub fn for_profile(profile: &Profile) -> Result<Self, OperatorSetupError> {
-        let params = OperatorParams::for_skill(profile.operator.profile);
-        Ok(Self::new(
-            profile.task_id()?,
-            params,
-            profile.tick_period_s(),
-        )?)
+    /// The stage of `[operator]` `settings` for `task`, ticks of `period` s.
+    pub fn from_settings(
+        task: TaskId,
+        settings: &OperatorSettings,
+        period: f64,
+    ) -> Result<Self, SurrogateError> {
+        Self::new(task, OperatorParams::for_skill(settings.profile), period)
     }
 
     /// The surrogate (its phase, for tools and tests).

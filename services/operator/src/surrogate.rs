@@ -222,7 +222,7 @@ impl SurrogateOperator {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use teleop_runtime::profile::OperatorSkill;
+    use crate::OperatorSkill;
 
     /// A pick-and-place view of the cube, the target and the TCP (the
     /// fields the plan reads).

@@ -27,12 +27,12 @@
 #![warn(missing_docs)]
 
 pub mod assembler;
-mod meta;
 mod service;
+mod settings;
 
 pub use assembler::{Discarded, EpisodeAssembler};
-pub use meta::episode_meta;
-pub use service::run;
+pub use service::{RUN_ID_ENV, run, run_id_from_env};
+pub use settings::RecorderSettings;
 /// The episode format the recorder writes (the `teleop-dataset` crate,
 /// which readers such as the trainer use without linking any IPC).
 pub use teleop_dataset::{

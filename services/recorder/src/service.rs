@@ -2,7 +2,7 @@
 //! hands finished episodes to a writer thread (disk I/O never stalls the
 //! draining), and publishes its progress.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::thread;
 
@@ -10,10 +10,9 @@ use anyhow::{Context, Result};
 use crossbeam_channel::{Receiver, Sender};
 use shared_types::graph::{Role, ServiceId};
 use shared_types::{
-    Command, EpisodeEvent, HumanAction, Observation, OperatorInput, RecorderStatus,
+    Command, EpisodeEvent, HumanAction, Observation, OperatorInput, RecorderStatus, TaskId,
 };
 use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
-use teleop_runtime::profile::{ClockModeSetting, Profile};
 use teleop_runtime::wakeup::Wakeup;
 
 use crate::assembler::EpisodeAssembler;
@@ -50,25 +49,22 @@ fn spawn_writer(
         })
 }
 
-fn template(profile: &Profile) -> EpisodeMeta {
-    let run_id = std::env::var(RUN_ID_ENV).unwrap_or_else(|_| {
+/// The run's id: the launcher's (`TELEOP_RUN_ID`), else one made of the
+/// time, for a recorder started by hand.
+pub fn run_id_from_env() -> String {
+    std::env::var(RUN_ID_ENV).unwrap_or_else(|_| {
         let now = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .unwrap_or_default();
         format!("run{:x}", now.as_millis())
-    });
-    let clock_mode = match profile.clock.mode {
-        ClockModeSetting::FixedRate => "fixed-rate",
-        ClockModeSetting::Lockstep => "lockstep",
-    };
-    crate::episode_meta(profile, clock_mode, run_id)
+    })
 }
 
-/// Runs the recorder until SIGINT/SIGTERM, then writes every episode that
-/// had finished before it stops.
-pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
-    let task = profile.task_id()?;
-    let mut assembler = EpisodeAssembler::new(task, template(profile));
+/// Records the episodes of `task` into `dataset` until SIGINT/SIGTERM,
+/// then writes every episode that had finished before it stops. Each
+/// episode's metadata is `template` with its episode, seed and outcome.
+pub fn run(ctx: &IpcContext, task: TaskId, dataset: &Path, template: EpisodeMeta) -> Result<()> {
+    let mut assembler = EpisodeAssembler::new(task, template);
     // Its subscriptions as the graph declares them (buffer depth, which
     // ones wake it). Episode events first: the clock counts the recorder's
     // data subscriptions before it starts, and this one then already exists.
@@ -109,7 +105,7 @@ pub fn run(profile: &Profile, ctx: &IpcContext) -> Result<()> {
         .context("attaching the writer's wake-up")?;
     let (episode_tx, episode_rx) = crossbeam_channel::unbounded();
     let (done_tx, done_rx) = crossbeam_channel::unbounded();
-    let dir = profile.recorder.dataset.clone();
+    let dir = dataset.to_owned();
     std::fs::create_dir_all(&dir)
         .with_context(|| format!("creating the dataset directory {}", dir.display()))?;
     let run_id = assembler.run_id().to_owned();

@@ -3,25 +3,25 @@
 //! - [`ipc`]: the iceoryx2 node of a process, isolated per run, and typed
 //!   [`ipc::Outbox`] / [`ipc::Inbox`] pairs (publish-subscribe plus the event
 //!   that wakes the receiver), so no service polls.
-//! - [`profile`]: the TOML profile that configures a run, with errors that
-//!   name the bad field.
-//! - [`logging`]: tracing to the console and to the run's log directory.
+//! - [`settings`]: the error every stage's settings check returns (the
+//!   stages own their settings; `teleop-profile` composes them).
+//! - [`logging`]: tracing to the console and to the run's log directory,
+//!   with its `[logging]` settings.
+//! - [`realtime`]: `SCHED_FIFO` for the loop's stages, with its
+//!   `[realtime]` settings.
 //! - [`timer`]: a `timerfd` that a WaitSet can wait on, for precise periods.
-//! - [`cli`]: the arguments and environment every service `main` takes;
-//!   [`resume`]: where a restarted service picks up.
+//! - [`resume`]: where a restarted service picks up.
 
 #![warn(missing_docs)]
 
-pub mod cli;
 pub mod ipc;
 pub mod logging;
-pub mod profile;
 pub mod realtime;
 pub mod resume;
+pub mod settings;
 pub mod timer;
 pub mod wakeup;
 
-pub use cli::ServiceArgs;
 pub use ipc::{Inbox, IpcContext, IpcError, Outbox};
-pub use profile::{Profile, ProfileError};
 pub use resume::Resume;
+pub use settings::InvalidSetting;

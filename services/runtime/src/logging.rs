@@ -13,7 +13,7 @@
 
 use std::fs::File;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::thread::JoinHandle;
@@ -23,6 +23,26 @@ use tracing_subscriber::EnvFilter;
 use tracing_subscriber::filter::LevelFilter;
 use tracing_subscriber::fmt::MakeWriter;
 use tracing_subscriber::prelude::*;
+
+/// Environment variable with the run directory (set by the launcher).
+pub const RUN_DIR_ENV: &str = "TELEOP_RUN_DIR";
+
+/// `[logging]`: where the per-run directories go.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+#[non_exhaustive]
+pub struct LoggingSettings {
+    /// Parent of the per-run directories (logs, status).
+    pub runs_dir: PathBuf,
+}
+
+impl Default for LoggingSettings {
+    fn default() -> Self {
+        Self {
+            runs_dir: PathBuf::from("runs"),
+        }
+    }
+}
 
 /// Lines the file writer may lag behind before lines are dropped.
 const QUEUE_LINES: usize = 4096;

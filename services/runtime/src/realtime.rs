@@ -7,7 +7,43 @@
 //! In lockstep the loop is busy by design and stays at normal priority:
 //! there it would starve the recorder and the launcher.
 
-use crate::profile::{ClockModeSetting, Profile};
+use serde::{Deserialize, Serialize};
+
+use crate::settings::InvalidSetting;
+
+/// `[realtime]`: whether the loop's stages run under `SCHED_FIFO`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+#[non_exhaustive]
+pub struct RealtimeSettings {
+    /// Run the loop's stages under `SCHED_FIFO` in fixed-rate mode.
+    pub enabled: bool,
+    /// Their `SCHED_FIFO` priority (1..=99).
+    pub priority: i32,
+}
+
+impl Default for RealtimeSettings {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            priority: 20,
+        }
+    }
+}
+
+impl RealtimeSettings {
+    /// Checks the priority's range.
+    pub fn validate(&self) -> Result<(), InvalidSetting> {
+        if (1..=99).contains(&self.priority) {
+            Ok(())
+        } else {
+            Err(InvalidSetting::new(
+                "realtime.priority",
+                format!("{} is outside 1..=99", self.priority),
+            ))
+        }
+    }
+}
 
 /// What [`promote`] did.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -20,13 +56,13 @@ pub enum Promotion {
     Refused(String),
 }
 
-/// Puts the calling process under `SCHED_FIFO` when the profile asks for
-/// it and the clock runs at a fixed rate.
-pub fn promote(profile: &Profile) -> Promotion {
-    if !profile.realtime.enabled || profile.clock.mode != ClockModeSetting::FixedRate {
+/// Puts the calling process under `SCHED_FIFO` when `settings` ask for it
+/// and the clock runs at a fixed rate (`fixed_rate`).
+pub fn promote(settings: &RealtimeSettings, fixed_rate: bool) -> Promotion {
+    if !settings.enabled || !fixed_rate {
         return Promotion::NotRequested;
     }
-    let priority = profile.realtime.priority;
+    let priority = settings.priority;
     let param = libc::sched_param {
         sched_priority: priority,
     };
@@ -41,8 +77,8 @@ pub fn promote(profile: &Profile) -> Promotion {
 }
 
 /// [`promote`], logging the outcome.
-pub fn promote_and_log(profile: &Profile, process: &str) {
-    match promote(profile) {
+pub fn promote_and_log(settings: &RealtimeSettings, fixed_rate: bool, process: &str) {
+    match promote(settings, fixed_rate) {
         Promotion::Fifo(p) => tracing::info!(priority = p, "{process} runs under SCHED_FIFO"),
         Promotion::NotRequested => {}
         Promotion::Refused(why) => {

@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use teleop_experiment::{AgentMode, InProcessGroup, success_stats};
-use teleop_runtime::profile::{OperatorSkill, Profile};
+use teleop_profile::{OperatorSkill, Profile};
 
 fn main() -> Result<()> {
     let mut args = std::env::args().skip(1);

@@ -10,9 +10,8 @@ use std::time::Duration;
 use shared_types::{Observation, TaskId};
 use teleop_driver::{EpisodeRunner, Robot, TickOutcome};
 use teleop_hardware::{EmulatorConfig, EmulatorThread, UdpRobot, UdpRobotConfig};
-use teleop_ik_blend::{IkBlendStage, SafetyLimits};
-use teleop_operator::{OperatorParams, OperatorStage};
-use teleop_runtime::profile::OperatorSkill;
+use teleop_ik_blend::{IkBlendSettings, IkBlendStage};
+use teleop_operator::{OperatorParams, OperatorSkill, OperatorStage};
 
 /// 10 Hz, as the paper's real robot.
 pub const PERIOD: f64 = 0.1;
@@ -66,7 +65,7 @@ impl Answerer {
                 period,
             )
             .expect("operator"),
-            ik_blend: IkBlendStage::new(task, 0.0, SafetyLimits::for_period(period, 0.5, 0.1))
+            ik_blend: IkBlendStage::from_settings(task, 0.0, &IkBlendSettings::default(), period)
                 .expect("ik-blend"),
         }
     }

@@ -4,7 +4,7 @@
 
 use anyhow::Result;
 use teleop_launcher::{LaunchArgs, launch};
-use teleop_runtime::Profile;
+use teleop_profile::Profile;
 
 fn main() -> Result<()> {
     match LaunchArgs::parse(std::env::args().skip(1))? {

@@ -7,13 +7,11 @@ use std::path::PathBuf;
 
 use shared_types::graph::Process;
 
-use crate::ipc::{IpcContext, NodeError};
-use crate::logging::LogGuard;
-use crate::profile::{Profile, ProfileError};
-use crate::resume::{Resume, ResumeParseError};
+use teleop_runtime::ipc::{IpcContext, NodeError};
+use teleop_runtime::logging::{LogGuard, RUN_DIR_ENV};
+use teleop_runtime::resume::{Resume, ResumeParseError};
 
-/// Environment variable with the run directory.
-pub const RUN_DIR_ENV: &str = "TELEOP_RUN_DIR";
+use crate::profile::{Profile, ProfileError};
 
 /// A service's command line could not be used.
 #[derive(Debug, thiserror::Error)]
@@ -101,7 +99,7 @@ impl ServiceArgs {
     /// process ends.
     pub fn start(process: Process) -> Result<(Self, IpcContext, LogGuard), CliError> {
         let args = Self::parse(process, std::env::args().skip(1))?;
-        let guard = crate::logging::init(process.name(), args.run_dir.as_deref(), "warn")?;
+        let guard = teleop_runtime::logging::init(process.name(), args.run_dir.as_deref(), "warn")?;
         let ctx = IpcContext::from_env(process.name())?;
         if args.resume.is_fresh() {
             tracing::info!(profile = %args.profile_path.display(), "{process} starting");
@@ -113,5 +111,16 @@ impl ServiceArgs {
             );
         }
         Ok((args, ctx, guard))
+    }
+
+    /// Puts this process under `SCHED_FIFO` when the profile asks for it
+    /// (fixed-rate runs), logging the outcome.
+    pub fn promote(&self) {
+        let p = &self.profile;
+        teleop_runtime::realtime::promote_and_log(
+            &p.realtime,
+            p.clock.is_fixed_rate(),
+            self.process.name(),
+        );
     }
 }

@@ -17,9 +17,9 @@ use std::str::FromStr;
 
 use anyhow::{Context, Result, bail};
 use iceoryx2_bb_posix::signal::SignalHandler;
-use teleop_hardware::{Emulator, EmulatorConfig};
-use teleop_runtime::Profile;
-use teleop_runtime::cli::RUN_DIR_ENV;
+use teleop_hardware::Emulator;
+use teleop_profile::{Profile, stages};
+use teleop_runtime::logging::RUN_DIR_ENV;
 
 const USAGE: &str = "usage: teleop-robot-emulator --profile PATH [--port N] [--seed N] [--loss P] \
 [--latency-ms X] [--jitter-ms Y] [--watchdog-cycles N] [--bind IP] [--run-dir DIR]";
@@ -88,7 +88,7 @@ fn main() -> Result<()> {
         "info",
     )
     .context("opening the log")?;
-    let mut config = EmulatorConfig::from_profile(&args.profile);
+    let mut config = stages::emulator(&args.profile);
     if let Some(ip) = args.bind {
         config.bind = SocketAddr::new(ip, config.bind.port());
         config.allow_non_loopback = args.profile.hardware.allow_non_loopback;

@@ -1,0 +1,10 @@
+//! The clock process.
+
+use anyhow::Context;
+use teleop_profile::{ServiceArgs, stages};
+
+fn main() -> anyhow::Result<()> {
+    let (args, ctx, _log) = ServiceArgs::start(shared_types::graph::Process::Clock)?;
+    args.promote();
+    teleop_clock::run(&stages::clock(&args.profile), &ctx, &args.resume).context("clock failed")
+}

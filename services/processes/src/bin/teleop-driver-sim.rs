@@ -1,0 +1,12 @@
+//! The simulated driver process: the rapier3d scene of the profile's task.
+
+use anyhow::Context;
+use teleop_profile::{ServiceArgs, stages};
+
+fn main() -> anyhow::Result<()> {
+    let (args, ctx, _log) = ServiceArgs::start(shared_types::graph::Process::DriverSim)?;
+    args.promote();
+    let p = &args.profile;
+    let robot = stages::sim_robot(p).context("building the simulation")?;
+    teleop_driver::run(p.seed, p.episodes, &ctx, robot, &args.resume).context("driver failed")
+}

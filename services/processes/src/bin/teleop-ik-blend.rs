@@ -1,0 +1,13 @@
+//! The ik-blend process: retargeting, the IK, the blend with the agent and
+//! the safety stage.
+
+use anyhow::Context;
+use teleop_profile::{ServiceArgs, stages};
+
+fn main() -> anyhow::Result<()> {
+    let (args, ctx, _log) = ServiceArgs::start(shared_types::graph::Process::IkBlend)?;
+    args.promote();
+    let stage = stages::ik_blend(&args.profile)?;
+    let deadline = args.profile.agent.assist_deadline();
+    teleop_ik_blend::run(&ctx, stage, deadline).context("ik-blend failed")
+}

@@ -1,0 +1,12 @@
+//! The recorder process.
+
+use anyhow::Context;
+use teleop_profile::ServiceArgs;
+
+fn main() -> anyhow::Result<()> {
+    let (args, ctx, _log) = ServiceArgs::start(shared_types::graph::Process::Recorder)?;
+    let p = &args.profile;
+    let template = p.episode_meta(p.clock.mode_name(), teleop_recorder::run_id_from_env());
+    teleop_recorder::run(&ctx, p.task_id()?, &p.recorder.dataset, template)
+        .context("recorder failed")
+}

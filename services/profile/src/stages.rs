@@ -1,0 +1,91 @@
+//! Each stage as a run of a profile sets it up: the one place that reads
+//! a profile's sections into the stages' constructors, for the process
+//! mains and the in-process runner alike.
+
+use teleop_assist::AssistStage;
+use teleop_clock::ClockRun;
+use teleop_driver::SimRobot;
+use teleop_hardware::{EmulatorConfig, HardwareError, UdpRobot, UdpRobotConfig};
+use teleop_ik_blend::{IkBlendStage, UnsupportedTask};
+use teleop_operator::{OperatorStage, SurrogateError};
+use teleop_sim::SimError;
+
+use crate::{Profile, ProfileError};
+
+/// A stage could not be set up for a profile.
+#[derive(Debug, thiserror::Error)]
+pub enum StageSetupError {
+    /// The profile's task is unknown.
+    #[error(transparent)]
+    Profile(#[from] ProfileError),
+    /// The surrogate has no plan for the task.
+    #[error(transparent)]
+    Operator(#[from] SurrogateError),
+    /// ik-blend cannot drive the task's action.
+    #[error(transparent)]
+    IkBlend(#[from] UnsupportedTask),
+    /// The simulation of the task could not be built.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// The hardware driver refused the task or its socket.
+    #[error(transparent)]
+    Hardware(#[from] HardwareError),
+}
+
+/// The clock: `[clock]`, the episode budget, the group it waits for.
+pub fn clock(p: &Profile) -> ClockRun {
+    ClockRun {
+        settings: p.clock.clone(),
+        episodes: p.episodes,
+        group: p.group_options(),
+    }
+}
+
+/// The surrogate operator of `[operator]` for the task at the tick period.
+pub fn operator(p: &Profile) -> Result<OperatorStage, StageSetupError> {
+    Ok(OperatorStage::from_settings(
+        p.task_id()?,
+        &p.operator,
+        p.tick_period_s(),
+    )?)
+}
+
+/// ik-blend for the task at `agent.gamma`, with the `[ik-blend]` limits at
+/// the tick period.
+pub fn ik_blend(p: &Profile) -> Result<IkBlendStage, StageSetupError> {
+    Ok(IkBlendStage::from_settings(
+        p.task_id()?,
+        p.agent.gamma,
+        &p.ik_blend,
+        p.tick_period_s(),
+    )?)
+}
+
+/// The simulated robot of the task, at the tick period, with the
+/// `[driver]` episode timeout.
+pub fn sim_robot(p: &Profile) -> Result<SimRobot, StageSetupError> {
+    Ok(SimRobot::new(
+        p.task_id()?,
+        p.tick_period_s(),
+        p.driver.episode_timeout_s,
+    )?)
+}
+
+/// The hardware driver's link of `[hardware]` (refused for tasks the wire
+/// format does not carry).
+pub fn udp_robot(p: &Profile) -> Result<UdpRobot, StageSetupError> {
+    let config = UdpRobotConfig::from_settings(&p.hardware, p.tick_period_s());
+    Ok(UdpRobot::for_task(p.task_id()?, config)?)
+}
+
+/// The emulated controller of `[emulator]`, at the tick period, with the
+/// `[driver]` episode timeout.
+pub fn emulator(p: &Profile) -> EmulatorConfig {
+    EmulatorConfig::from_settings(&p.emulator, p.tick_period_s(), p.driver.episode_timeout_s)
+}
+
+/// The assist with the `agent.model` of the profile, checked against its
+/// task and rate, seeded from the run's seed.
+pub fn assist(p: &Profile) -> anyhow::Result<AssistStage> {
+    teleop_assist::load_stage(&p.agent, p.task_id()?, p.clock.rate_hz, p.seed)
+}
