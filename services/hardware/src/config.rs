@@ -6,6 +6,7 @@ use std::time::Duration;
 
 use crate::settings::{EmulatorSettings, HardwareSettings};
 
+use crate::auth::LinkKey;
 use crate::error::HardwareError;
 
 /// How [`crate::UdpRobot`] reaches its controller.
@@ -21,13 +22,17 @@ pub struct UdpRobotConfig {
     pub reset_timeout: Duration,
     /// Seconds per control period (the driver's per-tick rate limits).
     pub control_period: f64,
-    /// Allow addresses off loopback.
+    /// Allow addresses off loopback (only with a `key`).
     pub allow_non_loopback: bool,
+    /// The key shared with the controller: every datagram is
+    /// authenticated. None: plain datagrams, loopback only.
+    pub key: Option<LinkKey>,
 }
 
 impl UdpRobotConfig {
-    /// `[hardware]` at `control_period` seconds per tick.
-    pub fn from_settings(hw: &HardwareSettings, control_period: f64) -> Self {
+    /// `[hardware]` at `control_period` seconds per tick, with the key
+    /// read from `hardware.key-file` (if set).
+    pub fn from_settings(hw: &HardwareSettings, control_period: f64, key: Option<LinkKey>) -> Self {
         Self {
             controller: hw.controller,
             bind: hw.bind,
@@ -35,6 +40,7 @@ impl UdpRobotConfig {
             reset_timeout: Duration::from_millis(hw.reset_timeout_ms),
             control_period,
             allow_non_loopback: hw.allow_non_loopback,
+            key,
         }
     }
 
@@ -47,16 +53,14 @@ impl UdpRobotConfig {
             reset_timeout: Duration::from_millis(2000),
             control_period,
             allow_non_loopback: false,
+            key: None,
         }
     }
 
     pub(crate) fn check(&self) -> Result<(), HardwareError> {
-        check_loopback(
-            "hardware.controller",
-            self.controller,
-            self.allow_non_loopback,
-        )?;
-        check_loopback("hardware.bind", self.bind, self.allow_non_loopback)
+        let allowed = self.allow_non_loopback && self.key.is_some();
+        check_loopback("hardware.controller", self.controller, allowed)?;
+        check_loopback("hardware.bind", self.bind, allowed)
     }
 }
 
@@ -81,12 +85,21 @@ pub struct EmulatorConfig {
     pub watchdog_cycles: u32,
     /// Seed of the jitter and the losses.
     pub seed: u64,
+    /// The key shared with the driver (None: plain datagrams, loopback
+    /// only).
+    pub key: Option<LinkKey>,
 }
 
 impl EmulatorConfig {
     /// `[emulator]` on loopback, at `control_period` seconds per tick,
-    /// with episodes of at most `episode_timeout` seconds.
-    pub fn from_settings(em: &EmulatorSettings, control_period: f64, episode_timeout: f64) -> Self {
+    /// with episodes of at most `episode_timeout` seconds, sharing `key`
+    /// with the driver.
+    pub fn from_settings(
+        em: &EmulatorSettings,
+        control_period: f64,
+        episode_timeout: f64,
+        key: Option<LinkKey>,
+    ) -> Self {
         Self {
             bind: SocketAddr::new(IpAddr::V4(Ipv4Addr::LOCALHOST), em.port),
             allow_non_loopback: false,
@@ -97,6 +110,7 @@ impl EmulatorConfig {
             loss: em.loss,
             watchdog_cycles: em.watchdog_cycles,
             seed: em.seed,
+            key,
         }
     }
 
@@ -106,7 +120,8 @@ impl EmulatorConfig {
     }
 
     pub(crate) fn check(&self) -> Result<(), HardwareError> {
-        check_loopback("emulator bind address", self.bind, self.allow_non_loopback)
+        let allowed = self.allow_non_loopback && self.key.is_some();
+        check_loopback("emulator bind address", self.bind, allowed)
     }
 }
 

@@ -21,9 +21,10 @@ pub enum HardwareError {
         /// The OS error.
         source: std::io::Error,
     },
-    /// An address is off loopback and that was not allowed.
+    /// An address is off loopback and that was not allowed (it needs
+    /// `hardware.allow-non-loopback` and a key).
     #[error(
-        "`{field}` = {addr} is not a loopback address and non-loopback addresses are not allowed (hardware.allow-non-loopback)"
+        "`{field}` = {addr} is not a loopback address: off loopback needs hardware.allow-non-loopback = true and a hardware.key-file"
     )]
     NonLoopback {
         /// The setting that holds the address.
@@ -35,6 +36,9 @@ pub enum HardwareError {
     /// the hardware driver in a run of another task is refused here).
     #[error("the hardware driver speaks gripper-pick-place only; the profile's task is `{0}`")]
     WrongTask(String),
+    /// The link key could not be used.
+    #[error(transparent)]
+    Key(#[from] crate::auth::KeyError),
     /// The emulator's simulation could not be built.
     #[error("building the emulated robot: {0}")]
     Sim(#[from] teleop_sim::SimError),

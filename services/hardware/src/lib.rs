@@ -10,11 +10,15 @@
 //!   own physics, latency, jitter, loss and a watchdog safety stop;
 //!   `teleop-robot-emulator` runs it as a program.
 //!
+//! - [`auth`]: the shared key and the HMAC-SHA256 tag on every datagram.
+//!
 //! Both ends bind to loopback unless the profile allows otherwise
-//! (`hardware.allow-non-loopback`).
+//! (`hardware.allow-non-loopback`), and off loopback only with a key
+//! (`hardware.key-file`).
 
 #![warn(missing_docs)]
 
+pub mod auth;
 pub mod config;
 pub mod emulator;
 mod error;
@@ -24,6 +28,7 @@ mod udp_robot;
 pub mod validate;
 pub mod wire;
 
+pub use auth::{Framing, KeyError, LinkKey};
 pub use config::{EmulatorConfig, UdpRobotConfig};
 pub use emulator::{Emulator, EmulatorReport, EmulatorStats, EmulatorThread};
 pub use error::HardwareError;

@@ -2,9 +2,12 @@
 //! `[emulator]` (the controller `teleop-robot-emulator` plays).
 
 use std::net::SocketAddr;
+use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 use teleop_runtime::InvalidSetting;
+
+use crate::auth::{KeyError, LinkKey};
 
 /// `[hardware]`: how the hardware driver reaches the robot controller.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -21,8 +24,14 @@ pub struct HardwareSettings {
     pub state_timeout_ms: f64,
     /// How long a reset waits for the controller's acknowledgement (ms).
     pub reset_timeout_ms: u64,
-    /// Allow `controller` and `bind` off loopback (a robot on the network).
+    /// Allow `controller` and `bind` off loopback (a robot on the network;
+    /// needs `key-file`).
     pub allow_non_loopback: bool,
+    /// The key the driver and the controller share (64 hex digits in a
+    /// file only its owner can read): every datagram then carries an
+    /// HMAC-SHA256 tag. Without it, datagrams are plain and loopback only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub key_file: Option<PathBuf>,
 }
 
 impl Default for HardwareSettings {
@@ -33,23 +42,38 @@ impl Default for HardwareSettings {
             state_timeout_ms: 10.0,
             reset_timeout_ms: 2000,
             allow_non_loopback: false,
+            key_file: None,
         }
     }
 }
 
 impl HardwareSettings {
-    /// Addresses on loopback unless allowed off it, a concrete controller
-    /// address, timeouts in range.
+    /// Addresses on loopback unless allowed off it with a key, a usable
+    /// key file, a concrete controller address, timeouts in range.
     pub fn validate(&self) -> Result<(), InvalidSetting> {
+        let key = self
+            .key()
+            .map_err(|e| InvalidSetting::new("hardware.key-file", e.to_string()))?;
         for (field, addr) in [
             ("hardware.controller", self.controller),
             ("hardware.bind", self.bind),
         ] {
-            if !self.allow_non_loopback && !addr.ip().is_loopback() {
+            if addr.ip().is_loopback() {
+                continue;
+            }
+            if !self.allow_non_loopback {
                 return Err(InvalidSetting::new(
                     field,
                     format!(
-                        "{addr} is not a loopback address; set hardware.allow-non-loopback = true to reach a robot on the network"
+                        "{addr} is not a loopback address; set hardware.allow-non-loopback = true (and hardware.key-file) to reach a robot on the network"
+                    ),
+                ));
+            }
+            if key.is_none() {
+                return Err(InvalidSetting::new(
+                    field,
+                    format!(
+                        "{addr} is off loopback and the link has no key: set hardware.key-file, so datagrams are authenticated"
                     ),
                 ));
             }
@@ -74,6 +98,11 @@ impl HardwareSettings {
             ));
         }
         Ok(())
+    }
+
+    /// The key of `key-file`, read and checked (None without one).
+    pub fn key(&self) -> Result<Option<LinkKey>, KeyError> {
+        self.key_file.as_deref().map(LinkKey::load).transpose()
     }
 }
 

@@ -15,6 +15,7 @@ use shared_types::{DriverKind, Observation, TaskId, monotonic_ns};
 use teleop_driver::{ApplyOutcome, Robot, StepStatus, episode_seed};
 use teleop_kinematics::panda::{DOF, GRIPPER_MAX_SPEED, QD_MAX};
 
+use crate::auth::{Framing, MAX_DATAGRAM};
 use crate::config::UdpRobotConfig;
 use crate::error::{HardwareError, io_err};
 use crate::link::LinkStats;
@@ -39,6 +40,7 @@ pub struct UdpRobot {
     socket: UdpSocket,
     local: SocketAddr,
     config: UdpRobotConfig,
+    framing: Framing,
     session: u32,
     /// Seq of the last command sent.
     seq: u64,
@@ -67,11 +69,19 @@ impl UdpRobot {
         let local = socket.local_addr().map_err(io_err("local address"))?;
         // An identifier, not a secret: distinct per process and start.
         let session = (episode_seed(monotonic_ns(), u64::from(std::process::id())) as u32).max(1);
-        tracing::info!(%local, controller = %config.controller, session, "hardware driver socket bound");
+        let framing = Framing::with_key(config.key.clone());
+        tracing::info!(
+            %local,
+            controller = %config.controller,
+            session,
+            authenticated = framing.is_authenticated(),
+            "hardware driver socket bound"
+        );
         Ok(Self {
             socket,
             local,
             config,
+            framing,
             session,
             seq: 0,
             states: SequenceGuard::default(),
@@ -153,10 +163,9 @@ impl UdpRobot {
             episode_seed,
             action,
         };
-        match self
-            .socket
-            .send_to(&command.encode(), self.config.controller)
-        {
+        let mut out = [0u8; MAX_DATAGRAM];
+        let datagram = self.framing.seal(&command.encode(), &mut out);
+        match self.socket.send_to(datagram, self.config.controller) {
             Ok(_) => self.link.commands_sent += 1,
             // A lost send is a lost packet: the wait below times out.
             Err(e) => tracing::warn!(seq = self.seq, error = %e, "sending a command failed"),
@@ -179,7 +188,7 @@ impl UdpRobot {
             }
             match self.socket.recv_from(&mut buf) {
                 Ok((n, src)) => {
-                    if let Some(state) = self.accept(&buf[..n], src)
+                    if let Some(state) = self.accept(&mut buf[..n], src)
                         && state.command_seq >= want
                     {
                         return Some(state);
@@ -215,11 +224,15 @@ impl UdpRobot {
     }
 
     /// Validates one datagram; a valid state becomes the last state.
-    fn accept(&mut self, bytes: &[u8], src: SocketAddr) -> Option<JointState> {
+    fn accept(&mut self, bytes: &mut [u8], src: SocketAddr) -> Option<JointState> {
         if src != self.config.controller {
             return self.drop_packet(DropReason::Source, &src);
         }
-        let state = match decode(bytes) {
+        let plain = match self.framing.open(bytes) {
+            Ok(plain) => plain,
+            Err(reason) => return self.drop_packet(reason, &"no valid tag"),
+        };
+        let state = match decode(plain) {
             Ok(Packet::State(s)) => s,
             Ok(Packet::Command(_)) => return self.drop_packet(DropReason::Kind, &"a command"),
             Err(e) => return self.drop_packet(DropReason::from(&e), &e),

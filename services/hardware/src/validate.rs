@@ -25,6 +25,9 @@ pub enum DropReason {
     OutOfRange,
     /// From an address other than the peer's.
     Source,
+    /// Without a valid tag under the link's key (forged or altered), or
+    /// tagged when the link has no key.
+    Auth,
 }
 
 impl From<&WireError> for DropReason {
@@ -59,6 +62,8 @@ pub struct Counters {
     pub out_of_range: u64,
     /// [`DropReason::Source`].
     pub source: u64,
+    /// [`DropReason::Auth`].
+    pub auth: u64,
 }
 
 impl Counters {
@@ -73,6 +78,7 @@ impl Counters {
             DropReason::NonFinite => &mut self.non_finite,
             DropReason::OutOfRange => &mut self.out_of_range,
             DropReason::Source => &mut self.source,
+            DropReason::Auth => &mut self.auth,
         };
         *c += 1;
     }
@@ -87,6 +93,7 @@ impl Counters {
             + self.non_finite
             + self.out_of_range
             + self.source
+            + self.auth
     }
 }
 
@@ -94,7 +101,7 @@ impl fmt::Display for Counters {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "dropped {}: size {} magic {} version {} kind {} sequence {} non-finite {} out-of-range {} source {}",
+            "dropped {}: size {} magic {} version {} kind {} sequence {} non-finite {} out-of-range {} source {} auth {}",
             self.total(),
             self.size,
             self.magic,
@@ -103,7 +110,8 @@ impl fmt::Display for Counters {
             self.sequence,
             self.non_finite,
             self.out_of_range,
-            self.source
+            self.source,
+            self.auth
         )
     }
 }
@@ -159,11 +167,13 @@ mod tests {
             DropReason::OutOfRange,
             DropReason::Source,
             DropReason::Source,
+            DropReason::Auth,
         ] {
             c.record(r);
         }
-        assert_eq!(c.total(), 9);
+        assert_eq!(c.total(), 10);
+        assert_eq!(c.auth, 1);
         assert_eq!(c.source, 2);
-        assert!(c.to_string().starts_with("dropped 9:"), "{c}");
+        assert!(c.to_string().starts_with("dropped 10:"), "{c}");
     }
 }

@@ -166,6 +166,7 @@ fn the_driver_drops_and_counts_hostile_states() {
             non_finite: 1,
             out_of_range: 1,
             source: 2,
+            auth: 0,
         }
     );
     assert_eq!(robot.link().watchdog_misses, 1);
@@ -262,6 +263,7 @@ fn the_emulator_drops_and_counts_hostile_commands() {
             non_finite: 1,
             out_of_range: 1,
             source: 1,
+            auth: 0,
         },
         "{report}"
     );

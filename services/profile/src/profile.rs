@@ -374,13 +374,27 @@ mod tests {
         }
         let e = Profile::from_toml_str("[hardware]\nport = 1\n").expect_err("unknown");
         assert!(e.to_string().contains("unknown field `port`"), "{e}");
-        let remote = Profile::from_toml_str(
-            "[hardware]\ncontroller = \"10.0.0.2:49200\"\nbind = \"0.0.0.0:0\"\nallow-non-loopback = true\n",
-        )
-        .expect("allowed off loopback");
+        // Off loopback needs the permission and a key.
+        let remote = "[hardware]\ncontroller = \"10.0.0.2:49200\"\nbind = \"0.0.0.0:0\"\nallow-non-loopback = true\n";
+        let e = Profile::from_toml_str(remote).expect_err("no key");
+        assert!(e.to_string().contains("hardware.key-file"), "{e}");
+        let dir = tempfile::tempdir().expect("temporary directory");
+        let key = dir.path().join("link.key");
+        std::fs::write(&key, "ab".repeat(32)).expect("write the key");
+        use std::os::unix::fs::PermissionsExt;
+        let mode = |m| std::fs::set_permissions(&key, std::fs::Permissions::from_mode(m));
+        mode(0o600).expect("chmod");
+        let with_key = format!("{remote}key-file = {:?}\n", key.to_str().expect("utf-8"));
+        let remote = Profile::from_toml_str(&with_key).expect("allowed off loopback with a key");
         assert_eq!(
             Profile::from_toml_str(&remote.to_toml_string()).expect("round trip"),
             remote
+        );
+        mode(0o644).expect("chmod");
+        let e = Profile::from_toml_str(&with_key).expect_err("readable by others");
+        assert!(
+            e.to_string().contains("`hardware.key-file`") && e.to_string().contains("644"),
+            "{e}"
         );
     }
 

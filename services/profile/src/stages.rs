@@ -71,17 +71,24 @@ pub fn sim_robot(p: &Profile) -> Result<SimRobot, StageSetupError> {
     )?)
 }
 
-/// The hardware driver's link of `[hardware]` (refused for tasks the wire
-/// format does not carry).
+/// The hardware driver's link of `[hardware]`, with its key (refused for
+/// tasks the wire format does not carry).
 pub fn udp_robot(p: &Profile) -> Result<UdpRobot, StageSetupError> {
-    let config = UdpRobotConfig::from_settings(&p.hardware, p.tick_period_s());
+    let key = p.hardware.key().map_err(HardwareError::from)?;
+    let config = UdpRobotConfig::from_settings(&p.hardware, p.tick_period_s(), key);
     Ok(UdpRobot::for_task(p.task_id()?, config)?)
 }
 
 /// The emulated controller of `[emulator]`, at the tick period, with the
-/// `[driver]` episode timeout.
-pub fn emulator(p: &Profile) -> EmulatorConfig {
-    EmulatorConfig::from_settings(&p.emulator, p.tick_period_s(), p.driver.episode_timeout_s)
+/// `[driver]` episode timeout, sharing the `[hardware]` key.
+pub fn emulator(p: &Profile) -> Result<EmulatorConfig, StageSetupError> {
+    let key = p.hardware.key().map_err(HardwareError::from)?;
+    Ok(EmulatorConfig::from_settings(
+        &p.emulator,
+        p.tick_period_s(),
+        p.driver.episode_timeout_s,
+        key,
+    ))
 }
 
 /// The assist with the `agent.model` of the profile, checked against its

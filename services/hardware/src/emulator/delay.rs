@@ -7,15 +7,16 @@ use std::time::Instant;
 
 use crossbeam_channel::{Sender, TrySendError};
 
+use crate::auth::MAX_DATAGRAM;
 use crate::error::{HardwareError, io_err};
-use crate::wire::STATE_SIZE;
 
 /// Replies the line may hold before new ones are dropped.
 const QUEUE: usize = 4096;
 
 struct Delayed {
     due: Instant,
-    bytes: [u8; STATE_SIZE],
+    bytes: [u8; MAX_DATAGRAM],
+    len: usize,
     to: SocketAddr,
 }
 
@@ -41,7 +42,7 @@ impl DelayLine {
                     if let Some(wait) = d.due.checked_duration_since(Instant::now()) {
                         std::thread::sleep(wait);
                     }
-                    if let Err(e) = out.send_to(&d.bytes, d.to) {
+                    if let Err(e) = out.send_to(&d.bytes[..d.len], d.to) {
                         tracing::debug!(error = %e, "sending a state failed");
                     }
                 }
@@ -56,11 +57,19 @@ impl DelayLine {
 
     /// Queues `bytes` for `to` at `due` (never before an earlier reply:
     /// UDP on one link does not reorder). False when the line is full.
-    pub(crate) fn push(&mut self, due: Instant, bytes: [u8; STATE_SIZE], to: SocketAddr) -> bool {
+    pub(crate) fn push(&mut self, due: Instant, datagram: &[u8], to: SocketAddr) -> bool {
         let due = self.last_due.map_or(due, |last| due.max(last));
         self.last_due = Some(due);
         let Some(tx) = &self.tx else { return false };
-        match tx.try_send(Delayed { due, bytes, to }) {
+        let len = datagram.len().min(MAX_DATAGRAM);
+        let mut bytes = [0u8; MAX_DATAGRAM];
+        bytes[..len].copy_from_slice(&datagram[..len]);
+        match tx.try_send(Delayed {
+            due,
+            bytes,
+            len,
+            to,
+        }) {
             Ok(()) => true,
             Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) => false,
         }

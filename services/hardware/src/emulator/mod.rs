@@ -26,6 +26,7 @@
 mod delay;
 mod thread;
 
+use std::collections::VecDeque;
 use std::net::{SocketAddr, UdpSocket};
 use std::time::{Duration, Instant};
 
@@ -34,12 +35,16 @@ use rand_chacha::ChaCha8Rng;
 use shared_types::{TaskId, monotonic_ns};
 use teleop_driver::{Robot, SimRobot, StepStatus};
 
+use crate::auth::{Framing, MAX_DATAGRAM};
 use crate::config::EmulatorConfig;
 use crate::error::{HardwareError, io_err};
 use crate::validate::{Counters, DropReason, SequenceGuard};
 use crate::wire::{FLAG_SAFETY_STOP, Header, JointCommand, JointState, Packet, WireStatus, decode};
 use delay::DelayLine;
 pub use thread::EmulatorThread;
+
+/// Replaced sessions remembered, so their replayed resets are refused.
+const RETIRED_SESSIONS: usize = 64;
 
 /// How often the loop looks at the stop request while idle.
 const POLL: Duration = Duration::from_millis(20);
@@ -110,6 +115,10 @@ pub struct Emulator {
     delay: Option<DelayLine>,
     report: EmulatorReport,
     peer: Option<Peer>,
+    /// Sessions that were replaced: a replayed `RESET` of one cannot take
+    /// the controller back (the newest [`RETIRED_SESSIONS`]).
+    retired: VecDeque<u32>,
+    framing: Framing,
     commands: SequenceGuard,
     seq: u64,
     last_valid: Instant,
@@ -150,6 +159,7 @@ impl Emulator {
             Some(DelayLine::new(&socket)?)
         };
         Ok(Self {
+            framing: Framing::with_key(config.key.clone()),
             rng: ChaCha8Rng::seed_from_u64(config.seed),
             config,
             socket,
@@ -158,6 +168,7 @@ impl Emulator {
             delay,
             report: EmulatorReport::default(),
             peer: None,
+            retired: VecDeque::new(),
             commands: SequenceGuard::default(),
             seq: 0,
             last_valid: Instant::now(),
@@ -185,7 +196,7 @@ impl Emulator {
                 .set_read_timeout(Some(timeout.max(Duration::from_micros(100))))
                 .map_err(io_err("set the receive timeout"))?;
             match self.socket.recv_from(&mut buf) {
-                Ok((n, src)) => self.on_datagram(&buf[..n], src, Instant::now()),
+                Ok((n, src)) => self.on_datagram(&mut buf[..n], src, Instant::now()),
                 Err(e)
                     if matches!(
                         e.kind(),
@@ -226,12 +237,19 @@ impl Emulator {
         }
     }
 
-    fn on_datagram(&mut self, bytes: &[u8], src: SocketAddr, arrived: Instant) {
+    fn on_datagram(&mut self, bytes: &mut [u8], src: SocketAddr, arrived: Instant) {
         if self.lose() {
             self.report.stats.lost_in += 1;
             return;
         }
-        let command = match decode(bytes) {
+        let plain = match self.framing.open(bytes) {
+            Ok(plain) => plain,
+            Err(reason) => {
+                tracing::debug!(%src, "datagram without a valid tag dropped");
+                return self.drop_packet(reason);
+            }
+        };
+        let command = match decode(plain) {
             Ok(Packet::Command(c)) => c,
             Ok(Packet::State(_)) => return self.drop_packet(DropReason::Kind),
             Err(e) => {
@@ -243,7 +261,17 @@ impl Emulator {
             .peer
             .filter(|p| p.session == command.header.session && p.addr == src);
         if command.is_reset() && current.is_none() {
+            if self.retired.contains(&command.header.session) {
+                // A replayed reset of a driver that was replaced.
+                return self.drop_packet(DropReason::Sequence);
+            }
             // A new driver (or a restarted one) takes over.
+            if let Some(old) = self.peer {
+                if self.retired.len() == RETIRED_SESSIONS {
+                    self.retired.pop_front();
+                }
+                self.retired.push_back(old.session);
+            }
             self.peer = Some(Peer {
                 addr: src,
                 session: command.header.session,
@@ -340,10 +368,11 @@ impl Emulator {
         let due = arrived + self.config.latency + jitter;
         // Stamped when queued: the delay line stands for the wire.
         state.header.send_time_ns = monotonic_ns();
-        let bytes = state.encode();
+        let mut out = [0u8; MAX_DATAGRAM];
+        let datagram = self.framing.seal(&state.encode(), &mut out);
         let sent = match &mut self.delay {
-            Some(line) => line.push(due, bytes, to),
-            None => self.socket.send_to(&bytes, to).is_ok(),
+            Some(line) => line.push(due, datagram, to),
+            None => self.socket.send_to(datagram, to).is_ok(),
         };
         if sent {
             self.report.stats.states_sent += 1;

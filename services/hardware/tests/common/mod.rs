@@ -29,6 +29,7 @@ pub fn emulator_config(period: f64) -> EmulatorConfig {
         loss: 0.0,
         watchdog_cycles: (1.0 / period).ceil() as u32,
         seed: 0,
+        key: None,
     }
 }
 

@@ -8,8 +8,9 @@
 //!
 //! Options override the profile's `[emulator]` section and are checked by
 //! the same rules. `--bind` leaves loopback only where the profile sets
-//! `hardware.allow-non-loopback`. Stops on SIGINT/SIGTERM and logs its
-//! counters.
+//! `hardware.allow-non-loopback` and a `hardware.key-file` (the key the
+//! emulated controller shares with the driver). Stops on SIGINT/SIGTERM and
+//! logs its counters.
 
 use std::net::{IpAddr, SocketAddr};
 use std::path::PathBuf;
@@ -88,7 +89,7 @@ fn main() -> Result<()> {
         "info",
     )
     .context("opening the log")?;
-    let mut config = stages::emulator(&args.profile);
+    let mut config = stages::emulator(&args.profile)?;
     if let Some(ip) = args.bind {
         config.bind = SocketAddr::new(ip, config.bind.port());
         config.allow_non_loopback = args.profile.hardware.allow_non_loopback;
