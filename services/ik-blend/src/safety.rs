@@ -47,9 +47,11 @@ impl SafetyLimits {
             let step = self.max_joint_step[i];
             let lo = (Q_MIN[i] as f32 - q[i]).max(-step);
             let hi = (Q_MAX[i] as f32 - q[i]).min(step);
-            // A joint already past a limit may only move back toward it.
+            // A joint more than a step past a limit may only move back
+            // toward it, and no faster than a step (below the lower limit
+            // `lo` is positive, above the upper one `hi` is below -step).
             let (lo, hi) = if lo > hi {
-                (lo.min(0.0), lo.max(0.0))
+                if lo > 0.0 { (0.0, step) } else { (-step, 0.0) }
             } else {
                 (lo, hi)
             };
@@ -104,6 +106,27 @@ mod tests {
 
     fn limits() -> SafetyLimits {
         SafetyLimits::for_period(0.1, 0.5, 0.1)
+    }
+
+    #[test]
+    fn a_joint_far_past_a_limit_moves_back_no_faster_than_a_step() {
+        // Found by the fuzzer: a measured joint far outside its range (as a
+        // hostile observation may claim) let the way back be any length.
+        let l = limits();
+        let mut counters = SafetyCounters::default();
+        for (q0, wanted, expected) in [
+            (-1e30, 0.5, l.max_joint_step[0]),
+            (-1e30, -0.5, 0.0),
+            (1e30, -0.5, -l.max_joint_step[0]),
+            (1e30, 0.5, 0.0),
+        ] {
+            let mut q = HOME.map(|v| v as f32);
+            q[0] = q0;
+            let mut action = [0.0; ACTION_DIM];
+            action[0] = wanted;
+            let safe = l.apply(&q, action, &mut counters);
+            assert_eq!(safe.action[0], expected, "q {q0}, wanted {wanted}");
+        }
     }
 
     #[test]
