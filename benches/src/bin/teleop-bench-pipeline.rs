@@ -12,7 +12,10 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use anyhow::{Context, Result, bail};
+use hdrhistogram::Histogram;
 use serde_json::Value;
+use shared_types::Stage;
+use teleop_recorder::Dataset;
 
 struct Case {
     name: &'static str,
@@ -131,9 +134,14 @@ fn main() -> Result<()> {
         "max ms",
         "episodes"
     );
+    let mut breakdowns = Vec::new();
     for case in &cases {
         eprintln!("running {} for {} s ...", case.name, case.seconds);
         let s = run_case(&launcher, &profile, case, &scratch)?;
+        breakdowns.push((
+            case.name,
+            stage_breakdown(&scratch.join(format!("dataset-{}", case.name)))?,
+        ));
         let l = &s["tick_to_command_ns"];
         let ms = |v: &Value| v.as_f64().unwrap_or(0.0) / 1e6;
         println!(
@@ -152,7 +160,58 @@ fn main() -> Result<()> {
     }
     let _ = std::fs::remove_dir_all(&scratch);
     println!(
-        "tick->command: the clock's tick stamp to the command's arrival at the driver (includes the physics step)"
+        "tick->command: the clock's tick stamp to the command's arrival at the driver (the physics runs ahead of the tick, after the command's receipt)"
     );
+    println!("\nper hop, from the stage stamps of the recorded episodes (us: p50 / p99 / p99.9):");
+    for (name, hops) in breakdowns {
+        let line: Vec<String> = hops
+            .iter()
+            .map(|(hop, h)| {
+                format!(
+                    "{hop} {:.0}/{:.0}/{:.0}",
+                    h.value_at_quantile(0.5) as f64 / 1e3,
+                    h.value_at_quantile(0.99) as f64 / 1e3,
+                    h.value_at_quantile(0.999) as f64 / 1e3
+                )
+            })
+            .collect();
+        println!("{name:<15} {}", line.join(", "));
+    }
     Ok(())
+}
+
+/// Each hop's latency (ns) over every row of the episodes in `dataset`:
+/// from each stamped stage to the next stamped one.
+fn stage_breakdown(dataset: &Path) -> Result<Vec<(String, Histogram<u64>)>> {
+    let mut hops: Vec<(String, Histogram<u64>)> = Vec::new();
+    let Ok(dataset) = Dataset::open(dataset) else {
+        return Ok(hops);
+    };
+    for record in dataset.load_all()? {
+        for t in 0..record.len() {
+            let stamps = record.stamps_of(t);
+            let mut last: Option<(Stage, u64)> = None;
+            for stage in Stage::ALL {
+                let ns = stamps[stage as usize];
+                if ns == 0 {
+                    continue;
+                }
+                if let Some((from, at)) = last
+                    && ns >= at
+                {
+                    let name = format!("{}->{}", from.name(), stage.name());
+                    let i = match hops.iter().position(|(n, _)| *n == name) {
+                        Some(i) => i,
+                        None => {
+                            hops.push((name, Histogram::new_with_bounds(1, 60_000_000_000, 3)?));
+                            hops.len() - 1
+                        }
+                    };
+                    hops[i].1.saturating_record((ns - at).max(1));
+                }
+                last = Some((stage, ns));
+            }
+        }
+    }
+    Ok(hops)
 }

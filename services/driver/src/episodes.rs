@@ -127,9 +127,40 @@ impl<R: Robot> EpisodeRunner<R> {
         events.push(self.event(EpisodeEventKind::Started, tick));
     }
 
+    /// Whether an episode is running, so [`Self::advance`] can step it.
+    pub fn can_advance(&self) -> bool {
+        self.active && !self.done
+    }
+
+    /// The physics of the coming control period, ahead of its tick:
+    /// applies `command` (the answer to the last observation, if one came)
+    /// and steps. [`Self::conclude`] finishes the period at its tick. Only
+    /// while [`Self::can_advance`].
+    pub fn advance(&mut self, command: Option<&[f32]>) -> Advanced {
+        let (held, rejected) = match command.map(|c| self.robot.apply(c)) {
+            Some(ApplyOutcome::Applied { .. }) => (false, false),
+            Some(ApplyOutcome::Rejected) => (true, true),
+            None => (true, false),
+        };
+        self.step += 1;
+        Advanced {
+            status: self.robot.step(),
+            held,
+            rejected,
+        }
+    }
+
     /// One tick: applies `command` (the answer to the previous tick's
     /// observation, if one came), steps, and observes.
     pub fn on_tick(&mut self, tick: u64, command: Option<&[f32]>) -> TickOutcome {
+        let advanced = self.can_advance().then(|| self.advance(command));
+        self.conclude(tick, advanced)
+    }
+
+    /// Tick `tick` on the period `advanced` already stepped (None: step it
+    /// now on the held setpoints): the episode's end and the next one's
+    /// start, and the observation.
+    pub fn conclude(&mut self, tick: u64, advanced: Option<Advanced>) -> TickOutcome {
         let mut out = TickOutcome {
             events: Vec::new(),
             observation: None,
@@ -142,16 +173,10 @@ impl<R: Robot> EpisodeRunner<R> {
         if !self.active {
             self.start(tick, &mut out.events);
         } else {
-            match command.map(|c| self.robot.apply(c)) {
-                Some(ApplyOutcome::Applied { .. }) => {}
-                Some(ApplyOutcome::Rejected) => {
-                    out.rejected = true;
-                    out.held = true;
-                }
-                None => out.held = true,
-            }
-            self.step += 1;
-            let end = match self.robot.step() {
+            let period = advanced.unwrap_or_else(|| self.advance(None));
+            out.held = period.held;
+            out.rejected = period.rejected;
+            let end = match period.status {
                 StepStatus::Running => None,
                 StepStatus::Succeeded => Some(EpisodeEventKind::Succeeded),
                 StepStatus::TimedOut => Some(EpisodeEventKind::TimedOut),
@@ -180,6 +205,14 @@ impl<R: Robot> EpisodeRunner<R> {
         out.observation = Some(obs);
         out
     }
+}
+
+/// One control period stepped ahead of its tick ([`EpisodeRunner::advance`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Advanced {
+    status: StepStatus,
+    held: bool,
+    rejected: bool,
 }
 
 #[cfg(test)]

@@ -20,7 +20,7 @@ mod settings;
 mod sim_robot;
 mod stage;
 
-pub use episodes::{EpisodeRunner, TickOutcome, episode_seed};
+pub use episodes::{Advanced, EpisodeRunner, TickOutcome, episode_seed};
 pub use robot::{ApplyOutcome, Robot, StepStatus};
 pub use service::run;
 pub use settings::{DriverSetting, DriverSettings};

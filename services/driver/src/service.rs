@@ -70,6 +70,9 @@ pub fn run<R: Robot>(
             }
             receipts.send(&receipt)?;
         }
+        // The coming period's physics, now that the receipts are out: the
+        // next tick publishes its observation at once.
+        stage.advance();
 
         let mut due = Vec::new();
         ticks.for_each(|t| due.push(*t))?;

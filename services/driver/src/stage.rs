@@ -4,7 +4,7 @@
 use shared_types::{Command, CommandReceipt, Stage};
 use teleop_runtime::Resume;
 
-use crate::episodes::{EpisodeRunner, TickOutcome};
+use crate::episodes::{Advanced, EpisodeRunner, TickOutcome};
 use crate::robot::Robot;
 
 /// Counters of the driver's input checks.
@@ -35,15 +35,25 @@ pub enum CommandCheck {
 /// is taken only if it answers the last observation published, has the
 /// task's size and is finite; every command gets a receipt.
 ///
+/// The physics runs ahead of the tick: once a command is taken (and its
+/// receipt sent), [`DriverStage::advance`] applies it and simulates the
+/// coming control period at once, so the next tick publishes an
+/// observation already computed. The result is the same as stepping at the
+/// tick: command n acts over the period after tick n. Without a command
+/// before the tick, the tick steps on the held setpoints as before.
+///
 /// Time budget: [`DriverStage::on_command`] is a few hundred nanoseconds;
-/// [`DriverStage::on_tick`] is the robot's control period of physics (the
+/// [`DriverStage::advance`] is the robot's control period of physics (the
 /// simulation: about 0.7 ms per 20 Hz tick, 60-70 us per 1 kHz tick) or one
-/// UDP exchange (hardware).
+/// UDP exchange (hardware); [`DriverStage::on_tick`] after an advance is
+/// the observation only (microseconds; an episode's reset builds its world).
 #[derive(Debug)]
 pub struct DriverStage<R: Robot> {
     runner: EpisodeRunner<R>,
     action_dim: usize,
     pending: Option<Command>,
+    /// The period after the last observation, already stepped.
+    advanced: Option<Advanced>,
     last_observed_tick: Option<u64>,
     counters: DriverCounters,
 }
@@ -57,6 +67,7 @@ impl<R: Robot> DriverStage<R> {
             runner: EpisodeRunner::resumed(robot, run_seed, max_episodes, resume),
             action_dim,
             pending: None,
+            advanced: None,
             last_observed_tick: None,
             counters: DriverCounters::default(),
         }
@@ -75,7 +86,8 @@ impl<R: Robot> DriverStage<R> {
     /// Checks `command` and keeps it for the next tick when it is good; the
     /// receipt (always, so a lockstep clock moves on) and what was done.
     pub fn on_command(&mut self, command: &Command) -> (CommandReceipt, CommandCheck) {
-        let check = if Some(command.tick) != self.last_observed_tick {
+        // A second command for a period already stepped comes too late.
+        let check = if Some(command.tick) != self.last_observed_tick || self.advanced.is_some() {
             self.counters.stale += 1;
             self.counters.rejected += 1;
             CommandCheck::Stale
@@ -105,14 +117,31 @@ impl<R: Robot> DriverStage<R> {
         (receipt, check)
     }
 
-    /// One tick: the command kept since the last tick (if any) is applied,
-    /// the robot steps and observes. No observation while the robot is not
-    /// ready (a hardware robot whose reset is not acknowledged).
+    /// Steps the coming control period now on the command taken (if any
+    /// and an episode is running): call it once the receipt is out. The
+    /// next [`Self::on_tick`] publishes the result.
+    pub fn advance(&mut self) {
+        if self.advanced.is_none()
+            && self.runner.can_advance()
+            && let Some(command) = self.pending.take()
+        {
+            self.advanced = Some(self.runner.advance(Some(command.action())));
+        }
+    }
+
+    /// One tick: the period after the last observation ends (stepped ahead
+    /// by [`Self::advance`], or now on the command kept since the last tick,
+    /// if any), and the robot observes. No observation while the robot is
+    /// not ready (a hardware robot whose reset is not acknowledged).
     pub fn on_tick(&mut self, tick: u64) -> TickOutcome {
-        let command = self.pending.take();
-        let mut outcome = self
-            .runner
-            .on_tick(tick, command.as_ref().map(|c| c.action()));
+        let mut outcome = match self.advanced.take() {
+            Some(period) => self.runner.conclude(tick, Some(period)),
+            None => {
+                let command = self.pending.take();
+                self.runner
+                    .on_tick(tick, command.as_ref().map(|c| c.action()))
+            }
+        };
         if outcome.held && self.last_observed_tick.is_some() && !self.runner.done() {
             self.counters.held += 1;
         }

@@ -142,9 +142,12 @@ impl InProcessGroup {
                     // The loop counter is the clock.
                     Step::Tick => {}
                     Step::Observe => {
-                        // The command of the previous tick arrives, then the tick.
+                        // The command of the previous tick arrives (its period
+                        // is stepped at once, as in the driver process), then
+                        // the tick.
                         if let Some(c) = &command {
                             self.driver.on_command(c);
+                            self.driver.advance();
                         }
                         let out = self.driver.on_tick(tick);
                         m.events = out.events;

@@ -42,8 +42,10 @@ pub struct Discarded {
 }
 
 /// Episode assembly state: the recorder stage, one entry point per message
-/// kind. Feed every part of a tick before the episode events that follow
-/// it (the recorder drains in that order; so does the in-process runner).
+/// kind. Feed a tick's observation before its other parts, and every part
+/// of a tick before the episode events that follow it (the recorder
+/// process feeds them in that order; so does the in-process runner): a
+/// part whose observation has not been fed is not recorded.
 ///
 /// Time budget: each `on_*` call copies one message into its row (well
 /// under 10 us); an episode's end builds its record (about 1 ms for a
@@ -172,6 +174,7 @@ impl EpisodeAssembler {
         meta.outcome = kind.name().to_owned();
         let mut record = EpisodeRecord::new(meta, spec.observation_dim, spec.action_dim);
         let mut missing = 0u64;
+        let mut first_missing = None;
         for tick in first_tick..end_tick {
             match self.rows.remove(&tick) {
                 Some(PartialRow {
@@ -182,7 +185,10 @@ impl EpisodeAssembler {
                     command: true,
                     ..
                 }) if episode == event.episode => record.push_row(&row),
-                _ => missing += 1,
+                other => {
+                    missing += 1;
+                    first_missing.get_or_insert_with(|| (tick, missing_parts(other.as_ref())));
+                }
             }
         }
         // Rows before the end belong to this or older episodes: done with them.
@@ -197,7 +203,13 @@ impl EpisodeAssembler {
         if missing > 0 || record.len() as u64 != event.steps {
             return Some(Err(Discarded {
                 episode: event.episode,
-                reason: format!("{missing} of {} ticks incomplete", event.steps),
+                reason: match first_missing {
+                    Some((tick, parts)) => format!(
+                        "{missing} of {} ticks incomplete (ticks {first_tick}..{end_tick}; first: tick {tick}, missing {parts})",
+                        event.steps
+                    ),
+                    None => format!("{missing} of {} ticks incomplete", event.steps),
+                },
                 missing_rows: missing,
             }));
         }
@@ -208,6 +220,30 @@ impl EpisodeAssembler {
     pub fn in_progress(&self) -> usize {
         self.started.len()
     }
+}
+
+/// Which parts a row lacks, for the discard's reason.
+fn missing_parts(row: Option<&PartialRow>) -> String {
+    let Some(r) = row else {
+        return "every part".to_owned();
+    };
+    let mut parts = Vec::new();
+    if r.observation.is_none() {
+        parts.push("observation");
+    }
+    if !r.operator_input {
+        parts.push("operator input");
+    }
+    if !r.human_action {
+        parts.push("human action");
+    }
+    if !r.command {
+        parts.push("command");
+    }
+    if parts.is_empty() {
+        parts.push("nothing (another episode's row)");
+    }
+    parts.join(", ")
 }
 
 #[cfg(test)]

@@ -160,18 +160,26 @@ pub fn run(ctx: &IpcContext, task: TaskId, dataset: &Path, template: EpisodeMeta
             let _ = listener.try_wait(|_| {});
         }
         written_wakeup.take();
-        // Order matters. The events are taken first: the driver ends an
-        // episode only after the command of its last tick arrived, so every
-        // part of an episode whose end is taken here is already queued and
-        // is drained next. (Draining the parts first let an end event that
-        // came in between find its last command not drained yet, and
-        // discard a complete episode.)
+        // Order matters. The queues are taken against the order of the
+        // loop — episode events, commands, human actions, operator inputs,
+        // observations — and fed to the assembler along it. Each message
+        // taken was sent after the messages it depends on, so those are
+        // taken in this wake too: an episode's end comes after the command
+        // of its last tick, a command after its tick's observation. (Taking
+        // them along the loop let a command that came in between find its
+        // observation not taken yet, and discard a complete episode.)
         let mut ended = Vec::new();
         events.for_each(|e| ended.push(*e))?;
-        observations.for_each(|o| assembler.on_observation(o))?;
-        inputs.for_each(|i| assembler.on_operator_input(i))?;
-        human_actions.for_each(|h| assembler.on_human_action(h))?;
-        commands.for_each(|c| assembler.on_command(c))?;
+        let (mut cmds, mut humans, mut ins, mut obs) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        commands.for_each(|c| cmds.push(*c))?;
+        human_actions.for_each(|h| humans.push(*h))?;
+        inputs.for_each(|i| ins.push(*i))?;
+        observations.for_each(|o| obs.push(*o))?;
+        obs.iter().for_each(|o| assembler.on_observation(o));
+        ins.iter().for_each(|i| assembler.on_operator_input(i));
+        humans.iter().for_each(|h| assembler.on_human_action(h));
+        cmds.iter().for_each(|c| assembler.on_command(c));
         let mut finished = Vec::new();
         for e in &ended {
             finished.extend(assembler.on_episode_event(e));
