@@ -4,7 +4,7 @@
 //! a real socket, counts every datagram it does not execute and never moves
 //! its arm outside the joint limits.
 
-use std::net::{Ipv4Addr, SocketAddr, UdpSocket};
+use std::net::UdpSocket;
 use std::time::Duration;
 
 use proptest::prelude::*;
@@ -118,16 +118,8 @@ fn next_state(socket: &UdpSocket) -> Option<JointState> {
 fn the_emulated_controller_counts_what_it_refuses_and_stays_in_its_limits() {
     const PERIOD: f64 = 0.001;
     let emulator = EmulatorThread::spawn(EmulatorConfig {
-        bind: SocketAddr::from((Ipv4Addr::LOCALHOST, 0)),
-        allow_non_loopback: false,
-        control_period: PERIOD,
-        episode_timeout: 3600.0,
-        latency: Duration::ZERO,
-        jitter: Duration::ZERO,
-        loss: 0.0,
         watchdog_cycles: 1_000_000,
-        seed: 0,
-        key: None,
+        ..EmulatorConfig::loopback(PERIOD)
     })
     .expect("emulator");
     let to = emulator.addr();

@@ -5,7 +5,6 @@
 //!
 //! `cargo bench -p teleop-hardware --bench link`
 
-use std::net::{Ipv4Addr, SocketAddr};
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -70,16 +69,9 @@ fn round_trip(c: &mut Criterion) {
             .is_authenticated()
             .then(|| LinkKey::from_bytes(&[7; 32]));
         let emulator = EmulatorThread::spawn(EmulatorConfig {
-            bind: SocketAddr::from((Ipv4Addr::LOCALHOST, 0)),
-            allow_non_loopback: false,
-            control_period: PERIOD,
-            episode_timeout: 3600.0,
-            latency: Duration::ZERO,
-            jitter: Duration::ZERO,
-            loss: 0.0,
             watchdog_cycles: 10_000,
-            seed: 0,
             key: key.clone(),
+            ..EmulatorConfig::loopback(PERIOD)
         })
         .expect("emulator starts");
         let mut robot = UdpRobot::new(UdpRobotConfig {

@@ -114,6 +114,24 @@ impl EmulatorConfig {
         }
     }
 
+    /// An emulator on an ephemeral loopback port at `control_period`
+    /// seconds per tick: no latency, jitter or loss, hour-long episodes, a
+    /// 10-period watchdog, no key (tests, benches, tools).
+    pub fn loopback(control_period: f64) -> Self {
+        Self {
+            bind: SocketAddr::new(IpAddr::V4(Ipv4Addr::LOCALHOST), 0),
+            allow_non_loopback: false,
+            control_period,
+            episode_timeout: 3600.0,
+            latency: Duration::ZERO,
+            jitter: Duration::ZERO,
+            loss: 0.0,
+            watchdog_cycles: 10,
+            seed: 0,
+            key: None,
+        }
+    }
+
     /// The watchdog's patience.
     pub fn watchdog(&self) -> Duration {
         Duration::from_secs_f64(self.control_period * f64::from(self.watchdog_cycles))

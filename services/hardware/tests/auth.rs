@@ -8,10 +8,10 @@ mod common;
 use std::net::UdpSocket;
 use std::time::Duration;
 
-use common::{emulator, emulator_config};
-use teleop_driver::{Robot, SimRobot, StepStatus};
+use common::{emulator, emulator_config, sim_state};
+use teleop_driver::{Robot, StepStatus};
 use teleop_hardware::auth::MAX_DATAGRAM;
-use teleop_hardware::wire::{self, FLAG_RESET, Header, JointCommand, JointState, Packet};
+use teleop_hardware::wire::{self, FLAG_RESET, Header, JointCommand, Packet};
 use teleop_hardware::{Framing, LinkKey, UdpRobot, UdpRobotConfig};
 
 const PERIOD: f64 = 0.1;
@@ -23,34 +23,6 @@ fn key() -> LinkKey {
 fn sealed(framing: &Framing, plain: &[u8]) -> Vec<u8> {
     let mut out = [0u8; MAX_DATAGRAM];
     framing.seal(plain, &mut out).to_vec()
-}
-
-/// A plausible state of a freshly reset pick-and-place episode.
-fn state(session: u32, seq: u64, command_seq: u64, seed: u64) -> JointState {
-    let mut sim = SimRobot::new(shared_types::TaskId::GripperPickPlace, PERIOD, 30.0).expect("sim");
-    sim.reset(seed);
-    let r = sim.sim().robot_state();
-    JointState {
-        header: Header {
-            session,
-            flags: 0,
-            seq,
-            send_time_ns: 1,
-        },
-        command_seq,
-        command_send_time_ns: 0,
-        episode_seed: seed,
-        episode_tick: 0,
-        reset_count: 1,
-        status: wire::WireStatus::Running,
-        q: r.q,
-        qd: r.qd,
-        gripper_width: r.gripper_width,
-        tcp_position: r.tcp_position,
-        tcp_orientation: r.tcp_orientation,
-        flange_position: r.flange_position,
-        observation: sim.sim().observation().try_into().expect("27 values"),
-    }
 }
 
 #[test]
@@ -70,13 +42,13 @@ fn forged_states_cannot_block_an_authenticated_driver() {
 
     // The forgeries come first, from the controller's own address: a plain
     // state, and states sealed under another key, with a huge sequence.
-    let forged = state(session, u64::MAX - 1, 1, 8);
+    let forged = sim_state(session, u64::MAX - 1, 1, 8);
     let other = Framing::authenticated(LinkKey::from_bytes(&[1; 32]));
     ctl.send_to(&forged.encode(), to).expect("send");
     ctl.send_to(&sealed(&other, &forged.encode()), to)
         .expect("send");
     // Then the genuine acknowledgement of the reset (command 1).
-    let ack = state(session, 1, 1, 8);
+    let ack = sim_state(session, 1, 1, 8);
     ctl.send_to(&sealed(&framing, &ack.encode()), to)
         .expect("send");
     robot.reset(8);
@@ -96,7 +68,7 @@ fn forged_states_cannot_block_an_authenticated_driver() {
     // next genuine one goes through.
     ctl.send_to(&sealed(&framing, &ack.encode()), to)
         .expect("send");
-    let next = state(session, 2, 2, 8);
+    let next = sim_state(session, 2, 2, 8);
     ctl.send_to(&sealed(&framing, &next.encode()), to)
         .expect("send");
     assert_eq!(robot.step(), StepStatus::Running);

@@ -7,7 +7,7 @@ mod common;
 use std::net::{SocketAddr, UdpSocket};
 use std::time::Duration;
 
-use common::{emulator, emulator_config};
+use common::{emulator, emulator_config, sim_state};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use teleop_driver::{Robot, SimRobot, StepStatus};
@@ -27,34 +27,6 @@ fn socket() -> UdpSocket {
 
 fn random_bytes(rng: &mut ChaCha8Rng, len: usize) -> Vec<u8> {
     (0..len).map(|_| rng.random()).collect()
-}
-
-/// A plausible state from the emulator's own physics.
-fn sim_state(session: u32, seq: u64, command_seq: u64, seed: u64) -> JointState {
-    let mut sim = SimRobot::new(shared_types::TaskId::GripperPickPlace, PERIOD, 30.0).expect("sim");
-    sim.reset(seed);
-    let r = sim.sim().robot_state();
-    JointState {
-        header: Header {
-            session,
-            flags: 0,
-            seq,
-            send_time_ns: 1,
-        },
-        command_seq,
-        command_send_time_ns: 0,
-        episode_seed: seed,
-        episode_tick: 0,
-        reset_count: 1,
-        status: wire::WireStatus::Running,
-        q: r.q,
-        qd: r.qd,
-        gripper_width: r.gripper_width,
-        tcp_position: r.tcp_position,
-        tcp_orientation: r.tcp_orientation,
-        flange_position: r.flange_position,
-        observation: sim.sim().observation().try_into().expect("27 values"),
-    }
 }
 
 fn received_command(ctl: &UdpSocket) -> JointCommand {

@@ -4,11 +4,12 @@
 
 #![allow(dead_code)]
 
-use std::net::{Ipv4Addr, SocketAddr};
+use std::net::SocketAddr;
 use std::time::Duration;
 
 use shared_types::{Observation, TaskId};
-use teleop_driver::{EpisodeRunner, Robot, TickOutcome};
+use teleop_driver::{EpisodeRunner, Robot, SimRobot, TickOutcome};
+use teleop_hardware::wire::{self, Header, JointState};
 use teleop_hardware::{EmulatorConfig, EmulatorThread, UdpRobot, UdpRobotConfig};
 use teleop_ik_blend::{IkBlendSettings, IkBlendStage};
 use teleop_operator::{OperatorParams, OperatorSkill, OperatorStage};
@@ -20,16 +21,9 @@ pub const PERIOD: f64 = 0.1;
 /// a one-second watchdog.
 pub fn emulator_config(period: f64) -> EmulatorConfig {
     EmulatorConfig {
-        bind: SocketAddr::from((Ipv4Addr::LOCALHOST, 0)),
-        allow_non_loopback: false,
-        control_period: period,
         episode_timeout: 30.0,
-        latency: Duration::ZERO,
-        jitter: Duration::ZERO,
-        loss: 0.0,
         watchdog_cycles: (1.0 / period).ceil() as u32,
-        seed: 0,
-        key: None,
+        ..EmulatorConfig::loopback(period)
     }
 }
 
@@ -99,4 +93,32 @@ pub fn drive<R: Robot>(
         }
     }
     out
+}
+
+/// A plausible state from the emulator's own physics, at [`PERIOD`].
+pub fn sim_state(session: u32, seq: u64, command_seq: u64, seed: u64) -> JointState {
+    let mut sim = SimRobot::new(shared_types::TaskId::GripperPickPlace, PERIOD, 30.0).expect("sim");
+    sim.reset(seed);
+    let r = sim.sim().robot_state();
+    JointState {
+        header: Header {
+            session,
+            flags: 0,
+            seq,
+            send_time_ns: 1,
+        },
+        command_seq,
+        command_send_time_ns: 0,
+        episode_seed: seed,
+        episode_tick: 0,
+        reset_count: 1,
+        status: wire::WireStatus::Running,
+        q: r.q,
+        qd: r.qd,
+        gripper_width: r.gripper_width,
+        tcp_position: r.tcp_position,
+        tcp_orientation: r.tcp_orientation,
+        flange_position: r.flange_position,
+        observation: sim.sim().observation().try_into().expect("27 values"),
+    }
 }
