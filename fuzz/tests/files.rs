@@ -6,6 +6,7 @@
 use std::path::Path;
 
 use proptest::prelude::*;
+use proptest::test_runner::TestCaseError;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use shared_types::TaskId;
@@ -31,22 +32,23 @@ fn valid_episode(dir: &Path) -> Vec<u8> {
     std::fs::read(path).expect("read")
 }
 
-#[test]
-fn the_episode_reader_refuses_damaged_files_and_never_panics() {
+/// Feeds `read` files mutated from `valid`: each must be read (and pass
+/// `check`) or refused with an error that names the file.
+fn fuzz_reader<T, E: std::fmt::Display>(
+    boundary: &str,
+    valid: Vec<u8>,
+    read: impl Fn(&Path) -> Result<T, E>,
+    check: impl Fn(&T) -> Result<(), TestCaseError>,
+) {
     let dir = tempfile::tempdir().expect("temporary directory");
-    let valid = valid_episode(dir.path());
     let path = dir.path().join("fuzzed.safetensors");
-    let spec = TASK.spec();
     let tally = Tally::default();
     runner()
         .run(&bytes_near(valid, 2048), |bytes| {
             std::fs::write(&path, &bytes).expect("write");
-            match read_episode(&path) {
-                Ok(r) => {
-                    let t = r.len();
-                    prop_assert_eq!(r.observations.len(), t * spec.observation_dim);
-                    prop_assert_eq!(r.commands.len(), t * spec.action_dim);
-                    prop_assert_eq!(r.ticks.len(), t);
+            match read(&path) {
+                Ok(value) => {
+                    check(&value)?;
                     tally.record(false);
                 }
                 Err(e) => {
@@ -57,7 +59,25 @@ fn the_episode_reader_refuses_damaged_files_and_never_panics() {
             Ok(())
         })
         .expect("the reader survives every file");
-    tally.report("episode files");
+    tally.report(boundary);
+}
+
+#[test]
+fn the_episode_reader_refuses_damaged_files_and_never_panics() {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let spec = TASK.spec();
+    fuzz_reader(
+        "episode files",
+        valid_episode(dir.path()),
+        read_episode,
+        |r| {
+            let t = r.len();
+            prop_assert_eq!(r.observations.len(), t * spec.observation_dim);
+            prop_assert_eq!(r.commands.len(), t * spec.action_dim);
+            prop_assert_eq!(r.ticks.len(), t);
+            Ok(())
+        },
+    );
 }
 
 fn valid_model(dir: &Path) -> Vec<u8> {
@@ -95,26 +115,15 @@ fn valid_model(dir: &Path) -> Vec<u8> {
 #[test]
 fn the_model_reader_refuses_damaged_files_and_never_panics() {
     let dir = tempfile::tempdir().expect("temporary directory");
-    let valid = valid_model(dir.path());
-    let path = dir.path().join("fuzzed.safetensors");
     let spec = TASK.spec();
-    let tally = Tally::default();
-    runner()
-        .run(&bytes_near(valid, 2048), |bytes| {
-            std::fs::write(&path, &bytes).expect("write");
-            match teleop_agent::load(&path, TASK) {
-                Ok(agent) => {
-                    prop_assert_eq!(agent.meta().state_dim, spec.observation_dim);
-                    prop_assert_eq!(agent.meta().action_dim, spec.action_dim);
-                    tally.record(false);
-                }
-                Err(e) => {
-                    prop_assert!(e.to_string().contains("fuzzed.safetensors"), "{}", e);
-                    tally.record(true);
-                }
-            }
+    fuzz_reader(
+        "model files",
+        valid_model(dir.path()),
+        |path| teleop_agent::load(path, TASK),
+        |agent| {
+            prop_assert_eq!(agent.meta().state_dim, spec.observation_dim);
+            prop_assert_eq!(agent.meta().action_dim, spec.action_dim);
             Ok(())
-        })
-        .expect("the reader survives every file");
-    tally.report("model files");
+        },
+    );
 }
