@@ -89,6 +89,35 @@ fn skilled_and_unskilled_operators_through_the_deploy_script() {
                     .all(|v| v.is_finite())
             );
         }
+
+        // The per-hop breakdown covers the run's episodes, hop by hop in
+        // loop order, and the latency plot lies beside summary.json.
+        assert_eq!(summary["stage_breakdown_episodes"], EPISODES as u64);
+        let hops: Vec<&str> = summary["stage_breakdown"]
+            .as_array()
+            .expect("stage_breakdown")
+            .iter()
+            .map(|h| h["hop"].as_str().unwrap_or_default())
+            .collect();
+        assert_eq!(
+            hops[..3],
+            [
+                "tick->observation",
+                "observation->operator_input",
+                "operator_input->human_action"
+            ],
+            "{summary}"
+        );
+        let ticks: u64 = records.iter().map(|r| r.len() as u64).sum();
+        assert_eq!(
+            summary["stage_breakdown"][0]["ns"]["count"], ticks,
+            "every recorded tick has its observation hop"
+        );
+        let plot =
+            std::path::Path::new(summary["run_dir"].as_str().expect("run_dir")).join("latency.png");
+        assert_eq!(summary["latency_plot"].as_str(), plot.to_str(), "{summary}");
+        let png = std::fs::read(&plot).expect("latency.png");
+        assert_eq!(&png[1..4], b"PNG");
     }
 
     let skilled_rate = skilled["success_rate"].as_f64().expect("rate");

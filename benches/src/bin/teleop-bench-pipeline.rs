@@ -1,27 +1,31 @@
 //! The pipeline bench: runs the whole process group through the launcher
-//! (all six processes, recorder on) and prints tick-to-command percentiles
-//! at the driver and deadline misses for fixed-rate 100 Hz and 1 kHz, and
-//! the lockstep throughput.
+//! (recorder on) and prints tick-to-command percentiles at the driver,
+//! deadline misses and every hop's latency (the run's `summary.json`
+//! breakdown) for fixed-rate 20 Hz with the assist at gamma 0.5, 100 Hz and
+//! 1 kHz without it, and the lockstep throughput.
 //!
-//! `teleop-bench-pipeline [--seconds-100hz S] [--seconds-1khz S] [--seconds-lockstep S] [--quick]`
+//! `teleop-bench-pipeline [--seconds-20hz S] [--seconds-100hz S] [--seconds-1khz S] [--seconds-lockstep S] [--model PATH] [--quick]`
 //!
-//! Defaults: 60 s, 60 s and 20 s. The launcher binary is taken from beside
-//! this executable (build with `cargo build --release --bins`).
+//! Defaults: 30 s, 60 s, 60 s and 20 s. The assist case uses `--model`
+//! (default `models/default.safetensors`, the deploy script's), and when it
+//! is missing bootstraps a small one in the scratch directory (10 episodes:
+//! the latency depends on the network's size, not on how well it learned).
+//! The launcher binary is taken from beside this executable (build with
+//! `cargo build --release --bins`).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use anyhow::{Context, Result, bail};
-use hdrhistogram::Histogram;
 use serde_json::Value;
-use shared_types::Stage;
-use teleop_recorder::Dataset;
 
 struct Case {
     name: &'static str,
     mode: &'static str,
     rate_hz: f64,
     seconds: f64,
+    /// The assist at gamma 0.5 with this model, or human-only.
+    assist: Option<PathBuf>,
 }
 
 fn run_case(launcher: &Path, profile: &Path, case: &Case, scratch: &Path) -> Result<Value> {
@@ -42,10 +46,20 @@ fn run_case(launcher: &Path, profile: &Path, case: &Case, scratch: &Path) -> Res
             "--duration-s",
             &case.seconds.to_string(),
             "--quiet",
-            "--no-agent",
             "--prefix",
             &prefix,
         ])
+        .args(match &case.assist {
+            Some(model) => vec![
+                "--gamma".into(),
+                "0.5".into(),
+                "--model".into(),
+                model.clone().into_os_string(),
+                "--bootstrap-episodes".into(),
+                "10".into(),
+            ],
+            None => vec!["--no-agent".into()],
+        })
         .arg("--runs-dir")
         .arg(&runs)
         .arg("--dataset")
@@ -66,6 +80,8 @@ fn run_case(launcher: &Path, profile: &Path, case: &Case, scratch: &Path) -> Res
 
 fn main() -> Result<()> {
     let mut secs = (60.0, 60.0, 20.0);
+    let mut secs_20hz = 30.0;
+    let mut model: Option<PathBuf> = None;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         let mut num = |name: &str| -> Result<f64> {
@@ -75,12 +91,17 @@ fn main() -> Result<()> {
                 .with_context(|| name.to_owned())
         };
         match a.as_str() {
+            "--seconds-20hz" => secs_20hz = num("--seconds-20hz")?,
+            "--model" => model = Some(args.next().context("--model needs a path")?.into()),
             "--seconds-100hz" => secs.0 = num("--seconds-100hz")?,
             "--seconds-1khz" => secs.1 = num("--seconds-1khz")?,
             "--seconds-lockstep" => secs.2 = num("--seconds-lockstep")?,
-            "--quick" => secs = (10.0, 10.0, 5.0),
+            "--quick" => {
+                secs = (10.0, 10.0, 5.0);
+                secs_20hz = 10.0;
+            }
             other => bail!(
-                "unknown argument {other:?}\nusage: teleop-bench-pipeline [--seconds-100hz S] [--seconds-1khz S] [--seconds-lockstep S] [--quick]"
+                "unknown argument {other:?}\nusage: teleop-bench-pipeline [--seconds-20hz S] [--seconds-100hz S] [--seconds-1khz S] [--seconds-lockstep S] [--model PATH] [--quick]"
             ),
         }
     }
@@ -92,34 +113,55 @@ fn main() -> Result<()> {
     let scratch =
         std::env::temp_dir().join(format!("teleop-bench-pipeline-{}", std::process::id()));
     std::fs::create_dir_all(&scratch)?;
+    let model = model.unwrap_or_else(|| root.join("models/default.safetensors"));
+    let model = if model.exists() {
+        model
+    } else {
+        eprintln!(
+            "{} is missing: the 20 Hz case bootstraps a small model first",
+            model.display()
+        );
+        scratch.join("model.safetensors")
+    };
     let cases = [
+        Case {
+            name: "fixed-20hz-ast",
+            mode: "fixed-rate",
+            rate_hz: 20.0,
+            seconds: secs_20hz,
+            assist: Some(model),
+        },
         Case {
             name: "fixed-100hz",
             mode: "fixed-rate",
             rate_hz: 100.0,
             seconds: secs.0,
+            assist: None,
         },
         Case {
             name: "fixed-1khz",
             mode: "fixed-rate",
             rate_hz: 1000.0,
             seconds: secs.1,
+            assist: None,
         },
         Case {
             name: "lockstep-20hz",
             mode: "lockstep",
             rate_hz: 20.0,
             seconds: secs.2,
+            assist: None,
         },
         Case {
             name: "lockstep-240hz",
             mode: "lockstep",
             rate_hz: 240.0,
             seconds: secs.2,
+            assist: None,
         },
     ];
     println!(
-        "pipeline bench: 6 processes (clock, driver-sim, operator, ik-blend, recorder, launcher), gamma 0"
+        "pipeline bench: clock, driver-sim, operator, ik-blend, recorder and launcher (+ assist at gamma 0.5 in the -ast case, else gamma 0)"
     );
     println!(
         "{:<15} {:>7} {:>9} {:>10} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9}",
@@ -138,10 +180,7 @@ fn main() -> Result<()> {
     for case in &cases {
         eprintln!("running {} for {} s ...", case.name, case.seconds);
         let s = run_case(&launcher, &profile, case, &scratch)?;
-        breakdowns.push((
-            case.name,
-            stage_breakdown(&scratch.join(format!("dataset-{}", case.name)))?,
-        ));
+        breakdowns.push((case.name, s["stage_breakdown"].clone()));
         let l = &s["tick_to_command_ns"];
         let ms = |v: &Value| v.as_f64().unwrap_or(0.0) / 1e6;
         println!(
@@ -164,54 +203,24 @@ fn main() -> Result<()> {
     );
     println!("\nper hop, from the stage stamps of the recorded episodes (us: p50 / p99 / p99.9):");
     for (name, hops) in breakdowns {
+        let us = |v: &Value| v.as_f64().unwrap_or(0.0) / 1e3;
         let line: Vec<String> = hops
+            .as_array()
+            .map(Vec::as_slice)
+            .unwrap_or_default()
             .iter()
-            .map(|(hop, h)| {
+            .map(|h| {
+                let ns = &h["ns"];
                 format!(
-                    "{hop} {:.0}/{:.0}/{:.0}",
-                    h.value_at_quantile(0.5) as f64 / 1e3,
-                    h.value_at_quantile(0.99) as f64 / 1e3,
-                    h.value_at_quantile(0.999) as f64 / 1e3
+                    "{} {:.0}/{:.0}/{:.0}",
+                    h["hop"].as_str().unwrap_or("?"),
+                    us(&ns["p50"]),
+                    us(&ns["p99"]),
+                    us(&ns["p999"])
                 )
             })
             .collect();
         println!("{name:<15} {}", line.join(", "));
     }
     Ok(())
-}
-
-/// Each hop's latency (ns) over every row of the episodes in `dataset`:
-/// from each stamped stage to the next stamped one.
-fn stage_breakdown(dataset: &Path) -> Result<Vec<(String, Histogram<u64>)>> {
-    let mut hops: Vec<(String, Histogram<u64>)> = Vec::new();
-    let Ok(dataset) = Dataset::open(dataset) else {
-        return Ok(hops);
-    };
-    for record in dataset.load_all()? {
-        for t in 0..record.len() {
-            let stamps = record.stamps_of(t);
-            let mut last: Option<(Stage, u64)> = None;
-            for stage in Stage::ALL {
-                let ns = stamps[stage as usize];
-                if ns == 0 {
-                    continue;
-                }
-                if let Some((from, at)) = last
-                    && ns >= at
-                {
-                    let name = format!("{}->{}", from.name(), stage.name());
-                    let i = match hops.iter().position(|(n, _)| *n == name) {
-                        Some(i) => i,
-                        None => {
-                            hops.push((name, Histogram::new_with_bounds(1, 60_000_000_000, 3)?));
-                            hops.len() - 1
-                        }
-                    };
-                    hops[i].1.saturating_record((ns - at).max(1));
-                }
-                last = Some((stage, ns));
-            }
-        }
-    }
-    Ok(hops)
 }

@@ -13,6 +13,7 @@ use rand_chacha::ChaCha8Rng;
 use shared_types::{AssistReply, AssistRequest, Stage, TaskId, monotonic_ns, services};
 use teleop_agent::{Agent, Scratch, sampling_seed};
 use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
+use teleop_runtime::{Throttle, warn_throttled};
 
 mod settings;
 
@@ -185,6 +186,7 @@ pub fn serve(ctx: &IpcContext, mut stage: AssistStage) -> Result<()> {
         .attach_notification(requests.listener())
         .context("attaching assist requests")?;
     let mut pending: Vec<AssistRequest> = Vec::with_capacity(8);
+    let mut expired_warning = Throttle::per_second();
     loop {
         if !wait_for_events(&waitset, None)? {
             break;
@@ -193,16 +195,14 @@ pub fn serve(ctx: &IpcContext, mut stage: AssistStage) -> Result<()> {
         pending.clear();
         requests.for_each(|r| pending.push(*r))?;
         for request in &pending {
-            let expired = stage.counters().expired;
             match stage.reply(request, monotonic_ns()) {
                 Some(reply) => replies.send(&reply)?,
-                None if expired == 0 => {
-                    tracing::warn!(
-                        tick = request.tick,
-                        "assist request past its deadline: dropped"
-                    )
-                }
-                None => {}
+                None => warn_throttled!(
+                    expired_warning,
+                    tick = request.tick,
+                    expired = stage.counters().expired,
+                    "assist request past its deadline: dropped"
+                ),
             }
         }
     }

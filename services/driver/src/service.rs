@@ -6,8 +6,8 @@ use anyhow::{Context, Result};
 use shared_types::{
     Command, CommandReceipt, EpisodeEvent, Observation, Stage, Tick, monotonic_ns, services,
 };
-use teleop_runtime::Resume;
 use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
+use teleop_runtime::{Resume, Throttle, warn_throttled};
 
 use crate::robot::Robot;
 use crate::stage::{CommandCheck, DriverStage};
@@ -44,6 +44,8 @@ pub fn run<R: Robot>(
         .attach_notification(commands.listener())
         .context("attaching commands")?;
 
+    let mut stale_warning = Throttle::per_second();
+    let mut malformed_warning = Throttle::per_second();
     loop {
         if !wait_for_events(&waitset, None)? {
             break;
@@ -58,11 +60,13 @@ pub fn run<R: Robot>(
             let (receipt, check) = stage.on_command(&command);
             match check {
                 CommandCheck::Accepted => {}
-                CommandCheck::Stale => tracing::warn!(
+                CommandCheck::Stale => warn_throttled!(
+                    stale_warning,
                     tick = command.tick,
                     "stale command (not for the last observation) dropped"
                 ),
-                CommandCheck::Malformed => tracing::warn!(
+                CommandCheck::Malformed => warn_throttled!(
+                    malformed_warning,
                     tick = command.tick,
                     len = command.action().len(),
                     "malformed command rejected, holding"

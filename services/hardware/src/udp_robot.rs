@@ -14,6 +14,7 @@ use std::time::Instant;
 use shared_types::{DriverKind, Observation, TaskId, monotonic_ns};
 use teleop_driver::{ApplyOutcome, Robot, StepStatus, episode_seed};
 use teleop_kinematics::panda::{DOF, GRIPPER_MAX_SPEED, QD_MAX};
+use teleop_runtime::{Throttle, warn_throttled};
 
 use crate::auth::{Framing, MAX_DATAGRAM};
 use crate::config::UdpRobotConfig;
@@ -56,6 +57,8 @@ pub struct UdpRobot {
     gripper_max_speed: f64,
     counters: Counters,
     link: LinkStats,
+    send_warning: Throttle,
+    state_warning: Throttle,
 }
 
 impl UdpRobot {
@@ -92,6 +95,8 @@ impl UdpRobot {
             gripper_max_speed: GRIPPER_MAX_SPEED,
             counters: Counters::default(),
             link: LinkStats::default(),
+            send_warning: Throttle::per_second(),
+            state_warning: Throttle::per_second(),
         })
     }
 
@@ -168,7 +173,12 @@ impl UdpRobot {
         match self.socket.send_to(datagram, self.config.controller) {
             Ok(_) => self.link.commands_sent += 1,
             // A lost send is a lost packet: the wait below times out.
-            Err(e) => tracing::warn!(seq = self.seq, error = %e, "sending a command failed"),
+            Err(e) => warn_throttled!(
+                self.send_warning,
+                seq = self.seq,
+                error = %e,
+                "sending a command failed"
+            ),
         }
         self.seq
     }
@@ -369,9 +379,7 @@ impl Robot for UdpRobot {
                 self.link.watchdog_misses += 1;
                 self.silent_periods += 1;
                 let misses = self.link.watchdog_misses;
-                if misses == 1 || misses.is_multiple_of(1000) {
-                    tracing::warn!(seq, misses, timeout = ?self.config.state_timeout, "no state in time; reusing the last one");
-                }
+                warn_throttled!(self.state_warning, seq, misses, timeout = ?self.config.state_timeout, "no state in time; reusing the last one");
             }
         }
         if self.silent_periods >= SILENT_PERIODS_ABORT {

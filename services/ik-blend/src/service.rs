@@ -12,6 +12,7 @@ use shared_types::{
     Stage, monotonic_ns, services,
 };
 use teleop_runtime::ipc::{Inbox, IpcContext, ServiceWaitSet, new_waitset, wait_for_events};
+use teleop_runtime::{Throttle, warn_throttled};
 
 use crate::IkBlendStage;
 
@@ -74,6 +75,7 @@ pub fn run(ctx: &IpcContext, mut stage: IkBlendStage, assist_deadline: Duration)
     // Observations of the last few ticks, by tick: a late input is paired
     // with its own observation, not the newest one.
     let mut recent: VecDeque<Observation> = VecDeque::with_capacity(RECENT_OBSERVATIONS);
+    let mut missing_warning = Throttle::per_second();
 
     loop {
         if !wait_for_events(&waitset, None)? {
@@ -94,7 +96,8 @@ pub fn run(ctx: &IpcContext, mut stage: IkBlendStage, assist_deadline: Duration)
         }
         for input in pending {
             let Some(obs) = recent.iter().rev().find(|o| o.tick == input.tick).copied() else {
-                tracing::warn!(
+                warn_throttled!(
+                    missing_warning,
                     tick = input.tick,
                     "operator input without its observation: holding"
                 );

@@ -15,6 +15,7 @@ use shared_types::{
     TaskId,
 };
 use teleop_kinematics::panda::DOF;
+use teleop_runtime::{Throttle, warn_throttled};
 
 use crate::{
     ACTION_DIM, HumanActionOutput, IkBlend, IkBlendSettings, MeasuredArm, Retargeting, SafetyLimits,
@@ -84,6 +85,7 @@ pub struct IkBlendStage {
     ik_blend: IkBlend,
     gamma: f32,
     pending: Option<Pending>,
+    non_finite_warning: Throttle,
 }
 
 impl IkBlendStage {
@@ -100,6 +102,7 @@ impl IkBlendStage {
             ik_blend: IkBlend::with_action_dim(Retargeting::default(), limits, action_dim),
             gamma,
             pending: None,
+            non_finite_warning: Throttle::per_second(),
         })
     }
 
@@ -199,7 +202,11 @@ impl IkBlendStage {
         };
         command.set_action(&out.command[..self.ik_blend.action_dim()]);
         if out.flags & Command::FLAG_NON_FINITE != 0 {
-            tracing::warn!(tick = p.tick, "non-finite action rejected, holding");
+            warn_throttled!(
+                self.non_finite_warning,
+                tick = p.tick,
+                "non-finite action rejected, holding"
+            );
         }
         command
     }

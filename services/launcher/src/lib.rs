@@ -33,8 +33,10 @@
 pub mod args;
 pub mod backoff;
 pub mod bootstrap;
+pub mod breakdown;
 pub mod children;
 pub mod group;
+pub mod latency_plot;
 pub mod launch;
 pub mod monitor;
 pub mod plan;

@@ -49,6 +49,19 @@ pub struct Percentiles {
     pub max: u64,
 }
 
+impl Percentiles {
+    /// The percentiles of a histogram.
+    pub fn of(h: &Histogram<u64>) -> Self {
+        Self {
+            count: h.len(),
+            p50: h.value_at_quantile(0.5),
+            p99: h.value_at_quantile(0.99),
+            p999: h.value_at_quantile(0.999),
+            max: h.max(),
+        }
+    }
+}
+
 /// Commands that reached the driver, by what they were made from
 /// ([`CommandReceipt::source`]).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
@@ -142,8 +155,7 @@ impl Monitor {
             ticks: 0,
             deadline_misses: RestartSum::default(),
             // 1 ns .. 60 s at 3 significant digits; the bounds are constants.
-            latency: Histogram::new_with_bounds(1, 60_000_000_000, 3)
-                .expect("valid histogram bounds"),
+            latency: crate::breakdown::latency_histogram(),
             episodes: Vec::new(),
             episode_in_progress: None,
             last_episode: None,
@@ -283,14 +295,12 @@ impl Monitor {
 
     /// Tick-to-command percentiles so far.
     pub fn latency(&self) -> Percentiles {
-        let h = &self.latency;
-        Percentiles {
-            count: h.len(),
-            p50: h.value_at_quantile(0.5),
-            p99: h.value_at_quantile(0.99),
-            p999: h.value_at_quantile(0.999),
-            max: h.max(),
-        }
+        Percentiles::of(&self.latency)
+    }
+
+    /// The tick-to-command histogram itself (ns), for the latency plot.
+    pub fn latency_histogram(&self) -> &Histogram<u64> {
+        &self.latency
     }
 
     /// Updates the tick rate; it is measured over windows of at least a

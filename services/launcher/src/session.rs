@@ -8,6 +8,9 @@ use shared_types::graph::Process;
 use teleop_profile::Profile;
 use teleop_runtime::ipc as rt_ipc;
 
+use crate::breakdown::StageBreakdown;
+use crate::latency_plot;
+use crate::monitor::Monitor;
 use crate::plan::wants_assist;
 use crate::rundir::RunDir;
 use crate::rusage::children_cpu_seconds;
@@ -73,6 +76,44 @@ pub fn launch_profile(
         summary.services_cpu_percent = 100.0 * summary.services_cpu_s / run.wall_s;
     }
     summary.leftover_shared_memory = rt_ipc::shared_memory_files(&prefix).len();
+    add_latency_breakdown(&mut summary, &run.monitor, profile, &dir);
     dir.write_summary(&summary)?;
     Ok(summary)
+}
+
+/// The per-hop breakdown from the episodes this run recorded, and the
+/// latency plot beside `summary.json`. Neither is worth failing a run
+/// over: what goes wrong is logged and the summary goes without it.
+fn add_latency_breakdown(
+    summary: &mut RunSummary,
+    monitor: &Monitor,
+    profile: &Profile,
+    dir: &RunDir,
+) {
+    let breakdown = if profile.recorder.enabled {
+        StageBreakdown::of_run(&profile.recorder.dataset, &dir.id).unwrap_or_else(|e| {
+            tracing::warn!(error = %e, "reading the run's episodes for the latency breakdown");
+            StageBreakdown::default()
+        })
+    } else {
+        StageBreakdown::default()
+    };
+    summary.stage_breakdown = breakdown.percentiles();
+    summary.stage_breakdown_episodes = breakdown.episodes;
+    if monitor.latency_histogram().is_empty() {
+        return;
+    }
+    let path = dir.path.join("latency.png");
+    let title = format!("{} at {} Hz", dir.id, profile.clock.rate_hz);
+    match latency_plot::write(&path, &title, monitor.latency_histogram(), &breakdown) {
+        Ok(text) => {
+            if !text {
+                tracing::warn!(
+                    "no TTF font found (set TELEOP_PLOT_FONT): latency.png has no labels"
+                );
+            }
+            summary.latency_plot = Some(path);
+        }
+        Err(e) => tracing::warn!(error = %e, "latency.png not written"),
+    }
 }

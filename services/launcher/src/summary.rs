@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use serde::Serialize;
 use shared_types::EpisodeEventKind;
 
+use crate::breakdown::HopLatency;
 use crate::group::{ServiceRecord, SwapRecord};
 use crate::monitor::{Monitor, Percentiles, SourceCounts};
 
@@ -42,6 +43,13 @@ pub struct RunSummary {
     pub deadline_misses: u64,
     /// Tick-to-command latency at the driver (ns).
     pub tick_to_command_ns: Percentiles,
+    /// Every hop of the loop (ns), from the stage stamps of the episodes
+    /// this run recorded; empty when it recorded none.
+    pub stage_breakdown: Vec<HopLatency>,
+    /// Episodes the breakdown was read from.
+    pub stage_breakdown_episodes: usize,
+    /// The latency histogram beside this file (`latency.png`), when drawn.
+    pub latency_plot: Option<PathBuf>,
     /// Commands the driver rejected.
     pub rejected_commands: u64,
     /// Ticks stepped on a held setpoint.
@@ -124,6 +132,9 @@ impl RunSummary {
             },
             deadline_misses: monitor.deadline_misses.total(),
             tick_to_command_ns: monitor.latency(),
+            stage_breakdown: Vec::new(),
+            stage_breakdown_episodes: 0,
+            latency_plot: None,
             rejected_commands: monitor.rejected_commands.total(),
             held_ticks: monitor.held_ticks.total(),
             episodes,
@@ -183,6 +194,29 @@ impl RunSummary {
                         "{g:.0} ms"
                     ))
             ));
+        }
+        if !self.stage_breakdown.is_empty() {
+            let hops: Vec<String> = self
+                .stage_breakdown
+                .iter()
+                .map(|h| {
+                    format!(
+                        "{} {:.0}/{:.0}/{:.0}",
+                        h.hop,
+                        h.ns.p50 as f64 / 1e3,
+                        h.ns.p99 as f64 / 1e3,
+                        h.ns.p999 as f64 / 1e3
+                    )
+                })
+                .collect();
+            agent.push_str(&format!(
+                "\n  per hop (us p50/p99/p99.9, {} episodes): {}",
+                self.stage_breakdown_episodes,
+                hops.join(", ")
+            ));
+        }
+        if let Some(plot) = &self.latency_plot {
+            agent.push_str(&format!("\n  latency plot: {}", plot.display()));
         }
         if self.episodes_aborted > 0 {
             agent.push_str(&format!(

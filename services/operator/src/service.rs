@@ -4,6 +4,7 @@
 use anyhow::{Context, Result};
 use shared_types::{Observation, OperatorInput, Stage, services};
 use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
+use teleop_runtime::{Throttle, warn_throttled};
 
 use crate::OperatorStage;
 
@@ -16,6 +17,7 @@ pub fn run(ctx: &IpcContext, mut stage: OperatorStage) -> Result<()> {
         .attach_notification(observations.listener())
         .context("attaching observations")?;
     let mut episode = None;
+    let mut unusable_warning = Throttle::per_second();
     loop {
         if !wait_for_events(&waitset, None)? {
             break;
@@ -26,7 +28,8 @@ pub fn run(ctx: &IpcContext, mut stage: OperatorStage) -> Result<()> {
         for obs in pending {
             let mut input = stage.on_observation(&obs);
             if input.valid == 0 {
-                tracing::warn!(
+                warn_throttled!(
+                    unusable_warning,
                     tick = obs.tick,
                     len = obs.len,
                     "observation unusable (size or NaN): no input"

@@ -11,6 +11,7 @@
 //!   `[realtime]` settings.
 //! - [`timer`]: a `timerfd` that a WaitSet can wait on, for precise periods.
 //! - [`resume`]: where a restarted service picks up.
+//! - [`throttle`]: rate-limited warnings for faults that repeat every tick.
 
 #![warn(missing_docs)]
 
@@ -19,9 +20,14 @@ pub mod logging;
 pub mod realtime;
 pub mod resume;
 pub mod settings;
+pub mod throttle;
 pub mod timer;
 pub mod wakeup;
 
 pub use ipc::{Inbox, IpcContext, IpcError, Outbox};
 pub use resume::Resume;
 pub use settings::InvalidSetting;
+pub use throttle::Throttle;
+
+#[doc(hidden)]
+pub use tracing as __tracing;
