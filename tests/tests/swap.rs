@@ -1,9 +1,9 @@
 //! The live driver swap through the deploy script: the group runs on the
 //! hardware driver against the robot emulator over UDP, is swapped to the
-//! simulated driver and back with `teleop swap-driver` while the operator
-//! keeps going. Only the driver is replaced; the gap between commands stays
-//! a few ticks; every episode recorded is complete, and says which driver
-//! ran it.
+//! simulated driver (by two `teleop swap-driver` calls at once) and back
+//! while the operator keeps going. Only the driver is replaced; the gap
+//! between commands stays a few ticks; every episode recorded is complete,
+//! and says which driver ran it.
 
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -36,15 +36,54 @@ fn wait_for_episode_on(dataset: &Path, driver: &str, after: usize) -> usize {
     }
 }
 
+fn swap_command(prefix: &str, to: &str) -> Command {
+    let mut c = Command::new(workspace_root().join("target/release/teleop"));
+    c.args(["swap-driver", "--prefix", prefix, to]);
+    c
+}
+
 fn swap(prefix: &str, to: &str) {
-    let teleop = workspace_root().join("target/release/teleop");
-    let out = Command::new(teleop)
-        .args(["swap-driver", "--prefix", prefix, to])
+    let out = swap_command(prefix, to)
         .output()
         .expect("teleop swap-driver");
     assert_success(&out);
     let text = String::from_utf8_lossy(&out.stderr);
     assert!(text.contains(&format!("{to} driver running")), "{text}");
+}
+
+/// Two `teleop swap-driver` calls at once: each is either served or
+/// refused at once because the other is in progress; at least one is
+/// served, and the group swaps once.
+fn swap_twice_at_once(prefix: &str, to: &str) {
+    let calls: Vec<_> = (0..2)
+        .map(|_| {
+            let started = Instant::now();
+            let child = swap_command(prefix, to)
+                .stdout(Stdio::null())
+                .stderr(Stdio::piped())
+                .spawn()
+                .expect("teleop swap-driver");
+            (started, child)
+        })
+        .collect();
+    let mut served = 0;
+    for (started, child) in calls {
+        let out = child.wait_with_output().expect("swap-driver exit");
+        let took = started.elapsed();
+        let text = String::from_utf8_lossy(&out.stderr);
+        eprintln!("swap-driver after {took:?}: {}", text.trim());
+        if out.status.success() {
+            assert!(text.contains(&format!("{to} driver running")), "{text}");
+            served += 1;
+        } else {
+            assert!(text.contains("is swapping the driver"), "{text}");
+            assert!(
+                took < Duration::from_secs(3),
+                "refused after {took:?}: {text}"
+            );
+        }
+    }
+    assert!(served >= 1, "neither call was served");
 }
 
 /// The hardware profile with the emulator on a free port of its own, so
@@ -75,7 +114,7 @@ fn the_driver_is_swapped_to_sim_and_back_while_the_rest_keeps_running() {
     let dataset = run.dataset();
 
     let n = wait_for_episode_on(&dataset, "hardware", 0);
-    swap(&run.prefix, "sim");
+    swap_twice_at_once(&run.prefix, "sim");
     let n = wait_for_episode_on(&dataset, "sim", n);
     swap(&run.prefix, "hardware");
     wait_for_episode_on(&dataset, "hardware", n);

@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use anyhow::{Result, bail};
 use serde::Serialize;
-use shared_types::graph::Process;
+use shared_types::graph::{Process, Role};
 use shared_types::{DriverKind, monotonic_ns};
 use teleop_runtime::Resume;
 use teleop_runtime::ipc as rt_ipc;
@@ -37,10 +37,33 @@ pub struct ServiceRecord {
     pub name: String,
     /// Times it died and was started again.
     pub restarts: u32,
-    /// Per outage: from the launcher noticing the death to the first
-    /// command that reached the driver after the replacement started (ms).
-    /// A service that died again before the loop recovered has one outage.
+    /// Per outage: from the launcher noticing the death to the
+    /// replacement's own first output ([`recovery_signal`]) (ms). A
+    /// service that died again before it recovered has one outage.
     pub recovery_ms: Vec<f64>,
+}
+
+/// What ends a service's outage: its replacement's own first output.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RecoverySignal {
+    /// A command reached the driver: the loop flows again (the clock, the
+    /// driver, the operator and ik-blend are each on its path).
+    Command,
+    /// A command made from the agent's reply reached the driver (the loop
+    /// flows without the assist, on the human action).
+    SharedCommand,
+    /// The recorder published its status, which a replacement does once
+    /// it is subscribed and recording.
+    RecorderStatus,
+}
+
+/// The output that ends an outage of `role`.
+pub fn recovery_signal(role: Role) -> RecoverySignal {
+    match role {
+        Role::Assist => RecoverySignal::SharedCommand,
+        Role::Recorder => RecoverySignal::RecorderStatus,
+        _ => RecoverySignal::Command,
+    }
 }
 
 /// One driver swap, for the summary.
@@ -246,12 +269,13 @@ impl Group {
         None
     }
 
-    /// A command reached the driver at `at_ns`: completes the recovery of
-    /// replaced services and a pending swap.
-    pub fn on_command(&mut self, at_ns: u64, monitor: &mut Monitor) {
+    /// A recovery signal at `at_ns`: completes the outage of every
+    /// replaced service it ends.
+    pub fn on_signal(&mut self, signal: RecoverySignal, at_ns: u64) {
         for m in &mut self.members {
             if let (Some(died), Some(respawned)) = (m.died_ns, m.respawned_ns)
                 && at_ns > respawned
+                && recovery_signal(m.id.role()) == signal
             {
                 m.record
                     .recovery_ms
@@ -259,6 +283,16 @@ impl Group {
                 m.died_ns = None;
                 m.respawned_ns = None;
             }
+        }
+    }
+
+    /// A command reached the driver at `at_ns`, made from the agent's
+    /// reply when `shared`: completes the recovery of replaced services and
+    /// a pending swap.
+    pub fn on_command(&mut self, at_ns: u64, shared: bool, monitor: &mut Monitor) {
+        self.on_signal(RecoverySignal::Command, at_ns);
+        if shared {
+            self.on_signal(RecoverySignal::SharedCommand, at_ns);
         }
         if let Some(p) = &self.pending_swap
             && at_ns > p.respawned_ns

@@ -45,6 +45,7 @@ pub mod rusage;
 pub mod session;
 pub mod summary;
 pub mod supervise;
+pub mod swap_lock;
 pub mod tools;
 
 pub use args::{LaunchArgs, Overrides};

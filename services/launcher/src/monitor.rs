@@ -124,7 +124,7 @@ pub struct Monitor {
     pub last_command_ns: Option<u64>,
     /// The largest gap between two commands reaching the driver (ns).
     pub max_command_gap_ns: u64,
-    /// Whether the current recorder has reported since it started.
+    /// Whether the current recorder has reported an episode it handled.
     recorder_reported: bool,
     rate_window: (u64, u64),
     /// Ticks per second over the last status interval.
@@ -188,7 +188,9 @@ impl Monitor {
     /// The recorder reported its progress.
     pub fn on_recorder_status(&mut self, status: &RecorderStatus) {
         self.recorder = *status;
-        self.recorder_reported = true;
+        // The status a recorder sends when it starts handles no episode:
+        // `last_episode` 0 means "none yet" there, not episode 0.
+        self.recorder_reported |= status.episodes_written + status.episodes_discarded > 0;
         self.episodes_written.report(status.episodes_written);
         self.episodes_discarded.report(status.episodes_discarded);
     }

@@ -59,6 +59,7 @@ pub fn launch_profile(
         0
     });
     tracing::info!(removed, "iceoryx2 resources of the run removed");
+    let _ = std::fs::remove_file(crate::swap_lock::SwapLock::path(&prefix));
     let mut summary = RunSummary::from_monitor(
         &run.monitor,
         run_dir.clone(),

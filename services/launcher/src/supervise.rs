@@ -16,7 +16,7 @@ use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
 
 use crate::backoff::RestartPolicy;
 use crate::children::{SpawnContext, bin_dir};
-use crate::group::{Group, ServiceRecord, SwapRecord};
+use crate::group::{Group, RecoverySignal, ServiceRecord, SwapRecord};
 use crate::monitor::Monitor;
 use crate::plan::{driver_kind, processes_of};
 
@@ -64,12 +64,14 @@ impl Inboxes {
         self.receipts.for_each(|r| {
             monitor.on_receipt(r);
             if let Some(at) = r.stamps.get(shared_types::Stage::CommandReceived) {
-                group.on_command(at, monitor);
+                let shared = r.source == shared_types::CommandSource::Shared as u32;
+                group.on_command(at, shared, monitor);
             }
         })?;
         self.episodes.for_each(|e| monitor.on_episode(e))?;
         if let Some(s) = self.recorder_status.latest()? {
             monitor.on_recorder_status(&s);
+            group.on_signal(RecoverySignal::RecorderStatus, shared_types::monotonic_ns());
         }
         Ok(())
     }
@@ -187,7 +189,12 @@ pub fn supervise(
         if let Some(reason) = group.restart_due(&mut monitor) {
             break reason;
         }
-        if let Some(request) = swap_requests.latest()? {
+        // Every request in order (one per `teleop swap-driver` call, which
+        // holds the group's swap lock while it waits), not only the latest.
+        let mut swaps = Vec::new();
+        swap_requests.for_each(|r| swaps.push(*r))?;
+        let mut swap_failed = None;
+        for request in swaps {
             match DriverKind::try_from(request.driver) {
                 Ok(to) => {
                     if !quiet {
@@ -206,7 +213,8 @@ pub fn supervise(
                         Ok(())
                     });
                     if let Err(e) = swapped {
-                        break format!("failed: driver swap: {e:#}");
+                        swap_failed = Some(format!("failed: driver swap: {e:#}"));
+                        break;
                     }
                 }
                 Err(_) => tracing::warn!(
@@ -214,6 +222,9 @@ pub fn supervise(
                     "swap request for an unknown driver kind dropped"
                 ),
             }
+        }
+        if let Some(reason) = swap_failed {
+            break reason;
         }
 
         if last_status.elapsed() >= STATUS_INTERVAL {

@@ -9,6 +9,8 @@ use shared_types::DriverKind;
 use shared_types::graph::{Process, Role, ServiceId};
 use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
 
+use crate::swap_lock::SwapLock;
+
 /// How long `teleop set-gamma` waits for a command made with the new gamma.
 const SET_GAMMA_CONFIRM: Duration = Duration::from_secs(2);
 
@@ -76,7 +78,9 @@ pub struct SwapSeen {
 /// `teleop swap-driver`: asks the launcher of the group under `prefix` to
 /// replace its driver by one of kind `to`, and waits for the first
 /// observation from the new driver (the request lives in this process's
-/// shared memory until the launcher read it).
+/// shared memory until the launcher read it). One call at a time per
+/// group: a second one while this one waits is refused at once
+/// ([`SwapLock`]).
 pub fn swap_driver(prefix: &str, to: DriverKind) -> Result<SwapSeen> {
     let ctx = IpcContext::new(Process::SwapDriver.name(), prefix)?;
     let me = Role::SwapDriver;
@@ -88,6 +92,7 @@ pub fn swap_driver(prefix: &str, to: DriverKind) -> Result<SwapSeen> {
             ServiceId::DriverSwap
         );
     }
+    let _one_at_a_time = SwapLock::acquire(prefix)?;
     requests.send(&shared_types::DriverSwap {
         sequence: shared_types::monotonic_ns(),
         driver: to as u32,

@@ -120,6 +120,9 @@ pub fn run(ctx: &IpcContext, task: TaskId, dataset: &Path, template: EpisodeMeta
     let writer = spawn_writer(dir.clone(), episode_rx, done_tx, written_wakeup.clone())
         .context("spawning the episode writer thread")?;
     let mut status = RecorderStatus::default();
+    // Subscribed and ready: say so at once, so the launcher sees a
+    // replacement recorder back before it has written anything.
+    status_out.send(&status)?;
 
     // `changed`: the caller already changed the status (a discard).
     let publish_progress =
