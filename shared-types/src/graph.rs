@@ -44,6 +44,10 @@ pub const MAX_SUBSCRIBERS: usize = 8;
 pub const MAX_PUBLISHERS: usize = 2;
 /// Nodes per service.
 pub const MAX_NODES: usize = 16;
+/// Samples a publisher keeps of each service the recorder records, handed
+/// to a recorder that (re)connects: a restarted recorder gets the ticks
+/// it missed while it was down (at 1 kHz, the last half second).
+pub const RECORDER_HISTORY: usize = 500;
 
 /// One executable of the group, or one of the launcher's commands that
 /// joins the group for a moment (`teleop set-gamma`, `teleop swap-driver`).
@@ -330,6 +334,9 @@ pub struct Subscription {
     pub wakes: bool,
     /// What it does with the messages.
     pub flow: Flow,
+    /// Samples of the publisher's history it takes when it connects (0:
+    /// only what is sent after; see [`RECORDER_HISTORY`]).
+    pub history: usize,
 }
 
 /// A data service of the graph.
@@ -384,6 +391,21 @@ impl ServiceSpec {
     pub fn subscription(&self, role: Role) -> Option<&'static Subscription> {
         self.subscribers.iter().find(|s| s.role == role)
     }
+
+    /// Samples its publishers keep for subscribers that connect later: the
+    /// largest history any subscription takes.
+    pub fn history_size(&self) -> usize {
+        self.subscribers
+            .iter()
+            .map(|s| s.history)
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// The spec of the data service named `name`, if the graph has one.
+    pub fn named(name: &str) -> Option<&'static ServiceSpec> {
+        SPECS.iter().find(|s| s.name == name)
+    }
 }
 
 const fn sub(role: Role, buffer: usize, wakes: bool, flow: Flow) -> Subscription {
@@ -392,6 +414,16 @@ const fn sub(role: Role, buffer: usize, wakes: bool, flow: Flow) -> Subscription
         buffer,
         wakes,
         flow,
+        history: 0,
+    }
+}
+
+/// The recorder's subscription: every sample, including the publisher's
+/// history when it (re)connects.
+const fn recorder(wakes: bool) -> Subscription {
+    Subscription {
+        history: RECORDER_HISTORY,
+        ..sub(Role::Recorder, MAX_BUFFER, wakes, SameTick)
     }
 }
 
@@ -418,7 +450,7 @@ static SPECS: [ServiceSpec; 12] = [
         subscribers: &[
             sub(Role::Operator, 8, true, SameTick),
             sub(Role::IkBlend, 8, false, SameTick),
-            sub(Role::Recorder, MAX_BUFFER, false, SameTick),
+            recorder(false),
             sub(Role::SwapDriver, 16, true, Later),
         ],
     },
@@ -428,10 +460,7 @@ static SPECS: [ServiceSpec; 12] = [
         type_name: "teleop.OperatorInput.v1",
         publisher: Role::Operator,
         notifies: true,
-        subscribers: &[
-            sub(Role::IkBlend, 8, true, SameTick),
-            sub(Role::Recorder, MAX_BUFFER, false, SameTick),
-        ],
+        subscribers: &[sub(Role::IkBlend, 8, true, SameTick), recorder(false)],
     },
     ServiceSpec {
         id: ServiceId::HumanAction,
@@ -440,7 +469,7 @@ static SPECS: [ServiceSpec; 12] = [
         publisher: Role::IkBlend,
         // Read with the command of the same tick, which wakes the recorder.
         notifies: false,
-        subscribers: &[sub(Role::Recorder, MAX_BUFFER, false, SameTick)],
+        subscribers: &[recorder(false)],
     },
     ServiceSpec {
         id: ServiceId::AssistRequest,
@@ -467,7 +496,7 @@ static SPECS: [ServiceSpec; 12] = [
         subscribers: &[
             // Applied at the next tick.
             sub(Role::Driver, 8, true, Later),
-            sub(Role::Recorder, MAX_BUFFER, true, SameTick),
+            recorder(true),
             sub(Role::SetGamma, 16, true, Later),
         ],
     },
@@ -491,7 +520,7 @@ static SPECS: [ServiceSpec; 12] = [
         notifies: true,
         subscribers: &[
             sub(Role::Clock, 64, true, Later),
-            sub(Role::Recorder, MAX_BUFFER, true, SameTick),
+            recorder(true),
             sub(Role::Launcher, MAX_BUFFER, true, Later),
         ],
     },

@@ -10,7 +10,10 @@
 //! subscribed to episode events a moment late loses nothing. An episode with
 //! a missing part is discarded and counted, never written half.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
+
+/// Episodes remembered as concluded, against a replayed or repeated end.
+const CONCLUDED_KEPT: usize = 64;
 
 use shared_types::{
     Command, DriverKind, EpisodeEvent, EpisodeEventKind, HumanAction, Observation, OperatorInput,
@@ -56,6 +59,7 @@ pub struct EpisodeAssembler {
     template: EpisodeMeta,
     rows: BTreeMap<u64, PartialRow>,
     started: BTreeMap<u64, EpisodeEvent>,
+    concluded: BTreeSet<u64>,
 }
 
 impl EpisodeAssembler {
@@ -67,6 +71,16 @@ impl EpisodeAssembler {
             template,
             rows: BTreeMap::new(),
             started: BTreeMap::new(),
+            concluded: BTreeSet::new(),
+        }
+    }
+
+    /// Marks `episode` as done (written or discarded by an earlier
+    /// recorder of the run): its end event, seen again, is ignored.
+    pub fn mark_concluded(&mut self, episode: u64) {
+        self.concluded.insert(episode);
+        while self.concluded.len() > CONCLUDED_KEPT {
+            self.concluded.pop_first();
         }
     }
 
@@ -82,9 +96,18 @@ impl EpisodeAssembler {
     /// Records the observation of its tick. An observation of another task
     /// (a driver of another task) is not recorded, so its episode is
     /// discarded as incomplete rather than written under the wrong layout.
+    /// One seen again (from the journal and the publisher's history after
+    /// a restart) leaves its row as it is. Every other part is idempotent.
     pub fn on_observation(&mut self, obs: &Observation) {
         let spec = self.task.spec();
         if obs.task != self.task as u32 || obs.values().len() != spec.observation_dim {
+            return;
+        }
+        if self
+            .rows
+            .get(&obs.tick)
+            .is_some_and(|r| r.observation.is_some() && r.episode == obs.episode)
+        {
             return;
         }
         let mut row = Row::zeros(spec.observation_dim, spec.action_dim);
@@ -137,17 +160,22 @@ impl EpisodeAssembler {
     }
 
     /// Handles an episode event. An end event returns the finished episode,
-    /// or why it could not be assembled.
+    /// or why it could not be assembled; the end of an episode already
+    /// concluded returns nothing.
     pub fn on_episode_event(
         &mut self,
         event: &EpisodeEvent,
     ) -> Option<Result<EpisodeRecord, Discarded>> {
         let kind = EpisodeEventKind::try_from(event.kind).ok()?;
+        if self.concluded.contains(&event.episode) {
+            return None;
+        }
         if kind == EpisodeEventKind::Started {
             self.started.insert(event.episode, *event);
             return None;
         }
         self.started.remove(&event.episode);
+        self.mark_concluded(event.episode);
         if kind == EpisodeEventKind::Aborted {
             // Its driver stopped mid-episode: whatever arrived is dropped.
             let before = self.rows.len();
@@ -345,6 +373,41 @@ mod tests {
             .expect("end")
             .expect("complete");
         assert_eq!(r.ticks, vec![0, 1, 2, 3]);
+    }
+
+    #[test]
+    fn messages_seen_twice_make_one_episode_and_a_repeated_end_nothing() {
+        // A restarted recorder: the journal's copy of ticks 0..3, then the
+        // publishers' history from tick 2, then the rest.
+        let mut a = assembler();
+        for t in 0..3 {
+            feed_tick(&mut a, 0, t, 0, false);
+        }
+        for t in 2..6 {
+            feed_tick(&mut a, 0, t, 0, false);
+        }
+        let end = event(EpisodeEventKind::Succeeded, 0, 6, 6);
+        let r = a.on_episode_event(&end).expect("end").expect("complete");
+        assert_eq!(r.ticks, vec![0, 1, 2, 3, 4, 5]);
+        assert_eq!(
+            r.command(2),
+            &[0.2; 8],
+            "a repeated observation keeps its row"
+        );
+        assert!(a.on_episode_event(&end).is_none(), "written once");
+    }
+
+    #[test]
+    fn an_episode_marked_concluded_is_not_assembled_again() {
+        let mut a = assembler();
+        a.mark_concluded(0);
+        for t in 0..3 {
+            feed_tick(&mut a, 0, t, 0, false);
+        }
+        assert!(
+            a.on_episode_event(&event(EpisodeEventKind::Succeeded, 0, 3, 3))
+                .is_none()
+        );
     }
 
     #[test]

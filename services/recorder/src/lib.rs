@@ -27,6 +27,8 @@
 #![warn(missing_docs)]
 
 pub mod assembler;
+pub mod journal;
+mod progress;
 mod service;
 mod settings;
 

@@ -15,7 +15,9 @@ use shared_types::{
 use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
 use teleop_runtime::wakeup::Wakeup;
 
-use crate::assembler::EpisodeAssembler;
+use crate::assembler::{Discarded, EpisodeAssembler};
+use crate::journal::{Entry, Journal};
+use crate::progress::Progress;
 use teleop_dataset::{EpisodeMeta, EpisodeRecord, write_episode};
 
 /// Environment variable with the run id (set by the launcher).
@@ -58,6 +60,31 @@ pub fn run_id_from_env() -> String {
             .unwrap_or_default();
         format!("run{:x}", now.as_millis())
     })
+}
+
+/// An assembled episode goes to the writer; a discarded one is counted.
+/// Returns whether it was discarded.
+fn hand_on(
+    progress: &mut Progress,
+    writer: &crossbeam_channel::Sender<EpisodeRecord>,
+    event: EpisodeEvent,
+    outcome: Result<EpisodeRecord, Discarded>,
+) -> Result<bool> {
+    match outcome {
+        Ok(record) => {
+            let first = event.tick.saturating_sub(event.steps);
+            progress.on_sent(event.episode, first, event.tick);
+            writer
+                .send(record)
+                .context("the episode writer thread stopped")?;
+            Ok(false)
+        }
+        Err(d) => {
+            progress.on_discarded(d.episode, event.tick, d.missing_rows);
+            tracing::warn!(episode = d.episode, reason = %d.reason, "episode discarded");
+            Ok(true)
+        }
+    }
 }
 
 /// Records the episodes of `task` into `dataset` until SIGINT/SIGTERM,
@@ -119,39 +146,80 @@ pub fn run(ctx: &IpcContext, task: TaskId, dataset: &Path, template: EpisodeMeta
     }
     let writer = spawn_writer(dir.clone(), episode_rx, done_tx, written_wakeup.clone())
         .context("spawning the episode writer thread")?;
-    let mut status = RecorderStatus::default();
+    let journal_path = Journal::path(&dir, &run_id);
+    let (journal, replay) = Journal::open(&journal_path)
+        .with_context(|| format!("opening the journal {}", journal_path.display()))?;
+    if replay.cut_bytes > 0 {
+        tracing::warn!(
+            bytes = replay.cut_bytes,
+            "cut a torn or unreadable tail off the journal"
+        );
+    }
+    let mut progress = Progress::new(journal);
+    if !replay.entries.is_empty() {
+        // A recorder of this run was killed: rebuild what it had.
+        let taken = replay.entries.len();
+        let mut ended = Vec::new();
+        for entry in replay.entries {
+            match entry {
+                Entry::Observation(o) => assembler.on_observation(&o),
+                Entry::OperatorInput(i) => assembler.on_operator_input(&i),
+                Entry::HumanAction(h) => assembler.on_human_action(&h),
+                Entry::Command(c) => assembler.on_command(&c),
+                Entry::Concluded(e) => assembler.mark_concluded(e),
+                Entry::Event(e) => {
+                    if let Some(outcome) = assembler.on_episode_event(&e) {
+                        ended.push((e, outcome));
+                    }
+                }
+            }
+        }
+        for (event, outcome) in ended {
+            if let Ok(record) = &outcome
+                && dir.join(record.file_name()).exists()
+            {
+                progress.on_already_written(event.episode, event.tick);
+                continue;
+            }
+            hand_on(&mut progress, &episode_tx, event, outcome)?;
+        }
+        tracing::info!(
+            messages = taken,
+            in_progress = assembler.in_progress(),
+            "resumed from the journal of the recorder before"
+        );
+    }
     // Subscribed and ready: say so at once, so the launcher sees a
     // replacement recorder back before it has written anything.
-    status_out.send(&status)?;
+    status_out.send(&progress.status)?;
 
     // `changed`: the caller already changed the status (a discard).
     let publish_progress =
-        |status: &mut RecorderStatus, block: bool, mut changed: bool| -> Result<()> {
-            let handle = |w: Written, status: &mut RecorderStatus| match w {
+        |progress: &mut Progress, block: bool, mut changed: bool| -> Result<()> {
+            let mut handle = |w: Written| match w {
                 Written::Ok(episode, path) => {
-                    status.episodes_written += 1;
-                    status.last_episode = status.last_episode.max(episode);
+                    progress.on_written(episode, true);
                     tracing::info!(episode, path = %path.display(), "episode written");
                 }
                 Written::Failed(episode, error) => {
-                    status.episodes_discarded += 1;
-                    status.last_episode = status.last_episode.max(episode);
+                    progress.on_written(episode, false);
                     tracing::error!(episode, %error, "episode could not be written");
                 }
             };
             if block {
                 for w in done_rx.iter() {
-                    handle(w, status);
+                    handle(w);
                     changed = true;
                 }
             } else {
                 while let Ok(w) = done_rx.try_recv() {
-                    handle(w, status);
+                    handle(w);
                     changed = true;
                 }
             }
+            progress.compact_journal()?;
             if changed {
-                status_out.send(status)?;
+                status_out.send(&progress.status)?;
             }
             Ok(())
         };
@@ -179,54 +247,50 @@ pub fn run(ctx: &IpcContext, task: TaskId, dataset: &Path, template: EpisodeMeta
         human_actions.for_each(|h| humans.push(*h))?;
         inputs.for_each(|i| ins.push(*i))?;
         observations.for_each(|o| obs.push(*o))?;
+        // Journaled in the order fed, before it is fed: a replay feeds the
+        // same sequence.
+        progress.journal(
+            obs.iter()
+                .map(|o| Entry::Observation(*o))
+                .chain(ins.iter().map(|i| Entry::OperatorInput(*i)))
+                .chain(humans.iter().map(|h| Entry::HumanAction(*h)))
+                .chain(cmds.iter().map(|c| Entry::Command(*c)))
+                .chain(ended.iter().map(|e| Entry::Event(*e))),
+        )?;
         obs.iter().for_each(|o| assembler.on_observation(o));
         ins.iter().for_each(|i| assembler.on_operator_input(i));
         humans.iter().for_each(|h| assembler.on_human_action(h));
         cmds.iter().for_each(|c| assembler.on_command(c));
-        let mut finished = Vec::new();
-        for e in &ended {
-            finished.extend(assembler.on_episode_event(e));
-        }
         let mut discarded = false;
-        for outcome in finished {
-            match outcome {
-                Ok(record) => {
-                    episode_tx
-                        .send(record)
-                        .context("the episode writer thread stopped")?;
-                }
-                Err(d) => {
-                    discarded = true;
-                    status.episodes_discarded += 1;
-                    status.last_episode = status.last_episode.max(d.episode);
-                    status.samples_lost += d.missing_rows;
-                    tracing::warn!(episode = d.episode, reason = %d.reason, "episode discarded");
-                }
+        for e in &ended {
+            if let Some(outcome) = assembler.on_episode_event(e) {
+                discarded |= hand_on(&mut progress, &episode_tx, *e, outcome)?;
             }
         }
-        publish_progress(&mut status, false, discarded)?;
+        publish_progress(&mut progress, false, discarded)?;
         if stop {
             break;
         }
     }
     let in_progress = assembler.in_progress();
     if in_progress > 0 {
-        status.episodes_discarded += in_progress as u64;
+        progress.status.episodes_discarded += in_progress as u64;
         tracing::info!(
             in_progress,
             "episodes in progress at shutdown are not written"
         );
     }
     drop(episode_tx);
-    publish_progress(&mut status, true, false)?;
+    publish_progress(&mut progress, true, false)?;
     writer
         .join()
         .map_err(|_| anyhow::anyhow!("the episode writer thread panicked"))?;
-    status_out.send(&status)?;
+    status_out.send(&progress.status)?;
     tracing::info!(
-        written = status.episodes_written,
-        discarded = status.episodes_discarded,
+        written = progress.status.episodes_written,
+        discarded = progress.status.episodes_discarded,
         "recorder stopped"
     );
+    progress.finish().context("removing the journal")?;
     Ok(())
 }

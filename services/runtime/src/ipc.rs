@@ -27,7 +27,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::PortFactory as _;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
 use iceoryx2::waitset::WaitSetRunResult;
-use shared_types::graph::{Role, ServiceId};
+use shared_types::graph::{Role, ServiceId, ServiceSpec};
 use shared_types::services;
 
 /// Environment variable that names the run's iceoryx2 prefix.
@@ -116,7 +116,8 @@ impl IpcContext {
             .max_publishers(MAX_PUBLISHERS)
             .max_subscribers(MAX_SUBSCRIBERS)
             .subscriber_max_buffer_size(MAX_BUFFER)
-            .history_size(0)
+            // Every opener must ask for the same history: the graph's.
+            .history_size(ServiceSpec::named(name).map_or(0, ServiceSpec::history_size))
             .max_nodes(MAX_NODES)
             .open_or_create()
             .map_err(|source| ServiceError::PublishSubscribe {
@@ -196,10 +197,26 @@ impl IpcContext {
         name: &str,
         buffer: usize,
     ) -> Result<Inbox<T>, InboxError> {
+        self.inbox_with_history(name, buffer, 0)
+    }
+
+    /// As [`Self::inbox`], taking up to `history` samples the publishers
+    /// kept when it connects (within the service's history size).
+    fn inbox_with_history<T: Debug + ZeroCopySend>(
+        &self,
+        name: &str,
+        buffer: usize,
+        history: usize,
+    ) -> Result<Inbox<T>, InboxError> {
         let service = self.pubsub::<T>(name)?;
+        let buffer = buffer.clamp(1, MAX_BUFFER);
+        let history = history
+            .min(buffer)
+            .min(service.static_config().history_size());
         let subscriber = service
             .subscriber_builder()
-            .buffer_size(buffer.clamp(1, MAX_BUFFER))
+            .buffer_size(buffer)
+            .history_request(history)
             .create()
             .map_err(|source| InboxError::Subscriber {
                 name: name.to_owned(),
@@ -252,7 +269,7 @@ impl IpcContext {
         let subscription = spec
             .subscription(role)
             .ok_or(GraphError::NotASubscriber { service, role })?;
-        self.inbox::<T>(spec.name, subscription.buffer)
+        self.inbox_with_history::<T>(spec.name, subscription.buffer, subscription.history)
     }
 
     /// Publishers and subscribers connected to graph service `service`
