@@ -70,10 +70,12 @@ fn run_case(launcher: &Path, profile: &Path, case: &Case, scratch: &Path) -> Res
     if !status.success() {
         bail!("{} failed: {status}", case.name);
     }
+    // The latest run (a bootstrap before it has its own run directory);
+    // run ids start with the time in hex, so they sort by start.
     let dir = std::fs::read_dir(&runs)?
-        .next()
-        .context("no run directory")??
-        .path();
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .max()
+        .context("no run directory")?;
     let text = std::fs::read_to_string(dir.join("summary.json")).context("reading summary.json")?;
     Ok(serde_json::from_str(&text)?)
 }
@@ -98,7 +100,8 @@ fn main() -> Result<()> {
             "--seconds-lockstep" => secs.2 = num("--seconds-lockstep")?,
             "--quick" => {
                 secs = (10.0, 10.0, 5.0);
-                secs_20hz = 10.0;
+                // An episode takes about 10 s at 20 Hz: the breakdown needs one.
+                secs_20hz = 25.0;
             }
             other => bail!(
                 "unknown argument {other:?}\nusage: teleop-bench-pipeline [--seconds-20hz S] [--seconds-100hz S] [--seconds-1khz S] [--seconds-lockstep S] [--model PATH] [--quick]"

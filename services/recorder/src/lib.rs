@@ -3,12 +3,14 @@
 //! A dataset is a directory of episodes, one safetensors file each (tensors
 //! plus string metadata; readable by candle, numpy and torch). An episode
 //! appears only when complete: it is written to a hidden temporary file,
-//! synced and renamed, so a crash at any moment loses at most the episode
-//! in progress and never leaves a partial file under a final name.
+//! synced and renamed, so a crash never leaves a partial file under a
+//! final name; the [`journal`] lets a restarted recorder finish the episode
+//! in progress.
 //!
 //! - [`format`]: [`EpisodeRecord`], [`write_episode`], [`read_episode`],
 //!   [`Dataset`] — the API the tests and the trainer use.
 //! - [`assembler`]: turns the per-tick messages into complete episodes.
+//! - [`journal`]: every message the recorder took, for its replacement.
 //! - [`run`]: the recorder process.
 //!
 //! ```
