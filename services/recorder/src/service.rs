@@ -62,6 +62,23 @@ pub fn run_id_from_env() -> String {
     })
 }
 
+/// Feeds one message (live or replayed) to the assembler; an episode's end
+/// returns its event and outcome.
+fn feed(
+    assembler: &mut EpisodeAssembler,
+    entry: &Entry,
+) -> Option<(EpisodeEvent, Result<EpisodeRecord, Discarded>)> {
+    match entry {
+        Entry::Observation(o) => assembler.on_observation(o),
+        Entry::OperatorInput(i) => assembler.on_operator_input(i),
+        Entry::HumanAction(h) => assembler.on_human_action(h),
+        Entry::Command(c) => assembler.on_command(c),
+        Entry::Concluded(e) => assembler.mark_concluded(*e),
+        Entry::Event(e) => return assembler.on_episode_event(e).map(|o| (*e, o)),
+    }
+    None
+}
+
 /// An assembled episode goes to the writer; a discarded one is counted.
 /// Returns whether it was discarded.
 fn hand_on(
@@ -159,21 +176,11 @@ pub fn run(ctx: &IpcContext, task: TaskId, dataset: &Path, template: EpisodeMeta
     if !replay.entries.is_empty() {
         // A recorder of this run was killed: rebuild what it had.
         let taken = replay.entries.len();
-        let mut ended = Vec::new();
-        for entry in replay.entries {
-            match entry {
-                Entry::Observation(o) => assembler.on_observation(&o),
-                Entry::OperatorInput(i) => assembler.on_operator_input(&i),
-                Entry::HumanAction(h) => assembler.on_human_action(&h),
-                Entry::Command(c) => assembler.on_command(&c),
-                Entry::Concluded(e) => assembler.mark_concluded(e),
-                Entry::Event(e) => {
-                    if let Some(outcome) = assembler.on_episode_event(&e) {
-                        ended.push((e, outcome));
-                    }
-                }
-            }
-        }
+        let ended: Vec<_> = replay
+            .entries
+            .iter()
+            .filter_map(|entry| feed(&mut assembler, entry))
+            .collect();
         for (event, outcome) in ended {
             if let Ok(record) = &outcome
                 && dir.join(record.file_name()).exists()
@@ -224,6 +231,7 @@ pub fn run(ctx: &IpcContext, task: TaskId, dataset: &Path, template: EpisodeMeta
             Ok(())
         };
 
+    let mut entries = Vec::new();
     loop {
         let stop = !wait_for_events(&waitset, None)?;
         for listener in &waking {
@@ -247,24 +255,19 @@ pub fn run(ctx: &IpcContext, task: TaskId, dataset: &Path, template: EpisodeMeta
         human_actions.for_each(|h| humans.push(*h))?;
         inputs.for_each(|i| ins.push(*i))?;
         observations.for_each(|o| obs.push(*o))?;
-        // Journaled in the order fed, before it is fed: a replay feeds the
-        // same sequence.
-        progress.journal(
-            obs.iter()
-                .map(|o| Entry::Observation(*o))
-                .chain(ins.iter().map(|i| Entry::OperatorInput(*i)))
-                .chain(humans.iter().map(|h| Entry::HumanAction(*h)))
-                .chain(cmds.iter().map(|c| Entry::Command(*c)))
-                .chain(ended.iter().map(|e| Entry::Event(*e))),
-        )?;
-        obs.iter().for_each(|o| assembler.on_observation(o));
-        ins.iter().for_each(|i| assembler.on_operator_input(i));
-        humans.iter().for_each(|h| assembler.on_human_action(h));
-        cmds.iter().for_each(|c| assembler.on_command(c));
+        entries.clear();
+        entries.extend(obs.iter().map(|o| Entry::Observation(*o)));
+        entries.extend(ins.iter().map(|i| Entry::OperatorInput(*i)));
+        entries.extend(humans.iter().map(|h| Entry::HumanAction(*h)));
+        entries.extend(cmds.iter().map(|c| Entry::Command(*c)));
+        entries.extend(ended.iter().map(|e| Entry::Event(*e)));
+        // Journaled before it is fed, in the order fed: a replay feeds the
+        // same sequence through the same function.
+        progress.journal(entries.iter().copied())?;
         let mut discarded = false;
-        for e in &ended {
-            if let Some(outcome) = assembler.on_episode_event(e) {
-                discarded |= hand_on(&mut progress, &episode_tx, *e, outcome)?;
+        for entry in &entries {
+            if let Some((event, outcome)) = feed(&mut assembler, entry) {
+                discarded |= hand_on(&mut progress, &episode_tx, event, outcome)?;
             }
         }
         publish_progress(&mut progress, false, discarded)?;
