@@ -62,7 +62,7 @@ fn the_default_profile_bootstraps_its_agent_then_reuses_it() {
     );
 
     // Later runs find the model and skip the bootstrap.
-    let again = Run::new("bootstrap_again");
+    let again = Run::new("boot_again");
     let out = again.run(
         "deploy/profiles/default.toml",
         &options,

@@ -44,9 +44,21 @@ pub use error::{
 /// Limits of every service (declared with the graph).
 pub use shared_types::graph::{MAX_BUFFER, MAX_NODES, MAX_PUBLISHERS, MAX_SUBSCRIBERS};
 
+/// The longest prefix whose event sockets fit a Unix socket path (108
+/// bytes): the prefix is in the root directory and in each file's name, so
+/// a 29-byte prefix already fails when a listener is created.
+pub const MAX_PREFIX_LEN: usize = 28;
+
 /// The iceoryx2 configuration of a run: a private prefix and root path, so
 /// parallel runs (tests) never see each other's services.
 pub fn run_config(prefix: &str) -> Result<Config, ConfigError> {
+    if prefix.len() > MAX_PREFIX_LEN {
+        return Err(ConfigError::PrefixTooLong {
+            prefix: prefix.to_owned(),
+            len: prefix.len(),
+            max: MAX_PREFIX_LEN,
+        });
+    }
     let mut config = Config::default();
     config.global.prefix =
         FileName::new(prefix.as_bytes()).map_err(|source| ConfigError::InvalidPrefix {
@@ -672,5 +684,19 @@ mod tests {
     fn bad_prefix_is_a_clear_error() {
         let e = IpcContext::new("x", "bad/prefix").expect_err("must fail");
         assert!(e.to_string().contains("invalid iceoryx2 prefix"), "{e}");
+    }
+
+    #[test]
+    fn the_longest_prefix_works_and_a_longer_one_is_refused_up_front() {
+        let longest = format!("tl{}_", "x".repeat(MAX_PREFIX_LEN - 3));
+        assert_eq!(longest.len(), MAX_PREFIX_LEN);
+        let ctx = IpcContext::new("x", &longest).expect("the longest prefix");
+        // A listener is what a too-long prefix breaks.
+        ctx.inbox::<u64>("teleop/prefix-probe", 1)
+            .expect("a listener under the longest prefix");
+        drop(ctx);
+        let _ = remove_run_resources(&longest);
+        let e = IpcContext::new("x", &format!("{longest}y")).expect_err("too long");
+        assert!(e.to_string().contains("at most 28"), "{e}");
     }
 }

@@ -31,6 +31,18 @@ pub enum ConfigError {
         #[source]
         source: SemanticStringError,
     },
+    /// The prefix is too long for the socket paths built from it.
+    #[error(
+        "iceoryx2 prefix {prefix:?} is {len} bytes long; at most {max} (the event sockets' paths under /tmp/iceoryx2/<prefix>/ must fit in 108 bytes)"
+    )]
+    PrefixTooLong {
+        /// The prefix given.
+        prefix: String,
+        /// Its length.
+        len: usize,
+        /// The longest allowed.
+        max: usize,
+    },
     /// The root path made from the prefix is not a valid path.
     #[error("invalid iceoryx2 root path {path:?}")]
     InvalidRootPath {
