@@ -515,7 +515,7 @@ static SPECS: [ServiceSpec; 12] = [
     ServiceSpec {
         id: ServiceId::EpisodeEvent,
         name: services::EPISODE_EVENT,
-        type_name: "teleop.EpisodeEvent.v1",
+        type_name: "teleop.EpisodeEvent.v2",
         publisher: Role::Driver,
         notifies: true,
         subscribers: &[

@@ -108,6 +108,10 @@ wire_enum! {
         FallbackHuman = 2 => "fallback-human",
         /// A zero action: the operator input was invalid or missing.
         Hold = 3 => "hold",
+        /// Recorded only (never sent): no command was applied in this
+        /// control period (none came in time, or it was refused), so the
+        /// driver held its setpoints; the row's command is zero.
+        Held = 4 => "held",
     }
 }
 
@@ -252,7 +256,7 @@ impl RobotState {
 /// | 32 | task | u32 ([`crate::TaskId`]) |
 /// | 36 | driver | u32 ([`DriverKind`]) |
 /// | 40 | len | u32 |
-/// | 44 | _reserved | u32 |
+/// | 44 | flags | u32 ([`Observation::HELD_BEFORE`]) |
 /// | 48 | values | [f32; 64], the task's observation layout |
 /// | 304 | robot | [`RobotState`] (304) |
 /// | 608 | stamps | [`StageStamps`] (64) |
@@ -277,8 +281,8 @@ pub struct Observation {
     pub driver: u32,
     /// Number of valid entries of `values`.
     pub len: u32,
-    /// Always 0.
-    pub _reserved: u32,
+    /// Bit set of [`Observation::HELD_BEFORE`].
+    pub flags: u32,
     /// The task observation `s` (see [`crate::tasks`]).
     pub values: [f32; STATE_CAPACITY],
     /// The robot's full state.
@@ -297,7 +301,7 @@ impl Default for Observation {
             task: 0,
             driver: 0,
             len: 0,
-            _reserved: 0,
+            flags: 0,
             values: [0.0; STATE_CAPACITY],
             robot: RobotState::default(),
             stamps: StageStamps::default(),
@@ -306,6 +310,18 @@ impl Default for Observation {
 }
 
 impl Observation {
+    /// `flags` bit: the control period that ended at this observation (the
+    /// one after the episode's previous step) ran on held setpoints, because
+    /// no command for it came in time or it was refused. Never set at an
+    /// episode's step 0 (the end event carries it for an episode's last
+    /// period: [`EpisodeEvent::LAST_PERIOD_HELD`]).
+    pub const HELD_BEFORE: u32 = 1;
+
+    /// Whether [`Self::HELD_BEFORE`] is set.
+    pub fn held_before(&self) -> bool {
+        self.flags & Self::HELD_BEFORE != 0
+    }
+
     /// The valid observation values.
     pub fn values(&self) -> &[f32] {
         view(&self.values, self.len)
@@ -680,15 +696,17 @@ pub struct CommandReceipt {
 /// | 0 | episode | u64 |
 /// | 8 | seed | u64 |
 /// | 16 | tick | u64 (tick of the event) |
-/// | 24 | steps | u64 (ticks in the episode, at its end) |
+/// | 24 | steps | u64 (control periods the episode lasted, at its end) |
 /// | 32 | kind | u32 ([`EpisodeEventKind`]) |
 /// | 36 | task | u32 ([`crate::TaskId`]) |
 /// | 40 | time_ns | u64 (monotonic) |
+/// | 48 | flags | u32 ([`EpisodeEvent::LAST_PERIOD_HELD`]) |
+/// | 52 | _reserved | u32 |
 ///
-/// Size 48, alignment 8.
+/// Size 56, alignment 8.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
-#[cfg_attr(feature = "ipc", type_name("teleop.EpisodeEvent.v1"))]
+#[cfg_attr(feature = "ipc", type_name("teleop.EpisodeEvent.v2"))]
 #[repr(C)]
 pub struct EpisodeEvent {
     /// Episode index.
@@ -697,7 +715,9 @@ pub struct EpisodeEvent {
     pub seed: u64,
     /// Tick at which it happened.
     pub tick: u64,
-    /// Ticks the episode lasted (0 for `Started`).
+    /// Control periods the episode lasted, one per observation it
+    /// published (0 for `Started`): its ticks, less any tick the driver
+    /// missed (it was stalled), when the physics did not step.
     pub steps: u64,
     /// [`EpisodeEventKind`] as u32.
     pub kind: u32,
@@ -705,6 +725,21 @@ pub struct EpisodeEvent {
     pub task: u32,
     /// Monotonic time of the event (ns).
     pub time_ns: u64,
+    /// Bit set of [`EpisodeEvent::LAST_PERIOD_HELD`].
+    pub flags: u32,
+    /// Always 0.
+    pub _reserved: u32,
+}
+
+impl EpisodeEvent {
+    /// `flags` bit of an end: the episode's last control period ran on
+    /// held setpoints (see [`Observation::HELD_BEFORE`]).
+    pub const LAST_PERIOD_HELD: u32 = 1;
+
+    /// Whether [`Self::LAST_PERIOD_HELD`] is set.
+    pub fn last_period_held(&self) -> bool {
+        self.flags & Self::LAST_PERIOD_HELD != 0
+    }
 }
 
 /// The recorder's progress, published after each episode it writes.
@@ -831,7 +866,7 @@ mod tests {
         );
         assert_eq!(
             (size_of::<EpisodeEvent>(), align_of::<EpisodeEvent>()),
-            (48, 8)
+            (56, 8)
         );
         assert_eq!(
             (size_of::<RecorderStatus>(), align_of::<RecorderStatus>()),
@@ -898,8 +933,11 @@ mod tests {
             ]
         };
         for name in names {
+            let version = name
+                .rsplit_once(".v")
+                .and_then(|(_, v)| v.parse::<u32>().ok());
             assert!(
-                name.starts_with("teleop.") && name.ends_with(".v1"),
+                name.starts_with("teleop.") && version.is_some_and(|v| v >= 1),
                 "{name}"
             );
         }

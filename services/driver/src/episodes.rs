@@ -44,7 +44,6 @@ pub struct EpisodeRunner<R: Robot> {
     episode: u64,
     completed: u64,
     step: u64,
-    started_at: u64,
     seed: u64,
     active: bool,
     done: bool,
@@ -69,7 +68,6 @@ impl<R: Robot> EpisodeRunner<R> {
             episode: resume.next_episode,
             completed: resume.completed_episodes,
             step: 0,
-            started_at: 0,
             seed: 0,
             active: false,
             // A replacement for a driver that already ran the budget starts
@@ -99,6 +97,7 @@ impl<R: Robot> EpisodeRunner<R> {
             kind: EpisodeEventKind::Aborted as u32,
             task: self.robot.task() as u32,
             time_ns: monotonic_ns(),
+            ..EpisodeEvent::default()
         }
     }
 
@@ -107,14 +106,11 @@ impl<R: Robot> EpisodeRunner<R> {
             episode: self.episode,
             seed: self.seed,
             tick,
-            steps: if kind.is_end() {
-                tick - self.started_at
-            } else {
-                0
-            },
+            steps: if kind.is_end() { self.step } else { 0 },
             kind: kind as u32,
             task: self.robot.task() as u32,
             time_ns: monotonic_ns(),
+            ..EpisodeEvent::default()
         }
     }
 
@@ -122,7 +118,6 @@ impl<R: Robot> EpisodeRunner<R> {
         self.seed = episode_seed(self.run_seed, self.episode);
         self.robot.reset(self.seed);
         self.step = 0;
-        self.started_at = tick;
         self.active = true;
         events.push(self.event(EpisodeEventKind::Started, tick));
     }
@@ -183,7 +178,11 @@ impl<R: Robot> EpisodeRunner<R> {
                 StepStatus::Aborted => Some(EpisodeEventKind::Aborted),
             };
             if let Some(kind) = end {
-                out.events.push(self.event(kind, tick));
+                let mut event = self.event(kind, tick);
+                if period.held {
+                    event.flags |= EpisodeEvent::LAST_PERIOD_HELD;
+                }
+                out.events.push(event);
                 self.episode += 1;
                 self.completed += u64::from(kind.counts_as_completed());
                 self.active = false;
@@ -199,6 +198,12 @@ impl<R: Robot> EpisodeRunner<R> {
             episode: self.episode,
             episode_step: self.step,
             episode_seed: self.seed,
+            // The period before a step-0 observation was the last episode's.
+            flags: if out.held && self.step > 0 {
+                Observation::HELD_BEFORE
+            } else {
+                0
+            },
             ..Observation::default()
         };
         self.robot.observe(&mut obs);
@@ -349,6 +354,36 @@ mod tests {
         let bad = r.on_tick(2, Some(&[f32::NAN]));
         assert!(bad.held && bad.rejected);
         assert!(r.robot().applied.is_empty());
+        // The observations say which periods held, for the recorder.
+        let flags = |o: &TickOutcome| o.observation.as_ref().map(|o| o.held_before());
+        assert_eq!((flags(&held), flags(&bad)), (Some(true), Some(true)));
+    }
+
+    #[test]
+    fn held_periods_are_flagged_on_the_observation_after_them_or_the_end() {
+        let mut r = runner(0);
+        assert_eq!(r.on_tick(0, None).observation.map(|o| o.flags), Some(0));
+        let applied = r.on_tick(1, Some(&[0.1])).observation.expect("step 1");
+        assert!(!applied.held_before());
+        r.on_tick(2, Some(&[0.2]));
+        // The last period holds: the end says so, not the next episode's
+        // first observation.
+        let end = r.on_tick(3, None);
+        assert!(end.events[0].last_period_held());
+        assert_eq!(end.events[0].steps, 3);
+        assert!(!end.observation.expect("next episode").held_before());
+    }
+
+    #[test]
+    fn steps_count_the_periods_stepped_not_the_ticks_seen() {
+        // A stalled driver misses ticks 2..=5: the episode has the rows of
+        // the periods it stepped.
+        let mut r = runner(0);
+        r.on_tick(0, None);
+        r.on_tick(1, Some(&[0.1]));
+        r.on_tick(6, Some(&[0.2]));
+        let end = r.on_tick(7, Some(&[0.3]));
+        assert_eq!((end.events[0].tick, end.events[0].steps), (7, 3));
     }
 
     #[test]

@@ -87,7 +87,9 @@ impl SourceCounts {
             Ok(CommandSource::Shared) => self.shared += 1,
             Ok(CommandSource::FallbackHuman) => self.fallback_human += 1,
             Ok(CommandSource::Hold) => self.hold += 1,
-            Err(_) => self.unknown += 1,
+            // Held is a recorded source, never sent: a sender that uses it
+            // is as wrong as an unknown value.
+            Ok(CommandSource::Held) | Err(_) => self.unknown += 1,
         }
     }
 }

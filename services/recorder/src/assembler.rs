@@ -4,11 +4,18 @@
 //! tick and filled as parts arrive. The driver publishes an episode's end
 //! after it received the command of the episode's last tick, so by the time
 //! the end event is handled (after draining every other service) all rows
-//! of the episode are present. The episode spans the `steps` ticks before
-//! the end event, and its first row must be the episode's step 0 (from the
-//! observation): the start event is not needed, so a recorder that
-//! subscribed to episode events a moment late loses nothing. An episode with
-//! a missing part is discarded and counted, never written half.
+//! of the episode are present. The episode is the `steps` rows of its
+//! episode before the end event, by episode step from 0 (from the
+//! observations): the start event is not needed, so a recorder that
+//! subscribed to episode events a moment late loses nothing, and a tick the
+//! driver missed (stalled) is simply not a row.
+//!
+//! A row whose control period the driver stepped on held setpoints (the
+//! next observation, or the end, says so) is written with a zero command of
+//! source [`CommandSource::Held`], whatever arrived for it: that is what
+//! the robot did while the operator, ik-blend or assist was down or late.
+//! An episode with any other missing part is discarded and counted, never
+//! written half.
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -16,8 +23,8 @@ use std::collections::{BTreeMap, BTreeSet};
 const CONCLUDED_KEPT: usize = 64;
 
 use shared_types::{
-    Command, DriverKind, EpisodeEvent, EpisodeEventKind, HumanAction, Observation, OperatorInput,
-    TaskId,
+    Command, CommandSource, DriverKind, EpisodeEvent, EpisodeEventKind, HumanAction, Observation,
+    OperatorInput, TaskId,
 };
 
 use teleop_dataset::{EpisodeMeta, EpisodeRecord, Row};
@@ -28,6 +35,8 @@ struct PartialRow {
     episode_step: u64,
     driver: u32,
     observation: Option<Row>,
+    /// The observation says the period before it held.
+    held_before: bool,
     operator_input: bool,
     human_action: bool,
     command: bool,
@@ -120,6 +129,7 @@ impl EpisodeAssembler {
         r.episode = obs.episode;
         r.episode_step = obs.episode_step;
         r.driver = obs.driver;
+        r.held_before = obs.held_before();
         r.observation = Some(row);
     }
 
@@ -187,11 +197,18 @@ impl EpisodeAssembler {
             }));
         }
         let end_tick = event.tick;
-        let first_tick = end_tick.saturating_sub(event.steps);
-        let begins_at_step_zero = self.rows.get(&first_tick).is_some_and(|r| {
-            r.episode == event.episode && r.episode_step == 0 && r.observation.is_some()
-        });
-        let driver = self.rows.get(&first_tick).map(|r| r.driver);
+        // Rows before the end belong to this or older episodes: done with
+        // them. This episode's are keyed by step: a tick the driver missed
+        // (stalled) has no row, an observation the recorder lost leaves a
+        // step without one.
+        let later = self.rows.split_off(&end_tick);
+        let mut steps: BTreeMap<u64, (u64, PartialRow)> = std::mem::replace(&mut self.rows, later)
+            .into_iter()
+            .filter(|(_, r)| r.episode == event.episode && r.observation.is_some())
+            .map(|(tick, r)| (r.episode_step, (tick, r)))
+            .collect();
+        let begins_at_step_zero = steps.contains_key(&0);
+        let driver = steps.get(&0).map(|(_, r)| r.driver);
         let spec = self.task.spec();
         let mut meta = self.template.clone();
         if let Some(kind) = driver.and_then(|d| DriverKind::try_from(d).ok()) {
@@ -203,24 +220,36 @@ impl EpisodeAssembler {
         let mut record = EpisodeRecord::new(meta, spec.observation_dim, spec.action_dim);
         let mut missing = 0u64;
         let mut first_missing = None;
-        for tick in first_tick..end_tick {
-            match self.rows.remove(&tick) {
+        for step in 0..event.steps {
+            // Whether the driver stepped this row's period on held setpoints:
+            // the next observation says so, or the end for the last one.
+            let held = match steps.get(&(step + 1)) {
+                Some((_, next)) => next.held_before,
+                None => step + 1 == event.steps && event.last_period_held(),
+            };
+            match steps.remove(&step).map(|(_, r)| r) {
                 Some(PartialRow {
-                    episode,
+                    observation: Some(mut row),
+                    ..
+                }) if held => {
+                    // What the robot did: nothing was applied.
+                    row.command.fill(0.0);
+                    row.command_source = CommandSource::Held as u32;
+                    record.push_row(&row);
+                }
+                Some(PartialRow {
                     observation: Some(row),
                     operator_input: true,
                     human_action: true,
                     command: true,
                     ..
-                }) if episode == event.episode => record.push_row(&row),
+                }) => record.push_row(&row),
                 other => {
                     missing += 1;
-                    first_missing.get_or_insert_with(|| (tick, missing_parts(other.as_ref())));
+                    first_missing.get_or_insert_with(|| (step, missing_parts(other.as_ref())));
                 }
             }
         }
-        // Rows before the end belong to this or older episodes: done with them.
-        self.rows = self.rows.split_off(&end_tick);
         if !begins_at_step_zero {
             return Some(Err(Discarded {
                 episode: event.episode,
@@ -232,11 +261,11 @@ impl EpisodeAssembler {
             return Some(Err(Discarded {
                 episode: event.episode,
                 reason: match first_missing {
-                    Some((tick, parts)) => format!(
-                        "{missing} of {} ticks incomplete (ticks {first_tick}..{end_tick}; first: tick {tick}, missing {parts})",
+                    Some((step, parts)) => format!(
+                        "{missing} of {} steps incomplete (ending at tick {end_tick}; first: step {step}, missing {parts})",
                         event.steps
                     ),
-                    None => format!("{missing} of {} ticks incomplete", event.steps),
+                    None => format!("{missing} of {} steps incomplete", event.steps),
                 },
                 missing_rows: missing,
             }));
@@ -288,7 +317,16 @@ mod tests {
             kind: kind as u32,
             task: 3,
             time_ns: 1,
+            ..EpisodeEvent::default()
         }
+    }
+
+    /// Which parts of a tick arrive.
+    #[derive(Clone, Copy, PartialEq)]
+    enum Parts {
+        All,
+        NoCommand,
+        ObservationOnly,
     }
 
     /// Feeds every part of `tick`, of an episode that began at `first`.
@@ -299,16 +337,42 @@ mod tests {
         first: u64,
         skip_command: bool,
     ) {
+        let parts = if skip_command {
+            Parts::NoCommand
+        } else {
+            Parts::All
+        };
+        feed_row(a, episode, tick, tick - first, false, parts);
+    }
+
+    /// Feeds `parts` of `tick`, episode step `step`; `held_before`: the
+    /// driver held in the period before it.
+    fn feed_row(
+        a: &mut EpisodeAssembler,
+        episode: u64,
+        tick: u64,
+        step: u64,
+        held_before: bool,
+        parts: Parts,
+    ) {
         let mut obs = Observation {
             tick,
             episode,
-            episode_step: tick - first,
+            episode_step: step,
             task: TaskId::GripperPickPlace as u32,
+            flags: if held_before {
+                Observation::HELD_BEFORE
+            } else {
+                0
+            },
             ..Observation::default()
         };
         obs.set_values(&[tick as f32; 27]);
         obs.stamps.mark(Stage::Tick, 10 + tick);
         a.on_observation(&obs);
+        if parts == Parts::ObservationOnly {
+            return;
+        }
         a.on_operator_input(&OperatorInput {
             tick,
             episode,
@@ -322,7 +386,7 @@ mod tests {
         };
         h.set_action(&[0.1; 8]);
         a.on_human_action(&h);
-        if !skip_command {
+        if parts == Parts::All {
             let mut c = Command {
                 tick,
                 episode,
@@ -422,6 +486,70 @@ mod tests {
             .expect("end")
             .expect_err("gap");
         assert_eq!(d.missing_rows, 1);
+    }
+
+    #[test]
+    fn periods_the_driver_held_are_written_as_held_whatever_arrived() {
+        // Step 1: the operator was down (nothing but the observation);
+        // step 2: its command came too late and was not applied; step 3,
+        // the last: nothing came, the end says it held.
+        let mut a = assembler();
+        feed_row(&mut a, 0, 0, 0, false, Parts::All);
+        feed_row(&mut a, 0, 1, 1, false, Parts::ObservationOnly);
+        feed_row(&mut a, 0, 2, 2, true, Parts::All);
+        feed_row(&mut a, 0, 3, 3, true, Parts::ObservationOnly);
+        let mut end = event(EpisodeEventKind::Succeeded, 0, 4, 4);
+        end.flags = EpisodeEvent::LAST_PERIOD_HELD;
+        let r = a.on_episode_event(&end).expect("end").expect("written");
+        let held = CommandSource::Held as u32;
+        let sent = Command::default().source;
+        assert_eq!(r.command_sources, [sent, held, held, held]);
+        assert_eq!(r.command(0), &[0.2; 8]);
+        for t in 1..4 {
+            assert_eq!(r.command(t), &[0.0; 8], "row {t}");
+        }
+        // What did arrive is kept: the late command's human action.
+        assert_eq!(r.human_action(2), &[0.1; 8]);
+    }
+
+    #[test]
+    fn a_missing_command_the_driver_did_not_hold_for_is_still_a_gap() {
+        // The command reached the driver (no held flag after it) but not the
+        // recorder: the row cannot be written truthfully.
+        let mut a = assembler();
+        feed_row(&mut a, 0, 0, 0, false, Parts::All);
+        feed_row(&mut a, 0, 1, 1, false, Parts::NoCommand);
+        feed_row(&mut a, 0, 2, 2, false, Parts::All);
+        let d = a
+            .on_episode_event(&event(EpisodeEventKind::Succeeded, 0, 3, 3))
+            .expect("end")
+            .expect_err("gap");
+        assert_eq!(d.missing_rows, 1);
+        assert!(d.reason.contains("step 1, missing command"), "{}", d.reason);
+    }
+
+    #[test]
+    fn ticks_the_driver_missed_are_not_rows_but_a_lost_observation_is_a_gap() {
+        // The driver was stalled over ticks 2..=4: its steps go on from 2
+        // at tick 5.
+        let mut a = assembler();
+        for (tick, step) in [(0, 0), (1, 1), (5, 2), (6, 3)] {
+            feed_row(&mut a, 0, tick, step, false, Parts::All);
+        }
+        let r = a
+            .on_episode_event(&event(EpisodeEventKind::Succeeded, 0, 7, 4))
+            .expect("end")
+            .expect("written");
+        assert_eq!(r.ticks, [0, 1, 5, 6]);
+        // Step 2's observation never reached the recorder.
+        for (tick, step) in [(7, 0), (8, 1), (10, 3)] {
+            feed_row(&mut a, 1, tick, step, false, Parts::All);
+        }
+        let d = a
+            .on_episode_event(&event(EpisodeEventKind::Succeeded, 1, 11, 4))
+            .expect("end")
+            .expect_err("gap");
+        assert!(d.reason.contains("step 2"), "{}", d.reason);
     }
 
     #[test]

@@ -21,7 +21,8 @@ use std::path::{Path, PathBuf};
 
 use shared_types::{Command, EpisodeEvent, HumanAction, Observation, OperatorInput};
 
-const MAGIC: &[u8; 8] = b"TLJRNL01";
+// 02: episode events grew to 56 bytes (flags).
+const MAGIC: &[u8; 8] = b"TLJRNL02";
 const HEADER: usize = 5;
 
 /// One journaled message.

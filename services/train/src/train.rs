@@ -15,7 +15,7 @@ use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
-use shared_types::TaskId;
+use shared_types::{CommandSource, TaskId};
 use teleop_dataset::{Dataset, EpisodeRecord};
 
 use crate::TrainError;
@@ -100,6 +100,10 @@ pub struct TrainingPairs {
     pub successes: usize,
     /// Rows left out because a value was not finite.
     pub skipped_rows: usize,
+    /// Rows left out because the driver held its setpoints in them
+    /// ([`CommandSource::Held`]: no command was applied, so no
+    /// demonstration).
+    pub held_rows: usize,
     /// Control rate of the episodes (Hz), when they came from recordings:
     /// all must share it, since actions are per-tick deltas.
     pub rate_hz: Option<f64>,
@@ -117,6 +121,7 @@ impl TrainingPairs {
             episodes: 0,
             successes: 0,
             skipped_rows: 0,
+            held_rows: 0,
             rate_hz: None,
         }
     }
@@ -171,8 +176,9 @@ impl TrainingPairs {
         }
     }
 
-    /// Pairs `(observation(t), command(t))` for every row of every record.
-    /// Every record must be for `task` and have its dimensions.
+    /// Pairs `(observation(t), command(t))` for every row of every record
+    /// but those the driver held in (counted in `held_rows`). Every record
+    /// must be for `task` and have its dimensions.
     pub fn from_records(records: &[EpisodeRecord], task: TaskId) -> Result<Self, TrainError> {
         let spec = task.spec();
         let mut pairs = Self::new(spec.name, spec.observation_dim, spec.action_dim);
@@ -213,6 +219,10 @@ impl TrainingPairs {
                 )));
             }
             for t in 0..rows {
+                if r.command_sources.get(t) == Some(&(CommandSource::Held as u32)) {
+                    pairs.held_rows += 1;
+                    continue;
+                }
                 pairs.push(r.observation(t), r.command(t))?;
             }
             pairs.episodes += 1;

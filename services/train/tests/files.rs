@@ -64,6 +64,19 @@ fn pairs_from_a_dataset_directory() {
 }
 
 #[test]
+fn rows_the_driver_held_in_are_not_training_pairs() {
+    // The operator was down for rows 3..8: the robot held, nobody
+    // demonstrated anything there.
+    let task = TaskId::GripperArticulated;
+    let mut r = record(task, 0, "succeeded", 20);
+    for t in 3..8 {
+        r.command_sources[t] = shared_types::CommandSource::Held as u32;
+    }
+    let pairs = TrainingPairs::from_records(&[r], task).unwrap();
+    assert_eq!((pairs.len(), pairs.held_rows), (15, 5));
+}
+
+#[test]
 fn model_file_round_trip() {
     let task = TaskId::GripperArticulated;
     let pairs = TrainingPairs::from_records(&[record(task, 0, "succeeded", 100)], task).unwrap();
