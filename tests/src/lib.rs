@@ -4,6 +4,8 @@
 
 #![warn(missing_docs)]
 
+pub mod chaos;
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::Once;

@@ -8,6 +8,7 @@
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
+use teleop_integration_tests::chaos::SplitMix64;
 use teleop_integration_tests::{Run, assert_success, service_pid, wait_bounded};
 use teleop_recorder::Dataset;
 
@@ -23,15 +24,6 @@ const ROUNDS: usize = 2;
 /// Episodes the loop must still complete after the last kill.
 const EPISODES_AFTER: usize = 10;
 
-/// splitmix64: the kill schedule is seeded, so a failure can be replayed.
-fn next(state: &mut u64) -> u64 {
-    *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
-
 #[test]
 fn every_service_killed_twice_is_restarted_and_no_finished_episode_is_lost() {
     let run = Run::new("faults");
@@ -42,14 +34,12 @@ fn every_service_killed_twice_is_restarted_and_no_finished_episode_is_lost() {
         .spawn()
         .expect("deploy/run.sh");
 
-    let mut rng = 0x5eed_u64;
+    // The kill schedule is seeded, so a failure can be replayed.
+    let mut rng = SplitMix64::new(0x5eed);
     let mut order: Vec<usize> = (0..VICTIMS.len() * ROUNDS)
         .map(|i| i % VICTIMS.len())
         .collect();
-    // Fisher-Yates with the seeded generator.
-    for i in (1..order.len()).rev() {
-        order.swap(i, (next(&mut rng) % (i as u64 + 1)) as usize);
-    }
+    rng.shuffle(&mut order);
     // Wait for the first written episode: the loop is running.
     let start = Instant::now();
     while Dataset::open(&run.dataset()).map_or(0, |d| d.len()) == 0 {
@@ -62,7 +52,7 @@ fn every_service_killed_twice_is_restarted_and_no_finished_episode_is_lost() {
     let mut kills = Vec::new();
     for &victim in &order {
         let (binary, _) = VICTIMS[victim];
-        std::thread::sleep(Duration::from_millis(100 + next(&mut rng) % 400));
+        std::thread::sleep(Duration::from_millis(rng.between(100, 499)));
         let deadline = Instant::now() + Duration::from_secs(20);
         // The previous kill's replacement may still be starting.
         let pid = loop {

@@ -11,7 +11,9 @@ use shared_types::{
     Tick, monotonic_ns,
 };
 use teleop_runtime::Resume;
-use teleop_runtime::ipc::{IpcContext, PortCounts, new_waitset, wait_for_events};
+use teleop_runtime::ipc::{
+    IpcContext, PortCounts, new_waitset, sleep_unless_stopped, wait_for_events,
+};
 use teleop_runtime::timer::PeriodicTimer;
 
 use crate::pacer::{Pacer, PacerDecision};
@@ -83,7 +85,7 @@ fn wait_for_pipeline(ctx: &IpcContext, group: GroupOptions) -> Result<bool> {
                 }
             }
         }
-        if ctx.node().wait(Duration::from_millis(5)).is_err() {
+        if !sleep_unless_stopped(ctx.node(), Duration::from_millis(5)) {
             return Ok(false);
         }
     }

@@ -16,9 +16,10 @@
 //! ```
 
 use core::fmt::Debug;
+use core::sync::atomic::{AtomicBool, Ordering};
 use core::time::Duration;
 
-use iceoryx2::node::NodeState;
+use iceoryx2::node::{NodeState, NodeWaitFailure};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -27,6 +28,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::PortFactory as _;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
 use iceoryx2::waitset::WaitSetRunResult;
+use iceoryx2_bb_posix::signal::SignalHandler;
 use shared_types::graph::{Role, ServiceId, ServiceSpec};
 use shared_types::services;
 
@@ -454,9 +456,30 @@ pub fn new_waitset() -> Result<ServiceWaitSet, WaitSetError> {
         .map_err(WaitSetError::Create)
 }
 
+/// SIGINT or SIGTERM was seen. Sticky, because iceoryx2's own check of
+/// its signal handler consumes the signal.
+static STOP_REQUESTED: AtomicBool = AtomicBool::new(false);
+
+/// Whether SIGINT or SIGTERM asked this process to stop. A wait cut short
+/// by any other signal, or by the process being stopped and continued
+/// (SIGSTOP, a debugger, a suspended terminal, then SIGCONT: Linux then
+/// fails `epoll_wait` and `nanosleep` with EINTR, which iceoryx2 reports
+/// as an interrupt), is not one.
+pub fn stop_requested() -> bool {
+    if STOP_REQUESTED.load(Ordering::Relaxed) {
+        return true;
+    }
+    let requested = SignalHandler::termination_requested();
+    if requested {
+        STOP_REQUESTED.store(true, Ordering::Relaxed);
+    }
+    requested
+}
+
 /// Blocks until an attachment of `waitset` fires (or `timeout` passes).
 /// Returns false when the process was asked to stop (SIGINT or SIGTERM):
-/// the one way every service loop ends.
+/// the one way every service loop ends. A wait a stall or another signal
+/// interrupted returns true, as a timeout would.
 pub fn wait_for_events(
     waitset: &WaitSet<ipc::Service>,
     timeout: Option<Duration>,
@@ -466,10 +489,29 @@ pub fn wait_for_events(
         Some(t) => waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, t),
     }
     .map_err(WaitSetError::Wait)?;
-    Ok(!matches!(
-        result,
-        WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
-    ))
+    Ok(match result {
+        // iceoryx2 consumed the signal to say so.
+        WaitSetRunResult::TerminationRequest => {
+            STOP_REQUESTED.store(true, Ordering::Relaxed);
+            false
+        }
+        // EINTR: SIGINT or SIGTERM not yet consumed, or anything else.
+        WaitSetRunResult::Interrupt => !stop_requested(),
+        WaitSetRunResult::StopRequest | WaitSetRunResult::AllEventsHandled => true,
+    })
+}
+
+/// Sleeps `duration` on `node`'s clock; false when the process was asked
+/// to stop (see [`stop_requested`]; a stall is not a request).
+pub fn sleep_unless_stopped(node: &Node<ipc::Service>, duration: Duration) -> bool {
+    match node.wait(duration) {
+        Ok(()) => true,
+        Err(NodeWaitFailure::TerminationRequest) => {
+            STOP_REQUESTED.store(true, Ordering::Relaxed);
+            false
+        }
+        Err(NodeWaitFailure::Interrupt) => !stop_requested(),
+    }
 }
 
 /// What [`remove_stale_nodes`] found.
@@ -595,6 +637,36 @@ mod tests {
             shared_memory_files(&p)
         );
         assert!(!std::path::Path::new(&format!("/tmp/iceoryx2/{p}")).exists());
+    }
+
+    extern "C" fn do_nothing(_: libc::c_int) {}
+
+    #[test]
+    fn a_wait_another_signal_cuts_short_is_not_a_stop_request() {
+        // What a SIGSTOP/SIGCONT stall does to a waiting service, with a
+        // signal a test can send to one thread: epoll_wait fails with EINTR.
+        let waitset = new_waitset().expect("waitset");
+        let _guard = waitset
+            .attach_interval(Duration::from_secs(10))
+            .expect("interval");
+        // SAFETY: a handler that does nothing, for SIGUSR1 only.
+        unsafe { libc::signal(libc::SIGUSR1, do_nothing as *const () as libc::sighandler_t) };
+        // SAFETY: the calling thread's own handle.
+        let waiter = unsafe { libc::pthread_self() };
+        let poke = std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_millis(100));
+            // SAFETY: the waiting thread lives until this thread is joined.
+            unsafe { libc::pthread_kill(waiter, libc::SIGUSR1) };
+        });
+        let start = std::time::Instant::now();
+        let go_on = wait_for_events(&waitset, Some(Duration::from_secs(10))).expect("wait");
+        poke.join().expect("poke");
+        assert!(
+            start.elapsed() < Duration::from_secs(9),
+            "the signal did not cut the wait short"
+        );
+        assert!(go_on, "an interrupted wait ended the loop");
+        assert!(!stop_requested());
     }
 
     #[test]

@@ -1,0 +1,73 @@
+//! The short chaos run through the deploy script, under both of the
+//! issue's profiles: each service SIGKILLed once and stalled once
+//! (SIGSTOP for 0.5-2 s, then SIGCONT) at seeded moments. Every service
+//! must come back, no file may be corrupt, every episode the driver
+//! completed must be written (a driver kill aborts its episode: that one
+//! is not completed), and no recorded command may be non-finite or outside
+//! the limits. Episodes time out after 8 s instead of 30 to keep it short.
+//! The soak (`teleop-chaos`) runs the same code 20 kills per service long.
+
+use std::process::Stdio;
+use std::sync::Mutex;
+use std::time::Duration;
+
+use teleop_integration_tests::chaos::{self, CASES, Case, Plan, Soak};
+use teleop_integration_tests::{Run, trained_model, workspace_root};
+use teleop_profile::Profile;
+
+/// One group at a time: two would share the 2 cores CI has.
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+fn chaos_run(case: &Case, tag: &str, seed: u64) {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let run = Run::new(tag);
+    let model = case
+        .assist
+        .then(|| trained_model(run.dir.path(), case.rate_hz));
+    // The small agent mostly times out: 8 s episodes instead of 30 keep
+    // the run short (the checks are about faults, not skill).
+    let mut profile = Profile::load(&workspace_root().join("deploy/profiles/default.toml"))
+        .expect("default profile");
+    profile.driver.episode_timeout_s = 8.0;
+    let profile_path = run.dir.path().join("chaos.toml");
+    std::fs::write(&profile_path, profile.to_toml_string()).expect("profile");
+    let args = case.args(model.as_deref());
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let mut group = run.command(profile_path.to_str().expect("utf-8 path"), &args);
+    group.stdout(Stdio::null()).stderr(Stdio::null());
+    let plan = Plan::short(seed);
+    let runs_dir = run.runs_dir();
+    let dataset = run.dataset();
+    let soak = Soak {
+        prefix: &run.prefix,
+        runs_dir: &runs_dir,
+        dataset: &dataset,
+        plan: &plan,
+        episode_within: Duration::from_secs(90),
+    };
+    let outcome = chaos::run(group, &soak, |i, e| eprintln!("{i}: {e:?}"))
+        .unwrap_or_else(|e| panic!("{}: {e}", case.name));
+    let report = &outcome.report;
+    eprintln!("{}: {:?}\n{report}", case.name, outcome.injected);
+    assert_eq!(report.violations(), Vec::<String>::new(), "{report}");
+    // The run did what the plan said and the checks saw real data.
+    let services =
+        chaos::victims(&Profile::load(&outcome.run_dir.join("profile.toml")).expect("profile"));
+    assert_eq!(outcome.injected.kills.len(), services.len());
+    assert_eq!(outcome.injected.stalls.len(), services.len());
+    assert!(report.completed >= 2 && report.rows > 100, "{report}");
+    // The operator's and ik-blend's outages were held, not lost.
+    assert!(report.held_rows > 0, "{report}");
+    let summary = run.summary();
+    run.assert_clean(&summary);
+}
+
+#[test]
+fn chaos_at_100hz_loses_no_completed_episode() {
+    chaos_run(&CASES[0], "ch100", 0xc4a05);
+}
+
+#[test]
+fn chaos_at_20hz_with_the_assist_loses_no_completed_episode() {
+    chaos_run(&CASES[1], "ch20", 0xc4a06);
+}
