@@ -539,7 +539,23 @@ pub const CASES: [Case; 2] = [
     },
 ];
 
+/// Episodes of a chaos run time out after this long (simulated s): a
+/// driver is killed every 10-15 s, so 30 s episodes (the default profile's,
+/// which a small agent mostly runs into) would hardly ever complete.
+pub const EPISODE_TIMEOUT_S: f64 = 8.0;
+
 impl Case {
+    /// Writes the case's profile into `dir`: the default profile with
+    /// episodes of [`EPISODE_TIMEOUT_S`]. Returns its path.
+    pub fn write_profile(&self, dir: &Path) -> std::io::Result<PathBuf> {
+        let default = crate::workspace_root().join("deploy/profiles/default.toml");
+        let mut profile = Profile::load(&default).map_err(std::io::Error::other)?;
+        profile.driver.episode_timeout_s = EPISODE_TIMEOUT_S;
+        let path = dir.join(format!("chaos-{}.toml", self.name));
+        std::fs::write(&path, profile.to_toml_string())?;
+        Ok(path)
+    }
+
     /// The deploy script's options for this case (`model`: the agent's
     /// file, for the assist case).
     pub fn args(&self, model: Option<&Path>) -> Vec<String> {

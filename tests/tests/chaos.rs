@@ -4,15 +4,15 @@
 //! must come back, no file may be corrupt, every episode the driver
 //! completed must be written (a driver kill aborts its episode: that one
 //! is not completed), and no recorded command may be non-finite or outside
-//! the limits. Episodes time out after 8 s instead of 30 to keep it short.
-//! The soak (`teleop-chaos`) runs the same code 20 kills per service long.
+//! the limits. Episodes time out after 8 s
+//! ([`chaos::EPISODE_TIMEOUT_S`]). The soak (`teleop-chaos`) runs the same code 20 kills per service long.
 
 use std::process::Stdio;
 use std::sync::Mutex;
 use std::time::Duration;
 
 use teleop_integration_tests::chaos::{self, CASES, Case, Plan, Soak};
-use teleop_integration_tests::{Run, trained_model, workspace_root};
+use teleop_integration_tests::{Run, trained_model};
 use teleop_profile::Profile;
 
 /// One group at a time: two would share the 2 cores CI has.
@@ -24,13 +24,7 @@ fn chaos_run(case: &Case, tag: &str, seed: u64) {
     let model = case
         .assist
         .then(|| trained_model(run.dir.path(), case.rate_hz));
-    // The small agent mostly times out: 8 s episodes instead of 30 keep
-    // the run short (the checks are about faults, not skill).
-    let mut profile = Profile::load(&workspace_root().join("deploy/profiles/default.toml"))
-        .expect("default profile");
-    profile.driver.episode_timeout_s = 8.0;
-    let profile_path = run.dir.path().join("chaos.toml");
-    std::fs::write(&profile_path, profile.to_toml_string()).expect("profile");
+    let profile_path = case.write_profile(run.dir.path()).expect("profile");
     let args = case.args(model.as_deref());
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let mut group = run.command(profile_path.to_str().expect("utf-8 path"), &args);

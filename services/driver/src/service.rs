@@ -80,6 +80,11 @@ pub fn run<R: Robot>(
 
         let mut due = Vec::new();
         ticks.for_each(|t| due.push(*t))?;
+        if !due.is_empty() {
+            // A recorder that (re)connected gets the episode events it
+            // missed now, not at the next episode's end.
+            episode_events.deliver_history()?;
+        }
         for tick in due {
             let outcome = stage.on_tick(tick.tick);
             for event in &outcome.events {

@@ -89,7 +89,8 @@ fn hand_on(
 ) -> Result<bool> {
     match outcome {
         Ok(record) => {
-            let first = event.tick.saturating_sub(event.steps);
+            // Not `tick - steps`: ticks a stalled driver missed are no rows.
+            let first = record.ticks.first().copied().unwrap_or(event.tick);
             progress.on_sent(event.episode, first, event.tick);
             writer
                 .send(record)

@@ -24,6 +24,7 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections as _;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::PortFactory as _;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
@@ -372,6 +373,20 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Outbox<T> {
     pub fn subscribers(&self) -> usize {
         self.service.dynamic_config().number_of_subscribers()
     }
+
+    /// Hands the publisher's history to subscribers that connected since
+    /// the last send. iceoryx2 does that only on a send or on this call, so
+    /// a publisher that sends rarely (episode events) calls it every tick:
+    /// a restarted recorder then gets what it missed within a tick, even if
+    /// this publisher dies before it sends again. A few microseconds.
+    pub fn deliver_history(&self) -> Result<(), SendError> {
+        self.publisher
+            .update_connections()
+            .map_err(|source| SendError::History {
+                name: self.name.clone(),
+                source,
+            })
+    }
 }
 
 /// Receives `T` from a data service; its listener wakes a WaitSet.
@@ -637,6 +652,30 @@ mod tests {
             shared_memory_files(&p)
         );
         assert!(!std::path::Path::new(&format!("/tmp/iceoryx2/{p}")).exists());
+    }
+
+    #[test]
+    fn a_late_subscriber_gets_the_history_once_it_is_delivered() {
+        // A restarted recorder subscribes after the episode's end went out;
+        // the driver sends no other event until the next end.
+        let p = prefix("hist");
+        let ctx = IpcContext::new("t", &p).expect("node");
+        let events = ctx
+            .outbox::<shared_types::EpisodeEvent>(services::EPISODE_EVENT)
+            .expect("outbox");
+        let end = shared_types::EpisodeEvent {
+            episode: 1,
+            ..Default::default()
+        };
+        events.send(&end).expect("send");
+        let late = ctx
+            .inbox_with_history::<shared_types::EpisodeEvent>(services::EPISODE_EVENT, 16, 16)
+            .expect("inbox");
+        assert_eq!(late.receive().expect("rx"), None, "not before delivery");
+        events.deliver_history().expect("deliver");
+        assert_eq!(late.receive().expect("rx").map(|e| e.episode), Some(1));
+        drop((events, late, ctx));
+        remove_run_resources(&p).expect("cleanup");
     }
 
     extern "C" fn do_nothing(_: libc::c_int) {}

@@ -1,7 +1,8 @@
 //! The chaos soak: the deploy script's group under the 100 Hz profile and
-//! the 20 Hz profile with the assist, each service SIGKILLed 20 times and
-//! stalled 5 times for 0.5-2 s at seeded moments, then every check of
-//! `teleop_integration_tests::chaos`. Exits 1 when a check fails.
+//! the 20 Hz profile with the assist (the default profile, episodes of 8 s),
+//! each service SIGKILLed 20 times and stalled 5 times for 0.5-2 s at
+//! seeded moments, then every check of `teleop_integration_tests::chaos`.
+//! Exits 1 when a check fails.
 //!
 //! `cargo run --release -p teleop-integration-tests --bin teleop-chaos -- [--case 100hz|20hz-assist|all] [--seed N] [--kills N] [--stalls N] [--quick] [--model PATH] [--out DIR]`
 //!
@@ -106,9 +107,10 @@ fn run_case(case: &Case, args: &Args, n: usize) -> Result<bool> {
     let runs_dir = dir.join("runs");
     let dataset = dir.join("dataset");
     let log = std::fs::File::create(dir.join("deploy.log")).context("deploy.log")?;
+    let profile = case.write_profile(&dir)?;
     let mut group = Command::new(workspace_root().join("deploy/run.sh"));
     group
-        .arg(workspace_root().join("deploy/profiles/default.toml"))
+        .arg(&profile)
         .args(case.args(model.as_deref()))
         .arg("--runs-dir")
         .arg(&runs_dir)

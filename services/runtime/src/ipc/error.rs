@@ -11,6 +11,7 @@ use iceoryx2::port::listener::ListenerCreateError;
 use iceoryx2::port::notifier::{NotifierCreateError, NotifierNotifyError};
 use iceoryx2::port::publisher::PublisherCreateError;
 use iceoryx2::port::subscriber::SubscriberCreateError;
+use iceoryx2::port::update_connections::ConnectionFailure;
 use iceoryx2::port::{LoanError, ReceiveError as IoxReceiveError, SendError as IoxSendError};
 use iceoryx2::prelude::SemanticStringError;
 use iceoryx2::service::builder::event::EventOpenOrCreateError;
@@ -237,6 +238,15 @@ pub enum SendError {
         /// iceoryx2's error.
         #[source]
         source: NotifierNotifyError,
+    },
+    /// The publisher's history could not be handed to a new subscriber.
+    #[error("delivering the history of {name}")]
+    History {
+        /// The service.
+        name: String,
+        /// iceoryx2's error.
+        #[source]
+        source: ConnectionFailure,
     },
 }
 
