@@ -468,7 +468,7 @@ pub fn check(run_dir: &Path, dataset: &Path, injected: &Injected) -> Result<Repo
         on_disk.push(record.meta.episode);
         for t in 0..record.len() {
             report.rows += 1;
-            if record.command_sources[t] == CommandSource::Held as u32 {
+            if record.command_sources.get(t) == Some(&(CommandSource::Held as u32)) {
                 report.held_rows += 1;
             }
             let c = record.command(t);
@@ -479,7 +479,13 @@ pub fn check(run_dir: &Path, dataset: &Path, injected: &Injected) -> Result<Repo
                     .all(|(v, max)| v.abs() <= max * (1.0 + 1e-5))
                 && c.get(DOF)
                     .is_none_or(|g| g.abs() <= limits.max_gripper_step * (1.0 + 1e-5));
-            let state = &record.robot_states[t * 8..t * 8 + 8];
+            let Some(state) = record.robot_states.get(t * 8..t * 8 + 8) else {
+                report.out_of_limits.push(format!(
+                    "episode {}: row {t} has no robot state",
+                    record.meta.episode
+                ));
+                continue;
+            };
             // The joints as measured (the solver may overshoot a limit a
             // little under load).
             let arm_within = state[..DOF]
@@ -494,7 +500,8 @@ pub fn check(run_dir: &Path, dataset: &Path, injected: &Injected) -> Result<Repo
             if !(within && arm_within) {
                 report.out_of_limits.push(format!(
                     "episode {} tick {}: command {c:?}, arm {state:?}",
-                    record.meta.episode, record.ticks[t]
+                    record.meta.episode,
+                    record.ticks.get(t).copied().unwrap_or_default()
                 ));
             }
         }
