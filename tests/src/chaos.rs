@@ -397,15 +397,20 @@ fn run_error(what: impl fmt::Display) -> CheckError {
     CheckError::Run(what.to_string())
 }
 
-/// The latest run directory under `runs_dir` (run ids start with the time
-/// in hex, so they sort by start).
-pub fn latest_run(runs_dir: &Path) -> Result<PathBuf, CheckError> {
+/// The latest run directory under `runs_dir` that holds `file` (run ids
+/// start with the time in hex, so they sort by start).
+fn latest_run_with(runs_dir: &Path, file: &str) -> Result<PathBuf, CheckError> {
     std::fs::read_dir(runs_dir)
         .map_err(|e| run_error(format!("{}: {e}", runs_dir.display())))?
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.join("summary.json").exists())
+        .filter(|p| p.join(file).exists())
         .max()
-        .ok_or_else(|| run_error(format!("no finished run in {}", runs_dir.display())))
+        .ok_or_else(|| run_error(format!("no run with {file} in {}", runs_dir.display())))
+}
+
+/// The latest finished run (with its `summary.json`) under `runs_dir`.
+pub fn latest_run(runs_dir: &Path) -> Result<PathBuf, CheckError> {
+    latest_run_with(runs_dir, "summary.json")
 }
 
 /// Checks the run in `run_dir` (its `summary.json`, `profile.toml` and
@@ -696,12 +701,8 @@ fn faults_then_stop(
     }
     // The run directory holds the effective profile: its group is the
     // victims.
-    let run_dir = std::fs::read_dir(soak.runs_dir)
-        .map_err(|e| SoakError::Start(e.to_string()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.join("profile.toml").exists())
-        .max()
-        .ok_or_else(|| SoakError::Start("no run directory".to_owned()))?;
+    let run_dir = latest_run_with(soak.runs_dir, "profile.toml")
+        .map_err(|e| SoakError::Start(e.to_string()))?;
     let profile = Profile::load(&run_dir.join("profile.toml"))
         .map_err(|e| SoakError::Start(e.to_string()))?;
     let victims = victims(&profile);
