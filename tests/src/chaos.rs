@@ -315,6 +315,9 @@ pub struct Report {
     pub completed: u64,
     /// Episodes the driver aborted (a driver kill).
     pub aborted: u64,
+    /// Whether a killed driver resumes its episode (the simulation's
+    /// replay log), so that no episode may be aborted.
+    pub driver_resumes: bool,
     /// Episode files on disk.
     pub written: u64,
     /// Episode files that do not read back.
@@ -347,6 +350,12 @@ impl Report {
                 "{name}: killed {kills} times, restarted {restarts}"
             ));
         }
+        if self.driver_resumes && self.aborted > 0 {
+            v.push(format!(
+                "{} episodes aborted: a killed simulated driver resumes its episode",
+                self.aborted
+            ));
+        }
         for f in &self.corrupt {
             v.push(format!("corrupt episode file: {f}"));
         }
@@ -365,7 +374,7 @@ impl fmt::Display for Report {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "{:.0} s: {} completed, {} aborted (driver kills), {} written, {} unwritten, {} corrupt; \
+            "{:.0} s: {} completed, {} aborted, {} written, {} unwritten, {} corrupt; \
              {} rows, {} held, {} out of limits (gripper measured {:.4}..{:.4} m); {} commands refused by the driver; \
              slowest recovery {:.0} ms",
             self.duration_s,
@@ -423,6 +432,7 @@ pub fn check(run_dir: &Path, dataset: &Path, injected: &Injected) -> Result<Repo
         gripper_width_range: (f64::INFINITY, f64::NEG_INFINITY),
         duration_s: summary["duration_s"].as_f64().unwrap_or(0.0),
         rejected_commands: summary["rejected_commands"].as_u64().unwrap_or(0),
+        driver_resumes: profile.driver.kind == DriverSetting::Sim,
         ..Report::default()
     };
 

@@ -3,7 +3,8 @@
 //! goes on. The launcher must restart each one where the group was, the
 //! loop must go on completing episodes afterwards, and every episode
 //! written must be complete and readable: a kill may cost the episode in
-//! progress, never a finished one.
+//! progress (the recorder's), never a finished one, and a driver kill
+//! costs none (its replacement resumes the episode).
 
 use std::process::Stdio;
 use std::time::{Duration, Instant};
@@ -114,7 +115,8 @@ fn every_service_killed_twice_is_restarted_and_no_finished_episode_is_lost() {
         }
     }
 
-    // Aborted episodes (the driver kills) are not completed ones.
+    // A killed simulated driver's replacement goes on with the episode in
+    // progress (the replay log): no episode is aborted.
     let episodes = summary["episodes"].as_array().expect("episodes");
     let completed = episodes
         .iter()
@@ -122,7 +124,7 @@ fn every_service_killed_twice_is_restarted_and_no_finished_episode_is_lost() {
         .count() as u64;
     let aborted = summary["episodes_aborted"].as_u64().expect("aborted");
     assert!(completed >= EPISODES_AFTER as u64, "{summary}");
-    assert!(aborted <= ROUNDS as u64, "{summary}");
+    assert_eq!(aborted, 0, "{summary}");
 
     // Everything on disk is complete and readable, and only the episodes a
     // kill hit are missing: each kill costs at most the episode in progress
@@ -149,9 +151,10 @@ fn every_service_killed_twice_is_restarted_and_no_finished_episode_is_lost() {
     for record in &written {
         let steps = record.len();
         assert!(steps > 0, "episode {} is empty", record.meta.episode);
+        // A resumed episode goes on at a later tick: ticks only increase.
         assert!(
-            record.ticks.windows(2).all(|w| w[1] == w[0] + 1),
-            "episode {} has a gap in its ticks",
+            record.ticks.windows(2).all(|w| w[1] > w[0]),
+            "episode {} has its ticks out of order",
             record.meta.episode
         );
         let outcome = episodes

@@ -7,9 +7,10 @@
 //! tick's observation, unless the episode budget is used up, in which case
 //! the tick has no observation and the loop comes to rest.
 
-use shared_types::{EpisodeEvent, EpisodeEventKind, Observation, monotonic_ns};
+use shared_types::{ACTION_CAPACITY, EpisodeEvent, EpisodeEventKind, Observation, monotonic_ns};
 use teleop_runtime::Resume;
 
+use crate::replay_log::{LoggedEpisode, PeriodCommand, ReplayLog, observation_hash};
 use crate::robot::{ApplyOutcome, Robot, StepStatus};
 
 /// The seed of episode `episode` of a run seeded `run_seed`.
@@ -47,6 +48,45 @@ pub struct EpisodeRunner<R: Robot> {
     seed: u64,
     active: bool,
     done: bool,
+    /// Where each period is logged, so a replacement can resume.
+    log: Option<ReplayLog>,
+    /// The first tick after a resume from the replay log.
+    resumed: Option<Resumed>,
+}
+
+/// What the first tick after a resume does.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Resumed {
+    /// Publishes the last logged state again (its observation may not
+    /// have gone out); `held` says whether the period before it held.
+    Reobserve {
+        /// The period before the state held.
+        held: bool,
+    },
+    /// The last logged period ended the episode: its end goes out.
+    End(Advanced),
+}
+
+/// A logged episode could not be resumed.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ResumeError {
+    /// The log is of another run, task or episode.
+    #[error("the replay log holds {what}")]
+    NotThisEpisode {
+        /// What the log holds instead.
+        what: String,
+    },
+    /// The replay did not reproduce what was logged.
+    #[error("the replay diverged at step {step}: {what}")]
+    Diverged {
+        /// The first step that differs.
+        step: u64,
+        /// What differs.
+        what: String,
+    },
+    /// An episode is running already.
+    #[error("an episode is running already")]
+    Busy,
 }
 
 impl<R: Robot> EpisodeRunner<R> {
@@ -73,7 +113,97 @@ impl<R: Robot> EpisodeRunner<R> {
             // A replacement for a driver that already ran the budget starts
             // nothing.
             done: max_episodes > 0 && resume.completed_episodes >= max_episodes,
+            log: None,
+            resumed: None,
         }
+    }
+
+    /// Logs every period from now on to `log` (see [`ReplayLog`]).
+    pub fn attach_log(&mut self, log: ReplayLog) {
+        self.log = Some(log);
+    }
+
+    /// Rebuilds `logged`, the episode a driver that died was running, by
+    /// replaying its periods on the robot from its seed, and goes on with
+    /// it: the next tick publishes its last state again (or, if its last
+    /// period ended it, its end). Every period's outcome and observation
+    /// must come out as logged, bit for bit; otherwise nothing is resumed
+    /// (the robot is left in an unspecified state: start an episode).
+    pub fn resume_episode(&mut self, logged: &LoggedEpisode) -> Result<(), ResumeError> {
+        if self.active {
+            return Err(ResumeError::Busy);
+        }
+        let seed = episode_seed(self.run_seed, logged.episode);
+        if logged.seed != seed || logged.task != self.robot.task() as u32 {
+            return Err(ResumeError::NotThisEpisode {
+                what: format!(
+                    "episode {} seeded {} of task {}, not this run's (seed {seed}, task {})",
+                    logged.episode,
+                    logged.seed,
+                    logged.task,
+                    self.robot.task() as u32
+                ),
+            });
+        }
+        self.robot.reset(seed);
+        let mut last = None;
+        for (i, period) in logged.periods.iter().enumerate() {
+            let step = i as u64 + 1;
+            if last.is_some_and(|s| s != StepStatus::Running) {
+                return Err(ResumeError::Diverged {
+                    step,
+                    what: "logged after the episode ended".to_owned(),
+                });
+            }
+            let outcome = match period.command {
+                PeriodCommand::Held => PeriodCommand::Held,
+                _ => match self.robot.apply(&period.action) {
+                    ApplyOutcome::Applied { .. } => PeriodCommand::Applied,
+                    ApplyOutcome::Rejected => PeriodCommand::Rejected,
+                },
+            };
+            let status = self.robot.step();
+            let mut after = Observation::default();
+            self.robot.observe(&mut after);
+            if outcome != period.command || status != period.status {
+                return Err(ResumeError::Diverged {
+                    step,
+                    what: format!(
+                        "{outcome:?} and {status:?}, logged {:?} and {:?}",
+                        period.command, period.status
+                    ),
+                });
+            }
+            if observation_hash(&after) != period.observation_hash {
+                return Err(ResumeError::Diverged {
+                    step,
+                    what: "the state differs".to_owned(),
+                });
+            }
+            last = Some(status);
+        }
+        self.episode = logged.episode;
+        self.seed = seed;
+        self.step = logged.periods.len() as u64;
+        self.active = true;
+        let held = logged
+            .periods
+            .last()
+            .is_some_and(|p| p.command != PeriodCommand::Applied);
+        self.resumed = Some(match last {
+            Some(status) if status != StepStatus::Running => Resumed::End(Advanced {
+                status,
+                held,
+                rejected: logged
+                    .periods
+                    .last()
+                    .is_some_and(|p| p.command == PeriodCommand::Rejected),
+                command: PeriodCommand::Held,
+                action: [0.0; ACTION_CAPACITY],
+            }),
+            _ => Resumed::Reobserve { held },
+        });
+        Ok(())
     }
 
     /// The robot.
@@ -117,6 +247,9 @@ impl<R: Robot> EpisodeRunner<R> {
     fn start(&mut self, tick: u64, events: &mut Vec<EpisodeEvent>) {
         self.seed = episode_seed(self.run_seed, self.episode);
         self.robot.reset(self.seed);
+        if let Some(log) = &mut self.log {
+            log.start(self.episode, self.seed, self.robot.task() as u32);
+        }
         self.step = 0;
         self.active = true;
         events.push(self.event(EpisodeEventKind::Started, tick));
@@ -124,7 +257,9 @@ impl<R: Robot> EpisodeRunner<R> {
 
     /// Whether an episode is running, so [`Self::advance`] can step it.
     pub fn can_advance(&self) -> bool {
-        self.active && !self.done
+        // After a resume, the first tick republishes the last state (or
+        // ends the episode): nothing to step before it.
+        self.active && !self.done && self.resumed.is_none()
     }
 
     /// The physics of the coming control period, ahead of its tick:
@@ -132,16 +267,23 @@ impl<R: Robot> EpisodeRunner<R> {
     /// and steps. [`Self::conclude`] finishes the period at its tick. Only
     /// while [`Self::can_advance`].
     pub fn advance(&mut self, command: Option<&[f32]>) -> Advanced {
-        let (held, rejected) = match command.map(|c| self.robot.apply(c)) {
-            Some(ApplyOutcome::Applied { .. }) => (false, false),
-            Some(ApplyOutcome::Rejected) => (true, true),
-            None => (true, false),
+        let done = match command.map(|c| self.robot.apply(c)) {
+            Some(ApplyOutcome::Applied { .. }) => PeriodCommand::Applied,
+            Some(ApplyOutcome::Rejected) => PeriodCommand::Rejected,
+            None => PeriodCommand::Held,
         };
+        let mut action = [0.0; ACTION_CAPACITY];
+        if let Some(c) = command {
+            let n = c.len().min(ACTION_CAPACITY);
+            action[..n].copy_from_slice(&c[..n]);
+        }
         self.step += 1;
         Advanced {
             status: self.robot.step(),
-            held,
-            rejected,
+            held: done != PeriodCommand::Applied,
+            rejected: done == PeriodCommand::Rejected,
+            command: done,
+            action,
         }
     }
 
@@ -165,10 +307,38 @@ impl<R: Robot> EpisodeRunner<R> {
         if self.done {
             return out;
         }
+        let mut observed = None;
         if !self.active {
             self.start(tick, &mut out.events);
+        } else if let Some(Resumed::Reobserve { held }) = self.resumed {
+            // The last logged state again, as it was published (or was
+            // about to be) before the driver died.
+            self.resumed = None;
+            out.held = held;
         } else {
-            let period = advanced.unwrap_or_else(|| self.advance(None));
+            let period = match self.resumed.take() {
+                Some(Resumed::End(period)) => period,
+                // Logged as it is stepped, before anything of it is
+                // published: a replacement never misses a period that
+                // went out.
+                _ => {
+                    let period = advanced.unwrap_or_else(|| self.advance(None));
+                    let mut after = Observation::default();
+                    self.robot.observe(&mut after);
+                    if let Some(log) = &mut self.log {
+                        let n = self.robot.task().spec().action_dim.min(ACTION_CAPACITY);
+                        log.period(
+                            self.step,
+                            period.command,
+                            &period.action[..n],
+                            period.status,
+                            &after,
+                        );
+                    }
+                    observed = Some(after);
+                    period
+                }
+            };
             out.held = period.held;
             out.rejected = period.rejected;
             let end = match period.status {
@@ -191,33 +361,38 @@ impl<R: Robot> EpisodeRunner<R> {
                     return out;
                 }
                 self.start(tick, &mut out.events);
+                observed = None;
             }
         }
-        let mut obs = Observation {
-            tick,
-            episode: self.episode,
-            episode_step: self.step,
-            episode_seed: self.seed,
-            // The period before a step-0 observation was the last episode's.
-            flags: if out.held && self.step > 0 {
-                Observation::HELD_BEFORE
-            } else {
-                0
-            },
-            ..Observation::default()
+        let mut obs = observed.unwrap_or_else(|| {
+            let mut obs = Observation::default();
+            self.robot.observe(&mut obs);
+            obs
+        });
+        obs.tick = tick;
+        obs.episode = self.episode;
+        obs.episode_step = self.step;
+        obs.episode_seed = self.seed;
+        // The period before a step-0 observation was the last episode's.
+        obs.flags = if out.held && self.step > 0 {
+            Observation::HELD_BEFORE
+        } else {
+            0
         };
-        self.robot.observe(&mut obs);
         out.observation = Some(obs);
         out
     }
 }
 
 /// One control period stepped ahead of its tick ([`EpisodeRunner::advance`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Advanced {
     status: StepStatus,
     held: bool,
     rejected: bool,
+    /// What was done with the command, and its values, for the log.
+    command: PeriodCommand,
+    action: [f32; ACTION_CAPACITY],
 }
 
 #[cfg(test)]

@@ -14,13 +14,15 @@
 #![warn(missing_docs)]
 
 mod episodes;
+pub mod replay_log;
 mod robot;
 mod service;
 mod settings;
 mod sim_robot;
 mod stage;
 
-pub use episodes::{Advanced, EpisodeRunner, TickOutcome, episode_seed};
+pub use episodes::{Advanced, EpisodeRunner, ResumeError, TickOutcome, episode_seed};
+pub use replay_log::{LoggedEpisode, ReplayLog};
 pub use robot::{ApplyOutcome, Robot, StepStatus};
 pub use service::run;
 pub use settings::{DriverSetting, DriverSettings};

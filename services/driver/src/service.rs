@@ -2,6 +2,9 @@
 //! on arrival (size, finiteness, tick) and receipted at once, so in
 //! lockstep the clock can send the next tick as soon as the command is in.
 
+use std::path::Path;
+use std::time::Instant;
+
 use anyhow::{Context, Result};
 use shared_types::{
     Command, CommandReceipt, EpisodeEvent, Observation, Stage, Tick, monotonic_ns, services,
@@ -9,18 +12,25 @@ use shared_types::{
 use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
 use teleop_runtime::{Resume, Throttle, warn_throttled};
 
+use crate::replay_log::ReplayLog;
 use crate::robot::Robot;
 use crate::stage::{CommandCheck, DriverStage};
 
 /// Runs the driver on `robot` until SIGINT/SIGTERM: the episodes of run
 /// `seed`, `episodes` of them (0: until stopped). A driver that replaces
 /// one that stopped gets the group's progress in `resume`.
+///
+/// With a `replay_log` (a simulated robot, which replays bit for bit), the
+/// driver logs every period there, and a replacement goes on with the
+/// episode its predecessor was running; without one, or when the log does
+/// not replay, that episode is announced aborted.
 pub fn run<R: Robot>(
     seed: u64,
     episodes: u64,
     ctx: &IpcContext,
     robot: R,
     resume: &Resume,
+    replay_log: Option<&Path>,
 ) -> Result<()> {
     let mut stage = DriverStage::new(robot, seed, episodes, resume);
     let ticks = ctx.inbox::<Tick>(services::TICK, 8)?;
@@ -29,7 +39,10 @@ pub fn run<R: Robot>(
     let receipts = ctx.outbox::<CommandReceipt>(services::COMMAND_RECEIPT)?;
     let episode_events = ctx.outbox::<EpisodeEvent>(services::EPISODE_EVENT)?;
 
-    if let Some(lost) = resume.lost_episode {
+    let resumed = open_replay_log(&mut stage, replay_log, resume.lost_episode);
+    if let Some(lost) = resume.lost_episode
+        && !resumed
+    {
         // The episode the previous driver was running cannot go on (the
         // robot state went with it): say so, so every stage drops it.
         episode_events.send(&stage.runner().aborted_event(lost, resume.next_tick))?;
@@ -121,4 +134,46 @@ pub fn run<R: Robot>(
         "driver stopped"
     );
     Ok(())
+}
+
+/// Opens the replay log at `path` (if any), resumes `lost` from it when it
+/// holds that episode and replays, and attaches it for the periods to
+/// come. Returns whether `lost` was resumed. A log that cannot be used is
+/// said and costs only the resume.
+fn open_replay_log<R: Robot>(
+    stage: &mut DriverStage<R>,
+    path: Option<&Path>,
+    lost: Option<u64>,
+) -> bool {
+    let Some(path) = path else {
+        return false;
+    };
+    let action_dim = stage.runner().robot().task().spec().action_dim;
+    let (log, logged) = match ReplayLog::open(path, action_dim) {
+        Ok(opened) => opened,
+        Err(e) => {
+            tracing::error!(error = %e, "replay log not usable: episodes cannot be resumed after a driver restart");
+            return false;
+        }
+    };
+    let mut resumed = false;
+    if let (Some(lost), Some(logged)) = (lost, logged)
+        && logged.episode == lost
+    {
+        let started = Instant::now();
+        match stage.resume_episode(&logged) {
+            Ok(()) => {
+                resumed = true;
+                tracing::info!(
+                    episode = lost,
+                    periods = logged.periods.len(),
+                    replay_ms = started.elapsed().as_secs_f64() * 1e3,
+                    "episode of the previous driver resumed from the replay log"
+                );
+            }
+            Err(e) => tracing::warn!(episode = lost, error = %e, "episode not resumed"),
+        }
+    }
+    stage.attach_log(log);
+    resumed
 }

@@ -4,7 +4,8 @@
 use shared_types::{Command, CommandReceipt, Stage};
 use teleop_runtime::Resume;
 
-use crate::episodes::{Advanced, EpisodeRunner, TickOutcome};
+use crate::episodes::{Advanced, EpisodeRunner, ResumeError, TickOutcome};
+use crate::replay_log::{LoggedEpisode, ReplayLog};
 use crate::robot::Robot;
 
 /// Counters of the driver's input checks.
@@ -46,7 +47,8 @@ pub enum CommandCheck {
 /// [`DriverStage::advance`] is the robot's control period of physics (the
 /// simulation: about 0.7 ms per 20 Hz tick, 60-70 us per 1 kHz tick) or one
 /// UDP exchange (hardware); [`DriverStage::on_tick`] after an advance is
-/// the observation only (microseconds; an episode's reset builds its world).
+/// the observation only (microseconds; an episode's reset builds its world),
+/// plus, with a replay log attached, one 2 us write per period.
 #[derive(Debug)]
 pub struct DriverStage<R: Robot> {
     runner: EpisodeRunner<R>,
@@ -76,6 +78,17 @@ impl<R: Robot> DriverStage<R> {
     /// The episode runner (and through it the robot).
     pub fn runner(&self) -> &EpisodeRunner<R> {
         &self.runner
+    }
+
+    /// Logs every period to `log`, for a replacement to resume from.
+    pub fn attach_log(&mut self, log: ReplayLog) {
+        self.runner.attach_log(log);
+    }
+
+    /// Goes on with `logged`, the episode of a driver that died
+    /// ([`EpisodeRunner::resume_episode`]).
+    pub fn resume_episode(&mut self, logged: &LoggedEpisode) -> Result<(), ResumeError> {
+        self.runner.resume_episode(logged)
     }
 
     /// The checks' counters so far.

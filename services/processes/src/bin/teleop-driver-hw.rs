@@ -8,5 +8,5 @@ fn main() -> anyhow::Result<()> {
     args.promote();
     let p = &args.profile;
     let robot = stages::udp_robot(p).context("binding the hardware driver's socket")?;
-    teleop_driver::run(p.seed, p.episodes, &ctx, robot, &args.resume).context("driver failed")
+    teleop_driver::run(p.seed, p.episodes, &ctx, robot, &args.resume, None).context("driver failed")
 }

@@ -8,5 +8,19 @@ fn main() -> anyhow::Result<()> {
     args.promote();
     let p = &args.profile;
     let robot = stages::sim_robot(p).context("building the simulation")?;
-    teleop_driver::run(p.seed, p.episodes, &ctx, robot, &args.resume).context("driver failed")
+    // The simulation replays bit for bit: a replacement goes on with the
+    // episode in progress.
+    let replay_log = args
+        .run_dir
+        .as_ref()
+        .map(|d| d.join(teleop_driver::replay_log::FILE_NAME));
+    teleop_driver::run(
+        p.seed,
+        p.episodes,
+        &ctx,
+        robot,
+        &args.resume,
+        replay_log.as_deref(),
+    )
+    .context("driver failed")
 }
