@@ -4,9 +4,11 @@
 //! breakdown) for fixed-rate 20 Hz with the assist at gamma 0.5, 100 Hz and
 //! 1 kHz without it, and the lockstep throughput.
 //!
-//! `teleop-bench-pipeline [--seconds-20hz S] [--seconds-100hz S] [--seconds-1khz S] [--seconds-lockstep S] [--model PATH] [--quick]`
+//! `teleop-bench-pipeline [--seconds-20hz S] [--seconds-100hz S] [--seconds-1khz S] [--seconds-lockstep S] [--model PATH] [--spin-us N,N..] [--quick]`
 //!
-//! Defaults: 30 s, 60 s, 60 s and 20 s. The assist case uses `--model`
+//! Defaults: 30 s, 60 s, 60 s and 20 s. `--spin-us` runs each fixed-rate
+//! case once per `realtime.spin-us` value, one after the other (default:
+//! the profile's), so the values compare within one run. The assist case uses `--model`
 //! (default `models/default.safetensors`, the deploy script's), and when it
 //! is missing bootstraps a small one in the scratch directory (10 episodes:
 //! the latency depends on the network's size, not on how well it learned).
@@ -26,6 +28,24 @@ struct Case {
     seconds: f64,
     /// The assist at gamma 0.5 with this model, or human-only.
     assist: Option<PathBuf>,
+}
+
+/// The profile with `realtime.spin-us` set to `spin_us` (None: as it is).
+fn profile_with_spin(profile: &Path, spin_us: Option<u32>, scratch: &Path) -> Result<PathBuf> {
+    let Some(spin) = spin_us else {
+        return Ok(profile.to_owned());
+    };
+    let text = std::fs::read_to_string(profile)
+        .with_context(|| format!("reading {}", profile.display()))?;
+    if text.lines().any(|l| l.trim() == "[realtime]") {
+        bail!(
+            "{} has a [realtime] table: set spin-us there instead of --spin-us",
+            profile.display()
+        );
+    }
+    let path = scratch.join(format!("profile-spin-{spin}.toml"));
+    std::fs::write(&path, format!("{text}\n[realtime]\nspin-us = {spin}\n"))?;
+    Ok(path)
 }
 
 fn run_case(launcher: &Path, profile: &Path, case: &Case, scratch: &Path) -> Result<Value> {
@@ -84,6 +104,7 @@ fn main() -> Result<()> {
     let mut secs = (60.0, 60.0, 20.0);
     let mut secs_20hz = 30.0;
     let mut model: Option<PathBuf> = None;
+    let mut spins: Vec<Option<u32>> = vec![None];
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         let mut num = |name: &str| -> Result<f64> {
@@ -95,6 +116,14 @@ fn main() -> Result<()> {
         match a.as_str() {
             "--seconds-20hz" => secs_20hz = num("--seconds-20hz")?,
             "--model" => model = Some(args.next().context("--model needs a path")?.into()),
+            "--spin-us" => {
+                let list = args.next().context("--spin-us needs values")?;
+                spins = list
+                    .split(',')
+                    .map(|v| v.trim().parse().map(Some))
+                    .collect::<Result<_, _>>()
+                    .with_context(|| format!("--spin-us {list:?}: expected N,N.."))?;
+            }
             "--seconds-100hz" => secs.0 = num("--seconds-100hz")?,
             "--seconds-1khz" => secs.1 = num("--seconds-1khz")?,
             "--seconds-lockstep" => secs.2 = num("--seconds-lockstep")?,
@@ -104,7 +133,7 @@ fn main() -> Result<()> {
                 secs_20hz = 25.0;
             }
             other => bail!(
-                "unknown argument {other:?}\nusage: teleop-bench-pipeline [--seconds-20hz S] [--seconds-100hz S] [--seconds-1khz S] [--seconds-lockstep S] [--model PATH] [--quick]"
+                "unknown argument {other:?}\nusage: teleop-bench-pipeline [--seconds-20hz S] [--seconds-100hz S] [--seconds-1khz S] [--seconds-lockstep S] [--model PATH] [--spin-us N,N..] [--quick]"
             ),
         }
     }
@@ -167,7 +196,7 @@ fn main() -> Result<()> {
         "pipeline bench: clock, driver-sim, operator, ik-blend, recorder and launcher (+ assist at gamma 0.5 in the -ast case, else gamma 0)"
     );
     println!(
-        "{:<15} {:>7} {:>9} {:>10} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "{:<23} {:>7} {:>9} {:>10} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9} {:>6}",
         "case",
         "secs",
         "ticks",
@@ -177,18 +206,33 @@ fn main() -> Result<()> {
         "p99 ms",
         "p99.9 ms",
         "max ms",
-        "episodes"
+        "episodes",
+        "cpu %"
     );
     let mut breakdowns = Vec::new();
-    for case in &cases {
-        eprintln!("running {} for {} s ...", case.name, case.seconds);
+    let runs = cases.iter().flat_map(|case| {
+        // Spinning is for fixed-rate runs only (the loop is busy in lockstep).
+        let spins = if case.mode == "fixed-rate" {
+            spins.clone()
+        } else {
+            vec![None]
+        };
+        spins.into_iter().map(move |spin| (case, spin))
+    });
+    for (case, spin) in runs {
+        let name = match spin {
+            Some(us) => format!("{} spin{us}", case.name),
+            None => case.name.to_owned(),
+        };
+        eprintln!("running {name} for {} s ...", case.seconds);
+        let profile = profile_with_spin(&profile, spin, &scratch)?;
         let s = run_case(&launcher, &profile, case, &scratch)?;
-        breakdowns.push((case.name, s["stage_breakdown"].clone()));
+        breakdowns.push((name.clone(), s["stage_breakdown"].clone()));
         let l = &s["tick_to_command_ns"];
         let ms = |v: &Value| v.as_f64().unwrap_or(0.0) / 1e6;
         println!(
-            "{:<15} {:>7.1} {:>9} {:>10.0} {:>7} {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>9}",
-            case.name,
+            "{:<23} {:>7.1} {:>9} {:>10.0} {:>7} {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>9} {:>6.1}",
+            name,
             s["duration_s"].as_f64().unwrap_or(0.0),
             s["ticks"],
             s["ticks_per_s"].as_f64().unwrap_or(0.0),
@@ -198,9 +242,11 @@ fn main() -> Result<()> {
             ms(&l["p999"]),
             ms(&l["max"]),
             s["episodes"].as_array().map_or(0, Vec::len),
+            s["services_cpu_percent"].as_f64().unwrap_or(0.0),
         );
     }
     let _ = std::fs::remove_dir_all(&scratch);
+    println!("cpu %: the services' CPU time over the run, in % of one core");
     println!(
         "tick->command: the clock's tick stamp to the command's arrival at the driver (the physics runs ahead of the tick, after the command's receipt)"
     );
@@ -223,7 +269,7 @@ fn main() -> Result<()> {
                 )
             })
             .collect();
-        println!("{name:<15} {}", line.join(", "));
+        println!("{name:<23} {}", line.join(", "));
     }
     Ok(())
 }

@@ -12,7 +12,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use shared_types::{AssistReply, AssistRequest, Stage, TaskId, monotonic_ns, services};
 use teleop_agent::{Agent, Scratch, sampling_seed};
-use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
+use teleop_runtime::ipc::{IpcContext, new_waitset, wait_spinning};
 use teleop_runtime::{Throttle, warn_throttled};
 
 mod settings;
@@ -188,7 +188,7 @@ pub fn serve(ctx: &IpcContext, mut stage: AssistStage) -> Result<()> {
     let mut pending: Vec<AssistRequest> = Vec::with_capacity(8);
     let mut expired_warning = Throttle::per_second();
     loop {
-        if !wait_for_events(&waitset, None)? {
+        if !wait_spinning(&waitset, None, ctx.spin(), || requests.has_pending())? {
             break;
         }
         requests.drain_events();

@@ -9,7 +9,7 @@ use anyhow::{Context, Result};
 use shared_types::{
     Command, CommandReceipt, EpisodeEvent, Observation, Stage, Tick, monotonic_ns, services,
 };
-use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
+use teleop_runtime::ipc::{IpcContext, new_waitset, wait_spinning};
 use teleop_runtime::{Resume, Throttle, warn_throttled};
 
 use crate::replay_log::ReplayLog;
@@ -60,7 +60,8 @@ pub fn run<R: Robot>(
     let mut stale_warning = Throttle::per_second();
     let mut malformed_warning = Throttle::per_second();
     loop {
-        if !wait_for_events(&waitset, None)? {
+        let ready = || ticks.has_pending() || commands.has_pending();
+        if !wait_spinning(&waitset, None, ctx.spin(), ready)? {
             break;
         }
         commands.drain_events();

@@ -11,7 +11,7 @@ use shared_types::{
     AssistReply, AssistRequest, Command, ControlUpdate, HumanAction, Observation, OperatorInput,
     Stage, monotonic_ns, services,
 };
-use teleop_runtime::ipc::{Inbox, IpcContext, ServiceWaitSet, new_waitset, wait_for_events};
+use teleop_runtime::ipc::{Inbox, IpcContext, ServiceWaitSet, new_waitset, wait_spinning};
 use teleop_runtime::{Throttle, warn_throttled};
 
 use crate::IkBlendStage;
@@ -19,12 +19,14 @@ use crate::IkBlendStage;
 /// How many past observations ik-blend keeps to pair late inputs.
 const RECENT_OBSERVATIONS: usize = 8;
 
-/// Waits for the assist reply to `tick` until `deadline_ns`.
+/// Waits for the assist reply to `tick` until `deadline_ns`, polling for
+/// up to `spin` before each block.
 fn await_reply(
     waitset: &ServiceWaitSet,
     replies: &Inbox<AssistReply>,
     tick: u64,
     deadline_ns: u64,
+    spin: Duration,
 ) -> Result<Option<AssistReply>> {
     loop {
         replies.drain_events();
@@ -43,7 +45,8 @@ fn await_reply(
         if now >= deadline_ns {
             return Ok(None);
         }
-        if !wait_for_events(waitset, Some(Duration::from_nanos(deadline_ns - now)))? {
+        let left = Some(Duration::from_nanos(deadline_ns - now));
+        if !wait_spinning(waitset, left, spin, || replies.has_pending())? {
             return Ok(None);
         }
     }
@@ -78,7 +81,7 @@ pub fn run(ctx: &IpcContext, mut stage: IkBlendStage, assist_deadline: Duration)
     let mut missing_warning = Throttle::per_second();
 
     loop {
-        if !wait_for_events(&waitset, None)? {
+        if !wait_spinning(&waitset, None, ctx.spin(), || inputs.has_pending())? {
             break;
         }
         inputs.drain_events();
@@ -119,8 +122,13 @@ pub fn run(ctx: &IpcContext, mut stage: IkBlendStage, assist_deadline: Duration)
                     stamps.mark(Stage::AssistRequest, now);
                     request.stamps = stamps;
                     requests.send(&request)?;
-                    let reply =
-                        await_reply(&reply_waitset, &replies, obs.tick, request.deadline_ns)?;
+                    let reply = await_reply(
+                        &reply_waitset,
+                        &replies,
+                        obs.tick,
+                        request.deadline_ns,
+                        ctx.spin(),
+                    )?;
                     if let Some(t) = reply
                         .as_ref()
                         .and_then(|r| r.stamps.get(Stage::AssistReply))

@@ -3,7 +3,7 @@
 
 use anyhow::{Context, Result};
 use shared_types::{Observation, OperatorInput, Stage, services};
-use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
+use teleop_runtime::ipc::{IpcContext, new_waitset, wait_spinning};
 use teleop_runtime::{Throttle, warn_throttled};
 
 use crate::OperatorStage;
@@ -19,7 +19,7 @@ pub fn run(ctx: &IpcContext, mut stage: OperatorStage) -> Result<()> {
     let mut episode = None;
     let mut unusable_warning = Throttle::per_second();
     loop {
-        if !wait_for_events(&waitset, None)? {
+        if !wait_spinning(&waitset, None, ctx.spin(), || observations.has_pending())? {
             break;
         }
         observations.drain_events();

@@ -100,7 +100,9 @@ impl ServiceArgs {
     pub fn start(process: Process) -> Result<(Self, IpcContext, LogGuard), CliError> {
         let args = Self::parse(process, std::env::args().skip(1))?;
         let guard = teleop_runtime::logging::init(process.name(), args.run_dir.as_deref(), "warn")?;
-        let ctx = IpcContext::from_env(process.name())?;
+        let mut ctx = IpcContext::from_env(process.name())?;
+        let p = &args.profile;
+        ctx.set_spin(p.realtime.spin(p.clock.is_fixed_rate()));
         if args.resume.is_fresh() {
             tracing::info!(profile = %args.profile_path.display(), "{process} starting");
         } else {

@@ -18,6 +18,7 @@
 use core::fmt::Debug;
 use core::sync::atomic::{AtomicBool, Ordering};
 use core::time::Duration;
+use std::time::Instant;
 
 use iceoryx2::node::{NodeState, NodeWaitFailure};
 use iceoryx2::port::listener::Listener;
@@ -80,6 +81,7 @@ pub fn run_config(prefix: &str) -> Result<Config, ConfigError> {
 pub struct IpcContext {
     node: Node<ipc::Service>,
     config: Config,
+    spin: Duration,
 }
 
 impl IpcContext {
@@ -98,7 +100,22 @@ impl IpcContext {
                 name: name.to_owned(),
                 source,
             })?;
-        Ok(Self { node, config })
+        Ok(Self {
+            node,
+            config,
+            spin: Duration::ZERO,
+        })
+    }
+
+    /// Sets how long a loop polls for its next message before it blocks
+    /// ([`wait_spinning`]); zero (the default) blocks at once.
+    pub fn set_spin(&mut self, spin: Duration) {
+        self.spin = spin;
+    }
+
+    /// How long a loop polls before it blocks.
+    pub fn spin(&self) -> Duration {
+        self.spin
     }
 
     /// Creates the node `name` under the prefix from [`PREFIX_ENV`].
@@ -412,6 +429,12 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Inbox<T> {
         let _ = self.listener.try_wait(|_| {});
     }
 
+    /// Whether a sample is waiting (a broken port says yes, so the
+    /// caller's receive reports the error).
+    pub fn has_pending(&self) -> bool {
+        self.subscriber.has_samples().unwrap_or(true)
+    }
+
     /// The next buffered sample, if any.
     pub fn receive(&self) -> Result<Option<T>, ReceiveError> {
         match self.subscriber.receive() {
@@ -514,6 +537,39 @@ pub fn wait_for_events(
         WaitSetRunResult::Interrupt => !stop_requested(),
         WaitSetRunResult::StopRequest | WaitSetRunResult::AllEventsHandled => true,
     })
+}
+
+/// [`wait_for_events`], after polling `ready` for up to `spin`: a message
+/// that comes within the spin is taken without blocking, so the core stays
+/// awake instead of halting (on a VM, waking a halted vCPU costs tens of
+/// microseconds per hop). The spin yields the core at every poll, so a
+/// stage of the same priority on it still runs. A `timeout` counts the
+/// spin. Zero `spin`: [`wait_for_events`] at once.
+pub fn wait_spinning(
+    waitset: &WaitSet<ipc::Service>,
+    timeout: Option<Duration>,
+    spin: Duration,
+    mut ready: impl FnMut() -> bool,
+) -> Result<bool, WaitSetError> {
+    let mut timeout = timeout;
+    if !spin.is_zero() {
+        let start = Instant::now();
+        let limit = timeout.map_or(spin, |t| t.min(spin));
+        loop {
+            if ready() {
+                return Ok(true);
+            }
+            if stop_requested() {
+                return Ok(false);
+            }
+            if start.elapsed() >= limit {
+                break;
+            }
+            std::thread::yield_now();
+        }
+        timeout = timeout.map(|t| t.saturating_sub(start.elapsed()));
+    }
+    wait_for_events(waitset, timeout)
 }
 
 /// Sleeps `duration` on `node`'s clock; false when the process was asked
@@ -652,6 +708,36 @@ mod tests {
             shared_memory_files(&p)
         );
         assert!(!std::path::Path::new(&format!("/tmp/iceoryx2/{p}")).exists());
+    }
+
+    #[test]
+    fn a_spinning_wait_takes_what_is_pending_and_otherwise_blocks_to_its_timeout() {
+        let p = prefix("spin");
+        let ctx = IpcContext::new("t", &p).expect("node");
+        let tx = ctx.outbox::<Tick>(services::TICK).expect("outbox");
+        let rx = ctx.inbox::<Tick>(services::TICK, 4).expect("inbox");
+        let waitset = new_waitset().expect("waitset");
+        let _guard = waitset.attach_notification(rx.listener()).expect("attach");
+        assert!(!rx.has_pending());
+        // Nothing comes: the spin, then the block, end at the timeout.
+        let spin = Duration::from_micros(300);
+        let timeout = Some(Duration::from_millis(20));
+        let start = Instant::now();
+        assert!(wait_spinning(&waitset, timeout, spin, || rx.has_pending()).expect("wait"));
+        assert!(start.elapsed() >= Duration::from_millis(20));
+        assert!(!rx.has_pending());
+        // A sample waiting: taken during the spin, long before the timeout.
+        tx.send(&Tick::default()).expect("send");
+        assert!(rx.has_pending());
+        let timeout = Some(Duration::from_secs(30));
+        let start = Instant::now();
+        assert!(wait_spinning(&waitset, timeout, spin, || rx.has_pending()).expect("wait"));
+        assert!(start.elapsed() < Duration::from_secs(30));
+        assert_eq!(rx.receive().expect("rx").map(|t| t.tick), Some(0));
+        rx.drain_events();
+        drop(_guard);
+        drop((tx, rx, waitset, ctx));
+        remove_run_resources(&p).expect("cleanup");
     }
 
     #[test]
