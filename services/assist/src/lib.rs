@@ -12,7 +12,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use shared_types::{AssistReply, AssistRequest, Stage, TaskId, monotonic_ns, services};
 use teleop_agent::{Agent, Scratch, sampling_seed};
-use teleop_runtime::ipc::{IpcContext, new_waitset, wait_spinning};
+use teleop_runtime::ipc::{IpcContext, new_waitset};
 use teleop_runtime::{Throttle, warn_throttled};
 
 mod settings;
@@ -187,13 +187,17 @@ pub fn serve(ctx: &IpcContext, mut stage: AssistStage) -> Result<()> {
         .context("attaching assist requests")?;
     let mut pending: Vec<AssistRequest> = Vec::with_capacity(8);
     let mut expired_warning = Throttle::per_second();
+    let mut spinner = ctx.spinner();
     loop {
-        if !wait_spinning(&waitset, None, ctx.spin(), || requests.has_pending())? {
+        if !spinner.wait(&waitset, || requests.has_pending())? {
             break;
         }
         requests.drain_events();
         pending.clear();
         requests.for_each(|r| pending.push(*r))?;
+        if !pending.is_empty() {
+            spinner.paced();
+        }
         for request in &pending {
             match stage.reply(request, monotonic_ns()) {
                 Some(reply) => replies.send(&reply)?,

@@ -9,7 +9,7 @@ use anyhow::{Context, Result};
 use shared_types::{
     Command, CommandReceipt, EpisodeEvent, Observation, Stage, Tick, monotonic_ns, services,
 };
-use teleop_runtime::ipc::{IpcContext, new_waitset, wait_spinning};
+use teleop_runtime::ipc::{IpcContext, new_waitset};
 use teleop_runtime::{Resume, Throttle, warn_throttled};
 
 use crate::replay_log::ReplayLog;
@@ -59,9 +59,10 @@ pub fn run<R: Robot>(
 
     let mut stale_warning = Throttle::per_second();
     let mut malformed_warning = Throttle::per_second();
+    let mut spinner = ctx.spinner();
     loop {
         let ready = || ticks.has_pending() || commands.has_pending();
-        if !wait_spinning(&waitset, None, ctx.spin(), ready)? {
+        if !spinner.wait(&waitset, ready)? {
             break;
         }
         commands.drain_events();
@@ -95,6 +96,7 @@ pub fn run<R: Robot>(
         let mut due = Vec::new();
         ticks.for_each(|t| due.push(*t))?;
         if !due.is_empty() {
+            spinner.paced();
             // A recorder that (re)connected gets the episode events it
             // missed now, not at the next episode's end.
             episode_events.deliver_history()?;

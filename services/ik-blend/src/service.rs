@@ -80,8 +80,9 @@ pub fn run(ctx: &IpcContext, mut stage: IkBlendStage, assist_deadline: Duration)
     let mut recent: VecDeque<Observation> = VecDeque::with_capacity(RECENT_OBSERVATIONS);
     let mut missing_warning = Throttle::per_second();
 
+    let mut spinner = ctx.spinner();
     loop {
-        if !wait_spinning(&waitset, None, ctx.spin(), || inputs.has_pending())? {
+        if !spinner.wait(&waitset, || inputs.has_pending())? {
             break;
         }
         inputs.drain_events();
@@ -94,6 +95,9 @@ pub fn run(ctx: &IpcContext, mut stage: IkBlendStage, assist_deadline: Duration)
         })?;
         let mut pending = Vec::new();
         inputs.for_each(|i| pending.push(*i))?;
+        if !pending.is_empty() {
+            spinner.paced();
+        }
         if let Some(update) = controls.latest()? {
             stage.on_control(&update, pending.first().map(|i| i.tick));
         }

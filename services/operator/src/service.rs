@@ -3,7 +3,7 @@
 
 use anyhow::{Context, Result};
 use shared_types::{Observation, OperatorInput, Stage, services};
-use teleop_runtime::ipc::{IpcContext, new_waitset, wait_spinning};
+use teleop_runtime::ipc::{IpcContext, new_waitset};
 use teleop_runtime::{Throttle, warn_throttled};
 
 use crate::OperatorStage;
@@ -18,13 +18,17 @@ pub fn run(ctx: &IpcContext, mut stage: OperatorStage) -> Result<()> {
         .context("attaching observations")?;
     let mut episode = None;
     let mut unusable_warning = Throttle::per_second();
+    let mut spinner = ctx.spinner();
     loop {
-        if !wait_spinning(&waitset, None, ctx.spin(), || observations.has_pending())? {
+        if !spinner.wait(&waitset, || observations.has_pending())? {
             break;
         }
         observations.drain_events();
         let mut pending = Vec::new();
         observations.for_each(|o| pending.push(*o))?;
+        if !pending.is_empty() {
+            spinner.paced();
+        }
         for obs in pending {
             let mut input = stage.on_observation(&obs);
             if input.valid == 0 {

@@ -102,7 +102,10 @@ impl ServiceArgs {
         let guard = teleop_runtime::logging::init(process.name(), args.run_dir.as_deref(), "warn")?;
         let mut ctx = IpcContext::from_env(process.name())?;
         let p = &args.profile;
-        ctx.set_spin(p.realtime.spin(p.clock.is_fixed_rate()));
+        ctx.set_spin(
+            p.realtime.spin(p.clock.is_fixed_rate()),
+            std::time::Duration::from_secs_f64(p.tick_period_s()),
+        );
         if args.resume.is_fresh() {
             tracing::info!(profile = %args.profile_path.display(), "{process} starting");
         } else {

@@ -82,6 +82,7 @@ pub struct IpcContext {
     node: Node<ipc::Service>,
     config: Config,
     spin: Duration,
+    period: Duration,
 }
 
 impl IpcContext {
@@ -104,18 +105,30 @@ impl IpcContext {
             node,
             config,
             spin: Duration::ZERO,
+            period: Duration::ZERO,
         })
     }
 
     /// Sets how long a loop polls for its next message before it blocks
-    /// ([`wait_spinning`]); zero (the default) blocks at once.
-    pub fn set_spin(&mut self, spin: Duration) {
+    /// ([`wait_spinning`], [`Spinner`]) in a run that ticks every
+    /// `period`; a zero spin (the default) blocks at once.
+    pub fn set_spin(&mut self, spin: Duration, period: Duration) {
         self.spin = spin;
+        self.period = period;
     }
 
     /// How long a loop polls before it blocks.
     pub fn spin(&self) -> Duration {
         self.spin
+    }
+
+    /// A [`Spinner`] for a loop that gets one paced message per tick.
+    pub fn spinner(&self) -> Spinner {
+        Spinner {
+            period: self.period,
+            spin: self.spin,
+            anchor: None,
+        }
     }
 
     /// Creates the node `name` under the prefix from [`PREFIX_ENV`].
@@ -555,21 +568,86 @@ pub fn wait_spinning(
     if !spin.is_zero() {
         let start = Instant::now();
         let limit = timeout.map_or(spin, |t| t.min(spin));
-        loop {
-            if ready() {
-                return Ok(true);
-            }
-            if stop_requested() {
-                return Ok(false);
-            }
-            if start.elapsed() >= limit {
-                break;
-            }
-            std::thread::yield_now();
+        if let Some(r) = poll_until(start + limit, &mut ready) {
+            return Ok(r);
         }
         timeout = timeout.map(|t| t.saturating_sub(start.elapsed()));
     }
     wait_for_events(waitset, timeout)
+}
+
+/// Polls `ready` until `deadline`: Some(true) when it is, Some(false)
+/// when the process was asked to stop, None at the deadline.
+fn poll_until(deadline: Instant, ready: &mut impl FnMut() -> bool) -> Option<bool> {
+    loop {
+        if ready() {
+            return Some(true);
+        }
+        if stop_requested() {
+            return Some(false);
+        }
+        if Instant::now() >= deadline {
+            return None;
+        }
+        std::thread::yield_now();
+    }
+}
+
+/// The wait of a loop whose main message comes once per tick (fixed
+/// rate): it polls right after each wake for up to the spin (the next
+/// message of the chain, such as the command after an observation), then
+/// blocks until a spin before the next paced message is due and polls
+/// until a spin after it, then blocks. CPU per tick: at most three spins.
+#[derive(Debug, Clone)]
+pub struct Spinner {
+    period: Duration,
+    spin: Duration,
+    anchor: Option<Instant>,
+}
+
+impl Spinner {
+    /// The paced message (one per tick) arrived now.
+    pub fn paced(&mut self) {
+        self.anchor = Some(Instant::now());
+    }
+
+    /// Like [`wait_for_events`] with no timeout (false: stop), polling
+    /// `ready` around the expected arrivals. A zero spin blocks at once.
+    pub fn wait(
+        &self,
+        waitset: &WaitSet<ipc::Service>,
+        mut ready: impl FnMut() -> bool,
+    ) -> Result<bool, WaitSetError> {
+        if self.spin.is_zero() {
+            return wait_for_events(waitset, None);
+        }
+        if let Some(r) = poll_until(Instant::now() + self.spin, &mut ready) {
+            return Ok(r);
+        }
+        if let Some(anchor) = self.anchor
+            && !self.period.is_zero()
+        {
+            let now = Instant::now();
+            let mut due = anchor + self.period;
+            while due + self.spin < now {
+                due += self.period;
+            }
+            let from = due.checked_sub(self.spin).unwrap_or(due);
+            if from > now {
+                // Until the poll starts, a message that comes wakes us.
+                if !wait_for_events(waitset, Some(from - now))? {
+                    return Ok(false);
+                }
+                if ready() {
+                    return Ok(true);
+                }
+            }
+            if let Some(r) = poll_until(due + self.spin, &mut ready) {
+                return Ok(r);
+            }
+        }
+        wait_for_events(waitset, None)
+    }
 }
 
 /// Sleeps `duration` on `node`'s clock; false when the process was asked
@@ -737,6 +815,52 @@ mod tests {
         rx.drain_events();
         drop(_guard);
         drop((tx, rx, waitset, ctx));
+        remove_run_resources(&p).expect("cleanup");
+    }
+
+    #[test]
+    fn a_spinner_returns_only_with_a_message_pending_on_or_off_its_schedule() {
+        let p = prefix("spnr");
+        let mut ctx = IpcContext::new("t", &p).expect("node");
+        ctx.set_spin(Duration::from_micros(500), Duration::from_millis(20));
+        let rx = ctx.inbox::<Tick>(services::TICK, 4).expect("inbox");
+        let waitset = new_waitset().expect("waitset");
+        let _guard = waitset.attach_notification(rx.listener()).expect("attach");
+        let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+        let sender_prefix = p.clone();
+        let start = Instant::now();
+        // One message on the schedule (a period after the paced one), one
+        // between two due times, where the spinner blocks.
+        let offsets = [Duration::from_millis(20), Duration::from_millis(50)];
+        let sender = std::thread::spawn(move || {
+            let ctx = IpcContext::new("s", &sender_prefix).expect("sender node");
+            let tx = ctx.outbox::<Tick>(services::TICK).expect("outbox");
+            ready_tx.send(()).expect("ready");
+            for (n, at) in offsets.iter().enumerate() {
+                std::thread::sleep(at.saturating_sub(start.elapsed()));
+                let tick = Tick {
+                    tick: n as u64,
+                    ..Tick::default()
+                };
+                tx.send(&tick).expect("send");
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        });
+        ready_rx.recv().expect("sender up");
+        let mut spinner = ctx.spinner();
+        spinner.paced();
+        for (n, at) in offsets.iter().enumerate() {
+            assert!(spinner.wait(&waitset, || rx.has_pending()).expect("wait"));
+            assert!(
+                start.elapsed() >= *at,
+                "returned before message {n} was sent"
+            );
+            assert_eq!(rx.receive().expect("rx").map(|t| t.tick), Some(n as u64));
+            rx.drain_events();
+        }
+        sender.join().expect("sender");
+        drop(_guard);
+        drop((rx, waitset, ctx));
         remove_run_resources(&p).expect("cleanup");
     }
 
