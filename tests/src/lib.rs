@@ -227,6 +227,22 @@ pub fn trained_model_for(dir: &Path, profile: &str, rate_hz: u32) -> PathBuf {
     path
 }
 
+/// Writes the hardware profile into `dir` with the emulator on a free port
+/// of its own, so parallel runs cannot talk to each other's robot; returns
+/// its path.
+pub fn hardware_profile(dir: &Path) -> String {
+    let port = std::net::UdpSocket::bind("127.0.0.1:0")
+        .and_then(|s| s.local_addr())
+        .expect("a free port")
+        .port();
+    let text = std::fs::read_to_string(workspace_root().join("deploy/profiles/hardware.toml"))
+        .expect("hardware profile")
+        .replace("49200", &port.to_string());
+    let path = dir.join("hardware.toml");
+    std::fs::write(&path, text).expect("writing the profile");
+    path.to_str().expect("utf-8 path").to_owned()
+}
+
 /// The pid of the process running binary `binary` (by the file name of its
 /// argv[0]) in the run with iceoryx2 prefix `prefix` (by its environment).
 pub fn service_pid(prefix: &str, binary: &str) -> Option<i32> {

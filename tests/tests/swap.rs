@@ -9,7 +9,9 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use teleop_integration_tests::{Run, assert_success, wait_bounded, workspace_root};
+use teleop_integration_tests::{
+    Run, assert_success, hardware_profile, wait_bounded, workspace_root,
+};
 use teleop_recorder::Dataset;
 
 /// Episodes written so far, with the driver each ran on.
@@ -84,21 +86,6 @@ fn swap_twice_at_once(prefix: &str, to: &str) {
         }
     }
     assert!(served >= 1, "neither call was served");
-}
-
-/// The hardware profile with the emulator on a free port of its own, so
-/// parallel runs cannot talk to each other's robot.
-fn hardware_profile(dir: &Path) -> String {
-    let port = std::net::UdpSocket::bind("127.0.0.1:0")
-        .and_then(|s| s.local_addr())
-        .expect("a free port")
-        .port();
-    let text = std::fs::read_to_string(workspace_root().join("deploy/profiles/hardware.toml"))
-        .expect("hardware profile")
-        .replace("49200", &port.to_string());
-    let path = dir.join("hardware.toml");
-    std::fs::write(&path, text).expect("writing the profile");
-    path.to_str().expect("utf-8 path").to_owned()
 }
 
 #[test]

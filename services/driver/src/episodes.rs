@@ -11,7 +11,7 @@ use shared_types::{ACTION_CAPACITY, EpisodeEvent, EpisodeEventKind, Observation,
 use teleop_runtime::Resume;
 
 use crate::replay_log::{LoggedEpisode, PeriodCommand, ReplayLog, observation_hash};
-use crate::robot::{ApplyOutcome, Robot, StepStatus};
+use crate::robot::{ApplyOutcome, Rejoin, Robot, StepStatus};
 
 /// The seed of episode `episode` of a run seeded `run_seed`.
 pub fn episode_seed(run_seed: u64, episode: u64) -> u64 {
@@ -84,6 +84,12 @@ pub enum ResumeError {
         /// What differs.
         what: String,
     },
+    /// The robot, which outlives its driver, cannot go on with it.
+    #[error("the robot refused to rejoin the episode: {why}")]
+    Refused {
+        /// Why, as the robot says.
+        why: String,
+    },
     /// An episode is running already.
     #[error("an episode is running already")]
     Busy,
@@ -123,12 +129,14 @@ impl<R: Robot> EpisodeRunner<R> {
         self.log = Some(log);
     }
 
-    /// Rebuilds `logged`, the episode a driver that died was running, by
-    /// replaying its periods on the robot from its seed, and goes on with
-    /// it: the next tick publishes its last state again (or, if its last
-    /// period ended it, its end). Every period's outcome and observation
-    /// must come out as logged, bit for bit; otherwise nothing is resumed
-    /// (the robot is left in an unspecified state: start an episode).
+    /// Goes on with `logged`, the episode a driver that died was running:
+    /// the next tick publishes its last state again (or, if its last
+    /// period ended it, its end). A robot that outlives its driver
+    /// (hardware) is taken over where it is ([`Robot::rejoin`]); a
+    /// simulation is rebuilt by replaying the logged periods from the
+    /// seed, and every period's outcome and observation must come out as
+    /// logged, bit for bit, or nothing is resumed (the robot is then left
+    /// in an unspecified state: start an episode).
     pub fn resume_episode(&mut self, logged: &LoggedEpisode) -> Result<(), ResumeError> {
         if self.active {
             return Err(ResumeError::Busy);
@@ -145,6 +153,48 @@ impl<R: Robot> EpisodeRunner<R> {
                 ),
             });
         }
+        let logged_last = logged.periods.last().map(|p| p.status);
+        let last = match self.robot.rejoin(seed) {
+            Rejoin::Unsupported => self.replay(seed, logged)?,
+            Rejoin::Rejoined => logged_last,
+            // An end that was logged still goes out: the next episode's
+            // reset brings the robot back whatever state it is in.
+            Rejoin::Refused(_) if logged_last.is_some_and(|s| s != StepStatus::Running) => {
+                logged_last
+            }
+            Rejoin::Refused(why) => return Err(ResumeError::Refused { why }),
+        };
+        self.episode = logged.episode;
+        self.seed = seed;
+        self.step = logged.periods.len() as u64;
+        self.active = true;
+        let held = logged
+            .periods
+            .last()
+            .is_some_and(|p| p.command != PeriodCommand::Applied);
+        self.resumed = Some(match last {
+            Some(status) if status != StepStatus::Running => Resumed::End(Advanced {
+                status,
+                held,
+                rejected: logged
+                    .periods
+                    .last()
+                    .is_some_and(|p| p.command == PeriodCommand::Rejected),
+                command: PeriodCommand::Held,
+                action: [0.0; ACTION_CAPACITY],
+            }),
+            _ => Resumed::Reobserve { held },
+        });
+        Ok(())
+    }
+
+    /// Replays `logged` on the robot from `seed`, checking each period
+    /// against the log; returns the last period's status.
+    fn replay(
+        &mut self,
+        seed: u64,
+        logged: &LoggedEpisode,
+    ) -> Result<Option<StepStatus>, ResumeError> {
         self.robot.reset(seed);
         let mut last = None;
         for (i, period) in logged.periods.iter().enumerate() {
@@ -182,28 +232,7 @@ impl<R: Robot> EpisodeRunner<R> {
             }
             last = Some(status);
         }
-        self.episode = logged.episode;
-        self.seed = seed;
-        self.step = logged.periods.len() as u64;
-        self.active = true;
-        let held = logged
-            .periods
-            .last()
-            .is_some_and(|p| p.command != PeriodCommand::Applied);
-        self.resumed = Some(match last {
-            Some(status) if status != StepStatus::Running => Resumed::End(Advanced {
-                status,
-                held,
-                rejected: logged
-                    .periods
-                    .last()
-                    .is_some_and(|p| p.command == PeriodCommand::Rejected),
-                command: PeriodCommand::Held,
-                action: [0.0; ACTION_CAPACITY],
-            }),
-            _ => Resumed::Reobserve { held },
-        });
-        Ok(())
+        Ok(last)
     }
 
     /// The robot.

@@ -23,7 +23,7 @@ mod stage;
 
 pub use episodes::{Advanced, EpisodeRunner, ResumeError, TickOutcome, episode_seed};
 pub use replay_log::{LoggedEpisode, ReplayLog};
-pub use robot::{ApplyOutcome, Robot, StepStatus};
+pub use robot::{ApplyOutcome, Rejoin, Robot, StepStatus};
 pub use service::run;
 pub use settings::{DriverSetting, DriverSettings};
 pub use sim_robot::SimRobot;

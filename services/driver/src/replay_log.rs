@@ -1,6 +1,9 @@
 //! The replay log of the episode in progress: what the simulated driver
 //! did, period by period, so that a driver started in place of one that
-//! died rebuilds the episode bit for bit and goes on with it.
+//! died rebuilds the episode bit for bit and goes on with it. The hardware
+//! driver keeps one too ([`HARDWARE_FILE_NAME`]): its robot outlives it, so
+//! a replacement does not replay but takes the robot over in the logged
+//! episode ([`crate::Robot::rejoin`]) and goes on counting its periods.
 //!
 //! The simulation is deterministic for a seed and a sequence of applied
 //! commands, so the episode's seed and each period's command (or none, when
@@ -34,8 +37,11 @@ use shared_types::{ACTION_CAPACITY, Observation};
 
 use crate::robot::StepStatus;
 
-/// The log's file name in a run directory.
+/// The simulated driver's log's file name in a run directory.
 pub const FILE_NAME: &str = "driver-episode.log";
+/// The hardware driver's: a log of its own, so that after a live swap
+/// neither kind takes the other's episode for its own.
+pub const HARDWARE_FILE_NAME: &str = "driver-hw-episode.log";
 
 const MAGIC: [u8; 8] = *b"TLDRVLG1";
 const HEADER_LEN: usize = 32;

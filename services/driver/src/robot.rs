@@ -29,6 +29,18 @@ pub enum StepStatus {
     Aborted,
 }
 
+/// What [`Robot::rejoin`] found.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Rejoin {
+    /// The robot does not outlive its driver (a simulation): the episode
+    /// is rebuilt from the replay log instead.
+    Unsupported,
+    /// The robot is this driver's, in the episode, as it was left.
+    Rejoined,
+    /// The robot cannot go on with the episode; why.
+    Refused(String),
+}
+
 /// A robot and its task, as the driver sees it: the hardware interface.
 pub trait Robot {
     /// Which kind of driver this is (reported in every observation).
@@ -56,5 +68,14 @@ pub trait Robot {
     /// not). The driver publishes no observation while it is not ready.
     fn ready(&self) -> bool {
         true
+    }
+
+    /// Takes the robot over in the episode seeded `episode_seed`, as a
+    /// driver that died left it, without a reset. Only a robot that
+    /// outlives its driver can (hardware: the controller holds the arm
+    /// where it was); the default cannot.
+    fn rejoin(&mut self, episode_seed: u64) -> Rejoin {
+        let _ = episode_seed;
+        Rejoin::Unsupported
     }
 }

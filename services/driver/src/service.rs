@@ -20,10 +20,11 @@ use crate::stage::{CommandCheck, DriverStage};
 /// `seed`, `episodes` of them (0: until stopped). A driver that replaces
 /// one that stopped gets the group's progress in `resume`.
 ///
-/// With a `replay_log` (a simulated robot, which replays bit for bit), the
-/// driver logs every period there, and a replacement goes on with the
-/// episode its predecessor was running; without one, or when the log does
-/// not replay, that episode is announced aborted.
+/// With a `replay_log`, the driver logs every period there, and a
+/// replacement goes on with the episode its predecessor was running (a
+/// simulation replays it bit for bit, a hardware robot is taken over where
+/// it is); without one, or when that fails, the episode is announced
+/// aborted.
 pub fn run<R: Robot>(
     seed: u64,
     episodes: u64,

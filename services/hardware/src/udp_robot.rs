@@ -12,7 +12,7 @@ use std::net::{SocketAddr, UdpSocket};
 use std::time::Instant;
 
 use shared_types::{DriverKind, Observation, TaskId, monotonic_ns};
-use teleop_driver::{ApplyOutcome, Robot, StepStatus, episode_seed};
+use teleop_driver::{ApplyOutcome, Rejoin, Robot, StepStatus, episode_seed};
 use teleop_kinematics::panda::{DOF, GRIPPER_MAX_SPEED, QD_MAX};
 use teleop_runtime::{Throttle, warn_throttled};
 
@@ -22,8 +22,8 @@ use crate::error::{HardwareError, io_err};
 use crate::link::LinkStats;
 use crate::validate::{Counters, DropReason, SequenceGuard};
 use crate::wire::{
-    ACTION_DIM, FLAG_RESET, FLAG_SETPOINT, Header, JointCommand, JointState, MAX_GRIPPER_DELTA,
-    Packet, WireStatus, decode,
+    ACTION_DIM, FLAG_ATTACH, FLAG_RESET, FLAG_SETPOINT, Header, JointCommand, JointState,
+    MAX_GRIPPER_DELTA, Packet, WireStatus, decode,
 };
 
 /// Receive buffer: larger than any valid packet, so an oversized datagram
@@ -233,6 +233,28 @@ impl UdpRobot {
         false
     }
 
+    /// Sends `ATTACH` for `seed` (again every fifth of the reset timeout)
+    /// until the controller answers in that episode or the reset timeout
+    /// passes.
+    fn attach(&mut self, seed: u64) -> Option<JointState> {
+        let start = Instant::now();
+        let deadline = start + self.config.reset_timeout;
+        let retry = (self.config.reset_timeout / 5).max(self.config.state_timeout);
+        let mut first = None;
+        while Instant::now() < deadline {
+            let seq = self.send(FLAG_ATTACH, seed, [0.0; ACTION_DIM]);
+            let first = *first.get_or_insert(seq);
+            let until = (Instant::now() + retry).min(deadline);
+            while let Some(state) = self.receive_until(first, until) {
+                if state.episode_seed == seed {
+                    tracing::debug!(seed, waited = ?start.elapsed(), "attach answered");
+                    return Some(state);
+                }
+            }
+        }
+        None
+    }
+
     /// Validates one datagram; a valid state becomes the last state.
     fn accept(&mut self, bytes: &mut [u8], src: SocketAddr) -> Option<JointState> {
         if src != self.config.controller {
@@ -316,6 +338,34 @@ impl Robot for UdpRobot {
 
     fn ready(&self) -> bool {
         self.pending_reset.is_none()
+    }
+
+    /// Sends `ATTACH` for the episode (again every fifth of the reset
+    /// timeout) until the controller answers in it: it then serves this
+    /// driver's session, with the arm where the last driver left it. A
+    /// controller in a safety stop (its watchdog fired while no driver was
+    /// there), on another episode, or silent for the reset timeout refuses.
+    fn rejoin(&mut self, episode_seed: u64) -> Rejoin {
+        self.setpoint = None;
+        self.pending_reset = None;
+        self.silent_periods = 0;
+        match self.attach(episode_seed) {
+            Some(state) if state.safety_stop() => {
+                self.link.safety_stops += 1;
+                Rejoin::Refused(
+                    "the controller is in a safety stop: its watchdog fired while no driver was there"
+                        .to_owned(),
+                )
+            }
+            Some(_) => Rejoin::Rejoined,
+            None => {
+                self.last = None;
+                Rejoin::Refused(format!(
+                    "the controller at {} did not take the attach within {:?} (another episode, or not reachable)",
+                    self.config.controller, self.config.reset_timeout
+                ))
+            }
+        }
     }
 
     /// Refuses a wrong size or non-finite values; clamps each delta to the

@@ -93,6 +93,9 @@ pub const TASK_GRIPPER_PICK_PLACE: u32 = 3;
 pub const FLAG_RESET: u32 = 1;
 /// Command flag: `action` is a new setpoint.
 pub const FLAG_SETPOINT: u32 = 2;
+/// Command flag: take the controller over in the episode seeded
+/// `episode_seed`, as it is, without a reset (a restarted driver).
+pub const FLAG_ATTACH: u32 = 4;
 /// State flag: the controller is in a safety stop.
 pub const FLAG_SAFETY_STOP: u32 = 1;
 
@@ -161,9 +164,10 @@ pub struct Header {
 /// A command from the driver.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct JointCommand {
-    /// The header (`flags`: [`FLAG_RESET`], [`FLAG_SETPOINT`]).
+    /// The header (`flags`: [`FLAG_RESET`], [`FLAG_SETPOINT`],
+    /// [`FLAG_ATTACH`]).
     pub header: Header,
-    /// With [`FLAG_RESET`]: the episode seed.
+    /// With [`FLAG_RESET`] or [`FLAG_ATTACH`]: the episode seed.
     pub episode_seed: u64,
     /// Joint deltas (rad) and the gripper delta (m).
     pub action: [f32; ACTION_DIM],
@@ -173,6 +177,16 @@ impl JointCommand {
     /// Whether this is a reset.
     pub fn is_reset(&self) -> bool {
         self.header.flags & FLAG_RESET != 0
+    }
+
+    /// Whether this takes the controller over without a reset.
+    pub fn is_attach(&self) -> bool {
+        self.header.flags & FLAG_ATTACH != 0
+    }
+
+    /// Whether it opens a session: a reset or an attach.
+    pub fn opens_session(&self) -> bool {
+        self.is_reset() || self.is_attach()
     }
 
     /// Whether it carries a new setpoint.
@@ -319,7 +333,8 @@ fn decode_command(b: &[u8], header: Header) -> Result<JointCommand, WireError> {
     let action: [f32; ACTION_DIM] = get_f32s(b, 40);
     finite("action", &action)?;
     let flags = header.flags;
-    if flags & !(FLAG_RESET | FLAG_SETPOINT) != 0 || flags == FLAG_RESET | FLAG_SETPOINT {
+    // At most one of reset, setpoint and attach.
+    if flags & !(FLAG_RESET | FLAG_SETPOINT | FLAG_ATTACH) != 0 || flags.count_ones() > 1 {
         return Err(out_of_range("flags", f64::from(flags)));
     }
     for (i, &d) in action[..DOF].iter().enumerate() {

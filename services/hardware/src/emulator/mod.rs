@@ -14,6 +14,11 @@
 //!   emulator to the sender's address and session id. Motion commands of
 //!   another session or address are dropped (a new driver takes over with
 //!   a `RESET`, as after a live swap).
+//! - An `ATTACH` for the episode in progress (its seed) opens a session
+//!   without a reset: a restarted driver goes on where its predecessor
+//!   left the robot (the physics steps only on commands, so nothing moved
+//!   while no driver was there). It clears no safety stop. An `ATTACH` for
+//!   any other episode is dropped.
 //! - Watchdog: when no valid command has arrived for `watchdog_cycles`
 //!   control periods, it halts: the physics stands still (position held),
 //!   every state carries the safety-stop flag and motion commands are
@@ -56,6 +61,8 @@ pub struct EmulatorStats {
     pub commands: u64,
     /// Resets applied.
     pub resets: u64,
+    /// Attaches answered (a restarted driver going on with the episode).
+    pub attaches: u64,
     /// Control periods stepped.
     pub steps: u64,
     /// States sent (or queued).
@@ -84,9 +91,10 @@ impl std::fmt::Display for EmulatorReport {
         let s = &self.stats;
         write!(
             f,
-            "commands {} resets {} steps {} states {} lost in {} lost out {} safety stops {} refused in stop {}; {}",
+            "commands {} resets {} attaches {} steps {} states {} lost in {} lost out {} safety stops {} refused in stop {}; {}",
             s.commands,
             s.resets,
+            s.attaches,
             s.steps,
             s.states_sent,
             s.lost_in,
@@ -260,9 +268,16 @@ impl Emulator {
         let current = self
             .peer
             .filter(|p| p.session == command.header.session && p.addr == src);
-        if command.is_reset() && current.is_none() {
+        if command.opens_session() && current.is_none() {
             if self.retired.contains(&command.header.session) {
                 // A replayed reset of a driver that was replaced.
+                return self.drop_packet(DropReason::Sequence);
+            }
+            if command.is_attach()
+                && (self.reset_count == 0 || command.episode_seed != self.episode_seed)
+            {
+                // Not the episode in progress: nothing to go on with.
+                tracing::info!(%src, seed = command.episode_seed, "attach to another episode refused");
                 return self.drop_packet(DropReason::Sequence);
             }
             // A new driver (or a restarted one) takes over.
@@ -277,7 +292,7 @@ impl Emulator {
                 session: command.header.session,
             });
             self.commands = SequenceGuard::default();
-            tracing::info!(%src, session = command.header.session, "new session");
+            tracing::info!(%src, session = command.header.session, attach = command.is_attach(), "new session");
         } else if current.is_none() {
             let reason = match self.peer {
                 Some(p) if p.addr != src => DropReason::Source,
@@ -303,6 +318,11 @@ impl Emulator {
             self.reset_count = self.reset_count.wrapping_add(1);
             self.halted = false;
             self.report.stats.resets += 1;
+            return;
+        }
+        if command.is_attach() {
+            // Answered with the state as it is: no step, no reset.
+            self.report.stats.attaches += 1;
             return;
         }
         if self.halted {

@@ -85,6 +85,17 @@ fn both_kinds_round_trip() {
         panic!("reset decodes")
     };
     assert!(back.is_reset() && !back.has_setpoint() && back.episode_seed == 99);
+    let attach = JointCommand {
+        header: Header {
+            flags: FLAG_ATTACH,
+            ..reset.header
+        },
+        ..reset
+    };
+    let Ok(Packet::Command(back)) = decode(&attach.encode()) else {
+        panic!("attach decodes")
+    };
+    assert!(back.is_attach() && back.opens_session() && !back.is_reset());
     let Ok(Packet::State(s)) = decode(&state().encode()) else {
         panic!("state decodes")
     };
@@ -152,7 +163,13 @@ fn implausible_values_are_out_of_range() {
     let mut c = command();
     c.action[7] = -0.09;
     assert_eq!(reason(&c.encode()), DropReason::OutOfRange);
-    for flags in [FLAG_RESET | FLAG_SETPOINT, 4, 0x8000_0000] {
+    for flags in [
+        FLAG_RESET | FLAG_SETPOINT,
+        FLAG_RESET | FLAG_ATTACH,
+        FLAG_SETPOINT | FLAG_ATTACH,
+        8,
+        0x8000_0000,
+    ] {
         let mut c = command();
         c.header.flags = flags;
         assert_eq!(reason(&c.encode()), DropReason::OutOfRange, "flags {flags}");

@@ -8,5 +8,19 @@ fn main() -> anyhow::Result<()> {
     args.promote();
     let p = &args.profile;
     let robot = stages::udp_robot(p).context("binding the hardware driver's socket")?;
-    teleop_driver::run(p.seed, p.episodes, &ctx, robot, &args.resume, None).context("driver failed")
+    // The robot outlives the driver: a replacement attaches to the episode
+    // in progress, which the log names (and counts the periods of).
+    let episode_log = args
+        .run_dir
+        .as_ref()
+        .map(|d| d.join(teleop_driver::replay_log::HARDWARE_FILE_NAME));
+    teleop_driver::run(
+        p.seed,
+        p.episodes,
+        &ctx,
+        robot,
+        &args.resume,
+        episode_log.as_deref(),
+    )
+    .context("driver failed")
 }
