@@ -12,6 +12,7 @@ use std::sync::Once;
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
+use shared_types::TaskId;
 
 /// The workspace root.
 pub fn workspace_root() -> PathBuf {
@@ -199,6 +200,40 @@ pub fn trained_model(dir: &Path, rate_hz: u32) -> PathBuf {
 /// [`trained_model`] for the task of the lockstep profile `profile`
 /// (relative to the workspace root).
 pub fn trained_model_for(dir: &Path, profile: &str, rate_hz: u32) -> PathBuf {
+    let (task, pairs) = recorded_pairs(profile, rate_hz);
+    let config = teleop_train::TrainConfig {
+        epochs: 20,
+        batch_size: 128,
+        hidden: 64,
+        steps: 20,
+        seed: 3,
+        ..teleop_train::TrainConfig::default()
+    };
+    let trained = teleop_train::train(&pairs, &config, |_, _, _| {}).expect("training");
+    let path = dir.join(format!("agent-{}.safetensors", task.spec().name));
+    teleop_agent::save(&trained.agent, &path).expect("saving the agent");
+    path
+}
+
+/// Like [`trained_model_for`], a small BC policy (for `agent.mode =
+/// "bc-blend"`).
+pub fn trained_bc_for(dir: &Path, profile: &str, rate_hz: u32) -> PathBuf {
+    let (task, pairs) = recorded_pairs(profile, rate_hz);
+    let config = teleop_train::BcConfig {
+        epochs: 20,
+        hidden: 64,
+        seed: 3,
+        ..teleop_train::BcConfig::default()
+    };
+    let trained = teleop_train::train_bc(&pairs, &config, |_, _, _| {}).expect("training");
+    let path = dir.join(format!("bc-{}.safetensors", task.spec().name));
+    teleop_agent::save_bc(&trained.policy, &path).expect("saving the policy");
+    path
+}
+
+/// Two skilled lockstep episodes of `profile` at `rate_hz`, recorded
+/// through the deploy script, as training pairs.
+fn recorded_pairs(profile: &str, rate_hz: u32) -> (TaskId, teleop_train::TrainingPairs) {
     let task = teleop_profile::Profile::load(&workspace_root().join(profile))
         .expect("profile")
         .task_id()
@@ -213,18 +248,7 @@ pub fn trained_model_for(dir: &Path, profile: &str, rate_hz: u32) -> PathBuf {
     let dataset = teleop_recorder::Dataset::open(&data.dataset()).expect("dataset");
     let pairs = teleop_train::TrainingPairs::from_dataset(&dataset, task).expect("training pairs");
     assert!(pairs.len() > 50, "{} pairs", pairs.len());
-    let config = teleop_train::TrainConfig {
-        epochs: 20,
-        batch_size: 128,
-        hidden: 64,
-        steps: 20,
-        seed: 3,
-        ..teleop_train::TrainConfig::default()
-    };
-    let trained = teleop_train::train(&pairs, &config, |_, _, _| {}).expect("training");
-    let path = dir.join(format!("agent-{}.safetensors", task.spec().name));
-    teleop_agent::save(&trained.agent, &path).expect("saving the agent");
-    path
+    (task, pairs)
 }
 
 /// Writes the hardware profile into `dir` with the emulator on a free port

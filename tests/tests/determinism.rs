@@ -1,20 +1,24 @@
 //! Same seed, same episode: a lockstep run of the process group with the
 //! assist sharing control at gamma 0.5 records bit-identical observations,
 //! inputs, human actions and commands to the in-process runner that drives
-//! the same stages, for each gripper task.
+//! the same stages, for each gripper task (the diffusion agent), and with
+//! BC blending on pick-and-place.
 
 use std::path::Path;
 use std::time::Duration;
 
 use teleop_experiment::{AgentMode, InProcessGroup};
-use teleop_integration_tests::{Run, assert_success, trained_model_for, workspace_root};
+use teleop_integration_tests::{
+    Run, assert_success, trained_bc_for, trained_model_for, workspace_root,
+};
 use teleop_profile::Profile;
 use teleop_recorder::Dataset;
 
 const SEED: u64 = 77;
 const EPISODES: u64 = 2;
 
-fn compare(deploy_profile: &str, model: &Path) {
+/// `mode`: the profile's `agent.mode`, which `model` must fit.
+fn compare(deploy_profile: &str, model: &Path, mode: &str) {
     let run = Run::new("determinism");
     // The deploy profile with an assist deadline no loaded test machine
     // misses: in-process, the reply is always in time.
@@ -22,7 +26,7 @@ fn compare(deploy_profile: &str, model: &Path) {
     let profile_file = run.dir.path().join("determinism.toml");
     std::fs::write(
         &profile_file,
-        format!("{text}\n[agent]\nassist-deadline-ms = 2000\n"),
+        format!("{text}\n[agent]\nassist-deadline-ms = 2000\nmode = \"{mode}\"\n"),
     )
     .expect("writing the profile");
     let profile_path = profile_file.to_str().expect("utf-8 path");
@@ -65,10 +69,11 @@ fn compare(deploy_profile: &str, model: &Path) {
     profile.episodes = EPISODES;
     profile.operator.profile = teleop_profile::OperatorSkill::Unskilled;
     profile.agent.gamma = 0.5;
-    let agent = teleop_agent::load(model, profile.task_id().expect("task")).expect("model");
+    profile.agent.model = Some(model.to_path_buf());
+    let policy = teleop_profile::stages::policy(&profile).expect("model");
     let (_, in_process) = InProcessGroup::new(&profile, true)
         .expect("group")
-        .with_agent(agent, AgentMode::Shared)
+        .with_policy(policy, AgentMode::Shared)
         .expect("agent")
         .run(|_| {})
         .expect("run");
@@ -103,6 +108,14 @@ fn the_process_group_and_the_in_process_runner_agree_bit_for_bit_on_every_grippe
         "deploy/profiles/lockstep-cube-push.toml",
     ] {
         let model = trained_model_for(models.path(), profile, 20);
-        compare(profile, &model);
+        compare(profile, &model, "diffusion");
     }
+}
+
+#[test]
+fn bc_blending_through_the_process_group_is_the_in_process_runner_bit_for_bit() {
+    let models = tempfile::tempdir().expect("temporary directory");
+    let profile = "deploy/profiles/lockstep.toml";
+    let model = trained_bc_for(models.path(), profile, 20);
+    compare(profile, &model, "bc-blend");
 }

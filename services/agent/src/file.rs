@@ -45,11 +45,21 @@ pub fn save(agent: &Agent, path: &Path) -> Result<(), AgentError> {
         action_max: agent.action_normalizer().max().to_vec(),
     };
     let json = serde_json::to_string(&meta).map_err(|e| malformed(path, e.to_string()))?;
+    write_file(path, FORMAT_NAME, ("agent", json), agent.weights().named())
+}
+
+/// Writes `named` tensors with the metadata `format`, the format version
+/// and `entry` to `path`, atomically (a temporary file, then a rename).
+pub(crate) fn write_file(
+    path: &Path,
+    format: &str,
+    entry: (&str, String),
+    named: Vec<(String, Vec<usize>, &[f32])>,
+) -> Result<(), AgentError> {
     let mut info = HashMap::new();
-    info.insert("format".to_string(), FORMAT_NAME.to_string());
+    info.insert("format".to_string(), format.to_string());
     info.insert("format_version".to_string(), FORMAT_VERSION.to_string());
-    info.insert("agent".to_string(), json);
-    let named = agent.weights().named();
+    info.insert(entry.0.to_string(), entry.1);
     let bytes: Vec<(String, Vec<usize>, Vec<u8>)> = named
         .into_iter()
         .map(|(name, shape, values)| {
@@ -82,25 +92,8 @@ pub fn save(agent: &Agent, path: &Path) -> Result<(), AgentError> {
 /// malformed, for another task, or has dimensions other than the task's.
 pub fn load(path: &Path, expected_task: TaskId) -> Result<Agent, AgentError> {
     let agent = load_any(path)?;
-    let spec = expected_task.spec();
-    let meta = agent.meta();
-    if meta.task != spec.name {
-        return Err(AgentError::WrongTask {
-            path: path.to_path_buf(),
-            expected: spec.name.to_string(),
-            found: meta.task.clone(),
-        });
-    }
-    if meta.state_dim != spec.observation_dim || meta.action_dim != spec.action_dim {
-        return Err(AgentError::WrongDims {
-            path: path.to_path_buf(),
-            task: spec.name.to_string(),
-            expected_state: spec.observation_dim,
-            expected_action: spec.action_dim,
-            found_state: meta.state_dim,
-            found_action: meta.action_dim,
-        });
-    }
+    let m = agent.meta();
+    check_task(path, expected_task, &m.task, m.state_dim, m.action_dim)?;
     Ok(agent)
 }
 
@@ -113,7 +106,48 @@ pub fn load_for_rate(
     rate_hz: f64,
 ) -> Result<Agent, AgentError> {
     let agent = load(path, expected_task)?;
-    if let Some(trained_hz) = agent.meta().training.rate_hz
+    check_rate(path, agent.meta().training.rate_hz, rate_hz)?;
+    Ok(agent)
+}
+
+/// Refuses a model of another task than `expected` or with other
+/// dimensions than its.
+pub(crate) fn check_task(
+    path: &Path,
+    expected: TaskId,
+    task: &str,
+    state_dim: usize,
+    action_dim: usize,
+) -> Result<(), AgentError> {
+    let spec = expected.spec();
+    if task != spec.name {
+        return Err(AgentError::WrongTask {
+            path: path.to_path_buf(),
+            expected: spec.name.to_string(),
+            found: task.to_owned(),
+        });
+    }
+    if state_dim != spec.observation_dim || action_dim != spec.action_dim {
+        return Err(AgentError::WrongDims {
+            path: path.to_path_buf(),
+            task: spec.name.to_string(),
+            expected_state: spec.observation_dim,
+            expected_action: spec.action_dim,
+            found_state: state_dim,
+            found_action: action_dim,
+        });
+    }
+    Ok(())
+}
+
+/// Refuses a model trained at another rate than `rate_hz` (one without a
+/// recorded rate is accepted).
+pub(crate) fn check_rate(
+    path: &Path,
+    trained_hz: Option<f64>,
+    rate_hz: f64,
+) -> Result<(), AgentError> {
+    if let Some(trained_hz) = trained_hz
         && (trained_hz - rate_hz).abs() > 1e-6 * rate_hz.max(1.0)
     {
         return Err(AgentError::WrongRate {
@@ -122,38 +156,15 @@ pub fn load_for_rate(
             run_hz: rate_hz,
         });
     }
-    Ok(agent)
+    Ok(())
 }
 
 /// Reads a model file without checking which task it is for (synthetic
 /// models, tools).
 pub fn load_any(path: &Path) -> Result<Agent, AgentError> {
-    let buffer = std::fs::read(path).map_err(|source| AgentError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let (_, header) =
-        SafeTensors::read_metadata(&buffer).map_err(|e| malformed(path, e.to_string()))?;
-    let info = header
-        .metadata()
-        .as_ref()
-        .ok_or_else(|| malformed(path, "no metadata".into()))?;
-    match info.get("format") {
-        Some(f) if f == FORMAT_NAME => {}
-        other => {
-            return Err(malformed(
-                path,
-                format!("format is {other:?}, expected '{FORMAT_NAME}'"),
-            ));
-        }
-    }
-    let version = info.get("format_version").map(String::as_str);
-    if version != Some(FORMAT_VERSION.to_string().as_str()) {
-        return Err(malformed(
-            path,
-            format!("format version {version:?}, this build reads {FORMAT_VERSION}"),
-        ));
-    }
+    let buffer = read_file(path)?;
+    let info = header_info(path, &buffer)?;
+    check_format(path, &info, FORMAT_NAME)?;
     let json = info
         .get("agent")
         .ok_or_else(|| malformed(path, "no 'agent' metadata".into()))?;
@@ -171,25 +182,7 @@ pub fn load_any(path: &Path) -> Result<Agent, AgentError> {
         step_scale: Default::default(),
         step_shift: Default::default(),
     };
-    let read = |name: &str, shape: &[usize]| -> Result<Vec<f32>, AgentError> {
-        let t = tensors
-            .tensor(name)
-            .map_err(|e| malformed(path, format!("tensor {name}: {e}")))?;
-        if t.dtype() != Dtype::F32 || t.shape() != shape {
-            return Err(malformed(
-                path,
-                format!(
-                    "tensor {name} is {:?} {:?}, expected F32 {shape:?}",
-                    t.dtype(),
-                    t.shape()
-                ),
-            ));
-        }
-        Ok(t.data()
-            .chunks_exact(4)
-            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-            .collect())
-    };
+    let read = |name: &str, shape: &[usize]| read_f32(path, &tensors, name, shape);
     for l in 0..LAYERS {
         let (o, i) = w.layer_shape(l);
         w.weights[l] = read(&format!("l{l}.weight"), &[o, i])?;
@@ -207,7 +200,81 @@ pub fn load_any(path: &Path) -> Result<Agent, AgentError> {
     Agent::new(meta.agent, w, state_norm, action_norm).map_err(|e| malformed(path, e.to_string()))
 }
 
-fn malformed(path: &Path, what: String) -> AgentError {
+/// The bytes of `path`.
+pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>, AgentError> {
+    std::fs::read(path).map_err(|source| AgentError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// The safetensors header metadata of `buffer` (the file `path`).
+pub(crate) fn header_info(
+    path: &Path,
+    buffer: &[u8],
+) -> Result<HashMap<String, String>, AgentError> {
+    let (_, header) =
+        SafeTensors::read_metadata(buffer).map_err(|e| malformed(path, e.to_string()))?;
+    header
+        .metadata()
+        .clone()
+        .ok_or_else(|| malformed(path, "no metadata".into()))
+}
+
+/// Refuses a file whose `format` is not `expected` or whose version this
+/// build does not read.
+pub(crate) fn check_format(
+    path: &Path,
+    info: &HashMap<String, String>,
+    expected: &str,
+) -> Result<(), AgentError> {
+    match info.get("format") {
+        Some(f) if f == expected => {}
+        other => {
+            return Err(malformed(
+                path,
+                format!("format is {other:?}, expected '{expected}'"),
+            ));
+        }
+    }
+    let version = info.get("format_version").map(String::as_str);
+    if version != Some(FORMAT_VERSION.to_string().as_str()) {
+        return Err(malformed(
+            path,
+            format!("format version {version:?}, this build reads {FORMAT_VERSION}"),
+        ));
+    }
+    Ok(())
+}
+
+/// Tensor `name` of `tensors` (the file `path`) as f32, checked to be
+/// F32 of `shape`.
+pub(crate) fn read_f32(
+    path: &Path,
+    tensors: &SafeTensors<'_>,
+    name: &str,
+    shape: &[usize],
+) -> Result<Vec<f32>, AgentError> {
+    let t = tensors
+        .tensor(name)
+        .map_err(|e| malformed(path, format!("tensor {name}: {e}")))?;
+    if t.dtype() != Dtype::F32 || t.shape() != shape {
+        return Err(malformed(
+            path,
+            format!(
+                "tensor {name} is {:?} {:?}, expected F32 {shape:?}",
+                t.dtype(),
+                t.shape()
+            ),
+        ));
+    }
+    Ok(t.data()
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect())
+}
+
+pub(crate) fn malformed(path: &Path, what: String) -> AgentError {
     AgentError::Malformed {
         path: PathBuf::from(path),
         what,

@@ -10,21 +10,29 @@
 //!   (the assist) links no candle.
 //! - [`agent`]: the [`Agent`] and its shared-control and autonomous samplers.
 //! - [`mod@file`]: model files (safetensors weights plus JSON metadata).
+//! - [`bc`], [`bc_file`]: the behaviour-cloning baseline (seed I.B) and its
+//!   files; [`policy`]: either kind, loaded by the file's format.
 
 #![warn(missing_docs)]
 
 pub mod agent;
+pub mod bc;
+pub mod bc_file;
 pub mod file;
 pub mod model;
 pub mod normalize;
+pub mod policy;
 pub mod schedule;
 
 use std::path::PathBuf;
 
 pub use agent::{Agent, AgentMeta, Scratch, TrainingSummary};
+pub use bc::{BcMeta, BcPolicy, BcScratch, BcWeights, blend_into};
+pub use bc_file::{load_bc_any, load_bc_for_rate, save_bc};
 pub use file::{FORMAT_VERSION, load, load_any, load_for_rate, save};
 pub use model::{FastNet, Weights};
 pub use normalize::{NormalizationKind, Normalizer};
+pub use policy::{Policy, load_policy_for_rate};
 pub use schedule::NoiseSchedule;
 
 /// Everything that can go wrong in this crate.

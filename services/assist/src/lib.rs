@@ -1,6 +1,8 @@
 //! The assist process: woken by each [`AssistRequest`] from ik-blend, it
-//! runs the diffusion agent's shared-control sampler on the request's state
-//! and human action and answers with an [`AssistReply`] for the same tick.
+//! runs the agent's shared control on the request's state and human action
+//! and answers with an [`AssistReply`] for the same tick: the diffusion
+//! agent's partial diffusion, or BC blending with a BC policy (the
+//! profile's `agent.mode`).
 //!
 //! The per-request work is [`AssistStage::reply`], free of IPC so it can be
 //! tested in-process; [`run`] is the process loop around it.
@@ -11,13 +13,14 @@ use anyhow::{Context, Result};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use shared_types::{AssistReply, AssistRequest, Stage, TaskId, monotonic_ns, services};
-use teleop_agent::{Agent, Scratch, sampling_seed};
+use teleop_agent::{Agent, BcPolicy, BcScratch, Scratch, blend_into, sampling_seed};
 use teleop_runtime::ipc::{IpcContext, new_waitset};
 use teleop_runtime::{Throttle, warn_throttled};
 
 mod settings;
 
-pub use settings::AgentSettings;
+pub use settings::{AgentSettings, SharedControl};
+pub use teleop_agent::Policy;
 
 /// [`AssistReply::status`]: `values` holds a valid shared action.
 pub const STATUS_OK: u32 = 0;
@@ -39,23 +42,40 @@ pub struct AssistCounters {
 /// How the stage answers.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum AssistMode {
-    /// Shared control: forward-diffuse the request's human action to the
-    /// request's gamma and denoise it (the process group's mode).
+    /// Shared control at the request's gamma (the process group's mode):
+    /// the diffusion agent forward-diffuses the human action to
+    /// `k(gamma)` and denoises it; a BC policy blends,
+    /// `(1 - gamma) a_h + gamma a_r`.
     Shared,
-    /// The agent alone, from pure noise (the DP policy); the human action
-    /// is ignored. For evaluation runs.
+    /// The policy alone (the diffusion agent from pure noise, the DP
+    /// policy; a BC policy's own action); the human action is ignored. For
+    /// evaluation runs.
     Autonomous,
 }
 
-/// The agent and its working memory: turns requests into replies without
+/// The policy and its working memory.
+#[derive(Debug)]
+enum Engine {
+    Diffusion {
+        agent: Box<Agent>,
+        scratch: Scratch,
+    },
+    Bc {
+        policy: Box<BcPolicy>,
+        scratch: BcScratch,
+        action: Vec<f32>,
+    },
+}
+
+/// The policy and its working memory: turns requests into replies without
 /// allocating.
 ///
 /// Time budget: [`AssistStage::reply`] at gamma 1 is about 0.13 ms on
-/// these machines (50 denoising steps), within the 0.5 ms budget.
+/// these machines for the diffusion agent (50 denoising steps), within the
+/// 0.5 ms budget; a BC policy is one forward pass.
 #[derive(Debug)]
 pub struct AssistStage {
-    agent: Agent,
-    scratch: Scratch,
+    engine: Engine,
     out: Vec<f32>,
     run_seed: u64,
     mode: AssistMode,
@@ -71,11 +91,25 @@ impl AssistStage {
 
     /// Like [`Self::new`], answering in `mode`.
     pub fn with_mode(agent: Agent, run_seed: u64, mode: AssistMode) -> Self {
-        let scratch = agent.scratch();
-        let out = vec![0.0; agent.meta().action_dim];
+        Self::for_policy(Policy::Diffusion(Box::new(agent)), run_seed, mode)
+    }
+
+    /// A stage answering with `policy` in `mode`.
+    pub fn for_policy(policy: Policy, run_seed: u64, mode: AssistMode) -> Self {
+        let out = vec![0.0; policy.action_dim()];
+        let engine = match policy {
+            Policy::Diffusion(agent) => Engine::Diffusion {
+                scratch: agent.scratch(),
+                agent,
+            },
+            Policy::Bc(policy) => Engine::Bc {
+                scratch: policy.scratch(),
+                action: vec![0.0; policy.meta().action_dim],
+                policy,
+            },
+        };
         Self {
-            agent,
-            scratch,
+            engine,
             out,
             run_seed,
             mode,
@@ -83,9 +117,12 @@ impl AssistStage {
         }
     }
 
-    /// The agent.
-    pub fn agent(&self) -> &Agent {
-        &self.agent
+    /// The diffusion agent, if the stage runs one.
+    pub fn agent(&self) -> Option<&Agent> {
+        match &self.engine {
+            Engine::Diffusion { agent, .. } => Some(agent),
+            Engine::Bc { .. } => None,
+        }
     }
 
     /// The totals so far.
@@ -97,40 +134,67 @@ impl AssistStage {
     /// as expired) if the request's deadline has already passed: ik-blend no
     /// longer waits for it.
     ///
-    /// The sampling noise is seeded with
+    /// The diffusion agent's noise is seeded with
     /// `sampling_seed(run_seed, request.episode, request.tick)`, so the same
     /// request always gets the same reply. The reply carries the request's
     /// tick, episode and stamps plus [`Stage::AssistReply`]; its values are
     /// always finite (a failed sample is [`STATUS_REJECTED`] with no values).
+    /// `denoise_steps` is 0 for a BC policy.
     pub fn reply(&mut self, request: &AssistRequest, now_ns: u64) -> Option<AssistReply> {
         if request.deadline_ns != 0 && now_ns >= request.deadline_ns {
             self.counters.expired += 1;
             return None;
         }
-        let mut rng =
-            ChaCha8Rng::seed_from_u64(sampling_seed(self.run_seed, request.episode, request.tick));
         let gamma = request.gamma.clamp(0.0, 1.0);
-        let sampled = match self.mode {
-            AssistMode::Shared => self.agent.shared_into(
-                request.state(),
-                request.human_action(),
-                gamma,
-                &mut rng,
-                &mut self.scratch,
-                &mut self.out,
-            ),
-            AssistMode::Autonomous => self.agent.autonomous_into(
-                request.state(),
-                &mut rng,
-                &mut self.scratch,
-                &mut self.out,
-            ),
+        let (sampled, denoise_steps) = match &mut self.engine {
+            Engine::Diffusion { agent, scratch } => {
+                let mut rng = ChaCha8Rng::seed_from_u64(sampling_seed(
+                    self.run_seed,
+                    request.episode,
+                    request.tick,
+                ));
+                let ok = match self.mode {
+                    AssistMode::Shared => agent.shared_into(
+                        request.state(),
+                        request.human_action(),
+                        gamma,
+                        &mut rng,
+                        scratch,
+                        &mut self.out,
+                    ),
+                    AssistMode::Autonomous => {
+                        agent.autonomous_into(request.state(), &mut rng, scratch, &mut self.out)
+                    }
+                };
+                (ok, agent.schedule().step_for_gamma(gamma) as u32 + 1)
+            }
+            Engine::Bc {
+                policy,
+                scratch,
+                action,
+            } => {
+                let ok = policy.act_into(request.state(), scratch, action);
+                let human = request.human_action();
+                let ok = ok
+                    && match self.mode {
+                        AssistMode::Autonomous => {
+                            self.out.copy_from_slice(action);
+                            true
+                        }
+                        AssistMode::Shared if human.len() == action.len() => {
+                            blend_into(human, action, gamma, &mut self.out);
+                            true
+                        }
+                        AssistMode::Shared => false,
+                    };
+                (ok, 0)
+            }
         };
         let ok = sampled && self.out.iter().all(|v| v.is_finite());
         let mut reply = AssistReply {
             tick: request.tick,
             episode: request.episode,
-            denoise_steps: self.agent.schedule().step_for_gamma(gamma) as u32 + 1,
+            denoise_steps,
             stamps: request.stamps,
             ..AssistReply::default()
         };
@@ -149,32 +213,52 @@ impl AssistStage {
 }
 
 /// Loads `agent.model` of `settings` for a run of `task` at `rate_hz`,
-/// its noise seeded from the run's `seed`.
+/// its noise seeded from the run's `seed`; refuses a model of another kind
+/// than `agent.mode` needs.
 pub fn load_stage(
     settings: &AgentSettings,
     task: TaskId,
     rate_hz: f64,
     seed: u64,
 ) -> Result<AssistStage> {
+    let policy = load_policy(settings, task, rate_hz)?;
+    Ok(AssistStage::for_policy(policy, seed, AssistMode::Shared))
+}
+
+/// Loads `agent.model` of `settings` (either kind) for a run of `task` at
+/// `rate_hz`, checked against `agent.mode`.
+pub fn load_policy(settings: &AgentSettings, task: TaskId, rate_hz: f64) -> Result<Policy> {
     let path = settings
         .model
         .as_deref()
         .context("the profile has no `agent.model`: the assist process has nothing to run")?;
-    let agent = teleop_agent::load_for_rate(path, task, rate_hz).with_context(|| {
+    let policy = teleop_agent::load_policy_for_rate(path, task, rate_hz).with_context(|| {
         format!(
             "loading the agent model {} (`agent.model`) for task {}",
             path.display(),
             task.spec().name
         )
     })?;
+    let fits = matches!(
+        (settings.mode, &policy),
+        (SharedControl::Diffusion, Policy::Diffusion(_)) | (SharedControl::BcBlend, Policy::Bc(_))
+    );
+    if !fits {
+        anyhow::bail!(
+            "{}: agent.mode is {} but the model is a {}",
+            path.display(),
+            settings.mode.name(),
+            policy.kind()
+        );
+    }
     tracing::info!(
         model = %path.display(),
-        state_dim = agent.meta().state_dim,
-        action_dim = agent.meta().action_dim,
-        steps = agent.meta().steps,
+        kind = policy.kind(),
+        mode = settings.mode.name(),
+        action_dim = policy.action_dim(),
         "agent loaded"
     );
-    Ok(AssistStage::new(agent, seed))
+    Ok(policy)
 }
 
 /// Answers assist requests with `stage` until SIGINT/SIGTERM.
@@ -226,7 +310,7 @@ mod tests {
     use rand::Rng;
     use rand_distr::StandardNormal;
     use shared_types::TaskId;
-    use teleop_train::{TrainConfig, TrainingPairs, train};
+    use teleop_train::{BcConfig, TrainConfig, TrainingPairs, train, train_bc};
 
     fn tiny_agent() -> Agent {
         let spec = TaskId::GripperPickPlace.spec();
@@ -282,7 +366,11 @@ mod tests {
         );
         assert_eq!(reply.len as usize, req.human_action().len());
         assert!(reply.action().iter().all(|v| v.is_finite()));
-        let k = stage.agent().schedule().step_for_gamma(0.5);
+        let k = stage
+            .agent()
+            .expect("diffusion")
+            .schedule()
+            .step_for_gamma(0.5);
         assert_eq!(reply.denoise_steps as usize, k + 1);
         assert_eq!(reply.stamps.get(Stage::Tick), Some(10));
         assert_eq!(reply.stamps.get(Stage::AssistRequest), Some(20));
@@ -310,7 +398,18 @@ mod tests {
         };
         let task = TaskId::GripperPickPlace;
         let stage = load_stage(&settings, task, 10.0, 0).expect("loads");
-        assert_eq!(stage.agent().meta().action_dim, 8);
+        assert_eq!(stage.agent().expect("diffusion").meta().action_dim, 8);
+        // The mode must fit the model.
+        settings.mode = SharedControl::BcBlend;
+        let e = format!(
+            "{:#}",
+            load_stage(&settings, task, 10.0, 0).expect_err("kind")
+        );
+        assert!(
+            e.contains("bc-blend") && e.contains("diffusion agent"),
+            "{e}"
+        );
+        settings.mode = SharedControl::Diffusion;
         settings.model = Some(bad);
         let e = format!(
             "{:#}",
@@ -326,6 +425,60 @@ mod tests {
             load_stage(&settings, task, 10.0, 0).expect_err("no model")
         );
         assert!(e.contains("agent.model"), "{e}");
+    }
+
+    fn tiny_bc() -> BcPolicy {
+        let spec = TaskId::GripperPickPlace.spec();
+        let (sd, ad) = (spec.observation_dim, spec.action_dim);
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let mut pairs = TrainingPairs::new(spec.name, sd, ad);
+        for _ in 0..128 {
+            let s: Vec<f32> = (0..sd).map(|_| rng.sample(StandardNormal)).collect();
+            let a: Vec<f32> = (0..ad).map(|_| rng.random_range(-0.5..0.5)).collect();
+            pairs.push(&s, &a).expect("pair");
+        }
+        pairs.episodes = 1;
+        let config = BcConfig {
+            epochs: 2,
+            hidden: 16,
+            ..BcConfig::default()
+        };
+        train_bc(&pairs, &config, |_, _, _| {})
+            .expect("train")
+            .policy
+    }
+
+    #[test]
+    fn bc_blending_is_the_human_at_gamma_0_and_the_policy_at_gamma_1() {
+        let policy = tiny_bc();
+        let req = request(3, 0.0);
+        let own = policy.act(req.state()).expect("act");
+        let mut shared = AssistStage::for_policy(Policy::Bc(Box::new(policy.clone())), 1, AssistMode::Shared);
+        let human = req.human_action().to_vec();
+        let at = |stage: &mut AssistStage, gamma: f32| {
+            let reply = stage.reply(&request(3, gamma), 0).expect("in time");
+            assert_eq!(reply.status, STATUS_OK);
+            assert_eq!(reply.denoise_steps, 0);
+            reply.action().to_vec()
+        };
+        assert_eq!(at(&mut shared, 0.0), human);
+        assert_eq!(at(&mut shared, 1.0), own);
+        let half = at(&mut shared, 0.5);
+        for i in 0..own.len() {
+            assert!((half[i] - 0.5 * (human[i] + own[i])).abs() < 1e-6);
+        }
+        // Alone, the policy's own action whatever the gamma.
+        let mut alone = AssistStage::for_policy(Policy::Bc(Box::new(policy)), 1, AssistMode::Autonomous);
+        assert_eq!(at(&mut alone, 0.0), own);
+        // A non-finite state is refused, not answered.
+        let mut bad = request(4, 0.5);
+        let mut state = bad.state().to_vec();
+        state[0] = f32::NAN;
+        let human = bad.human_action().to_vec();
+        bad.set(&state, &human);
+        let reply = shared.reply(&bad, 0).expect("in time");
+        assert_eq!(reply.status, STATUS_REJECTED);
+        assert_eq!(shared.counters().rejected, 1);
     }
 
     #[test]

@@ -5,6 +5,29 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 use teleop_runtime::InvalidSetting;
 
+/// How the agent shares control (`agent.mode`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SharedControl {
+    /// The diffusion agent: the human action diffused forward to
+    /// `k(gamma)` and denoised back (the paper's method).
+    #[default]
+    Diffusion,
+    /// BC blending, the paper's ablation: `(1 - gamma) a_h + gamma a_r`
+    /// with a BC policy's `a_r`.
+    BcBlend,
+}
+
+impl SharedControl {
+    /// The profile's spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Diffusion => "diffusion",
+            Self::BcBlend => "bc-blend",
+        }
+    }
+}
+
 /// `[agent]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
@@ -12,6 +35,9 @@ use teleop_runtime::InvalidSetting;
 pub struct AgentSettings {
     /// Control ratio gamma in [0, 1]; 0 is pure human control.
     pub gamma: f32,
+    /// How the agent shares control; the model file must be of the kind
+    /// the mode needs (a diffusion agent, or a BC policy for `bc-blend`).
+    pub mode: SharedControl,
     /// How long ik-blend waits for an assist reply (ms) before falling back.
     pub assist_deadline_ms: f64,
     /// The agent's model file (`teleop_agent::save` format; relative paths
@@ -31,6 +57,7 @@ impl Default for AgentSettings {
     fn default() -> Self {
         Self {
             gamma: 0.0,
+            mode: SharedControl::Diffusion,
             assist_deadline_ms: 2.0,
             model: None,
             bootstrap_episodes: 0,

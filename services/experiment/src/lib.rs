@@ -19,7 +19,7 @@ use shared_types::graph::{Step, tick_order};
 use shared_types::{
     AssistReply, Command, EpisodeEvent, EpisodeEventKind, Observation, OperatorInput,
 };
-use teleop_agent::Agent;
+use teleop_agent::{Agent, Policy};
 use teleop_assist::{AssistMode, AssistStage};
 use teleop_driver::{DriverStage, SimRobot};
 use teleop_ik_blend::{HumanStep, IkBlendStage};
@@ -102,7 +102,14 @@ impl InProcessGroup {
 
     /// Lets `agent` share control (or act alone) as the assist process
     /// would, with the same per-tick noise seeds. Autonomous runs at gamma 1.
-    pub fn with_agent(mut self, agent: Agent, mode: AgentMode) -> Result<Self> {
+    pub fn with_agent(self, agent: Agent, mode: AgentMode) -> Result<Self> {
+        self.with_policy(Policy::Diffusion(Box::new(agent)), mode)
+    }
+
+    /// Lets `policy` (the diffusion agent, or a BC policy that blends)
+    /// share control or act alone, as the assist process would.
+    /// Autonomous runs at gamma 1.
+    pub fn with_policy(mut self, policy: Policy, mode: AgentMode) -> Result<Self> {
         let mode = match mode {
             AgentMode::Shared => AssistMode::Shared,
             AgentMode::Autonomous => {
@@ -115,7 +122,7 @@ impl InProcessGroup {
                 AssistMode::Autonomous
             }
         };
-        self.assist = Some(AssistStage::with_mode(agent, self.profile.seed, mode));
+        self.assist = Some(AssistStage::for_policy(policy, self.profile.seed, mode));
         Ok(self)
     }
 

@@ -9,10 +9,11 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use teleop_agent::save;
+use teleop_agent::{save, save_bc};
+use teleop_profile::SharedControl;
 use teleop_profile::{ClockModeSetting, Profile};
 use teleop_recorder::Dataset;
-use teleop_train::{TrainConfig, TrainingPairs, train};
+use teleop_train::{BcConfig, TrainConfig, TrainingPairs, train, train_bc};
 
 use crate::session::launch_profile;
 
@@ -37,13 +38,12 @@ pub fn pending_model(profile: &Profile) -> Option<&Path> {
 /// rather than an assist process that dies at start).
 pub fn check_model(profile: &Profile) -> Result<()> {
     if let Some(model) = &profile.agent.model {
-        teleop_agent::load_for_rate(model, profile.task_id()?, profile.clock.rate_hz)
-            .with_context(|| {
-                format!(
-                    "checking the agent model (`agent.model`) {}",
-                    model.display()
-                )
-            })?;
+        teleop_profile::stages::policy(profile).with_context(|| {
+            format!(
+                "checking the agent model (`agent.model`) {}",
+                model.display()
+            )
+        })?;
     }
     Ok(())
 }
@@ -120,19 +120,25 @@ pub fn bootstrap(profile: &Profile, prefix: Option<String>, quiet: bool) -> Resu
     }
     let pairs = TrainingPairs::from_records(&successful, task)
         .context("bootstrap: building the training pairs")?;
-    let config = TrainConfig {
-        seed: profile.seed,
-        ..TrainConfig::default()
+    if let Some(dir) = model.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("bootstrap: creating {}", dir.display()))?;
+    }
+    let what = match profile.agent.mode {
+        SharedControl::Diffusion => "the agent",
+        SharedControl::BcBlend => "the BC policy",
+    };
+    let epochs = match profile.agent.mode {
+        SharedControl::Diffusion => TrainConfig::default().epochs,
+        SharedControl::BcBlend => BcConfig::default().epochs,
     };
     eprintln!(
-        "teleop: bootstrap 2/3: training the agent on {} successful episodes ({} pairs, {} epochs)",
+        "teleop: bootstrap 2/3: training {what} on {} successful episodes ({} pairs, {epochs} epochs)",
         successful.len(),
         pairs.len(),
-        config.epochs
     );
-    let every = (config.epochs / 5).max(1);
-    let epochs = config.epochs;
-    let trained = train(&pairs, &config, |epoch, loss, elapsed| {
+    let every = (epochs / 5).max(1);
+    let progress = |epoch: usize, loss: f32, elapsed: std::time::Duration| {
         if !quiet && (epoch % every == every - 1 || epoch + 1 == epochs) {
             eprintln!(
                 "  epoch {:>4}/{epochs}  loss {loss:.4}  {:.1} s",
@@ -140,19 +146,34 @@ pub fn bootstrap(profile: &Profile, prefix: Option<String>, quiet: bool) -> Resu
                 elapsed.as_secs_f64()
             );
         }
-    })
-    .context("bootstrap: training")?;
-    if let Some(dir) = model.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("bootstrap: creating {}", dir.display()))?;
-    }
-    save(&trained.agent, model)
-        .with_context(|| format!("bootstrap: writing the model {}", model.display()))?;
+    };
+    let (elapsed, losses) = match profile.agent.mode {
+        SharedControl::Diffusion => {
+            let config = TrainConfig {
+                seed: profile.seed,
+                ..TrainConfig::default()
+            };
+            let trained = train(&pairs, &config, progress).context("bootstrap: training")?;
+            save(&trained.agent, model)
+                .with_context(|| format!("bootstrap: writing the model {}", model.display()))?;
+            (trained.elapsed, trained.epoch_losses)
+        }
+        SharedControl::BcBlend => {
+            let config = BcConfig {
+                seed: profile.seed,
+                ..BcConfig::default()
+            };
+            let trained = train_bc(&pairs, &config, progress).context("bootstrap: training")?;
+            save_bc(&trained.policy, model)
+                .with_context(|| format!("bootstrap: writing the model {}", model.display()))?;
+            (trained.elapsed, trained.epoch_losses)
+        }
+    };
     eprintln!(
         "teleop: bootstrap 2/3 done: model written to {} (trained in {:.1} s, final loss {:.4})",
         model.display(),
-        trained.elapsed.as_secs_f64(),
-        trained.epoch_losses.last().copied().unwrap_or(f32::NAN)
+        elapsed.as_secs_f64(),
+        losses.last().copied().unwrap_or(f32::NAN)
     );
     eprintln!(
         "teleop: bootstrap 3/3: assisted collection at gamma {} (bootstrap took {:.0} s; later runs reuse the model)",

@@ -18,7 +18,7 @@ pub mod stages;
 pub use args::ServiceArgs;
 pub use profile::{Profile, ProfileError};
 pub use stages::StageSetupError;
-pub use teleop_assist::AgentSettings;
+pub use teleop_assist::{AgentSettings, SharedControl};
 pub use teleop_clock::{ClockModeSetting, ClockSettings};
 pub use teleop_driver::{DriverSetting, DriverSettings};
 pub use teleop_hardware::{EmulatorSettings, HardwareSettings};

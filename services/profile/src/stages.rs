@@ -96,3 +96,9 @@ pub fn emulator(p: &Profile) -> Result<EmulatorConfig, StageSetupError> {
 pub fn assist(p: &Profile) -> anyhow::Result<AssistStage> {
     teleop_assist::load_stage(&p.agent, p.task_id()?, p.clock.rate_hz, p.seed)
 }
+
+/// The `agent.model` of the profile, either kind, checked against its
+/// task, rate and `agent.mode`.
+pub fn policy(p: &Profile) -> anyhow::Result<teleop_assist::Policy> {
+    teleop_assist::load_policy(&p.agent, p.task_id()?, p.clock.rate_hz)
+}

@@ -2,14 +2,17 @@
 //! training with state noise, AdamW and EMA weights on candle tensors
 //! ([`train`], [`TrainingPairs`] from recorded datasets), and `CandleNet`,
 //! the network as candle tensors (the reference the fast sampler is checked
-//! against). The sampler and the model files stay in `teleop-agent`, so
+//! against), and the BC baseline ([`train_bc`]). The sampler and the
+//! model files stay in `teleop-agent`, so
 //! the assist process links no candle.
 
 #![warn(missing_docs)]
 
+pub mod bc;
 pub mod candle_net;
 pub mod train;
 
+pub use bc::{BcConfig, TrainedBc, train_bc};
 pub use candle_net::CandleNet;
 pub use train::{TrainConfig, TrainedAgent, TrainingPairs, train};
 

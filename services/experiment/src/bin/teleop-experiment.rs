@@ -71,10 +71,11 @@ fn main() -> Result<()> {
     };
     match &model {
         Some(path) => {
-            let agent =
-                teleop_agent::load_for_rate(path, profile.task_id()?, profile.clock.rate_hz)
+            // Either kind: a BC policy shares control by blending.
+            let policy =
+                teleop_agent::load_policy_for_rate(path, profile.task_id()?, profile.clock.rate_hz)
                     .with_context(|| format!("loading {}", path.display()))?;
-            group = group.with_agent(agent, mode)?;
+            group = group.with_policy(policy, mode)?;
         }
         None if autonomous || profile.agent.gamma > 0.0 => {
             bail!("--autonomous and gamma > 0 need --model")

@@ -1,22 +1,25 @@
-//! Trains the diffusion agent on a recorded dataset and writes a model file.
+//! Trains the diffusion agent (or, with `--policy bc`, the BC baseline) on
+//! a recorded dataset and writes a model file.
 //!
-//! `teleop-train --dataset DIR --out PATH [--task NAME (default: the dataset's)] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--action-norm minmax|pct:P|z:C]`
+//! `teleop-train --dataset DIR --out PATH [--policy diffusion|bc] [--task NAME (default: the dataset's)] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--action-norm minmax|pct:P|z:C]`
 
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use shared_types::TaskId;
-use teleop_agent::{NormalizationKind, save};
+use teleop_agent::{NormalizationKind, save, save_bc};
 use teleop_dataset::Dataset;
-use teleop_train::{TrainConfig, TrainingPairs, train};
+use teleop_train::{BcConfig, TrainConfig, TrainingPairs, train, train_bc};
 
-const USAGE: &str = "usage: teleop-train --dataset DIR --out PATH [--task NAME (default: the dataset's)] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--action-norm minmax|pct:P|z:C]";
+const USAGE: &str = "usage: teleop-train --dataset DIR --out PATH [--policy diffusion|bc] [--task NAME (default: the dataset's)] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--action-norm minmax|pct:P|z:C]";
 
 fn main() -> Result<()> {
     let mut dataset = None;
     let mut out = None;
     let mut task = None;
     let mut config = TrainConfig::default();
+    let mut bc = false;
+    let mut epochs = None;
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
         let mut value = || {
@@ -32,7 +35,14 @@ fn main() -> Result<()> {
                     TaskId::from_name(&name).with_context(|| format!("unknown task {name:?}"))?,
                 );
             }
-            "--epochs" => config.epochs = value()?.parse().context("--epochs takes a count")?,
+            "--policy" => {
+                bc = match value()?.as_str() {
+                    "diffusion" => false,
+                    "bc" => true,
+                    other => bail!("--policy: unknown policy {other:?} (diffusion, bc)"),
+                }
+            }
+            "--epochs" => epochs = Some(value()?.parse().context("--epochs takes a count")?),
             "--seed" => config.seed = value()?.parse().context("--seed takes an integer")?,
             "--batch" => config.batch_size = value()?.parse().context("--batch takes a count")?,
             "--noise-ratio" => {
@@ -65,6 +75,32 @@ fn main() -> Result<()> {
         }
     };
     let pairs = TrainingPairs::from_dataset(&data, task).context("reading the training pairs")?;
+    if bc {
+        let config = BcConfig {
+            epochs: epochs.unwrap_or(BcConfig::default().epochs),
+            batch_size: config.batch_size,
+            seed: config.seed,
+            action_normalization: config.action_normalization,
+            ..BcConfig::default()
+        };
+        eprintln!(
+            "teleop-train: BC policy; {} episodes, {} (state, action) pairs from {}; {} epochs, batch {}, lr {}, seed {}",
+            data.len(),
+            pairs.len(),
+            dataset_dir.display(),
+            config.epochs,
+            config.batch_size,
+            config.lr,
+            config.seed
+        );
+        let trained = train_bc(&pairs, &config, epoch_progress(config.epochs))
+            .context("training the BC policy")?;
+        save_bc(&trained.policy, &out).with_context(|| format!("writing {}", out.display()))?;
+        return report(&out, trained.elapsed, &trained.epoch_losses);
+    }
+    if let Some(n) = epochs {
+        config.epochs = n;
+    }
     eprintln!(
         "teleop-train: {} episodes, {} (state, action) pairs from {}; {} epochs, batch {}, r {}, action norm {:?}, seed {}",
         data.len(),
@@ -76,9 +112,15 @@ fn main() -> Result<()> {
         config.action_normalization,
         config.seed
     );
-    let every = (config.epochs / 20).max(1);
-    let epochs = config.epochs;
-    let trained = train(&pairs, &config, |epoch, loss, elapsed| {
+    let trained = train(&pairs, &config, epoch_progress(config.epochs)).context("training")?;
+    save(&trained.agent, &out).with_context(|| format!("writing {}", out.display()))?;
+    report(&out, trained.elapsed, &trained.epoch_losses)
+}
+
+/// Prints about 20 epochs' losses of `epochs`.
+fn epoch_progress(epochs: usize) -> impl FnMut(usize, f32, std::time::Duration) {
+    let every = (epochs / 20).max(1);
+    move |epoch, loss, elapsed| {
         if epoch % every == 0 || epoch + 1 == epochs {
             eprintln!(
                 "  epoch {:>5}/{epochs}  loss {loss:.4}  {:.1} s",
@@ -86,14 +128,15 @@ fn main() -> Result<()> {
                 elapsed.as_secs_f64()
             );
         }
-    })
-    .context("training")?;
-    save(&trained.agent, &out).with_context(|| format!("writing {}", out.display()))?;
+    }
+}
+
+fn report(out: &std::path::Path, elapsed: std::time::Duration, losses: &[f32]) -> Result<()> {
     println!(
         "model written to {} ({:.1} s, final loss {:.4})",
         out.display(),
-        trained.elapsed.as_secs_f64(),
-        trained.epoch_losses.last().copied().unwrap_or(f32::NAN)
+        elapsed.as_secs_f64(),
+        losses.last().copied().unwrap_or(f32::NAN)
     );
     Ok(())
 }

@@ -1,0 +1,161 @@
+//! BC policy files: the same safetensors layout as the agent's
+//! ([`crate::file`]) with `format` `"teleop-bc"` and a `policy` entry (the
+//! JSON of [`BcFileMeta`]: task, dimensions, normaliser bounds and the
+//! training summary with its control rate).
+
+use std::path::Path;
+
+use safetensors::tensor::SafeTensors;
+use shared_types::TaskId;
+
+use crate::AgentError;
+use crate::bc::{BC_LAYERS, BcMeta, BcPolicy, BcWeights};
+use crate::file::{
+    check_format, check_rate, check_task, header_info, malformed, read_f32, read_file, write_file,
+};
+use crate::normalize::Normalizer;
+
+/// Value of the `format` metadata entry of a BC policy file.
+pub const BC_FORMAT_NAME: &str = "teleop-bc";
+
+/// The JSON metadata of a BC policy file.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BcFileMeta {
+    /// Policy metadata.
+    pub policy: BcMeta,
+    /// State normaliser lower bounds (map to -1).
+    pub state_min: Vec<f32>,
+    /// State normaliser upper bounds (map to 1).
+    pub state_max: Vec<f32>,
+    /// Action normaliser lower bounds.
+    pub action_min: Vec<f32>,
+    /// Action normaliser upper bounds.
+    pub action_max: Vec<f32>,
+}
+
+/// Writes `policy` to `path` (atomically).
+pub fn save_bc(policy: &BcPolicy, path: &Path) -> Result<(), AgentError> {
+    let meta = BcFileMeta {
+        policy: policy.meta().clone(),
+        state_min: policy.state_normalizer().min().to_vec(),
+        state_max: policy.state_normalizer().max().to_vec(),
+        action_min: policy.action_normalizer().min().to_vec(),
+        action_max: policy.action_normalizer().max().to_vec(),
+    };
+    let json = serde_json::to_string(&meta).map_err(|e| malformed(path, e.to_string()))?;
+    write_file(
+        path,
+        BC_FORMAT_NAME,
+        ("policy", json),
+        policy.weights().named(),
+    )
+}
+
+/// Reads a BC policy file for a run of `task` at `rate_hz`; refuses
+/// (naming the file) one that is malformed, of another task, dimensions or
+/// control rate.
+pub fn load_bc_for_rate(path: &Path, task: TaskId, rate_hz: f64) -> Result<BcPolicy, AgentError> {
+    let policy = load_bc_any(path)?;
+    let m = policy.meta();
+    check_task(path, task, &m.task, m.state_dim, m.action_dim)?;
+    check_rate(path, m.training.rate_hz, rate_hz)?;
+    Ok(policy)
+}
+
+/// Reads a BC policy file without checking its task or rate.
+pub fn load_bc_any(path: &Path) -> Result<BcPolicy, AgentError> {
+    let buffer = read_file(path)?;
+    let info = header_info(path, &buffer)?;
+    check_format(path, &info, BC_FORMAT_NAME)?;
+    let json = info
+        .get("policy")
+        .ok_or_else(|| malformed(path, "no 'policy' metadata".into()))?;
+    let meta: BcFileMeta =
+        serde_json::from_str(json).map_err(|e| malformed(path, format!("metadata: {e}")))?;
+    let tensors = SafeTensors::deserialize(&buffer).map_err(|e| malformed(path, e.to_string()))?;
+    let p = &meta.policy;
+    let mut w = BcWeights {
+        state_dim: p.state_dim,
+        action_dim: p.action_dim,
+        hidden: p.hidden,
+        weights: Default::default(),
+        biases: Default::default(),
+    };
+    for l in 0..BC_LAYERS {
+        let (o, i) = w.layer_shape(l);
+        w.weights[l] = read_f32(path, &tensors, &format!("l{l}.weight"), &[o, i])?;
+        w.biases[l] = read_f32(path, &tensors, &format!("l{l}.bias"), &[o])?;
+    }
+    w.validate().map_err(|e| malformed(path, e))?;
+    let state_norm = Normalizer::from_bounds(meta.state_min, meta.state_max)
+        .map_err(|e| malformed(path, format!("state normaliser: {e}")))?;
+    let action_norm = Normalizer::from_bounds(meta.action_min, meta.action_max)
+        .map_err(|e| malformed(path, format!("action normaliser: {e}")))?;
+    BcPolicy::new(meta.policy, w, state_norm, action_norm)
+        .map_err(|e| malformed(path, e.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::TrainingSummary;
+    use crate::policy::{Policy, load_policy_for_rate};
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    fn pick_place_policy(rate_hz: f64) -> BcPolicy {
+        let task = TaskId::GripperPickPlace;
+        let spec = task.spec();
+        let (sd, ad) = (spec.observation_dim, spec.action_dim);
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let meta = BcMeta {
+            task: spec.name.into(),
+            state_dim: sd,
+            action_dim: ad,
+            hidden: 16,
+            training: TrainingSummary {
+                rate_hz: Some(rate_hz),
+                ..TrainingSummary::default()
+            },
+        };
+        let s = Normalizer::from_bounds(vec![-1.0; sd], vec![1.0; sd]).expect("norm");
+        let a = Normalizer::from_bounds(vec![-0.1; ad], vec![0.1; ad]).expect("norm");
+        BcPolicy::new(meta, BcWeights::init(sd, ad, 16, &mut rng), s, a).expect("policy")
+    }
+
+    #[test]
+    fn a_policy_file_round_trips_and_is_checked_against_the_run() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("bc.safetensors");
+        let policy = pick_place_policy(10.0);
+        save_bc(&policy, &path).expect("save");
+        let back = load_bc_for_rate(&path, TaskId::GripperPickPlace, 10.0).expect("load");
+        assert_eq!(back.meta(), policy.meta());
+        assert_eq!(back.weights(), policy.weights());
+        let state = vec![0.2; policy.meta().state_dim];
+        assert_eq!(back.act(&state), policy.act(&state));
+
+        let e = load_bc_for_rate(&path, TaskId::GripperPickPlace, 20.0).expect_err("rate");
+        assert!(matches!(e, AgentError::WrongRate { .. }), "{e}");
+        assert!(e.to_string().contains("bc.safetensors"), "{e}");
+        let e = load_bc_for_rate(&path, TaskId::GripperCubePush, 10.0).expect_err("task");
+        assert!(matches!(e, AgentError::WrongTask { .. }), "{e}");
+
+        // Either kind through the one loader; the diffusion loader refuses.
+        let p = load_policy_for_rate(&path, TaskId::GripperPickPlace, 10.0).expect("policy");
+        assert!(matches!(p, Policy::Bc(_)), "{}", p.kind());
+        let e = crate::load(&path, TaskId::GripperPickPlace).expect_err("not an agent");
+        assert!(e.to_string().contains("teleop-bc"), "{e}");
+    }
+
+    #[test]
+    fn a_truncated_policy_file_is_malformed() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("bc.safetensors");
+        save_bc(&pick_place_policy(10.0), &path).expect("save");
+        let bytes = std::fs::read(&path).expect("read");
+        std::fs::write(&path, &bytes[..bytes.len() / 2]).expect("write");
+        let e = load_bc_any(&path).expect_err("truncated");
+        assert!(matches!(e, AgentError::Malformed { .. }), "{e}");
+    }
+}
