@@ -43,6 +43,10 @@ pub struct TrainingSummary {
     /// one (synthetic pairs, models from before it was recorded).
     #[serde(default)]
     pub rate_hz: Option<f64>,
+    /// The seeds of the episodes trained on, so an evaluation can refuse
+    /// to measure on them (empty for synthetic data and older models).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub episode_seeds: Vec<u64>,
 }
 
 /// Everything about an agent besides its weights.

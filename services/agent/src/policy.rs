@@ -44,8 +44,12 @@ pub fn load_policy_for_rate(path: &Path, task: TaskId, rate_hz: f64) -> Result<P
     let buffer = read_file(path)?;
     let info = header_info(path, &buffer)?;
     match info.get("format").map(String::as_str) {
-        Some(FORMAT_NAME) => load_for_rate(path, task, rate_hz).map(|a| Policy::Diffusion(Box::new(a))),
-        Some(BC_FORMAT_NAME) => load_bc_for_rate(path, task, rate_hz).map(|p| Policy::Bc(Box::new(p))),
+        Some(FORMAT_NAME) => {
+            load_for_rate(path, task, rate_hz).map(|a| Policy::Diffusion(Box::new(a)))
+        }
+        Some(BC_FORMAT_NAME) => {
+            load_bc_for_rate(path, task, rate_hz).map(|p| Policy::Bc(Box::new(p)))
+        }
         other => Err(malformed(
             path,
             format!("format is {other:?}, expected '{FORMAT_NAME}' or '{BC_FORMAT_NAME}'"),

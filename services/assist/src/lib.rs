@@ -453,7 +453,8 @@ mod tests {
         let policy = tiny_bc();
         let req = request(3, 0.0);
         let own = policy.act(req.state()).expect("act");
-        let mut shared = AssistStage::for_policy(Policy::Bc(Box::new(policy.clone())), 1, AssistMode::Shared);
+        let mut shared =
+            AssistStage::for_policy(Policy::Bc(Box::new(policy.clone())), 1, AssistMode::Shared);
         let human = req.human_action().to_vec();
         let at = |stage: &mut AssistStage, gamma: f32| {
             let reply = stage.reply(&request(3, gamma), 0).expect("in time");
@@ -468,7 +469,8 @@ mod tests {
             assert!((half[i] - 0.5 * (human[i] + own[i])).abs() < 1e-6);
         }
         // Alone, the policy's own action whatever the gamma.
-        let mut alone = AssistStage::for_policy(Policy::Bc(Box::new(policy)), 1, AssistMode::Autonomous);
+        let mut alone =
+            AssistStage::for_policy(Policy::Bc(Box::new(policy)), 1, AssistMode::Autonomous);
         assert_eq!(at(&mut alone, 0.0), own);
         // A non-finite state is refused, not answered.
         let mut bad = request(4, 0.5);

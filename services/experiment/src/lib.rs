@@ -14,6 +14,10 @@
 
 #![warn(missing_docs)]
 
+pub mod eval;
+pub mod eval_cli;
+pub mod metrics;
+
 use anyhow::{Context, Result};
 use shared_types::graph::{Step, tick_order};
 use shared_types::{
@@ -27,8 +31,11 @@ use teleop_operator::OperatorStage;
 use teleop_profile::{Profile, stages};
 use teleop_recorder::{EpisodeAssembler, EpisodeRecord};
 
+pub use metrics::EpisodeMetrics;
+use metrics::MetricsAccumulator;
+
 /// How one episode ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EpisodeSummary {
     /// Episode index.
     pub episode: u64,
@@ -38,6 +45,8 @@ pub struct EpisodeSummary {
     pub outcome: EpisodeEventKind,
     /// Ticks it lasted.
     pub steps: u64,
+    /// The operator's effort and the agent's alignment with them.
+    pub metrics: EpisodeMetrics,
 }
 
 /// Success rate and mean length of successful episodes.
@@ -141,6 +150,7 @@ impl InProcessGroup {
         let mut summaries = Vec::new();
         let mut records = Vec::new();
         let mut command: Option<Command> = None;
+        let mut metrics = MetricsAccumulator::default();
         let mut tick = 0;
         loop {
             let mut m = TickMessages::default();
@@ -203,11 +213,13 @@ impl InProcessGroup {
                         for event in &m.events {
                             let kind = EpisodeEventKind::try_from(event.kind)?;
                             if kind.is_end() {
+                                // This tick's parts are the next episode's.
                                 let s = EpisodeSummary {
                                     episode: event.episode,
                                     seed: event.seed,
                                     outcome: kind,
                                     steps: event.steps,
+                                    metrics: metrics.finish(event.episode),
                                 };
                                 on_episode(&s);
                                 summaries.push(s);
@@ -223,6 +235,11 @@ impl InProcessGroup {
                                     )
                                 })?);
                             }
+                        }
+                        if let (Some(input), Some(human), Some(cmd)) =
+                            (&m.input, &m.human, &m.command)
+                        {
+                            metrics.on_tick(input, &human.human, cmd);
                         }
                     }
                 }

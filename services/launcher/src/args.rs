@@ -13,6 +13,9 @@ usage: teleop run --profile PATH [options]
        teleop set-gamma --prefix NAME GAMMA    change gamma of a running group
        teleop swap-driver --prefix NAME sim|hardware
                                                replace the running group's driver
+       teleop eval --profile PATH [--model PATH] [--operators ..] [--gammas ..]
+                   [--autonomous] [--episodes N] [--seed N] [--out DIR]
+                                               success, effort and alignment per cell
 
 run options (each overrides the profile):
   --episodes N          stop after N episodes (0: until Ctrl-C)
@@ -106,6 +109,12 @@ impl Overrides {
 /// A parsed `teleop` command line.
 #[derive(Debug, Clone, PartialEq)]
 pub enum LaunchArgs {
+    /// Evaluate a policy or shared-control mode in process
+    /// (`teleop_experiment::eval_cli`).
+    Eval {
+        /// The arguments after `eval`.
+        args: Vec<String>,
+    },
     /// Start the group.
     Run {
         /// The profile file.
@@ -152,6 +161,11 @@ impl LaunchArgs {
         }
         if command == "swap-driver" {
             return Self::parse_swap_driver(args);
+        }
+        if command == "eval" {
+            return Ok(LaunchArgs::Eval {
+                args: args.collect(),
+            });
         }
         let mut profile = None;
         let mut overrides = Overrides::default();

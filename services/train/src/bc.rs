@@ -171,6 +171,7 @@ pub fn train_bc(
             epochs: config.epochs,
             final_loss: epoch_losses.last().copied().unwrap_or(f32::NAN),
             rate_hz: pairs.rate_hz,
+            episode_seeds: pairs.episode_seeds.clone(),
         },
     };
     let policy = BcPolicy::new(meta, weights, state_norm, action_norm)?;

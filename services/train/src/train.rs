@@ -107,6 +107,8 @@ pub struct TrainingPairs {
     /// Control rate of the episodes (Hz), when they came from recordings:
     /// all must share it, since actions are per-tick deltas.
     pub rate_hz: Option<f64>,
+    /// The seeds of the source episodes (recordings only).
+    pub episode_seeds: Vec<u64>,
 }
 
 impl TrainingPairs {
@@ -123,6 +125,7 @@ impl TrainingPairs {
             skipped_rows: 0,
             held_rows: 0,
             rate_hz: None,
+            episode_seeds: Vec::new(),
         }
     }
 
@@ -226,6 +229,7 @@ impl TrainingPairs {
                 pairs.push(r.observation(t), r.command(t))?;
             }
             pairs.episodes += 1;
+            pairs.episode_seeds.push(r.meta.seed);
             if r.meta.success() {
                 pairs.successes += 1;
             }
@@ -399,6 +403,7 @@ pub fn train(
             epochs: config.epochs,
             final_loss: epoch_losses.last().copied().unwrap_or(f32::NAN),
             rate_hz: pairs.rate_hz,
+            episode_seeds: pairs.episode_seeds.clone(),
         },
     };
     let agent = Agent::new(meta, weights, state_norm, action_norm)?;

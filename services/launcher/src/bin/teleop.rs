@@ -1,6 +1,6 @@
 //! `teleop`: start the process group from a profile (`teleop run`), check
 //! a profile (`teleop check`), or steer a running group (`teleop set-gamma`,
-//! `teleop swap-driver`).
+//! `teleop swap-driver`), or evaluate a policy in process (`teleop eval`).
 
 use anyhow::Result;
 use teleop_launcher::{LaunchArgs, launch};
@@ -8,6 +8,7 @@ use teleop_profile::Profile;
 
 fn main() -> Result<()> {
     match LaunchArgs::parse(std::env::args().skip(1))? {
+        LaunchArgs::Eval { args } => teleop_experiment::eval_cli::main(args),
         LaunchArgs::SetGamma { prefix, gamma } => {
             let tick = teleop_launcher::tools::set_gamma(&prefix, gamma)?;
             eprintln!("gamma {gamma} in force under {prefix} from tick {tick}");

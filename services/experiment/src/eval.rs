@@ -1,0 +1,326 @@
+//! The evaluation harness behind `teleop eval`: a grid of operator
+//! profile x gamma (and, on request, the policy alone), N seeded episodes
+//! per cell in the in-process runner, on episode seeds the model was not
+//! trained on. Each cell reports the success rate with its Wilson 95%
+//! interval, ticks and simulated seconds per successful episode, the
+//! operator's hand path per success (effort) and the preference alignment
+//! of the agent's output with the operator's action. Results go out as
+//! CSV, JSON and a markdown table.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail, ensure};
+use shared_types::EpisodeEventKind;
+use teleop_agent::Policy;
+use teleop_driver::episode_seed;
+use teleop_profile::{OperatorSkill, Profile};
+
+use crate::metrics::wilson_95;
+use crate::{AgentMode, EpisodeSummary, InProcessGroup};
+
+/// The default run seed of evaluations: far from the profiles' own seeds
+/// (1, 7, 77 ...), so their collections are not evaluated on.
+pub const DEFAULT_EVAL_SEED: u64 = 1_000_003;
+
+/// What to evaluate.
+#[derive(Debug, Clone)]
+pub struct EvalSpec {
+    /// The profile (task, rate, operator error model, limits).
+    pub profile: Profile,
+    /// The policy and its file, for cells with gamma > 0 or alone.
+    pub policy: Option<(Policy, PathBuf)>,
+    /// Operator profiles.
+    pub operators: Vec<OperatorSkill>,
+    /// Control ratios; 0 is the operator alone.
+    pub gammas: Vec<f32>,
+    /// Also a cell of the policy alone (gamma 1, the operator ignored).
+    pub autonomous: bool,
+    /// Episodes per cell.
+    pub episodes: u64,
+    /// The run seed of every cell: each cell sees the same episode seeds.
+    pub seed: u64,
+}
+
+/// One cell's results.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct CellResult {
+    /// `human`, `shared` or `autonomous`.
+    pub mode: String,
+    /// `diffusion`, `bc` or `-` (no policy).
+    pub policy: String,
+    /// Operator profile.
+    pub operator: String,
+    /// Control ratio.
+    pub gamma: f32,
+    /// Episodes run.
+    pub episodes: u64,
+    /// Of those, succeeded.
+    pub successes: u64,
+    /// Success rate.
+    pub success_rate: f64,
+    /// Wilson 95% interval, lower end.
+    pub ci95_low: f64,
+    /// Wilson 95% interval, upper end.
+    pub ci95_high: f64,
+    /// Mean ticks per successful episode.
+    pub ticks_per_success: Option<f64>,
+    /// Mean simulated seconds per successful episode.
+    pub seconds_per_success: Option<f64>,
+    /// Mean length of the operator's hand path per successful episode (m).
+    pub hand_path_per_success_m: Option<f64>,
+    /// Mean preference alignment over the ticks the agent acted (alone:
+    /// against the action of the operator it ignored).
+    pub alignment: Option<f64>,
+    /// Wall time of the cell (s).
+    pub wall_s: f64,
+}
+
+impl CellResult {
+    /// The cell's figures from its episodes.
+    fn from_summaries(
+        mode: &str,
+        policy: &str,
+        operator: OperatorSkill,
+        gamma: f32,
+        period_s: f64,
+        summaries: &[EpisodeSummary],
+        wall_s: f64,
+    ) -> Self {
+        let ok: Vec<_> = summaries
+            .iter()
+            .filter(|s| s.outcome == EpisodeEventKind::Succeeded)
+            .collect();
+        let n = summaries.len() as u64;
+        let k = ok.len() as u64;
+        let mean = |f: &dyn Fn(&EpisodeSummary) -> f64| {
+            (!ok.is_empty()).then(|| ok.iter().map(|s| f(s)).sum::<f64>() / ok.len() as f64)
+        };
+        let ticks = mean(&|s| s.steps as f64);
+        let aligned: u64 = summaries.iter().map(|s| s.metrics.aligned_ticks).sum();
+        let alignment = (aligned > 0).then(|| {
+            summaries
+                .iter()
+                .map(|s| s.metrics.alignment_sum)
+                .sum::<f64>()
+                / aligned as f64
+        });
+        let (lo, hi) = wilson_95(k, n);
+        Self {
+            mode: mode.to_owned(),
+            policy: policy.to_owned(),
+            operator: operator.name().to_owned(),
+            gamma,
+            episodes: n,
+            successes: k,
+            success_rate: if n == 0 { 0.0 } else { k as f64 / n as f64 },
+            ci95_low: lo,
+            ci95_high: hi,
+            ticks_per_success: ticks,
+            seconds_per_success: ticks.map(|t| t * period_s),
+            hand_path_per_success_m: mean(&|s| s.metrics.hand_path_m),
+            alignment,
+            wall_s,
+        }
+    }
+}
+
+/// The policy's kind for the tables.
+fn policy_name(policy: &Policy) -> &'static str {
+    match policy {
+        Policy::Diffusion(_) => "diffusion",
+        Policy::Bc(_) => "bc",
+    }
+}
+
+/// The training episode seeds of `policy`.
+fn trained_seeds(policy: &Policy) -> &[u64] {
+    match policy {
+        Policy::Diffusion(a) => &a.meta().training.episode_seeds,
+        Policy::Bc(p) => &p.meta().training.episode_seeds,
+    }
+}
+
+/// Refuses an evaluation whose episodes the model was trained on.
+pub fn check_held_out(spec: &EvalSpec) -> Result<()> {
+    let Some((policy, path)) = &spec.policy else {
+        return Ok(());
+    };
+    let trained = trained_seeds(policy);
+    for e in 0..spec.episodes {
+        let seed = episode_seed(spec.seed, e);
+        if trained.contains(&seed) {
+            bail!(
+                "{}: the model was trained on episode seed {seed} (episode {e} of run seed {}): evaluate on another --seed",
+                path.display(),
+                spec.seed
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Runs every cell of `spec`; `progress` gets each finished cell and
+/// `(cell index, cells, episodes done in it)` as episodes end.
+pub fn run(
+    spec: &EvalSpec,
+    mut on_episode: impl FnMut(usize, usize, u64),
+    mut on_cell: impl FnMut(&CellResult),
+) -> Result<Vec<CellResult>> {
+    ensure!(
+        spec.episodes > 0,
+        "an evaluation needs at least 1 episode per cell"
+    );
+    ensure!(
+        !spec.operators.is_empty(),
+        "no operator profile to evaluate"
+    );
+    for &g in &spec.gammas {
+        ensure!(
+            shared_types::is_valid_gamma(g),
+            "gamma {g} is outside [0, 1]"
+        );
+    }
+    let needs_policy = spec.autonomous || spec.gammas.iter().any(|g| *g > 0.0);
+    ensure!(
+        !needs_policy || spec.policy.is_some(),
+        "gamma > 0 and --autonomous need a model (--model)"
+    );
+    check_held_out(spec)?;
+    let mut cells: Vec<(OperatorSkill, f32, Option<AgentMode>)> = Vec::new();
+    for &op in &spec.operators {
+        for &g in &spec.gammas {
+            cells.push((op, g, (g > 0.0).then_some(AgentMode::Shared)));
+        }
+    }
+    if spec.autonomous {
+        cells.push((spec.operators[0], 1.0, Some(AgentMode::Autonomous)));
+    }
+    let total = cells.len();
+    let mut results = Vec::with_capacity(total);
+    for (i, (op, gamma, mode)) in cells.into_iter().enumerate() {
+        let mut profile = spec.profile.clone();
+        profile.seed = spec.seed;
+        profile.episodes = spec.episodes;
+        profile.operator.profile = op;
+        profile.agent.gamma = gamma;
+        profile.validate().context("the evaluation profile")?;
+        let start = Instant::now();
+        let mut group = InProcessGroup::new(&profile, false)?;
+        let mut policy = "-";
+        if let (Some(mode), Some((p, _))) = (mode, &spec.policy) {
+            policy = policy_name(p);
+            group = group.with_policy(p.clone(), mode)?;
+        }
+        let mut done = 0;
+        let (summaries, _) = group.run(|_| {
+            done += 1;
+            on_episode(i, total, done);
+        })?;
+        let name = match mode {
+            None => "human",
+            Some(AgentMode::Shared) => "shared",
+            Some(AgentMode::Autonomous) => "autonomous",
+        };
+        let cell = CellResult::from_summaries(
+            name,
+            policy,
+            op,
+            gamma,
+            profile.tick_period_s(),
+            &summaries,
+            start.elapsed().as_secs_f64(),
+        );
+        on_cell(&cell);
+        results.push(cell);
+    }
+    Ok(results)
+}
+
+/// The results as CSV, a header line and a row per cell (empty fields
+/// where a figure does not exist).
+pub fn to_csv(cells: &[CellResult]) -> String {
+    let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.6}"));
+    let mut out = String::from(
+        "mode,policy,operator,gamma,episodes,successes,success_rate,ci95_low,ci95_high,ticks_per_success,seconds_per_success,hand_path_per_success_m,alignment,wall_s\n",
+    );
+    for c in cells {
+        let _ = writeln!(
+            out,
+            "{},{},{},{},{},{},{:.6},{:.6},{:.6},{},{},{},{},{:.3}",
+            c.mode,
+            c.policy,
+            c.operator,
+            c.gamma,
+            c.episodes,
+            c.successes,
+            c.success_rate,
+            c.ci95_low,
+            c.ci95_high,
+            opt(c.ticks_per_success),
+            opt(c.seconds_per_success),
+            opt(c.hand_path_per_success_m),
+            opt(c.alignment),
+            c.wall_s
+        );
+    }
+    out
+}
+
+/// The results as a markdown table.
+pub fn to_markdown(cells: &[CellResult]) -> String {
+    let opt = |v: Option<f64>, digits: usize| v.map_or("-".to_owned(), |v| format!("{v:.digits$}"));
+    let mut out = String::from(
+        "| mode | policy | operator | gamma | success (95% CI) | ticks / success | s / success | hand path / success (m) | alignment |\n|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for c in cells {
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {:.2} | {}/{} = {:.0}% ({:.0}-{:.0}%) | {} | {} | {} | {} |",
+            c.mode,
+            c.policy,
+            c.operator,
+            c.gamma,
+            c.successes,
+            c.episodes,
+            100.0 * c.success_rate,
+            100.0 * c.ci95_low,
+            100.0 * c.ci95_high,
+            opt(c.ticks_per_success, 1),
+            opt(c.seconds_per_success, 2),
+            opt(c.hand_path_per_success_m, 3),
+            opt(c.alignment, 3)
+        );
+    }
+    out
+}
+
+/// Writes `eval.csv`, `eval.json` and `eval.md` into `dir` (created if
+/// needed); returns the paths.
+pub fn write_results(dir: &Path, spec: &EvalSpec, cells: &[CellResult]) -> Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let json = serde_json::json!({
+        "task": spec.profile.task,
+        "rate_hz": spec.profile.clock.rate_hz,
+        "seed": spec.seed,
+        "episodes_per_cell": spec.episodes,
+        "model": spec.policy.as_ref().map(|(_, p)| p.display().to_string()),
+        "cells": cells,
+    });
+    let files = [
+        ("eval.csv", to_csv(cells)),
+        (
+            "eval.json",
+            serde_json::to_string_pretty(&json).context("encoding the results")?,
+        ),
+        ("eval.md", to_markdown(cells)),
+    ];
+    let mut paths = Vec::new();
+    for (name, text) in files {
+        let path = dir.join(name);
+        std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+        paths.push(path);
+    }
+    Ok(paths)
+}

@@ -1,0 +1,117 @@
+//! The evaluation harness on the lockstep pick-and-place profile: a grid
+//! of operator x gamma plus the policy alone, every figure consistent with
+//! the episodes, written as CSV, JSON and markdown; and a model is never
+//! evaluated on the episodes it was trained on.
+
+use std::path::{Path, PathBuf};
+
+use teleop_agent::Policy;
+use teleop_experiment::InProcessGroup;
+use teleop_experiment::eval::{EvalSpec, check_held_out, run, to_csv, write_results};
+use teleop_profile::{OperatorSkill, Profile};
+use teleop_train::{BcConfig, TrainingPairs, train_bc};
+
+fn profile() -> Profile {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../deploy/profiles/lockstep.toml");
+    Profile::load(&path).expect("profile")
+}
+
+/// A small BC policy trained on `episodes` skilled episodes of run seed
+/// `seed`, written to `dir`.
+fn bc_trained_on(dir: &Path, seed: u64, episodes: u64) -> (Policy, PathBuf) {
+    let mut p = profile();
+    p.seed = seed;
+    p.episodes = episodes;
+    let (_, records) = InProcessGroup::new(&p, true)
+        .expect("group")
+        .run(|_| {})
+        .expect("collection");
+    let pairs = TrainingPairs::from_records(&records, p.task_id().expect("task")).expect("pairs");
+    let config = BcConfig {
+        epochs: 30,
+        hidden: 64,
+        ..BcConfig::default()
+    };
+    let trained = train_bc(&pairs, &config, |_, _, _| {}).expect("train");
+    let path = dir.join("bc.safetensors");
+    teleop_agent::save_bc(&trained.policy, &path).expect("save");
+    (Policy::Bc(Box::new(trained.policy)), path)
+}
+
+#[test]
+fn a_grid_of_cells_with_consistent_figures_in_three_formats() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let spec = EvalSpec {
+        profile: profile(),
+        policy: Some(bc_trained_on(dir.path(), 1, 3)),
+        operators: vec![OperatorSkill::Skilled, OperatorSkill::Unskilled],
+        gammas: vec![0.0, 0.5],
+        autonomous: true,
+        episodes: 3,
+        seed: 5_000,
+    };
+    let mut episodes_seen = 0;
+    let cells = run(&spec, |_, _, _| episodes_seen += 1, |_| {}).expect("eval");
+    assert_eq!(cells.len(), 5);
+    assert_eq!(episodes_seen, 15);
+    let modes: Vec<_> = cells.iter().map(|c| c.mode.as_str()).collect();
+    assert_eq!(modes, ["human", "shared", "human", "shared", "autonomous"]);
+    for c in &cells {
+        assert_eq!(c.episodes, 3);
+        assert!(c.successes <= 3);
+        assert!((c.success_rate - c.successes as f64 / 3.0).abs() < 1e-12);
+        assert!(c.ci95_low <= c.success_rate && c.success_rate <= c.ci95_high);
+        assert_eq!(c.ticks_per_success.is_some(), c.successes > 0, "{c:?}");
+        if let (Some(t), Some(s)) = (c.ticks_per_success, c.seconds_per_success) {
+            assert!((s - t * spec.profile.tick_period_s()).abs() < 1e-9);
+        }
+        // The alignment exists exactly where the agent acted (alone, it
+        // is measured against what the ignored operator would have done).
+        assert_eq!(c.alignment.is_some(), c.mode != "human", "{c:?}");
+        if let Some(a) = c.alignment {
+            assert!((-1.0..=1.0).contains(&a));
+        }
+        if c.successes > 0 && c.mode != "autonomous" {
+            assert!(c.hand_path_per_success_m.expect("path") > 0.0, "{c:?}");
+        }
+    }
+    // The skilled surrogate alone solves these seeds (as in every run).
+    assert_eq!(cells[0].successes, 3, "{:?}", cells[0]);
+
+    let out = dir.path().join("results");
+    let files = write_results(&out, &spec, &cells).expect("write");
+    assert_eq!(files.len(), 3);
+    let csv = std::fs::read_to_string(out.join("eval.csv")).expect("csv");
+    assert_eq!(csv, to_csv(&cells));
+    assert_eq!(csv.lines().count(), 6);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("eval.json")).expect("json"))
+            .expect("valid JSON");
+    assert_eq!(json["cells"].as_array().map(Vec::len), Some(5));
+    assert_eq!(json["seed"], 5_000);
+    let md = std::fs::read_to_string(out.join("eval.md")).expect("md");
+    assert_eq!(md.lines().count(), 7);
+}
+
+#[test]
+fn a_model_is_not_evaluated_on_its_training_episodes() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut spec = EvalSpec {
+        profile: profile(),
+        policy: Some(bc_trained_on(dir.path(), 9, 2)),
+        operators: vec![OperatorSkill::Skilled],
+        gammas: vec![0.5],
+        autonomous: false,
+        episodes: 5,
+        seed: 9,
+    };
+    let e = check_held_out(&spec).expect_err("the training run's seeds");
+    assert!(
+        e.to_string().contains("trained on episode seed")
+            && e.to_string().contains("bc.safetensors"),
+        "{e}"
+    );
+    assert!(run(&spec, |_, _, _| {}, |_| {}).is_err());
+    spec.seed = 10;
+    check_held_out(&spec).expect("other seeds");
+}
