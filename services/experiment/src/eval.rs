@@ -44,7 +44,7 @@ pub struct EvalSpec {
 }
 
 /// One cell's results.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CellResult {
     /// `human`, `shared` or `autonomous`.
     pub mode: String,

@@ -16,6 +16,9 @@ usage: teleop run --profile PATH [options]
        teleop eval --profile PATH [--model PATH] [--operators ..] [--gammas ..]
                    [--autonomous] [--episodes N] [--seed N] [--out DIR]
                                                success, effort and alignment per cell
+       teleop learn --profile PATH --out DIR [--human-episodes N] [--round-episodes N]
+                    [--gammas ..] [--validation-episodes N] [--eval-episodes N] [--epochs N]
+                                               joint-learning rounds of rising gamma (resumable)
 
 run options (each overrides the profile):
   --episodes N          stop after N episodes (0: until Ctrl-C)
@@ -109,6 +112,8 @@ impl Overrides {
 /// A parsed `teleop` command line.
 #[derive(Debug, Clone, PartialEq)]
 pub enum LaunchArgs {
+    /// Run the joint-learning rounds (`teleop learn`).
+    Learn(crate::learn::LearnArgs),
     /// Evaluate a policy or shared-control mode in process
     /// (`teleop_experiment::eval_cli`).
     Eval {
@@ -161,6 +166,9 @@ impl LaunchArgs {
         }
         if command == "swap-driver" {
             return Self::parse_swap_driver(args);
+        }
+        if command == "learn" {
+            return Ok(LaunchArgs::Learn(crate::learn::LearnArgs::parse(args)?));
         }
         if command == "eval" {
             return Ok(LaunchArgs::Eval {

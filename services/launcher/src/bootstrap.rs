@@ -9,13 +9,12 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use teleop_agent::{save, save_bc};
-use teleop_profile::SharedControl;
 use teleop_profile::{ClockModeSetting, Profile};
 use teleop_recorder::Dataset;
-use teleop_train::{BcConfig, TrainConfig, TrainingPairs, train, train_bc};
+use teleop_train::TrainingPairs;
 
 use crate::session::launch_profile;
+use crate::training::{model_kind, train_and_save};
 
 /// Where the bootstrap's human-only episodes are recorded: beside the
 /// profile's own dataset, so they are not mixed with assisted episodes.
@@ -120,60 +119,19 @@ pub fn bootstrap(profile: &Profile, prefix: Option<String>, quiet: bool) -> Resu
     }
     let pairs = TrainingPairs::from_records(&successful, task)
         .context("bootstrap: building the training pairs")?;
-    if let Some(dir) = model.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("bootstrap: creating {}", dir.display()))?;
-    }
-    let what = match profile.agent.mode {
-        SharedControl::Diffusion => "the agent",
-        SharedControl::BcBlend => "the BC policy",
-    };
-    let epochs = match profile.agent.mode {
-        SharedControl::Diffusion => TrainConfig::default().epochs,
-        SharedControl::BcBlend => BcConfig::default().epochs,
-    };
     eprintln!(
-        "teleop: bootstrap 2/3: training {what} on {} successful episodes ({} pairs, {epochs} epochs)",
+        "teleop: bootstrap 2/3: training {} on {} successful episodes ({} pairs)",
+        model_kind(profile.agent.mode),
         successful.len(),
         pairs.len(),
     );
-    let every = (epochs / 5).max(1);
-    let progress = |epoch: usize, loss: f32, elapsed: std::time::Duration| {
-        if !quiet && (epoch % every == every - 1 || epoch + 1 == epochs) {
-            eprintln!(
-                "  epoch {:>4}/{epochs}  loss {loss:.4}  {:.1} s",
-                epoch + 1,
-                elapsed.as_secs_f64()
-            );
-        }
-    };
-    let (elapsed, losses) = match profile.agent.mode {
-        SharedControl::Diffusion => {
-            let config = TrainConfig {
-                seed: profile.seed,
-                ..TrainConfig::default()
-            };
-            let trained = train(&pairs, &config, progress).context("bootstrap: training")?;
-            save(&trained.agent, model)
-                .with_context(|| format!("bootstrap: writing the model {}", model.display()))?;
-            (trained.elapsed, trained.epoch_losses)
-        }
-        SharedControl::BcBlend => {
-            let config = BcConfig {
-                seed: profile.seed,
-                ..BcConfig::default()
-            };
-            let trained = train_bc(&pairs, &config, progress).context("bootstrap: training")?;
-            save_bc(&trained.policy, model)
-                .with_context(|| format!("bootstrap: writing the model {}", model.display()))?;
-            (trained.elapsed, trained.epoch_losses)
-        }
-    };
+    let trained = train_and_save(profile.agent.mode, &pairs, profile.seed, None, model, quiet)
+        .context("bootstrap")?;
     eprintln!(
         "teleop: bootstrap 2/3 done: model written to {} (trained in {:.1} s, final loss {:.4})",
         model.display(),
-        elapsed.as_secs_f64(),
-        losses.last().copied().unwrap_or(f32::NAN)
+        trained.elapsed.as_secs_f64(),
+        trained.final_loss
     );
     eprintln!(
         "teleop: bootstrap 3/3: assisted collection at gamma {} (bootstrap took {:.0} s; later runs reuse the model)",

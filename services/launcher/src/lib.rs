@@ -27,6 +27,9 @@
 //! - [`monitor`], [`summary`], [`rundir`], [`rusage`], [`children`],
 //!   [`backoff`], [`args`]: what is measured, reported, written and parsed.
 //! - [`tools`]: the clients `teleop set-gamma` and `teleop swap-driver`.
+//! - [`learn`]: `teleop learn`, the joint-learning rounds (sessions of
+//!   collection, [`training`], in-process validation).
+//! - [`training`]: the model `agent.mode` needs, trained and written.
 
 #![warn(missing_docs)]
 
@@ -38,6 +41,7 @@ pub mod children;
 pub mod group;
 pub mod latency_plot;
 pub mod launch;
+pub mod learn;
 pub mod monitor;
 pub mod plan;
 pub mod rundir;
@@ -47,6 +51,7 @@ pub mod summary;
 pub mod supervise;
 pub mod swap_lock;
 pub mod tools;
+pub mod training;
 
 pub use args::{LaunchArgs, Overrides};
 pub use launch::launch;

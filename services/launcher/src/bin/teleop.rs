@@ -1,6 +1,7 @@
 //! `teleop`: start the process group from a profile (`teleop run`), check
 //! a profile (`teleop check`), or steer a running group (`teleop set-gamma`,
-//! `teleop swap-driver`), or evaluate a policy in process (`teleop eval`).
+//! `teleop swap-driver`), evaluate a policy in process (`teleop eval`), or
+//! run the joint-learning rounds (`teleop learn`).
 
 use anyhow::Result;
 use teleop_launcher::{LaunchArgs, launch};
@@ -9,6 +10,11 @@ use teleop_profile::Profile;
 fn main() -> Result<()> {
     match LaunchArgs::parse(std::env::args().skip(1))? {
         LaunchArgs::Eval { args } => teleop_experiment::eval_cli::main(args),
+        LaunchArgs::Learn(args) => {
+            let reports = teleop_launcher::learn::learn(&args)?;
+            print!("{}", teleop_launcher::learn::to_markdown(&reports));
+            Ok(())
+        }
         LaunchArgs::SetGamma { prefix, gamma } => {
             let tick = teleop_launcher::tools::set_gamma(&prefix, gamma)?;
             eprintln!("gamma {gamma} in force under {prefix} from tick {tick}");

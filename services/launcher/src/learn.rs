@@ -1,0 +1,438 @@
+//! `teleop learn`: the paper's human-agent joint learning as one command.
+//!
+//! Round 0 collects human-only episodes through the process group
+//! (lockstep, the profile's operator), and the model `agent.mode` needs is
+//! trained on them. Each later round proposes the next gamma of the
+//! schedule (0.25, 0.5, 0.75 by default), checks on a short in-process
+//! validation run that the operator with the current model at that gamma
+//! succeeds at least as often as at the current gamma (else it holds gamma
+//! back, and says so), collects the round's episodes through the process
+//! group with the current model at the chosen gamma, and retrains on the
+//! successful episodes of every round so far (from scratch: the
+//! normalisation is refitted to all the data). After each round the new
+//! model is evaluated in process on held-out seeds: the operator's success
+//! at the round's gamma, time per success, hand path per success and the
+//! model's autonomous success.
+//!
+//! Everything stays in the output directory, `round-K/` per round (its
+//! dataset, model and `report.json`), with `learn.json` and `learn.md`
+//! over all rounds. A round is done once its report is written: a run
+//! killed or interrupted earlier starts that round again, and a new run
+//! on the same directory goes on after the last finished round.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail, ensure};
+use teleop_experiment::eval::{self, CellResult, DEFAULT_EVAL_SEED, EvalSpec};
+use teleop_profile::{ClockModeSetting, Profile};
+use teleop_recorder::Dataset;
+use teleop_train::TrainingPairs;
+
+use crate::session::launch_profile;
+use crate::training::{model_kind, train_and_save};
+
+/// The usage line.
+pub const USAGE: &str = "usage: teleop learn --profile PATH --out DIR [--human-episodes N (10)] [--round-episodes N (10)] [--gammas 0.25,0.5,0.75] [--validation-episodes N (10)] [--eval-episodes N (20)] [--epochs N]";
+
+/// The validation runs' seed: held out from collection and evaluation.
+const VALIDATION_SEED: u64 = DEFAULT_EVAL_SEED + 1;
+
+/// What to run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LearnArgs {
+    /// The profile (task, rate, operator, `agent.mode`).
+    pub profile: PathBuf,
+    /// Where the rounds go.
+    pub out: PathBuf,
+    /// Episodes of the human-only round.
+    pub human_episodes: u64,
+    /// Episodes of each assisted round.
+    pub round_episodes: u64,
+    /// The gamma proposed for each assisted round.
+    pub gammas: Vec<f32>,
+    /// Episodes per cell of the validation before a gamma goes up.
+    pub validation_episodes: u64,
+    /// Episodes per cell of the evaluation after each round.
+    pub eval_episodes: u64,
+    /// Training epochs (default: the model kind's).
+    pub epochs: Option<usize>,
+}
+
+impl LearnArgs {
+    /// Parses the arguments after `learn`.
+    pub fn parse(args: impl IntoIterator<Item = String>) -> Result<Self> {
+        let mut args = args.into_iter();
+        let mut profile = None;
+        let mut out = None;
+        let mut parsed = Self {
+            profile: PathBuf::new(),
+            out: PathBuf::new(),
+            human_episodes: 10,
+            round_episodes: 10,
+            gammas: vec![0.25, 0.5, 0.75],
+            validation_episodes: 10,
+            eval_episodes: 20,
+            epochs: None,
+        };
+        while let Some(arg) = args.next() {
+            let mut value = || {
+                args.next()
+                    .with_context(|| format!("{arg} needs a value\n{USAGE}"))
+            };
+            let count = |v: String, name: &str| -> Result<u64> {
+                let n: u64 = v
+                    .parse()
+                    .with_context(|| format!("{name} takes a count, got {v:?}"))?;
+                ensure!(n > 0, "{name} must be at least 1");
+                Ok(n)
+            };
+            match arg.as_str() {
+                "--profile" => profile = Some(PathBuf::from(value()?)),
+                "--out" => out = Some(PathBuf::from(value()?)),
+                "--human-episodes" => parsed.human_episodes = count(value()?, &arg)?,
+                "--round-episodes" => parsed.round_episodes = count(value()?, &arg)?,
+                "--validation-episodes" => parsed.validation_episodes = count(value()?, &arg)?,
+                "--eval-episodes" => parsed.eval_episodes = count(value()?, &arg)?,
+                "--epochs" => parsed.epochs = Some(count(value()?, &arg)? as usize),
+                "--gammas" => {
+                    parsed.gammas = value()?
+                        .split(',')
+                        .map(|g| {
+                            let v: f32 = g
+                                .parse()
+                                .with_context(|| format!("--gammas: {g:?} is not a number"))?;
+                            ensure!(
+                                v > 0.0 && shared_types::is_valid_gamma(v),
+                                "--gammas: {v} is not in (0, 1]"
+                            );
+                            Ok(v)
+                        })
+                        .collect::<Result<_>>()?
+                }
+                other => bail!("unknown argument {other:?}\n{USAGE}"),
+            }
+        }
+        parsed.profile = profile.with_context(|| format!("missing --profile\n{USAGE}"))?;
+        parsed.out = out.with_context(|| format!("missing --out\n{USAGE}"))?;
+        Ok(parsed)
+    }
+}
+
+/// One finished round.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RoundReport {
+    /// Round number (0: human-only).
+    pub round: usize,
+    /// The gamma the schedule proposed.
+    pub proposed_gamma: f32,
+    /// The gamma the round collected at.
+    pub gamma: f32,
+    /// Why gamma did not go up, when it did not.
+    pub held_back: Option<String>,
+    /// Episodes collected, and of those succeeded.
+    pub collected: u64,
+    /// Collected episodes that succeeded.
+    pub collected_successes: u64,
+    /// Successful episodes of all rounds so far, trained on.
+    pub training_episodes: usize,
+    /// Their (state, action) pairs.
+    pub training_pairs: usize,
+    /// Training wall time (s).
+    pub train_s: f64,
+    /// The operator with the new model at the round's gamma, held-out seeds.
+    pub assisted: CellResult,
+    /// The new model alone, held-out seeds.
+    pub autonomous: CellResult,
+    /// The round's model file.
+    pub model: PathBuf,
+    /// The round's dataset.
+    pub dataset: PathBuf,
+}
+
+fn round_dir(out: &Path, round: usize) -> PathBuf {
+    out.join(format!("round-{round}"))
+}
+
+/// The reports of the rounds finished in `out`, in order (up to the first
+/// missing one).
+pub fn finished_rounds(out: &Path) -> Result<Vec<RoundReport>> {
+    let mut reports = Vec::new();
+    loop {
+        let path = round_dir(out, reports.len()).join("report.json");
+        if !path.is_file() {
+            return Ok(reports);
+        }
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("reading {}", path.display()))?;
+        let report: RoundReport = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a round report", path.display()))?;
+        reports.push(report);
+    }
+}
+
+/// Runs (or resumes) the rounds of `args`; returns every round's report.
+pub fn learn(args: &LearnArgs) -> Result<Vec<RoundReport>> {
+    let profile = Profile::load(&args.profile)?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let mut reports = finished_rounds(&args.out)?;
+    let schedule: Vec<f32> = std::iter::once(0.0)
+        .chain(args.gammas.iter().copied())
+        .collect();
+    if !reports.is_empty() {
+        eprintln!(
+            "teleop learn: {} round(s) done earlier in {}; going on",
+            reports.len(),
+            args.out.display()
+        );
+    }
+    let start = Instant::now();
+    for (round, &proposed) in schedule.iter().enumerate().skip(reports.len()) {
+        check_not_interrupted(round)?;
+        let report = run_round(args, &profile, round, proposed, reports.last())?;
+        eprintln!(
+            "teleop learn: round {round} done: gamma {:.2}, operator {:.0}% ({}/{}), agent alone {:.0}%",
+            report.gamma,
+            100.0 * report.assisted.success_rate,
+            report.assisted.successes,
+            report.assisted.episodes,
+            100.0 * report.autonomous.success_rate
+        );
+        reports.push(report);
+    }
+    write_summary(&args.out, &reports)?;
+    eprintln!(
+        "teleop learn: {} rounds in {} ({:.0} s this run)",
+        reports.len(),
+        args.out.display(),
+        start.elapsed().as_secs_f64()
+    );
+    Ok(reports)
+}
+
+/// One round: validate the proposed gamma, collect, retrain, evaluate.
+fn run_round(
+    args: &LearnArgs,
+    profile: &Profile,
+    round: usize,
+    proposed: f32,
+    last: Option<&RoundReport>,
+) -> Result<RoundReport> {
+    let dir = round_dir(&args.out, round);
+    if dir.exists() {
+        // A round that did not finish: start it again.
+        std::fs::remove_dir_all(&dir).with_context(|| format!("removing {}", dir.display()))?;
+    }
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let (gamma, held_back) = match last {
+        None => (0.0, None),
+        Some(last) => choose_gamma(args, profile, proposed, last)?,
+    };
+    if let Some(why) = &held_back {
+        eprintln!("teleop learn: round {round}: gamma held at {gamma:.2}: {why}");
+    }
+    check_not_interrupted(round)?;
+
+    // Collection through the process group.
+    let episodes = if round == 0 {
+        args.human_episodes
+    } else {
+        args.round_episodes
+    };
+    let dataset = dir.join("data");
+    let mut p = profile.clone();
+    p.clock.mode = ClockModeSetting::Lockstep;
+    p.recorder.enabled = true;
+    p.recorder.dataset = dataset.clone();
+    p.episodes = episodes;
+    p.seed = profile.seed.wrapping_add(round as u64);
+    p.agent.gamma = gamma;
+    p.agent.bootstrap_episodes = 0;
+    p.agent.model = last.filter(|_| gamma > 0.0).map(|l| l.model.clone());
+    eprintln!(
+        "teleop learn: round {round}: collecting {episodes} episodes at gamma {gamma:.2} ({} operator, lockstep at {} Hz) into {}",
+        p.operator.profile.name(),
+        p.clock.rate_hz,
+        dataset.display()
+    );
+    let summary = launch_profile(&p, None, true, None)
+        .with_context(|| format!("round {round}: the collection run"))?;
+    if !summary.ended.starts_with("completed") {
+        bail!(
+            "round {round}: the collection run {}; run the same command again to redo round {round}",
+            summary.ended
+        );
+    }
+
+    // Retraining on the successful episodes of every round so far.
+    let task = profile.task_id()?;
+    let mut successful = Vec::new();
+    let mut collected_successes = 0;
+    for r in 0..=round {
+        let records = Dataset::open(&round_dir(&args.out, r).join("data"))
+            .and_then(|d| d.load_all())
+            .with_context(|| format!("reading round {r}'s episodes"))?;
+        let ok: Vec<_> = records.into_iter().filter(|e| e.meta.success()).collect();
+        if r == round {
+            collected_successes = ok.len() as u64;
+        }
+        successful.extend(ok);
+    }
+    if successful.is_empty() {
+        bail!(
+            "round {round}: no episode succeeded so far: nothing to learn from (a more skilled operator, or more episodes)"
+        );
+    }
+    let pairs = TrainingPairs::from_records(&successful, task)
+        .with_context(|| format!("round {round}: the training pairs"))?;
+    let model = dir.join("model.safetensors");
+    eprintln!(
+        "teleop learn: round {round}: training {} on {} successful episodes ({} pairs)",
+        model_kind(profile.agent.mode),
+        successful.len(),
+        pairs.len()
+    );
+    let trained = train_and_save(
+        profile.agent.mode,
+        &pairs,
+        profile.seed,
+        args.epochs,
+        &model,
+        true,
+    )
+    .with_context(|| format!("round {round}"))?;
+
+    check_not_interrupted(round)?;
+    // Evaluation of the new model on held-out seeds.
+    let mut eval_profile = profile.clone();
+    eval_profile.agent.model = Some(model.clone());
+    let policy = teleop_profile::stages::policy(&eval_profile)?;
+    let spec = EvalSpec {
+        profile: eval_profile,
+        policy: Some((policy, model.clone())),
+        operators: vec![profile.operator.profile],
+        gammas: vec![gamma],
+        autonomous: true,
+        episodes: args.eval_episodes,
+        seed: DEFAULT_EVAL_SEED,
+    };
+    let mut cells = eval::run(&spec, |_, _, _| {}, |_| {})?.into_iter();
+    let (Some(assisted), Some(autonomous)) = (cells.next(), cells.next()) else {
+        bail!("round {round}: the evaluation gave no cells");
+    };
+    let report = RoundReport {
+        round,
+        proposed_gamma: proposed,
+        gamma,
+        held_back,
+        collected: summary.episodes.len() as u64,
+        collected_successes,
+        training_episodes: successful.len(),
+        training_pairs: pairs.len(),
+        train_s: trained.elapsed.as_secs_f64(),
+        assisted,
+        autonomous,
+        model,
+        dataset,
+    };
+    let path = dir.join("report.json");
+    let json = serde_json::to_string_pretty(&report).context("encoding the round report")?;
+    // Written last: its presence is what makes the round finished.
+    let tmp = path.with_extension("json.tmp");
+    std::fs::write(&tmp, json).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, &path).with_context(|| format!("writing {}", path.display()))?;
+    Ok(report)
+}
+
+/// Ends the run when Ctrl-C or SIGTERM came (noticed between the steps of
+/// a round; a collection run stops at once by itself).
+fn check_not_interrupted(round: usize) -> Result<()> {
+    if teleop_runtime::ipc::stop_requested() {
+        bail!("interrupted in round {round}; run the same command again to go on from there");
+    }
+    Ok(())
+}
+
+/// The gamma of the next round: `proposed`, unless the operator with the
+/// current model does worse there than at the current gamma on the
+/// validation seeds; then the current one, with the reason.
+fn choose_gamma(
+    args: &LearnArgs,
+    profile: &Profile,
+    proposed: f32,
+    last: &RoundReport,
+) -> Result<(f32, Option<String>)> {
+    let current = last.gamma;
+    if proposed <= current {
+        return Ok((proposed, None));
+    }
+    let mut p = profile.clone();
+    p.agent.model = Some(last.model.clone());
+    let policy = teleop_profile::stages::policy(&p)?;
+    let spec = EvalSpec {
+        profile: p,
+        policy: Some((policy, last.model.clone())),
+        operators: vec![profile.operator.profile],
+        gammas: vec![current, proposed],
+        autonomous: false,
+        episodes: args.validation_episodes,
+        seed: VALIDATION_SEED,
+    };
+    let cells = eval::run(&spec, |_, _, _| {}, |_| {})?;
+    let (now, next) = (&cells[0], &cells[1]);
+    eprintln!(
+        "teleop learn: validation: {}/{} at gamma {current:.2}, {}/{} at gamma {proposed:.2}",
+        now.successes, now.episodes, next.successes, next.episodes
+    );
+    if next.successes < now.successes {
+        return Ok((
+            current,
+            Some(format!(
+                "at gamma {proposed:.2} the operator succeeded {}/{} validation episodes against {}/{} at gamma {current:.2}",
+                next.successes, next.episodes, now.successes, now.episodes
+            )),
+        ));
+    }
+    Ok((proposed, None))
+}
+
+/// `learn.json` and `learn.md` over all rounds.
+fn write_summary(out: &Path, reports: &[RoundReport]) -> Result<()> {
+    let json = serde_json::to_string_pretty(reports).context("encoding the rounds")?;
+    std::fs::write(out.join("learn.json"), json).context("writing learn.json")?;
+    std::fs::write(out.join("learn.md"), to_markdown(reports)).context("writing learn.md")?;
+    Ok(())
+}
+
+/// The rounds as a markdown table.
+pub fn to_markdown(reports: &[RoundReport]) -> String {
+    let opt = |v: Option<f64>, d: usize| v.map_or("-".to_owned(), |v| format!("{v:.d$}"));
+    let mut out = String::from(
+        "| round | gamma | collected (succeeded) | trained on | operator success | s / success | hand path / success (m) | agent alone |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in reports {
+        let gamma = match &r.held_back {
+            Some(_) => format!("{:.2} (held; proposed {:.2})", r.gamma, r.proposed_gamma),
+            None => format!("{:.2}", r.gamma),
+        };
+        let _ = writeln!(
+            out,
+            "| {} | {gamma} | {} ({}) | {} episodes | {:.0}% ({}/{}) | {} | {} | {:.0}% ({}/{}) |",
+            r.round,
+            r.collected,
+            r.collected_successes,
+            r.training_episodes,
+            100.0 * r.assisted.success_rate,
+            r.assisted.successes,
+            r.assisted.episodes,
+            opt(r.assisted.seconds_per_success, 2),
+            opt(r.assisted.hand_path_per_success_m, 3),
+            100.0 * r.autonomous.success_rate,
+            r.autonomous.successes,
+            r.autonomous.episodes,
+        );
+    }
+    out
+}
