@@ -2,8 +2,9 @@
 //!
 //! Round 0 collects human-only episodes through the process group
 //! (lockstep, the profile's operator), and the model `agent.mode` needs is
-//! trained on them. Each later round proposes the next gamma of the
-//! schedule (0.25, 0.5, 0.75 by default), checks on a short in-process
+//! trained on them. Each later round (one per rung of the gamma ladder,
+//! 0.25, 0.5, 0.75 by default) proposes the rung above the current gamma
+//! (a rung held back is proposed again), checks on a short in-process
 //! validation run that the operator with the current model at that gamma
 //! succeeds at least as often as at the current gamma (else it holds gamma
 //! back, and says so), collects the round's episodes through the process
@@ -50,7 +51,7 @@ pub struct LearnArgs {
     pub human_episodes: u64,
     /// Episodes of each assisted round.
     pub round_episodes: u64,
-    /// The gamma proposed for each assisted round.
+    /// The gamma ladder; one assisted round per rung.
     pub gammas: Vec<f32>,
     /// Episodes per cell of the validation before a gamma goes up.
     pub validation_episodes: u64,
@@ -109,7 +110,11 @@ impl LearnArgs {
                             );
                             Ok(v)
                         })
-                        .collect::<Result<_>>()?
+                        .collect::<Result<_>>()?;
+                    ensure!(
+                        parsed.gammas.windows(2).all(|w| w[0] < w[1]),
+                        "--gammas must rise"
+                    );
                 }
                 other => bail!("unknown argument {other:?}\n{USAGE}"),
             }
@@ -125,7 +130,7 @@ impl LearnArgs {
 pub struct RoundReport {
     /// Round number (0: human-only).
     pub round: usize,
-    /// The gamma the schedule proposed.
+    /// The gamma the ladder proposed.
     pub proposed_gamma: f32,
     /// The gamma the round collected at.
     pub gamma: f32,
@@ -178,9 +183,7 @@ pub fn learn(args: &LearnArgs) -> Result<Vec<RoundReport>> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let mut reports = finished_rounds(&args.out)?;
-    let schedule: Vec<f32> = std::iter::once(0.0)
-        .chain(args.gammas.iter().copied())
-        .collect();
+    let rounds = 1 + args.gammas.len();
     if !reports.is_empty() {
         eprintln!(
             "teleop learn: {} round(s) done earlier in {}; going on",
@@ -189,8 +192,9 @@ pub fn learn(args: &LearnArgs) -> Result<Vec<RoundReport>> {
         );
     }
     let start = Instant::now();
-    for (round, &proposed) in schedule.iter().enumerate().skip(reports.len()) {
+    for round in reports.len()..rounds {
         check_not_interrupted(round)?;
+        let proposed = next_gamma(&args.gammas, reports.last().map_or(0.0, |r| r.gamma));
         let report = run_round(args, &profile, round, proposed, reports.last())?;
         eprintln!(
             "teleop learn: round {round} done: gamma {:.2}, operator {:.0}% ({}/{}), agent alone {:.0}%",
@@ -346,6 +350,17 @@ fn run_round(
     Ok(report)
 }
 
+/// The rung of the gamma ladder above `current` (the top one once there):
+/// a gamma held back is proposed again next round, never skipped.
+fn next_gamma(ladder: &[f32], current: f32) -> f32 {
+    ladder
+        .iter()
+        .copied()
+        .find(|g| *g > current)
+        .or_else(|| ladder.last().copied())
+        .unwrap_or(current)
+}
+
 /// Ends the run when Ctrl-C or SIGTERM came (noticed between the steps of
 /// a round; a collection run stops at once by itself).
 fn check_not_interrupted(round: usize) -> Result<()> {
@@ -435,4 +450,33 @@ pub fn to_markdown(reports: &[RoundReport]) -> String {
         );
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_ladder_goes_up_one_rung_at_a_time_and_retries_a_held_one() {
+        let ladder = [0.25, 0.5, 0.75];
+        assert_eq!(next_gamma(&ladder, 0.0), 0.25);
+        assert_eq!(next_gamma(&ladder, 0.25), 0.5);
+        assert_eq!(next_gamma(&ladder, 0.75), 0.75);
+    }
+
+    #[test]
+    fn arguments_are_checked() {
+        let parse = |a: &[&str]| LearnArgs::parse(a.iter().map(|s| s.to_string()));
+        let ok = parse(&["--profile", "p.toml", "--out", "o"]).expect("defaults");
+        assert_eq!((ok.human_episodes, ok.gammas.len()), (10, 3));
+        for bad in [
+            &["--out", "o"][..],
+            &["--profile", "p", "--out", "o", "--gammas", "0.5,0.25"],
+            &["--profile", "p", "--out", "o", "--gammas", "0"],
+            &["--profile", "p", "--out", "o", "--human-episodes", "0"],
+            &["--profile", "p", "--out", "o", "--rounds"],
+        ] {
+            assert!(parse(bad).is_err(), "{bad:?}");
+        }
+    }
 }
