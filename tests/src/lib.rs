@@ -36,6 +36,9 @@ pub fn build_binaries() {
     });
 }
 
+/// Runs made by this test process so far.
+static RUNS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+
 /// One isolated run of the deploy script.
 pub struct Run {
     /// iceoryx2 prefix of the run.
@@ -49,7 +52,13 @@ impl Run {
     pub fn new(tag: &str) -> Self {
         build_binaries();
         Self {
-            prefix: format!("tlpit_{tag}_{}_", std::process::id()),
+            // Unique per run, also between the tests of one binary (one
+            // pid), and within iceoryx2's 28 bytes: the pid in hex.
+            prefix: format!(
+                "tl_{tag}_{:x}_{}_",
+                std::process::id(),
+                RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+            ),
             dir: tempfile::tempdir().expect("temporary directory"),
         }
     }
@@ -231,24 +240,48 @@ pub fn trained_bc_for(dir: &Path, profile: &str, rate_hz: u32) -> PathBuf {
     path
 }
 
+/// Like [`trained_bc_for`], a small BC-RNN policy (also `bc-blend`).
+pub fn trained_bc_rnn_for(dir: &Path, profile: &str, rate_hz: u32) -> PathBuf {
+    let (task, records) = recorded_episodes(profile, rate_hz);
+    let data = teleop_train::SequencePairs::from_records(&records, task).expect("sequences");
+    let config = teleop_train::BcRnnConfig {
+        epochs: 5,
+        hidden: 32,
+        seed: 3,
+        ..teleop_train::BcRnnConfig::default()
+    };
+    let trained = teleop_train::train_bc_rnn(&data, &config, |_, _, _| {}).expect("training");
+    let path = dir.join(format!("bc-rnn-{}.safetensors", task.spec().name));
+    teleop_agent::save_bc_rnn(&trained.policy, &path).expect("saving the policy");
+    path
+}
+
 /// Two skilled lockstep episodes of `profile` at `rate_hz`, recorded
 /// through the deploy script, as training pairs.
 fn recorded_pairs(profile: &str, rate_hz: u32) -> (TaskId, teleop_train::TrainingPairs) {
+    let (task, records) = recorded_episodes(profile, rate_hz);
+    let pairs = teleop_train::TrainingPairs::from_records(&records, task).expect("training pairs");
+    assert!(pairs.len() > 50, "{} pairs", pairs.len());
+    (task, pairs)
+}
+
+/// The episodes of [`recorded_pairs`].
+fn recorded_episodes(profile: &str, rate_hz: u32) -> (TaskId, Vec<teleop_recorder::EpisodeRecord>) {
     let task = teleop_profile::Profile::load(&workspace_root().join(profile))
         .expect("profile")
         .task_id()
         .expect("task");
-    let data = Run::new("assist_data");
+    let data = Run::new("adata");
     let out = data.run(
         profile,
         &["--episodes", "2", "--rate-hz", &rate_hz.to_string()],
         Duration::from_secs(60),
     );
     assert_success(&out);
-    let dataset = teleop_recorder::Dataset::open(&data.dataset()).expect("dataset");
-    let pairs = teleop_train::TrainingPairs::from_dataset(&dataset, task).expect("training pairs");
-    assert!(pairs.len() > 50, "{} pairs", pairs.len());
-    (task, pairs)
+    let records = teleop_recorder::Dataset::open(&data.dataset())
+        .and_then(|d| d.load_all())
+        .expect("episodes");
+    (task, records)
 }
 
 /// Writes the hardware profile into `dir` with the emulator on a free port

@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use teleop_experiment::{AgentMode, InProcessGroup};
 use teleop_integration_tests::{
-    Run, assert_success, trained_bc_for, trained_model_for, workspace_root,
+    Run, assert_success, trained_bc_for, trained_bc_rnn_for, trained_model_for, workspace_root,
 };
 use teleop_profile::Profile;
 use teleop_recorder::Dataset;
@@ -113,9 +113,13 @@ fn the_process_group_and_the_in_process_runner_agree_bit_for_bit_on_every_grippe
 }
 
 #[test]
-fn bc_blending_through_the_process_group_is_the_in_process_runner_bit_for_bit() {
+fn bc_and_bc_rnn_blending_through_the_process_group_is_the_in_process_runner_bit_for_bit() {
     let models = tempfile::tempdir().expect("temporary directory");
     let profile = "deploy/profiles/lockstep.toml";
     let model = trained_bc_for(models.path(), profile, 20);
+    compare(profile, &model, "bc-blend");
+    // BC-RNN: the hidden state the assist carries from request to request
+    // is the one the in-process runner carries.
+    let model = trained_bc_rnn_for(models.path(), profile, 20);
     compare(profile, &model, "bc-blend");
 }

@@ -1,7 +1,7 @@
-//! BC policy files: the same safetensors layout as the agent's
-//! ([`crate::file`]) with `format` `"teleop-bc"` and a `policy` entry (the
-//! JSON of [`BcFileMeta`]: task, dimensions, normaliser bounds and the
-//! training summary with its control rate).
+//! BC and BC-RNN policy files: the same safetensors layout as the agent's
+//! ([`crate::file`]) with `format` `"teleop-bc"` (or `"teleop-bc-rnn"`)
+//! and a `policy` entry (the JSON of [`BcFileMeta`]: task, dimensions,
+//! normaliser bounds and the training summary with its control rate).
 
 use std::path::Path;
 
@@ -10,6 +10,7 @@ use shared_types::TaskId;
 
 use crate::AgentError;
 use crate::bc::{BC_LAYERS, BcMeta, BcPolicy, BcWeights};
+use crate::bc_rnn::{BcRnnMeta, BcRnnPolicy, BcRnnWeights};
 use crate::file::{
     check_format, check_rate, check_task, header_info, malformed, read_f32, read_file, write_file,
 };
@@ -17,12 +18,14 @@ use crate::normalize::Normalizer;
 
 /// Value of the `format` metadata entry of a BC policy file.
 pub const BC_FORMAT_NAME: &str = "teleop-bc";
+/// Value of the `format` metadata entry of a BC-RNN policy file.
+pub const BC_RNN_FORMAT_NAME: &str = "teleop-bc-rnn";
 
-/// The JSON metadata of a BC policy file.
+/// The JSON metadata of a BC (`M` = [`BcMeta`]) or BC-RNN policy file.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct BcFileMeta {
+pub struct BcFileMeta<M = BcMeta> {
     /// Policy metadata.
-    pub policy: BcMeta,
+    pub policy: M,
     /// State normaliser lower bounds (map to -1).
     pub state_min: Vec<f32>,
     /// State normaliser upper bounds (map to 1).
@@ -95,10 +98,69 @@ pub fn load_bc_any(path: &Path) -> Result<BcPolicy, AgentError> {
         .map_err(|e| malformed(path, e.to_string()))
 }
 
+/// Writes a BC-RNN `policy` to `path` (atomically).
+pub fn save_bc_rnn(policy: &BcRnnPolicy, path: &Path) -> Result<(), AgentError> {
+    let meta = BcFileMeta {
+        policy: policy.meta().clone(),
+        state_min: policy.state_normalizer().min().to_vec(),
+        state_max: policy.state_normalizer().max().to_vec(),
+        action_min: policy.action_normalizer().min().to_vec(),
+        action_max: policy.action_normalizer().max().to_vec(),
+    };
+    let json = serde_json::to_string(&meta).map_err(|e| malformed(path, e.to_string()))?;
+    write_file(
+        path,
+        BC_RNN_FORMAT_NAME,
+        ("policy", json),
+        policy.weights().named(),
+    )
+}
+
+/// Reads a BC-RNN policy file for a run of `task` at `rate_hz` (the checks
+/// of [`load_bc_for_rate`]).
+pub fn load_bc_rnn_for_rate(
+    path: &Path,
+    task: TaskId,
+    rate_hz: f64,
+) -> Result<BcRnnPolicy, AgentError> {
+    let buffer = read_file(path)?;
+    let info = header_info(path, &buffer)?;
+    check_format(path, &info, BC_RNN_FORMAT_NAME)?;
+    let json = info
+        .get("policy")
+        .ok_or_else(|| malformed(path, "no 'policy' metadata".into()))?;
+    let meta: BcFileMeta<BcRnnMeta> =
+        serde_json::from_str(json).map_err(|e| malformed(path, format!("metadata: {e}")))?;
+    let p = &meta.policy;
+    check_task(path, task, &p.task, p.state_dim, p.action_dim)?;
+    check_rate(path, p.training.rate_hz, rate_hz)?;
+    let tensors = SafeTensors::deserialize(&buffer).map_err(|e| malformed(path, e.to_string()))?;
+    let (s, a, h) = (p.state_dim, p.action_dim, p.hidden);
+    let read = |name: &str, shape: &[usize]| read_f32(path, &tensors, name, shape);
+    let w = BcRnnWeights {
+        state_dim: s,
+        action_dim: a,
+        hidden: h,
+        w_ih: read("lstm.w_ih", &[4 * h, s])?,
+        w_hh: read("lstm.w_hh", &[4 * h, h])?,
+        bias: read("lstm.bias", &[4 * h])?,
+        w_out: read("head.weight", &[a, h])?,
+        b_out: read("head.bias", &[a])?,
+    };
+    w.validate().map_err(|e| malformed(path, e))?;
+    let state_norm = Normalizer::from_bounds(meta.state_min, meta.state_max)
+        .map_err(|e| malformed(path, format!("state normaliser: {e}")))?;
+    let action_norm = Normalizer::from_bounds(meta.action_min, meta.action_max)
+        .map_err(|e| malformed(path, format!("action normaliser: {e}")))?;
+    BcRnnPolicy::new(meta.policy, w, state_norm, action_norm)
+        .map_err(|e| malformed(path, e.to_string()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::TrainingSummary;
+    use crate::bc_rnn::{BcRnnMeta, BcRnnPolicy, BcRnnWeights};
     use crate::policy::{Policy, load_policy_for_rate};
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
@@ -146,6 +208,40 @@ mod tests {
         assert!(matches!(p, Policy::Bc(_)), "{}", p.kind());
         let e = crate::load(&path, TaskId::GripperPickPlace).expect_err("not an agent");
         assert!(e.to_string().contains("teleop-bc"), "{e}");
+    }
+
+    #[test]
+    fn a_bc_rnn_file_round_trips_through_the_one_loader() {
+        let task = TaskId::GripperPickPlace;
+        let spec = task.spec();
+        let (sd, ad) = (spec.observation_dim, spec.action_dim);
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let meta = BcRnnMeta {
+            task: spec.name.into(),
+            state_dim: sd,
+            action_dim: ad,
+            hidden: 8,
+            seq_len: 5,
+            training: TrainingSummary {
+                rate_hz: Some(20.0),
+                ..TrainingSummary::default()
+            },
+        };
+        let s = Normalizer::from_bounds(vec![-1.0; sd], vec![1.0; sd]).expect("norm");
+        let a = Normalizer::from_bounds(vec![-0.1; ad], vec![0.1; ad]).expect("norm");
+        let policy =
+            BcRnnPolicy::new(meta, BcRnnWeights::init(sd, ad, 8, &mut rng), s, a).expect("policy");
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("rnn.safetensors");
+        save_bc_rnn(&policy, &path).expect("save");
+        let back = load_bc_rnn_for_rate(&path, task, 20.0).expect("load");
+        assert_eq!(back.weights(), policy.weights());
+        assert_eq!(back.meta(), policy.meta());
+        let e = load_bc_rnn_for_rate(&path, task, 10.0).expect_err("rate");
+        assert!(matches!(e, AgentError::WrongRate { .. }), "{e}");
+        let p = load_policy_for_rate(&path, task, 20.0).expect("policy");
+        assert!(matches!(p, Policy::BcRnn(_)), "{}", p.kind());
+        assert!(load_bc_any(&path).is_err(), "not a plain BC file");
     }
 
     #[test]

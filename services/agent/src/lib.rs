@@ -10,14 +10,16 @@
 //!   (the assist) links no candle.
 //! - [`agent`]: the [`Agent`] and its shared-control and autonomous samplers.
 //! - [`mod@file`]: model files (safetensors weights plus JSON metadata).
-//! - [`bc`], [`bc_file`]: the behaviour-cloning baseline (seed I.B) and its
-//!   files; [`policy`]: either kind, loaded by the file's format.
+//! - [`bc`], [`bc_rnn`], [`bc_file`]: the behaviour-cloning baselines
+//!   (seed I.B) and their files; [`policy`]: any kind, loaded by the
+//!   file's format.
 
 #![warn(missing_docs)]
 
 pub mod agent;
 pub mod bc;
 pub mod bc_file;
+pub mod bc_rnn;
 pub mod file;
 pub mod model;
 pub mod normalize;
@@ -28,7 +30,8 @@ use std::path::PathBuf;
 
 pub use agent::{Agent, AgentMeta, Scratch, TrainingSummary};
 pub use bc::{BcMeta, BcPolicy, BcScratch, BcWeights, blend_into};
-pub use bc_file::{load_bc_any, load_bc_for_rate, save_bc};
+pub use bc_file::{load_bc_any, load_bc_for_rate, load_bc_rnn_for_rate, save_bc, save_bc_rnn};
+pub use bc_rnn::{BcRnnMemory, BcRnnMeta, BcRnnPolicy, BcRnnScratch, BcRnnWeights};
 pub use file::{FORMAT_VERSION, load, load_any, load_for_rate, save};
 pub use model::{FastNet, Weights};
 pub use normalize::{NormalizationKind, Normalizer};

@@ -6,7 +6,8 @@ use std::path::Path;
 use shared_types::TaskId;
 
 use crate::bc::BcPolicy;
-use crate::bc_file::{BC_FORMAT_NAME, load_bc_for_rate};
+use crate::bc_file::{BC_FORMAT_NAME, BC_RNN_FORMAT_NAME, load_bc_for_rate, load_bc_rnn_for_rate};
+use crate::bc_rnn::BcRnnPolicy;
 use crate::file::{FORMAT_NAME, header_info, load_for_rate, malformed, read_file};
 use crate::{Agent, AgentError};
 
@@ -18,6 +19,8 @@ pub enum Policy {
     Diffusion(Box<Agent>),
     /// The BC baseline (shared control by blending; alone, its output).
     Bc(Box<BcPolicy>),
+    /// The BC-RNN baseline (as BC, its hidden state carried per episode).
+    BcRnn(Box<BcRnnPolicy>),
 }
 
 impl Policy {
@@ -26,6 +29,7 @@ impl Policy {
         match self {
             Self::Diffusion(_) => "diffusion agent",
             Self::Bc(_) => "BC policy",
+            Self::BcRnn(_) => "BC-RNN policy",
         }
     }
 
@@ -34,6 +38,16 @@ impl Policy {
         match self {
             Self::Diffusion(a) => a.meta().action_dim,
             Self::Bc(p) => p.meta().action_dim,
+            Self::BcRnn(p) => p.meta().action_dim,
+        }
+    }
+
+    /// The summary of its training data.
+    pub fn training(&self) -> &crate::TrainingSummary {
+        match self {
+            Self::Diffusion(a) => &a.meta().training,
+            Self::Bc(p) => &p.meta().training,
+            Self::BcRnn(p) => &p.meta().training,
         }
     }
 }
@@ -50,9 +64,14 @@ pub fn load_policy_for_rate(path: &Path, task: TaskId, rate_hz: f64) -> Result<P
         Some(BC_FORMAT_NAME) => {
             load_bc_for_rate(path, task, rate_hz).map(|p| Policy::Bc(Box::new(p)))
         }
+        Some(BC_RNN_FORMAT_NAME) => {
+            load_bc_rnn_for_rate(path, task, rate_hz).map(|p| Policy::BcRnn(Box::new(p)))
+        }
         other => Err(malformed(
             path,
-            format!("format is {other:?}, expected '{FORMAT_NAME}' or '{BC_FORMAT_NAME}'"),
+            format!(
+                "format is {other:?}, expected '{FORMAT_NAME}', '{BC_FORMAT_NAME}' or '{BC_RNN_FORMAT_NAME}'"
+            ),
         )),
     }
 }

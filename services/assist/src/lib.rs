@@ -13,7 +13,10 @@ use anyhow::{Context, Result};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use shared_types::{AssistReply, AssistRequest, Stage, TaskId, monotonic_ns, services};
-use teleop_agent::{Agent, BcPolicy, BcScratch, Scratch, blend_into, sampling_seed};
+use teleop_agent::{
+    Agent, BcPolicy, BcRnnMemory, BcRnnPolicy, BcRnnScratch, BcScratch, Scratch, blend_into,
+    sampling_seed,
+};
 use teleop_runtime::ipc::{IpcContext, new_waitset};
 use teleop_runtime::{Throttle, warn_throttled};
 
@@ -65,6 +68,12 @@ enum Engine {
         scratch: BcScratch,
         action: Vec<f32>,
     },
+    BcRnn {
+        policy: Box<BcRnnPolicy>,
+        memory: BcRnnMemory,
+        scratch: BcRnnScratch,
+        action: Vec<f32>,
+    },
 }
 
 /// The policy and its working memory: turns requests into replies without
@@ -107,6 +116,12 @@ impl AssistStage {
                 action: vec![0.0; policy.meta().action_dim],
                 policy,
             },
+            Policy::BcRnn(policy) => Engine::BcRnn {
+                memory: policy.memory(),
+                scratch: policy.scratch(),
+                action: vec![0.0; policy.meta().action_dim],
+                policy,
+            },
         };
         Self {
             engine,
@@ -121,7 +136,7 @@ impl AssistStage {
     pub fn agent(&self) -> Option<&Agent> {
         match &self.engine {
             Engine::Diffusion { agent, .. } => Some(agent),
-            Engine::Bc { .. } => None,
+            Engine::Bc { .. } | Engine::BcRnn { .. } => None,
         }
     }
 
@@ -174,19 +189,33 @@ impl AssistStage {
                 action,
             } => {
                 let ok = policy.act_into(request.state(), scratch, action);
-                let human = request.human_action();
                 let ok = ok
-                    && match self.mode {
-                        AssistMode::Autonomous => {
-                            self.out.copy_from_slice(action);
-                            true
-                        }
-                        AssistMode::Shared if human.len() == action.len() => {
-                            blend_into(human, action, gamma, &mut self.out);
-                            true
-                        }
-                        AssistMode::Shared => false,
-                    };
+                    && combine(
+                        self.mode,
+                        request.human_action(),
+                        action,
+                        gamma,
+                        &mut self.out,
+                    );
+                (ok, 0)
+            }
+            Engine::BcRnn {
+                policy,
+                memory,
+                scratch,
+                action,
+            } => {
+                // One LSTM step per request: the episode's requests in
+                // order (every tick in lockstep and at gamma > 0).
+                let ok = policy.act_into(request.state(), request.episode, memory, scratch, action);
+                let ok = ok
+                    && combine(
+                        self.mode,
+                        request.human_action(),
+                        action,
+                        gamma,
+                        &mut self.out,
+                    );
                 (ok, 0)
             }
         };
@@ -209,6 +238,22 @@ impl AssistStage {
         }
         reply.stamps.mark_now(Stage::AssistReply);
         Some(reply)
+    }
+}
+
+/// A BC policy's `action` as the reply in `mode`: alone, itself; shared,
+/// blended with `human`. False when the lengths differ.
+fn combine(mode: AssistMode, human: &[f32], action: &[f32], gamma: f32, out: &mut [f32]) -> bool {
+    match mode {
+        AssistMode::Autonomous => {
+            out.copy_from_slice(action);
+            true
+        }
+        AssistMode::Shared if human.len() == action.len() => {
+            blend_into(human, action, gamma, out);
+            true
+        }
+        AssistMode::Shared => false,
     }
 }
 
@@ -241,7 +286,8 @@ pub fn load_policy(settings: &AgentSettings, task: TaskId, rate_hz: f64) -> Resu
     })?;
     let fits = matches!(
         (settings.mode, &policy),
-        (SharedControl::Diffusion, Policy::Diffusion(_)) | (SharedControl::BcBlend, Policy::Bc(_))
+        (SharedControl::Diffusion, Policy::Diffusion(_))
+            | (SharedControl::BcBlend, Policy::Bc(_) | Policy::BcRnn(_))
     );
     if !fits {
         anyhow::bail!(

@@ -14,7 +14,7 @@ pub enum SharedControl {
     #[default]
     Diffusion,
     /// BC blending, the paper's ablation: `(1 - gamma) a_h + gamma a_r`
-    /// with a BC policy's `a_r`.
+    /// with a BC (or BC-RNN) policy's `a_r`.
     BcBlend,
 }
 

@@ -48,7 +48,7 @@ pub struct EvalSpec {
 pub struct CellResult {
     /// `human`, `shared` or `autonomous`.
     pub mode: String,
-    /// `diffusion`, `bc` or `-` (no policy).
+    /// `diffusion`, `bc`, `bc-rnn` or `-` (no policy).
     pub policy: String,
     /// Operator profile.
     pub operator: String,
@@ -131,14 +131,7 @@ fn policy_name(policy: &Policy) -> &'static str {
     match policy {
         Policy::Diffusion(_) => "diffusion",
         Policy::Bc(_) => "bc",
-    }
-}
-
-/// The training episode seeds of `policy`.
-fn trained_seeds(policy: &Policy) -> &[u64] {
-    match policy {
-        Policy::Diffusion(a) => &a.meta().training.episode_seeds,
-        Policy::Bc(p) => &p.meta().training.episode_seeds,
+        Policy::BcRnn(_) => "bc-rnn",
     }
 }
 
@@ -147,7 +140,7 @@ pub fn check_held_out(spec: &EvalSpec) -> Result<()> {
     let Some((policy, path)) = &spec.policy else {
         return Ok(());
     };
-    let trained = trained_seeds(policy);
+    let trained = &policy.training().episode_seeds;
     for e in 0..spec.episodes {
         let seed = episode_seed(spec.seed, e);
         if trained.contains(&seed) {

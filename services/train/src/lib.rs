@@ -2,17 +2,20 @@
 //! training with state noise, AdamW and EMA weights on candle tensors
 //! ([`train`], [`TrainingPairs`] from recorded datasets), and `CandleNet`,
 //! the network as candle tensors (the reference the fast sampler is checked
-//! against), and the BC baseline ([`train_bc`]). The sampler and the
+//! against), and the BC and BC-RNN baselines ([`train_bc`],
+//! [`train_bc_rnn`]). The sampler and the
 //! model files stay in `teleop-agent`, so
 //! the assist process links no candle.
 
 #![warn(missing_docs)]
 
 pub mod bc;
+pub mod bc_rnn;
 pub mod candle_net;
 pub mod train;
 
 pub use bc::{BcConfig, TrainedBc, train_bc};
+pub use bc_rnn::{BcRnnConfig, SequencePairs, TrainedBcRnn, train_bc_rnn};
 pub use candle_net::CandleNet;
 pub use train::{TrainConfig, TrainedAgent, TrainingPairs, train};
 

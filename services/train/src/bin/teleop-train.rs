@@ -1,24 +1,26 @@
-//! Trains the diffusion agent (or, with `--policy bc`, the BC baseline) on
-//! a recorded dataset and writes a model file.
+//! Trains the diffusion agent (or, with `--policy bc` / `bc-rnn`, a BC
+//! baseline) on a recorded dataset and writes a model file.
 //!
-//! `teleop-train --dataset DIR --out PATH [--policy diffusion|bc] [--task NAME (default: the dataset's)] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--action-norm minmax|pct:P|z:C]`
+//! `teleop-train --dataset DIR --out PATH [--policy diffusion|bc|bc-rnn] [--task NAME (default: the dataset's)] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--action-norm minmax|pct:P|z:C]`
 
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use shared_types::TaskId;
-use teleop_agent::{NormalizationKind, save, save_bc};
+use teleop_agent::{NormalizationKind, save, save_bc, save_bc_rnn};
 use teleop_dataset::Dataset;
-use teleop_train::{BcConfig, TrainConfig, TrainingPairs, train, train_bc};
+use teleop_train::{
+    BcConfig, BcRnnConfig, SequencePairs, TrainConfig, TrainingPairs, train, train_bc, train_bc_rnn,
+};
 
-const USAGE: &str = "usage: teleop-train --dataset DIR --out PATH [--policy diffusion|bc] [--task NAME (default: the dataset's)] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--action-norm minmax|pct:P|z:C]";
+const USAGE: &str = "usage: teleop-train --dataset DIR --out PATH [--policy diffusion|bc|bc-rnn] [--task NAME (default: the dataset's)] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--action-norm minmax|pct:P|z:C]";
 
 fn main() -> Result<()> {
     let mut dataset = None;
     let mut out = None;
     let mut task = None;
     let mut config = TrainConfig::default();
-    let mut bc = false;
+    let mut kind = "diffusion";
     let mut epochs = None;
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
@@ -36,10 +38,11 @@ fn main() -> Result<()> {
                 );
             }
             "--policy" => {
-                bc = match value()?.as_str() {
-                    "diffusion" => false,
-                    "bc" => true,
-                    other => bail!("--policy: unknown policy {other:?} (diffusion, bc)"),
+                kind = match value()?.as_str() {
+                    "diffusion" => "diffusion",
+                    "bc" => "bc",
+                    "bc-rnn" => "bc-rnn",
+                    other => bail!("--policy: unknown policy {other:?} (diffusion, bc, bc-rnn)"),
                 }
             }
             "--epochs" => epochs = Some(value()?.parse().context("--epochs takes a count")?),
@@ -74,8 +77,36 @@ fn main() -> Result<()> {
             })?
         }
     };
+    if kind == "bc-rnn" {
+        let records = data.load_all().context("reading the episodes")?;
+        let sequences =
+            SequencePairs::from_records(&records, task).context("reading the training pairs")?;
+        let config = BcRnnConfig {
+            epochs: epochs.unwrap_or(BcRnnConfig::default().epochs),
+            batch_size: config.batch_size,
+            seed: config.seed,
+            action_normalization: config.action_normalization,
+            ..BcRnnConfig::default()
+        };
+        eprintln!(
+            "teleop-train: BC-RNN policy; {} episodes, {} pairs in {} runs from {}; {} epochs, T {}, batch {}, lr {}, seed {}",
+            data.len(),
+            sequences.pairs.len(),
+            sequences.runs.len(),
+            dataset_dir.display(),
+            config.epochs,
+            config.seq_len,
+            config.batch_size,
+            config.lr,
+            config.seed
+        );
+        let trained = train_bc_rnn(&sequences, &config, epoch_progress(config.epochs))
+            .context("training the BC-RNN policy")?;
+        save_bc_rnn(&trained.policy, &out).with_context(|| format!("writing {}", out.display()))?;
+        return report(&out, trained.elapsed, &trained.epoch_losses);
+    }
     let pairs = TrainingPairs::from_dataset(&data, task).context("reading the training pairs")?;
-    if bc {
+    if kind == "bc" {
         let config = BcConfig {
             epochs: epochs.unwrap_or(BcConfig::default().epochs),
             batch_size: config.batch_size,
