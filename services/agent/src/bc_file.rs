@@ -38,20 +38,59 @@ pub struct BcFileMeta<M = BcMeta> {
 
 /// Writes `policy` to `path` (atomically).
 pub fn save_bc(policy: &BcPolicy, path: &Path) -> Result<(), AgentError> {
-    let meta = BcFileMeta {
-        policy: policy.meta().clone(),
-        state_min: policy.state_normalizer().min().to_vec(),
-        state_max: policy.state_normalizer().max().to_vec(),
-        action_min: policy.action_normalizer().min().to_vec(),
-        action_max: policy.action_normalizer().max().to_vec(),
-    };
-    let json = serde_json::to_string(&meta).map_err(|e| malformed(path, e.to_string()))?;
-    write_file(
+    write_policy(
         path,
         BC_FORMAT_NAME,
-        ("policy", json),
+        policy.meta(),
+        (policy.state_normalizer(), policy.action_normalizer()),
         policy.weights().named(),
     )
+}
+
+/// Writes a policy file of `format` with the metadata `meta` and the
+/// normalisers' bounds.
+fn write_policy<M: serde::Serialize + Clone>(
+    path: &Path,
+    format: &str,
+    meta: &M,
+    (state, action): (&Normalizer, &Normalizer),
+    named: Vec<(String, Vec<usize>, &[f32])>,
+) -> Result<(), AgentError> {
+    let meta = BcFileMeta {
+        policy: meta.clone(),
+        state_min: state.min().to_vec(),
+        state_max: state.max().to_vec(),
+        action_min: action.min().to_vec(),
+        action_max: action.max().to_vec(),
+    };
+    let json = serde_json::to_string(&meta).map_err(|e| malformed(path, e.to_string()))?;
+    write_file(path, format, ("policy", json), named)
+}
+
+/// The bytes of the policy file `path` of `format` and its metadata.
+fn read_policy<M: serde::de::DeserializeOwned>(
+    path: &Path,
+    format: &str,
+) -> Result<(Vec<u8>, BcFileMeta<M>), AgentError> {
+    let buffer = read_file(path)?;
+    let info = header_info(path, &buffer)?;
+    check_format(path, &info, format)?;
+    let json = info
+        .get("policy")
+        .ok_or_else(|| malformed(path, "no 'policy' metadata".into()))?;
+    let meta = serde_json::from_str(json).map_err(|e| malformed(path, format!("metadata: {e}")))?;
+    Ok((buffer, meta))
+}
+
+impl<M> BcFileMeta<M> {
+    /// The state and action normalisers of the file `path`.
+    fn normalizers(&self, path: &Path) -> Result<(Normalizer, Normalizer), AgentError> {
+        let state = Normalizer::from_bounds(self.state_min.clone(), self.state_max.clone())
+            .map_err(|e| malformed(path, format!("state normaliser: {e}")))?;
+        let action = Normalizer::from_bounds(self.action_min.clone(), self.action_max.clone())
+            .map_err(|e| malformed(path, format!("action normaliser: {e}")))?;
+        Ok((state, action))
+    }
 }
 
 /// Reads a BC policy file for a run of `task` at `rate_hz`; refuses
@@ -67,14 +106,7 @@ pub fn load_bc_for_rate(path: &Path, task: TaskId, rate_hz: f64) -> Result<BcPol
 
 /// Reads a BC policy file without checking its task or rate.
 pub fn load_bc_any(path: &Path) -> Result<BcPolicy, AgentError> {
-    let buffer = read_file(path)?;
-    let info = header_info(path, &buffer)?;
-    check_format(path, &info, BC_FORMAT_NAME)?;
-    let json = info
-        .get("policy")
-        .ok_or_else(|| malformed(path, "no 'policy' metadata".into()))?;
-    let meta: BcFileMeta =
-        serde_json::from_str(json).map_err(|e| malformed(path, format!("metadata: {e}")))?;
+    let (buffer, meta): (_, BcFileMeta) = read_policy(path, BC_FORMAT_NAME)?;
     let tensors = SafeTensors::deserialize(&buffer).map_err(|e| malformed(path, e.to_string()))?;
     let p = &meta.policy;
     let mut w = BcWeights {
@@ -90,28 +122,18 @@ pub fn load_bc_any(path: &Path) -> Result<BcPolicy, AgentError> {
         w.biases[l] = read_f32(path, &tensors, &format!("l{l}.bias"), &[o])?;
     }
     w.validate().map_err(|e| malformed(path, e))?;
-    let state_norm = Normalizer::from_bounds(meta.state_min, meta.state_max)
-        .map_err(|e| malformed(path, format!("state normaliser: {e}")))?;
-    let action_norm = Normalizer::from_bounds(meta.action_min, meta.action_max)
-        .map_err(|e| malformed(path, format!("action normaliser: {e}")))?;
+    let (state_norm, action_norm) = meta.normalizers(path)?;
     BcPolicy::new(meta.policy, w, state_norm, action_norm)
         .map_err(|e| malformed(path, e.to_string()))
 }
 
 /// Writes a BC-RNN `policy` to `path` (atomically).
 pub fn save_bc_rnn(policy: &BcRnnPolicy, path: &Path) -> Result<(), AgentError> {
-    let meta = BcFileMeta {
-        policy: policy.meta().clone(),
-        state_min: policy.state_normalizer().min().to_vec(),
-        state_max: policy.state_normalizer().max().to_vec(),
-        action_min: policy.action_normalizer().min().to_vec(),
-        action_max: policy.action_normalizer().max().to_vec(),
-    };
-    let json = serde_json::to_string(&meta).map_err(|e| malformed(path, e.to_string()))?;
-    write_file(
+    write_policy(
         path,
         BC_RNN_FORMAT_NAME,
-        ("policy", json),
+        policy.meta(),
+        (policy.state_normalizer(), policy.action_normalizer()),
         policy.weights().named(),
     )
 }
@@ -123,14 +145,7 @@ pub fn load_bc_rnn_for_rate(
     task: TaskId,
     rate_hz: f64,
 ) -> Result<BcRnnPolicy, AgentError> {
-    let buffer = read_file(path)?;
-    let info = header_info(path, &buffer)?;
-    check_format(path, &info, BC_RNN_FORMAT_NAME)?;
-    let json = info
-        .get("policy")
-        .ok_or_else(|| malformed(path, "no 'policy' metadata".into()))?;
-    let meta: BcFileMeta<BcRnnMeta> =
-        serde_json::from_str(json).map_err(|e| malformed(path, format!("metadata: {e}")))?;
+    let (buffer, meta): (_, BcFileMeta<BcRnnMeta>) = read_policy(path, BC_RNN_FORMAT_NAME)?;
     let p = &meta.policy;
     check_task(path, task, &p.task, p.state_dim, p.action_dim)?;
     check_rate(path, p.training.rate_hz, rate_hz)?;
@@ -148,10 +163,7 @@ pub fn load_bc_rnn_for_rate(
         b_out: read("head.bias", &[a])?,
     };
     w.validate().map_err(|e| malformed(path, e))?;
-    let state_norm = Normalizer::from_bounds(meta.state_min, meta.state_max)
-        .map_err(|e| malformed(path, format!("state normaliser: {e}")))?;
-    let action_norm = Normalizer::from_bounds(meta.action_min, meta.action_max)
-        .map_err(|e| malformed(path, format!("action normaliser: {e}")))?;
+    let (state_norm, action_norm) = meta.normalizers(path)?;
     BcRnnPolicy::new(meta.policy, w, state_norm, action_norm)
         .map_err(|e| malformed(path, e.to_string()))
 }

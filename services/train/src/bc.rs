@@ -11,10 +11,10 @@ use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use teleop_agent::bc::{BC_DEFAULT_HIDDEN, BC_LAYERS};
-use teleop_agent::{BcMeta, BcPolicy, BcWeights, NormalizationKind, Normalizer, TrainingSummary};
+use teleop_agent::{BcMeta, BcPolicy, BcWeights, NormalizationKind, TrainingSummary};
 
 use crate::TrainError;
-use crate::train::TrainingPairs;
+use crate::train::{Normalized, TrainingPairs};
 
 /// BC training hyper-parameters.
 #[derive(Debug, Clone, PartialEq)]
@@ -81,18 +81,12 @@ pub fn train_bc(
     }
     let start = Instant::now();
     let dev = Device::Cpu;
-    let state_norm = Normalizer::fit((0..n).map(|i| pairs.state(i)), sd)?;
-    let action_norm = Normalizer::fit_kind(
-        (0..n).map(|i| pairs.action(i)),
-        ad,
-        config.action_normalization,
-    )?;
-    let mut s_n = vec![0.0f32; n * sd];
-    let mut a_n = vec![0.0f32; n * ad];
-    for i in 0..n {
-        state_norm.normalize_into(pairs.state(i), &mut s_n[i * sd..(i + 1) * sd]);
-        action_norm.normalize_into(pairs.action(i), &mut a_n[i * ad..(i + 1) * ad]);
-    }
+    let Normalized {
+        state_norm,
+        action_norm,
+        states: s_n,
+        actions: a_n,
+    } = pairs.normalized(config.action_normalization)?;
 
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
     let init = BcWeights::init(sd, ad, config.hidden, &mut rng);

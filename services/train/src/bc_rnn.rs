@@ -14,13 +14,11 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use shared_types::{CommandSource, TaskId};
 use teleop_agent::bc_rnn::{BC_RNN_DEFAULT_HIDDEN, BC_RNN_DEFAULT_SEQ_LEN};
-use teleop_agent::{
-    BcRnnMeta, BcRnnPolicy, BcRnnWeights, NormalizationKind, Normalizer, TrainingSummary,
-};
+use teleop_agent::{BcRnnMeta, BcRnnPolicy, BcRnnWeights, NormalizationKind, TrainingSummary};
 use teleop_dataset::EpisodeRecord;
 
 use crate::TrainError;
-use crate::train::TrainingPairs;
+use crate::train::{Normalized, TrainingPairs};
 
 /// BC-RNN training hyper-parameters.
 #[derive(Debug, Clone, PartialEq)]
@@ -155,18 +153,12 @@ pub fn train_bc_rnn(
     let start = Instant::now();
     let dev = Device::Cpu;
     let n = pairs.len();
-    let state_norm = Normalizer::fit((0..n).map(|i| pairs.state(i)), sd)?;
-    let action_norm = Normalizer::fit_kind(
-        (0..n).map(|i| pairs.action(i)),
-        ad,
-        config.action_normalization,
-    )?;
-    let mut s_n = vec![0.0f32; n * sd];
-    let mut a_n = vec![0.0f32; n * ad];
-    for i in 0..n {
-        state_norm.normalize_into(pairs.state(i), &mut s_n[i * sd..(i + 1) * sd]);
-        action_norm.normalize_into(pairs.action(i), &mut a_n[i * ad..(i + 1) * ad]);
-    }
+    let Normalized {
+        state_norm,
+        action_norm,
+        states: s_n,
+        actions: a_n,
+    } = pairs.normalized(config.action_normalization)?;
 
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
     let init = BcRnnWeights::init(sd, ad, h, &mut rng);

@@ -17,7 +17,7 @@ pub mod train;
 pub use bc::{BcConfig, TrainedBc, train_bc};
 pub use bc_rnn::{BcRnnConfig, SequencePairs, TrainedBcRnn, train_bc_rnn};
 pub use candle_net::CandleNet;
-pub use train::{TrainConfig, TrainedAgent, TrainingPairs, train};
+pub use train::{Normalized, TrainConfig, TrainedAgent, TrainingPairs, train};
 
 /// Everything that can go wrong while training.
 #[derive(Debug, thiserror::Error)]

@@ -179,6 +179,30 @@ impl TrainingPairs {
         }
     }
 
+    /// The normalisers fitted to the pairs (states min-max, actions by
+    /// `actions`) and every pair normalised with them, as each trainer
+    /// needs them.
+    pub fn normalized(&self, actions: NormalizationKind) -> Result<Normalized, TrainError> {
+        let (n, sd, ad) = (self.len(), self.state_dim, self.action_dim);
+        let state_norm = Normalizer::fit((0..n).map(|i| self.state(i)), sd)?;
+        let action_norm = Normalizer::fit_kind((0..n).map(|i| self.action(i)), ad, actions)?;
+        let mut states = vec![0.0f32; n * sd];
+        let mut normalized_actions = vec![0.0f32; n * ad];
+        for i in 0..n {
+            state_norm.normalize_into(self.state(i), &mut states[i * sd..(i + 1) * sd]);
+            action_norm.normalize_into(
+                self.action(i),
+                &mut normalized_actions[i * ad..(i + 1) * ad],
+            );
+        }
+        Ok(Normalized {
+            state_norm,
+            action_norm,
+            states,
+            actions: normalized_actions,
+        })
+    }
+
     /// Pairs `(observation(t), command(t))` for every row of every record
     /// but those the driver held in (counted in `held_rows`). Every record
     /// must be for `task` and have its dimensions.
@@ -243,6 +267,20 @@ impl TrainingPairs {
     }
 }
 
+/// [`TrainingPairs::normalized`]: the normalisers and the pairs in their
+/// units, row-major.
+#[derive(Debug, Clone)]
+pub struct Normalized {
+    /// Fitted to the states (min-max).
+    pub state_norm: Normalizer,
+    /// Fitted to the actions.
+    pub action_norm: Normalizer,
+    /// `len * state_dim` normalised states.
+    pub states: Vec<f32>,
+    /// `len * action_dim` normalised actions.
+    pub actions: Vec<f32>,
+}
+
 /// The result of [`train`].
 #[derive(Debug, Clone)]
 pub struct TrainedAgent {
@@ -293,18 +331,12 @@ pub fn train(
         .map(|a| (1.0 - a).sqrt() as f32)
         .collect();
 
-    let state_norm = Normalizer::fit((0..n).map(|i| pairs.state(i)), sd)?;
-    let action_norm = Normalizer::fit_kind(
-        (0..n).map(|i| pairs.action(i)),
-        ad,
-        config.action_normalization,
-    )?;
-    let mut s_n = vec![0.0f32; n * sd];
-    let mut a_n = vec![0.0f32; n * ad];
-    for i in 0..n {
-        state_norm.normalize_into(pairs.state(i), &mut s_n[i * sd..(i + 1) * sd]);
-        action_norm.normalize_into(pairs.action(i), &mut a_n[i * ad..(i + 1) * ad]);
-    }
+    let Normalized {
+        state_norm,
+        action_norm,
+        states: s_n,
+        actions: a_n,
+    } = pairs.normalized(config.action_normalization)?;
 
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
     let init = Weights::init(ad, sd, config.hidden, config.steps, &mut rng);
