@@ -11,10 +11,10 @@ use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use teleop_agent::bc::{BC_DEFAULT_HIDDEN, BC_LAYERS};
-use teleop_agent::{BcMeta, BcPolicy, BcWeights, NormalizationKind, TrainingSummary};
+use teleop_agent::{BcMeta, BcPolicy, BcWeights, NormalizationKind};
 
 use crate::TrainError;
-use crate::train::{Normalized, TrainingPairs};
+use crate::train::{Normalized, TrainingPairs, epoch_mean, var_values};
 
 /// BC training hyper-parameters.
 #[derive(Debug, Clone, PartialEq)]
@@ -129,19 +129,11 @@ pub fn train_bc(
             sum += f64::from(loss.to_scalar::<f32>()?);
             batches += 1;
         }
-        let mean = (sum / batches.max(1) as f64) as f32;
-        if !mean.is_finite() {
-            return Err(TrainError::Data(format!(
-                "BC training diverged at epoch {epoch} (loss {mean})"
-            )));
-        }
+        let mean = epoch_mean("BC training", epoch, sum, batches)?;
         epoch_losses.push(mean);
         progress(epoch, mean, start.elapsed());
     }
 
-    let flat = |v: &Var| -> Result<Vec<f32>, TrainError> {
-        Ok(v.as_tensor().flatten_all()?.to_vec1::<f32>()?)
-    };
     let mut weights = BcWeights {
         state_dim: sd,
         action_dim: ad,
@@ -150,23 +142,15 @@ pub fn train_bc(
         biases: Default::default(),
     };
     for l in 0..BC_LAYERS {
-        weights.weights[l] = flat(&vars[2 * l])?;
-        weights.biases[l] = flat(&vars[2 * l + 1])?;
+        weights.weights[l] = var_values(&vars[2 * l])?;
+        weights.biases[l] = var_values(&vars[2 * l + 1])?;
     }
     let meta = BcMeta {
         task: pairs.task.clone(),
         state_dim: sd,
         action_dim: ad,
         hidden: config.hidden,
-        training: TrainingSummary {
-            episodes: pairs.episodes,
-            pairs: n,
-            success_rate: pairs.success_rate(),
-            epochs: config.epochs,
-            final_loss: epoch_losses.last().copied().unwrap_or(f32::NAN),
-            rate_hz: pairs.rate_hz,
-            episode_seeds: pairs.episode_seeds.clone(),
-        },
+        training: pairs.summary(config.epochs, &epoch_losses),
     };
     let policy = BcPolicy::new(meta, weights, state_norm, action_norm)?;
     Ok(TrainedBc {

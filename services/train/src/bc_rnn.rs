@@ -14,11 +14,11 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use shared_types::{CommandSource, TaskId};
 use teleop_agent::bc_rnn::{BC_RNN_DEFAULT_HIDDEN, BC_RNN_DEFAULT_SEQ_LEN};
-use teleop_agent::{BcRnnMeta, BcRnnPolicy, BcRnnWeights, NormalizationKind, TrainingSummary};
+use teleop_agent::{BcRnnMeta, BcRnnPolicy, BcRnnWeights, NormalizationKind};
 use teleop_dataset::EpisodeRecord;
 
 use crate::TrainError;
-use crate::train::{Normalized, TrainingPairs};
+use crate::train::{Normalized, TrainingPairs, epoch_mean, var_values};
 
 /// BC-RNN training hyper-parameters.
 #[derive(Debug, Clone, PartialEq)]
@@ -152,7 +152,6 @@ pub fn train_bc_rnn(
     }
     let start = Instant::now();
     let dev = Device::Cpu;
-    let n = pairs.len();
     let Normalized {
         state_norm,
         action_norm,
@@ -206,28 +205,20 @@ pub fn train_bc_rnn(
             sum += f64::from(loss.to_scalar::<f32>()?);
             batches += 1;
         }
-        let mean = (sum / batches.max(1) as f64) as f32;
-        if !mean.is_finite() {
-            return Err(TrainError::Data(format!(
-                "BC-RNN training diverged at epoch {epoch} (loss {mean})"
-            )));
-        }
+        let mean = epoch_mean("BC-RNN training", epoch, sum, batches)?;
         epoch_losses.push(mean);
         progress(epoch, mean, start.elapsed());
     }
 
-    let flat = |v: &Var| -> Result<Vec<f32>, TrainError> {
-        Ok(v.as_tensor().flatten_all()?.to_vec1::<f32>()?)
-    };
     let weights = BcRnnWeights {
         state_dim: sd,
         action_dim: ad,
         hidden: h,
-        w_ih: flat(&vars[0])?,
-        w_hh: flat(&vars[1])?,
-        bias: flat(&vars[2])?,
-        w_out: flat(&vars[3])?,
-        b_out: flat(&vars[4])?,
+        w_ih: var_values(&vars[0])?,
+        w_hh: var_values(&vars[1])?,
+        bias: var_values(&vars[2])?,
+        w_out: var_values(&vars[3])?,
+        b_out: var_values(&vars[4])?,
     };
     let meta = BcRnnMeta {
         task: pairs.task.clone(),
@@ -235,15 +226,7 @@ pub fn train_bc_rnn(
         action_dim: ad,
         hidden: h,
         seq_len: t_len,
-        training: TrainingSummary {
-            episodes: pairs.episodes,
-            pairs: n,
-            success_rate: pairs.success_rate(),
-            epochs: config.epochs,
-            final_loss: epoch_losses.last().copied().unwrap_or(f32::NAN),
-            rate_hz: pairs.rate_hz,
-            episode_seeds: pairs.episode_seeds.clone(),
-        },
+        training: pairs.summary(config.epochs, &epoch_losses),
     };
     let policy = BcRnnPolicy::new(meta, weights, state_norm, action_norm)?;
     Ok(TrainedBcRnn {

@@ -179,6 +179,20 @@ impl TrainingPairs {
         }
     }
 
+    /// What a model trained on these pairs for `epochs` with per-epoch
+    /// `losses` records about its data.
+    pub fn summary(&self, epochs: usize, losses: &[f32]) -> TrainingSummary {
+        TrainingSummary {
+            episodes: self.episodes,
+            pairs: self.len(),
+            success_rate: self.success_rate(),
+            epochs,
+            final_loss: losses.last().copied().unwrap_or(f32::NAN),
+            rate_hz: self.rate_hz,
+            episode_seeds: self.episode_seeds.clone(),
+        }
+    }
+
     /// The normalisers fitted to the pairs (states min-max, actions by
     /// `actions`) and every pair normalised with them, as each trainer
     /// needs them.
@@ -265,6 +279,28 @@ impl TrainingPairs {
     pub fn from_dataset(dataset: &Dataset, task: TaskId) -> Result<Self, TrainError> {
         Self::from_records(&dataset.load_all()?, task)
     }
+}
+
+/// The mean of an epoch's `batches` losses summing to `sum`; an error
+/// naming `what` when it is not finite (the training diverged).
+pub(crate) fn epoch_mean(
+    what: &str,
+    epoch: usize,
+    sum: f64,
+    batches: usize,
+) -> Result<f32, TrainError> {
+    let mean = (sum / batches.max(1) as f64) as f32;
+    if !mean.is_finite() {
+        return Err(TrainError::Data(format!(
+            "{what} diverged at epoch {epoch} (loss {mean})"
+        )));
+    }
+    Ok(mean)
+}
+
+/// A trained variable's values, row-major.
+pub(crate) fn var_values(v: &Var) -> Result<Vec<f32>, TrainError> {
+    Ok(v.as_tensor().flatten_all()?.to_vec1::<f32>()?)
 }
 
 /// [`TrainingPairs::normalized`]: the normalisers and the pairs in their
@@ -402,12 +438,7 @@ pub fn train(
             }
             step += 1;
         }
-        let mean = (sum / batches.max(1) as f64) as f32;
-        if !mean.is_finite() {
-            return Err(TrainError::Data(format!(
-                "training diverged at epoch {epoch} (loss {mean})"
-            )));
-        }
+        let mean = epoch_mean("training", epoch, sum, batches)?;
         epoch_losses.push(mean);
         progress(epoch, mean, start.elapsed());
     }
@@ -428,15 +459,7 @@ pub fn train(
         beta_min: config.beta_min,
         beta_max: config.beta_max,
         noise_ratio: r,
-        training: TrainingSummary {
-            episodes: pairs.episodes,
-            pairs: n,
-            success_rate: pairs.success_rate(),
-            epochs: config.epochs,
-            final_loss: epoch_losses.last().copied().unwrap_or(f32::NAN),
-            rate_hz: pairs.rate_hz,
-            episode_seeds: pairs.episode_seeds.clone(),
-        },
+        training: pairs.summary(config.epochs, &epoch_losses),
     };
     let agent = Agent::new(meta, weights, state_norm, action_norm)?;
     Ok(TrainedAgent {
