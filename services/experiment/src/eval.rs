@@ -17,7 +17,7 @@ use teleop_agent::Policy;
 use teleop_driver::episode_seed;
 use teleop_profile::{OperatorSkill, Profile};
 
-use crate::metrics::wilson_95;
+use crate::metrics::{ALIGNMENT_BINS, AlignmentBin, wilson_95};
 use crate::{AgentMode, EpisodeSummary, InProcessGroup};
 
 /// The default run seed of evaluations: far from the profiles' own seeds
@@ -75,6 +75,24 @@ pub struct CellResult {
     pub alignment: Option<f64>,
     /// Wall time of the cell (s).
     pub wall_s: f64,
+    /// The alignment by tenth of the episode (Fig. 4's time axis).
+    #[serde(default)]
+    pub alignment_by_tenth: Vec<Option<f64>>,
+    /// The alignment by the operator's phase, in the order of first
+    /// appearance over the cell's episodes.
+    #[serde(default)]
+    pub alignment_by_phase: Vec<PhaseCell>,
+}
+
+/// One phase's alignment in a cell.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PhaseCell {
+    /// The operator plan's phase.
+    pub phase: String,
+    /// Mean cosine over the phase's shared ticks.
+    pub alignment: f64,
+    /// Those ticks.
+    pub ticks: u64,
 }
 
 impl CellResult {
@@ -106,6 +124,19 @@ impl CellResult {
                 .sum::<f64>()
                 / aligned as f64
         });
+        let mut tenths = [AlignmentBin::default(); ALIGNMENT_BINS];
+        let mut phases: Vec<(&'static str, AlignmentBin)> = Vec::new();
+        for s in summaries {
+            for (t, b) in tenths.iter_mut().zip(&s.metrics.by_tenth) {
+                t.merge(b);
+            }
+            for p in s.metrics.by_phase.iter().filter(|p| !p.phase.is_empty()) {
+                match phases.iter_mut().find(|(name, _)| *name == p.phase) {
+                    Some((_, bin)) => bin.merge(&p.bin),
+                    None => phases.push((p.phase, p.bin)),
+                }
+            }
+        }
         let (lo, hi) = wilson_95(k, n);
         Self {
             mode: mode.to_owned(),
@@ -122,6 +153,17 @@ impl CellResult {
             hand_path_per_success_m: mean(&|s| s.metrics.hand_path_m),
             alignment,
             wall_s,
+            alignment_by_tenth: tenths.iter().map(AlignmentBin::mean).collect(),
+            alignment_by_phase: phases
+                .into_iter()
+                .filter_map(|(phase, bin)| {
+                    Some(PhaseCell {
+                        phase: phase.to_owned(),
+                        alignment: bin.mean()?,
+                        ticks: bin.ticks,
+                    })
+                })
+                .collect(),
         }
     }
 }

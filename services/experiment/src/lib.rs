@@ -239,7 +239,12 @@ impl InProcessGroup {
                         if let (Some(input), Some(human), Some(cmd)) =
                             (&m.input, &m.human, &m.command)
                         {
-                            metrics.on_tick(input, &human.human, cmd);
+                            metrics.on_tick(
+                                input,
+                                &human.human,
+                                cmd,
+                                self.operator.operator().phase(),
+                            );
                         }
                     }
                 }

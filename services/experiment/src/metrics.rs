@@ -1,10 +1,55 @@
 //! What an evaluation measures besides success, per episode: the
 //! operator's effort (the path their hand travelled) and the preference
 //! alignment of the agent's output with the operator's action (seed
-//! section III, Fig. 4: the normalised dot product), and the 95% interval
-//! of a success rate.
+//! section III, Fig. 4: the normalised dot product) over the episode and,
+//! for Fig. 4, over its tenths and the operator's phases, and the 95%
+//! interval of a success rate.
 
 use shared_types::{Command, CommandSource, HumanAction, OperatorInput};
+
+/// Tenths of an episode the alignment is binned into (Fig. 4's time axis).
+pub const ALIGNMENT_BINS: usize = 10;
+
+/// Phases of the operator's plan kept apart per episode; later ones share
+/// the last bin (no plan has more).
+pub const MAX_PHASES: usize = 8;
+
+/// A sum of cosines over some ticks.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct AlignmentBin {
+    /// Sum of the cosines.
+    pub sum: f64,
+    /// Ticks summed.
+    pub ticks: u64,
+}
+
+impl AlignmentBin {
+    /// Adds one tick's cosine.
+    pub fn add(&mut self, cosine: f64) {
+        self.sum += cosine;
+        self.ticks += 1;
+    }
+
+    /// Adds another bin's ticks.
+    pub fn merge(&mut self, other: &AlignmentBin) {
+        self.sum += other.sum;
+        self.ticks += other.ticks;
+    }
+
+    /// The mean cosine; None without ticks.
+    pub fn mean(&self) -> Option<f64> {
+        (self.ticks > 0).then(|| self.sum / self.ticks as f64)
+    }
+}
+
+/// The alignment in one phase of the operator's plan.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PhaseAlignment {
+    /// The phase's name (the plan's, e.g. `reach`, `pull`).
+    pub phase: &'static str,
+    /// Its ticks' cosines.
+    pub bin: AlignmentBin,
+}
 
 /// One episode's measures.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -18,6 +63,11 @@ pub struct EpisodeMetrics {
     /// Ticks where the agent shared control (and both actions were
     /// nonzero).
     pub aligned_ticks: u64,
+    /// The shared ticks' cosines by the tenth of the episode they fell in.
+    pub by_tenth: [AlignmentBin; ALIGNMENT_BINS],
+    /// The shared ticks' cosines by the operator's phase, in the order the
+    /// phases first came; unused entries have an empty name.
+    pub by_phase: [PhaseAlignment; MAX_PHASES],
 }
 
 impl EpisodeMetrics {
@@ -34,16 +84,32 @@ pub struct MetricsAccumulator {
     episode: Option<u64>,
     current: EpisodeMetrics,
     last_wrist: Option<[f32; 3]>,
+    /// Ticks of the episode so far.
+    ticks: u64,
+    /// `(tick in the episode, cosine)` of its shared ticks, binned into
+    /// tenths once its length is known.
+    cosines: Vec<(u64, f64)>,
 }
 
 impl MetricsAccumulator {
-    /// One tick's input, human action and command (of one episode).
-    pub fn on_tick(&mut self, input: &OperatorInput, human: &HumanAction, command: &Command) {
+    /// One tick's input, human action and command (of one episode), with
+    /// the operator's phase at that tick.
+    pub fn on_tick(
+        &mut self,
+        input: &OperatorInput,
+        human: &HumanAction,
+        command: &Command,
+        phase: &'static str,
+    ) {
         if self.episode != Some(input.episode) {
             self.episode = Some(input.episode);
             self.current = EpisodeMetrics::default();
             self.last_wrist = None;
+            self.ticks = 0;
+            self.cosines.clear();
         }
+        let tick = self.ticks;
+        self.ticks += 1;
         if input.valid != 0 && input.wrist_position.iter().all(|v| v.is_finite()) {
             if let Some(last) = self.last_wrist {
                 self.current.hand_path_m += distance(&last, &input.wrist_position);
@@ -55,18 +121,38 @@ impl MetricsAccumulator {
         {
             self.current.alignment_sum += c;
             self.current.aligned_ticks += 1;
+            self.cosines.push((tick, c));
+            self.phase_bin(phase).add(c);
         }
+    }
+
+    /// The bin of `phase`: its own, a free one, or the last.
+    fn phase_bin(&mut self, phase: &'static str) -> &mut AlignmentBin {
+        let phases = &mut self.current.by_phase;
+        let i = phases
+            .iter()
+            .position(|p| p.phase == phase || p.phase.is_empty())
+            .unwrap_or(MAX_PHASES - 1);
+        if phases[i].phase.is_empty() {
+            phases[i].phase = phase;
+        }
+        &mut phases[i].bin
     }
 
     /// The measures of `episode`, which just ended (zero if none of its
     /// ticks came).
     pub fn finish(&mut self, episode: u64) -> EpisodeMetrics {
-        if self.episode == Some(episode) {
-            self.episode = None;
-            std::mem::take(&mut self.current)
-        } else {
-            EpisodeMetrics::default()
+        if self.episode != Some(episode) {
+            return EpisodeMetrics::default();
         }
+        self.episode = None;
+        let ticks = self.ticks.max(1);
+        for &(tick, c) in &self.cosines {
+            let tenth = (tick * ALIGNMENT_BINS as u64 / ticks) as usize;
+            self.current.by_tenth[tenth.min(ALIGNMENT_BINS - 1)].add(c);
+        }
+        self.cosines.clear();
+        std::mem::take(&mut self.current)
     }
 }
 
@@ -163,16 +249,28 @@ mod tests {
             tick(3, [0.3, 0.4, 0.0], &[1.0, 0.0], &[0.0, 1.0], false),
             tick(3, [0.3, 0.4, 0.0], &[0.0, 0.0], &[0.0, 1.0], true),
         ];
-        for (i, h, c) in &steps {
-            m.on_tick(i, h, c);
+        for (n, (i, h, c)) in steps.iter().enumerate() {
+            m.on_tick(i, h, c, if n < 2 { "reach" } else { "pull" });
         }
         let e = m.finish(3);
         assert!((e.hand_path_m - 0.7).abs() < 1e-6, "{e:?}");
         assert_eq!(e.aligned_ticks, 3);
         assert!((e.alignment().expect("shared") - 1.0 / 3.0).abs() < 1e-9);
+        // Ticks 0, 1, 2 of 5 fall in tenths 0, 2 and 4.
+        let tenths: Vec<_> = e.by_tenth.iter().map(AlignmentBin::mean).collect();
+        assert_eq!(tenths[0], Some(1.0));
+        assert_eq!(tenths[2], Some(1.0));
+        assert_eq!(tenths[4], Some(-1.0));
+        assert_eq!(tenths.iter().flatten().count(), 3);
+        // By phase: reach (two aligned ticks), then pull (one opposed).
+        assert_eq!(e.by_phase[0].phase, "reach");
+        assert_eq!(e.by_phase[0].bin.mean(), Some(1.0));
+        assert_eq!(e.by_phase[1].phase, "pull");
+        assert_eq!(e.by_phase[1].bin.mean(), Some(-1.0));
+        assert!(e.by_phase[2].phase.is_empty());
         // The next episode starts from nothing.
         let (i, h, c) = tick(4, [5.0, 5.0, 5.0], &[1.0, 0.0], &[1.0, 0.0], false);
-        m.on_tick(&i, &h, &c);
+        m.on_tick(&i, &h, &c, "reach");
         let e = m.finish(4);
         assert_eq!(e.hand_path_m, 0.0);
         assert_eq!(e.alignment(), None);

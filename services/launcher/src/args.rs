@@ -19,6 +19,9 @@ usage: teleop run --profile PATH [options]
        teleop learn --profile PATH --out DIR [--human-episodes N] [--round-episodes N]
                     [--gammas ..] [--validation-episodes N] [--eval-episodes N] [--epochs N]
                                                joint-learning rounds of rising gamma (resumable)
+       teleop report --out DIR [--profiles P,..] [--demos N] [--eval-episodes N]
+                     [--base-episodes N] [--extra-episodes N] [--epochs N] [--rate-hz HZ] [--jobs N]
+                                               the paper's Tables I-III, Figs. 1 and 4 (resumable)
 
 run options (each overrides the profile):
   --episodes N          stop after N episodes (0: until Ctrl-C)
@@ -114,6 +117,8 @@ impl Overrides {
 pub enum LaunchArgs {
     /// Run the joint-learning rounds (`teleop learn`).
     Learn(crate::learn::LearnArgs),
+    /// Run the paper's experiments into a report (`teleop report`).
+    Report(crate::report::ReportArgs),
     /// Evaluate a policy or shared-control mode in process
     /// (`teleop_experiment::eval_cli`).
     Eval {
@@ -169,6 +174,9 @@ impl LaunchArgs {
         }
         if command == "learn" {
             return Ok(LaunchArgs::Learn(crate::learn::LearnArgs::parse(args)?));
+        }
+        if command == "report" {
+            return Ok(LaunchArgs::Report(crate::report::ReportArgs::parse(args)?));
         }
         if command == "eval" {
             return Ok(LaunchArgs::Eval {

@@ -11,10 +11,9 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use teleop_profile::{ClockModeSetting, Profile};
 use teleop_recorder::Dataset;
-use teleop_train::TrainingPairs;
 
 use crate::session::launch_profile;
-use crate::training::{model_kind, train_and_save};
+use crate::training::{Recipe, TrainingData, model_kind, train_and_save};
 
 /// Where the bootstrap's human-only episodes are recorded: beside the
 /// profile's own dataset, so they are not mixed with assisted episodes.
@@ -117,16 +116,16 @@ pub fn bootstrap(profile: &Profile, prefix: Option<String>, quiet: bool) -> Resu
             dataset.len()
         );
     }
-    let pairs = TrainingPairs::from_records(&successful, task)
-        .context("bootstrap: building the training pairs")?;
+    let recipe = Recipe::for_mode(profile.agent.mode, profile.seed, None);
+    let data = TrainingData::new(&recipe, &successful, task).context("bootstrap")?;
+    let pairs = data.pairs();
     eprintln!(
         "teleop: bootstrap 2/3: training {} on {} successful episodes ({} pairs)",
         model_kind(profile.agent.mode),
         successful.len(),
         pairs.len(),
     );
-    let trained = train_and_save(profile.agent.mode, &pairs, profile.seed, None, model, quiet)
-        .context("bootstrap")?;
+    let trained = train_and_save(&recipe, &data, model, quiet).context("bootstrap")?;
     eprintln!(
         "teleop: bootstrap 2/3 done: model written to {} (trained in {:.1} s, final loss {:.4})",
         model.display(),

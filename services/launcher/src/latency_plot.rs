@@ -26,7 +26,7 @@ const FONT_CANDIDATES: [&str; 5] = [
 
 /// The font plotters draws text with, registered once per process: `false`
 /// when none was found (the plot is drawn without text).
-fn font_registered() -> bool {
+pub(crate) fn font_registered() -> bool {
     static REGISTERED: OnceLock<bool> = OnceLock::new();
     *REGISTERED.get_or_init(|| {
         let named = std::env::var("TELEOP_PLOT_FONT").ok();

@@ -29,10 +29,9 @@ use anyhow::{Context, Result, bail, ensure};
 use teleop_experiment::eval::{self, CellResult, DEFAULT_EVAL_SEED, EvalSpec};
 use teleop_profile::{ClockModeSetting, Profile};
 use teleop_recorder::Dataset;
-use teleop_train::TrainingPairs;
 
 use crate::session::launch_profile;
-use crate::training::{model_kind, train_and_save};
+use crate::training::{Recipe, TrainingData, model_kind, train_and_save};
 
 /// The usage line.
 pub const USAGE: &str = "usage: teleop learn --profile PATH --out DIR [--human-episodes N (10)] [--round-episodes N (10)] [--gammas 0.25,0.5,0.75] [--validation-episodes N (10)] [--eval-episodes N (20)] [--epochs N]";
@@ -289,8 +288,10 @@ fn run_round(
             "round {round}: no episode succeeded so far: nothing to learn from (a more skilled operator, or more episodes)"
         );
     }
-    let pairs = TrainingPairs::from_records(&successful, task)
-        .with_context(|| format!("round {round}: the training pairs"))?;
+    let recipe = Recipe::for_mode(profile.agent.mode, profile.seed, args.epochs);
+    let data =
+        TrainingData::new(&recipe, &successful, task).with_context(|| format!("round {round}"))?;
+    let pairs = data.pairs();
     let model = dir.join("model.safetensors");
     eprintln!(
         "teleop learn: round {round}: training {} on {} successful episodes ({} pairs)",
@@ -298,15 +299,8 @@ fn run_round(
         successful.len(),
         pairs.len()
     );
-    let trained = train_and_save(
-        profile.agent.mode,
-        &pairs,
-        profile.seed,
-        args.epochs,
-        &model,
-        true,
-    )
-    .with_context(|| format!("round {round}"))?;
+    let trained =
+        train_and_save(&recipe, &data, &model, true).with_context(|| format!("round {round}"))?;
 
     check_not_interrupted(round)?;
     // Evaluation of the new model on held-out seeds.

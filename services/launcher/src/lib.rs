@@ -29,7 +29,9 @@
 //! - [`tools`]: the clients `teleop set-gamma` and `teleop swap-driver`.
 //! - [`learn`]: `teleop learn`, the joint-learning rounds (sessions of
 //!   collection, [`training`], in-process validation).
-//! - [`training`]: the model `agent.mode` needs, trained and written.
+//! - [`report`]: `teleop report`, the paper's experiments as jobs over
+//!   files, written up as markdown with figures.
+//! - [`training`]: a model of any kind, trained and written.
 
 #![warn(missing_docs)]
 
@@ -44,6 +46,7 @@ pub mod launch;
 pub mod learn;
 pub mod monitor;
 pub mod plan;
+pub mod report;
 pub mod rundir;
 pub mod rusage;
 pub mod session;

@@ -1,13 +1,100 @@
-//! Trains the kind of model a profile's `agent.mode` needs and writes it:
-//! one call for the bootstrap and for `teleop learn`'s rounds.
+//! Trains a model and writes it: one call for the bootstrap, `teleop
+//! learn`'s rounds and `teleop report`'s models.
 
 use std::path::Path;
 use std::time::Duration;
 
 use anyhow::{Context, Result};
-use teleop_agent::{save, save_bc};
+use shared_types::TaskId;
+use teleop_agent::{save, save_bc, save_bc_rnn};
 use teleop_profile::SharedControl;
-use teleop_train::{BcConfig, TrainConfig, TrainingPairs, train, train_bc};
+use teleop_recorder::EpisodeRecord;
+use teleop_train::{
+    BcConfig, BcRnnConfig, SequencePairs, TrainConfig, TrainingPairs, train, train_bc, train_bc_rnn,
+};
+
+/// A kind of model with its hyper-parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Recipe {
+    /// The diffusion agent.
+    Diffusion(TrainConfig),
+    /// The BC baseline.
+    Bc(BcConfig),
+    /// The BC-RNN baseline.
+    BcRnn(BcRnnConfig),
+}
+
+impl Recipe {
+    /// The model `mode` needs with its defaults, seeded by `seed`, with
+    /// `epochs` when given.
+    pub fn for_mode(mode: SharedControl, seed: u64, epochs: Option<usize>) -> Self {
+        let recipe = match mode {
+            SharedControl::Diffusion => Recipe::Diffusion(TrainConfig {
+                seed,
+                ..TrainConfig::default()
+            }),
+            SharedControl::BcBlend => Recipe::Bc(BcConfig {
+                seed,
+                ..BcConfig::default()
+            }),
+        };
+        recipe.with_epochs(epochs)
+    }
+
+    /// The same with `epochs` when given.
+    pub fn with_epochs(mut self, epochs: Option<usize>) -> Self {
+        if let Some(n) = epochs {
+            match &mut self {
+                Recipe::Diffusion(c) => c.epochs = n,
+                Recipe::Bc(c) => c.epochs = n,
+                Recipe::BcRnn(c) => c.epochs = n,
+            }
+        }
+        self
+    }
+
+    /// Its epochs.
+    pub fn epochs(&self) -> usize {
+        match self {
+            Recipe::Diffusion(c) => c.epochs,
+            Recipe::Bc(c) => c.epochs,
+            Recipe::BcRnn(c) => c.epochs,
+        }
+    }
+}
+
+/// The training data a recipe learns from: pairs, or runs of pairs.
+#[derive(Debug, Clone)]
+pub enum TrainingData {
+    /// `(state, action)` pairs (the diffusion agent and BC).
+    Pairs(TrainingPairs),
+    /// Runs of consecutive pairs (BC-RNN).
+    Sequences(SequencePairs),
+}
+
+impl TrainingData {
+    /// The data `recipe` needs from `records` (all of them: the caller
+    /// chooses which episodes), checked to be `task`'s.
+    pub fn new(recipe: &Recipe, records: &[EpisodeRecord], task: TaskId) -> Result<Self> {
+        Ok(match recipe {
+            Recipe::BcRnn(_) => Self::Sequences(
+                SequencePairs::from_records(records, task).context("building the sequences")?,
+            ),
+            _ => Self::Pairs(
+                TrainingPairs::from_records(records, task)
+                    .context("building the training pairs")?,
+            ),
+        })
+    }
+
+    /// Its pairs.
+    pub fn pairs(&self) -> &TrainingPairs {
+        match self {
+            Self::Pairs(p) => p,
+            Self::Sequences(s) => &s.pairs,
+        }
+    }
+}
 
 /// What [`train_and_save`] did.
 #[derive(Debug, Clone, PartialEq)]
@@ -28,24 +115,18 @@ pub fn model_kind(mode: SharedControl) -> &'static str {
     }
 }
 
-/// Trains the model `mode` needs on `pairs` (seeded by `seed`; the
-/// default epochs unless `epochs`), printing about 5 epochs unless
-/// `quiet`, and writes it to `path` (its directory created).
+/// Trains `recipe` on `data`, printing about 5 epochs unless `quiet`, and
+/// writes the model to `path` (its directory created).
 pub fn train_and_save(
-    mode: SharedControl,
-    pairs: &TrainingPairs,
-    seed: u64,
-    epochs: Option<usize>,
+    recipe: &Recipe,
+    data: &TrainingData,
     path: &Path,
     quiet: bool,
 ) -> Result<Trained> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    let epochs = epochs.unwrap_or(match mode {
-        SharedControl::Diffusion => TrainConfig::default().epochs,
-        SharedControl::BcBlend => BcConfig::default().epochs,
-    });
+    let epochs = recipe.epochs();
     let every = (epochs / 5).max(1);
     let progress = |epoch: usize, loss: f32, elapsed: Duration| {
         if !quiet && (epoch % every == every - 1 || epoch + 1 == epochs) {
@@ -57,27 +138,23 @@ pub fn train_and_save(
         }
     };
     let writing = || format!("writing the model {}", path.display());
-    let (elapsed, losses) = match mode {
-        SharedControl::Diffusion => {
-            let config = TrainConfig {
-                seed,
-                epochs,
-                ..TrainConfig::default()
-            };
-            let trained = train(pairs, &config, progress).context("training")?;
+    let (elapsed, losses) = match (recipe, data) {
+        (Recipe::Diffusion(config), TrainingData::Pairs(pairs)) => {
+            let trained = train(pairs, config, progress).context("training")?;
             save(&trained.agent, path).with_context(writing)?;
             (trained.elapsed, trained.epoch_losses)
         }
-        SharedControl::BcBlend => {
-            let config = BcConfig {
-                seed,
-                epochs,
-                ..BcConfig::default()
-            };
-            let trained = train_bc(pairs, &config, progress).context("training")?;
+        (Recipe::Bc(config), TrainingData::Pairs(pairs)) => {
+            let trained = train_bc(pairs, config, progress).context("training")?;
             save_bc(&trained.policy, path).with_context(writing)?;
             (trained.elapsed, trained.epoch_losses)
         }
+        (Recipe::BcRnn(config), TrainingData::Sequences(runs)) => {
+            let trained = train_bc_rnn(runs, config, progress).context("training")?;
+            save_bc_rnn(&trained.policy, path).with_context(writing)?;
+            (trained.elapsed, trained.epoch_losses)
+        }
+        _ => anyhow::bail!("the training data is not the kind the recipe learns from"),
     };
     Ok(Trained {
         elapsed,

@@ -1,7 +1,8 @@
 //! `teleop`: start the process group from a profile (`teleop run`), check
 //! a profile (`teleop check`), or steer a running group (`teleop set-gamma`,
 //! `teleop swap-driver`), evaluate a policy in process (`teleop eval`), or
-//! run the joint-learning rounds (`teleop learn`).
+//! run the joint-learning rounds (`teleop learn`), or run the paper's
+//! experiments into a report (`teleop report`).
 
 use anyhow::Result;
 use teleop_launcher::{LaunchArgs, launch};
@@ -13,6 +14,11 @@ fn main() -> Result<()> {
         LaunchArgs::Learn(args) => {
             let reports = teleop_launcher::learn::learn(&args)?;
             print!("{}", teleop_launcher::learn::to_markdown(&reports));
+            Ok(())
+        }
+        LaunchArgs::Report(args) => {
+            let path = teleop_launcher::report::report(&args)?;
+            println!("{}", path.display());
             Ok(())
         }
         LaunchArgs::SetGamma { prefix, gamma } => {
