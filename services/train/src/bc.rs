@@ -79,6 +79,7 @@ pub fn train_bc(
             "epochs, batch size and hidden width must be positive".into(),
         ));
     }
+    crate::process::keep_freed_memory();
     let start = Instant::now();
     let dev = Device::Cpu;
     let Normalized {

@@ -150,6 +150,7 @@ pub fn train_bc_rnn(
             "no run of {t_len} consecutive pairs to train on"
         )));
     }
+    crate::process::keep_freed_memory();
     let start = Instant::now();
     let dev = Device::Cpu;
     let Normalized {
@@ -244,24 +245,33 @@ fn forward(vars: &[Var; 5], x: &Tensor, hidden: usize) -> candle_core::Result<Te
     let mut h = Tensor::zeros((b, hidden), x.dtype(), x.device())?;
     let mut c = h.clone();
     let mut outputs = Vec::with_capacity(t_len);
-    // The input projection of every step at once.
+    // The input projection of every step at once, the recurrent weights
+    // transposed once, and the head over every step's state at once: the
+    // per-step graph is only what the recurrence needs.
     let projected = x
         .reshape((t_len * b, ()))?
         .matmul(&w_ih.t()?)?
         .broadcast_add(bias)?
         .reshape((t_len, b, 4 * hidden))?;
+    let w_hh_t = w_hh.t()?;
     for t in 0..t_len {
-        let gates = (projected.get(t)? + h.matmul(&w_hh.t()?)?)?;
-        let chunks = gates.chunk(4, 1)?;
-        let i = candle_nn::ops::sigmoid(&chunks[0])?;
-        let f = candle_nn::ops::sigmoid(&chunks[1])?;
-        let g = chunks[2].tanh()?;
-        let o = candle_nn::ops::sigmoid(&chunks[3])?;
+        let gates = (projected.get(t)? + h.matmul(&w_hh_t)?)?;
+        // One sigmoid over the contiguous gates (the g gate's share is
+        // unused) is cheaper than three over strided quarters.
+        let squashed = candle_nn::ops::sigmoid(&gates)?;
+        let i = squashed.narrow(1, 0, hidden)?;
+        let f = squashed.narrow(1, hidden, hidden)?;
+        let g = gates.narrow(1, 2 * hidden, hidden)?.tanh()?;
+        let o = squashed.narrow(1, 3 * hidden, hidden)?;
         c = ((f * &c)? + (i * g)?)?;
         h = (o * c.tanh()?)?;
-        outputs.push(h.matmul(&w_out.t()?)?.broadcast_add(b_out)?);
+        outputs.push(h.clone());
     }
-    Tensor::stack(&outputs, 0)
+    let states = Tensor::stack(&outputs, 0)?.reshape((t_len * b, hidden))?;
+    states
+        .matmul(&w_out.t()?)?
+        .broadcast_add(b_out)?
+        .reshape((t_len, b, ()))
 }
 
 #[cfg(test)]

@@ -12,6 +12,7 @@
 pub mod bc;
 pub mod bc_rnn;
 pub mod candle_net;
+pub mod process;
 pub mod train;
 
 pub use bc::{BcConfig, TrainedBc, train_bc};

@@ -353,6 +353,7 @@ pub fn train(
             config.noise_ratio
         )));
     }
+    crate::process::keep_freed_memory();
     let start = Instant::now();
     let dev = Device::Cpu;
     let schedule = NoiseSchedule::sigmoid(config.steps, config.beta_min, config.beta_max);

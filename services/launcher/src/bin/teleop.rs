@@ -9,6 +9,10 @@ use teleop_launcher::{LaunchArgs, launch};
 use teleop_profile::Profile;
 
 fn main() -> Result<()> {
+    // Training (the bootstrap, `learn`, `report`) runs candle on one thread
+    // per model. SAFETY: the first statement of main; no other thread
+    // exists yet.
+    unsafe { teleop_train::process::one_matmul_thread_by_default() };
     match LaunchArgs::parse(std::env::args().skip(1))? {
         LaunchArgs::Eval { args } => teleop_experiment::eval_cli::main(args),
         LaunchArgs::Learn(args) => {

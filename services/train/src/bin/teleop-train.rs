@@ -16,6 +16,8 @@ use teleop_train::{
 const USAGE: &str = "usage: teleop-train --dataset DIR --out PATH [--policy diffusion|bc|bc-rnn] [--task NAME (default: the dataset's)] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--action-norm minmax|pct:P|z:C]";
 
 fn main() -> Result<()> {
+    // SAFETY: the first statement of main; no other thread exists yet.
+    unsafe { teleop_train::process::one_matmul_thread_by_default() };
     let mut dataset = None;
     let mut out = None;
     let mut task = None;
