@@ -212,6 +212,7 @@ pub fn trained_model_for(dir: &Path, profile: &str, rate_hz: u32) -> PathBuf {
     let (task, pairs) = recorded_pairs(profile, rate_hz);
     let config = teleop_train::TrainConfig {
         epochs: 20,
+        min_steps: 0,
         batch_size: 128,
         hidden: 64,
         steps: 20,

@@ -375,6 +375,7 @@ mod tests {
         pairs.successes = 1;
         let config = TrainConfig {
             epochs: 2,
+            min_steps: 0,
             batch_size: 64,
             hidden: 32,
             steps: 10,

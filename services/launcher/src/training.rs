@@ -41,11 +41,15 @@ impl Recipe {
         recipe.with_epochs(epochs)
     }
 
-    /// The same with `epochs` when given.
+    /// The same with exactly `epochs` when given (for the diffusion
+    /// agent: no least number of steps).
     pub fn with_epochs(mut self, epochs: Option<usize>) -> Self {
         if let Some(n) = epochs {
             match &mut self {
-                Recipe::Diffusion(c) => c.epochs = n,
+                Recipe::Diffusion(c) => {
+                    c.epochs = n;
+                    c.min_steps = 0;
+                }
                 Recipe::Bc(c) => c.epochs = n,
                 Recipe::BcRnn(c) => c.epochs = n,
             }
@@ -53,10 +57,10 @@ impl Recipe {
         self
     }
 
-    /// Its epochs.
-    pub fn epochs(&self) -> usize {
+    /// The epochs it runs on `pairs` pairs.
+    pub fn epochs_for(&self, pairs: usize) -> usize {
         match self {
-            Recipe::Diffusion(c) => c.epochs,
+            Recipe::Diffusion(c) => c.epochs_for(pairs),
             Recipe::Bc(c) => c.epochs,
             Recipe::BcRnn(c) => c.epochs,
         }
@@ -126,7 +130,7 @@ pub fn train_and_save(
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    let epochs = recipe.epochs();
+    let epochs = recipe.epochs_for(data.pairs().len());
     let every = (epochs / 5).max(1);
     let progress = |epoch: usize, loss: f32, elapsed: Duration| {
         if !quiet && (epoch % every == every - 1 || epoch + 1 == epochs) {

@@ -162,15 +162,9 @@ pub fn train_bc_rnn(
 
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
     let init = BcRnnWeights::init(sd, ad, h, &mut rng);
-    let vars = [
-        Var::from_slice(&init.w_ih, (4 * h, sd), &dev)?,
-        Var::from_slice(&init.w_hh, (4 * h, h), &dev)?,
-        Var::from_slice(&init.bias, 4 * h, &dev)?,
-        Var::from_slice(&init.w_out, (ad, h), &dev)?,
-        Var::from_slice(&init.b_out, ad, &dev)?,
-    ];
+    let vars = LstmVars::new(&init, &dev)?;
     let mut opt = AdamW::new(
-        vars.to_vec(),
+        vars.all(),
         ParamsAdamW {
             lr: config.lr,
             weight_decay: config.weight_decay,
@@ -199,9 +193,13 @@ pub fn train_bc_rnn(
                 }
             }
             let b = chunk.len();
-            let x = Tensor::from_slice(&xs, (t_len, b, sd), &dev)?;
+            // One input per step: taking steps out of one tensor would
+            // cost a full-size gradient per step.
+            let x: Vec<Tensor> = (0..t_len)
+                .map(|t| Tensor::from_slice(&xs[t * b * sd..(t + 1) * b * sd], (b, sd), &dev))
+                .collect::<candle_core::Result<_>>()?;
             let y = Tensor::from_slice(&ys, (t_len, b, ad), &dev)?;
-            let loss = candle_nn::loss::mse(&forward(&vars, &x, h)?, &y)?;
+            let loss = candle_nn::loss::mse(&vars.forward(&x)?, &y)?;
             opt.backward_step(&loss)?;
             sum += f64::from(loss.to_scalar::<f32>()?);
             batches += 1;
@@ -215,11 +213,11 @@ pub fn train_bc_rnn(
         state_dim: sd,
         action_dim: ad,
         hidden: h,
-        w_ih: var_values(&vars[0])?,
-        w_hh: var_values(&vars[1])?,
-        bias: var_values(&vars[2])?,
-        w_out: var_values(&vars[3])?,
-        b_out: var_values(&vars[4])?,
+        w_ih: gate_rows(&vars.w_ih)?,
+        w_hh: gate_rows(&vars.w_hh)?,
+        bias: gate_rows(&vars.bias)?,
+        w_out: var_values(&vars.w_out)?,
+        b_out: var_values(&vars.b_out)?,
     };
     let meta = BcRnnMeta {
         task: pairs.task.clone(),
@@ -237,41 +235,97 @@ pub fn train_bc_rnn(
     })
 }
 
-/// The LSTM and head over `x` `(T, B, state_dim)` from a zero state:
-/// `(T, B, action_dim)`.
-fn forward(vars: &[Var; 5], x: &Tensor, hidden: usize) -> candle_core::Result<Tensor> {
-    let (t_len, b, _) = x.dims3()?;
-    let [w_ih, w_hh, bias, w_out, b_out] = vars.each_ref().map(|v| v.as_tensor());
-    let mut h = Tensor::zeros((b, hidden), x.dtype(), x.device())?;
-    let mut c = h.clone();
-    let mut outputs = Vec::with_capacity(t_len);
-    // The input projection of every step at once, the recurrent weights
-    // transposed once, and the head over every step's state at once: the
-    // per-step graph is only what the recurrence needs.
-    let projected = x
-        .reshape((t_len * b, ()))?
-        .matmul(&w_ih.t()?)?
-        .broadcast_add(bias)?
-        .reshape((t_len, b, 4 * hidden))?;
-    let w_hh_t = w_hh.t()?;
-    for t in 0..t_len {
-        let gates = (projected.get(t)? + h.matmul(&w_hh_t)?)?;
-        // One sigmoid over the contiguous gates (the g gate's share is
-        // unused) is cheaper than three over strided quarters.
-        let squashed = candle_nn::ops::sigmoid(&gates)?;
-        let i = squashed.narrow(1, 0, hidden)?;
-        let f = squashed.narrow(1, hidden, hidden)?;
-        let g = gates.narrow(1, 2 * hidden, hidden)?.tanh()?;
-        let o = squashed.narrow(1, 3 * hidden, hidden)?;
-        c = ((f * &c)? + (i * g)?)?;
-        h = (o * c.tanh()?)?;
-        outputs.push(h.clone());
+/// The LSTM's variables, one set per gate (input, forget, cell, output:
+/// the row blocks of the policy's fused matrices, in that order), so that
+/// no step takes a view of a tensor that carries a gradient: on candle's
+/// CPU backend strided views and their gradients cost more than the
+/// products.
+struct LstmVars {
+    w_ih: [Var; 4],
+    w_hh: [Var; 4],
+    bias: [Var; 4],
+    w_out: Var,
+    b_out: Var,
+}
+
+impl LstmVars {
+    fn new(init: &BcRnnWeights, dev: &Device) -> Result<Self, TrainError> {
+        let (sd, h) = (init.state_dim, init.hidden);
+        // `cols` None: a vector per gate.
+        let gates = |values: &[f32], cols: Option<usize>| -> candle_core::Result<[Var; 4]> {
+            let block = h * cols.unwrap_or(1);
+            let var = |g: usize| {
+                let rows = &values[g * block..(g + 1) * block];
+                match cols {
+                    Some(cols) => Var::from_slice(rows, (h, cols), dev),
+                    None => Var::from_slice(rows, h, dev),
+                }
+            };
+            Ok([var(0)?, var(1)?, var(2)?, var(3)?])
+        };
+        Ok(Self {
+            w_ih: gates(&init.w_ih, Some(sd))?,
+            w_hh: gates(&init.w_hh, Some(h))?,
+            bias: gates(&init.bias, None)?,
+            w_out: Var::from_slice(&init.w_out, (init.action_dim, h), dev)?,
+            b_out: Var::from_slice(&init.b_out, init.action_dim, dev)?,
+        })
     }
-    let states = Tensor::stack(&outputs, 0)?.reshape((t_len * b, hidden))?;
-    states
-        .matmul(&w_out.t()?)?
-        .broadcast_add(b_out)?
-        .reshape((t_len, b, ()))
+
+    fn all(&self) -> Vec<Var> {
+        let mut vars: Vec<Var> = Vec::with_capacity(14);
+        for g in 0..4 {
+            vars.extend([
+                self.w_ih[g].clone(),
+                self.w_hh[g].clone(),
+                self.bias[g].clone(),
+            ]);
+        }
+        vars.extend([self.w_out.clone(), self.b_out.clone()]);
+        vars
+    }
+
+    /// The LSTM and head over the steps `x` (each `(B, state_dim)`) from a
+    /// zero state: `(T, B, action_dim)`.
+    fn forward(&self, x: &[Tensor]) -> candle_core::Result<Tensor> {
+        let first = x
+            .first()
+            .ok_or_else(|| candle_core::Error::Msg("no step".into()))?;
+        let (b, _) = first.dims2()?;
+        let hidden = self.w_hh[0].dim(0)?;
+        let w_ih_t: Vec<Tensor> = self.w_ih.iter().map(|w| w.t()).collect::<Result<_, _>>()?;
+        let w_hh_t: Vec<Tensor> = self.w_hh.iter().map(|w| w.t()).collect::<Result<_, _>>()?;
+        let mut h = Tensor::zeros((b, hidden), first.dtype(), first.device())?;
+        let mut c = h.clone();
+        let mut states = Vec::with_capacity(x.len());
+        for x_t in x {
+            let pre = |g: usize| -> candle_core::Result<Tensor> {
+                (x_t.matmul(&w_ih_t[g])? + h.matmul(&w_hh_t[g])?)?.broadcast_add(&self.bias[g])
+            };
+            let i = candle_nn::ops::sigmoid(&pre(0)?)?;
+            let f = candle_nn::ops::sigmoid(&pre(1)?)?;
+            let g = pre(2)?.tanh()?;
+            let o = candle_nn::ops::sigmoid(&pre(3)?)?;
+            c = ((f * &c)? + (i * g)?)?;
+            h = (o * c.tanh()?)?;
+            states.push(h.clone());
+        }
+        let t_len = states.len();
+        Tensor::stack(&states, 0)?
+            .reshape((t_len * b, hidden))?
+            .matmul(&self.w_out.t()?)?
+            .broadcast_add(&self.b_out)?
+            .reshape((t_len, b, ()))
+    }
+}
+
+/// The four gates' trained values, concatenated in gate order.
+fn gate_rows(vars: &[Var; 4]) -> Result<Vec<f32>, TrainError> {
+    let mut out = Vec::new();
+    for v in vars {
+        out.extend(var_values(v)?);
+    }
+    Ok(out)
 }
 
 #[cfg(test)]

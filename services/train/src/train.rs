@@ -30,8 +30,13 @@ use teleop_agent::{NormalizationKind, Normalizer};
 /// Training hyper-parameters.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrainConfig {
-    /// Passes over the data.
+    /// Passes over the data (at least; see `min_steps`).
     pub epochs: usize,
+    /// At least this many optimiser steps: a small dataset gets more
+    /// epochs ([`TrainConfig::epochs_for`]). 100 epochs of 10 episodes are
+    /// only ~2.4k steps, far from trained (the loss still falls); 0 runs
+    /// exactly `epochs`.
+    pub min_steps: usize,
     /// Pairs per optimiser step (default 64: diffusion training needs many
     /// optimiser steps, and small batches give more per epoch; 100 epochs of
     /// 100 skilled episodes are about 23k steps).
@@ -66,6 +71,7 @@ impl Default for TrainConfig {
     fn default() -> Self {
         Self {
             epochs: 100,
+            min_steps: DEFAULT_MIN_STEPS,
             batch_size: 64,
             lr: 1e-3,
             weight_decay: 0.01,
@@ -78,6 +84,20 @@ impl Default for TrainConfig {
             beta_min: PAPER_BETA_MIN,
             beta_max: PAPER_BETA_MAX,
         }
+    }
+}
+
+/// The default least number of optimiser steps: about what 100 epochs of
+/// 100 skilled pick-and-place episodes take.
+pub const DEFAULT_MIN_STEPS: usize = 20_000;
+
+impl TrainConfig {
+    /// The epochs a training on `pairs` pairs runs: `epochs`, or more so
+    /// that it takes at least `min_steps` optimiser steps.
+    pub fn epochs_for(&self, pairs: usize) -> usize {
+        let batch = self.batch_size.min(pairs).max(1);
+        let per_epoch = pairs.div_ceil(batch).max(1);
+        self.epochs.max(self.min_steps.div_ceil(per_epoch))
     }
 }
 
@@ -399,10 +419,11 @@ pub fn train(
     let mut xs = Vec::with_capacity(bs * (ad + sd));
     let mut ks: Vec<u32> = Vec::with_capacity(bs);
     let mut targets = Vec::with_capacity(bs * ad);
-    let mut epoch_losses = Vec::with_capacity(config.epochs);
+    let epochs = config.epochs_for(n);
+    let mut epoch_losses = Vec::with_capacity(epochs);
     let mut step = 0u64;
     let r = config.noise_ratio;
-    for epoch in 0..config.epochs {
+    for epoch in 0..epochs {
         order.shuffle(&mut rng);
         let mut sum = 0.0f64;
         let mut batches = 0usize;
@@ -460,7 +481,7 @@ pub fn train(
         beta_min: config.beta_min,
         beta_max: config.beta_max,
         noise_ratio: r,
-        training: pairs.summary(config.epochs, &epoch_losses),
+        training: pairs.summary(epochs, &epoch_losses),
     };
     let agent = Agent::new(meta, weights, state_norm, action_norm)?;
     Ok(TrainedAgent {
@@ -479,5 +500,27 @@ fn net_from(vars: &[Var]) -> CandleNet {
         biases: t[1..8].iter().step_by(2).cloned().collect(),
         step_scale: t[8..].iter().step_by(2).cloned().collect(),
         step_shift: t[9..].iter().step_by(2).cloned().collect(),
+    }
+}
+
+#[cfg(test)]
+mod min_steps_tests {
+    use super::*;
+
+    #[test]
+    fn a_small_dataset_gets_epochs_enough_for_the_least_steps() {
+        let config = TrainConfig::default();
+        // 100 episodes' 15k pairs: 240 steps an epoch, 100 epochs are enough.
+        assert_eq!(config.epochs_for(15_309), 100);
+        // 10 episodes' 1.5k pairs: 24 steps an epoch, 834 epochs for 20k.
+        assert_eq!(config.epochs_for(1_500), 834);
+        // Fewer pairs than a batch: one step an epoch.
+        assert_eq!(config.epochs_for(10), DEFAULT_MIN_STEPS);
+        let exact = TrainConfig {
+            min_steps: 0,
+            epochs: 7,
+            ..config
+        };
+        assert_eq!(exact.epochs_for(1_500), 7);
     }
 }

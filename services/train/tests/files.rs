@@ -32,6 +32,7 @@ fn record(task: TaskId, episode: u64, outcome: &str, rows: usize) -> EpisodeReco
 fn quick_config() -> TrainConfig {
     TrainConfig {
         epochs: 2,
+        min_steps: 0,
         batch_size: 64,
         seed: 3,
         ..TrainConfig::default()

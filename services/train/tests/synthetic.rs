@@ -33,6 +33,7 @@ fn pairs() -> TrainingPairs {
 fn config() -> TrainConfig {
     TrainConfig {
         epochs: 300,
+        min_steps: 0,
         batch_size: 256,
         seed: 5,
         ..TrainConfig::default()

@@ -132,20 +132,22 @@ fn main() -> Result<()> {
         return report(&out, trained.elapsed, &trained.epoch_losses);
     }
     if let Some(n) = epochs {
+        // Exactly the epochs asked for.
         config.epochs = n;
+        config.min_steps = 0;
     }
+    let epochs = config.epochs_for(pairs.len());
     eprintln!(
-        "teleop-train: {} episodes, {} (state, action) pairs from {}; {} epochs, batch {}, r {}, action norm {:?}, seed {}",
+        "teleop-train: {} episodes, {} (state, action) pairs from {}; {epochs} epochs, batch {}, r {}, action norm {:?}, seed {}",
         data.len(),
         pairs.len(),
         dataset_dir.display(),
-        config.epochs,
         config.batch_size,
         config.noise_ratio,
         config.action_normalization,
         config.seed
     );
-    let trained = train(&pairs, &config, epoch_progress(config.epochs)).context("training")?;
+    let trained = train(&pairs, &config, epoch_progress(epochs)).context("training")?;
     save(&trained.agent, &out).with_context(|| format!("writing {}", out.display()))?;
     report(&out, trained.elapsed, &trained.epoch_losses)
 }
