@@ -9,9 +9,10 @@
 //! and the unskilled operator alone, with the diffusion assist and with BC
 //! blending at each gamma (Fig. 1, Fig. 4: alignment over the episode and
 //! the operator's phases) and both operators with and without the assist
-//! (time per successful episode). On the articulated task it also runs
-//! Table III: 10 human-only episodes, then 30 more human-only or 30
-//! collected with the 10-episode agent at gamma 0.25.
+//! (time per successful episode). On every task it also runs Table III
+//! (the paper's is on its articulated task): 10 human-only episodes, then
+//! 30 more human-only or 30 collected with the 10-episode agent at gamma
+//! 0.25.
 //!
 //! Every evaluation runs on the held-out run seed of `teleop eval`. The
 //! work is a set of jobs over files in the output directory ([`jobs`]),
@@ -36,10 +37,7 @@ use plan::{Sizes, TaskPlan, task_plan};
 use results::TaskResults;
 
 /// The usage line.
-pub const USAGE: &str = "usage: teleop report --out DIR [--profiles P,P,.. (the three gripper lockstep profiles)] [--demos N (50)] [--eval-episodes N (40)] [--base-episodes N (10)] [--extra-episodes N (30)] [--epochs N] [--rate-hz HZ] [--jobs N (2)]";
-
-/// The task whose profile runs Table III.
-const TABLE_III_TASK: &str = "gripper-articulated";
+pub const USAGE: &str = "usage: teleop report --out DIR [--profiles P,P,.. (the three gripper lockstep profiles)] [--demos N (30)] [--eval-episodes N (40)] [--base-episodes N (10)] [--extra-episodes N (30)] [--epochs N] [--rate-hz HZ] [--jobs N (2)]";
 
 /// The profiles of the default report.
 const DEFAULT_PROFILES: [&str; 3] = [
@@ -80,7 +78,7 @@ impl ReportArgs {
         let mut parsed = Self {
             out: PathBuf::new(),
             profiles: DEFAULT_PROFILES.iter().map(PathBuf::from).collect(),
-            demos: 50,
+            demos: 30,
             eval_episodes: 40,
             base_episodes: 10,
             extra_episodes: 30,
@@ -158,8 +156,7 @@ fn plans(args: &ReportArgs) -> Result<Vec<TaskPlan>> {
                 profile.task
             );
         }
-        let table_iii = profile.task == TABLE_III_TASK;
-        plans.push(task_plan(profile, &args.sizes(), table_iii));
+        plans.push(task_plan(profile, &args.sizes(), true));
     }
     ensure!(!plans.is_empty(), "no profile to report on");
     Ok(plans)
@@ -251,15 +248,11 @@ fn markdown(args: &ReportArgs, results: &[TaskResults], wall_s: f64) -> String {
         "## Table II: the diffusion agent alone per state-noise ratio r\n\n{}",
         tables::table_ii(results)
     );
-    out.push_str("## Table III: policies alone, trained on human-only or shared-control data\n\n");
-    match results.iter().find(|t| t.task == TABLE_III_TASK) {
-        Some(t) => {
-            let _ = writeln!(out, "{}", tables::table_iii(t));
-        }
-        None => {
-            let _ = writeln!(out, "Not run: no profile for {TABLE_III_TASK}.\n");
-        }
-    }
+    let _ = writeln!(
+        out,
+        "## Table III: policies alone, trained on human-only or shared-control data\n\n{}",
+        tables::table_iii(results)
+    );
     let _ = writeln!(
         out,
         "## Fig. 1: the diffusion assist against BC blending (unskilled operator)\n\n![Fig. 1](fig1.png)\n\n{}",

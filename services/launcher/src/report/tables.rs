@@ -105,21 +105,23 @@ pub fn table_ii(tasks: &[TaskResults]) -> String {
     out
 }
 
-/// Table III: BC and DP alone on 10H, 10H+30H and 10H+30S, on the task
-/// that has them.
-pub fn table_iii(task: &TaskResults) -> String {
+/// Table III: BC and DP alone on 10H, 10H+30H and 10H+30S, per task (the
+/// paper's figures are its articulated hand task's).
+pub fn table_iii(tasks: &[TaskResults]) -> String {
     let mut out = format!(
-        "{}; S collected by the skilled operator with the 10H agent at gamma {TABLE_III_GAMMA}.\n\n| data | BC | DP | paper BC | paper DP |\n|---|---|---|---|---|\n",
-        task.task
+        "S collected by the skilled operator with the 10H agent at gamma {TABLE_III_GAMMA}; the paper's figures are its articulated hand task's.\n\n| task | data | BC | DP | paper BC | paper DP |\n|---|---|---|---|---|---|\n"
     );
-    for ((row, data), (pbc, pdp)) in TABLE_III_ROWS.iter().zip(PAPER_TABLE_III) {
-        let data = data.join("-");
-        let _ = writeln!(
-            out,
-            "| {row} | {} | {} | {pbc:.2} | {pdp:.2} |",
-            success(task.cell(&alone_cell(&model_name(ModelKind::Bc, &data)))),
-            success(task.cell(&alone_cell(&dp_name(&data, 0.1))))
-        );
+    for t in tasks {
+        for ((row, data), (pbc, pdp)) in TABLE_III_ROWS.iter().zip(PAPER_TABLE_III) {
+            let data = data.join("-");
+            let _ = writeln!(
+                out,
+                "| {} | {row} | {} | {} | {pbc:.2} | {pdp:.2} |",
+                t.task,
+                success(t.cell(&alone_cell(&model_name(ModelKind::Bc, &data)))),
+                success(t.cell(&alone_cell(&dp_name(&data, 0.1))))
+            );
+        }
     }
     out
 }
