@@ -13,7 +13,7 @@ use teleop_profile::{ClockModeSetting, Profile};
 use teleop_recorder::Dataset;
 
 use crate::session::launch_profile;
-use crate::training::{Recipe, TrainingData, model_kind, train_and_save};
+use crate::training::{TrainingData, model_kind, recipe_for_mode, train_and_save};
 
 /// Where the bootstrap's human-only episodes are recorded: beside the
 /// profile's own dataset, so they are not mixed with assisted episodes.
@@ -116,8 +116,9 @@ pub fn bootstrap(profile: &Profile, prefix: Option<String>, quiet: bool) -> Resu
             dataset.len()
         );
     }
-    let recipe = Recipe::for_mode(profile.agent.mode, profile.seed, None);
-    let data = TrainingData::new(&recipe, &successful, task).context("bootstrap")?;
+    let recipe = recipe_for_mode(profile.agent.mode, profile.seed, None);
+    let data =
+        TrainingData::new(&recipe, &successful, task).context("bootstrap: the training data")?;
     let pairs = data.pairs();
     eprintln!(
         "teleop: bootstrap 2/3: training {} on {} successful episodes ({} pairs)",

@@ -31,7 +31,7 @@ use teleop_profile::{ClockModeSetting, Profile};
 use teleop_recorder::Dataset;
 
 use crate::session::launch_profile;
-use crate::training::{Recipe, TrainingData, model_kind, train_and_save};
+use crate::training::{TrainingData, model_kind, recipe_for_mode, train_and_save};
 
 /// The usage line.
 pub const USAGE: &str = "usage: teleop learn --profile PATH --out DIR [--human-episodes N (10)] [--round-episodes N (10)] [--gammas 0.25,0.5,0.75] [--validation-episodes N (10)] [--eval-episodes N (20)] [--epochs N]";
@@ -288,7 +288,7 @@ fn run_round(
             "round {round}: no episode succeeded so far: nothing to learn from (a more skilled operator, or more episodes)"
         );
     }
-    let recipe = Recipe::for_mode(profile.agent.mode, profile.seed, args.epochs);
+    let recipe = recipe_for_mode(profile.agent.mode, profile.seed, args.epochs);
     let data =
         TrainingData::new(&recipe, &successful, task).with_context(|| format!("round {round}"))?;
     let pairs = data.pairs();

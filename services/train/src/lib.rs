@@ -13,11 +13,13 @@ pub mod bc;
 pub mod bc_rnn;
 pub mod candle_net;
 pub mod process;
+pub mod recipe;
 pub mod train;
 
 pub use bc::{BcConfig, TrainedBc, train_bc};
 pub use bc_rnn::{BcRnnConfig, SequencePairs, TrainedBcRnn, train_bc_rnn};
 pub use candle_net::CandleNet;
+pub use recipe::{Recipe, Trained, TrainingData, train_and_save};
 pub use train::{Normalized, TrainConfig, TrainedAgent, TrainingPairs, train};
 
 /// Everything that can go wrong while training.

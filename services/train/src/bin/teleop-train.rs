@@ -7,11 +7,9 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use shared_types::TaskId;
-use teleop_agent::{NormalizationKind, save, save_bc, save_bc_rnn};
+use teleop_agent::NormalizationKind;
 use teleop_dataset::Dataset;
-use teleop_train::{
-    BcConfig, BcRnnConfig, SequencePairs, TrainConfig, TrainingPairs, train, train_bc, train_bc_rnn,
-};
+use teleop_train::{BcConfig, BcRnnConfig, Recipe, TrainConfig, TrainingData, train_and_save};
 
 const USAGE: &str = "usage: teleop-train --dataset DIR --out PATH [--policy diffusion|bc|bc-rnn] [--task NAME (default: the dataset's)] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--action-norm minmax|pct:P|z:C]";
 
@@ -79,77 +77,49 @@ fn main() -> Result<()> {
             })?
         }
     };
-    if kind == "bc-rnn" {
-        let records = data.load_all().context("reading the episodes")?;
-        let sequences =
-            SequencePairs::from_records(&records, task).context("reading the training pairs")?;
-        let config = BcRnnConfig {
-            epochs: epochs.unwrap_or(BcRnnConfig::default().epochs),
+    let recipe = match kind {
+        "bc-rnn" => Recipe::BcRnn(BcRnnConfig {
             batch_size: config.batch_size,
             seed: config.seed,
             action_normalization: config.action_normalization,
             ..BcRnnConfig::default()
-        };
-        eprintln!(
-            "teleop-train: BC-RNN policy; {} episodes, {} pairs in {} runs from {}; {} epochs, T {}, batch {}, lr {}, seed {}",
-            data.len(),
-            sequences.pairs.len(),
-            sequences.runs.len(),
-            dataset_dir.display(),
-            config.epochs,
-            config.seq_len,
-            config.batch_size,
-            config.lr,
-            config.seed
-        );
-        let trained = train_bc_rnn(&sequences, &config, epoch_progress(config.epochs))
-            .context("training the BC-RNN policy")?;
-        save_bc_rnn(&trained.policy, &out).with_context(|| format!("writing {}", out.display()))?;
-        return report(&out, trained.elapsed, &trained.epoch_losses);
-    }
-    let pairs = TrainingPairs::from_dataset(&data, task).context("reading the training pairs")?;
-    if kind == "bc" {
-        let config = BcConfig {
-            epochs: epochs.unwrap_or(BcConfig::default().epochs),
+        }),
+        "bc" => Recipe::Bc(BcConfig {
             batch_size: config.batch_size,
             seed: config.seed,
             action_normalization: config.action_normalization,
             ..BcConfig::default()
-        };
-        eprintln!(
-            "teleop-train: BC policy; {} episodes, {} (state, action) pairs from {}; {} epochs, batch {}, lr {}, seed {}",
-            data.len(),
-            pairs.len(),
-            dataset_dir.display(),
-            config.epochs,
-            config.batch_size,
-            config.lr,
-            config.seed
-        );
-        let trained = train_bc(&pairs, &config, epoch_progress(config.epochs))
-            .context("training the BC policy")?;
-        save_bc(&trained.policy, &out).with_context(|| format!("writing {}", out.display()))?;
-        return report(&out, trained.elapsed, &trained.epoch_losses);
+        }),
+        _ => Recipe::Diffusion(config.clone()),
     }
-    if let Some(n) = epochs {
-        // Exactly the epochs asked for.
-        config.epochs = n;
-        config.min_steps = 0;
-    }
-    let epochs = config.epochs_for(pairs.len());
+    .with_epochs(epochs);
+    let records = data.load_all().context("reading the episodes")?;
+    let training =
+        TrainingData::new(&recipe, &records, task).context("reading the training pairs")?;
+    let epochs = recipe.epochs_for(training.pairs().len());
+    let noise = match &recipe {
+        Recipe::Diffusion(c) => format!(", r {}", c.noise_ratio),
+        _ => String::new(),
+    };
     eprintln!(
-        "teleop-train: {} episodes, {} (state, action) pairs from {}; {epochs} epochs, batch {}, r {}, action norm {:?}, seed {}",
+        "teleop-train: {}; {} episodes, {} (state, action) pairs from {}; {epochs} epochs, batch {}{noise}, action norm {:?}, seed {}",
+        recipe.name(),
         data.len(),
-        pairs.len(),
+        training.pairs().len(),
         dataset_dir.display(),
         config.batch_size,
-        config.noise_ratio,
         config.action_normalization,
         config.seed
     );
-    let trained = train(&pairs, &config, epoch_progress(epochs)).context("training")?;
-    save(&trained.agent, &out).with_context(|| format!("writing {}", out.display()))?;
-    report(&out, trained.elapsed, &trained.epoch_losses)
+    let trained = train_and_save(&recipe, &training, &out, epoch_progress(epochs))
+        .with_context(|| format!("training {} into {}", recipe.name(), out.display()))?;
+    println!(
+        "model written to {} ({:.1} s, final loss {:.4})",
+        out.display(),
+        trained.elapsed.as_secs_f64(),
+        trained.final_loss
+    );
+    Ok(())
 }
 
 /// Prints about 20 epochs' losses of `epochs`.
@@ -164,16 +134,6 @@ fn epoch_progress(epochs: usize) -> impl FnMut(usize, f32, std::time::Duration) 
             );
         }
     }
-}
-
-fn report(out: &std::path::Path, elapsed: std::time::Duration, losses: &[f32]) -> Result<()> {
-    println!(
-        "model written to {} ({:.1} s, final loss {:.4})",
-        out.display(),
-        elapsed.as_secs_f64(),
-        losses.last().copied().unwrap_or(f32::NAN)
-    );
-    Ok(())
 }
 
 /// `minmax`, `pct:P` (P-th..(100-P)-th percentile) or `z:C` (mean -+ C std).
