@@ -240,8 +240,16 @@ fn collect(plan: &TaskPlan, spec: &DatasetSpec, store: &Store) -> Result<String>
         &store.dataset_info(&spec.name),
         &serde_json::to_string_pretty(&info)?,
     )?;
+    let short = if spec.demonstrations && info.kept < spec.episodes {
+        format!(
+            " (short of the {} asked for after {MAX_DEMO_BATCHES} batches)",
+            spec.episodes
+        )
+    } else {
+        String::new()
+    };
     Ok(format!(
-        "{} of {} episodes succeeded, {} kept",
+        "{} of {} episodes succeeded, {} kept{short}",
         info.successes, info.episodes_run, info.kept
     ))
 }
