@@ -112,6 +112,15 @@ impl Overrides {
     }
 }
 
+/// The value of option `name` as a count of at least 1.
+pub fn count(value: &str, name: &str) -> Result<u64> {
+    let n: u64 = value
+        .parse()
+        .with_context(|| format!("{name} takes a count, got {value:?}"))?;
+    anyhow::ensure!(n > 0, "{name} must be at least 1");
+    Ok(n)
+}
+
 /// A parsed `teleop` command line.
 #[derive(Debug, Clone, PartialEq)]
 pub enum LaunchArgs {

@@ -25,6 +25,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use crate::args::count;
 use anyhow::{Context, Result, bail, ensure};
 use teleop_experiment::eval::{self, CellResult, DEFAULT_EVAL_SEED, EvalSpec};
 use teleop_profile::{ClockModeSetting, Profile};
@@ -81,21 +82,14 @@ impl LearnArgs {
                 args.next()
                     .with_context(|| format!("{arg} needs a value\n{USAGE}"))
             };
-            let count = |v: String, name: &str| -> Result<u64> {
-                let n: u64 = v
-                    .parse()
-                    .with_context(|| format!("{name} takes a count, got {v:?}"))?;
-                ensure!(n > 0, "{name} must be at least 1");
-                Ok(n)
-            };
             match arg.as_str() {
                 "--profile" => profile = Some(PathBuf::from(value()?)),
                 "--out" => out = Some(PathBuf::from(value()?)),
-                "--human-episodes" => parsed.human_episodes = count(value()?, &arg)?,
-                "--round-episodes" => parsed.round_episodes = count(value()?, &arg)?,
-                "--validation-episodes" => parsed.validation_episodes = count(value()?, &arg)?,
-                "--eval-episodes" => parsed.eval_episodes = count(value()?, &arg)?,
-                "--epochs" => parsed.epochs = Some(count(value()?, &arg)? as usize),
+                "--human-episodes" => parsed.human_episodes = count(&value()?, &arg)?,
+                "--round-episodes" => parsed.round_episodes = count(&value()?, &arg)?,
+                "--validation-episodes" => parsed.validation_episodes = count(&value()?, &arg)?,
+                "--eval-episodes" => parsed.eval_episodes = count(&value()?, &arg)?,
+                "--epochs" => parsed.epochs = Some(count(&value()?, &arg)? as usize),
                 "--gammas" => {
                     parsed.gammas = value()?
                         .split(',')

@@ -29,6 +29,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
 
+use crate::args::count;
 use anyhow::{Context, Result, bail, ensure};
 use teleop_profile::{ClockModeSetting, Profile};
 
@@ -91,24 +92,17 @@ impl ReportArgs {
                 args.next()
                     .with_context(|| format!("{arg} needs a value\n{USAGE}"))
             };
-            let count = |v: String, name: &str| -> Result<u64> {
-                let n: u64 = v
-                    .parse()
-                    .with_context(|| format!("{name} takes a count, got {v:?}"))?;
-                ensure!(n > 0, "{name} must be at least 1");
-                Ok(n)
-            };
             match arg.as_str() {
                 "--out" => out = Some(PathBuf::from(value()?)),
                 "--profiles" => {
                     parsed.profiles = value()?.split(',').map(PathBuf::from).collect();
                 }
-                "--demos" => parsed.demos = count(value()?, &arg)?,
-                "--eval-episodes" => parsed.eval_episodes = count(value()?, &arg)?,
-                "--base-episodes" => parsed.base_episodes = count(value()?, &arg)?,
-                "--extra-episodes" => parsed.extra_episodes = count(value()?, &arg)?,
-                "--epochs" => parsed.epochs = Some(count(value()?, &arg)? as usize),
-                "--jobs" => parsed.jobs = count(value()?, &arg)? as usize,
+                "--demos" => parsed.demos = count(&value()?, &arg)?,
+                "--eval-episodes" => parsed.eval_episodes = count(&value()?, &arg)?,
+                "--base-episodes" => parsed.base_episodes = count(&value()?, &arg)?,
+                "--extra-episodes" => parsed.extra_episodes = count(&value()?, &arg)?,
+                "--epochs" => parsed.epochs = Some(count(&value()?, &arg)? as usize),
+                "--jobs" => parsed.jobs = count(&value()?, &arg)? as usize,
                 "--rate-hz" => {
                     let v = value()?;
                     let hz: f64 = v
