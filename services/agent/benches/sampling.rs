@@ -11,11 +11,11 @@ use rand_chacha::ChaCha8Rng;
 use shared_types::TaskId;
 use teleop_agent::{Agent, AgentMeta, Normalizer, TrainingSummary, Weights};
 
-fn make_agent(task: TaskId) -> Agent {
+fn make_agent(task: TaskId, horizon: usize) -> Agent {
     let spec = task.spec();
     let (s, a) = (spec.observation_dim, spec.action_dim);
     let mut rng = ChaCha8Rng::seed_from_u64(1);
-    let w = Weights::init(a, s, 128, 50, &mut rng);
+    let w = Weights::init(a * horizon, s, 128, 50, &mut rng);
     let meta = AgentMeta {
         task: spec.name.to_string(),
         state_dim: s,
@@ -26,6 +26,8 @@ fn make_agent(task: TaskId) -> Agent {
         beta_max: 0.1,
         noise_ratio: 0.1,
         training: TrainingSummary::default(),
+        horizon,
+        previous_action: false,
     };
     let sn = Normalizer::from_bounds(vec![-1.0; s], vec![1.0; s]).expect("bounds");
     let an = Normalizer::from_bounds(vec![-1.0; a], vec![1.0; a]).expect("bounds");
@@ -33,7 +35,7 @@ fn make_agent(task: TaskId) -> Agent {
 }
 
 fn bench(c: &mut Criterion) {
-    let agent = make_agent(TaskId::GripperPickPlace);
+    let agent = make_agent(TaskId::GripperPickPlace, 1);
     let state = vec![0.1f32; agent.meta().state_dim];
     let human = vec![0.2f32; agent.meta().action_dim];
     let mut rng = ChaCha8Rng::seed_from_u64(2);
@@ -60,7 +62,11 @@ fn bench(c: &mut Criterion) {
             )
         })
     });
-    let hand = make_agent(TaskId::HandArticulated);
+    let chunked = make_agent(TaskId::GripperPickPlace, 8);
+    g.bench_function("chunk_8_shared_gamma_1.0", |b| {
+        b.iter(|| chunked.shared(black_box(&state), black_box(&human), 1.0, &mut rng))
+    });
+    let hand = make_agent(TaskId::HandArticulated, 1);
     let hstate = vec![0.1f32; hand.meta().state_dim];
     let hhuman = vec![0.2f32; hand.meta().action_dim];
     g.bench_function("hand_32x28_shared_gamma_1.0", |b| {

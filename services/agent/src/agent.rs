@@ -13,6 +13,12 @@
 //! range. All sampling runs on [`FastNet`] (plain f32, one thread,
 //! no allocation per denoising step; the `_into` variants allocate nothing at
 //! all).
+//!
+//! Two options look beyond one tick ([`AgentMeta`]): conditioning on the
+//! previous command (`previous_action`: the state is `[s, a_prev]`, kept
+//! by the caller with [`crate::PreviousCommand`]), and action chunking
+//! (`horizon`: the network denoises the next `horizon` actions, the human
+//! action held across the chunk, and the first is returned).
 
 use rand::Rng;
 use rand_distr::StandardNormal;
@@ -71,6 +77,39 @@ pub struct AgentMeta {
     pub noise_ratio: f32,
     /// Training data summary.
     pub training: TrainingSummary,
+    /// Actions predicted per sample (action chunking): the network denoises
+    /// `horizon` consecutive actions, `horizon * action_dim` values, and
+    /// the samplers return the first (receding horizon). 1 in files from
+    /// before chunking.
+    #[serde(default = "one_action")]
+    pub horizon: usize,
+    /// Whether the network is conditioned on the previous command as well
+    /// as the observation: its input state is `[s, a_prev]`
+    /// ([`AgentMeta::condition_dim`] values; the caller keeps `a_prev`,
+    /// zeros at an episode's start). False in files from before it.
+    #[serde(default)]
+    pub previous_action: bool,
+}
+
+fn one_action() -> usize {
+    1
+}
+
+impl AgentMeta {
+    /// Values the network denoises: `horizon * action_dim`.
+    pub fn chunk_dim(&self) -> usize {
+        self.horizon.saturating_mul(self.action_dim)
+    }
+
+    /// Values of the state the samplers take: the observation, then the
+    /// previous command when [`AgentMeta::previous_action`].
+    pub fn condition_dim(&self) -> usize {
+        self.state_dim.saturating_add(if self.previous_action {
+            self.action_dim
+        } else {
+            0
+        })
+    }
 }
 
 /// A noise-prediction agent ready to sample: EMA weights, normalisers,
@@ -113,8 +152,11 @@ impl Agent {
         action_norm: Normalizer,
     ) -> Result<Self, AgentError> {
         let bad = |what: String| Err(AgentError::Data(what));
-        if weights.action_dim != meta.action_dim
-            || weights.state_dim != meta.state_dim
+        if meta.horizon == 0 {
+            return bad("an agent predicts at least one action (horizon 0)".into());
+        }
+        if weights.action_dim != meta.chunk_dim()
+            || weights.state_dim != meta.condition_dim()
             || weights.hidden != meta.hidden
             || weights.steps != meta.steps
         {
@@ -124,18 +166,18 @@ impl Agent {
                 weights.action_dim,
                 weights.hidden,
                 weights.steps,
-                meta.state_dim,
-                meta.action_dim,
+                meta.condition_dim(),
+                meta.chunk_dim(),
                 meta.hidden,
                 meta.steps
             ));
         }
-        if state_norm.dim() != meta.state_dim || action_norm.dim() != meta.action_dim {
+        if state_norm.dim() != meta.condition_dim() || action_norm.dim() != meta.action_dim {
             return bad(format!(
                 "normalisers are {}/{}-dimensional, metadata says {}/{}",
                 state_norm.dim(),
                 action_norm.dim(),
-                meta.state_dim,
+                meta.condition_dim(),
                 meta.action_dim
             ));
         }
@@ -218,14 +260,16 @@ impl Agent {
     pub fn scratch(&self) -> Scratch {
         Scratch {
             net: self.fast.scratch(),
-            s: vec![0.0; self.meta.state_dim],
-            x: vec![0.0; self.meta.action_dim],
-            eps: vec![0.0; self.meta.action_dim],
+            s: vec![0.0; self.meta.condition_dim()],
+            x: vec![0.0; self.meta.chunk_dim()],
+            eps: vec![0.0; self.meta.chunk_dim()],
         }
     }
 
     /// Shared-control action for `state` and the human's `human_action` at
-    /// control ratio `gamma` (0 human, 1 nearly autonomous).
+    /// control ratio `gamma` (0 human, 1 nearly autonomous). `state` is
+    /// [`AgentMeta::condition_dim`] values: the observation, then the
+    /// previous command if the agent is conditioned on it.
     ///
     /// Returns `None` if an input has the wrong length or is not finite, or if
     /// the result is not finite: the caller falls back to the human action.
@@ -270,16 +314,22 @@ impl Agent {
             return false;
         }
         let k = self.schedule.step_for_gamma(gamma);
-        self.action_norm
-            .normalize_into(human_action, &mut scratch.x);
+        let ad = self.meta.action_dim;
+        let (first, rest) = scratch.x.split_at_mut(ad);
+        self.action_norm.normalize_into(human_action, first);
         if k > 0 {
             // The network only knows actions inside the normalisation
             // bounds; a larger a_h (e.g. ik-blend catching up with a hand
             // the robot no longer follows) would start the reverse process
             // where eps_theta is an extrapolation.
-            for v in scratch.x.iter_mut() {
+            for v in first.iter_mut() {
                 *v = v.clamp(-HUMAN_CLIP, HUMAN_CLIP);
             }
+        }
+        // A chunk's later actions are the human's held: the operator's
+        // intent as far as this tick shows it.
+        for slot in rest.chunks_exact_mut(ad) {
+            slot.copy_from_slice(first);
         }
         self.forward_diffuse(&mut scratch.x, k, rng);
         self.finish(k, rng, scratch, out)
@@ -315,10 +365,10 @@ impl Agent {
     }
 
     fn prepare(&self, state: &[f32], scratch: &mut Scratch, out: &[f32]) -> bool {
-        if state.len() != self.meta.state_dim
+        if state.len() != self.meta.condition_dim()
             || out.len() != self.meta.action_dim
-            || scratch.x.len() != self.meta.action_dim
-            || scratch.s.len() != self.meta.state_dim
+            || scratch.x.len() != self.meta.chunk_dim()
+            || scratch.s.len() != self.meta.condition_dim()
             || !state.iter().all(|v| v.is_finite())
         {
             return false;
@@ -344,10 +394,11 @@ impl Agent {
         }
         #[cfg(not(target_arch = "x86_64"))]
         self.denoise(k, rng, scratch);
-        if !scratch.x.iter().all(|v| v.is_finite()) {
+        let first = &scratch.x[..self.meta.action_dim];
+        if !first.iter().all(|v| v.is_finite()) {
             return false;
         }
-        self.action_norm.denormalize_into(&scratch.x, out);
+        self.action_norm.denormalize_into(first, out);
         out.iter().all(|v| v.is_finite())
     }
 

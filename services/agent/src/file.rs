@@ -172,9 +172,14 @@ pub fn load_any(path: &Path) -> Result<Agent, AgentError> {
         serde_json::from_str(json).map_err(|e| malformed(path, format!("metadata: {e}")))?;
     let tensors = SafeTensors::deserialize(&buffer).map_err(|e| malformed(path, e.to_string()))?;
     let a = &meta.agent;
+    let chunk_dim = a
+        .action_dim
+        .checked_mul(a.horizon)
+        .filter(|&d| d > 0)
+        .ok_or_else(|| malformed(path, format!("horizon {} is invalid", a.horizon)))?;
     let mut w = Weights {
-        action_dim: a.action_dim,
-        state_dim: a.state_dim,
+        action_dim: chunk_dim,
+        state_dim: a.condition_dim(),
         hidden: a.hidden,
         steps: a.steps,
         weights: Default::default(),

@@ -8,7 +8,8 @@
 //!   the plain-f32 fast path (inference). Training and the candle version of
 //!   the network are the `teleop-train` crate's, so a process that samples
 //!   (the assist) links no candle.
-//! - [`agent`]: the [`Agent`] and its shared-control and autonomous samplers.
+//! - [`agent`]: the [`Agent`] and its shared-control and autonomous samplers;
+//!   [`previous`]: the previous command an agent may be conditioned on.
 //! - [`mod@file`]: model files (safetensors weights plus JSON metadata).
 //! - [`bc`], [`bc_rnn`], [`bc_file`]: the behaviour-cloning baselines
 //!   (seed I.B) and their files; [`policy`]: any kind, loaded by the
@@ -24,6 +25,7 @@ pub mod file;
 pub mod model;
 pub mod normalize;
 pub mod policy;
+pub mod previous;
 pub mod schedule;
 
 use std::path::PathBuf;
@@ -36,6 +38,7 @@ pub use file::{FORMAT_VERSION, load, load_any, load_for_rate, save};
 pub use model::{FastNet, Weights};
 pub use normalize::{NormalizationKind, Normalizer};
 pub use policy::{Policy, load_policy_for_rate};
+pub use previous::PreviousCommand;
 pub use schedule::NoiseSchedule;
 
 /// Everything that can go wrong in this crate.

@@ -21,6 +21,8 @@ fn untrained(task: TaskId, seed: u64) -> Agent {
         beta_max: 0.1,
         noise_ratio: 0.1,
         training: TrainingSummary::default(),
+        horizon: 1,
+        previous_action: false,
     };
     let sn = Normalizer::from_bounds(vec![-1.0; s], vec![1.0; s]).unwrap();
     let an = Normalizer::from_bounds(vec![-1.0; a], vec![1.0; a]).unwrap();

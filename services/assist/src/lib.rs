@@ -14,8 +14,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use shared_types::{AssistReply, AssistRequest, Stage, TaskId, monotonic_ns, services};
 use teleop_agent::{
-    Agent, BcPolicy, BcRnnMemory, BcRnnPolicy, BcRnnScratch, BcScratch, Scratch, blend_into,
-    sampling_seed,
+    Agent, BcPolicy, BcRnnMemory, BcRnnPolicy, BcRnnScratch, BcScratch, PreviousCommand, Scratch,
+    blend_into, sampling_seed,
 };
 use teleop_runtime::ipc::{IpcContext, new_waitset};
 use teleop_runtime::{Throttle, warn_throttled};
@@ -62,6 +62,7 @@ enum Engine {
     Diffusion {
         agent: Box<Agent>,
         scratch: Scratch,
+        previous: PreviousCommand,
     },
     Bc {
         policy: Box<BcPolicy>,
@@ -109,6 +110,7 @@ impl AssistStage {
         let engine = match policy {
             Policy::Diffusion(agent) => Engine::Diffusion {
                 scratch: agent.scratch(),
+                previous: PreviousCommand::for_agent(agent.meta()),
                 agent,
             },
             Policy::Bc(policy) => Engine::Bc {
@@ -162,25 +164,46 @@ impl AssistStage {
         }
         let gamma = request.gamma.clamp(0.0, 1.0);
         let (sampled, denoise_steps) = match &mut self.engine {
-            Engine::Diffusion { agent, scratch } => {
+            Engine::Diffusion {
+                agent,
+                scratch,
+                previous,
+            } => {
                 let mut rng = ChaCha8Rng::seed_from_u64(sampling_seed(
                     self.run_seed,
                     request.episode,
                     request.tick,
                 ));
-                let ok = match self.mode {
-                    AssistMode::Shared => agent.shared_into(
-                        request.state(),
+                // Without last tick's answer, the operator's action is the
+                // best guess of the motion so far; the agent alone has none.
+                let fallback = match self.mode {
+                    AssistMode::Shared => Some(request.human_action()),
+                    AssistMode::Autonomous => None,
+                };
+                let state =
+                    previous.input(request.state(), request.episode, request.tick, fallback);
+                let ok = match (state, self.mode) {
+                    (None, _) => false,
+                    (Some(state), AssistMode::Shared) => agent.shared_into(
+                        state,
                         request.human_action(),
                         gamma,
                         &mut rng,
                         scratch,
                         &mut self.out,
                     ),
-                    AssistMode::Autonomous => {
-                        agent.autonomous_into(request.state(), &mut rng, scratch, &mut self.out)
+                    (Some(state), AssistMode::Autonomous) => {
+                        agent.autonomous_into(state, &mut rng, scratch, &mut self.out)
                     }
                 };
+                // What ik-blend executes: this answer, or the human's
+                // action when there is none.
+                let executed = if ok {
+                    &self.out[..]
+                } else {
+                    request.human_action()
+                };
+                previous.record(request.episode, request.tick, executed);
                 (ok, agent.schedule().step_for_gamma(gamma) as u32 + 1)
             }
             Engine::Bc {

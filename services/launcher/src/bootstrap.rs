@@ -116,7 +116,12 @@ pub fn bootstrap(profile: &Profile, prefix: Option<String>, quiet: bool) -> Resu
             dataset.len()
         );
     }
-    let recipe = recipe_for_mode(profile.agent.mode, profile.seed, None);
+    let recipe = recipe_for_mode(
+        profile.agent.mode,
+        profile.clock.rate_hz,
+        profile.seed,
+        None,
+    );
     let data =
         TrainingData::new(&recipe, &successful, task).context("bootstrap: the training data")?;
     let pairs = data.pairs();

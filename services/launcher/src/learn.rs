@@ -282,7 +282,12 @@ fn run_round(
             "round {round}: no episode succeeded so far: nothing to learn from (a more skilled operator, or more episodes)"
         );
     }
-    let recipe = recipe_for_mode(profile.agent.mode, profile.seed, args.epochs);
+    let recipe = recipe_for_mode(
+        profile.agent.mode,
+        profile.clock.rate_hz,
+        profile.seed,
+        args.epochs,
+    );
     let data =
         TrainingData::new(&recipe, &successful, task).with_context(|| format!("round {round}"))?;
     let pairs = data.pairs();

@@ -11,13 +11,18 @@ use teleop_train::{BcConfig, TrainConfig};
 
 pub use teleop_train::{Recipe, Trained, TrainingData};
 
-/// The recipe of the model `mode` needs with its defaults, seeded by
-/// `seed`, with exactly `epochs` when given.
-pub fn recipe_for_mode(mode: SharedControl, seed: u64, epochs: Option<usize>) -> Recipe {
+/// The recipe of the model `mode` needs with its defaults for episodes
+/// at `rate_hz`, seeded by `seed`, with exactly `epochs` when given.
+pub fn recipe_for_mode(
+    mode: SharedControl,
+    rate_hz: f64,
+    seed: u64,
+    epochs: Option<usize>,
+) -> Recipe {
     let recipe = match mode {
         SharedControl::Diffusion => Recipe::Diffusion(TrainConfig {
             seed,
-            ..TrainConfig::default()
+            ..TrainConfig::for_rate(rate_hz)
         }),
         SharedControl::BcBlend => Recipe::Bc(BcConfig {
             seed,

@@ -20,7 +20,10 @@ pub use bc::{BcConfig, TrainedBc, train_bc};
 pub use bc_rnn::{BcRnnConfig, SequencePairs, TrainedBcRnn, train_bc_rnn};
 pub use candle_net::CandleNet;
 pub use recipe::{Recipe, Trained, TrainingData, train_and_save};
-pub use train::{Normalized, TrainConfig, TrainedAgent, TrainingPairs, train};
+pub use train::{
+    Normalized, PREVIOUS_ACTION_BELOW_HZ, TrainConfig, TrainedAgent, TrainingPairs, train,
+    train_runs,
+};
 
 /// Everything that can go wrong while training.
 #[derive(Debug, thiserror::Error)]

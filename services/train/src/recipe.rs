@@ -12,7 +12,7 @@ use teleop_dataset::EpisodeRecord;
 
 use crate::{
     BcConfig, BcRnnConfig, SequencePairs, TrainConfig, TrainError, TrainingPairs, train, train_bc,
-    train_bc_rnn,
+    train_bc_rnn, train_runs,
 };
 
 /// A kind of model with its hyper-parameters.
@@ -81,6 +81,11 @@ impl TrainingData {
     ) -> Result<Self, TrainError> {
         Ok(match recipe {
             Recipe::BcRnn(_) => Self::Sequences(SequencePairs::from_records(records, task)?),
+            // Action chunks and previous commands must not run from one
+            // episode into the next.
+            Recipe::Diffusion(c) if c.horizon > 1 || c.previous_action => {
+                Self::Sequences(SequencePairs::from_records(records, task)?)
+            }
             _ => Self::Pairs(TrainingPairs::from_records(records, task)?),
         })
     }
@@ -121,6 +126,11 @@ pub fn train_and_save(
     let (elapsed, losses) = match (recipe, data) {
         (Recipe::Diffusion(config), TrainingData::Pairs(pairs)) => {
             let trained = train(pairs, config, progress)?;
+            save(&trained.agent, path)?;
+            (trained.elapsed, trained.epoch_losses)
+        }
+        (Recipe::Diffusion(config), TrainingData::Sequences(seq)) => {
+            let trained = train_runs(&seq.pairs, &seq.runs, config, progress)?;
             save(&trained.agent, path)?;
             (trained.elapsed, trained.epoch_losses)
         }

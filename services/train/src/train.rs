@@ -65,6 +65,21 @@ pub struct TrainConfig {
     pub beta_min: f64,
     /// Schedule `beta_max`.
     pub beta_max: f64,
+    /// Actions predicted per state (action chunking, as the paper's
+    /// real-robot policy with T = 8): the target of pair `t` is the
+    /// actions `t .. t + horizon` of its run, the last one repeated past
+    /// the run's end. 1 predicts only the next action.
+    pub horizon: usize,
+    /// Condition the network on the previous command of the run (zeros
+    /// at its start) as well as the observation: the operator's motion so
+    /// far, which the observation alone does not show.
+    pub previous_action: bool,
+    /// With `previous_action`, the fraction of training states whose
+    /// previous command is hidden (set to a run's start, zeros), so the
+    /// network still reads the observation (default 0.5; without it the
+    /// agent alone tends to repeat its last command: 5% against 50% at
+    /// 10 Hz pick-and-place).
+    pub previous_action_dropout: f32,
 }
 
 impl Default for TrainConfig {
@@ -83,6 +98,9 @@ impl Default for TrainConfig {
             steps: PAPER_STEPS,
             beta_min: PAPER_BETA_MIN,
             beta_max: PAPER_BETA_MAX,
+            horizon: 1,
+            previous_action: false,
+            previous_action_dropout: 0.5,
         }
     }
 }
@@ -91,7 +109,26 @@ impl Default for TrainConfig {
 /// 100 skilled pick-and-place episodes take.
 pub const DEFAULT_MIN_STEPS: usize = 20_000;
 
+/// Control rates below this (Hz) condition the agent on the previous
+/// command by default ([`TrainConfig::for_rate`]). Measured at 10 and
+/// 20 Hz on pick-and-place (30 skilled demonstrations, 20 episodes per
+/// cell on a tuning seed): at 10 Hz it takes the agent alone from 0% to
+/// 50% and the skilled operator at gamma 0.75 from 0% to 50%; at 20 Hz it
+/// did no better than without (50-80% against 55-80%).
+pub const PREVIOUS_ACTION_BELOW_HZ: f64 = 15.0;
+
 impl TrainConfig {
+    /// The defaults for episodes recorded at `rate_hz`: conditioned on the
+    /// previous command below [`PREVIOUS_ACTION_BELOW_HZ`], where one
+    /// tick's observation no longer tells the operator's motion well
+    /// enough.
+    pub fn for_rate(rate_hz: f64) -> Self {
+        Self {
+            previous_action: rate_hz < PREVIOUS_ACTION_BELOW_HZ,
+            ..Self::default()
+        }
+    }
+
     /// The epochs a training on `pairs` pairs runs: `epochs`, or more so
     /// that it takes at least `min_steps` optimiser steps.
     pub fn epochs_for(&self, pairs: usize) -> usize {
@@ -237,6 +274,32 @@ impl TrainingPairs {
         })
     }
 
+    /// The same pairs with each state followed by the previous pair's
+    /// action in its run (zeros for a run's first pair): what an agent
+    /// conditioned on the previous command learns from. `runs` as
+    /// [`train_runs`] takes them.
+    pub fn with_previous_actions(&self, runs: &[(usize, usize)]) -> Self {
+        let (sd, ad) = (self.state_dim, self.action_dim);
+        let mut out = Self {
+            state_dim: sd + ad,
+            states: Vec::with_capacity(self.len() * (sd + ad)),
+            ..self.clone()
+        };
+        let zeros = vec![0.0; ad];
+        for &(start, len) in runs {
+            for i in start..start + len {
+                out.states.extend_from_slice(self.state(i));
+                let previous = if i > start {
+                    self.action(i - 1)
+                } else {
+                    &zeros
+                };
+                out.states.extend_from_slice(previous);
+            }
+        }
+        out
+    }
+
     /// Pairs `(observation(t), command(t))` for every row of every record
     /// but those the driver held in (counted in `held_rows`). Every record
     /// must be for `task` and have its dimensions.
@@ -348,12 +411,26 @@ pub struct TrainedAgent {
     pub elapsed: Duration,
 }
 
-/// Trains a noise predictor on `pairs`.
+/// Trains a noise predictor on `pairs`, all of them one run (a chunk
+/// of `config.horizon > 1` actions may then reach into the next
+/// episode: use [`train_runs`] for recorded episodes).
 ///
 /// `progress(epoch, mean_loss, elapsed)` is called after each epoch
 /// (0-based).
 pub fn train(
     pairs: &TrainingPairs,
+    config: &TrainConfig,
+    progress: impl FnMut(usize, f32, Duration),
+) -> Result<TrainedAgent, TrainError> {
+    train_runs(pairs, &[(0, pairs.len())], config, progress)
+}
+
+/// Trains a noise predictor on `pairs`, made of the consecutive `runs`
+/// (`(first pair, length)`, covering every pair in order): an action
+/// chunk never crosses from one run into the next.
+pub fn train_runs(
+    pairs: &TrainingPairs,
+    runs: &[(usize, usize)],
     config: &TrainConfig,
     mut progress: impl FnMut(usize, f32, Duration),
 ) -> Result<TrainedAgent, TrainError> {
@@ -362,10 +439,32 @@ pub fn train(
     if n == 0 || ad == 0 {
         return Err(TrainError::Data("no training pairs".into()));
     }
-    if config.batch_size == 0 || config.epochs == 0 || config.steps == 0 || config.hidden == 0 {
+    if config.batch_size == 0
+        || config.epochs == 0
+        || config.steps == 0
+        || config.hidden == 0
+        || config.horizon == 0
+    {
         return Err(TrainError::Data(
-            "epochs, batch size, steps and hidden width must be positive".into(),
+            "epochs, batch size, steps, hidden width and horizon must be positive".into(),
         ));
+    }
+    let run_end = run_ends(runs, n)?;
+    let horizon = config.horizon;
+    let cd = ad * horizon;
+    let observation_dim = sd;
+    let with_previous;
+    let (pairs, sd) = if config.previous_action {
+        with_previous = pairs.with_previous_actions(runs);
+        (&with_previous, with_previous.state_dim)
+    } else {
+        (pairs, sd)
+    };
+    if !(0.0..=1.0).contains(&config.previous_action_dropout) {
+        return Err(TrainError::Data(format!(
+            "previous-command dropout {} is not in [0, 1]",
+            config.previous_action_dropout
+        )));
     }
     if !(config.noise_ratio.is_finite() && config.noise_ratio >= 0.0) {
         return Err(TrainError::Data(format!(
@@ -395,8 +494,15 @@ pub fn train(
         actions: a_n,
     } = pairs.normalized(config.action_normalization)?;
 
+    let dropout = if config.previous_action {
+        config.previous_action_dropout
+    } else {
+        0.0
+    };
+    // A run's first previous command, zeros, in normalised units.
+    let no_previous: Vec<f32> = state_norm.normalize(&vec![0.0; sd])[observation_dim..].to_vec();
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
-    let init = Weights::init(ad, sd, config.hidden, config.steps, &mut rng);
+    let init = Weights::init(cd, sd, config.hidden, config.steps, &mut rng);
     let init_net = CandleNet::from_weights(&init, &dev)?;
     let vars: Vec<Var> = init_net
         .tensors()
@@ -416,9 +522,9 @@ pub fn train(
 
     let bs = config.batch_size.min(n);
     let mut order: Vec<usize> = (0..n).collect();
-    let mut xs = Vec::with_capacity(bs * (ad + sd));
+    let mut xs = Vec::with_capacity(bs * (cd + sd));
     let mut ks: Vec<u32> = Vec::with_capacity(bs);
-    let mut targets = Vec::with_capacity(bs * ad);
+    let mut targets = Vec::with_capacity(bs * cd);
     let epochs = config.epochs_for(n);
     let mut epoch_losses = Vec::with_capacity(epochs);
     let mut step = 0u64;
@@ -434,20 +540,31 @@ pub fn train(
             for &i in chunk {
                 let k = rng.random_range(0..config.steps);
                 ks.push(k as u32);
-                for j in 0..ad {
-                    let e: f32 = rng.sample(StandardNormal);
-                    targets.push(e);
-                    xs.push(sqrt_ab[k] * a_n[i * ad + j] + sqrt_1mab[k] * e);
+                for h in 0..horizon {
+                    let row = (i + h).min(run_end[i] - 1);
+                    for &a in &a_n[row * ad..(row + 1) * ad] {
+                        let e: f32 = rng.sample(StandardNormal);
+                        targets.push(e);
+                        xs.push(sqrt_ab[k] * a + sqrt_1mab[k] * e);
+                    }
                 }
+                // The previous command hidden now and then, as at a run's
+                // start, so the network cannot lean on it alone.
+                let hide = dropout > 0.0 && rng.random::<f32>() < dropout;
                 for j in 0..sd {
                     let z: f32 = rng.sample(StandardNormal);
-                    xs.push(s_n[i * sd + j] + r * z);
+                    let v = if hide && j >= observation_dim {
+                        no_previous[j - observation_dim]
+                    } else {
+                        s_n[i * sd + j]
+                    };
+                    xs.push(v + r * z);
                 }
             }
             let b = chunk.len();
-            let x = Tensor::from_slice(&xs, (b, ad + sd), &dev)?;
+            let x = Tensor::from_slice(&xs, (b, cd + sd), &dev)?;
             let k = Tensor::from_slice(&ks, b, &dev)?;
-            let target = Tensor::from_slice(&targets, (b, ad), &dev)?;
+            let target = Tensor::from_slice(&targets, (b, cd), &dev)?;
             let pred = net.forward(&x, &k)?;
             let loss = candle_nn::loss::mse(&pred, &target)?;
             opt.backward_step(&loss)?;
@@ -471,10 +588,10 @@ pub fn train(
         step_scale: ema[8..].iter().step_by(2).cloned().collect(),
         step_shift: ema[9..].iter().step_by(2).cloned().collect(),
     };
-    let weights = ema_net.to_weights(ad, sd, config.hidden, config.steps)?;
+    let weights = ema_net.to_weights(cd, sd, config.hidden, config.steps)?;
     let meta = AgentMeta {
         task: pairs.task.clone(),
-        state_dim: sd,
+        state_dim: observation_dim,
         action_dim: ad,
         hidden: config.hidden,
         steps: config.steps,
@@ -482,6 +599,8 @@ pub fn train(
         beta_max: config.beta_max,
         noise_ratio: r,
         training: pairs.summary(epochs, &epoch_losses),
+        horizon,
+        previous_action: config.previous_action,
     };
     let agent = Agent::new(meta, weights, state_norm, action_norm)?;
     Ok(TrainedAgent {
@@ -489,6 +608,28 @@ pub fn train(
         epoch_losses,
         elapsed: start.elapsed(),
     })
+}
+
+/// For each of `n` pairs, the end (exclusive) of the run it is in; an
+/// error unless `runs` cover `0..n` in order.
+fn run_ends(runs: &[(usize, usize)], n: usize) -> Result<Vec<usize>, TrainError> {
+    let mut ends = Vec::with_capacity(n);
+    for &(start, len) in runs {
+        if start != ends.len() {
+            return Err(TrainError::Data(format!(
+                "run at pair {start} does not follow the previous one (at {})",
+                ends.len()
+            )));
+        }
+        ends.resize(start + len, start + len);
+    }
+    if ends.len() != n {
+        return Err(TrainError::Data(format!(
+            "the runs cover {} of {n} pairs",
+            ends.len()
+        )));
+    }
+    Ok(ends)
 }
 
 /// A [`CandleNet`] view of the trainable variables (in [`Weights::named`]

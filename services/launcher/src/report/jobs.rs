@@ -254,14 +254,15 @@ fn collect(plan: &TaskPlan, spec: &DatasetSpec, store: &Store) -> Result<String>
     ))
 }
 
-/// The recipe of `kind`, seeded, with the report's epochs.
-fn recipe(kind: ModelKind, epochs: Option<usize>) -> Recipe {
+/// The recipe of `kind` for episodes at `rate_hz`, seeded, with the
+/// report's epochs.
+fn recipe(kind: ModelKind, rate_hz: f64, epochs: Option<usize>) -> Recipe {
     let seed = TRAINING_SEED;
     let recipe = match kind {
         ModelKind::Diffusion { noise_ratio } => Recipe::Diffusion(TrainConfig {
             seed,
             noise_ratio,
-            ..TrainConfig::default()
+            ..TrainConfig::for_rate(rate_hz)
         }),
         ModelKind::Bc => Recipe::Bc(BcConfig {
             seed,
@@ -291,7 +292,7 @@ fn train_model(plan: &TaskPlan, spec: &ModelSpec, store: &Store, sizes: &Sizes) 
             spec.datasets
         );
     }
-    let recipe = recipe(spec.kind, sizes.epochs);
+    let recipe = recipe(spec.kind, plan.profile.clock.rate_hz, sizes.epochs);
     let data = TrainingData::new(&recipe, &records, plan.profile.task_id()?)?;
     let path = store.model(&spec.name);
     let tmp = path.with_extension("safetensors.tmp");

@@ -1,7 +1,7 @@
 //! Trains the diffusion agent (or, with `--policy bc` / `bc-rnn`, a BC
 //! baseline) on a recorded dataset and writes a model file.
 //!
-//! `teleop-train --dataset DIR --out PATH [--policy diffusion|bc|bc-rnn] [--task NAME (default: the dataset's)] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--action-norm minmax|pct:P|z:C]`
+//! `teleop-train --dataset DIR --out PATH [--policy diffusion|bc|bc-rnn] [--task NAME (default: the dataset's)] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--horizon T] [--previous-action on|off (default: on below 15 Hz)] [--action-norm minmax|pct:P|z:C]`
 
 use std::path::PathBuf;
 
@@ -11,7 +11,7 @@ use teleop_agent::NormalizationKind;
 use teleop_dataset::Dataset;
 use teleop_train::{BcConfig, BcRnnConfig, Recipe, TrainConfig, TrainingData, train_and_save};
 
-const USAGE: &str = "usage: teleop-train --dataset DIR --out PATH [--policy diffusion|bc|bc-rnn] [--task NAME (default: the dataset's)] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--action-norm minmax|pct:P|z:C]";
+const USAGE: &str = "usage: teleop-train --dataset DIR --out PATH [--policy diffusion|bc|bc-rnn] [--task NAME (default: the dataset's)] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--horizon T] [--previous-action on|off (default: on below 15 Hz)] [--action-norm minmax|pct:P|z:C]";
 
 fn main() -> Result<()> {
     // SAFETY: the first statement of main; no other thread exists yet.
@@ -20,6 +20,7 @@ fn main() -> Result<()> {
     let mut out = None;
     let mut task = None;
     let mut config = TrainConfig::default();
+    let mut previous_action = None;
     let mut kind = "diffusion";
     let mut epochs = None;
     let mut args = std::env::args().skip(1);
@@ -51,6 +52,20 @@ fn main() -> Result<()> {
             "--noise-ratio" => {
                 config.noise_ratio = value()?.parse().context("--noise-ratio takes a number")?
             }
+            "--horizon" => {
+                config.horizon = value()?
+                    .parse()
+                    .ok()
+                    .filter(|&t: &usize| t > 0)
+                    .context("--horizon takes a positive count of actions")?
+            }
+            "--previous-action" => {
+                previous_action = Some(match value()?.as_str() {
+                    "on" => true,
+                    "off" => false,
+                    other => bail!("--previous-action takes on or off, not {other:?}"),
+                })
+            }
             "--action-norm" => config.action_normalization = parse_norm(&value()?)?,
             other => bail!("unknown argument {other:?}\n{USAGE}"),
         }
@@ -77,6 +92,14 @@ fn main() -> Result<()> {
             })?
         }
     };
+    let records = data.load_all().context("reading the episodes")?;
+    // Conditioning on the previous command is the default for the rate
+    // the episodes were recorded at (all share one; the pairs check it).
+    config.previous_action = previous_action.unwrap_or_else(|| {
+        records
+            .first()
+            .is_some_and(|r| TrainConfig::for_rate(r.meta.rate_hz).previous_action)
+    });
     let recipe = match kind {
         "bc-rnn" => Recipe::BcRnn(BcRnnConfig {
             batch_size: config.batch_size,
@@ -93,12 +116,20 @@ fn main() -> Result<()> {
         _ => Recipe::Diffusion(config.clone()),
     }
     .with_epochs(epochs);
-    let records = data.load_all().context("reading the episodes")?;
     let training =
         TrainingData::new(&recipe, &records, task).context("reading the training pairs")?;
     let epochs = recipe.epochs_for(training.pairs().len());
     let noise = match &recipe {
-        Recipe::Diffusion(c) => format!(", r {}", c.noise_ratio),
+        Recipe::Diffusion(c) => format!(
+            ", r {}, horizon {}{}",
+            c.noise_ratio,
+            c.horizon,
+            if c.previous_action {
+                ", previous command in the state"
+            } else {
+                ""
+            }
+        ),
         _ => String::new(),
     };
     eprintln!(
