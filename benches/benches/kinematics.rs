@@ -4,6 +4,10 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use teleop_kinematics::hand::{
+    FINGER_JOINTS, Finger, HandIkConfig, HandTargets, couple, fingertip_jacobian, fingertips,
+    solve_hand,
+};
 use teleop_kinematics::panda::{HOME, clamp_to_limits};
 use teleop_kinematics::{IkSolver, forward_kinematics, jacobian, link_frames};
 
@@ -73,5 +77,64 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench);
+/// A half-closed hand: every joint at 40% of its range.
+fn hand_q() -> [f64; FINGER_JOINTS] {
+    let (lo, hi) = (
+        teleop_kinematics::hand::q_min(),
+        teleop_kinematics::hand::q_max(),
+    );
+    let mut q: [f64; FINGER_JOINTS] = core::array::from_fn(|i| lo[i] + 0.4 * (hi[i] - lo[i]));
+    couple(&mut q);
+    q
+}
+
+fn bench_hand(c: &mut Criterion) {
+    let q = hand_q();
+    let wrist = Isometry3::from_parts(
+        Vector3::new(0.4, 0.0, 0.3).into(),
+        UnitQuaternion::from_euler_angles(0.2, -0.3, 0.5),
+    );
+    c.bench_function("hand_fingertips", |b| {
+        b.iter(|| fingertips(black_box(&wrist), black_box(&q)))
+    });
+    c.bench_function("hand_fingertip_jacobian_thumb", |b| {
+        b.iter(|| fingertip_jacobian(black_box(&wrist), Finger::Thumb, black_box(&q)))
+    });
+    let config = HandIkConfig::default();
+    // Tracking: every joint of the target 0.03 rad from the start, as a
+    // hand tracker's frame-to-frame change.
+    let mut goal = q;
+    for (i, v) in goal.iter_mut().enumerate() {
+        *v += if i % 2 == 0 { 0.03 } else { -0.03 };
+    }
+    couple(&mut goal);
+    let track = HandTargets {
+        wrist,
+        tips: fingertips(&wrist, &goal),
+    };
+    let s = solve_hand(&track, &q, &config);
+    println!(
+        "hand tracking: errors {:?} m in {} iterations",
+        s.tip_errors, s.iterations
+    );
+    c.bench_function("hand_ik_tracking", |b| {
+        b.iter(|| solve_hand(black_box(&track), black_box(&q), &config))
+    });
+    // From the open hand to the half-closed one.
+    let open = [0.0; FINGER_JOINTS];
+    let close = HandTargets {
+        wrist,
+        tips: fingertips(&wrist, &q),
+    };
+    let s = solve_hand(&close, &open, &config);
+    println!(
+        "hand open -> half closed: errors {:?} m in {} iterations",
+        s.tip_errors, s.iterations
+    );
+    c.bench_function("hand_ik_open_to_half_closed", |b| {
+        b.iter(|| solve_hand(black_box(&close), black_box(&open), &config))
+    });
+}
+
+criterion_group!(benches, bench, bench_hand);
 criterion_main!(benches);

@@ -1,7 +1,7 @@
 //! Trains the diffusion agent (or, with `--policy bc` / `bc-rnn`, a BC
 //! baseline) on a recorded dataset and writes a model file.
 //!
-//! `teleop-train --dataset DIR --out PATH [--policy diffusion|bc|bc-rnn] [--task NAME (default: the dataset's)] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--horizon T] [--previous-action on|off (default: on below 15 Hz)] [--action-norm minmax|pct:P|z:C]`
+//! `teleop-train --dataset DIR --out PATH [--policy diffusion|bc|bc-rnn] [--task NAME (default: the dataset's)] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--horizon T] [--previous-action on|off (default: on below 15 Hz)] [--previous-action-dropout P] [--action-norm minmax|pct:P|z:C]`
 
 use std::path::PathBuf;
 
@@ -11,7 +11,7 @@ use teleop_agent::NormalizationKind;
 use teleop_dataset::Dataset;
 use teleop_train::{BcConfig, BcRnnConfig, Recipe, TrainConfig, TrainingData, train_and_save};
 
-const USAGE: &str = "usage: teleop-train --dataset DIR --out PATH [--policy diffusion|bc|bc-rnn] [--task NAME (default: the dataset's)] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--horizon T] [--previous-action on|off (default: on below 15 Hz)] [--action-norm minmax|pct:P|z:C]";
+const USAGE: &str = "usage: teleop-train --dataset DIR --out PATH [--policy diffusion|bc|bc-rnn] [--task NAME (default: the dataset's)] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--horizon T] [--previous-action on|off (default: on below 15 Hz)] [--previous-action-dropout P] [--action-norm minmax|pct:P|z:C]";
 
 fn main() -> Result<()> {
     // SAFETY: the first statement of main; no other thread exists yet.
@@ -65,6 +65,13 @@ fn main() -> Result<()> {
                     "off" => false,
                     other => bail!("--previous-action takes on or off, not {other:?}"),
                 })
+            }
+            "--previous-action-dropout" => {
+                config.previous_action_dropout = value()?
+                    .parse()
+                    .ok()
+                    .filter(|p: &f32| (0.0..=1.0).contains(p))
+                    .context("--previous-action-dropout takes a fraction in [0, 1]")?
             }
             "--action-norm" => config.action_normalization = parse_norm(&value()?)?,
             other => bail!("unknown argument {other:?}\n{USAGE}"),

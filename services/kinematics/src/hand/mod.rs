@@ -1,0 +1,14 @@
+//! The dexterous hand: its model ([`model`]: a Shadow-like hand of 22
+//! finger joints on a floating base), forward kinematics and fingertip
+//! Jacobians ([`fk`]), and damped-least-squares IK over the wrist and the
+//! five fingertips ([`ik`]).
+
+pub mod fk;
+pub mod ik;
+pub mod model;
+
+pub use fk::{FingerFrames, finger_frames, fingertip_jacobian, fingertips};
+pub use ik::{HandIkConfig, HandIkSolution, HandTargets, solve_hand};
+pub use model::{
+    CHAINS, FINGER_JOINTS, FINGERS, Finger, HandJoint, couple, joint_at, q_max, q_min,
+};
