@@ -1,10 +1,13 @@
-//! FK, the Jacobian and IK never touch the heap (counted by a wrapping
+//! FK, the Jacobian and IK, the arm's and the hand's, never touch the heap (counted by a wrapping
 //! global allocator; this test binary runs only this one test).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use nalgebra::{Isometry3, Vector3};
+use teleop_kinematics::hand::{
+    FINGER_JOINTS, Finger, HandIkConfig, HandTargets, fingertip_jacobian, fingertips, solve_hand,
+};
 use teleop_kinematics::{IkSolver, forward_kinematics, jacobian, link_frames};
 
 struct Counting;
@@ -37,6 +40,16 @@ fn kinematics_and_ik_do_not_allocate() {
         pose.rotation,
     );
     let far = Isometry3::from_parts(Vector3::new(3.0, 0.0, 0.0).into(), pose.rotation);
+    let open = [0.0; FINGER_JOINTS];
+    let mut bent = [0.4; FINGER_JOINTS];
+    bent[12] = 0.2;
+    let hand = HandTargets {
+        wrist: pose,
+        tips: fingertips(&pose, &bent),
+    };
+    let mut out_of_reach = hand;
+    out_of_reach.tips[4] = (pose.translation.vector + Vector3::new(1.0, 0.0, 0.0)).into();
+    let hand_config = HandIkConfig::default();
     let before = ALLOCATIONS.load(Ordering::SeqCst);
     let mut sink = 0.0;
     for _ in 0..10 {
@@ -45,6 +58,10 @@ fn kinematics_and_ik_do_not_allocate() {
         sink += jacobian(&q)[(0, 0)];
         sink += solver.solve(&near, &q).q[0];
         sink += solver.solve(&far, &q).q[0];
+        sink += fingertips(&pose, &bent)[0].x;
+        sink += fingertip_jacobian(&pose, Finger::Thumb, &bent)[(0, 0)];
+        sink += solve_hand(&hand, &open, &hand_config).q[1];
+        sink += solve_hand(&out_of_reach, &open, &hand_config).q[20];
     }
     let after = ALLOCATIONS.load(Ordering::SeqCst);
     assert!(sink.is_finite());
