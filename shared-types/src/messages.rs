@@ -365,7 +365,11 @@ pub struct OperatorInput {
     pub wrist_orientation: [f32; 4],
     /// Hand closure: 0 open, 1 closed.
     pub grip: f32,
-    /// Fingertip positions for hand tasks (5 x 3), zero otherwise.
+    /// Fingertip positions for hand tasks (5 x 3: first, middle, ring,
+    /// little finger, thumb), in the frame of `wrist_position`, zero
+    /// otherwise. For the hand tasks the wrist orientation follows the
+    /// robot palm's convention: z along the fingers, x toward the thumb,
+    /// the palm facing -y.
     pub fingertips: [f32; FINGERTIP_VALUES],
     /// [`OperatorSource`] as u32.
     pub source: u32,

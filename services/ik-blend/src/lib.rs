@@ -7,11 +7,17 @@
 //! command from `a_h` and the agent's shared action `a_s` when one arrived in
 //! time — [`blend`]; safety limits make the result fit to send to a motor —
 //! [`safety`]. [`IkBlend`] chains the three and is what both the process
-//! ([`run`]) and the in-process experiment runner call.
+//! ([`run`]) and the in-process experiment runner call. For the hand
+//! tasks, [`hand_retarget`] turns a hand tracker's wrist pose and
+//! fingertips into the hand's 28-value `a_h` and [`hand_safety`] bounds
+//! it (not yet chained into the stage: no hand driver exists).
 
 #![warn(missing_docs)]
 
 pub mod blend;
+mod clutch;
+pub mod hand_retarget;
+pub mod hand_safety;
 pub mod retarget;
 pub mod safety;
 pub mod service;
@@ -19,6 +25,8 @@ mod settings;
 mod stage;
 
 pub use blend::{BlendDecision, blend};
+pub use hand_retarget::{HandActionOutput, HandActionSolver, MeasuredHand};
+pub use hand_safety::{HAND_ACTION_DIM, HandLimits};
 pub use retarget::{HumanActionOutput, HumanActionSolver, Retargeting};
 pub use safety::{SafetyCounters, SafetyLimits};
 pub use service::run;

@@ -20,20 +20,16 @@
 //! rotation the agent adds stay for good, since the operator has no
 //! offset to undo it against.
 
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use shared_types::OperatorInput;
 use teleop_kinematics::fk::forward_kinematics;
 use teleop_kinematics::ik::{IkConfig, IkSolver};
 use teleop_kinematics::panda::{DOF, GRIPPER_MAX_WIDTH};
 
+pub use crate::clutch::CLUTCH_JUMP;
+use crate::clutch::Clutch;
 use crate::safety::SafetyLimits;
 use crate::{ACTION_DIM, MeasuredArm};
-
-/// A hand displacement larger than this between two consecutive inputs (m,
-/// after scaling) is taken as a tracking jump (re-acquired tracker, a new
-/// episode whose input does not carry its index), not as motion: the
-/// mapping re-clutches and that tick moves nothing.
-pub const CLUTCH_JUMP: f64 = 0.15;
 
 /// Maps the tracker's wrist frame to the robot's base frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -89,15 +85,6 @@ pub struct HumanActionOutput {
     pub valid: bool,
 }
 
-/// The retargeted hand position of the last input the mapping used, and
-/// the episode it belonged to.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Clutch {
-    episode: u64,
-    tick: u64,
-    hand: Vector3<f64>,
-}
-
 /// Operator input -> `a_h`, relative to the hand position of the previous input
 /// (see the module docs). Keeps that pose between calls: feed it every
 /// input of a run, in order.
@@ -106,7 +93,7 @@ pub struct HumanActionSolver {
     retargeting: Retargeting,
     ik: IkSolver,
     limits: SafetyLimits,
-    clutch: Option<Clutch>,
+    clutch: Clutch,
 }
 
 impl HumanActionSolver {
@@ -116,35 +103,14 @@ impl HumanActionSolver {
             retargeting,
             ik: IkSolver::new(IkConfig::default()),
             limits,
-            clutch: None,
+            clutch: Clutch::default(),
         }
     }
 
     /// Forgets the previous hand position: the next input moves nothing, the
     /// ones after it move the robot by the hand's motion from there.
     pub fn declutch(&mut self) {
-        self.clutch = None;
-    }
-
-    /// The hand's displacement since the previous input, and remembers
-    /// `hand` for the next call. Zero on the first input, on a new episode,
-    /// after a tick gap and on a tracking jump.
-    fn hand_motion(&mut self, episode: u64, tick: u64, hand: Vector3<f64>) -> Vector3<f64> {
-        // Only the motion between consecutive ticks of one episode counts:
-        // after a gap (a missed tick, a restarted operator whose hand
-        // starts elsewhere) the mapping re-clutches.
-        let motion = match self.clutch {
-            Some(prev) if prev.episode == episode && tick == prev.tick.wrapping_add(1) => {
-                Some(hand - prev.hand).filter(|dp| dp.norm() <= CLUTCH_JUMP)
-            }
-            _ => None,
-        };
-        self.clutch = Some(Clutch {
-            episode,
-            tick,
-            hand,
-        });
-        motion.unwrap_or_else(Vector3::zeros)
+        self.clutch.release();
     }
 
     /// `a_h` for `input` from the measured state `arm`: the joint deltas
@@ -167,7 +133,9 @@ impl HumanActionSolver {
             return invalid;
         };
         let seed: [f64; DOF] = arm.q.map(f64::from);
-        let dp = self.hand_motion(input.episode, input.tick, hand.translation.vector);
+        let dp = self
+            .clutch
+            .motion(input.episode, input.tick, hand.translation.vector);
         let tcp = forward_kinematics(&seed);
         let target = Isometry3::from_parts(
             Translation3::from(tcp.translation.vector + dp),
@@ -194,6 +162,7 @@ impl HumanActionSolver {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Vector3;
     use teleop_kinematics::fk::forward_kinematics;
     use teleop_kinematics::panda::HOME;
 

@@ -44,18 +44,12 @@ impl SafetyLimits {
         }
         let mut clamped = false;
         for i in 0..DOF {
-            let step = self.max_joint_step[i];
-            let lo = (Q_MIN[i] as f32 - q[i]).max(-step);
-            let hi = (Q_MAX[i] as f32 - q[i]).min(step);
-            // A joint more than a step past a limit may only move back
-            // toward it, and no faster than a step (below the lower limit
-            // `lo` is positive, above the upper one `hi` is below -step).
-            let (lo, hi) = if lo > hi {
-                if lo > 0.0 { (0.0, step) } else { (-step, 0.0) }
-            } else {
-                (lo, hi)
-            };
-            let v = action[i].clamp(lo, hi);
+            let v = joint_step(
+                q[i],
+                action[i],
+                (Q_MIN[i] as f32, Q_MAX[i] as f32),
+                self.max_joint_step[i],
+            );
             clamped |= v != action[i];
             action[i] = v;
         }
@@ -72,6 +66,22 @@ impl SafetyLimits {
             rejected: false,
         }
     }
+}
+
+/// The change `wanted` of a joint at `q` limited to `step` and to the
+/// range `(min, max)`. A joint more than a step past a limit may only move
+/// back toward it, and no faster than a step.
+pub(crate) fn joint_step(q: f32, wanted: f32, (min, max): (f32, f32), step: f32) -> f32 {
+    let lo = (min - q).max(-step);
+    let hi = (max - q).min(step);
+    // Below the lower limit `lo` is positive, above the upper one `hi` is
+    // below -step.
+    let (lo, hi) = if lo > hi {
+        if lo > 0.0 { (0.0, step) } else { (-step, 0.0) }
+    } else {
+        (lo, hi)
+    };
+    wanted.clamp(lo, hi)
 }
 
 /// A command after the safety limits.
