@@ -1,6 +1,7 @@
 //! Cost of one control tick of each simulated task (the physics substeps
 //! of one tick) at the rates the pipeline runs, one physics step of each
-//! task, plus one ik-blend tick (retargeting, IK, safety) for scale.
+//! task, plus one ik-blend tick (retargeting, IK, safety) for scale, and
+//! one physics step of the free dexterous hand.
 
 use std::hint::black_box;
 
@@ -107,11 +108,50 @@ fn ik_blend_tick(c: &mut Criterion) {
     });
 }
 
+/// One physics step (1/240 s, 8 solver iterations, as the hand needs to
+/// hold a grasp) of the free hand, its fingers moving between an open and
+/// a half-closed shape.
+fn hand_step(c: &mut Criterion) {
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+    use rapier3d::prelude::{PhysicsWorld, Vec3};
+    use teleop_kinematics::hand::{FINGER_JOINTS, couple};
+    use teleop_sim::hand::SimHand;
+
+    let mut world = PhysicsWorld::new();
+    world.gravity = Vec3::new(0.0, 0.0, -9.81);
+    world.integration_parameters.dt = 1.0 / 240.0;
+    world.integration_parameters.num_solver_iterations = 8;
+    let wrist = Isometry3::from_parts(
+        Translation3::new(0.45, 0.0, 0.25),
+        UnitQuaternion::identity(),
+    );
+    let hand = SimHand::build(&mut world, &wrist, &[0.0; FINGER_JOINTS]).expect("hand");
+    let mut closed = [0.8; FINGER_JOINTS];
+    couple(&mut closed);
+    let open = [0.0; FINGER_JOINTS];
+    let mut n = 0u64;
+    c.bench_function("physics_step_hand_free", |b| {
+        b.iter(|| {
+            n += 1;
+            if n.is_multiple_of(120) {
+                let q = if (n / 120).is_multiple_of(2) {
+                    &open
+                } else {
+                    &closed
+                };
+                hand.drive(&mut world, &wrist, q);
+            }
+            world.step();
+        })
+    });
+}
+
 criterion_group!(
     benches,
     physics_step_per_task,
     sim_ticks,
     sim_reset,
-    ik_blend_tick
+    ik_blend_tick,
+    hand_step
 );
 criterion_main!(benches);

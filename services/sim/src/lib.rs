@@ -35,6 +35,7 @@
 pub mod arm;
 pub mod config;
 mod episode;
+pub mod hand;
 mod registry;
 mod task;
 pub mod tasks;
