@@ -36,6 +36,8 @@ pub mod arm;
 pub mod config;
 mod episode;
 pub mod hand;
+#[cfg(test)]
+mod hand_grasp_tests;
 mod registry;
 mod task;
 pub mod tasks;

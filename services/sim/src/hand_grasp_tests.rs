@@ -1,0 +1,110 @@
+//! Evidence for the hand pick-and-place's object and grasp (issue 11 item
+//! 5): a scripted side grasp of an upright can, friction only, aimed at
+//! the can (as an operator watching it aims), over positions of the can
+//! around its nominal place.
+
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use rapier3d::prelude::*;
+use teleop_kinematics::hand::FINGER_JOINTS;
+
+use crate::config::SimConfig;
+use crate::hand::SimHand;
+use crate::world::{new_world, object_groups};
+
+/// The can: radius 3 cm, 10 cm tall, 0.15 kg (REFERENCE's prototype).
+const CAN_RADIUS: f32 = 0.03;
+const CAN_HALF_HEIGHT: f32 = 0.05;
+const CAN_MASS: f32 = 0.15;
+
+/// The palm vertical and facing the can (+x), the thumb up, the fingers
+/// along -y.
+fn side_grasp_orientation() -> UnitQuaternion<f64> {
+    let m = Matrix3::from_columns(&[
+        Vector3::new(0.0, 0.0, 1.0),
+        Vector3::new(-1.0, 0.0, 0.0),
+        Vector3::new(0.0, -1.0, 0.0),
+    ]);
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m))
+}
+
+/// Runs the scripted grasp on a can standing at `(0.45 + dx, dy)`, the
+/// wrist placed relative to the can: a 6 cm approach, the knuckles, then the middle joints and the thumb, a 15 cm
+/// lift over 1 s and a 2 s hold. Returns the can's height at the end (m,
+/// its centre; it started at 0.05).
+fn grasp(dx: f64, dy: f64) -> f64 {
+    let config = SimConfig {
+        solver_iterations: 8,
+        ..SimConfig::default()
+    };
+    let mut w = new_world(&config);
+    let can_at = Vector3::new(0.45 + dx, dy, f64::from(CAN_HALF_HEIGHT));
+    let can = w.insert_body(
+        RigidBodyBuilder::dynamic()
+            .translation(Vec3::new(can_at.x as f32, can_at.y as f32, can_at.z as f32))
+            .can_sleep(false),
+    );
+    w.insert_collider(
+        ColliderBuilder::cylinder(CAN_HALF_HEIGHT, CAN_RADIUS)
+            .rotation(Vec3::new(core::f32::consts::FRAC_PI_2, 0.0, 0.0))
+            .mass(CAN_MASS)
+            .friction(1.2)
+            .friction_combine_rule(CoefficientCombineRule::Max)
+            .collision_groups(object_groups()),
+        Some(can),
+    );
+    let rot = side_grasp_orientation();
+    let wrist = |back: f64, up: f64| {
+        Isometry3::from_parts(
+            Translation3::new(can_at.x - back, can_at.y + 0.11, 0.05 + up),
+            rot,
+        )
+    };
+    let mut q = [0.0; FINGER_JOINTS];
+    let hand = SimHand::build(&mut w, &wrist(0.105, 0.0), &q).expect("hand");
+    let steps = |w: &mut PhysicsWorld, n: usize| (0..n).for_each(|_| w.step());
+    for k in 0..=20 {
+        hand.drive(&mut w, &wrist(0.105 - 0.06 * f64::from(k) / 20.0, 0.0), &q);
+        steps(&mut w, 6);
+    }
+    // FFJ3, MFJ3, RFJ3, LFJ3 first (knuckles before the middle joints).
+    for j in [1, 5, 9, 14] {
+        q[j] = 0.9;
+    }
+    hand.drive(&mut w, &wrist(0.045, 0.0), &q);
+    steps(&mut w, 60);
+    // Then J2 (J1 follows), and the thumb over the can: THJ4, THJ1.
+    for j in [2, 6, 10, 15] {
+        q[j] = 0.9;
+    }
+    q[18] = 1.0;
+    q[21] = 0.6;
+    hand.drive(&mut w, &wrist(0.045, 0.0), &q);
+    steps(&mut w, 90);
+    for k in 0..=40 {
+        hand.drive(&mut w, &wrist(0.045, 0.15 * f64::from(k) / 40.0), &q);
+        steps(&mut w, 6);
+    }
+    steps(&mut w, 480);
+    f64::from(w.bodies[can].translation().z)
+}
+
+#[test]
+fn a_side_grasp_lifts_an_upright_can_by_friction_alone() {
+    // The can at its place and 2 cm off in each direction; held means it
+    // is still at least 12 of the 15 cm up after the 2 s hold.
+    let offsets = [
+        (0.0, 0.0),
+        (0.02, 0.0),
+        (-0.02, 0.0),
+        (0.0, 0.02),
+        (0.0, -0.02),
+    ];
+    let heights: Vec<f64> = offsets.iter().map(|&(dx, dy)| grasp(dx, dy)).collect();
+    let held = heights.iter().filter(|&&z| z > 0.17).count();
+    // Measured 2026-12-18: 4 of 5, the can lifted 12-14 cm. The grasp is
+    // marginal: the same relative motion 2 cm toward +y does not close on
+    // the can (contacts differ by rounding). On a fixed trajectory aimed
+    // at the nominal place it held 2 of 5, as REFERENCE's prototype found
+    // (aim at the object).
+    assert!(held >= 4, "held {held} of 5; can heights {heights:?}");
+}
