@@ -474,7 +474,7 @@ static SPECS: [ServiceSpec; 12] = [
     ServiceSpec {
         id: ServiceId::AssistRequest,
         name: services::ASSIST_REQUEST,
-        type_name: "teleop.AssistRequest.v1",
+        type_name: "teleop.AssistRequest.v2",
         publisher: Role::IkBlend,
         notifies: true,
         subscribers: &[sub(Role::Assist, 8, true, OnDemand)],

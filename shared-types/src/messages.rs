@@ -532,16 +532,17 @@ action_accessors!(Command);
 /// | 16 | gamma | f32 |
 /// | 20 | state_len | u32 |
 /// | 24 | action_len | u32 |
-/// | 28 | _reserved | u32 |
+/// | 28 | previous_len | u32 (0: no previous command) |
 /// | 32 | state | [f32; 64] |
 /// | 288 | human_action | [f32; 32] |
-/// | 416 | deadline_ns | u64 (monotonic; a reply after it is ignored) |
-/// | 424 | stamps | [`StageStamps`] |
+/// | 416 | previous_command | [f32; 32] |
+/// | 544 | deadline_ns | u64 (monotonic; a reply after it is ignored) |
+/// | 552 | stamps | [`StageStamps`] |
 ///
-/// Size 488, alignment 8.
+/// Size 616, alignment 8.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
-#[cfg_attr(feature = "ipc", type_name("teleop.AssistRequest.v1"))]
+#[cfg_attr(feature = "ipc", type_name("teleop.AssistRequest.v2"))]
 #[repr(C)]
 pub struct AssistRequest {
     /// Tick.
@@ -554,12 +555,17 @@ pub struct AssistRequest {
     pub state_len: u32,
     /// Valid entries of `human_action`.
     pub action_len: u32,
-    /// Always 0.
-    pub _reserved: u32,
+    /// Valid entries of `previous_command`: 0 when ik-blend sent no
+    /// command for the tick before in this episode.
+    pub previous_len: u32,
     /// The observation `s`.
     pub state: [f32; STATE_CAPACITY],
     /// The human action `a_h`.
     pub human_action: [f32; ACTION_CAPACITY],
+    /// The command ik-blend sent for the tick before (after the blend and
+    /// the safety limits): what an agent conditioned on the previous
+    /// command learned from.
+    pub previous_command: [f32; ACTION_CAPACITY],
     /// Monotonic time after which ik-blend no longer waits for the reply.
     pub deadline_ns: u64,
     /// Stage timestamps.
@@ -574,9 +580,10 @@ impl Default for AssistRequest {
             gamma: 0.0,
             state_len: 0,
             action_len: 0,
-            _reserved: 0,
+            previous_len: 0,
             state: [0.0; STATE_CAPACITY],
             human_action: [0.0; ACTION_CAPACITY],
+            previous_command: [0.0; ACTION_CAPACITY],
             deadline_ns: 0,
             stamps: StageStamps::default(),
         }
@@ -598,6 +605,16 @@ impl AssistRequest {
     pub fn set(&mut self, state: &[f32], human_action: &[f32]) {
         self.state_len = store(&mut self.state, state);
         self.action_len = store(&mut self.human_action, human_action);
+    }
+
+    /// The previous command, when there is one.
+    pub fn previous_command(&self) -> Option<&[f32]> {
+        (self.previous_len > 0).then(|| view(&self.previous_command, self.previous_len))
+    }
+
+    /// Stores the previous command.
+    pub fn set_previous_command(&mut self, command: &[f32]) {
+        self.previous_len = store(&mut self.previous_command, command);
     }
 }
 
@@ -858,7 +875,7 @@ mod tests {
         assert_eq!((size_of::<Command>(), align_of::<Command>()), (224, 8));
         assert_eq!(
             (size_of::<AssistRequest>(), align_of::<AssistRequest>()),
-            (488, 8)
+            (616, 8)
         );
         assert_eq!(
             (size_of::<AssistReply>(), align_of::<AssistReply>()),
@@ -907,8 +924,9 @@ mod tests {
         assert_eq!(offset_of!(Command, stamps), 160);
         assert_eq!(offset_of!(AssistRequest, state), 32);
         assert_eq!(offset_of!(AssistRequest, human_action), 288);
-        assert_eq!(offset_of!(AssistRequest, deadline_ns), 416);
-        assert_eq!(offset_of!(AssistRequest, stamps), 424);
+        assert_eq!(offset_of!(AssistRequest, previous_command), 416);
+        assert_eq!(offset_of!(AssistRequest, deadline_ns), 544);
+        assert_eq!(offset_of!(AssistRequest, stamps), 552);
         assert_eq!(offset_of!(AssistReply, values), 32);
         assert_eq!(offset_of!(CommandReceipt, source), 40);
         assert_eq!(offset_of!(CommandReceipt, stamps), 48);

@@ -15,8 +15,8 @@
 //! all).
 //!
 //! Two options look beyond one tick ([`AgentMeta`]): conditioning on the
-//! previous command (`previous_action`: the state is `[s, a_prev]`, kept
-//! by the caller with [`crate::PreviousCommand`]), and action chunking
+//! previous command (`previous_action`: the state is `[s, a_prev]`, built
+//! with [`crate::PreviousCommand`]), and action chunking
 //! (`horizon`: the network denoises the next `horizon` actions, the human
 //! action held across the chunk, and the first is returned).
 
@@ -85,8 +85,9 @@ pub struct AgentMeta {
     pub horizon: usize,
     /// Whether the network is conditioned on the previous command as well
     /// as the observation: its input state is `[s, a_prev]`
-    /// ([`AgentMeta::condition_dim`] values; the caller keeps `a_prev`,
-    /// zeros at an episode's start). False in files from before it.
+    /// ([`AgentMeta::condition_dim`] values; `a_prev` is the command
+    /// executed a tick before, zeros at an episode's start, built with
+    /// [`crate::PreviousCommand`]). False in files from before it.
     #[serde(default)]
     pub previous_action: bool,
 }

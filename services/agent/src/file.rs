@@ -172,11 +172,25 @@ pub fn load_any(path: &Path) -> Result<Agent, AgentError> {
         serde_json::from_str(json).map_err(|e| malformed(path, format!("metadata: {e}")))?;
     let tensors = SafeTensors::deserialize(&buffer).map_err(|e| malformed(path, e.to_string()))?;
     let a = &meta.agent;
+    // Dimensions from the file: no product or sum of them may overflow.
     let chunk_dim = a
         .action_dim
         .checked_mul(a.horizon)
         .filter(|&d| d > 0)
-        .ok_or_else(|| malformed(path, format!("horizon {} is invalid", a.horizon)))?;
+        .ok_or_else(|| {
+            malformed(
+                path,
+                format!(
+                    "action dims {} x horizon {} are invalid",
+                    a.action_dim, a.horizon
+                ),
+            )
+        })?;
+    let previous = if a.previous_action { a.action_dim } else { 0 };
+    a.state_dim
+        .checked_add(previous)
+        .and_then(|c| c.checked_add(chunk_dim))
+        .ok_or_else(|| malformed(path, format!("state dims {} are invalid", a.state_dim)))?;
     let mut w = Weights {
         action_dim: chunk_dim,
         state_dim: a.condition_dim(),

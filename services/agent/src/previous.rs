@@ -1,49 +1,41 @@
-//! The previous command an agent with [`AgentMeta::previous_action`] is
-//! conditioned on, kept by whoever calls the sampler (the assist stage)
-//! between an episode's ticks.
+//! The sampler input of an agent with [`AgentMeta::previous_action`]:
+//! the observation followed by the previous command.
 //!
-//! The agent learns from recorded runs where the previous command is
-//! the one executed a tick before (zeros at a run's start). At run time
-//! the caller records what it answered; when the ticks are not
-//! consecutive (a tick without a request, e.g. at gamma 0, or a new
-//! episode) it uses the fallback it is given instead: the operator's
-//! action of this tick in shared control (the best guess of the motion
-//! so far), zeros for the agent alone.
+//! The agent learns from recorded runs where the previous command is the
+//! one executed a tick before, zeros at a run's start. At run time ik-blend
+//! sends the command of the tick before with each request
+//! (`AssistRequest::previous_command`); without one (an episode's first
+//! tick, a tick without a command) the input gets zeros, as in training.
 
 use crate::AgentMeta;
 
-/// The sampler input `[s, a_prev]` and what it was built from.
+/// A buffer for `[s, a_prev]`, so building it allocates nothing.
 #[derive(Debug, Clone)]
 pub struct PreviousCommand {
     enabled: bool,
     state_dim: usize,
     input: Vec<f32>,
-    /// `(episode, tick)` of the recorded command.
-    recorded: Option<(u64, u64)>,
 }
 
 impl PreviousCommand {
-    /// Memory for `meta`'s agent (a no-op for one not conditioned on the
-    /// previous command).
+    /// The buffer for `meta`'s agent (a pass-through for one not
+    /// conditioned on the previous command).
     pub fn for_agent(meta: &AgentMeta) -> Self {
         Self {
             enabled: meta.previous_action,
             state_dim: meta.state_dim,
             input: vec![0.0; meta.condition_dim()],
-            recorded: None,
         }
     }
 
-    /// The sampler's state for the observation `state` at `tick` of
-    /// `episode`: `state` itself, or `state` followed by the command
-    /// recorded for the tick before (else `fallback`). `None` when
-    /// `state` or `fallback` has the wrong length.
+    /// The sampler's state for the observation `state` and the command of
+    /// the tick before (`None`: zeros): `state` itself for an agent not
+    /// conditioned on it. `None` when a length is wrong or the previous
+    /// command is not finite.
     pub fn input<'a>(
         &'a mut self,
         state: &'a [f32],
-        episode: u64,
-        tick: u64,
-        fallback: Option<&[f32]>,
+        previous: Option<&[f32]>,
     ) -> Option<&'a [f32]> {
         if !self.enabled {
             return Some(state);
@@ -51,35 +43,16 @@ impl PreviousCommand {
         if state.len() != self.state_dim {
             return None;
         }
-        let follows = tick
-            .checked_sub(1)
-            .is_some_and(|before| self.recorded == Some((episode, before)));
-        let (s, previous) = self.input.split_at_mut(self.state_dim);
+        let (s, slot) = self.input.split_at_mut(self.state_dim);
         s.copy_from_slice(state);
-        if !follows {
-            self.recorded = None;
-            match fallback {
-                Some(f) if f.len() == previous.len() => previous.copy_from_slice(f),
-                Some(_) => return None,
-                None => previous.fill(0.0),
+        match previous {
+            Some(p) if p.len() == slot.len() && p.iter().all(|v| v.is_finite()) => {
+                slot.copy_from_slice(p)
             }
+            Some(_) => return None,
+            None => slot.fill(0.0),
         }
         Some(&self.input)
-    }
-
-    /// Records `command`, the answer to `tick` of `episode`, for the next
-    /// tick (ignored unless it has the action's length).
-    pub fn record(&mut self, episode: u64, tick: u64, command: &[f32]) {
-        if !self.enabled {
-            return;
-        }
-        let previous = &mut self.input[self.state_dim..];
-        if command.len() == previous.len() {
-            previous.copy_from_slice(command);
-            self.recorded = Some((episode, tick));
-        } else {
-            self.recorded = None;
-        }
     }
 }
 
@@ -108,34 +81,21 @@ mod tests {
     fn an_unconditioned_agent_gets_the_observation() {
         let mut p = PreviousCommand::for_agent(&meta(false));
         let s = [1.0, 2.0];
-        assert_eq!(p.input(&s, 0, 5, None), Some(&s[..]));
+        assert_eq!(p.input(&s, Some(&[9.0])), Some(&s[..]));
     }
 
     #[test]
-    fn the_recorded_command_follows_only_the_next_tick_of_its_episode() {
+    fn the_previous_command_follows_the_observation_or_zeros() {
         let mut p = PreviousCommand::for_agent(&meta(true));
         let s = [1.0, 2.0];
-        let human = [0.5, 0.5, 0.5];
-        // Nothing recorded: the fallback, or zeros.
         assert_eq!(
-            p.input(&s, 0, 0, Some(&human)).unwrap(),
-            &[1.0, 2.0, 0.5, 0.5, 0.5]
-        );
-        assert_eq!(p.input(&s, 0, 0, None).unwrap(), &[1.0, 2.0, 0.0, 0.0, 0.0]);
-        p.record(0, 7, &[0.1, 0.2, 0.3]);
-        assert_eq!(
-            p.input(&s, 0, 8, Some(&human)).unwrap(),
+            p.input(&s, Some(&[0.1, 0.2, 0.3])).unwrap(),
             &[1.0, 2.0, 0.1, 0.2, 0.3]
         );
-        // A skipped tick or another episode: the fallback.
-        assert_eq!(
-            p.input(&s, 0, 9, Some(&human)).unwrap(),
-            &[1.0, 2.0, 0.5, 0.5, 0.5]
-        );
-        p.record(0, 7, &[0.1, 0.2, 0.3]);
-        assert_eq!(p.input(&s, 1, 8, None).unwrap(), &[1.0, 2.0, 0.0, 0.0, 0.0]);
-        // Wrong lengths are refused.
-        assert!(p.input(&[1.0], 0, 8, None).is_none());
-        assert!(p.input(&s, 0, 8, Some(&[1.0])).is_none());
+        assert_eq!(p.input(&s, None).unwrap(), &[1.0, 2.0, 0.0, 0.0, 0.0]);
+        // Wrong lengths and non-finite commands are refused.
+        assert!(p.input(&[1.0], None).is_none());
+        assert!(p.input(&s, Some(&[1.0])).is_none());
+        assert!(p.input(&s, Some(&[0.0, f32::NAN, 0.0])).is_none());
     }
 }

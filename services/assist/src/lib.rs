@@ -152,8 +152,10 @@ impl AssistStage {
     /// longer waits for it.
     ///
     /// The diffusion agent's noise is seeded with
-    /// `sampling_seed(run_seed, request.episode, request.tick)`, so the same
-    /// request always gets the same reply. The reply carries the request's
+    /// `sampling_seed(run_seed, request.episode, request.tick)`, and an
+    /// agent conditioned on the previous command reads it from the request
+    /// (`AssistRequest::previous_command`), so the same request always gets
+    /// the same reply. The reply carries the request's
     /// tick, episode and stamps plus [`Stage::AssistReply`]; its values are
     /// always finite (a failed sample is [`STATUS_REJECTED`] with no values).
     /// `denoise_steps` is 0 for a BC policy.
@@ -174,14 +176,7 @@ impl AssistStage {
                     request.episode,
                     request.tick,
                 ));
-                // Without last tick's answer, the operator's action is the
-                // best guess of the motion so far; the agent alone has none.
-                let fallback = match self.mode {
-                    AssistMode::Shared => Some(request.human_action()),
-                    AssistMode::Autonomous => None,
-                };
-                let state =
-                    previous.input(request.state(), request.episode, request.tick, fallback);
+                let state = previous.input(request.state(), request.previous_command());
                 let ok = match (state, self.mode) {
                     (None, _) => false,
                     (Some(state), AssistMode::Shared) => agent.shared_into(
@@ -196,14 +191,6 @@ impl AssistStage {
                         agent.autonomous_into(state, &mut rng, scratch, &mut self.out)
                     }
                 };
-                // What ik-blend executes: this answer, or the human's
-                // action when there is none.
-                let executed = if ok {
-                    &self.out[..]
-                } else {
-                    request.human_action()
-                };
-                previous.record(request.episode, request.tick, executed);
                 (ok, agent.schedule().step_for_gamma(gamma) as u32 + 1)
             }
             Engine::Bc {
@@ -379,7 +366,7 @@ mod tests {
     use rand::Rng;
     use rand_distr::StandardNormal;
     use shared_types::TaskId;
-    use teleop_train::{BcConfig, TrainConfig, TrainingPairs, train, train_bc};
+    use teleop_train::{BcConfig, TrainConfig, TrainingPairs, train, train_bc, train_runs};
 
     fn tiny_agent() -> Agent {
         let spec = TaskId::GripperPickPlace.spec();
@@ -406,6 +393,49 @@ mod tests {
             ..TrainConfig::default()
         };
         train(&pairs, &config, |_, _, _| {}).expect("train").agent
+    }
+
+    #[test]
+    fn an_agent_conditioned_on_the_previous_command_reads_it_from_the_request() {
+        let spec = TaskId::GripperPickPlace.spec();
+        let (sd, ad) = (spec.observation_dim, spec.action_dim);
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let mut pairs = TrainingPairs::new(spec.name, sd, ad);
+        for _ in 0..128 {
+            let s: Vec<f32> = (0..sd).map(|_| rng.sample(StandardNormal)).collect();
+            let a: Vec<f32> = (0..ad).map(|_| rng.random_range(-0.5..0.5)).collect();
+            pairs.push(&s, &a).expect("pair");
+        }
+        let config = TrainConfig {
+            epochs: 2,
+            min_steps: 0,
+            hidden: 32,
+            steps: 10,
+            previous_action: true,
+            ..TrainConfig::default()
+        };
+        let agent = train_runs(&pairs, &[(0, 64), (64, 64)], &config, |_, _, _| {})
+            .expect("train")
+            .agent;
+        let mut stage = AssistStage::new(agent, 9);
+        let mut with = |previous: Option<&[f32]>| {
+            let mut r = request(5, 0.75);
+            if let Some(p) = previous {
+                r.set_previous_command(p);
+            }
+            stage.reply(&r, 0).expect("in time")
+        };
+        let a = with(Some(&[0.2; 8]));
+        // The same request, the same reply; another previous command, another.
+        assert_eq!(with(Some(&[0.2; 8])).values, a.values);
+        assert_ne!(with(Some(&[-0.2; 8])).values, a.values);
+        assert_eq!(a.status, STATUS_OK);
+        // None: zeros, as at an episode's start in training.
+        assert_eq!(with(None).values, with(Some(&[0.0; 8])).values);
+        // A non-finite previous command is rejected, not sampled.
+        let mut bad = [0.0f32; 8];
+        bad[3] = f32::NAN;
+        assert_eq!(with(Some(&bad)).status, STATUS_REJECTED);
     }
 
     fn request(tick: u64, gamma: f32) -> AssistRequest {

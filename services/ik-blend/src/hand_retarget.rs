@@ -107,7 +107,7 @@ impl HandActionSolver {
         let mut action = [0.0f32; HAND_ACTION_DIM];
         for (i, a) in action[..FINGER_JOINTS].iter_mut().enumerate() {
             let step = self.limits.max_joint_step;
-            *a = ((solution.q[i] - hand.q[i]) as f32).clamp(-step, step);
+            *a = ((solution.q[i] - hand.q[i]) as f32).max(-step).min(step);
         }
         let w = FINGER_JOINTS;
         let dp = wrist.translation.vector - hand.wrist.translation.vector;

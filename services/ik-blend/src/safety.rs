@@ -81,7 +81,8 @@ pub(crate) fn joint_step(q: f32, wanted: f32, (min, max): (f32, f32), step: f32)
     } else {
         (lo, hi)
     };
-    wanted.clamp(lo, hi)
+    // max/min, not clamp: a NaN or negative step must not panic.
+    wanted.max(lo).min(hi)
 }
 
 /// A command after the safety limits.

@@ -85,6 +85,8 @@ pub struct IkBlendStage {
     ik_blend: IkBlend,
     gamma: f32,
     pending: Option<Pending>,
+    /// The last command sent: the next request's previous command.
+    last_command: Option<Command>,
     non_finite_warning: Throttle,
 }
 
@@ -102,6 +104,7 @@ impl IkBlendStage {
             ik_blend: IkBlend::with_action_dim(Retargeting::default(), limits, action_dim),
             gamma,
             pending: None,
+            last_command: None,
             non_finite_warning: Throttle::per_second(),
         })
     }
@@ -162,6 +165,15 @@ impl IkBlendStage {
                 ..AssistRequest::default()
             };
             r.set(obs.values(), &human.action[..dim]);
+            // The command of the tick before in this episode, as sent (the
+            // driver may still have dropped it as late: it cannot tell us).
+            let before = obs.tick.checked_sub(1);
+            if let Some(c) = self
+                .last_command
+                .filter(|c| c.episode == obs.episode && Some(c.tick) == before)
+            {
+                r.set_previous_command(c.action());
+            }
             r
         });
         self.pending = Some(Pending {
@@ -201,6 +213,7 @@ impl IkBlendStage {
             ..Command::default()
         };
         command.set_action(&out.command[..self.ik_blend.action_dim()]);
+        self.last_command = Some(command);
         if out.flags & Command::FLAG_NON_FINITE != 0 {
             warn_throttled!(
                 self.non_finite_warning,
@@ -223,6 +236,7 @@ impl IkBlendStage {
             ..Command::default()
         };
         command.set_action(&[0.0; ACTION_DIM][..self.ik_blend.action_dim()]);
+        self.last_command = Some(command);
         command
     }
 }
@@ -301,5 +315,53 @@ mod tests {
         let b = stage2.on_input(&obs, &input, false).human;
         assert_eq!(a.action(), b.action());
         assert_eq!(clean.action().len(), 7);
+    }
+
+    #[test]
+    fn a_request_carries_the_command_of_the_tick_before_in_its_episode() {
+        let limits = SafetyLimits::for_period(0.05, 0.5, 0.1);
+        let mut stage = IkBlendStage::new(TaskId::GripperPickPlace, 0.5, limits).expect("stage");
+        let home = teleop_kinematics::panda::HOME;
+        let mut obs = Observation::default();
+        obs.set_values(&[0.0; 27]);
+        for (q, h) in obs.robot.joint_positions.iter_mut().zip(home) {
+            *q = h as f32;
+        }
+        let tcp = teleop_kinematics::fk::forward_kinematics(&home);
+        let (p, r) = (tcp.translation.vector, tcp.rotation);
+        let mut input = OperatorInput {
+            valid: 1,
+            wrist_position: [p.x as f32, p.y as f32, p.z as f32],
+            wrist_orientation: [r.i as f32, r.j as f32, r.k as f32, r.w as f32],
+            ..OperatorInput::default()
+        };
+        let mut tick = |stage: &mut IkBlendStage, episode: u64, t: u64, reply: Option<[f32; 8]>| {
+            (obs.tick, obs.episode, input.tick, input.episode) = (t, episode, t, episode);
+            let request = stage.on_input(&obs, &input, true).request.expect("request");
+            let answer = reply.map(|a| {
+                let mut r = AssistReply {
+                    tick: t,
+                    episode,
+                    ..AssistReply::default()
+                };
+                r.set_action(&a);
+                r
+            });
+            let command = stage.on_reply(answer.as_ref());
+            (request, command)
+        };
+        let agent = [0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.0];
+        let (first, _) = tick(&mut stage, 0, 0, Some(agent));
+        assert!(first.previous_command().is_none(), "nothing before");
+        // Tick 1 carries the command sent for tick 0: the agent's.
+        let (second, _) = tick(&mut stage, 0, 1, None);
+        assert_eq!(second.previous_command(), Some(&agent[..]));
+        // Tick 3 after tick 1, or another episode: none.
+        let (gap, _) = tick(&mut stage, 0, 3, None);
+        assert!(gap.previous_command().is_none());
+        let (other, sent) = tick(&mut stage, 1, 4, None);
+        assert!(other.previous_command().is_none());
+        let (next, _) = tick(&mut stage, 1, 5, None);
+        assert_eq!(next.previous_command(), Some(sent.action()));
     }
 }

@@ -8,7 +8,10 @@
 //!   with force-based position motors (1e5 N/m, 2e3 N s/m; 2e3 N m/rad,
 //!   40 N m s/rad). A kinematic root would ignore its target and
 //!   teleporting it would shove objects (REFERENCE, "rapier3d 0.36 notes").
-//!   The Euler angles are singular at a pitch of +-90 deg.
+//!   The Euler angles are singular at a pitch of +-90 deg (a side grasp
+//!   with the fingers horizontal sits on it: the yaw and roll targets then
+//!   swing widely for small changes); each revolute target is taken the
+//!   short way round from where the joint is.
 //! - **Fingers**: every body has the frame of the matching kinematics
 //!   joint (after it turned), so body poses compare directly with
 //!   [`teleop_kinematics::hand::finger_frames`]. Force-based position
@@ -303,11 +306,7 @@ impl SimHand {
 
     /// The measured finger joints (rad).
     pub fn q(&self, world: &PhysicsWorld) -> [f64; FINGER_JOINTS] {
-        self.finger_joints.map(|h| {
-            let (mb, id) = world.multibody_joints.get(h).expect("hand joint handle");
-            let link = mb.link(id).expect("hand link");
-            f64::from(link.joint().coords()[3])
-        })
+        self.finger_joints.map(|h| joint_coord(world, h, 3))
     }
 
     /// The five fingertips (the distal bodies' tip points), in
@@ -336,14 +335,17 @@ impl SimHand {
             } else {
                 BASE_ANGULAR_GAINS
             };
-            set_motor(
-                world,
-                self.base_joints[i],
-                motor_axis(linear),
-                coords[i],
-                k,
-                c,
-            );
+            let target = if linear {
+                coords[i]
+            } else {
+                // The short way round from where the joint is: Euler angles
+                // wrap at +-pi, the joint does not.
+                let now = joint_coord(world, self.base_joints[i], 3);
+                let d = (coords[i] - now + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                    - std::f64::consts::PI;
+                now + d
+            };
+            set_motor(world, self.base_joints[i], motor_axis(linear), target, k, c);
         }
         let mut target = *q;
         teleop_kinematics::hand::couple(&mut target);
@@ -360,6 +362,13 @@ impl SimHand {
             .get(i)
             .map(|&b| iso_of(world.bodies[b].position()))
     }
+}
+
+/// Coordinate `k` of joint `h` (3: a revolute's angle, 0: a prismatic's
+/// position).
+fn joint_coord(world: &PhysicsWorld, h: MultibodyJointHandle, k: usize) -> f64 {
+    let (mb, id) = world.multibody_joints.get(h).expect("hand joint handle");
+    f64::from(mb.link(id).expect("hand link").joint().coords()[k])
 }
 
 fn set_motor(

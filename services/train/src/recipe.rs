@@ -67,7 +67,8 @@ impl Recipe {
 pub enum TrainingData {
     /// `(state, action)` pairs (the diffusion agent and BC).
     Pairs(TrainingPairs),
-    /// Runs of consecutive pairs (BC-RNN).
+    /// Runs of consecutive pairs (BC-RNN; the diffusion agent with action
+    /// chunks or the previous command).
     Sequences(SequencePairs),
 }
 

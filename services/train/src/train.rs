@@ -413,7 +413,8 @@ pub struct TrainedAgent {
 
 /// Trains a noise predictor on `pairs`, all of them one run (a chunk
 /// of `config.horizon > 1` actions may then reach into the next
-/// episode: use [`train_runs`] for recorded episodes).
+/// episode: use [`train_runs`] for recorded episodes; an agent
+/// conditioned on the previous command is refused here).
 ///
 /// `progress(epoch, mean_loss, elapsed)` is called after each epoch
 /// (0-based).
@@ -422,6 +423,12 @@ pub fn train(
     config: &TrainConfig,
     progress: impl FnMut(usize, f32, Duration),
 ) -> Result<TrainedAgent, TrainError> {
+    if config.previous_action {
+        return Err(TrainError::Data(
+            "an agent conditioned on the previous command needs the episodes' runs (train_runs)"
+                .into(),
+        ));
+    }
     train_runs(pairs, &[(0, pairs.len())], config, progress)
 }
 

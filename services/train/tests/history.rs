@@ -102,20 +102,20 @@ fn an_agent_conditioned_on_the_previous_command_keeps_its_direction() {
 }
 
 #[test]
-fn the_previous_command_memory_feeds_the_agent_what_it_answered() {
+fn fed_its_own_commands_the_agent_keeps_the_operators_direction() {
     let agent = &with_previous().agent;
-    let mut memory = PreviousCommand::for_agent(agent.meta());
+    let mut input = PreviousCommand::for_agent(agent.meta());
     let mut scratch = agent.scratch();
-    let mut out = [0.0f32; 2];
     let mut rng = ChaCha8Rng::seed_from_u64(5);
-    // The operator pushes down; from then on the agent keeps going down on
-    // its own answers alone.
-    let human = [-SPEED, -SPEED];
+    // The operator pushed down once; from then on the agent keeps going
+    // down on its own commands alone.
+    let mut previous = [-SPEED, -SPEED];
     for tick in 0..10 {
-        let input = memory.input(&STATE, 0, tick, Some(&human)).unwrap();
-        assert!(agent.autonomous_into(input, &mut rng, &mut scratch, &mut out));
-        memory.record(0, tick, &out);
+        let state = input.input(&STATE, Some(&previous)).unwrap();
+        let mut out = [0.0f32; 2];
+        assert!(agent.autonomous_into(state, &mut rng, &mut scratch, &mut out));
         assert!(out[0] < 0.0 && out[1] < 0.0, "tick {tick}: {out:?}");
+        previous = out;
     }
 }
 
