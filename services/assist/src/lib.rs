@@ -373,14 +373,20 @@ mod tests {
         agent_for(spec.name, spec.observation_dim, spec.action_dim)
     }
 
-    fn agent_for(task: &str, sd: usize, ad: usize) -> Agent {
-        let mut rng = ChaCha8Rng::seed_from_u64(3);
+    /// 128 pairs of normal states and uniform actions in [-0.5, 0.5).
+    fn random_pairs(task: &str, sd: usize, ad: usize, seed: u64) -> TrainingPairs {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut pairs = TrainingPairs::new(task, sd, ad);
         for _ in 0..128 {
             let s: Vec<f32> = (0..sd).map(|_| rng.sample(StandardNormal)).collect();
             let a: Vec<f32> = (0..ad).map(|_| rng.random_range(-0.5..0.5)).collect();
             pairs.push(&s, &a).expect("pair");
         }
+        pairs
+    }
+
+    fn agent_for(task: &str, sd: usize, ad: usize) -> Agent {
+        let mut pairs = random_pairs(task, sd, ad, 3);
         pairs.episodes = 1;
         pairs.successes = 1;
         let config = TrainConfig {
@@ -398,14 +404,7 @@ mod tests {
     #[test]
     fn an_agent_conditioned_on_the_previous_command_reads_it_from_the_request() {
         let spec = TaskId::GripperPickPlace.spec();
-        let (sd, ad) = (spec.observation_dim, spec.action_dim);
-        let mut rng = ChaCha8Rng::seed_from_u64(4);
-        let mut pairs = TrainingPairs::new(spec.name, sd, ad);
-        for _ in 0..128 {
-            let s: Vec<f32> = (0..sd).map(|_| rng.sample(StandardNormal)).collect();
-            let a: Vec<f32> = (0..ad).map(|_| rng.random_range(-0.5..0.5)).collect();
-            pairs.push(&s, &a).expect("pair");
-        }
+        let pairs = random_pairs(spec.name, spec.observation_dim, spec.action_dim, 4);
         let config = TrainConfig {
             epochs: 2,
             min_steps: 0,
@@ -529,14 +528,7 @@ mod tests {
 
     fn tiny_bc() -> BcPolicy {
         let spec = TaskId::GripperPickPlace.spec();
-        let (sd, ad) = (spec.observation_dim, spec.action_dim);
-        let mut rng = ChaCha8Rng::seed_from_u64(4);
-        let mut pairs = TrainingPairs::new(spec.name, sd, ad);
-        for _ in 0..128 {
-            let s: Vec<f32> = (0..sd).map(|_| rng.sample(StandardNormal)).collect();
-            let a: Vec<f32> = (0..ad).map(|_| rng.random_range(-0.5..0.5)).collect();
-            pairs.push(&s, &a).expect("pair");
-        }
+        let mut pairs = random_pairs(spec.name, spec.observation_dim, spec.action_dim, 4);
         pairs.episodes = 1;
         let config = BcConfig {
             epochs: 2,
