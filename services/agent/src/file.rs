@@ -299,3 +299,55 @@ pub(crate) fn malformed(path: &Path, what: String) -> AgentError {
         what,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::agent::TrainingSummary;
+    use rand::SeedableRng;
+
+    /// A model file as written before `horizon` and `previous_action`
+    /// existed: its metadata has neither.
+    #[test]
+    fn a_file_from_before_chunking_and_the_previous_command_loads_as_before() {
+        let (sd, ad) = (3, 2);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let weights = Weights::init(ad, sd, 8, 4, &mut rng);
+        let meta = AgentMeta {
+            task: "synthetic".into(),
+            state_dim: sd,
+            action_dim: ad,
+            hidden: 8,
+            steps: 4,
+            beta_min: 1e-4,
+            beta_max: 0.1,
+            noise_ratio: 0.1,
+            training: TrainingSummary::default(),
+            horizon: 1,
+            previous_action: false,
+        };
+        let file = FileMeta {
+            agent: meta.clone(),
+            state_min: vec![-1.0; sd],
+            state_max: vec![1.0; sd],
+            action_min: vec![-1.0; ad],
+            action_max: vec![1.0; ad],
+        };
+        let mut json: serde_json::Value = serde_json::to_value(&file).expect("json");
+        let agent = json["agent"].as_object_mut().expect("object");
+        assert!(agent.remove("horizon").is_some());
+        assert!(agent.remove("previous_action").is_some());
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("old.safetensors");
+        write_file(
+            &path,
+            FORMAT_NAME,
+            ("agent", json.to_string()),
+            weights.named(),
+        )
+        .expect("write");
+        let loaded = load_any(&path).expect("an old file loads");
+        assert_eq!(loaded.meta(), &meta);
+        assert_eq!(loaded.weights(), &weights);
+    }
+}

@@ -77,6 +77,14 @@ fn main() -> Result<()> {
             other => bail!("unknown argument {other:?}\n{USAGE}"),
         }
     }
+    let diffusion_only = config.horizon != 1
+        || previous_action.is_some()
+        || config.previous_action_dropout != TrainConfig::default().previous_action_dropout;
+    if kind != "diffusion" && diffusion_only {
+        bail!(
+            "--horizon and --previous-action(-dropout) are options of the diffusion agent, not of --policy {kind}"
+        );
+    }
     let dataset_dir = dataset.with_context(|| format!("missing --dataset\n{USAGE}"))?;
     let out = out.with_context(|| format!("missing --out\n{USAGE}"))?;
     let data = Dataset::open(&dataset_dir)
