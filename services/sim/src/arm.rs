@@ -24,6 +24,7 @@ use teleop_kinematics::panda::{
 };
 
 use crate::config::SimError;
+use crate::multibody::{follow, link_ids};
 use crate::world::{PAD_FRICTION, gripper_groups, v3, v3f};
 
 /// Arm joint motor stiffness (acceleration based, 1/s^2).
@@ -147,13 +148,6 @@ fn arm_link_collider(i: usize) -> ColliderBuilder {
         .collision_groups(InteractionGroups::none())
 }
 
-fn assembly_id(mb: &Multibody, body: RigidBodyHandle) -> Result<usize, SimError> {
-    mb.links()
-        .find(|l| l.rigid_body_handle() == body)
-        .map(|l| l.assembly_id())
-        .ok_or_else(|| SimError::Scene("link not in multibody".to_string()))
-}
-
 /// Builds the arm into `world` at [`HOME`] with the gripper `width` open.
 pub(crate) fn build(world: &mut PhysicsWorld, width: f64) -> Result<Arm, SimError> {
     let gripper_groups = gripper_groups();
@@ -272,32 +266,15 @@ pub(crate) fn build(world: &mut PhysicsWorld, width: f64) -> Result<Arm, SimErro
         // The two fingers move as one (the real hand drives both through one
         // mechanism): right = left. Without it, two force-saturated fingers
         // let a squeezed object slide freely along the finger axis.
-        let link_id = |mb: &Multibody, body| {
-            mb.links()
-                .find(|l| l.rigid_body_handle() == body)
-                .map(|l| l.link_id())
-                .ok_or_else(|| SimError::Scene("finger link not in multibody".to_string()))
-        };
-        let left_id = link_id(mb, fingers[0])?;
-        let right_id = link_id(mb, fingers[1])?;
-        mb.add_dof_coupling(MultibodyDofCoupling {
-            link1: left_id,
-            dof1: 0,
-            axis1: 0,
-            link2: right_id,
-            dof2: 0,
-            axis2: 0,
-            coeff: 1.0,
-            offset: 0.0,
-        });
+        follow(mb, fingers[0], fingers[1])?;
         let mut disp = vec![0.0f32; mb.ndofs()];
         for (i, &body) in links.iter().enumerate() {
-            let dof = assembly_id(mb, body)?;
+            let (_, dof) = link_ids(mb, body)?;
             disp[dof] = HOME[i] as f32;
             mb.armature_mut()[dof] = ARM_ARMATURE as f32;
         }
         for &body in &fingers {
-            disp[assembly_id(mb, body)?] = (0.5 * width) as f32;
+            disp[link_ids(mb, body)?.1] = (0.5 * width) as f32;
         }
         mb.apply_displacements(&disp);
         mb.forward_kinematics(&world.bodies, true);

@@ -33,6 +33,7 @@ use rapier3d::prelude::*;
 use teleop_kinematics::hand::{CHAINS, FINGER_JOINTS, FINGERS, HandJoint};
 
 use crate::config::SimError;
+use crate::multibody::{follow, link_ids};
 use crate::world::{gripper_groups, v3};
 
 /// Base translation motor stiffness (N/m) and damping (N s/m).
@@ -259,33 +260,16 @@ impl SimHand {
             .get_mut(base_joints[0])
             .ok_or_else(|| SimError::Scene("hand multibody missing".to_string()))?;
         mb.set_self_contacts_enabled(false);
-        let find = |mb: &Multibody, body: RigidBodyHandle| {
-            mb.links()
-                .find(|l| l.rigid_body_handle() == body)
-                .map(|l| (l.link_id(), l.assembly_id()))
-                .ok_or_else(|| SimError::Scene("hand link not in multibody".to_string()))
-        };
         for chain in CHAINS.iter().filter(|c| c.coupled) {
             let j2 = chain.first + chain.len - 2;
-            let (link2, _) = find(mb, finger_bodies[j2])?;
-            let (link1, _) = find(mb, finger_bodies[j2 + 1])?;
-            mb.add_dof_coupling(MultibodyDofCoupling {
-                link1: link2,
-                dof1: 0,
-                axis1: 0,
-                link2: link1,
-                dof2: 0,
-                axis2: 0,
-                coeff: 1.0,
-                offset: 0.0,
-            });
+            follow(mb, finger_bodies[j2], finger_bodies[j2 + 1])?;
         }
         let mut disp = vec![0.0f32; mb.ndofs()];
         for (i, &body) in base_bodies.iter().enumerate() {
-            disp[find(mb, body)?.1] = coords[i] as f32;
+            disp[link_ids(mb, body)?.1] = coords[i] as f32;
         }
         for (i, &body) in finger_bodies.iter().enumerate() {
-            disp[find(mb, body)?.1] = q[i] as f32;
+            disp[link_ids(mb, body)?.1] = q[i] as f32;
         }
         mb.apply_displacements(&disp);
         mb.forward_kinematics(&world.bodies, true);

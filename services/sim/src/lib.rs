@@ -38,6 +38,7 @@ mod episode;
 pub mod hand;
 #[cfg(test)]
 mod hand_grasp_tests;
+mod multibody;
 mod registry;
 mod task;
 pub mod tasks;
