@@ -2,7 +2,6 @@
 //! behind the [`Robot`] seam.
 
 use shared_types::{DriverKind, Observation, STATE_CAPACITY, TaskId};
-use teleop_kinematics::panda::DOF;
 use teleop_sim::{EpisodeStatus, SimConfig, SimError, SimTask};
 
 use crate::robot::{ApplyOutcome, Robot, StepStatus};
@@ -84,9 +83,9 @@ impl Robot for SimRobot {
         out.set_values(values);
         let state = self.sim.robot_state();
         let robot = &mut out.robot;
-        robot.joint_count = DOF as u32;
-        robot.joint_positions[..DOF].copy_from_slice(&state.q);
-        robot.joint_velocities[..DOF].copy_from_slice(&state.qd);
+        robot.joint_count = state.joint_count as u32;
+        robot.joint_positions = state.q;
+        robot.joint_velocities = state.qd;
         robot.gripper_width = state.gripper_width;
         robot.tcp_position = state.tcp_position;
         robot.tcp_orientation = state.tcp_orientation;
@@ -144,7 +143,10 @@ mod tests {
         let mut sim = teleop_sim::PickPlace::new(SimRobot::config(0.05, 30.0)).expect("sim");
         sim.reset(3);
         assert_eq!(&obs.values()[cube], &sim.cube_position());
-        assert_eq!(obs.robot.joint_count as usize, DOF);
+        assert_eq!(
+            obs.robot.joint_count as usize,
+            teleop_kinematics::panda::DOF
+        );
         assert!(
             (obs.robot.gripper_width - 0.08).abs() < 1e-3,
             "{}",

@@ -220,7 +220,7 @@ fn the_emulator_drops_and_counts_hostile_commands() {
     sim.apply(&a);
     sim.step();
     sim.step();
-    assert_eq!(after.q, sim.sim().robot_state().q);
+    assert_eq!(after.q, sim.sim().robot_state().arm_q());
     assert_eq!(after.observation[..], sim.sim().observation()[..]);
 
     let report = emu.stop().expect("report");

@@ -6,7 +6,9 @@
 
 use nalgebra::Vector3;
 use shared_types::Command;
-use teleop_kinematics::hand::{FINGER_JOINTS, q_max, q_min};
+use teleop_kinematics::hand::{
+    FINGER_JOINTS, FINGER_MAX_SPEED, WRIST_MAX_SPEED, WRIST_MAX_TURN_SPEED, q_max, q_min,
+};
 
 use crate::safety::{SafetyCounters, joint_step};
 
@@ -41,10 +43,16 @@ impl HandLimits {
         }
     }
 
-    /// The default speeds: fingers 2 rad/s (the Shadow hand's joints turn
-    /// about that fast), the wrist 0.5 m/s and 2 rad/s.
+    /// The hand model's speeds (the simulated hand's own limits):
+    /// fingers [`FINGER_MAX_SPEED`], the wrist [`WRIST_MAX_SPEED`] and
+    /// [`WRIST_MAX_TURN_SPEED`].
     pub fn default_for_period(period_s: f64) -> Self {
-        Self::for_period(period_s, 2.0, 0.5, 2.0)
+        Self::for_period(
+            period_s,
+            FINGER_MAX_SPEED,
+            WRIST_MAX_SPEED,
+            WRIST_MAX_TURN_SPEED,
+        )
     }
 
     /// Makes `action` safe at the measured finger joints `q`: `None`

@@ -8,8 +8,8 @@ use teleop_kinematics::panda::{DOF, GRIPPER_MAX_WIDTH, HOME, Q_MAX, Q_MIN, QD_MA
 use crate::arm::{self, Arm, FINGER_GAIN, GripperBodies};
 use crate::config::{SimConfig, SimError};
 use crate::task::{
-    ActionReport, BodyPose, EpisodeStatus, GripperTask, GripperUse, RobotState, SUCCESS_HOLD_TIME,
-    SimTask,
+    ActionReport, ArmActionReport, BodyPose, EpisodeStatus, GripperTask, GripperUse, MAX_JOINTS,
+    RobotState, SUCCESS_HOLD_TIME, SimTask,
 };
 use crate::world::new_world;
 
@@ -120,8 +120,8 @@ impl<T: GripperTask> GripperEpisode<T> {
         *self = Self::start(self.config, episode_seed).expect("scene built once in new() already");
     }
 
-    fn rejected(&self) -> ActionReport {
-        ActionReport {
+    fn rejected(&self) -> ArmActionReport {
+        ArmActionReport {
             rejected: true,
             clamped: false,
             joints_clamped: [false; DOF],
@@ -147,7 +147,7 @@ impl<T: GripperTask> GripperEpisode<T> {
     ///
     /// A wrong length or any non-finite element rejects the whole action:
     /// the previous setpoints stay in force.
-    pub fn apply_action(&mut self, action: &[f32]) -> ActionReport {
+    pub fn apply_action(&mut self, action: &[f32]) -> ArmActionReport {
         let expected = T::TASK.spec().action_dim;
         if action.len() != expected || action.iter().any(|a| !a.is_finite()) {
             return self.rejected();
@@ -183,7 +183,7 @@ impl<T: GripperTask> GripperEpisode<T> {
         self.segment_substep = 0;
         self.width_segment_start = width;
         self.width_setpoint = sp_w;
-        ActionReport {
+        ArmActionReport {
             rejected: false,
             clamped: gripper_clamped || joints_clamped.iter().any(|&c| c),
             joints_clamped,
@@ -292,9 +292,16 @@ impl<T: GripperTask> GripperEpisode<T> {
         let joints = self.arm.joints(&self.world);
         let d = self.arm.finger_positions(&self.world);
         let bodies = self.arm.bodies(&self.world);
+        let mut q = [0.0; MAX_JOINTS];
+        let mut qd = [0.0; MAX_JOINTS];
+        for (i, (p, v)) in joints.iter().enumerate() {
+            q[i] = *p as f32;
+            qd[i] = *v as f32;
+        }
         RobotState {
-            q: joints.map(|(q, _)| q as f32),
-            qd: joints.map(|(_, qd)| qd as f32),
+            joint_count: DOF,
+            q,
+            qd,
             gripper_width: (d[0] + d[1]) as f32,
             finger_positions: [d[0] as f32, d[1] as f32],
             tcp_position: bodies.tcp,
@@ -380,7 +387,7 @@ impl<T: GripperTask> SimTask for GripperEpisode<T> {
         GripperEpisode::reset(self, episode_seed);
     }
     fn apply_action(&mut self, action: &[f32]) -> ActionReport {
-        GripperEpisode::apply_action(self, action)
+        GripperEpisode::apply_action(self, action).into()
     }
     fn step(&mut self) -> EpisodeStatus {
         GripperEpisode::step(self)

@@ -4,14 +4,15 @@
 //!
 //! - **Floating base**: the palm hangs from a fixed anchor on three
 //!   prismatic joints (world x, y, z) and three revolute ones (z, then y,
-//!   then x: the palm's orientation is `Rz(yaw) Ry(pitch) Rx(roll)`), all
-//!   with force-based position motors (1e5 N/m, 2e3 N s/m; 2e3 N m/rad,
-//!   40 N m s/rad). A kinematic root would ignore its target and
+//!   then x, after a fixed *mount* rotation: the palm's orientation is
+//!   `M Rz(yaw) Ry(pitch) Rx(roll)`), all with force-based position
+//!   motors (1e5 N/m, 2e3 N s/m; 2e3 N m/rad, 40 N m s/rad) that also take
+//!   a feed-forward velocity. A kinematic root would ignore its target and
 //!   teleporting it would shove objects (REFERENCE, "rapier3d 0.36 notes").
-//!   The Euler angles are singular at a pitch of +-90 deg (a side grasp
-//!   with the fingers horizontal sits on it: the yaw and roll targets then
-//!   swing widely for small changes); each revolute target is taken the
-//!   short way round from where the joint is.
+//!   The Euler angles are singular at a pitch of +-90 deg from the mount:
+//!   a task mounts the base at its working orientation (a side grasp's,
+//!   say) so its motions stay far from that; each revolute target is also
+//!   taken the short way round from where the joint is.
 //! - **Fingers**: every body has the frame of the matching kinematics
 //!   joint (after it turned), so body poses compare directly with
 //!   [`teleop_kinematics::hand::finger_frames`]. Force-based position
@@ -63,6 +64,8 @@ const CARRIAGE_MASS: f64 = 0.05;
 /// Handles of the hand's bodies and joints in its world.
 #[derive(Debug, Clone)]
 pub struct SimHand {
+    /// The base's fixed rotation before its three revolute joints.
+    mount: UnitQuaternion<f64>,
     palm: RigidBodyHandle,
     base_joints: [MultibodyJointHandle; 6],
     /// The body each finger joint moves, in the 22-joint order.
@@ -89,12 +92,18 @@ fn iso_of(p: &Pose) -> Isometry3<f64> {
     )
 }
 
-/// The base's six joint coordinates for the wrist pose `wrist`:
-/// translation, then yaw, pitch, roll.
-fn base_coords(wrist: &Isometry3<f64>) -> [f64; 6] {
+/// The base's six joint coordinates for the wrist pose `wrist` on a base
+/// mounted at `mount`: translation, then yaw, pitch, roll.
+fn base_coords(mount: &UnitQuaternion<f64>, wrist: &Isometry3<f64>) -> [f64; 6] {
     let t = wrist.translation.vector;
-    let (roll, pitch, yaw) = wrist.rotation.euler_angles();
+    let (roll, pitch, yaw) = (mount.inverse() * wrist.rotation).euler_angles();
     [t.x, t.y, t.z, yaw, pitch, roll]
+}
+
+/// `b - a` for angles, the short way round.
+fn angle_step(a: f64, b: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    (b - a + PI).rem_euclid(TAU) - PI
 }
 
 /// Axis and joint type of the base's joints.
@@ -147,16 +156,21 @@ fn phalanx_length(joints: &[HandJoint], k: usize, tip: f64) -> f64 {
 }
 
 impl SimHand {
-    /// Builds the hand into `world` with its wrist at `wrist` (base frame)
-    /// and its finger joints at `q` (clamped and coupled as the model
-    /// requires: pass a coupled configuration).
+    /// Builds the hand into `world` with its base mounted at `mount` (the
+    /// orientation its rotation joints start from: the task's working
+    /// orientation), its wrist at `wrist` (base frame) and its finger
+    /// joints at `q` (clamped and coupled as the model requires: pass a
+    /// coupled configuration).
     pub fn build(
         world: &mut PhysicsWorld,
+        mount: UnitQuaternion<f64>,
         wrist: &Isometry3<f64>,
         q: &[f64; FINGER_JOINTS],
     ) -> Result<Self, SimError> {
         let anchor = world.insert_body(RigidBodyBuilder::fixed());
-        let coords = base_coords(wrist);
+        let coords = base_coords(&mount, wrist);
+        let m = mount.into_inner();
+        let mount_rotation = Rotation::from_xyzw(m.i as f32, m.j as f32, m.k as f32, m.w as f32);
         let mut parent = anchor;
         let mut base_joints = Vec::with_capacity(6);
         let mut base_bodies = Vec::with_capacity(6);
@@ -188,8 +202,10 @@ impl SimHand {
             } else {
                 JointAxesMask::LOCKED_REVOLUTE_AXES
             };
+            // The first revolute joint turns the mount rotation in.
+            let frame1 = if i == 3 { mount_rotation * r } else { r };
             let joint = GenericJointBuilder::new(mask)
-                .local_frame1(Pose::from_rotation(r))
+                .local_frame1(Pose::from_rotation(frame1))
                 .local_frame2(Pose::from_rotation(r))
                 .contacts_enabled(false)
                 .motor_model(motor_axis(linear), MotorModel::ForceBased)
@@ -276,6 +292,7 @@ impl SimHand {
         mb.update_rigid_bodies(&mut world.bodies, true);
 
         Ok(Self {
+            mount,
             palm,
             base_joints,
             finger_bodies,
@@ -305,38 +322,87 @@ impl SimHand {
     }
 
     /// Sets the motor targets: the wrist pose and the 22 finger joints
-    /// (coupled J1 targets follow J2's).
+    /// (coupled J1 targets follow J2's), held still.
     pub fn drive(
         &self,
         world: &mut PhysicsWorld,
         wrist: &Isometry3<f64>,
         q: &[f64; FINGER_JOINTS],
     ) {
-        let coords = base_coords(wrist);
+        self.drive_toward(world, (wrist, q), (wrist, q), 1.0);
+    }
+
+    /// Sets the motor targets to `now` (wrist pose, finger joints) with the
+    /// feed-forward velocity that reaches `next` in `dt` seconds: how a
+    /// target moving along a segment is tracked without lag.
+    pub fn drive_toward(
+        &self,
+        world: &mut PhysicsWorld,
+        now: (&Isometry3<f64>, &[f64; FINGER_JOINTS]),
+        next: (&Isometry3<f64>, &[f64; FINGER_JOINTS]),
+        dt: f64,
+    ) {
+        let coords = base_coords(&self.mount, now.0);
+        let next_coords = base_coords(&self.mount, next.0);
         for (i, &(_, linear)) in BASE_AXES.iter().enumerate() {
             let (k, c) = if linear {
                 BASE_LINEAR_GAINS
             } else {
                 BASE_ANGULAR_GAINS
             };
-            let target = if linear {
-                coords[i]
+            let (target, velocity) = if linear {
+                (coords[i], (next_coords[i] - coords[i]) / dt)
             } else {
                 // The short way round from where the joint is: Euler angles
                 // wrap at +-pi, the joint does not.
-                let now = joint_coord(world, self.base_joints[i], 3);
-                let d = (coords[i] - now + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
-                    - std::f64::consts::PI;
-                now + d
+                let at = joint_coord(world, self.base_joints[i], 3);
+                (
+                    at + angle_step(at, coords[i]),
+                    angle_step(coords[i], next_coords[i]) / dt,
+                )
             };
-            set_motor(world, self.base_joints[i], motor_axis(linear), target, k, c);
+            set_motor(
+                world,
+                self.base_joints[i],
+                motor_axis(linear),
+                (target, velocity),
+                k,
+                c,
+            );
         }
-        let mut target = *q;
+        let mut target = *now.1;
+        let mut target_next = *next.1;
         teleop_kinematics::hand::couple(&mut target);
+        teleop_kinematics::hand::couple(&mut target_next);
         for (i, &h) in self.finger_joints.iter().enumerate() {
             let (k, c) = FINGER_GAINS;
-            set_motor(world, h, JointAxis::AngX, target[i], k, c);
+            let velocity = (target_next[i] - target[i]) / dt;
+            set_motor(world, h, JointAxis::AngX, (target[i], velocity), k, c);
         }
+    }
+
+    /// The measured finger joint velocities (rad/s).
+    pub fn qd(&self, world: &PhysicsWorld) -> [f64; FINGER_JOINTS] {
+        self.finger_joints.map(|h| {
+            let (mb, id) = world.multibody_joints.get(h).expect("hand joint handle");
+            let link = mb.link(id).expect("hand link");
+            f64::from(mb.joint_velocity(link)[0])
+        })
+    }
+
+    /// Whether `collider` is one of the hand's (palm or phalanx).
+    pub fn owns_collider(&self, world: &PhysicsWorld, collider: ColliderHandle) -> bool {
+        world
+            .colliders
+            .get(collider)
+            .and_then(|c| c.parent())
+            .is_some_and(|b| b == self.palm || self.finger_bodies.contains(&b))
+    }
+
+    /// The palm's body and each finger joint's body, in joint order
+    /// (snapshots, contact checks).
+    pub fn bodies(&self) -> (RigidBodyHandle, &[RigidBodyHandle; FINGER_JOINTS]) {
+        (self.palm, &self.finger_bodies)
     }
 
     /// The pose of the body that finger joint `i` moves (its frame after
@@ -355,11 +421,12 @@ fn joint_coord(world: &PhysicsWorld, h: MultibodyJointHandle, k: usize) -> f64 {
     f64::from(mb.link(id).expect("hand link").joint().coords()[k])
 }
 
+/// Sets joint `h`'s motor to `(position, velocity)` targets.
 fn set_motor(
     world: &mut PhysicsWorld,
     h: MultibodyJointHandle,
     axis: JointAxis,
-    target: f64,
+    (target, velocity): (f64, f64),
     stiffness: f64,
     damping: f64,
 ) {
@@ -370,7 +437,7 @@ fn set_motor(
     mb.link_mut(id).expect("hand link").joint.data.set_motor(
         axis,
         target as f32,
-        0.0,
+        velocity as f32,
         stiffness as f32,
         damping as f32,
     );
@@ -397,6 +464,11 @@ mod tests {
         )
     }
 
+    /// A mount away from the identity, so its frames are exercised.
+    fn mount() -> UnitQuaternion<f64> {
+        UnitQuaternion::from_euler_angles(0.3, 1.2, -0.5)
+    }
+
     fn bent() -> [f64; FINGER_JOINTS] {
         let mut q: [f64; FINGER_JOINTS] = core::array::from_fn(|i| 0.1 + 0.02 * i as f64);
         couple(&mut q);
@@ -411,7 +483,7 @@ mod tests {
     fn the_built_hand_has_the_kinematics_models_frames() {
         let mut w = world();
         let q = bent();
-        let hand = SimHand::build(&mut w, &wrist(), &q).expect("hand");
+        let hand = SimHand::build(&mut w, UnitQuaternion::identity(), &wrist(), &q).expect("hand");
         assert!((hand.wrist(&w).translation.vector - wrist().translation.vector).norm() < 1e-5);
         assert!(hand.wrist(&w).rotation.angle_to(&wrist().rotation) < 1e-5);
         let expected = fingertips(&wrist(), &q);
@@ -438,7 +510,7 @@ mod tests {
     #[test]
     fn the_motors_take_the_hand_to_a_new_wrist_pose_and_finger_shape() {
         let mut w = world();
-        let hand = SimHand::build(&mut w, &wrist(), &[0.0; FINGER_JOINTS]).expect("hand");
+        let hand = SimHand::build(&mut w, mount(), &wrist(), &[0.0; FINGER_JOINTS]).expect("hand");
         let q = bent();
         let mut target = wrist();
         target.translation.vector.z += 0.05;
@@ -472,7 +544,8 @@ mod tests {
     fn the_same_commands_give_the_same_motion() {
         let run = || {
             let mut w = world();
-            let hand = SimHand::build(&mut w, &wrist(), &[0.0; FINGER_JOINTS]).expect("hand");
+            let hand =
+                SimHand::build(&mut w, mount(), &wrist(), &[0.0; FINGER_JOINTS]).expect("hand");
             hand.drive(&mut w, &wrist(), &bent());
             for _ in 0..60 {
                 w.step();

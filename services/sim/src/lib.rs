@@ -49,8 +49,8 @@ pub use config::{SimConfig, SimError};
 pub use episode::GripperEpisode;
 pub use registry::build;
 pub use task::{
-    ActionReport, BodyPose, EpisodeStatus, GripperTask, GripperUse, RobotState, SUCCESS_HOLD_TIME,
-    SimTask,
+    ActionReport, ArmActionReport, BodyPose, EpisodeStatus, GripperTask, GripperUse, MAX_JOINTS,
+    RobotState, SUCCESS_HOLD_TIME, SimTask,
 };
 pub use tasks::cube_push::CubePush;
 pub use tasks::drawer::Drawer;

@@ -32,9 +32,20 @@ pub enum EpisodeStatus {
 /// How long a task's success condition must hold without a break (s).
 pub const SUCCESS_HOLD_TIME: f64 = 0.2;
 
-/// What [`SimTask::apply_action`] did with an action.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// What [`SimTask::apply_action`] did with an action, for any task.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ActionReport {
+    /// A non-finite element or a wrong size: the whole action was ignored,
+    /// setpoints held.
+    pub rejected: bool,
+    /// Some element was clamped to the robot's limits.
+    pub clamped: bool,
+}
+
+/// What [`GripperEpisode::apply_action`](crate::GripperEpisode::apply_action)
+/// did with an arm action, joint by joint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmActionReport {
     /// A non-finite element or a wrong size: the whole action was ignored,
     /// setpoints held.
     pub rejected: bool,
@@ -52,13 +63,29 @@ pub struct ActionReport {
     pub gripper_setpoint: f64,
 }
 
-/// Measured state of the arm and gripper (world frame, SI units).
+impl From<ArmActionReport> for ActionReport {
+    fn from(r: ArmActionReport) -> Self {
+        Self {
+            rejected: r.rejected,
+            clamped: r.clamped,
+        }
+    }
+}
+
+/// Most joints a simulated robot reports (the wire's capacity).
+pub const MAX_JOINTS: usize = shared_types::JOINT_CAPACITY;
+
+/// Measured state of the robot (world frame, SI units). The arm reports
+/// its 7 joints and the gripper; the hand its 22 finger joints, its wrist
+/// (palm frame) as the TCP and flange, and no gripper (width 0).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RobotState {
-    /// Joint angles (rad).
-    pub q: [f32; DOF],
-    /// Joint velocities (rad/s).
-    pub qd: [f32; DOF],
+    /// How many entries of `q` and `qd` are joints.
+    pub joint_count: usize,
+    /// Joint angles (rad), the first `joint_count` used.
+    pub q: [f32; MAX_JOINTS],
+    /// Joint velocities (rad/s), the first `joint_count` used.
+    pub qd: [f32; MAX_JOINTS],
     /// Distance between the finger inner faces (m), 0..0.08.
     pub gripper_width: f32,
     /// Left and right finger joint positions (m), 0..0.04 each.
@@ -69,6 +96,23 @@ pub struct RobotState {
     pub tcp_orientation: [f32; 4],
     /// Flange (hand frame origin) position (m).
     pub flange_position: [f32; 3],
+}
+
+impl RobotState {
+    /// The measured joint angles.
+    pub fn joints(&self) -> &[f32] {
+        &self.q[..self.joint_count]
+    }
+
+    /// The measured joint velocities.
+    pub fn joint_velocities(&self) -> &[f32] {
+        &self.qd[..self.joint_count]
+    }
+
+    /// The arm's seven joint angles (zeros past `joint_count`).
+    pub fn arm_q(&self) -> [f32; DOF] {
+        core::array::from_fn(|i| self.q[i])
+    }
 }
 
 /// Pose of one rigid body, for viewers.
@@ -149,7 +193,7 @@ pub trait SimTask: Send + core::fmt::Debug {
         out
     }
 
-    /// Measured arm and gripper state.
+    /// Measured robot state.
     fn robot_state(&self) -> RobotState;
 
     /// Appends the pose of every body of the scene (arm links, fingers,

@@ -36,8 +36,8 @@ fn same_seed_same_actions_bit_identical() {
     });
     println!("observation digest after 100 ticks: {digest:016x}");
     assert_eq!(
-        a.robot_state().q.map(f32::to_bits),
-        b.robot_state().q.map(f32::to_bits)
+        a.robot_state().arm_q().map(f32::to_bits),
+        b.robot_state().arm_q().map(f32::to_bits)
     );
 }
 

@@ -73,7 +73,7 @@ fn check_layout(sim: &PickPlace) {
 fn check_against_fk(sim: &PickPlace, tol: f64) {
     let st = sim.robot_state();
     let obs = sim.observation();
-    let q: [f64; DOF] = st.q.map(f64::from);
+    let q: [f64; DOF] = st.arm_q().map(f64::from);
     let frames = link_frames(&q);
     let fk = forward_kinematics(&q);
     let tcp = v(&st.tcp_position);
@@ -111,7 +111,7 @@ fn layout_after_reset() {
         sim.reset(seed);
         check_layout(&sim);
         let st = sim.robot_state();
-        assert_eq!(st.q, HOME.map(|x| x as f32));
+        assert_eq!(st.joints(), HOME.map(|x| x as f32));
         assert!(st.qd.iter().all(|&x| x == 0.0));
         assert!((st.gripper_width - 0.08).abs() < 1e-6);
         assert_eq!(st.finger_positions, [0.04, 0.04]);

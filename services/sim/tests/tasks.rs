@@ -92,7 +92,7 @@ fn run(sim: &mut dyn SimTask, seed: u64, ticks: u64) -> Vec<u32> {
         sim.apply_action(&action);
         sim.step();
         out.extend(sim.observation().into_iter().map(f32::to_bits));
-        out.extend(sim.robot_state().q.map(f32::to_bits));
+        out.extend(sim.robot_state().arm_q().map(f32::to_bits));
     }
     out
 }

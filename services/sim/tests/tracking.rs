@@ -4,7 +4,7 @@ use teleop_kinematics::panda::{DOF, HOME, Q_MAX, Q_MIN, QD_MAX};
 use teleop_sim::{PickPlace, SimConfig};
 
 fn q_of(sim: &PickPlace) -> [f64; DOF] {
-    sim.robot_state().q.map(f64::from)
+    sim.robot_state().arm_q().map(f64::from)
 }
 
 #[test]

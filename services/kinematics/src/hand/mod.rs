@@ -10,5 +10,6 @@ pub mod model;
 pub use fk::{FingerFrames, finger_frames, fingertip_jacobian, fingertips};
 pub use ik::{HandIkConfig, HandIkSolution, HandTargets, solve_hand};
 pub use model::{
-    CHAINS, FINGER_JOINTS, FINGERS, Finger, HandJoint, couple, joint_at, q_max, q_min,
+    CHAINS, FINGER_JOINTS, FINGER_MAX_SPEED, FINGERS, Finger, HandJoint, WRIST_MAX_SPEED,
+    WRIST_MAX_TURN_SPEED, couple, joint_at, q_max, q_min,
 };

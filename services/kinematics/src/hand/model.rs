@@ -18,6 +18,14 @@
 /// base moves the wrist).
 pub const FINGER_JOINTS: usize = 22;
 
+/// Fastest finger joint motion commanded (rad/s): the Shadow hand's
+/// joints turn about this fast.
+pub const FINGER_MAX_SPEED: f64 = 2.0;
+/// Fastest wrist (floating base) translation commanded (m/s).
+pub const WRIST_MAX_SPEED: f64 = 0.5;
+/// Fastest wrist rotation commanded (rad/s).
+pub const WRIST_MAX_TURN_SPEED: f64 = 2.0;
+
 /// Largest number of joints in one finger chain (little finger, thumb).
 pub const MAX_CHAIN: usize = 5;
 

@@ -146,7 +146,7 @@ impl Scripted {
             d
         };
 
-        let q: [f64; DOF] = st.q.map(|x| x as f64);
+        let q: [f64; DOF] = st.arm_q().map(|x| x as f64);
         let target = Isometry3::from_parts(Translation3::from(self.p_cmd), self.rot);
         let sol = self.ik.solve(&target, &q);
         let mut a = [0.0f32; 8];
