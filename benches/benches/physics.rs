@@ -108,9 +108,9 @@ fn ik_blend_tick(c: &mut Criterion) {
     });
 }
 
-/// One physics step (1/240 s, 8 solver iterations, as the hand needs to
-/// hold a grasp) of the free hand, its fingers moving between an open and
-/// a half-closed shape.
+/// One physics step (1/240 s, the hand tasks' solver settings) of the
+/// free hand, its fingers moving between an open and a half-closed shape;
+/// and one 20 Hz control tick of the hand pick-and-place task.
 fn hand_step(c: &mut Criterion) {
     use nalgebra::{Isometry3, Translation3, UnitQuaternion};
     use rapier3d::prelude::{PhysicsWorld, Vec3};
@@ -120,12 +120,19 @@ fn hand_step(c: &mut Criterion) {
     let mut world = PhysicsWorld::new();
     world.gravity = Vec3::new(0.0, 0.0, -9.81);
     world.integration_parameters.dt = 1.0 / 240.0;
-    world.integration_parameters.num_solver_iterations = 8;
+    world.integration_parameters.num_solver_iterations = teleop_sim::HAND_SOLVER_ITERATIONS;
+    world.integration_parameters.num_internal_pgs_iterations = teleop_sim::HAND_PGS_ITERATIONS;
     let wrist = Isometry3::from_parts(
         Translation3::new(0.45, 0.0, 0.25),
         UnitQuaternion::identity(),
     );
-    let hand = SimHand::build(&mut world, &wrist, &[0.0; FINGER_JOINTS]).expect("hand");
+    let hand = SimHand::build(
+        &mut world,
+        UnitQuaternion::identity(),
+        &wrist,
+        &[0.0; FINGER_JOINTS],
+    )
+    .expect("hand");
     let mut closed = [0.8; FINGER_JOINTS];
     couple(&mut closed);
     let open = [0.0; FINGER_JOINTS];
@@ -142,6 +149,26 @@ fn hand_step(c: &mut Criterion) {
                 hand.drive(&mut world, &wrist, q);
             }
             world.step();
+        })
+    });
+    let mut sim = teleop_sim::build(
+        shared_types::TaskId::HandPickPlace,
+        teleop_sim::SimConfig::default(),
+    )
+    .expect("hand task");
+    let mut action = [0.0f32; teleop_sim::HAND_ACTION_DIM];
+    let mut t = 0u64;
+    c.bench_function("hand_pick_place_tick_20hz", |b| {
+        b.iter(|| {
+            t += 1;
+            // Fingers curl and open, the wrist sways 1 cm.
+            let phase = (t % 40) as f32 / 40.0 * core::f32::consts::TAU;
+            action[1] = 0.05 * phase.sin();
+            action[23] = 0.01 * phase.cos();
+            sim.apply_action(&action);
+            if sim.step() != teleop_sim::EpisodeStatus::Running {
+                sim.reset(t);
+            }
         })
     });
 }

@@ -170,7 +170,7 @@ pub const CATALOG: [TaskSpec; 6] = [
         observation: HAND_PICK_PLACE_OBSERVATION,
         action: HAND_ACTION,
         randomisation_side: 0.10,
-        simulated: false,
+        simulated: true,
     },
     TaskSpec {
         id: TaskId::HandArticulated,

@@ -30,7 +30,9 @@ pub struct SimConfig {
     /// Nominal physics time step (s). Default 1/240. The step used is
     /// [`Self::effective_physics_dt`].
     pub physics_dt: f64,
-    /// Rapier solver iterations per physics step (they act as substeps). Default 4.
+    /// Rapier solver iterations per physics step (they act as substeps) of
+    /// the gripper tasks. Default 4. Hand tasks use their own
+    /// (`HAND_SOLVER_ITERATIONS` x `HAND_PGS_ITERATIONS`).
     pub solver_iterations: usize,
     /// Episode length limit in simulated seconds. Default 30.
     pub episode_timeout: f64,

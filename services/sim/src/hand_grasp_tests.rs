@@ -4,7 +4,7 @@
 //! around its nominal place.
 //!
 //! Measured 2026-12-18 with this script (the hand's base mounted at the
-//! grasp orientation): aimed at the can, it held 25 of 25 positions on a
+//! grasp orientation, 8 solver iterations): aimed at the can, it held 25 of 25 positions on a
 //! +-2 cm grid; aimed at the nominal place while the can moved (an aiming
 //! error), 10-12 of 25: it tolerates about 1 cm of error toward the wrist
 //! (the knuckles then strike the can) and 2 cm along the approach. The
@@ -12,29 +12,20 @@
 //! behind the can) held 1-4 of 5, depending on the base's mount: the can
 //! sat on the fingertips and the thumb and slid out while held.
 
-use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Translation3, Vector3};
 use rapier3d::prelude::*;
 use teleop_kinematics::hand::FINGER_JOINTS;
 
 use crate::config::SimConfig;
 use crate::hand::SimHand;
-use crate::world::{new_world, object_groups};
+use crate::hand_episode::hand_world;
+use crate::tasks::hand_pick_place::side_grasp_orientation;
+use crate::world::object_groups;
 
 /// The can: radius 3 cm, 10 cm tall, 0.15 kg (REFERENCE's prototype).
 const CAN_RADIUS: f32 = 0.03;
 const CAN_HALF_HEIGHT: f32 = 0.05;
 const CAN_MASS: f32 = 0.15;
-
-/// The palm vertical and facing the can (+x), the thumb up, the fingers
-/// along -y.
-fn side_grasp_orientation() -> UnitQuaternion<f64> {
-    let m = Matrix3::from_columns(&[
-        Vector3::new(0.0, 0.0, 1.0),
-        Vector3::new(-1.0, 0.0, 0.0),
-        Vector3::new(0.0, -1.0, 0.0),
-    ]);
-    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m))
-}
 
 /// Runs the scripted grasp on a can standing at `(0.45 + dx, dy)`, the
 /// wrist placed relative to the can (4.2 cm behind it, 6 cm toward +y, so
@@ -43,11 +34,7 @@ fn side_grasp_orientation() -> UnitQuaternion<f64> {
 /// over 1 s and a 2 s hold. Returns the can's height at the end (m, its
 /// centre; it started at 0.05).
 fn grasp(dx: f64, dy: f64) -> f64 {
-    let config = SimConfig {
-        solver_iterations: 8,
-        ..SimConfig::default()
-    };
-    let mut w = new_world(&config);
+    let mut w = hand_world(&SimConfig::default());
     let can_at = Vector3::new(0.45 + dx, dy, f64::from(CAN_HALF_HEIGHT));
     let can = w.insert_body(
         RigidBodyBuilder::dynamic()

@@ -1,6 +1,7 @@
 //! Simulated Franka Panda with a parallel gripper and the gripper tasks of
-//! the paper (pick-and-place, drawer, cube push), in rapier3d
-//! (reduced-coordinate multibody arm).
+//! the paper (pick-and-place, drawer, cube push), and a Shadow-like
+//! dexterous hand on a floating base with its pick-and-place, in rapier3d
+//! (reduced-coordinate multibodies).
 //!
 //! The library holds no process or transport logic. A driver asks the
 //! registry ([`build`]) for the [`SimTask`] of the profile's task, feeds it
@@ -9,10 +10,10 @@
 //! the observation in the catalog's layout ([`SimTask::observe`]), the
 //! [`RobotState`] and a [`SimTask::snapshot`] of every body.
 //!
-//! What the tasks share (the Panda and its gripper, setpoints, motors, the
-//! success hold, the timeout) is [`GripperEpisode`]; each task is one
-//! module of [`tasks`] that adds its objects, observation and success
-//! condition. Nothing attaches an object to the gripper: grasps, hooks and
+//! What the gripper tasks share (the Panda and its gripper, setpoints,
+//! motors, the success hold, the timeout) is [`GripperEpisode`], what the
+//! hand tasks share is [`HandEpisode`]; each task is one module of
+//! [`tasks`] that adds its objects, observation and success condition. Nothing attaches an object to the gripper: grasps, hooks and
 //! pushes are friction and contact. Runs are single threaded and
 //! bit-identical for the same seed and action sequence; a reset rebuilds
 //! the world.
@@ -36,6 +37,7 @@ pub mod arm;
 pub mod config;
 mod episode;
 pub mod hand;
+mod hand_episode;
 #[cfg(test)]
 mod hand_grasp_tests;
 mod multibody;
@@ -47,6 +49,9 @@ mod world;
 pub use arm::{Arm, GripperBodies};
 pub use config::{SimConfig, SimError};
 pub use episode::GripperEpisode;
+pub use hand_episode::{
+    HAND_ACTION_DIM, HAND_PGS_ITERATIONS, HAND_SOLVER_ITERATIONS, HandEpisode, HandTask, HandView,
+};
 pub use registry::build;
 pub use task::{
     ActionReport, ArmActionReport, BodyPose, EpisodeStatus, GripperTask, GripperUse, MAX_JOINTS,
@@ -54,5 +59,6 @@ pub use task::{
 };
 pub use tasks::cube_push::CubePush;
 pub use tasks::drawer::Drawer;
+pub use tasks::hand_pick_place::HandPickPlace;
 pub use tasks::pick_place::{PickPlace, cube_start_for_seed, layout};
 pub use world::{CONTACT_NATURAL_FREQUENCY, PAD_FRICTION, square_offset};

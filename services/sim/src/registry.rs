@@ -4,7 +4,9 @@ use shared_types::TaskId;
 
 use crate::config::{SimConfig, SimError};
 use crate::task::SimTask;
-use crate::tasks::{cube_push::CubePush, drawer::Drawer, pick_place::PickPlace};
+use crate::tasks::{
+    cube_push::CubePush, drawer::Drawer, hand_pick_place::HandPickPlace, pick_place::PickPlace,
+};
 
 /// The simulation of `task` with `config`, reset with episode seed 0. It
 /// builds exactly the catalog's `simulated` tasks (a test checks).
@@ -17,7 +19,8 @@ pub fn build(task: TaskId, config: SimConfig) -> Result<Box<dyn SimTask>, SimErr
         TaskId::GripperPickPlace => Box::new(PickPlace::new(config)?),
         TaskId::GripperArticulated => Box::new(Drawer::new(config)?),
         TaskId::GripperCubePush => Box::new(CubePush::new(config)?),
-        TaskId::HandPickPlace | TaskId::HandArticulated | TaskId::HandToolUse => {
+        TaskId::HandPickPlace => Box::new(HandPickPlace::new(config)?),
+        TaskId::HandArticulated | TaskId::HandToolUse => {
             return Err(SimError::NotSimulated(task.spec().name));
         }
     })

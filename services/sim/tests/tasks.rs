@@ -7,10 +7,11 @@ use teleop_kinematics::panda::HOME;
 use teleop_sim::tasks::{cube_push, drawer};
 use teleop_sim::{CubePush, Drawer, SimConfig, SimTask};
 
-const TASKS: [TaskId; 3] = [
+const TASKS: [TaskId; 4] = [
     TaskId::GripperPickPlace,
     TaskId::GripperArticulated,
     TaskId::GripperCubePush,
+    TaskId::HandPickPlace,
 ];
 
 fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
@@ -114,12 +115,8 @@ fn the_same_seed_gives_the_same_episode_bit_for_bit() {
 }
 
 #[test]
-fn the_hand_tasks_are_not_simulated_and_say_so() {
-    for task in [
-        TaskId::HandPickPlace,
-        TaskId::HandArticulated,
-        TaskId::HandToolUse,
-    ] {
+fn the_tasks_not_simulated_yet_say_so() {
+    for task in [TaskId::HandArticulated, TaskId::HandToolUse] {
         assert!(!task.spec().simulated);
         let err = teleop_sim::build(task, SimConfig::default()).expect_err("not simulated");
         assert!(err.to_string().contains(task.spec().name), "{err}");
@@ -207,7 +204,8 @@ fn the_cube_push_observation_is_the_catalog_layout() {
 
 #[test]
 fn every_world_simulates_from_its_first_step_with_the_arm_at_home() {
-    for task in TASKS {
+    for task in &TASKS[..3] {
+        let task = *task;
         let mut sim = teleop_sim::build(task, SimConfig::default()).expect("sim");
         sim.reset(1);
         let q0 = sim.robot_state().q;
@@ -219,6 +217,14 @@ fn every_world_simulates_from_its_first_step_with_the_arm_at_home() {
         assert!(poses.len() >= 11, "links, fingers and the task's objects");
         assert!(poses.iter().any(|p| p.name == "link7"));
     }
+    // The hand starts open at its start pose, every body in the snapshot.
+    let mut hand = teleop_sim::build(TaskId::HandPickPlace, SimConfig::default()).expect("sim");
+    hand.reset(1);
+    assert!(hand.robot_state().joints().iter().all(|q| q.abs() < 1e-5));
+    let mut poses = Vec::new();
+    hand.snapshot(&mut poses);
+    assert_eq!(poses.len(), 1 + 22 + 2, "palm, finger bodies, can, tray");
+    assert!(poses.iter().any(|p| p.name == "THJ1") && poses.iter().any(|p| p.name == "can"));
     // Every body is simulated from the first step (the dropped-cube
     // regression is a unit test of pick_place), and a cube at rest on the
     // table stays there.
