@@ -230,6 +230,15 @@ impl TaskId {
         &CATALOG[self as usize]
     }
 
+    /// Whether the task is one of the dexterous hand's (its robot is the
+    /// hand on a floating base; the others are the arm's).
+    pub const fn is_hand(self) -> bool {
+        matches!(
+            self,
+            TaskId::HandPickPlace | TaskId::HandArticulated | TaskId::HandToolUse
+        )
+    }
+
     /// The task called `name` (kebab-case, as in [`TaskSpec::name`]).
     pub fn from_name(name: &str) -> Option<TaskId> {
         CATALOG.iter().find(|t| t.name == name).map(|t| t.id)

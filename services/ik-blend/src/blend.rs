@@ -28,25 +28,33 @@ pub fn blend(
     gamma: f32,
     shared: Option<&[f32]>,
 ) -> BlendDecision {
+    let mut action = *human;
+    let source = choose(
+        &human[..action_dim],
+        gamma,
+        shared,
+        &mut action[..action_dim],
+    );
+    BlendDecision { action, source }
+}
+
+/// The rule of [`blend`] for an action of any length: writes into `out`
+/// (as long as `human`) the shared action when gamma > 0 and `shared` is
+/// as long as `human` and finite, else the human action, and says which.
+pub fn choose(human: &[f32], gamma: f32, shared: Option<&[f32]>, out: &mut [f32]) -> CommandSource {
     if gamma <= 0.0 {
-        return BlendDecision {
-            action: *human,
-            source: CommandSource::Human,
-        };
+        out.copy_from_slice(human);
+        return CommandSource::Human;
     }
     match shared {
-        Some(a_s) if a_s.len() == action_dim && a_s.iter().all(|v| v.is_finite()) => {
-            let mut action = *human;
-            action[..action_dim].copy_from_slice(a_s);
-            BlendDecision {
-                action,
-                source: CommandSource::Shared,
-            }
+        Some(a_s) if a_s.len() == human.len() && a_s.iter().all(|v| v.is_finite()) => {
+            out.copy_from_slice(a_s);
+            CommandSource::Shared
         }
-        _ => BlendDecision {
-            action: *human,
-            source: CommandSource::FallbackHuman,
-        },
+        _ => {
+            out.copy_from_slice(human);
+            CommandSource::FallbackHuman
+        }
     }
 }
 

@@ -9,13 +9,15 @@
 //! [`safety`]. [`IkBlend`] chains the three and is what both the process
 //! ([`run`]) and the in-process experiment runner call. For the hand
 //! tasks, [`hand_retarget`] turns a hand tracker's wrist pose and
-//! fingertips into the hand's 28-value `a_h` and [`hand_safety`] bounds
-//! it (not yet chained into the stage: no hand driver exists).
+//! fingertips into the hand's 28-value `a_h`, [`hand_safety`] bounds it
+//! and [`hand_blend`] chains them as [`IkBlend`] does for the arm;
+//! [`IkBlendStage`] runs whichever the task's robot needs.
 
 #![warn(missing_docs)]
 
 pub mod blend;
 mod clutch;
+pub mod hand_blend;
 pub mod hand_retarget;
 pub mod hand_safety;
 pub mod retarget;
@@ -24,7 +26,8 @@ pub mod service;
 mod settings;
 mod stage;
 
-pub use blend::{BlendDecision, blend};
+pub use blend::{BlendDecision, blend, choose};
+pub use hand_blend::{HAND_SCALE, HandBlend, HandCommand};
 pub use hand_retarget::{HandActionOutput, HandActionSolver, MeasuredHand};
 pub use hand_safety::{HAND_ACTION_DIM, HandLimits};
 pub use retarget::{HumanActionOutput, HumanActionSolver, Retargeting};

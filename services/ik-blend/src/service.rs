@@ -149,7 +149,7 @@ pub fn run(ctx: &IpcContext, mut stage: IkBlendStage, assist_deadline: Duration)
             commands.send(&command)?;
         }
     }
-    let c = stage.ik_blend().counters();
+    let c = stage.counters();
     tracing::info!(
         non_finite = c.non_finite_rejected,
         clamped = c.clamped,

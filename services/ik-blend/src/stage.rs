@@ -17,14 +17,18 @@ use shared_types::{
 use teleop_kinematics::panda::DOF;
 use teleop_runtime::{Throttle, warn_throttled};
 
+use crate::hand_blend::HandBlend;
 use crate::{
-    ACTION_DIM, HumanActionOutput, IkBlend, IkBlendSettings, MeasuredArm, Retargeting, SafetyLimits,
+    ACTION_DIM, HAND_ACTION_DIM, HandActionOutput, HandLimits, HumanActionOutput, IkBlend,
+    IkBlendSettings, MeasuredArm, MeasuredHand, Retargeting, SafetyCounters, SafetyLimits,
 };
 
-/// The task's action is not 7 joint deltas with or without the gripper's.
+/// The task's action is neither the arm's (7 joint deltas with or without
+/// the gripper's) nor the hand's 28 values, or a hand task was given the
+/// arm's limits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 #[error(
-    "ik-blend drives a 7-joint arm and its gripper; task `{task}` has {action_dim} action values"
+    "ik-blend drives a 7-joint arm and its gripper, or the dexterous hand; task `{task}` has {action_dim} action values for that robot"
 )]
 pub struct UnsupportedTask {
     /// The task's name.
@@ -69,20 +73,37 @@ pub struct HumanStep {
     pub request: Option<AssistRequest>,
 }
 
-/// The tick in progress: what the reply is blended with.
+/// The robot's pipeline: the arm's or the hand's.
+#[derive(Debug, Clone)]
+enum Pipeline {
+    Arm(IkBlend),
+    Hand(HandBlend),
+}
+
+/// What the reply of the tick in progress is blended with.
+// One per stage, replaced each tick: boxing the hand's would allocate on
+// the realtime path.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, Copy)]
+enum PendingHuman {
+    Arm(MeasuredArm, HumanActionOutput),
+    Hand(Option<MeasuredHand>, HandActionOutput),
+}
+
+/// The tick in progress.
 #[derive(Debug, Clone, Copy)]
 struct Pending {
     tick: u64,
     episode: u64,
-    arm: MeasuredArm,
-    human: HumanActionOutput,
+    human: PendingHuman,
 }
 
 /// ik-blend's per-tick logic with its state: the retargeting clutch, the
 /// control ratio, the safety counters.
 #[derive(Debug, Clone)]
 pub struct IkBlendStage {
-    ik_blend: IkBlend,
+    pipeline: Pipeline,
+    action_dim: usize,
     gamma: f32,
     pending: Option<Pending>,
     /// The last command sent: the next request's previous command.
@@ -91,33 +112,63 @@ pub struct IkBlendStage {
 }
 
 impl IkBlendStage {
-    /// The stage for `task` at control ratio `gamma`, with per-tick `limits`.
+    /// The stage for the arm task `task` at control ratio `gamma`, with
+    /// per-tick `limits` (a hand task: [`Self::for_hand`]).
     pub fn new(task: TaskId, gamma: f32, limits: SafetyLimits) -> Result<Self, UnsupportedTask> {
         let action_dim = task.spec().action_dim;
-        if action_dim != DOF && action_dim != ACTION_DIM {
+        if task.is_hand() || (action_dim != DOF && action_dim != ACTION_DIM) {
             return Err(UnsupportedTask {
                 task: task.spec().name,
                 action_dim,
             });
         }
-        Ok(Self {
-            ik_blend: IkBlend::with_action_dim(Retargeting::default(), limits, action_dim),
+        let ik_blend = IkBlend::with_action_dim(Retargeting::default(), limits, action_dim);
+        Ok(Self::with(Pipeline::Arm(ik_blend), action_dim, gamma))
+    }
+
+    /// The stage for the hand task `task` at control ratio `gamma`, with
+    /// per-tick `limits`.
+    pub fn for_hand(task: TaskId, gamma: f32, limits: HandLimits) -> Result<Self, UnsupportedTask> {
+        let action_dim = task.spec().action_dim;
+        if !task.is_hand() || action_dim != HAND_ACTION_DIM {
+            return Err(UnsupportedTask {
+                task: task.spec().name,
+                action_dim,
+            });
+        }
+        Ok(Self::with(
+            Pipeline::Hand(HandBlend::new(limits)),
+            action_dim,
+            gamma,
+        ))
+    }
+
+    fn with(pipeline: Pipeline, action_dim: usize, gamma: f32) -> Self {
+        Self {
+            pipeline,
+            action_dim,
             gamma,
             pending: None,
             last_command: None,
             non_finite_warning: Throttle::per_second(),
-        })
+        }
     }
 
-    /// The stage for `task` at control ratio `gamma` with the
-    /// `[ik-blend]` limits of `settings` at `period` seconds per tick.
+    /// The stage for `task` at control ratio `gamma` at `period` seconds
+    /// per tick: the arm with the `[ik-blend]` limits of `settings`, the
+    /// hand with the hand model's speeds
+    /// ([`HandLimits::default_for_period`]).
     pub fn from_settings(
         task: TaskId,
         gamma: f32,
         settings: &IkBlendSettings,
         period: f64,
     ) -> Result<Self, UnsupportedTask> {
-        Self::new(task, gamma, settings.limits(period))
+        if task.is_hand() {
+            Self::for_hand(task, gamma, HandLimits::default_for_period(period))
+        } else {
+            Self::new(task, gamma, settings.limits(period))
+        }
     }
 
     /// The control ratio in force.
@@ -131,9 +182,12 @@ impl IkBlendStage {
         self.gamma = apply_control(self.gamma, update, tick);
     }
 
-    /// The pipeline and its counters.
-    pub fn ik_blend(&self) -> &IkBlend {
-        &self.ik_blend
+    /// The safety counters so far.
+    pub fn counters(&self) -> &SafetyCounters {
+        match &self.pipeline {
+            Pipeline::Arm(p) => p.counters(),
+            Pipeline::Hand(p) => p.counters(),
+        }
     }
 
     /// The human action for `input` at `obs` (the observation of the same
@@ -145,18 +199,31 @@ impl IkBlendStage {
         input: &OperatorInput,
         agent_connected: bool,
     ) -> HumanStep {
-        let arm = MeasuredArm::from_observation(obs);
-        let human = self.ik_blend.human_action(&arm, input);
-        let dim = self.ik_blend.action_dim();
+        let dim = self.action_dim;
+        let mut values = [0.0f32; HAND_ACTION_DIM];
+        let (human, converged, valid) = match &mut self.pipeline {
+            Pipeline::Arm(p) => {
+                let arm = MeasuredArm::from_observation(obs);
+                let h = p.human_action(&arm, input);
+                values[..dim].copy_from_slice(&h.action[..dim]);
+                (PendingHuman::Arm(arm, h), h.converged, h.valid)
+            }
+            Pipeline::Hand(p) => {
+                let hand = MeasuredHand::from_observation(obs);
+                let h = p.human_action(hand.as_ref(), input);
+                values.copy_from_slice(&h.action);
+                (PendingHuman::Hand(hand, h), h.converged, h.valid)
+            }
+        };
         let mut msg = HumanAction {
             tick: input.tick,
             episode: input.episode,
-            ik_converged: u32::from(human.converged),
+            ik_converged: u32::from(converged),
             stamps: input.stamps,
             ..HumanAction::default()
         };
-        msg.set_action(&human.action[..dim]);
-        let request = (self.gamma > 0.0 && human.valid && agent_connected).then(|| {
+        msg.set_action(&values[..dim]);
+        let request = (self.gamma > 0.0 && valid && agent_connected).then(|| {
             let mut r = AssistRequest {
                 tick: obs.tick,
                 episode: obs.episode,
@@ -164,7 +231,7 @@ impl IkBlendStage {
                 stamps: input.stamps,
                 ..AssistRequest::default()
             };
-            r.set(obs.values(), &human.action[..dim]);
+            r.set(obs.values(), &values[..dim]);
             // The command of the tick before in this episode, as sent (the
             // driver may still have dropped it as late: it cannot tell us).
             let before = obs.tick.checked_sub(1);
@@ -179,7 +246,6 @@ impl IkBlendStage {
         self.pending = Some(Pending {
             tick: input.tick,
             episode: input.episode,
-            arm,
             human,
         });
         HumanStep {
@@ -203,18 +269,31 @@ impl IkBlendStage {
         let shared = reply
             .filter(|r| r.tick == p.tick && r.status == 0)
             .map(|r| r.action());
-        let out = self.ik_blend.command(&p.arm, &p.human, self.gamma, shared);
+        let mut values = [0.0f32; HAND_ACTION_DIM];
+        let (source, flags) = match (&mut self.pipeline, &p.human) {
+            (Pipeline::Arm(ik), PendingHuman::Arm(arm, human)) => {
+                let out = ik.command(arm, human, self.gamma, shared);
+                values[..ACTION_DIM].copy_from_slice(&out.command);
+                (out.source, out.flags)
+            }
+            (Pipeline::Hand(hb), PendingHuman::Hand(hand, human)) => {
+                let out = hb.command(hand.as_ref(), human, self.gamma, shared);
+                values.copy_from_slice(&out.command);
+                (out.source, out.flags)
+            }
+            _ => unreachable!("a stage's pending tick is of its own robot"),
+        };
         let mut command = Command {
             tick: p.tick,
             episode: p.episode,
-            source: out.source as u32,
+            source: source as u32,
             gamma: self.gamma,
-            flags: out.flags,
+            flags,
             ..Command::default()
         };
-        command.set_action(&out.command[..self.ik_blend.action_dim()]);
+        command.set_action(&values[..self.action_dim]);
         self.last_command = Some(command);
-        if out.flags & Command::FLAG_NON_FINITE != 0 {
+        if flags & Command::FLAG_NON_FINITE != 0 {
             warn_throttled!(
                 self.non_finite_warning,
                 tick = p.tick,
@@ -228,14 +307,17 @@ impl IkBlendStage {
     /// still (the loop keeps flowing: the driver and the recorder expect a
     /// command per tick). Counted as a stale input.
     pub fn on_missing_observation(&mut self, input: &OperatorInput) -> Command {
-        self.ik_blend.count_stale_input();
+        match &mut self.pipeline {
+            Pipeline::Arm(p) => p.count_stale_input(),
+            Pipeline::Hand(p) => p.count_stale_input(),
+        }
         let mut command = Command {
             tick: input.tick,
             episode: input.episode,
             stamps: input.stamps,
             ..Command::default()
         };
-        command.set_action(&[0.0; ACTION_DIM][..self.ik_blend.action_dim()]);
+        command.set_action(&[0.0; HAND_ACTION_DIM][..self.action_dim]);
         self.last_command = Some(command);
         command
     }
@@ -259,9 +341,12 @@ mod tests {
     }
 
     #[test]
-    fn the_hand_tasks_are_refused() {
+    fn each_robot_gets_its_own_pipeline() {
         let limits = SafetyLimits::for_period(0.05, 0.5, 0.1);
+        let hand = HandLimits::default_for_period(0.05);
         assert!(IkBlendStage::new(TaskId::HandPickPlace, 0.0, limits).is_err());
+        assert!(IkBlendStage::for_hand(TaskId::HandPickPlace, 0.0, hand).is_ok());
+        assert!(IkBlendStage::for_hand(TaskId::GripperPickPlace, 0.0, hand).is_err());
         for task in [
             TaskId::GripperPickPlace,
             TaskId::GripperArticulated,

@@ -1,4 +1,5 @@
-//! The operator: what a hand tracker reports each tick (wrist pose, grip).
+//! The operator: what a hand tracker reports each tick (wrist pose, grip,
+//! and for the dexterous hand the fingertips).
 //!
 //! Here the human is a surrogate: [`SurrogateOperator`] watches the
 //! observation like a person watching the robot and moves its "hand"
@@ -13,6 +14,7 @@
 
 #![warn(missing_docs)]
 
+pub mod hand_shape;
 mod params;
 mod plan;
 pub mod plans;

@@ -7,7 +7,7 @@
 //! closed the hand is ([`TaskPlan::intent`]), moving through the task's
 //! phases. [`crate::plan_for`] maps a task to its plan.
 
-use nalgebra::Vector3;
+use nalgebra::{UnitQuaternion, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -51,8 +51,9 @@ impl PlanContext<'_> {
 pub struct Intent {
     /// Where the robot's TCP should go (base frame, m).
     pub goal: Vector3<f64>,
-    /// Hand closure, 0 (open) to 1 (closed); ignored by tasks whose action
-    /// has no gripper.
+    /// Hand closure, 0 (open) to 1 (closed): the gripper's command, or the
+    /// dexterous hand's closure the surrogate's fingers move toward;
+    /// ignored by tasks that hold the gripper.
     pub grip: f32,
 }
 
@@ -70,6 +71,12 @@ pub trait TaskPlan: Send + core::fmt::Debug {
 
     /// The current phase's name (kebab-case).
     fn phase(&self) -> &'static str;
+
+    /// The wrist orientation the operator holds; None for the gripper's
+    /// top-down one.
+    fn wrist_orientation(&self) -> Option<UnitQuaternion<f64>> {
+        None
+    }
 }
 
 /// A normal sample with standard deviation `std` from `rng` (0 draws

@@ -16,10 +16,11 @@ use std::collections::VecDeque;
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use shared_types::{OperatorInput, OperatorSource, TaskId};
+use shared_types::{FINGERTIP_VALUES, OperatorInput, OperatorSource, TaskId};
 use teleop_kinematics::fk::forward_kinematics;
 use teleop_kinematics::panda::HOME;
 
+use crate::hand_shape::{CLOSURE_RATE, local_fingertips};
 use crate::params::OperatorParams;
 use crate::plan::{self, PlanContext, TaskPlan, v3};
 use crate::plans::plan_for;
@@ -48,6 +49,8 @@ pub struct SurrogateOperator {
     hesitation_left: f64,
     wrong_move: Option<(f64, Vector3<f64>)>,
     tremor_phase: f64,
+    /// The dexterous hand's closure (0 open, 1 closed); hand tasks only.
+    closure: f64,
 }
 
 /// The fixed top-down hand orientation: the TCP at home, turned about the
@@ -73,6 +76,9 @@ impl SurrogateOperator {
     /// seconds. Call [`SurrogateOperator::reset`] at each episode start.
     pub fn new(task: TaskId, params: OperatorParams, period: f64) -> Result<Self, SurrogateError> {
         let plan = plan_for(task).ok_or(SurrogateError::NoPlan(task.spec().name))?;
+        let orientation = plan
+            .wrist_orientation()
+            .unwrap_or_else(top_down_orientation);
         Ok(Self {
             params,
             period,
@@ -81,13 +87,14 @@ impl SurrogateOperator {
             time: 0.0,
             hand: Vector3::zeros(),
             velocity: Vector3::zeros(),
-            orientation: top_down_orientation(),
+            orientation,
             seen: VecDeque::new(),
             believed_tcp: Vector3::zeros(),
             lag_ticks: (params.reaction_lag / period).round() as usize,
             hesitation_left: 0.0,
             wrong_move: None,
             tremor_phase: 0.0,
+            closure: 0.0,
         })
     }
 
@@ -113,6 +120,7 @@ impl SurrogateOperator {
         self.hesitation_left = 0.0;
         self.wrong_move = None;
         self.tremor_phase = self.rng.random_range(0.0..core::f64::consts::TAU);
+        self.closure = 0.0;
         let mut cx = PlanContext {
             params: &self.params,
             rng: &mut self.rng,
@@ -208,14 +216,38 @@ impl SurrogateOperator {
                 self.gauss(noise),
             );
         let q = self.orientation.into_inner();
+        let fingertips = if self.plan.task().is_hand() {
+            self.fingertips(reported, f64::from(intent.grip))
+        } else {
+            [0.0; FINGERTIP_VALUES]
+        };
         OperatorInput {
             wrist_position: [reported.x as f32, reported.y as f32, reported.z as f32],
             wrist_orientation: [q.i as f32, q.j as f32, q.k as f32, q.w as f32],
             grip: intent.grip,
+            fingertips,
             source: OperatorSource::Surrogate as u32,
             valid: 1,
             ..OperatorInput::default()
         }
+    }
+
+    /// The dexterous hand's fingertips as a tracker reports them: the
+    /// closure moved toward `grip` at a person's speed, its shape
+    /// ([`crate::hand_shape`]) placed on the reported wrist, each tip with
+    /// the profile's position noise.
+    fn fingertips(&mut self, wrist: Vector3<f64>, grip: f64) -> [f32; FINGERTIP_VALUES] {
+        let step = CLOSURE_RATE * self.period;
+        self.closure += (grip - self.closure).clamp(-step, step);
+        let noise = self.params.position_noise;
+        let mut out = [0.0f32; FINGERTIP_VALUES];
+        for (f, tip) in local_fingertips(self.closure).iter().enumerate() {
+            let p = wrist + self.orientation * tip;
+            for k in 0..3 {
+                out[3 * f + k] = (p[k] + self.gauss(noise)) as f32;
+            }
+        }
+        out
     }
 }
 

@@ -2,6 +2,7 @@
 
 pub mod cube_push;
 pub mod drawer;
+pub mod hand_pick_place;
 pub mod pick_place;
 
 use shared_types::TaskId;
@@ -14,6 +15,7 @@ pub fn plan_for(task: TaskId) -> Option<Box<dyn TaskPlan>> {
         TaskId::GripperPickPlace => Some(Box::new(pick_place::PickPlacePlan::default())),
         TaskId::GripperArticulated => Some(Box::new(drawer::DrawerPlan::default())),
         TaskId::GripperCubePush => Some(Box::new(cube_push::CubePushPlan::default())),
-        TaskId::HandPickPlace | TaskId::HandArticulated | TaskId::HandToolUse => None,
+        TaskId::HandPickPlace => Some(Box::new(hand_pick_place::HandPickPlacePlan::default())),
+        TaskId::HandArticulated | TaskId::HandToolUse => None,
     }
 }

@@ -1,0 +1,57 @@
+//! The hand pick-and-place through the in-process runner (the same stage
+//! code as the process group): the hand surrogate's tracker output goes
+//! through ik-blend's hand retargeting into the simulated hand, episodes
+//! are recorded with the task's 24-value states and 28-value actions, and
+//! the same seed gives the same episodes.
+//!
+//! The target (the skilled surrogate in at least 80% of episodes)
+//! is not met yet: measured 2026-12-18, 1 of 6 skilled and 1 of 6
+//! unskilled (seed 5, 20 Hz lockstep). This test prints the rates and
+//! asserts what holds.
+
+use std::path::Path;
+
+use teleop_experiment::{InProcessGroup, success_stats};
+use teleop_profile::{OperatorSkill, Profile};
+
+fn profile(skill: OperatorSkill, seed: u64, episodes: u64) -> Profile {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let mut p = Profile::load(&root.join("deploy/profiles/lockstep-hand.toml")).expect("profile");
+    p.seed = seed;
+    p.episodes = episodes;
+    p.operator.profile = skill;
+    p
+}
+
+#[test]
+fn hand_episodes_run_record_and_repeat_for_a_seed() {
+    let run = || {
+        InProcessGroup::new(&profile(OperatorSkill::Skilled, 5, 2), true)
+            .expect("group")
+            .run(|_| {})
+            .expect("run")
+    };
+    let (summaries, a) = run();
+    let (_, b) = run();
+    let (rate, ticks) = success_stats(&summaries);
+    eprintln!("hand: skilled success {rate} ({ticks} ticks)");
+    assert_eq!(a.len(), 2);
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x.meta.task, "hand-pick-place");
+        assert_eq!((x.observation_dim, x.action_dim), (24, 28));
+        assert!(x.ticks.len() > 20, "{} ticks", x.ticks.len());
+        assert!(
+            x.observations
+                .iter()
+                .chain(&x.commands)
+                .all(|v| v.is_finite())
+        );
+        // The operator's fingers and wrist move the robot hand.
+        let moved = x.commands.iter().filter(|v| v.abs() > 1e-4).count();
+        assert!(moved > x.ticks.len(), "commands nearly all zero");
+        assert_eq!(
+            (&x.observations, &x.commands),
+            (&y.observations, &y.commands)
+        );
+    }
+}

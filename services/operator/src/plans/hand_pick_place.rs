@@ -1,0 +1,291 @@
+//! The hand pick-and-place plan: bring the open hand behind the can, move
+//! in until the palm touches it, wrap the fingers round it, lift, carry
+//! over the tray, lower, open, retreat; retry a grasp that did not lift
+//! the can while it still stands.
+//!
+//! The goal it steers is the wrist; the wrist is aimed relative to the can
+//! it sees ([`GRASP_OFFSET`]): the palm 4.2 cm behind the can's centre,
+//! the wrist 6 cm toward +y so the knuckles clear its far side. The
+//! orientation is fixed: the palm vertical facing +x, thumb up.
+
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+use shared_types::TaskId;
+
+use crate::plan::{Intent, PlanContext, TaskPlan, v3};
+use crate::view::SceneView;
+
+/// The wrist relative to the can's centre when grasping (m).
+pub const GRASP_OFFSET: [f64; 3] = [-0.040, 0.06, 0.0];
+/// How far behind the grasp point the approach starts (m, along -x).
+const APPROACH_BACK: f64 = 0.06;
+/// Wrist height while carrying (m).
+const CARRY_HEIGHT: f64 = 0.20;
+/// The can's bottom this high above the tray floor when released (m).
+const RELEASE_CLEARANCE: f64 = 0.02;
+/// Half the can's height (m): the wrist holds it at its centre.
+const CAN_HALF_HEIGHT: f64 = 0.05;
+/// The can this far above where it rested is off the table (m).
+const LIFTED: f64 = 0.02;
+/// Further than this from the grasp point, the can is not in the hand (m).
+const CAN_IN_HAND: f64 = 0.05;
+/// A can whose centre is this much below its upright height has fallen.
+const FALLEN: f64 = 0.008;
+/// How fast the operator moves a held can (m/s): a person carries a
+/// wrapped can carefully; the goal it steers toward moves at this speed.
+const CARRY_SPEED: f64 = 0.10;
+/// How long closing or opening the hand takes (s).
+const HAND_MOTION_TIME: f64 = 1.0 / crate::hand_shape::CLOSURE_RATE;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Phase {
+    ReachBehind,
+    Approach,
+    Close,
+    Lift,
+    Carry,
+    Lower,
+    Release,
+    Retreat,
+}
+
+/// The side grasp's wrist orientation: the palm vertical facing +x, the
+/// thumb up, the fingers along -y (the task's mount orientation).
+pub fn side_grasp_orientation() -> UnitQuaternion<f64> {
+    let m = Matrix3::from_columns(&[
+        Vector3::new(0.0, 0.0, 1.0),
+        Vector3::new(-1.0, 0.0, 0.0),
+        Vector3::new(0.0, -1.0, 0.0),
+    ]);
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m))
+}
+
+/// The hand pick-and-place phase plan.
+#[derive(Debug, Clone)]
+pub struct HandPickPlacePlan {
+    phase: Phase,
+    phase_time: f64,
+    grip: f32,
+    aim: Vector3<f64>,
+    place_offset: Vector3<f64>,
+    close_early: bool,
+    anchor: Vector3<f64>,
+    can_rest_z: f64,
+}
+
+impl Default for HandPickPlacePlan {
+    fn default() -> Self {
+        Self {
+            phase: Phase::ReachBehind,
+            phase_time: 0.0,
+            grip: 0.0,
+            aim: Vector3::zeros(),
+            place_offset: Vector3::zeros(),
+            close_early: false,
+            anchor: Vector3::zeros(),
+            can_rest_z: CAN_HALF_HEIGHT,
+        }
+    }
+}
+
+struct Seen {
+    can: Vector3<f64>,
+    tray: Vector3<f64>,
+    wrist: Vector3<f64>,
+}
+
+fn seen(view: &SceneView) -> Seen {
+    Seen {
+        can: v3(view.vector("object_position")),
+        tray: v3(view.vector("container_position")),
+        wrist: v3(view.tcp),
+    }
+}
+
+fn in_tray(s: &Seen) -> bool {
+    (s.can.xy() - s.tray.xy()).norm() < 0.09 && s.can.z < s.tray.z + CAN_HALF_HEIGHT + 0.02
+}
+
+impl HandPickPlacePlan {
+    fn grasp_point(&self, can: Vector3<f64>) -> Vector3<f64> {
+        can + Vector3::from(GRASP_OFFSET) + self.aim
+    }
+
+    fn can_in_hand(&self, s: &Seen) -> bool {
+        (s.wrist - (s.can + Vector3::from(GRASP_OFFSET))).norm() < CAN_IN_HAND
+    }
+
+    fn enter(&mut self, phase: Phase, s: &Seen, cx: &mut PlanContext<'_>) {
+        self.phase = phase;
+        self.phase_time = 0.0;
+        match phase {
+            Phase::ReachBehind => {
+                let (dz, dxy) = cx.params.grasp_error;
+                self.aim = Vector3::new(cx.gauss(dxy), cx.gauss(dxy), cx.gauss(dz));
+                self.close_early = cx.chance(cx.params.early_close);
+                self.grip = 0.0;
+            }
+            Phase::Carry => {
+                let e = cx.params.place_error;
+                self.place_offset = Vector3::new(cx.gauss(e), cx.gauss(e), 0.0);
+                self.anchor = s.wrist;
+            }
+            Phase::Close | Phase::Release | Phase::Retreat => self.anchor = s.wrist,
+            Phase::Lift | Phase::Lower => self.anchor = s.wrist,
+            Phase::Approach => {}
+        }
+    }
+
+    /// Moves the phase on to what the robot has already done, whoever did
+    /// it (the agent may grasp, lift or place ahead of the operator).
+    fn follow_the_scene(&mut self, s: &Seen, cx: &mut PlanContext<'_>) {
+        let lifted = s.can.z > self.can_rest_z + LIFTED;
+        match self.phase {
+            Phase::ReachBehind | Phase::Approach | Phase::Close
+                if lifted && self.can_in_hand(s) =>
+            {
+                self.grip = 1.0;
+                self.enter(Phase::Lift, s, cx);
+            }
+            Phase::Lift | Phase::Carry | Phase::Lower if in_tray(s) && !self.can_in_hand(s) => {
+                self.enter(Phase::Retreat, s, cx);
+            }
+            _ => {}
+        }
+    }
+
+    fn goal(&mut self, s: &Seen, cx: &mut PlanContext<'_>) -> Vector3<f64> {
+        self.follow_the_scene(s, cx);
+        let tol = cx.params.tolerance;
+        let standing = s.can.z > self.can_rest_z - FALLEN;
+        match self.phase {
+            Phase::ReachBehind => {
+                let goal = self.grasp_point(s.can) - Vector3::new(APPROACH_BACK, 0.0, 0.0);
+                if (s.wrist - goal).norm() < tol {
+                    self.enter(Phase::Approach, s, cx);
+                }
+                goal
+            }
+            Phase::Approach => {
+                let goal = self.grasp_point(s.can);
+                let early = self.close_early && (s.wrist - goal).norm() < 0.03;
+                if early || (s.wrist - goal).norm() < 0.3 * tol {
+                    self.enter(Phase::Close, s, cx);
+                }
+                goal
+            }
+            Phase::Close => {
+                self.grip = 1.0;
+                if self.phase_time >= HAND_MOTION_TIME + cx.params.grip_wait {
+                    self.enter(Phase::Lift, s, cx);
+                }
+                self.anchor
+            }
+            Phase::Lift | Phase::Carry | Phase::Lower if cx.per_second(cx.params.drop_rate) => {
+                // A slip of the hand: it opens while carrying.
+                self.enter(Phase::Release, s, cx);
+                self.anchor
+            }
+            Phase::Lift => {
+                let top = Vector3::new(self.anchor.x, self.anchor.y, CARRY_HEIGHT);
+                let goal = self.paced(top);
+                if self.phase_time > 0.8 && !self.can_in_hand(s) {
+                    self.enter(Phase::Retreat, s, cx);
+                } else if s.wrist.z > CARRY_HEIGHT - tol {
+                    self.enter(Phase::Carry, s, cx);
+                }
+                goal
+            }
+            Phase::Carry => {
+                let over = self.over_tray(s);
+                let end = Vector3::new(over.x, over.y, CARRY_HEIGHT);
+                let goal = self.paced(end);
+                if !self.can_in_hand(s) {
+                    self.enter(Phase::Retreat, s, cx);
+                } else if (s.wrist - end).norm() < tol {
+                    self.enter(Phase::Lower, s, cx);
+                }
+                goal
+            }
+            Phase::Lower => {
+                let end = self.over_tray(s);
+                let goal = self.paced(end);
+                if !self.can_in_hand(s) {
+                    self.enter(Phase::Retreat, s, cx);
+                } else if (s.wrist - end).norm() < tol {
+                    self.enter(Phase::Release, s, cx);
+                }
+                goal
+            }
+            Phase::Release => {
+                self.grip = 0.0;
+                if self.phase_time >= HAND_MOTION_TIME + cx.params.grip_wait {
+                    self.enter(Phase::Retreat, s, cx);
+                }
+                self.anchor
+            }
+            Phase::Retreat => {
+                self.grip = 0.0;
+                let goal = self.anchor + Vector3::new(-0.08, 0.0, 0.06);
+                // The can is not in the tray but still stands: try again.
+                if self.phase_time > 1.5 && !in_tray(s) && standing {
+                    self.enter(Phase::ReachBehind, s, cx);
+                }
+                goal
+            }
+        }
+    }
+
+    /// The goal on the way from where the phase started to `end`, moved
+    /// on at [`CARRY_SPEED`].
+    fn paced(&self, end: Vector3<f64>) -> Vector3<f64> {
+        let way = end - self.anchor;
+        let done = (self.phase_time * CARRY_SPEED / way.norm().max(1e-9)).min(1.0);
+        self.anchor + way * done
+    }
+
+    /// Where the wrist releases the can over the tray.
+    fn over_tray(&self, s: &Seen) -> Vector3<f64> {
+        let can_centre = s.tray + Vector3::new(0.0, 0.0, RELEASE_CLEARANCE + CAN_HALF_HEIGHT);
+        can_centre + Vector3::from(GRASP_OFFSET) + self.place_offset
+    }
+}
+
+impl TaskPlan for HandPickPlacePlan {
+    fn task(&self) -> TaskId {
+        TaskId::HandPickPlace
+    }
+
+    fn reset(&mut self, view: &SceneView, cx: &mut PlanContext<'_>) {
+        let s = seen(view);
+        self.grip = 0.0;
+        self.can_rest_z = s.can.z;
+        self.enter(Phase::ReachBehind, &s, cx);
+    }
+
+    fn intent(&mut self, view: &SceneView, cx: &mut PlanContext<'_>) -> Intent {
+        let s = seen(view);
+        let goal = self.goal(&s, cx);
+        self.phase_time += cx.period;
+        Intent {
+            goal,
+            grip: self.grip,
+        }
+    }
+
+    fn phase(&self) -> &'static str {
+        match self.phase {
+            Phase::ReachBehind => "reach-behind",
+            Phase::Approach => "approach",
+            Phase::Close => "close",
+            Phase::Lift => "lift",
+            Phase::Carry => "carry",
+            Phase::Lower => "lower",
+            Phase::Release => "release",
+            Phase::Retreat => "retreat",
+        }
+    }
+
+    fn wrist_orientation(&self) -> Option<UnitQuaternion<f64>> {
+        Some(side_grasp_orientation())
+    }
+}
