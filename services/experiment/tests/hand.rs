@@ -5,9 +5,9 @@
 //! the same seed gives the same episodes.
 //!
 //! The target (the skilled surrogate in at least 80% of episodes)
-//! is not met yet: measured 2026-12-18, 1 of 6 skilled and 1 of 6
-//! unskilled (seed 5, 20 Hz lockstep). This test prints the rates and
-//! asserts what holds.
+//! is not met yet: measured 2026-12-18 on profile seed 5 at 20 Hz, 4 of 8
+//! skilled and 0 of 8 unskilled. This test prints the rate and asserts
+//! what holds.
 
 use std::path::Path;
 

@@ -53,6 +53,9 @@ pub struct HandActionSolver {
     ik: HandIkConfig,
     limits: HandLimits,
     clutch: Clutch,
+    /// The last tick's IK solution (episode, tick, joints): the next
+    /// solve starts from it.
+    warm: Option<(u64, u64, [f64; FINGER_JOINTS])>,
 }
 
 impl HandActionSolver {
@@ -66,12 +69,14 @@ impl HandActionSolver {
             ik: HandIkConfig::default(),
             limits,
             clutch: Clutch::default(),
+            warm: None,
         }
     }
 
     /// Forgets the previous wrist position (see [`crate::retarget`]).
     pub fn declutch(&mut self) {
         self.clutch.release();
+        self.warm = None;
     }
 
     /// `a_h` for `input` from the measured `hand`. An invalid input
@@ -103,7 +108,16 @@ impl HandActionSolver {
             wrist,
             tips: self.tip_targets(input, &wrist),
         };
-        let solution = solve_hand(&targets, &hand.q, &self.ik);
+        // Start from the last tick's solution, not the measured joints: a
+        // finger blocked by the object is not where the operator's is, and
+        // solving from there let the redundant joints (abduction, the
+        // thumb) swing from tick to tick and shove the object.
+        let start = match self.warm {
+            Some((episode, tick, q)) if episode == input.episode && input.tick == tick + 1 => q,
+            _ => hand.q,
+        };
+        let solution = solve_hand(&targets, &start, &self.ik);
+        self.warm = Some((input.episode, input.tick, solution.q));
         let mut action = [0.0f32; HAND_ACTION_DIM];
         for (i, a) in action[..FINGER_JOINTS].iter_mut().enumerate() {
             let step = self.limits.max_joint_step;

@@ -421,6 +421,63 @@ mod tests {
         }
     }
 
+    /// A hand pick-and-place view: the can, the tray and the wrist.
+    fn hand_view(can: [f32; 3], wrist: [f32; 3]) -> SceneView {
+        let spec = TaskId::HandPickPlace.spec();
+        let mut values = vec![0.0; spec.observation_dim];
+        let field = |n: &str| spec.observation_field(n).unwrap().range();
+        values[field("object_position")].copy_from_slice(&can);
+        values[field("container_position")].copy_from_slice(&[0.45, -0.32, 0.01]);
+        values[field("wrist_position")].copy_from_slice(&wrist);
+        SceneView::new(TaskId::HandPickPlace, wrist, 0.0, &values)
+    }
+
+    #[test]
+    fn the_hand_surrogate_reports_a_wrist_and_fingertips_that_close_on_the_can() {
+        let mut op = SurrogateOperator::new(
+            TaskId::HandPickPlace,
+            OperatorParams::for_skill(OperatorSkill::Skilled),
+            0.05,
+        )
+        .unwrap();
+        let can = [0.45, 0.0, 0.05];
+        let mut view = hand_view(can, [0.30, 0.12, 0.15]);
+        op.reset(2, &view);
+        let reach = |input: &OperatorInput| {
+            let w = v3(input.wrist_position);
+            (0..5)
+                .map(|f| (v3([0, 1, 2].map(|k| input.fingertips[3 * f + k])) - w).norm())
+                .fold(0.0, f64::max)
+        };
+        let first = op.act(&view);
+        assert!(
+            reach(&first) > 0.12 && reach(&first) < 0.2,
+            "{}",
+            reach(&first)
+        );
+        // Follow the hand as ik-blend's relative mapping would, until it
+        // has closed on the can.
+        let mut input = first;
+        for _ in 0..200 {
+            let next = op.act(&view);
+            for k in 0..3 {
+                view.tcp[k] += next.wrist_position[k] - input.wrist_position[k];
+            }
+            view = hand_view(can, view.tcp);
+            input = next;
+            if op.phase() == "lift" {
+                break;
+            }
+        }
+        assert_eq!(op.phase(), "lift");
+        assert!(reach(&input) < reach(&first) - 0.02, "the fingers curled");
+        let w = v3(view.tcp) - v3(can);
+        assert!(
+            (w.x + 0.035).abs() < 0.01 && (w.y - 0.06).abs() < 0.01,
+            "{w:?}"
+        );
+    }
+
     #[test]
     fn the_unskilled_hand_is_noisier() {
         let jitter = |skill| {

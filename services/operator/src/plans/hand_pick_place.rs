@@ -15,7 +15,7 @@ use crate::plan::{Intent, PlanContext, TaskPlan, v3};
 use crate::view::SceneView;
 
 /// The wrist relative to the can's centre when grasping (m).
-pub const GRASP_OFFSET: [f64; 3] = [-0.040, 0.06, 0.0];
+pub const GRASP_OFFSET: [f64; 3] = [-0.035, 0.06, 0.0];
 /// How far behind the grasp point the approach starts (m, along -x).
 const APPROACH_BACK: f64 = 0.06;
 /// Wrist height while carrying (m).
@@ -69,6 +69,8 @@ pub struct HandPickPlacePlan {
     place_offset: Vector3<f64>,
     close_early: bool,
     anchor: Vector3<f64>,
+    /// The grasp point the operator committed to on its approach.
+    grasp: Vector3<f64>,
     can_rest_z: f64,
 }
 
@@ -82,6 +84,7 @@ impl Default for HandPickPlacePlan {
             place_offset: Vector3::zeros(),
             close_early: false,
             anchor: Vector3::zeros(),
+            grasp: Vector3::zeros(),
             can_rest_z: CAN_HALF_HEIGHT,
         }
     }
@@ -131,7 +134,7 @@ impl HandPickPlacePlan {
             }
             Phase::Close | Phase::Release | Phase::Retreat => self.anchor = s.wrist,
             Phase::Lift | Phase::Lower => self.anchor = s.wrist,
-            Phase::Approach => {}
+            Phase::Approach => self.grasp = self.grasp_point(s.can),
         }
     }
 
@@ -166,9 +169,12 @@ impl HandPickPlacePlan {
                 goal
             }
             Phase::Approach => {
-                let goal = self.grasp_point(s.can);
-                let early = self.close_early && (s.wrist - goal).norm() < 0.03;
-                if early || (s.wrist - goal).norm() < 0.3 * tol {
+                // Committed to the grasp point chosen behind the can: aiming
+                // at the can as the palm nudges it would chase it away.
+                let goal = self.grasp;
+                let left = (s.wrist - self.grasp).norm();
+                let early = self.close_early && left < 0.03;
+                if early || left < 0.3 * tol {
                     self.enter(Phase::Close, s, cx);
                 }
                 goal
@@ -187,7 +193,7 @@ impl HandPickPlacePlan {
             }
             Phase::Lift => {
                 let top = Vector3::new(self.anchor.x, self.anchor.y, CARRY_HEIGHT);
-                let goal = self.paced(top);
+                let goal = self.paced(top, CARRY_SPEED);
                 if self.phase_time > 0.8 && !self.can_in_hand(s) {
                     self.enter(Phase::Retreat, s, cx);
                 } else if s.wrist.z > CARRY_HEIGHT - tol {
@@ -198,7 +204,7 @@ impl HandPickPlacePlan {
             Phase::Carry => {
                 let over = self.over_tray(s);
                 let end = Vector3::new(over.x, over.y, CARRY_HEIGHT);
-                let goal = self.paced(end);
+                let goal = self.paced(end, CARRY_SPEED);
                 if !self.can_in_hand(s) {
                     self.enter(Phase::Retreat, s, cx);
                 } else if (s.wrist - end).norm() < tol {
@@ -208,7 +214,7 @@ impl HandPickPlacePlan {
             }
             Phase::Lower => {
                 let end = self.over_tray(s);
-                let goal = self.paced(end);
+                let goal = self.paced(end, CARRY_SPEED);
                 if !self.can_in_hand(s) {
                     self.enter(Phase::Retreat, s, cx);
                 } else if (s.wrist - end).norm() < tol {
@@ -236,10 +242,10 @@ impl HandPickPlacePlan {
     }
 
     /// The goal on the way from where the phase started to `end`, moved
-    /// on at [`CARRY_SPEED`].
-    fn paced(&self, end: Vector3<f64>) -> Vector3<f64> {
+    /// on at `speed` (m/s).
+    fn paced(&self, end: Vector3<f64>, speed: f64) -> Vector3<f64> {
         let way = end - self.anchor;
-        let done = (self.phase_time * CARRY_SPEED / way.norm().max(1e-9)).min(1.0);
+        let done = (self.phase_time * speed / way.norm().max(1e-9)).min(1.0);
         self.anchor + way * done
     }
 
