@@ -1,8 +1,8 @@
 //! Same seed, same episode: a lockstep run of the process group with the
 //! assist sharing control at gamma 0.5 records bit-identical observations,
 //! inputs, human actions and commands to the in-process runner that drives
-//! the same stages, for each gripper task (the diffusion agent), and with
-//! BC blending on pick-and-place.
+//! the same stages, for each gripper task and the hand's pick-and-place
+//! (the diffusion agent), and with BC blending on pick-and-place.
 
 use std::path::Path;
 use std::time::Duration;
@@ -110,6 +110,17 @@ fn the_process_group_and_the_in_process_runner_agree_bit_for_bit_on_every_grippe
         let model = trained_model_for(models.path(), profile, 20);
         compare(profile, &model, "diffusion");
     }
+}
+
+/// The dexterous hand (24-value states, 28-value actions) through the
+/// same stages: the hand surrogate's tracker output, ik-blend's hand
+/// retargeting, the assist, the simulated hand.
+#[test]
+fn the_hand_task_through_the_process_group_is_the_in_process_runner_bit_for_bit() {
+    let models = tempfile::tempdir().expect("temporary directory");
+    let profile = "deploy/profiles/lockstep-hand.toml";
+    let model = trained_model_for(models.path(), profile, 20);
+    compare(profile, &model, "diffusion");
 }
 
 #[test]
