@@ -1,7 +1,8 @@
 //! Sampling latency of the agent: one shared-control sample at gamma 0.25,
 //! 0.5, 0.75 and 1, and one autonomous sample; batch 1, one thread, on an
 //! untrained network with the gripper pick-and-place dimensions (27 / 8),
-//! plus gamma 1 with the hand articulated dimensions (32 / 28).
+//! plus gamma 1 with the hand articulated (32 / 28) and the hand
+//! pick-and-place (24 / 28) dimensions.
 
 use std::hint::black_box;
 
@@ -71,6 +72,12 @@ fn bench(c: &mut Criterion) {
     let hhuman = vec![0.2f32; hand.meta().action_dim];
     g.bench_function("hand_32x28_shared_gamma_1.0", |b| {
         b.iter(|| hand.shared(black_box(&hstate), black_box(&hhuman), 1.0, &mut rng))
+    });
+    let pick = make_agent(TaskId::HandPickPlace, 1);
+    let pstate = vec![0.1f32; pick.meta().state_dim];
+    let phuman = vec![0.2f32; pick.meta().action_dim];
+    g.bench_function("hand_24x28_shared_gamma_1.0", |b| {
+        b.iter(|| pick.shared(black_box(&pstate), black_box(&phuman), 1.0, &mut rng))
     });
     g.finish();
 }
