@@ -1,7 +1,8 @@
-//! The drawer and cube-push tasks through the deploy script: the skilled
-//! surrogate succeeds in at least 80% of 20 seeded lockstep episodes of
-//! each, every episode is recorded with the task's dimensions, and nothing
-//! is left behind. The two runs go in parallel, each in its own prefix.
+//! The drawer, cube-push and hand pick-and-place tasks through the deploy
+//! script: the skilled surrogate succeeds in at least 80% of 20 seeded
+//! lockstep episodes of each, every episode is recorded with the task's
+//! dimensions, and nothing is left behind. The gripper runs go in
+//! parallel, each in its own prefix.
 
 use std::time::Duration;
 
@@ -36,10 +37,26 @@ fn the_skilled_surrogate_solves_the_drawer_and_the_cube_push_through_the_process
         std::thread::spawn(|| run_task("cube_push", "deploy/profiles/lockstep-cube-push.toml"));
     let drawer = run_task("drawer", "deploy/profiles/lockstep-drawer.toml");
     let push = push.join().expect("cube-push run");
-    for ((run, summary), (task, dims)) in [drawer, push].iter().zip([
-        ("gripper-articulated", (16, 7)),
-        ("gripper-cube-push", (22, 7)),
-    ]) {
+    check(
+        &[drawer, push],
+        &[
+            ("gripper-articulated", (16, 7)),
+            ("gripper-cube-push", (22, 7)),
+        ],
+    );
+}
+
+/// The dexterous hand's pick-and-place: the hand surrogate's wrist and
+/// fingertips through ik-blend's hand retargeting into the simulated hand.
+/// Seed 31 was used by no tuning of the hand surrogate (5, 11 and 21 were).
+#[test]
+fn the_skilled_hand_surrogate_solves_pick_and_place_through_the_process_group() {
+    let hand = run_task("hand", "deploy/profiles/lockstep-hand.toml");
+    check(&[hand], &[("hand-pick-place", (24, 28))]);
+}
+
+fn check(runs: &[(Run, serde_json::Value)], tasks: &[(&str, (usize, usize))]) {
+    for ((run, summary), &(task, dims)) in runs.iter().zip(tasks) {
         assert_eq!(summary["ended"], "completed", "{summary}");
         assert_eq!(summary["deadline_misses"], 0, "{summary}");
         assert_eq!(summary["rejected_commands"], 0, "{summary}");

@@ -473,7 +473,7 @@ mod tests {
         assert!(reach(&input) < reach(&first) - 0.02, "the fingers curled");
         let w = v3(view.tcp) - v3(can);
         assert!(
-            (w.x + 0.035).abs() < 0.01 && (w.y - 0.06).abs() < 0.01,
+            (w.x + 0.035).abs() < 0.01 && (w.y - 0.08).abs() < 0.01,
             "{w:?}"
         );
     }

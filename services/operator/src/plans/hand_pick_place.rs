@@ -4,9 +4,14 @@
 //! the can while it still stands.
 //!
 //! The goal it steers is the wrist; the wrist is aimed relative to the can
-//! it sees ([`GRASP_OFFSET`]): the palm 4.2 cm behind the can's centre,
-//! the wrist 6 cm toward +y so the knuckles clear its far side. The
-//! orientation is fixed: the palm vertical facing +x, thumb up.
+//! it sees ([`GRASP_OFFSET`]): 3.5 cm behind the can's centre (the palm
+//! pressed on it: an operator with its lag stops a few millimetres short,
+//! and a wrap closed short of the palm tips the can) and 8 cm toward +y.
+//! The offset was chosen on profile seeds 5, 11 and 21, 8 skilled episodes
+//! each: (-0.042, 0.06) 1 of 6 before the IK's warm start; (-0.035, 0.06)
+//! 4/8; (-0.035, 0.07) 10/16; (-0.035, 0.08) 22/24; (-0.035, 0.09)
+//! 22/24; (-0.030, 0.07) 11/16; (-0.038, 0.08) 14/16. The orientation is
+//! fixed: the palm vertical facing +x, thumb up.
 
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use shared_types::TaskId;
@@ -15,7 +20,7 @@ use crate::plan::{Intent, PlanContext, TaskPlan, v3};
 use crate::view::SceneView;
 
 /// The wrist relative to the can's centre when grasping (m).
-pub const GRASP_OFFSET: [f64; 3] = [-0.035, 0.06, 0.0];
+pub const GRASP_OFFSET: [f64; 3] = [-0.035, 0.08, 0.0];
 /// How far behind the grasp point the approach starts (m, along -x).
 const APPROACH_BACK: f64 = 0.06;
 /// Wrist height while carrying (m).
