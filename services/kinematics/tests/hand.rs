@@ -204,3 +204,14 @@ fn unreachable_and_non_finite_targets_fail_gracefully() {
     // The others reached their (unchanged) tips at once.
     assert!(s.tip_errors[2..].iter().all(|&e| e < 1e-9));
 }
+
+#[test]
+fn the_side_grasp_orientation_faces_the_palm_along_x_with_the_thumb_up() {
+    let r = teleop_kinematics::hand::side_grasp_orientation();
+    let close =
+        |a: nalgebra::Vector3<f64>, b: [f64; 3]| (a - nalgebra::Vector3::from(b)).norm() < 1e-12;
+    // Palm frame: the palm faces -y, the thumb is toward +x, the fingers along +z.
+    assert!(close(r * -nalgebra::Vector3::y(), [1.0, 0.0, 0.0]));
+    assert!(close(r * nalgebra::Vector3::x(), [0.0, 0.0, 1.0]));
+    assert!(close(r * nalgebra::Vector3::z(), [0.0, -1.0, 0.0]));
+}

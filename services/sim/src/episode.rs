@@ -7,9 +7,10 @@ use teleop_kinematics::panda::{DOF, GRIPPER_MAX_WIDTH, HOME, Q_MAX, Q_MIN, QD_MA
 
 use crate::arm::{self, Arm, FINGER_GAIN, GripperBodies};
 use crate::config::{SimConfig, SimError};
+use crate::episode_clock::EpisodeClock;
 use crate::task::{
     ActionReport, ArmActionReport, BodyPose, EpisodeStatus, GripperTask, GripperUse, MAX_JOINTS,
-    RobotState, SUCCESS_HOLD_TIME, SimTask,
+    RobotState, SimTask,
 };
 use crate::world::new_world;
 
@@ -40,10 +41,7 @@ pub struct GripperEpisode<T: GripperTask> {
     width_setpoint: f64,
     /// Measured gripper width when the current setpoint was commanded.
     width_segment_start: f64,
-    elapsed_ticks: u64,
-    elapsed_substeps: u64,
-    success_time: f64,
-    status: EpisodeStatus,
+    clock: EpisodeClock,
 }
 
 impl<T: GripperTask> core::fmt::Debug for GripperEpisode<T> {
@@ -52,8 +50,8 @@ impl<T: GripperTask> core::fmt::Debug for GripperEpisode<T> {
             .field("task", &T::TASK)
             .field("config", &self.config)
             .field("episode_seed", &self.seed)
-            .field("elapsed_ticks", &self.elapsed_ticks)
-            .field("status", &self.status)
+            .field("elapsed_ticks", &self.clock.ticks())
+            .field("status", &self.clock.status())
             .field("objects", &self.task)
             .finish_non_exhaustive()
     }
@@ -101,10 +99,7 @@ impl<T: GripperTask> GripperEpisode<T> {
             segment_substep: usize::MAX,
             width_setpoint: width,
             width_segment_start: width,
-            elapsed_ticks: 0,
-            elapsed_substeps: 0,
-            success_time: 0.0,
-            status: EpisodeStatus::Running,
+            clock: EpisodeClock::new(),
         })
     }
 
@@ -204,25 +199,10 @@ impl<T: GripperTask> GripperEpisode<T> {
             self.drive_motors();
             self.world.step();
             self.segment_substep = self.segment_substep.saturating_add(1);
-            self.elapsed_substeps += 1;
-            if self.task.success_condition(&self.world, &self.arm) {
-                self.success_time += dt;
-            } else {
-                self.success_time = 0.0;
-            }
-            if self.status == EpisodeStatus::Running
-                && self.success_time >= SUCCESS_HOLD_TIME - 1e-9
-            {
-                self.status = EpisodeStatus::Success;
-            }
+            let success = self.task.success_condition(&self.world, &self.arm);
+            self.clock.after_substep(success, dt);
         }
-        self.elapsed_ticks += 1;
-        if self.status == EpisodeStatus::Running
-            && self.elapsed_time() >= self.config.episode_timeout - 1e-9
-        {
-            self.status = EpisodeStatus::Timeout;
-        }
-        self.status
+        self.clock.after_tick(dt, self.config.episode_timeout)
     }
 
     /// Sets the motor targets for the next physics step.
@@ -335,17 +315,17 @@ impl<T: GripperTask> GripperEpisode<T> {
 
     /// Control ticks since the last reset.
     pub fn elapsed_ticks(&self) -> u64 {
-        self.elapsed_ticks
+        self.clock.ticks()
     }
 
     /// Simulated seconds since the last reset.
     pub fn elapsed_time(&self) -> f64 {
-        self.elapsed_substeps as f64 * self.config.effective_physics_dt()
+        self.clock.elapsed_time(self.config.effective_physics_dt())
     }
 
     /// Status after the last [`Self::step`] (Running right after a reset).
     pub fn status(&self) -> EpisodeStatus {
-        self.status
+        self.clock.status()
     }
 
     /// Seed of the current episode.
@@ -405,9 +385,9 @@ impl<T: GripperTask> SimTask for GripperEpisode<T> {
         &self.config
     }
     fn status(&self) -> EpisodeStatus {
-        self.status
+        self.clock.status()
     }
     fn elapsed_ticks(&self) -> u64 {
-        self.elapsed_ticks
+        self.clock.ticks()
     }
 }

@@ -11,10 +11,9 @@ use teleop_kinematics::hand::{
 };
 
 use crate::config::{SimConfig, SimError};
+use crate::episode_clock::EpisodeClock;
 use crate::hand::SimHand;
-use crate::task::{
-    ActionReport, BodyPose, EpisodeStatus, MAX_JOINTS, RobotState, SUCCESS_HOLD_TIME, SimTask,
-};
+use crate::task::{ActionReport, BodyPose, EpisodeStatus, MAX_JOINTS, RobotState, SimTask};
 use crate::world::new_world;
 
 /// Solver iterations (substeps) per physics step of a hand task.
@@ -118,10 +117,7 @@ pub struct HandEpisode<T: HandTask> {
     wrist_setpoint: Isometry3<f64>,
     wrist_start: Isometry3<f64>,
     segment_substep: usize,
-    elapsed_ticks: u64,
-    elapsed_substeps: u64,
-    success_time: f64,
-    status: EpisodeStatus,
+    clock: EpisodeClock,
 }
 
 impl<T: HandTask> core::fmt::Debug for HandEpisode<T> {
@@ -130,8 +126,8 @@ impl<T: HandTask> core::fmt::Debug for HandEpisode<T> {
             .field("task", &T::TASK)
             .field("config", &self.config)
             .field("episode_seed", &self.seed)
-            .field("elapsed_ticks", &self.elapsed_ticks)
-            .field("status", &self.status)
+            .field("elapsed_ticks", &self.clock.ticks())
+            .field("status", &self.clock.status())
             .field("objects", &self.task)
             .finish_non_exhaustive()
     }
@@ -189,10 +185,7 @@ impl<T: HandTask> HandEpisode<T> {
             wrist_setpoint: wrist,
             wrist_start: wrist,
             segment_substep: usize::MAX,
-            elapsed_ticks: 0,
-            elapsed_substeps: 0,
-            success_time: 0.0,
-            status: EpisodeStatus::Running,
+            clock: EpisodeClock::new(),
         })
     }
 
@@ -287,25 +280,10 @@ impl<T: HandTask> HandEpisode<T> {
             }
             self.world.step();
             self.segment_substep = self.segment_substep.saturating_add(1);
-            self.elapsed_substeps += 1;
-            if self.task.success_condition(&self.world, &self.hand) {
-                self.success_time += dt;
-            } else {
-                self.success_time = 0.0;
-            }
-            if self.status == EpisodeStatus::Running
-                && self.success_time >= SUCCESS_HOLD_TIME - 1e-9
-            {
-                self.status = EpisodeStatus::Success;
-            }
+            let success = self.task.success_condition(&self.world, &self.hand);
+            self.clock.after_substep(success, dt);
         }
-        self.elapsed_ticks += 1;
-        if self.status == EpisodeStatus::Running
-            && self.elapsed_time() >= self.config.episode_timeout - 1e-9
-        {
-            self.status = EpisodeStatus::Timeout;
-        }
-        self.status
+        self.clock.after_tick(dt, self.config.episode_timeout)
     }
 
     /// Where the hand is (fingertips and wrist, f32).
@@ -381,7 +359,7 @@ impl<T: HandTask> HandEpisode<T> {
 
     /// Simulated seconds since the last reset.
     pub fn elapsed_time(&self) -> f64 {
-        self.elapsed_substeps as f64 * self.config.effective_physics_dt()
+        self.clock.elapsed_time(self.config.effective_physics_dt())
     }
 
     /// Seed of the current episode.
@@ -426,9 +404,9 @@ impl<T: HandTask> SimTask for HandEpisode<T> {
         &self.config
     }
     fn status(&self) -> EpisodeStatus {
-        self.status
+        self.clock.status()
     }
     fn elapsed_ticks(&self) -> u64 {
-        self.elapsed_ticks
+        self.clock.ticks()
     }
 }

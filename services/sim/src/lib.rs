@@ -36,6 +36,7 @@
 pub mod arm;
 pub mod config;
 mod episode;
+mod episode_clock;
 pub mod hand;
 mod hand_episode;
 #[cfg(test)]

@@ -67,6 +67,48 @@ pub(crate) fn new_world(config: &SimConfig) -> PhysicsWorld {
     world
 }
 
+/// A fixed open box standing on the table (a container, a tray): a square
+/// floor of `floor` thickness and four walls of `wall` thickness up to
+/// `wall_top` above the floor's bottom, around an `inner` square, centred
+/// at `centre` (the floor's bottom), all on one fixed body.
+pub(crate) fn open_box(
+    world: &mut PhysicsWorld,
+    centre: [f64; 3],
+    inner: f64,
+    wall: f64,
+    floor: f64,
+    wall_top: f64,
+) {
+    let groups = static_groups();
+    let body = world.insert_body(RigidBodyBuilder::fixed().translation(v3(centre)));
+    let inner = 0.5 * inner as f32;
+    let wt = wall as f32;
+    let ft = floor as f32;
+    let wall_top = wall_top as f32;
+    let outer = inner + wt;
+    world.insert_collider(
+        ColliderBuilder::cuboid(outer, outer, 0.5 * ft)
+            .translation(Vec3::new(0.0, 0.0, 0.5 * ft))
+            .collision_groups(groups),
+        Some(body),
+    );
+    let wall_hz = 0.5 * (wall_top - ft);
+    let wall_cz = ft + wall_hz;
+    for (hx, hy, cx, cy) in [
+        (0.5 * wt, outer, inner + 0.5 * wt, 0.0),
+        (0.5 * wt, outer, -(inner + 0.5 * wt), 0.0),
+        (inner, 0.5 * wt, 0.0, inner + 0.5 * wt),
+        (inner, 0.5 * wt, 0.0, -(inner + 0.5 * wt)),
+    ] {
+        world.insert_collider(
+            ColliderBuilder::cuboid(hx, hy, wall_hz)
+                .translation(Vec3::new(cx, cy, wall_cz))
+                .collision_groups(groups),
+            Some(body),
+        );
+    }
+}
+
 /// `[f64; 3]` as rapier's vector.
 pub(crate) fn v3(a: [f64; 3]) -> Vec3 {
     Vec3::new(a[0] as f32, a[1] as f32, a[2] as f32)

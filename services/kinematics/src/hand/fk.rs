@@ -30,6 +30,15 @@ fn placement(j: &HandJoint) -> Isometry3<f64> {
     Isometry3::from_parts(t, r)
 }
 
+/// The wrist orientation of a side grasp approached along +x: the palm
+/// vertical facing +x, the thumb up (+z), the fingers along -y (the hand
+/// pick-and-place's working orientation, shared by its simulation and its
+/// operator).
+pub fn side_grasp_orientation() -> nalgebra::UnitQuaternion<f64> {
+    let m = nalgebra::Matrix3::new(0.0, -1.0, 0.0, 0.0, 0.0, -1.0, 1.0, 0.0, 0.0);
+    nalgebra::UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(m))
+}
+
 /// `finger`'s frames with the hand's base at `base` and finger joints `q`.
 pub fn finger_frames(
     base: &Isometry3<f64>,

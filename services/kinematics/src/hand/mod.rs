@@ -7,7 +7,7 @@ pub mod fk;
 pub mod ik;
 pub mod model;
 
-pub use fk::{FingerFrames, finger_frames, fingertip_jacobian, fingertips};
+pub use fk::{FingerFrames, finger_frames, fingertip_jacobian, fingertips, side_grasp_orientation};
 pub use ik::{HandIkConfig, HandIkSolution, HandTargets, solve_hand};
 pub use model::{
     CHAINS, FINGER_JOINTS, FINGER_MAX_SPEED, FINGERS, Finger, HandJoint, WRIST_MAX_SPEED,

@@ -13,7 +13,7 @@
 //! 22/24; (-0.030, 0.07) 11/16; (-0.038, 0.08) 14/16. The orientation is
 //! fixed: the palm vertical facing +x, thumb up.
 
-use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+use nalgebra::{UnitQuaternion, Vector3};
 use shared_types::TaskId;
 
 use crate::plan::{Intent, PlanContext, TaskPlan, v3};
@@ -53,16 +53,7 @@ enum Phase {
     Retreat,
 }
 
-/// The side grasp's wrist orientation: the palm vertical facing +x, the
-/// thumb up, the fingers along -y (the task's mount orientation).
-pub fn side_grasp_orientation() -> UnitQuaternion<f64> {
-    let m = Matrix3::from_columns(&[
-        Vector3::new(0.0, 0.0, 1.0),
-        Vector3::new(-1.0, 0.0, 0.0),
-        Vector3::new(0.0, -1.0, 0.0),
-    ]);
-    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m))
-}
+pub use teleop_kinematics::hand::side_grasp_orientation;
 
 /// The hand pick-and-place phase plan.
 #[derive(Debug, Clone)]

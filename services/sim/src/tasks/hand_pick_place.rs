@@ -21,7 +21,7 @@
 //! observation is the catalog's 24 values: fingertips 15, wrist 3, can
 //! centre 3, tray centre (on its floor) 3.
 
-use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use rapier3d::prelude::*;
 use shared_types::TaskId;
 
@@ -29,7 +29,7 @@ use crate::config::SimError;
 use crate::hand::SimHand;
 use crate::hand_episode::{HandEpisode, HandTask};
 use crate::task::BodyPose;
-use crate::world::{object_groups, square_offset, static_groups, v3, v3f};
+use crate::world::{object_groups, open_box, square_offset, v3, v3f};
 
 /// Can radius (m).
 pub const CAN_RADIUS: f64 = 0.03;
@@ -61,16 +61,7 @@ pub const SUCCESS_MAX_HEIGHT: f64 = TRAY_FLOOR_THICKNESS + 0.5 * CAN_HEIGHT + 0.
 /// Where the wrist starts (m): behind and above the can's square.
 pub const WRIST_START: [f64; 3] = [0.30, 0.12, 0.15];
 
-/// The side grasp's wrist orientation: the palm vertical facing +x, the
-/// thumb up, the fingers along -y.
-pub fn side_grasp_orientation() -> UnitQuaternion<f64> {
-    let m = Matrix3::from_columns(&[
-        Vector3::new(0.0, 0.0, 1.0),
-        Vector3::new(-1.0, 0.0, 0.0),
-        Vector3::new(0.0, -1.0, 0.0),
-    ]);
-    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m))
-}
+pub use teleop_kinematics::hand::side_grasp_orientation;
 
 /// Can start for a seed: the nominal place plus a uniform offset in the
 /// catalog's 10 cm square (ChaCha8 seeded with `episode_seed`).
@@ -91,36 +82,6 @@ pub struct HandPickPlaceObjects {
 /// The simulated hand pick-and-place episode.
 pub type HandPickPlace = HandEpisode<HandPickPlaceObjects>;
 
-fn build_tray(world: &mut PhysicsWorld) {
-    let groups = static_groups();
-    let tray = world.insert_body(RigidBodyBuilder::fixed().translation(v3(TRAY_CENTRE)));
-    let inner = 0.5 * TRAY_INNER_SIZE as f32;
-    let wt = TRAY_WALL_THICKNESS as f32;
-    let ft = TRAY_FLOOR_THICKNESS as f32;
-    let outer = inner + wt;
-    world.insert_collider(
-        ColliderBuilder::cuboid(outer, outer, 0.5 * ft)
-            .translation(Vec3::new(0.0, 0.0, 0.5 * ft))
-            .collision_groups(groups),
-        Some(tray),
-    );
-    let wall_hz = 0.5 * TRAY_WALL_HEIGHT as f32;
-    let wall_cz = ft + wall_hz;
-    for (hx, hy, cx, cy) in [
-        (0.5 * wt, outer, inner + 0.5 * wt, 0.0),
-        (0.5 * wt, outer, -(inner + 0.5 * wt), 0.0),
-        (inner, 0.5 * wt, 0.0, inner + 0.5 * wt),
-        (inner, 0.5 * wt, 0.0, -(inner + 0.5 * wt)),
-    ] {
-        world.insert_collider(
-            ColliderBuilder::cuboid(hx, hy, wall_hz)
-                .translation(Vec3::new(cx, cy, wall_cz))
-                .collision_groups(groups),
-            Some(tray),
-        );
-    }
-}
-
 impl HandTask for HandPickPlaceObjects {
     const TASK: TaskId = TaskId::HandPickPlace;
 
@@ -136,7 +97,14 @@ impl HandTask for HandPickPlaceObjects {
     }
 
     fn build(world: &mut PhysicsWorld, episode_seed: u64) -> Result<Self, SimError> {
-        build_tray(world);
+        open_box(
+            world,
+            TRAY_CENTRE,
+            TRAY_INNER_SIZE,
+            TRAY_WALL_THICKNESS,
+            TRAY_FLOOR_THICKNESS,
+            TRAY_FLOOR_THICKNESS + TRAY_WALL_HEIGHT,
+        );
         let can_start = can_start_for_seed(episode_seed);
         let (can, can_collider) = world.insert(
             RigidBodyBuilder::dynamic()

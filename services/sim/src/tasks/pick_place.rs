@@ -17,7 +17,7 @@ use crate::arm::{Arm, GripperBodies};
 use crate::config::SimError;
 use crate::episode::GripperEpisode;
 use crate::task::{BodyPose, GripperTask, GripperUse};
-use crate::world::{PAD_FRICTION, object_groups, square_offset, static_groups, sub, v3, v3f};
+use crate::world::{PAD_FRICTION, object_groups, open_box, square_offset, sub, v3, v3f};
 
 /// Index ranges of the 27-dim observation (the catalog's
 /// `gripper-pick-place` layout, as constants for the sim's own use).
@@ -119,36 +119,14 @@ impl GripperTask for PickPlaceObjects {
 
     fn build(world: &mut PhysicsWorld, episode_seed: u64) -> Result<Self, SimError> {
         let cube_start = cube_start_for_seed(episode_seed);
-        let static_groups = static_groups();
-        // Container: floor and four walls on one fixed body.
-        let container =
-            world.insert_body(RigidBodyBuilder::fixed().translation(v3(CONTAINER_CENTRE)));
-        let inner = 0.5 * CONTAINER_INNER_SIZE as f32;
-        let wt = CONTAINER_WALL_THICKNESS as f32;
-        let ft = CONTAINER_FLOOR_THICKNESS as f32;
-        let wall_top = CONTAINER_WALL_TOP_Z as f32;
-        let outer = inner + wt;
-        world.insert_collider(
-            ColliderBuilder::cuboid(outer, outer, 0.5 * ft)
-                .translation(Vec3::new(0.0, 0.0, 0.5 * ft))
-                .collision_groups(static_groups),
-            Some(container),
+        open_box(
+            world,
+            CONTAINER_CENTRE,
+            CONTAINER_INNER_SIZE,
+            CONTAINER_WALL_THICKNESS,
+            CONTAINER_FLOOR_THICKNESS,
+            CONTAINER_WALL_TOP_Z,
         );
-        let wall_hz = 0.5 * (wall_top - ft);
-        let wall_cz = ft + wall_hz;
-        for (hx, hy, cx, cy) in [
-            (0.5 * wt, outer, inner + 0.5 * wt, 0.0),
-            (0.5 * wt, outer, -(inner + 0.5 * wt), 0.0),
-            (inner, 0.5 * wt, 0.0, inner + 0.5 * wt),
-            (inner, 0.5 * wt, 0.0, -(inner + 0.5 * wt)),
-        ] {
-            world.insert_collider(
-                ColliderBuilder::cuboid(hx, hy, wall_hz)
-                    .translation(Vec3::new(cx, cy, wall_cz))
-                    .collision_groups(static_groups),
-                Some(container),
-            );
-        }
         let half = 0.5 * CUBE_SIZE as f32;
         let (cube, cube_collider) = world.insert(
             RigidBodyBuilder::dynamic()
