@@ -19,13 +19,10 @@ use teleop_kinematics::hand::FINGER_JOINTS;
 use crate::config::SimConfig;
 use crate::hand::SimHand;
 use crate::hand_episode::hand_world;
-use crate::tasks::hand_pick_place::side_grasp_orientation;
+use crate::tasks::hand_pick_place::{
+    CAN_FRICTION, CAN_HEIGHT, CAN_MASS, CAN_RADIUS, side_grasp_orientation,
+};
 use crate::world::object_groups;
-
-/// The can: radius 3 cm, 10 cm tall, 0.15 kg (REFERENCE's prototype).
-const CAN_RADIUS: f32 = 0.03;
-const CAN_HALF_HEIGHT: f32 = 0.05;
-const CAN_MASS: f32 = 0.15;
 
 /// Runs the scripted grasp on a can standing at `(0.45 + dx, dy)`, the
 /// wrist placed relative to the can (4.2 cm behind it, 6 cm toward +y, so
@@ -35,17 +32,17 @@ const CAN_MASS: f32 = 0.15;
 /// centre; it started at 0.05).
 fn grasp(dx: f64, dy: f64) -> f64 {
     let mut w = hand_world(&SimConfig::default());
-    let can_at = Vector3::new(0.45 + dx, dy, f64::from(CAN_HALF_HEIGHT));
+    let can_at = Vector3::new(0.45 + dx, dy, 0.5 * CAN_HEIGHT);
     let can = w.insert_body(
         RigidBodyBuilder::dynamic()
             .translation(Vec3::new(can_at.x as f32, can_at.y as f32, can_at.z as f32))
             .can_sleep(false),
     );
     w.insert_collider(
-        ColliderBuilder::cylinder(CAN_HALF_HEIGHT, CAN_RADIUS)
+        ColliderBuilder::cylinder(0.5 * CAN_HEIGHT as f32, CAN_RADIUS as f32)
             .rotation(Vec3::new(core::f32::consts::FRAC_PI_2, 0.0, 0.0))
-            .mass(CAN_MASS)
-            .friction(1.2)
+            .mass(CAN_MASS as f32)
+            .friction(CAN_FRICTION as f32)
             .friction_combine_rule(CoefficientCombineRule::Max)
             .collision_groups(object_groups()),
         Some(can),
