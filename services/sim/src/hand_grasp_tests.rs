@@ -19,10 +19,7 @@ use teleop_kinematics::hand::FINGER_JOINTS;
 use crate::config::SimConfig;
 use crate::hand::SimHand;
 use crate::hand_episode::hand_world;
-use crate::tasks::hand_pick_place::{
-    CAN_FRICTION, CAN_HEIGHT, CAN_MASS, CAN_RADIUS, side_grasp_orientation,
-};
-use crate::world::object_groups;
+use crate::tasks::hand_pick_place::{CAN_HEIGHT, can_collider, side_grasp_orientation};
 
 /// Runs the scripted grasp on a can standing at `(0.45 + dx, dy)`, the
 /// wrist placed relative to the can (4.2 cm behind it, 6 cm toward +y, so
@@ -38,15 +35,7 @@ fn grasp(dx: f64, dy: f64) -> f64 {
             .translation(Vec3::new(can_at.x as f32, can_at.y as f32, can_at.z as f32))
             .can_sleep(false),
     );
-    w.insert_collider(
-        ColliderBuilder::cylinder(0.5 * CAN_HEIGHT as f32, CAN_RADIUS as f32)
-            .rotation(Vec3::new(core::f32::consts::FRAC_PI_2, 0.0, 0.0))
-            .mass(CAN_MASS as f32)
-            .friction(CAN_FRICTION as f32)
-            .friction_combine_rule(CoefficientCombineRule::Max)
-            .collision_groups(object_groups()),
-        Some(can),
-    );
+    w.insert_collider(can_collider(), Some(can));
     let rot = side_grasp_orientation();
     let back = 0.042;
     let wrist = |back: f64, up: f64| {

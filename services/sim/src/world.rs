@@ -47,8 +47,14 @@ pub(crate) fn gripper_groups() -> InteractionGroups {
     )
 }
 
+/// The room's floor under the table (m): what falls off the table lands
+/// there and stays in sight, its position finite, instead of falling for
+/// ever (a knocked can rolls off the table's edge, and far: rapier has
+/// no rolling resistance, and a real can rolls far too).
+pub(crate) const FLOOR_HEIGHT: f32 = -0.75;
+
 /// An empty world with gravity and the solver settings of `config`, plus
-/// the table (a 1.2 x 1.2 m slab, top at z = 0).
+/// the table (a 1.2 x 1.2 m slab, top at z = 0) and the floor under it.
 pub(crate) fn new_world(config: &SimConfig) -> PhysicsWorld {
     let mut world = PhysicsWorld::new();
     world.gravity = Vec3::new(0.0, 0.0, -9.81);
@@ -63,6 +69,10 @@ pub(crate) fn new_world(config: &SimConfig) -> PhysicsWorld {
     world.insert(
         RigidBodyBuilder::fixed().translation(Vec3::new(0.4, 0.0, -0.025)),
         ColliderBuilder::cuboid(0.6, 0.6, 0.025).collision_groups(static_groups()),
+    );
+    world.insert(
+        RigidBodyBuilder::fixed().translation(Vec3::new(0.4, 0.0, FLOOR_HEIGHT - 0.05)),
+        ColliderBuilder::cuboid(25.0, 25.0, 0.05).collision_groups(static_groups()),
     );
     world
 }
@@ -132,4 +142,23 @@ pub fn square_offset(seed: u64, side: f64) -> [f64; 2] {
     let dx: f64 = rng.random::<f64>() * 2.0 - 1.0;
     let dy: f64 = rng.random::<f64>() * 2.0 - 1.0;
     [0.5 * side * dx, 0.5 * side * dy]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn what_falls_off_the_table_comes_to_rest_on_the_floor() {
+        let mut world = new_world(&SimConfig::default());
+        // Past the table's +x edge (x = 1.0), 10 cm above its top.
+        let (ball, _) = world.insert(
+            RigidBodyBuilder::dynamic().translation(Vec3::new(1.1, 0.0, 0.1)),
+            ColliderBuilder::ball(0.03).collision_groups(object_groups()),
+        );
+        let steps = (2.0 / world.integration_parameters.dt).ceil() as usize;
+        (0..steps).for_each(|_| world.step());
+        let z = world.bodies[ball].translation().z;
+        assert!((z - (FLOOR_HEIGHT + 0.03)).abs() < 0.005, "ball at z {z}");
+    }
 }

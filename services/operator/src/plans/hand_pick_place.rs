@@ -1,7 +1,9 @@
 //! The hand pick-and-place plan: bring the open hand behind the can, move
-//! in until the palm touches it, wrap the fingers round it, lift, carry
-//! over the tray, lower, open, retreat; retry a grasp that did not lift
-//! the can while it still stands.
+//! in slowly until the palm touches it (backing off to aim again when
+//! the palm pushed it away), wrap the fingers round it, lift, carry over
+//! the tray, lower, open, retreat; retry a grasp that did not lift the can
+//! while it still stands. A can lying down is not picked up again: the
+//! plan has no grasp for it.
 //!
 //! The goal it steers is the wrist; the wrist is aimed relative to the can
 //! it sees ([`GRASP_OFFSET`]): 3.5 cm behind the can's centre (the palm
@@ -25,8 +27,10 @@ pub const GRASP_OFFSET: [f64; 3] = [-0.035, 0.08, 0.0];
 const APPROACH_BACK: f64 = 0.06;
 /// Wrist height while carrying (m).
 const CARRY_HEIGHT: f64 = 0.20;
-/// The can's bottom this high above the tray floor when released (m).
-const RELEASE_CLEARANCE: f64 = 0.02;
+/// The can's bottom this high above the tray floor when released (m):
+/// set down on the floor before the hand opens, so the opening fingers
+/// do not sweep a falling can over the wall.
+const RELEASE_CLEARANCE: f64 = 0.003;
 /// Half the can's height (m): the wrist holds it at its centre.
 const CAN_HALF_HEIGHT: f64 = 0.05;
 /// The can this far above where it rested is off the table (m).
@@ -38,6 +42,20 @@ const FALLEN: f64 = 0.008;
 /// How fast the operator moves a held can (m/s): a person carries a
 /// wrapped can carefully; the goal it steers toward moves at this speed.
 const CARRY_SPEED: f64 = 0.10;
+/// How fast the operator closes in on the can (m/s): the last few
+/// centimetres to an object a person moves slowly; the goal it steers
+/// toward moves at this speed, so an operator that overshoots a step
+/// goal does not strike the can.
+const APPROACH_SPEED: f64 = 0.05;
+/// A can pushed this far from where the approach was aimed is out of
+/// the grasp: the operator backs off and aims again (m).
+const CAN_MOVED: f64 = 0.015;
+/// How long the operator waits, once its goal reached the grasp point,
+/// for the hand to settle there before it closes anyway (s).
+const SETTLE_TIME: f64 = 1.0;
+/// The lowest wrist the operator aims for (m): there the hand's edge
+/// is on the table, and pressing lower would only drag it.
+const LOWEST_WRIST: f64 = 0.048;
 /// How long closing or opening the hand takes (s).
 const HAND_MOTION_TIME: f64 = 1.0 / crate::hand_shape::CLOSURE_RATE;
 
@@ -67,6 +85,8 @@ pub struct HandPickPlacePlan {
     anchor: Vector3<f64>,
     /// The grasp point the operator committed to on its approach.
     grasp: Vector3<f64>,
+    /// Where the can was when the operator committed to that point.
+    aimed_at: Vector3<f64>,
     can_rest_z: f64,
 }
 
@@ -81,6 +101,7 @@ impl Default for HandPickPlacePlan {
             close_early: false,
             anchor: Vector3::zeros(),
             grasp: Vector3::zeros(),
+            aimed_at: Vector3::zeros(),
             can_rest_z: CAN_HALF_HEIGHT,
         }
     }
@@ -106,7 +127,9 @@ fn in_tray(s: &Seen) -> bool {
 
 impl HandPickPlacePlan {
     fn grasp_point(&self, can: Vector3<f64>) -> Vector3<f64> {
-        can + Vector3::from(GRASP_OFFSET) + self.aim
+        let mut p = can + Vector3::from(GRASP_OFFSET) + self.aim;
+        p.z = p.z.max(LOWEST_WRIST);
+        p
     }
 
     fn can_in_hand(&self, s: &Seen) -> bool {
@@ -130,7 +153,11 @@ impl HandPickPlacePlan {
             }
             Phase::Close | Phase::Release | Phase::Retreat => self.anchor = s.wrist,
             Phase::Lift | Phase::Lower => self.anchor = s.wrist,
-            Phase::Approach => self.grasp = self.grasp_point(s.can),
+            Phase::Approach => {
+                self.grasp = self.grasp_point(s.can);
+                self.anchor = s.wrist;
+                self.aimed_at = s.can;
+            }
         }
     }
 
@@ -167,10 +194,14 @@ impl HandPickPlacePlan {
             Phase::Approach => {
                 // Committed to the grasp point chosen behind the can: aiming
                 // at the can as the palm nudges it would chase it away.
-                let goal = self.grasp;
+                let goal = self.paced(self.grasp, APPROACH_SPEED);
                 let left = (s.wrist - self.grasp).norm();
                 let early = self.close_early && left < 0.03;
-                if early || left < 0.3 * tol {
+                let settled = self.phase_time > self.approach_time() + SETTLE_TIME;
+                if (s.can - self.aimed_at).norm() > CAN_MOVED && standing {
+                    // The palm pushed the can away: back off, aim again.
+                    self.enter(Phase::ReachBehind, s, cx);
+                } else if early || left < 0.3 * tol || settled {
                     self.enter(Phase::Close, s, cx);
                 }
                 goal
@@ -235,6 +266,11 @@ impl HandPickPlacePlan {
                 goal
             }
         }
+    }
+
+    /// How long the paced approach takes to reach the grasp point (s).
+    fn approach_time(&self) -> f64 {
+        (self.grasp - self.anchor).norm() / APPROACH_SPEED
     }
 
     /// The goal on the way from where the phase started to `end`, moved

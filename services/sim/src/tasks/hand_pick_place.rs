@@ -37,8 +37,10 @@ pub const CAN_RADIUS: f64 = 0.03;
 pub const CAN_HEIGHT: f64 = 0.10;
 /// Can mass (kg).
 pub const CAN_MASS: f64 = 0.15;
-/// Can friction (combined with Max).
-pub const CAN_FRICTION: f64 = 1.2;
+/// The can's own friction (aluminium), averaged with the table's (0.5):
+/// about 0.45 on the table, so a can the palm pushes slides before it
+/// tips. The grip is the finger pads' 1.2 (their Max rule wins).
+pub const CAN_FRICTION: f64 = 0.4;
 /// Nominal can centre, before randomisation (m).
 pub const CAN_NOMINAL: [f64; 3] = [0.45, 0.0, 0.5 * CAN_HEIGHT];
 /// Tray centre on the table, its floor's bottom at z = 0 (m).
@@ -69,6 +71,17 @@ pub fn can_start_for_seed(episode_seed: u64) -> [f64; 3] {
     let side = f64::from(TaskId::HandPickPlace.spec().randomisation_side);
     let [dx, dy] = square_offset(episode_seed, side);
     [CAN_NOMINAL[0] + dx, CAN_NOMINAL[1] + dy, CAN_NOMINAL[2]]
+}
+
+/// The can's collider: an upright cylinder of [`CAN_MASS`] and
+/// [`CAN_FRICTION`].
+pub(crate) fn can_collider() -> ColliderBuilder {
+    ColliderBuilder::cylinder(0.5 * CAN_HEIGHT as f32, CAN_RADIUS as f32)
+        // Rapier's cylinders stand along y: stand it up along z.
+        .rotation(Vec3::new(core::f32::consts::FRAC_PI_2, 0.0, 0.0))
+        .mass(CAN_MASS as f32)
+        .friction(CAN_FRICTION as f32)
+        .collision_groups(object_groups())
 }
 
 /// The hand pick-and-place objects: the tray and the can.
@@ -110,13 +123,7 @@ impl HandTask for HandPickPlaceObjects {
             RigidBodyBuilder::dynamic()
                 .translation(v3(can_start))
                 .can_sleep(false),
-            ColliderBuilder::cylinder(0.5 * CAN_HEIGHT as f32, CAN_RADIUS as f32)
-                // Rapier's cylinders stand along y: stand it up along z.
-                .rotation(Vec3::new(core::f32::consts::FRAC_PI_2, 0.0, 0.0))
-                .mass(CAN_MASS as f32)
-                .friction(CAN_FRICTION as f32)
-                .friction_combine_rule(CoefficientCombineRule::Max)
-                .collision_groups(object_groups()),
+            can_collider(),
         );
         Ok(Self {
             can,
