@@ -494,7 +494,8 @@ pub fn check(run_dir: &Path, dataset: &Path, injected: &Injected) -> Result<Repo
                     .all(|(v, max)| v.abs() <= max * (1.0 + 1e-5))
                 && c.get(DOF)
                     .is_none_or(|g| g.abs() <= limits.max_gripper_step * (1.0 + 1e-5));
-            let Some(state) = record.robot_states.get(t * 8..t * 8 + 8) else {
+            let d = record.robot_state_dim;
+            let Some(state) = record.robot_states.get(t * d..t * d + d) else {
                 report.out_of_limits.push(format!(
                     "episode {}: row {t} has no robot state",
                     record.meta.episode

@@ -6,7 +6,7 @@
 //! |---|---|---|---|
 //! | `ticks` | U64 | [T] | tick numbers |
 //! | `observations` | F32 | [T, obs_dim] | the task observation `s` |
-//! | `robot_states` | F32 | [T, 8] | 7 joint positions, gripper width |
+//! | `robot_states` | F32 | [T, robot_state_dim] | the measured robot ([`robot_state_row`]) |
 //! | `operator_inputs` | F32 | [T, 8] | wrist position 3, quaternion (x, y, z, w) 4, grip 1 |
 //! | `human_actions` | F32 | [T, action_dim] | `a_h` |
 //! | `commands` | F32 | [T, action_dim] | the command applied |
@@ -14,7 +14,8 @@
 //! | `stamps` | U64 | [T, 8] | stage timestamps, `shared_types::Stage` order |
 //!
 //! Metadata (all strings): `format` (= [`FORMAT_VERSION`]), `task`,
-//! `observation_dim`, `action_dim`, `episode`, `seed`, `outcome`,
+//! `observation_dim`, `action_dim`, `robot_state_dim` (8 when absent: files
+//! written before the hand), `episode`, `seed`, `outcome`,
 //! `success`, `steps`, `operator_profile`, `gamma`, `rate_hz`, `clock_mode`,
 //! `driver`, `run_id`, `profile` (the whole profile TOML).
 
@@ -25,14 +26,42 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
-use shared_types::{Stage, TaskId};
+use shared_types::{RobotState, Stage, TaskId};
 
 /// Version of the episode file layout.
 pub const FORMAT_VERSION: &str = "teleop-episode-1";
 /// File extension of an episode.
 pub const EXTENSION: &str = "safetensors";
-/// Values per row of `robot_states`.
-pub const ROBOT_STATE_DIM: usize = 8;
+/// Values per row of `robot_states` for an arm: 7 joints, gripper width.
+pub const ARM_ROBOT_STATE_DIM: usize = 8;
+/// Values per row of `robot_states` for a hand: 22 joints, then the
+/// wrist's position 3 and quaternion (x, y, z, w) 4.
+pub const HAND_ROBOT_STATE_DIM: usize = 29;
+
+/// Values per row of `robot_states` for `task`'s robot.
+pub fn robot_state_dim(task: TaskId) -> usize {
+    if task.is_hand() {
+        HAND_ROBOT_STATE_DIM
+    } else {
+        ARM_ROBOT_STATE_DIM
+    }
+}
+
+/// The `robot_states` row of `task`'s robot: an arm's 7 joints and its
+/// gripper width; a hand's 22 joints and its wrist pose (the state's TCP).
+/// Joints the state does not carry are 0.
+pub fn robot_state_row(task: TaskId, state: &RobotState) -> Vec<f32> {
+    let joints = robot_state_dim(task) - if task.is_hand() { 7 } else { 1 };
+    let mut row: Vec<f32> = state.joints().iter().copied().take(joints).collect();
+    row.resize(joints, 0.0);
+    if task.is_hand() {
+        row.extend_from_slice(&state.tcp_position);
+        row.extend_from_slice(&state.tcp_orientation);
+    } else {
+        row.push(state.gripper_width);
+    }
+    row
+}
 /// Values per row of `operator_inputs`.
 pub const OPERATOR_INPUT_DIM: usize = 8;
 
@@ -123,8 +152,8 @@ pub struct Row {
     pub tick: u64,
     /// Observation (obs_dim values).
     pub observation: Vec<f32>,
-    /// 7 joint positions and the gripper width.
-    pub robot_state: [f32; ROBOT_STATE_DIM],
+    /// The measured robot ([`robot_state_row`]).
+    pub robot_state: Vec<f32>,
     /// Wrist position, quaternion, grip.
     pub operator_input: [f32; OPERATOR_INPUT_DIM],
     /// `a_h` (action_dim values).
@@ -143,7 +172,7 @@ impl Row {
         Self {
             tick: 0,
             observation: vec![0.0; observation_dim],
-            robot_state: [0.0; ROBOT_STATE_DIM],
+            robot_state: Vec::new(),
             operator_input: [0.0; OPERATOR_INPUT_DIM],
             human_action: vec![0.0; action_dim],
             command: vec![0.0; action_dim],
@@ -162,11 +191,13 @@ pub struct EpisodeRecord {
     pub observation_dim: usize,
     /// Action dimension.
     pub action_dim: usize,
+    /// Values per robot state ([`robot_state_dim`] of the task).
+    pub robot_state_dim: usize,
     /// Tick of each row.
     pub ticks: Vec<u64>,
     /// Observations, row-major [T, observation_dim].
     pub observations: Vec<f32>,
-    /// Robot states, row-major [T, 8].
+    /// Robot states, row-major [T, robot_state_dim].
     pub robot_states: Vec<f32>,
     /// Operator inputs, row-major [T, 8].
     pub operator_inputs: Vec<f32>,
@@ -181,12 +212,16 @@ pub struct EpisodeRecord {
 }
 
 impl EpisodeRecord {
-    /// An empty episode.
+    /// An empty episode; its robot state width is its task's (an arm's
+    /// for a task this build does not know).
     pub fn new(meta: EpisodeMeta, observation_dim: usize, action_dim: usize) -> Self {
+        let robot_state_dim =
+            TaskId::from_name(&meta.task).map_or(ARM_ROBOT_STATE_DIM, robot_state_dim);
         Self {
             meta,
             observation_dim,
             action_dim,
+            robot_state_dim,
             ticks: Vec::new(),
             observations: Vec::new(),
             robot_states: Vec::new(),
@@ -211,7 +246,11 @@ impl EpisodeRecord {
             &row.observation,
             self.observation_dim,
         );
-        self.robot_states.extend_from_slice(&row.robot_state);
+        fit(
+            &mut self.robot_states,
+            &row.robot_state,
+            self.robot_state_dim,
+        );
         self.operator_inputs.extend_from_slice(&row.operator_input);
         fit(&mut self.human_actions, &row.human_action, self.action_dim);
         fit(&mut self.commands, &row.command, self.action_dim);
@@ -232,6 +271,11 @@ impl EpisodeRecord {
     /// Observation of row `t`.
     pub fn observation(&self, t: usize) -> &[f32] {
         &self.observations[t * self.observation_dim..(t + 1) * self.observation_dim]
+    }
+
+    /// Robot state of row `t`.
+    pub fn robot_state(&self, t: usize) -> &[f32] {
+        &self.robot_states[t * self.robot_state_dim..(t + 1) * self.robot_state_dim]
     }
 
     /// Human action of row `t`.
@@ -261,6 +305,7 @@ impl EpisodeRecord {
             ("task", m.task.clone()),
             ("observation_dim", self.observation_dim.to_string()),
             ("action_dim", self.action_dim.to_string()),
+            ("robot_state_dim", self.robot_state_dim.to_string()),
             ("episode", m.episode.to_string()),
             ("seed", m.seed.to_string()),
             ("outcome", m.outcome.clone()),
@@ -316,7 +361,7 @@ pub fn write_episode(dir: &Path, record: &EpisodeRecord) -> Result<PathBuf, Reco
         (
             "robot_states",
             Dtype::F32,
-            vec![t, ROBOT_STATE_DIM],
+            vec![t, record.robot_state_dim],
             f32_bytes(&record.robot_states),
         ),
         (
@@ -505,6 +550,11 @@ pub fn read_episode(path: &Path) -> Result<EpisodeRecord, RecordError> {
             spec.observation_dim, spec.action_dim
         )));
     }
+    let robot_dim: usize = if r.meta.contains_key("robot_state_dim") {
+        r.meta_parse("robot_state_dim")?
+    } else {
+        ARM_ROBOT_STATE_DIM
+    };
     let t: usize = r.meta_parse("steps")?;
     let record = EpisodeRecord {
         meta: EpisodeMeta {
@@ -522,9 +572,10 @@ pub fn read_episode(path: &Path) -> Result<EpisodeRecord, RecordError> {
         },
         observation_dim: obs_dim,
         action_dim: act_dim,
+        robot_state_dim: robot_dim,
         ticks: r.u64s("ticks", &[t])?,
         observations: r.f32s("observations", &[t, obs_dim])?,
-        robot_states: r.f32s("robot_states", &[t, ROBOT_STATE_DIM])?,
+        robot_states: r.f32s("robot_states", &[t, robot_dim])?,
         operator_inputs: r.f32s("operator_inputs", &[t, OPERATOR_INPUT_DIM])?,
         human_actions: r.f32s("human_actions", &[t, act_dim])?,
         commands: r.f32s("commands", &[t, act_dim])?,
@@ -612,6 +663,45 @@ mod tests {
             r.push_row(&row);
         }
         r
+    }
+
+    #[test]
+    fn a_hand_episode_keeps_all_its_joints_and_the_wrist_pose() {
+        let task = TaskId::HandPickPlace;
+        let spec = task.spec();
+        let mut state = RobotState {
+            joint_count: 22,
+            tcp_position: [0.3, 0.1, 0.15],
+            tcp_orientation: [0.0, 0.0, 0.6, 0.8],
+            ..RobotState::default()
+        };
+        for (j, q) in state.joint_positions.iter_mut().enumerate() {
+            *q = j as f32 * 0.01;
+        }
+        let meta = EpisodeMeta {
+            task: spec.name.to_owned(),
+            ..EpisodeMeta::example()
+        };
+        let mut r = EpisodeRecord::new(meta, spec.observation_dim, spec.action_dim);
+        let mut row = Row::zeros(spec.observation_dim, spec.action_dim);
+        row.robot_state = robot_state_row(task, &state);
+        r.push_row(&row);
+        let dir = tempfile::tempdir().expect("tmp");
+        let back = read_episode(&write_episode(dir.path(), &r).expect("write")).expect("read");
+        let s = back.robot_state(0);
+        assert_eq!(s.len(), HAND_ROBOT_STATE_DIM);
+        assert_eq!(&s[..22], &state.joint_positions[..22], "every finger joint");
+        assert_eq!(&s[22..25], &state.tcp_position);
+        assert_eq!(&s[25..], &state.tcp_orientation);
+        // An arm keeps its 7 joints and the gripper width.
+        let arm = RobotState {
+            joint_count: 7,
+            gripper_width: 0.04,
+            ..state
+        };
+        let a = robot_state_row(TaskId::GripperPickPlace, &arm);
+        assert_eq!(a.len(), ARM_ROBOT_STATE_DIM);
+        assert_eq!((&a[..7], a[7]), (&state.joint_positions[..7], 0.04));
     }
 
     #[test]

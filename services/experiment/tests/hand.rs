@@ -45,6 +45,12 @@ fn hand_episodes_run_record_and_repeat_for_a_seed() {
                 .chain(&x.commands)
                 .all(|v| v.is_finite())
         );
+        // The recorded robot state is the whole hand: 22 joints, the wrist
+        // pose (the observation's wrist position), the fingers moving.
+        assert_eq!(x.robot_state_dim, 29);
+        let last = x.len() - 1;
+        assert_eq!(&x.robot_state(last)[22..25], &x.observation(last)[15..18]);
+        assert!(x.robot_state(last)[..22].iter().any(|q| q.abs() > 0.1));
         // The operator's fingers and wrist move the robot hand.
         let moved = x.commands.iter().filter(|v| v.abs() > 1e-4).count();
         assert!(moved > x.ticks.len(), "commands nearly all zero");

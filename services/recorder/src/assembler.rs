@@ -27,7 +27,7 @@ use shared_types::{
     OperatorInput, TaskId,
 };
 
-use teleop_dataset::{EpisodeMeta, EpisodeRecord, Row};
+use teleop_dataset::{EpisodeMeta, EpisodeRecord, Row, robot_state_row};
 
 #[derive(Debug, Default, Clone)]
 struct PartialRow {
@@ -122,8 +122,7 @@ impl EpisodeAssembler {
         let mut row = Row::zeros(spec.observation_dim, spec.action_dim);
         row.tick = obs.tick;
         row.observation = obs.values().to_vec();
-        row.robot_state[..7].copy_from_slice(&obs.robot.joint_positions[..7]);
-        row.robot_state[7] = obs.robot.gripper_width;
+        row.robot_state = robot_state_row(self.task, &obs.robot);
         row.stamps = obs.stamps.ns;
         let r = self.row(obs.tick);
         r.episode = obs.episode;
