@@ -89,6 +89,10 @@ pub trait HandTask: Sized + Send + core::fmt::Debug {
     /// `out[18..]` (the catalog's layout).
     fn observe_objects(&self, world: &PhysicsWorld, out: &mut [f32]);
 
+    /// Before each physics step: the task's own mechanisms that are not
+    /// joints and contacts (a latch). Nothing by default.
+    fn before_substep(&mut self, _world: &mut PhysicsWorld) {}
+
     /// Whether the success condition holds after this physics step.
     fn success_condition(&self, world: &PhysicsWorld, hand: &SimHand) -> bool;
 
@@ -278,6 +282,7 @@ impl<T: HandTask> HandEpisode<T> {
                 self.hand
                     .drive(&mut self.world, &self.wrist_setpoint, &self.finger_setpoint);
             }
+            self.task.before_substep(&mut self.world);
             self.world.step();
             self.segment_substep = self.segment_substep.saturating_add(1);
             let success = self.task.success_condition(&self.world, &self.hand);

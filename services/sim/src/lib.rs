@@ -38,6 +38,8 @@ pub mod config;
 mod episode;
 mod episode_clock;
 pub mod hand;
+#[cfg(test)]
+mod hand_door_tests;
 mod hand_episode;
 #[cfg(test)]
 mod hand_grasp_tests;

@@ -4,5 +4,6 @@
 
 pub mod cube_push;
 pub mod drawer;
+pub mod hand_door;
 pub mod hand_pick_place;
 pub mod pick_place;
