@@ -180,7 +180,7 @@ pub const CATALOG: [TaskSpec; 6] = [
         observation: HAND_ARTICULATED_OBSERVATION,
         action: HAND_ACTION,
         randomisation_side: 0.40,
-        simulated: false,
+        simulated: true,
     },
     TaskSpec {
         id: TaskId::HandToolUse,

@@ -1,4 +1,4 @@
-//! The drawer, cube-push and hand pick-and-place tasks through the deploy
+//! The drawer, cube-push, hand pick-and-place and door tasks through the deploy
 //! script: the skilled surrogate succeeds in at least 80% of 20 seeded
 //! lockstep episodes of each, every episode is recorded with the task's
 //! dimensions, and nothing is left behind. The gripper runs go in
@@ -53,6 +53,14 @@ fn the_skilled_surrogate_solves_the_drawer_and_the_cube_push_through_the_process
 fn the_skilled_hand_surrogate_solves_pick_and_place_through_the_process_group() {
     let hand = run_task("hand", "deploy/profiles/lockstep-hand.toml");
     check(&[hand], &[("hand-pick-place", (24, 28))]);
+}
+
+/// The dexterous hand's door: hook the lever, turn it, pull the door open.
+/// Seed 31 was used by no tuning of the door surrogate (5 and 11 were).
+#[test]
+fn the_skilled_hand_surrogate_opens_the_door_through_the_process_group() {
+    let door = run_task("door", "deploy/profiles/lockstep-hand-door.toml");
+    check(&[door], &[("hand-articulated", (32, 28))]);
 }
 
 fn check(runs: &[(Run, serde_json::Value)], tasks: &[(&str, (usize, usize))]) {

@@ -1,11 +1,11 @@
-//! The hand pick-and-place through the in-process runner (the same stage
-//! code as the process group): the hand surrogate's tracker output goes
-//! through ik-blend's hand retargeting into the simulated hand, episodes
-//! are recorded with the task's 24-value states and 28-value actions, and
-//! the same seed gives the same episodes.
+//! The hand tasks through the in-process runner (the same stage code as
+//! the process group): the hand surrogate's tracker output goes through
+//! ik-blend's hand retargeting into the simulated hand, episodes are
+//! recorded with the task's states (24 for pick-and-place, 32 for the
+//! door) and 28-value actions, and the same seed gives the same episodes.
 //!
 //! The success rates are measured through the process group
-//! (`tests/tests/tasks.rs`); this test prints the rate of its two
+//! (`tests/tests/tasks.rs`); these tests print the rate of their two
 //! episodes.
 
 use std::path::Path;
@@ -13,19 +13,20 @@ use std::path::Path;
 use teleop_experiment::{InProcessGroup, success_stats};
 use teleop_profile::{OperatorSkill, Profile};
 
-fn profile(skill: OperatorSkill, seed: u64, episodes: u64) -> Profile {
+fn profile(file: &str, skill: OperatorSkill, seed: u64, episodes: u64) -> Profile {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let mut p = Profile::load(&root.join("deploy/profiles/lockstep-hand.toml")).expect("profile");
+    let mut p = Profile::load(&root.join("deploy/profiles").join(file)).expect("profile");
     p.seed = seed;
     p.episodes = episodes;
     p.operator.profile = skill;
     p
 }
 
-#[test]
-fn hand_episodes_run_record_and_repeat_for_a_seed() {
+/// Runs two skilled episodes of `file`'s task twice and checks what every
+/// hand episode must hold.
+fn two_episodes_twice(file: &str, task: &str, observation_dim: usize) {
     let run = || {
-        InProcessGroup::new(&profile(OperatorSkill::Skilled, 5, 2), true)
+        InProcessGroup::new(&profile(file, OperatorSkill::Skilled, 5, 2), true)
             .expect("group")
             .run(|_| {})
             .expect("run")
@@ -33,11 +34,11 @@ fn hand_episodes_run_record_and_repeat_for_a_seed() {
     let (summaries, a) = run();
     let (_, b) = run();
     let (rate, ticks) = success_stats(&summaries);
-    eprintln!("hand: skilled success {rate} ({ticks} ticks)");
+    eprintln!("{task}: skilled success {rate} ({ticks} ticks)");
     assert_eq!(a.len(), 2);
     for (x, y) in a.iter().zip(&b) {
-        assert_eq!(x.meta.task, "hand-pick-place");
-        assert_eq!((x.observation_dim, x.action_dim), (24, 28));
+        assert_eq!(x.meta.task, task);
+        assert_eq!((x.observation_dim, x.action_dim), (observation_dim, 28));
         assert!(x.ticks.len() > 20, "{} ticks", x.ticks.len());
         assert!(
             x.observations
@@ -59,4 +60,14 @@ fn hand_episodes_run_record_and_repeat_for_a_seed() {
             (&y.observations, &y.commands)
         );
     }
+}
+
+#[test]
+fn hand_episodes_run_record_and_repeat_for_a_seed() {
+    two_episodes_twice("lockstep-hand.toml", "hand-pick-place", 24);
+}
+
+#[test]
+fn door_episodes_run_record_and_repeat_for_a_seed() {
+    two_episodes_twice("lockstep-hand-door.toml", "hand-articulated", 32);
 }

@@ -39,7 +39,8 @@ pub struct SurrogateOperator {
     time: f64,
     hand: Vector3<f64>,
     velocity: Vector3<f64>,
-    /// The hand's orientation: top-down, fingers on a world axis.
+    /// The hand's orientation: the plan's, or top-down with the fingers
+    /// on a world axis.
     orientation: UnitQuaternion<f64>,
     /// What it saw, each with where its hand was when that was observed.
     seen: VecDeque<(SceneView, Vector3<f64>)>,
@@ -203,6 +204,10 @@ impl SurrogateOperator {
             period: self.period,
         };
         let intent = self.plan.intent(&perceived, &mut cx);
+        if let Some(o) = self.plan.wrist_orientation() {
+            // A plan may turn the hand with what it holds (a door's lever).
+            self.orientation = o;
+        }
         self.move_hand(intent.goal);
         self.time += self.period;
 

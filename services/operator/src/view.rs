@@ -79,6 +79,29 @@ impl SceneView {
         out
     }
 
+    /// The 4-value (quaternion x, y, z, w) field `name` of the task's
+    /// observation layout, as a unit quaternion (identity if degenerate).
+    ///
+    /// # Panics
+    /// If the task has no 4-value field of that name.
+    pub fn quaternion(&self, name: &str) -> nalgebra::UnitQuaternion<f64> {
+        let field = self
+            .task
+            .spec()
+            .observation_field(name)
+            .filter(|f| f.len == 4)
+            .unwrap_or_else(|| panic!("{} has no quaternion `{name}`", self.task.spec().name));
+        let v = &self.values[field.range()];
+        let q = nalgebra::Quaternion::new(
+            f64::from(v[3]),
+            f64::from(v[0]),
+            f64::from(v[1]),
+            f64::from(v[2]),
+        );
+        nalgebra::UnitQuaternion::try_new(q, 1e-9)
+            .unwrap_or_else(nalgebra::UnitQuaternion::identity)
+    }
+
     /// The scalar field `name` of the task's observation layout.
     ///
     /// # Panics

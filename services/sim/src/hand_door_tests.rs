@@ -121,13 +121,15 @@ fn scripted_open(seed: u64, turn: f64, swing: f64) -> f64 {
         steps(&mut d, 6);
     }
     for j in [1, 5, 9, 14] {
-        q[j] = 1.4;
+        q[j] = 1.5;
     }
     d.hand.drive(&mut d.world, &hook, &q);
     steps(&mut d, 60);
     for j in [2, 6, 10, 15] {
-        q[j] = 1.0;
+        q[j] = 0.7;
     }
+    q[18] = 1.0;
+    q[21] = 0.6;
     d.hand.drive(&mut d.world, &hook, &q);
     steps(&mut d, 60);
     let down = |phi: f64| turned(&hook, pivot, -Vector3::x(), phi);
@@ -186,4 +188,33 @@ fn the_door_base_is_drawn_in_its_square() {
         v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min)
     };
     assert!(spread(0) > 0.3 && spread(1) > 0.3, "bases {seen:?}");
+}
+
+#[test]
+fn the_door_observation_is_the_catalog_layout() {
+    use crate::task::SimTask;
+    let d = door(7);
+    let spec = shared_types::TaskId::HandArticulated.spec();
+    let mut obs = vec![0.0f32; spec.observation_dim];
+    SimTask::observe(&d, &mut obs);
+    let field = |name: &str| {
+        let f = spec.observation_field(name).expect("field");
+        obs[f.range()].to_vec()
+    };
+    assert_eq!(field("handle_position"), d.handle_grip_point().to_vec());
+    assert_eq!(
+        field("wrist_position"),
+        SimTask::robot_state(&d).tcp_position.to_vec()
+    );
+    let base = d.door_base().map(|v| v as f32);
+    assert_eq!(field("door_base_position"), base.to_vec());
+    // At rest, shut, the handle and the door are not turned.
+    for name in ["handle_orientation", "door_base_orientation"] {
+        let q = field(name);
+        assert!((q[3] - 1.0).abs() < 1e-3, "{name} {q:?}");
+    }
+    // The grip point: on the bar, in front of the door, at its height.
+    let g = d.handle_grip_point();
+    assert!(f64::from(g[0]) < base[0] as f64 - DOOR_HALF_EXTENTS[0]);
+    assert!((f64::from(g[2]) - crate::tasks::hand_door::HANDLE_HEIGHT).abs() < 0.01);
 }

@@ -62,6 +62,7 @@ pub use task::{
 };
 pub use tasks::cube_push::CubePush;
 pub use tasks::drawer::Drawer;
+pub use tasks::hand_door::HandDoor;
 pub use tasks::hand_pick_place::HandPickPlace;
 pub use tasks::pick_place::{PickPlace, cube_start_for_seed, layout};
 pub use world::{CONTACT_NATURAL_FREQUENCY, PAD_FRICTION, square_offset};

@@ -5,7 +5,8 @@ use shared_types::TaskId;
 use crate::config::{SimConfig, SimError};
 use crate::task::SimTask;
 use crate::tasks::{
-    cube_push::CubePush, drawer::Drawer, hand_pick_place::HandPickPlace, pick_place::PickPlace,
+    cube_push::CubePush, drawer::Drawer, hand_door::HandDoor, hand_pick_place::HandPickPlace,
+    pick_place::PickPlace,
 };
 
 /// The simulation of `task` with `config`, reset with episode seed 0. It
@@ -20,7 +21,8 @@ pub fn build(task: TaskId, config: SimConfig) -> Result<Box<dyn SimTask>, SimErr
         TaskId::GripperArticulated => Box::new(Drawer::new(config)?),
         TaskId::GripperCubePush => Box::new(CubePush::new(config)?),
         TaskId::HandPickPlace => Box::new(HandPickPlace::new(config)?),
-        TaskId::HandArticulated | TaskId::HandToolUse => {
+        TaskId::HandArticulated => Box::new(HandDoor::new(config)?),
+        TaskId::HandToolUse => {
             return Err(SimError::NotSimulated(task.spec().name));
         }
     })

@@ -7,11 +7,12 @@ use teleop_kinematics::panda::HOME;
 use teleop_sim::tasks::{cube_push, drawer};
 use teleop_sim::{CubePush, Drawer, SimConfig, SimTask};
 
-const TASKS: [TaskId; 4] = [
+const TASKS: [TaskId; 5] = [
     TaskId::GripperPickPlace,
     TaskId::GripperArticulated,
     TaskId::GripperCubePush,
     TaskId::HandPickPlace,
+    TaskId::HandArticulated,
 ];
 
 fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
@@ -116,11 +117,10 @@ fn the_same_seed_gives_the_same_episode_bit_for_bit() {
 
 #[test]
 fn the_tasks_not_simulated_yet_say_so() {
-    for task in [TaskId::HandArticulated, TaskId::HandToolUse] {
-        assert!(!task.spec().simulated);
-        let err = teleop_sim::build(task, SimConfig::default()).expect_err("not simulated");
-        assert!(err.to_string().contains(task.spec().name), "{err}");
-    }
+    let task = TaskId::HandToolUse;
+    assert!(!task.spec().simulated);
+    let err = teleop_sim::build(task, SimConfig::default()).expect_err("not simulated");
+    assert!(err.to_string().contains(task.spec().name), "{err}");
     for task in TASKS {
         assert!(task.spec().simulated && teleop_sim::build(task, SimConfig::default()).is_ok());
     }

@@ -39,6 +39,17 @@ pub fn side_grasp_orientation() -> nalgebra::UnitQuaternion<f64> {
     nalgebra::UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(m))
 }
 
+/// The wrist orientation of a hook grasp on a lever in front of the hand:
+/// the palm vertical facing +x, the fingers up (+z), the thumb toward +y
+/// (the door task's working orientation, shared by its simulation and
+/// its operator).
+pub fn hook_orientation() -> nalgebra::UnitQuaternion<f64> {
+    nalgebra::UnitQuaternion::from_axis_angle(
+        &nalgebra::Vector3::z_axis(),
+        core::f64::consts::FRAC_PI_2,
+    )
+}
+
 /// `finger`'s frames with the hand's base at `base` and finger joints `q`.
 pub fn finger_frames(
     base: &Isometry3<f64>,

@@ -7,7 +7,10 @@ pub mod fk;
 pub mod ik;
 pub mod model;
 
-pub use fk::{FingerFrames, finger_frames, fingertip_jacobian, fingertips, side_grasp_orientation};
+pub use fk::{
+    FingerFrames, finger_frames, fingertip_jacobian, fingertips, hook_orientation,
+    side_grasp_orientation,
+};
 pub use ik::{HandIkConfig, HandIkSolution, HandTargets, solve_hand};
 pub use model::{
     CHAINS, FINGER_JOINTS, FINGER_MAX_SPEED, FINGERS, Finger, HandJoint, WRIST_MAX_SPEED,

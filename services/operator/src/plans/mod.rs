@@ -2,6 +2,7 @@
 
 pub mod cube_push;
 pub mod drawer;
+pub mod hand_door;
 pub mod hand_pick_place;
 pub mod pick_place;
 
@@ -16,6 +17,7 @@ pub fn plan_for(task: TaskId) -> Option<Box<dyn TaskPlan>> {
         TaskId::GripperArticulated => Some(Box::new(drawer::DrawerPlan::default())),
         TaskId::GripperCubePush => Some(Box::new(cube_push::CubePushPlan::default())),
         TaskId::HandPickPlace => Some(Box::new(hand_pick_place::HandPickPlacePlan::default())),
-        TaskId::HandArticulated | TaskId::HandToolUse => None,
+        TaskId::HandArticulated => Some(Box::new(hand_door::HandDoorPlan::default())),
+        TaskId::HandToolUse => None,
     }
 }

@@ -21,7 +21,7 @@
 //! handle's grip point 3 and its orientation 4 (x, y, z, w), the door's
 //! base 3 and orientation 4.
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use rapier3d::prelude::*;
 use shared_types::TaskId;
 
@@ -73,11 +73,7 @@ pub const HANDLE_PRELOAD: f64 = 0.3;
 /// Where the wrist starts (m): in front of and below every handle place.
 pub const WRIST_START: [f64; 3] = [0.22, -0.04, 0.08];
 
-/// The hand's working orientation for the door: the palm vertical facing
-/// +x (the door), the fingers up, the thumb toward +y (the hinge).
-pub fn hook_orientation() -> UnitQuaternion<f64> {
-    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), core::f64::consts::FRAC_PI_2)
-}
+pub use teleop_kinematics::hand::hook_orientation;
 
 /// The door's base for a seed: the nominal place plus a uniform offset in
 /// the catalog's 40 cm square (ChaCha8 seeded with `episode_seed`).
