@@ -1,7 +1,11 @@
 //! The hand door plan: bring the open hand below the lever handle, rise
 //! in front of it, close the fingers over it (the wrap synergy hooks the
 //! bar), turn the handle down with the wrist, swing the wrist out with the
-//! door about its hinge; let go and try again when the handle slipped out.
+//! door about its hinge; let go and try again when the handle slipped out
+//! (the wrist and the grip point, seen in the same view, drifted apart:
+//! comparing the door with the operator's own goal instead made a lagging
+//! operator let go of a handle it still held, 0 of 40 unskilled episodes
+//! against 37 of 40).
 //!
 //! The operator sees the handle's grip point and orientation and the
 //! door's base (its hinge's foot). The hook pose is fixed relative to the
@@ -42,8 +46,9 @@ const SWING_RATE: f64 = 0.3;
 const APPROACH_SPEED: f64 = 0.05;
 /// Settling time once a paced goal arrived (s).
 const SETTLE_TIME: f64 = 1.0;
-/// The door seen this far behind the swing, the handle slipped out (rad).
-const LOST_SWING: f64 = 0.25;
+/// The wrist seen this much further from the grip point than when it
+/// hooked the handle, the handle slipped out (m).
+const LOST_DISTANCE: f64 = 0.04;
 /// How long closing or opening the hand takes (s).
 const HAND_MOTION_TIME: f64 = 1.0 / crate::hand_shape::CLOSURE_RATE;
 
@@ -122,6 +127,8 @@ pub struct HandDoorPlan {
     hinge: Vector3<f64>,
     /// The door's angle when the turn started.
     swing_from: f64,
+    /// How far the wrist was from the grip point when it hooked it (m).
+    hook_reach: f64,
     /// The orientation the operator holds now.
     orientation: UnitQuaternion<f64>,
 }
@@ -140,6 +147,7 @@ impl Default for HandDoorPlan {
             turn_axis: -Vector3::x(),
             hinge: Vector3::zeros(),
             swing_from: 0.0,
+            hook_reach: 0.0,
             orientation: hook_orientation(),
         }
     }
@@ -175,6 +183,7 @@ impl HandDoorPlan {
                 self.turn_axis = s.door_turn() * -Vector3::x();
                 self.hinge = s.hinge;
                 self.swing_from = s.door_angle();
+                self.hook_reach = (s.wrist - s.grip).norm();
             }
             Phase::Close | Phase::Pull | Phase::Release | Phase::Retreat => {}
         }
@@ -241,7 +250,9 @@ impl HandDoorPlan {
                 let swing = (self.phase_time * SWING_RATE).min(SWING_TARGET);
                 let (goal, orientation) = self.hooked(TURN_TARGET, swing);
                 self.orientation = orientation;
-                if swing - (s.door_angle() - self.swing_from) > LOST_SWING {
+                // The hand and the handle as seen in the same view: a
+                // lagging operator's goal runs ahead of both.
+                if (s.wrist - s.grip).norm() > self.hook_reach + LOST_DISTANCE {
                     self.enter(Phase::Release, s, cx);
                 }
                 goal
