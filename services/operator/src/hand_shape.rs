@@ -28,6 +28,8 @@ const RELAXED_KNUCKLES: f64 = 0.15;
 const RELAXED_MIDDLE: f64 = 0.25;
 /// How fast a person closes or opens the hand (closure per second).
 pub const CLOSURE_RATE: f64 = 2.0;
+/// How long closing or opening the hand takes (s).
+pub const HAND_MOTION_TIME: f64 = 1.0 / CLOSURE_RATE;
 
 /// The finger joints of `closure` (clamped to 0..1).
 pub fn finger_shape(closure: f64) -> [f64; FINGER_JOINTS] {

@@ -79,6 +79,28 @@ pub trait TaskPlan: Send + core::fmt::Debug {
     }
 }
 
+/// How fast an operator closes in on what it grasps (m/s): the last few
+/// centimetres to an object a person moves slowly, so an operator that
+/// overshoots a step goal does not strike it.
+pub(crate) const APPROACH_SPEED: f64 = 0.05;
+/// How long an operator waits, once its paced goal reached the grasp
+/// point, for the hand to settle there before it closes anyway (s).
+pub(crate) const SETTLE_TIME: f64 = 1.0;
+
+/// The goal `elapsed` seconds on the way from `from` to `end` at `speed`
+/// (m/s), then `end`: a goal a person moves steadily instead of in one
+/// jump.
+pub(crate) fn paced(
+    from: Vector3<f64>,
+    end: Vector3<f64>,
+    speed: f64,
+    elapsed: f64,
+) -> Vector3<f64> {
+    let way = end - from;
+    let done = (elapsed * speed / way.norm().max(1e-9)).min(1.0);
+    from + way * done
+}
+
 /// A normal sample with standard deviation `std` from `rng` (0 draws
 /// nothing): the operator's one source of Gaussian error.
 pub(crate) fn gauss(rng: &mut ChaCha8Rng, std: f64) -> f64 {

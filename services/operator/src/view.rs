@@ -68,15 +68,28 @@ impl SceneView {
     /// If the task has no 3-value field of that name: plans name only the
     /// fields of their own task (a test runs every plan).
     pub fn vector(&self, name: &str) -> [f32; 3] {
+        let mut out = [0.0; 3];
+        out.copy_from_slice(self.field(name, 3));
+        out
+    }
+
+    /// The values of the `len`-value field `name`.
+    ///
+    /// # Panics
+    /// If the task has no field of that name and length.
+    fn field(&self, name: &str, len: usize) -> &[f32] {
         let field = self
             .task
             .spec()
             .observation_field(name)
-            .filter(|f| f.len == 3)
-            .unwrap_or_else(|| panic!("{} has no 3-vector `{name}`", self.task.spec().name));
-        let mut out = [0.0; 3];
-        out.copy_from_slice(&self.values[field.range()]);
-        out
+            .filter(|f| f.len == len)
+            .unwrap_or_else(|| {
+                panic!(
+                    "{} has no {len}-value field `{name}`",
+                    self.task.spec().name
+                )
+            });
+        &self.values[field.range()]
     }
 
     /// The 4-value (quaternion x, y, z, w) field `name` of the task's
@@ -85,13 +98,7 @@ impl SceneView {
     /// # Panics
     /// If the task has no 4-value field of that name.
     pub fn quaternion(&self, name: &str) -> nalgebra::UnitQuaternion<f64> {
-        let field = self
-            .task
-            .spec()
-            .observation_field(name)
-            .filter(|f| f.len == 4)
-            .unwrap_or_else(|| panic!("{} has no quaternion `{name}`", self.task.spec().name));
-        let v = &self.values[field.range()];
+        let v = self.field(name, 4);
         let q = nalgebra::Quaternion::new(
             f64::from(v[3]),
             f64::from(v[0]),
@@ -107,13 +114,7 @@ impl SceneView {
     /// # Panics
     /// If the task has no 1-value field of that name.
     pub fn scalar(&self, name: &str) -> f32 {
-        let field = self
-            .task
-            .spec()
-            .observation_field(name)
-            .filter(|f| f.len == 1)
-            .unwrap_or_else(|| panic!("{} has no scalar `{name}`", self.task.spec().name));
-        self.values[field.start]
+        self.field(name, 1)[0]
     }
 
     /// The TCP plus the field `name` (a "thing from TCP" vector): where

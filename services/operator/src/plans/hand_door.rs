@@ -18,7 +18,8 @@
 use nalgebra::{UnitQuaternion, Vector3};
 use shared_types::TaskId;
 
-use crate::plan::{Intent, PlanContext, TaskPlan, v3};
+use crate::hand_shape::HAND_MOTION_TIME;
+use crate::plan::{APPROACH_SPEED, Intent, PlanContext, SETTLE_TIME, TaskPlan, paced, v3};
 use crate::view::SceneView;
 
 pub use teleop_kinematics::hand::hook_orientation;
@@ -42,15 +43,9 @@ const TURN_RATE: f64 = 0.6;
 const SWING_TARGET: f64 = 0.8;
 /// How fast it swings the door (rad/s).
 const SWING_RATE: f64 = 0.3;
-/// How fast it closes in on the handle (m/s).
-const APPROACH_SPEED: f64 = 0.05;
-/// Settling time once a paced goal arrived (s).
-const SETTLE_TIME: f64 = 1.0;
 /// The wrist seen this much further from the grip point than when it
 /// hooked the handle, the handle slipped out (m).
 const LOST_DISTANCE: f64 = 0.04;
-/// How long closing or opening the hand takes (s).
-const HAND_MOTION_TIME: f64 = 1.0 / crate::hand_shape::CLOSURE_RATE;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Phase {
@@ -212,7 +207,7 @@ impl HandDoorPlan {
                 goal
             }
             Phase::RiseIn => {
-                let goal = self.paced(self.hook, APPROACH_SPEED);
+                let goal = paced(self.anchor, self.hook, APPROACH_SPEED, self.phase_time);
                 let left = (s.wrist - self.hook).norm();
                 let settled = self.phase_time
                     > (self.hook - self.anchor).norm() / APPROACH_SPEED + SETTLE_TIME;
@@ -273,14 +268,6 @@ impl HandDoorPlan {
                 self.anchor + back
             }
         }
-    }
-
-    /// The goal on the way from where the phase started to `end`, moved
-    /// on at `speed` (m/s).
-    fn paced(&self, end: Vector3<f64>, speed: f64) -> Vector3<f64> {
-        let way = end - self.anchor;
-        let done = (self.phase_time * speed / way.norm().max(1e-9)).min(1.0);
-        self.anchor + way * done
     }
 }
 

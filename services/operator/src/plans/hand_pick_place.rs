@@ -18,7 +18,8 @@
 use nalgebra::{UnitQuaternion, Vector3};
 use shared_types::TaskId;
 
-use crate::plan::{Intent, PlanContext, TaskPlan, v3};
+use crate::hand_shape::HAND_MOTION_TIME;
+use crate::plan::{APPROACH_SPEED, Intent, PlanContext, SETTLE_TIME, TaskPlan, paced, v3};
 use crate::view::SceneView;
 
 /// The wrist relative to the can's centre when grasping (m).
@@ -42,22 +43,12 @@ const FALLEN: f64 = 0.008;
 /// How fast the operator moves a held can (m/s): a person carries a
 /// wrapped can carefully; the goal it steers toward moves at this speed.
 const CARRY_SPEED: f64 = 0.10;
-/// How fast the operator closes in on the can (m/s): the last few
-/// centimetres to an object a person moves slowly; the goal it steers
-/// toward moves at this speed, so an operator that overshoots a step
-/// goal does not strike the can.
-const APPROACH_SPEED: f64 = 0.05;
 /// A can pushed this far from where the approach was aimed is out of
 /// the grasp: the operator backs off and aims again (m).
 const CAN_MOVED: f64 = 0.015;
-/// How long the operator waits, once its goal reached the grasp point,
-/// for the hand to settle there before it closes anyway (s).
-const SETTLE_TIME: f64 = 1.0;
 /// The lowest wrist the operator aims for (m): there the hand's edge
 /// is on the table, and pressing lower would only drag it.
 const LOWEST_WRIST: f64 = 0.048;
-/// How long closing or opening the hand takes (s).
-const HAND_MOTION_TIME: f64 = 1.0 / crate::hand_shape::CLOSURE_RATE;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Phase {
@@ -194,7 +185,7 @@ impl HandPickPlacePlan {
             Phase::Approach => {
                 // Committed to the grasp point chosen behind the can: aiming
                 // at the can as the palm nudges it would chase it away.
-                let goal = self.paced(self.grasp, APPROACH_SPEED);
+                let goal = paced(self.anchor, self.grasp, APPROACH_SPEED, self.phase_time);
                 let left = (s.wrist - self.grasp).norm();
                 let early = self.close_early && left < 0.03;
                 let settled = self.phase_time > self.approach_time() + SETTLE_TIME;
@@ -220,7 +211,7 @@ impl HandPickPlacePlan {
             }
             Phase::Lift => {
                 let top = Vector3::new(self.anchor.x, self.anchor.y, CARRY_HEIGHT);
-                let goal = self.paced(top, CARRY_SPEED);
+                let goal = paced(self.anchor, top, CARRY_SPEED, self.phase_time);
                 if self.phase_time > 0.8 && !self.can_in_hand(s) {
                     self.enter(Phase::Retreat, s, cx);
                 } else if s.wrist.z > CARRY_HEIGHT - tol {
@@ -231,7 +222,7 @@ impl HandPickPlacePlan {
             Phase::Carry => {
                 let over = self.over_tray(s);
                 let end = Vector3::new(over.x, over.y, CARRY_HEIGHT);
-                let goal = self.paced(end, CARRY_SPEED);
+                let goal = paced(self.anchor, end, CARRY_SPEED, self.phase_time);
                 if !self.can_in_hand(s) {
                     self.enter(Phase::Retreat, s, cx);
                 } else if (s.wrist - end).norm() < tol {
@@ -241,7 +232,7 @@ impl HandPickPlacePlan {
             }
             Phase::Lower => {
                 let end = self.over_tray(s);
-                let goal = self.paced(end, CARRY_SPEED);
+                let goal = paced(self.anchor, end, CARRY_SPEED, self.phase_time);
                 if !self.can_in_hand(s) {
                     self.enter(Phase::Retreat, s, cx);
                 } else if (s.wrist - end).norm() < tol {
@@ -271,14 +262,6 @@ impl HandPickPlacePlan {
     /// How long the paced approach takes to reach the grasp point (s).
     fn approach_time(&self) -> f64 {
         (self.grasp - self.anchor).norm() / APPROACH_SPEED
-    }
-
-    /// The goal on the way from where the phase started to `end`, moved
-    /// on at `speed` (m/s).
-    fn paced(&self, end: Vector3<f64>, speed: f64) -> Vector3<f64> {
-        let way = end - self.anchor;
-        let done = (self.phase_time * speed / way.norm().max(1e-9)).min(1.0);
-        self.anchor + way * done
     }
 
     /// Where the wrist releases the can over the tray.
