@@ -346,7 +346,7 @@ impl Observation {
 /// | 48 | fingertips | [f32; 15] (hand tasks; m) |
 /// | 108 | source | u32 ([`OperatorSource`]) |
 /// | 112 | valid | u32 (1 when the tracker sees the hand) |
-/// | 116 | _reserved | u32 |
+/// | 116 | phase | u32 (1 + index into the task's `phases`; 0 unknown) |
 /// | 120 | stamps | [`StageStamps`] |
 ///
 /// Size 184, alignment 8.
@@ -375,8 +375,10 @@ pub struct OperatorInput {
     pub source: u32,
     /// 1 when the input is valid (hand tracked), 0 otherwise.
     pub valid: u32,
-    /// Always 0.
-    pub _reserved: u32,
+    /// The operator's phase of the task this tick: 1 + its index in the
+    /// catalog's [`crate::TaskSpec::phases`]; 0 when unknown (a device, a
+    /// replay).
+    pub phase: u32,
     /// Stage timestamps.
     pub stamps: StageStamps,
 }
@@ -392,7 +394,7 @@ impl Default for OperatorInput {
             fingertips: [0.0; FINGERTIP_VALUES],
             source: OperatorSource::Surrogate as u32,
             valid: 0,
-            _reserved: 0,
+            phase: 0,
             stamps: StageStamps::default(),
         }
     }
@@ -916,6 +918,7 @@ mod tests {
         assert_eq!(offset_of!(OperatorInput, grip), 44);
         assert_eq!(offset_of!(OperatorInput, fingertips), 48);
         assert_eq!(offset_of!(OperatorInput, source), 108);
+        assert_eq!(offset_of!(OperatorInput, phase), 116);
         assert_eq!(offset_of!(OperatorInput, stamps), 120);
         assert_eq!(offset_of!(HumanAction, values), 24);
         assert_eq!(offset_of!(HumanAction, stamps), 152);

@@ -65,9 +65,30 @@ pub struct TaskSpec {
     pub randomisation_side: f32,
     /// Whether this build simulates the task.
     pub simulated: bool,
+    /// The phases an operator goes through, as the surrogate's plan names
+    /// them (kebab-case; empty for a task without a plan):
+    /// `OperatorInput::phase` and the episode files index them, and
+    /// Fig. 4's alignment is binned by them.
+    pub phases: &'static [&'static str],
 }
 
 impl TaskSpec {
+    /// The wire value of phase `name`: 1 + its index in [`Self::phases`],
+    /// 0 for a name the task does not list.
+    pub fn phase_code(&self, name: &str) -> u32 {
+        self.phases
+            .iter()
+            .position(|p| *p == name)
+            .map_or(0, |i| i as u32 + 1)
+    }
+
+    /// The name of wire phase `code` (None for 0 or out of range).
+    pub fn phase_name(&self, code: u32) -> Option<&'static str> {
+        (code as usize)
+            .checked_sub(1)
+            .and_then(|i| self.phases.get(i).copied())
+    }
+
     /// The observation field called `name`.
     pub fn observation_field(&self, name: &str) -> Option<Field> {
         self.observation.iter().copied().find(|f| f.name == name)
@@ -171,6 +192,16 @@ pub const CATALOG: [TaskSpec; 6] = [
         action: HAND_ACTION,
         randomisation_side: 0.10,
         simulated: true,
+        phases: &[
+            "reach-behind",
+            "approach",
+            "close",
+            "lift",
+            "carry",
+            "lower",
+            "release",
+            "retreat",
+        ],
     },
     TaskSpec {
         id: TaskId::HandArticulated,
@@ -181,6 +212,9 @@ pub const CATALOG: [TaskSpec; 6] = [
         action: HAND_ACTION,
         randomisation_side: 0.40,
         simulated: true,
+        phases: &[
+            "reach", "rise-in", "close", "turn", "pull", "release", "retreat",
+        ],
     },
     TaskSpec {
         id: TaskId::HandToolUse,
@@ -191,6 +225,7 @@ pub const CATALOG: [TaskSpec; 6] = [
         action: HAND_ACTION,
         randomisation_side: 0.10,
         simulated: false,
+        phases: &[],
     },
     TaskSpec {
         id: TaskId::GripperPickPlace,
@@ -201,6 +236,16 @@ pub const CATALOG: [TaskSpec; 6] = [
         action: GRIPPER_PICK_PLACE_ACTION,
         randomisation_side: 0.10,
         simulated: true,
+        phases: &[
+            "reach-above",
+            "descend",
+            "close",
+            "lift",
+            "carry",
+            "lower",
+            "release",
+            "retreat",
+        ],
     },
     TaskSpec {
         id: TaskId::GripperArticulated,
@@ -211,6 +256,7 @@ pub const CATALOG: [TaskSpec; 6] = [
         action: GRIPPER_JOINT_ACTION,
         randomisation_side: 0.10,
         simulated: true,
+        phases: &["reach-above", "descend", "pull", "lift-out"],
     },
     TaskSpec {
         id: TaskId::GripperCubePush,
@@ -221,6 +267,7 @@ pub const CATALOG: [TaskSpec; 6] = [
         action: GRIPPER_JOINT_ACTION,
         randomisation_side: 0.05,
         simulated: true,
+        phases: &["reach-above", "descend", "push", "back-off"],
     },
 ];
 
@@ -254,6 +301,21 @@ impl TaskId {
 mod tests {
     use super::*;
     use crate::messages::{ACTION_CAPACITY, STATE_CAPACITY};
+
+    #[test]
+    fn phase_codes_name_the_catalogs_phases_and_0_is_unknown() {
+        for spec in &CATALOG {
+            for (i, name) in spec.phases.iter().enumerate() {
+                assert_eq!(spec.phase_code(name), i as u32 + 1);
+                assert_eq!(spec.phase_name(i as u32 + 1), Some(*name));
+            }
+            assert_eq!(spec.phase_code("juggling"), 0);
+            assert_eq!(spec.phase_name(0), None);
+            assert_eq!(spec.phase_name(spec.phases.len() as u32 + 1), None);
+            // A simulated task has a surrogate, and so its phases.
+            assert!(!spec.simulated || !spec.phases.is_empty(), "{}", spec.name);
+        }
+    }
 
     fn covers_exactly(fields: &[Field], dim: usize) -> bool {
         let mut next = 0;

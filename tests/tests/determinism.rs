@@ -91,6 +91,11 @@ fn compare(deploy_profile: &str, model: &Path, mode: &str) {
         assert_eq!(a.human_actions, b.human_actions, "human actions: {what}");
         assert_eq!(a.commands, b.commands, "commands: {what}");
         assert_eq!(a.command_sources, b.command_sources, "sources: {what}");
+        assert_eq!(a.phases, b.phases, "operator phases: {what}");
+        assert!(
+            a.phases.iter().all(|&p| p != 0),
+            "every tick's phase: {what}"
+        );
         assert!(
             a.command_sources
                 .contains(&(shared_types::CommandSource::Shared as u32)),

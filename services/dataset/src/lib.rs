@@ -11,13 +11,16 @@
 //! | `human_actions` | F32 | [T, action_dim] | `a_h` |
 //! | `commands` | F32 | [T, action_dim] | the command applied |
 //! | `command_sources` | U32 | [T] | `shared_types::CommandSource` |
+//! | `phases` | U32 | [T] | the operator's phase: 1 + index into `phase_names`, 0 unknown |
 //! | `stamps` | U64 | [T, 8] | stage timestamps, `shared_types::Stage` order |
 //!
 //! Metadata (all strings): `format` (= [`FORMAT_VERSION`]), `task`,
 //! `observation_dim`, `action_dim`, `robot_state_dim` (8 when absent: files
 //! written before the hand), `episode`, `seed`, `outcome`,
 //! `success`, `steps`, `operator_profile`, `gamma`, `rate_hz`, `clock_mode`,
-//! `driver`, `run_id`, `profile` (the whole profile TOML).
+//! `driver`, `run_id`, `phase_names` (the task's phases, comma-separated),
+//! `profile` (the whole profile TOML). Files without `phases` (written
+//! before it) read as all 0.
 
 #![warn(missing_docs)]
 
@@ -162,6 +165,8 @@ pub struct Row {
     pub command: Vec<f32>,
     /// `CommandSource` as u32.
     pub command_source: u32,
+    /// The operator's phase (`OperatorInput::phase`).
+    pub phase: u32,
     /// Stage timestamps.
     pub stamps: [u64; Stage::COUNT],
 }
@@ -177,6 +182,7 @@ impl Row {
             human_action: vec![0.0; action_dim],
             command: vec![0.0; action_dim],
             command_source: 0,
+            phase: 0,
             stamps: [0; Stage::COUNT],
         }
     }
@@ -207,6 +213,9 @@ pub struct EpisodeRecord {
     pub commands: Vec<f32>,
     /// Command sources [T].
     pub command_sources: Vec<u32>,
+    /// The operator's phase of each row [T] (1 + index into the task's
+    /// `shared_types::TaskSpec::phases`, 0 unknown).
+    pub phases: Vec<u32>,
     /// Stage stamps, row-major [T, 8].
     pub stamps: Vec<u64>,
 }
@@ -229,6 +238,7 @@ impl EpisodeRecord {
             human_actions: Vec::new(),
             commands: Vec::new(),
             command_sources: Vec::new(),
+            phases: Vec::new(),
             stamps: Vec::new(),
         }
     }
@@ -255,6 +265,7 @@ impl EpisodeRecord {
         fit(&mut self.human_actions, &row.human_action, self.action_dim);
         fit(&mut self.commands, &row.command, self.action_dim);
         self.command_sources.push(row.command_source);
+        self.phases.push(row.phase);
         self.stamps.extend_from_slice(&row.stamps);
     }
 
@@ -317,6 +328,12 @@ impl EpisodeRecord {
             ("clock_mode", m.clock_mode.clone()),
             ("driver", m.driver.clone()),
             ("run_id", m.run_id.clone()),
+            (
+                "phase_names",
+                TaskId::from_name(&m.task)
+                    .map(|t| t.spec().phases.join(","))
+                    .unwrap_or_default(),
+            ),
             ("profile", m.profile.clone()),
         ]
         .into_iter()
@@ -388,6 +405,7 @@ pub fn write_episode(dir: &Path, record: &EpisodeRecord) -> Result<PathBuf, Reco
             vec![t],
             u32_bytes(&record.command_sources),
         ),
+        ("phases", Dtype::U32, vec![t], u32_bytes(&record.phases)),
         (
             "stamps",
             Dtype::U64,
@@ -580,6 +598,11 @@ pub fn read_episode(path: &Path) -> Result<EpisodeRecord, RecordError> {
         human_actions: r.f32s("human_actions", &[t, act_dim])?,
         commands: r.f32s("commands", &[t, act_dim])?,
         command_sources: r.u32s("command_sources", &[t])?,
+        phases: if r.tensors.names().contains(&"phases") {
+            r.u32s("phases", &[t])?
+        } else {
+            vec![0; t]
+        },
         stamps: r.u64s("stamps", &[t, Stage::COUNT])?,
     };
     Ok(record)
@@ -659,6 +682,7 @@ mod tests {
             row.human_action = vec![t as f32; 8];
             row.command = vec![-(t as f32); 8];
             row.command_source = 1;
+            row.phase = (t % 3) as u32;
             row.stamps[0] = 7 + t as u64;
             r.push_row(&row);
         }

@@ -22,9 +22,10 @@ fn profile(file: &str, skill: OperatorSkill, seed: u64, episodes: u64) -> Profil
     p
 }
 
-/// Runs two skilled episodes of `file`'s task twice and checks what every
-/// hand episode must hold.
-fn two_episodes_twice(file: &str, task: &str, observation_dim: usize) {
+/// Runs two skilled episodes of `file`'s task twice, checks what every
+/// hand episode must hold, and returns the phases each went through (the
+/// catalog's names, in order).
+fn two_episodes_twice(file: &str, task: &str, observation_dim: usize) -> Vec<Vec<&'static str>> {
     let run = || {
         InProcessGroup::new(&profile(file, OperatorSkill::Skilled, 5, 2), true)
             .expect("group")
@@ -36,6 +37,7 @@ fn two_episodes_twice(file: &str, task: &str, observation_dim: usize) {
     let (rate, ticks) = success_stats(&summaries);
     eprintln!("{task}: skilled success {rate} ({ticks} ticks)");
     assert_eq!(a.len(), 2);
+    let mut phases = Vec::new();
     for (x, y) in a.iter().zip(&b) {
         assert_eq!(x.meta.task, task);
         assert_eq!((x.observation_dim, x.action_dim), (observation_dim, 28));
@@ -56,18 +58,39 @@ fn two_episodes_twice(file: &str, task: &str, observation_dim: usize) {
         let moved = x.commands.iter().filter(|v| v.abs() > 1e-4).count();
         assert!(moved > x.ticks.len(), "commands nearly all zero");
         assert_eq!(
-            (&x.observations, &x.commands),
-            (&y.observations, &y.commands)
+            (&x.observations, &x.commands, &x.phases),
+            (&y.observations, &y.commands, &y.phases)
         );
+        // Every tick carries the operator's phase, one of the catalog's.
+        let spec = shared_types::TaskId::from_name(task).expect("task").spec();
+        let mut seen: Vec<&'static str> = Vec::new();
+        for &code in &x.phases {
+            let name = spec.phase_name(code).expect("a catalogued phase");
+            if seen.last() != Some(&name) {
+                seen.push(name);
+            }
+        }
+        phases.push(seen);
     }
+    phases
 }
 
 #[test]
 fn hand_episodes_run_record_and_repeat_for_a_seed() {
-    two_episodes_twice("lockstep-hand.toml", "hand-pick-place", 24);
+    for phases in two_episodes_twice("lockstep-hand.toml", "hand-pick-place", 24) {
+        assert_eq!(phases[0], "reach-behind", "{phases:?}");
+    }
 }
 
 #[test]
 fn door_episodes_run_record_and_repeat_for_a_seed() {
-    two_episodes_twice("lockstep-hand-door.toml", "hand-articulated", 32);
+    for phases in two_episodes_twice("lockstep-hand-door.toml", "hand-articulated", 32) {
+        // The seed's three phases of the door, in order: reach, twist, pull.
+        let at = |p: &str| phases.iter().position(|q| *q == p);
+        assert!(
+            at("reach") < at("turn") && at("turn") < at("pull"),
+            "{phases:?}"
+        );
+        assert!(at("reach").is_some(), "{phases:?}");
+    }
 }

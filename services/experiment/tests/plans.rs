@@ -60,8 +60,10 @@ fn the_same_seed_gives_the_same_recorded_episodes() {
     assert_eq!(a.len(), 12);
     for (x, y) in a.iter().zip(&b) {
         assert_eq!(
-            (&x.observations, &x.commands),
-            (&y.observations, &y.commands)
+            (&x.observations, &x.commands, &x.phases),
+            (&y.observations, &y.commands, &y.phases)
         );
+        // Every tick carries the operator's phase, one of the catalog's.
+        assert!(x.phases.iter().all(|&p| p != 0), "{:?}", x.phases);
     }
 }

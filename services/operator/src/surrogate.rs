@@ -233,6 +233,7 @@ impl SurrogateOperator {
             fingertips,
             source: OperatorSource::Surrogate as u32,
             valid: 1,
+            phase: self.plan.task().spec().phase_code(self.plan.phase()),
             ..OperatorInput::default()
         }
     }

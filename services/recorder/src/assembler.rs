@@ -139,6 +139,7 @@ impl EpisodeAssembler {
             row.operator_input[..3].copy_from_slice(&input.wrist_position);
             row.operator_input[3..7].copy_from_slice(&input.wrist_orientation);
             row.operator_input[7] = input.grip;
+            row.phase = input.phase;
             r.operator_input = true;
         }
     }
