@@ -171,7 +171,8 @@ const HAND_ARTICULATED_OBSERVATION: &[Field] = &[
 ];
 
 // The seed lists 28 of the 32 values (hand 18, hammer 7, nail 3); the last 4
-// are unspecified there and kept as the nail's orientation.
+// are unspecified there and kept as the nail's orientation. The hammer's
+// position is its striking face's centre, the nail's the top of its head.
 const HAND_TOOL_USE_OBSERVATION: &[Field] = &[
     field("fingertips", 0, 15),
     field("wrist_position", 15, 3),
@@ -224,8 +225,17 @@ pub const CATALOG: [TaskSpec; 6] = [
         observation: HAND_TOOL_USE_OBSERVATION,
         action: HAND_ACTION,
         randomisation_side: 0.10,
-        simulated: false,
-        phases: &[],
+        simulated: true,
+        phases: &[
+            "reach-behind",
+            "approach",
+            "close",
+            "lift",
+            "carry",
+            "raise",
+            "strike",
+            "release",
+        ],
     },
     TaskSpec {
         id: TaskId::GripperPickPlace,

@@ -1,4 +1,4 @@
-//! The drawer, cube-push, hand pick-and-place and door tasks through the deploy
+//! The drawer, cube-push and the three hand tasks through the deploy
 //! script: the skilled surrogate succeeds in at least 80% of 20 seeded
 //! lockstep episodes of each, every episode is recorded with the task's
 //! dimensions, and nothing is left behind. The gripper runs go in
@@ -61,6 +61,14 @@ fn the_skilled_hand_surrogate_solves_pick_and_place_through_the_process_group() 
 fn the_skilled_hand_surrogate_opens_the_door_through_the_process_group() {
     let door = run_task("door", "deploy/profiles/lockstep-hand-door.toml");
     check(&[door], &[("hand-articulated", (32, 28))]);
+}
+
+/// The hammer: lift it out of its holder, drive the nail with blows.
+/// Seed 31 was used by no tuning of the hammer surrogate (5 and 11 were).
+#[test]
+fn the_skilled_hand_surrogate_drives_the_nail_through_the_process_group() {
+    let hammer = run_task("hammer", "deploy/profiles/lockstep-hand-hammer.toml");
+    check(&[hammer], &[("hand-tool-use", (32, 28))]);
 }
 
 fn check(runs: &[(Run, serde_json::Value)], tasks: &[(&str, (usize, usize))]) {

@@ -2,7 +2,7 @@
 //! the process group): the hand surrogate's tracker output goes through
 //! ik-blend's hand retargeting into the simulated hand, episodes are
 //! recorded with the task's states (24 for pick-and-place, 32 for the
-//! door) and 28-value actions, and the same seed gives the same episodes.
+//! door and the hammer) and 28-value actions, and the same seed gives the same episodes.
 //!
 //! The success rates are measured through the process group
 //! (`tests/tests/tasks.rs`); these tests print the rate of their two
@@ -92,5 +92,20 @@ fn door_episodes_run_record_and_repeat_for_a_seed() {
             "{phases:?}"
         );
         assert!(at("reach").is_some(), "{phases:?}");
+    }
+}
+
+#[test]
+fn hammer_episodes_run_record_and_repeat_for_a_seed() {
+    for phases in two_episodes_twice("lockstep-hand-hammer.toml", "hand-tool-use", 32) {
+        // Grasp, lift, carry, then blows: raise and strike in turn.
+        let at = |p: &str| phases.iter().position(|q| *q == p);
+        assert!(at("close").is_some(), "{phases:?}");
+        assert!(
+            at("close") < at("lift") && at("lift") < at("carry") && at("carry") < at("strike"),
+            "{phases:?}"
+        );
+        let strikes = phases.iter().filter(|p| **p == "strike").count();
+        assert!(strikes >= 2, "{strikes} blows: {phases:?}");
     }
 }

@@ -77,6 +77,14 @@ pub trait TaskPlan: Send + core::fmt::Debug {
     fn wrist_orientation(&self) -> Option<UnitQuaternion<f64>> {
         None
     }
+
+    /// The speed of a thrown motion under way (m/s): the hand moves
+    /// straight at it to the goal and stops there, without the profile's
+    /// tracking dynamics or top speed (a hammer blow is thrown, not
+    /// steered). None while the hand reaches as the profile does.
+    fn thrown_speed(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// How fast an operator closes in on what it grasps (m/s): the last few

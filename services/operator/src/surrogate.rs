@@ -138,6 +138,7 @@ impl SurrogateOperator {
     /// with hesitations and wrong moves of the profile.
     fn move_hand(&mut self, goal: Vector3<f64>) {
         let p = self.params;
+        let thrown = self.plan.thrown_speed();
         let (rate, duration) = p.hesitation;
         if self.hesitation_left <= 0.0
             && rate > 0.0
@@ -175,13 +176,19 @@ impl SurrogateOperator {
                 }
                 continue;
             }
-            let wn = p.natural_frequency;
-            let accel =
-                (goal - self.believed_tcp) * wn * wn - self.velocity * (2.0 * p.damping_ratio * wn);
-            self.velocity += accel * dt;
-            let speed = self.velocity.norm();
-            if speed > p.max_speed {
-                self.velocity *= p.max_speed / speed;
+            if let Some(speed) = thrown {
+                let left = goal - self.believed_tcp;
+                let step = (speed * dt).min(left.norm());
+                self.velocity = left.try_normalize(1e-12).unwrap_or_default() * (step / dt);
+            } else {
+                let wn = p.natural_frequency;
+                let accel = (goal - self.believed_tcp) * wn * wn
+                    - self.velocity * (2.0 * p.damping_ratio * wn);
+                self.velocity += accel * dt;
+                let speed = self.velocity.norm();
+                if speed > p.max_speed {
+                    self.velocity *= p.max_speed / speed;
+                }
             }
             self.hand += self.velocity * dt;
             self.believed_tcp += self.velocity * dt;

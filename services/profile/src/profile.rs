@@ -322,7 +322,6 @@ mod tests {
                 "driver.episode-timeout-s",
             ),
             ("task = \"juggling\"\n", "task"),
-            ("task = \"hand-tool-use\"\n", "task"),
             (
                 "[ik-blend]\nmax-velocity-fraction = 2\n",
                 "ik-blend.max-velocity-fraction",

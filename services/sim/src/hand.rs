@@ -405,6 +405,22 @@ impl SimHand {
         (self.palm, &self.finger_bodies)
     }
 
+    /// Caps the force the base's vertical translation pushes with (N): a
+    /// wrist's force limit up and down, as the arm a real hand is mounted
+    /// on has one. Uncapped, its 1e5 N/m spring pushes with whatever it
+    /// takes to hold its height.
+    pub fn limit_vertical_push(&self, world: &mut PhysicsWorld, force: f64) {
+        let (mb, id) = world
+            .multibody_joints
+            .get_mut(self.base_joints[2])
+            .expect("hand joint handle");
+        mb.link_mut(id)
+            .expect("hand link")
+            .joint
+            .data
+            .set_motor_max_force(JointAxis::LinX, force as f32);
+    }
+
     /// The pose of the body that finger joint `i` moves (its frame after
     /// the joint turned).
     pub fn finger_body_pose(&self, world: &PhysicsWorld, i: usize) -> Option<Isometry3<f64>> {

@@ -89,6 +89,14 @@ pub trait HandTask: Sized + Send + core::fmt::Debug {
     /// `out[18..]` (the catalog's layout).
     fn observe_objects(&self, world: &PhysicsWorld, out: &mut [f32]);
 
+    /// The most force the wrist pushes with vertically (N), where the task
+    /// needs the wrist's force limit (hammering: the hand must not press a
+    /// nail in); None leaves it uncapped. The pick-and-place and door
+    /// grasps were tuned uncapped: a 50 N cap on the vertical alone halved
+    /// the skilled can pick-and-place (19 of 20 to 11 of 20 on seed 31),
+    /// its wrap pressing the hand's edge on the table.
+    const VERTICAL_PUSH_LIMIT: Option<f64> = None;
+
     /// Before each physics step: the task's own mechanisms that are not
     /// joints and contacts (a latch). Nothing by default.
     fn before_substep(&mut self, _world: &mut PhysicsWorld) {}
@@ -177,6 +185,9 @@ impl<T: HandTask> HandEpisode<T> {
         let task = T::build(&mut world, episode_seed)?;
         let wrist = T::start_wrist();
         let hand = SimHand::build(&mut world, T::mount(), &wrist, &OPEN)?;
+        if let Some(force) = T::VERTICAL_PUSH_LIMIT {
+            hand.limit_vertical_push(&mut world, force);
+        }
         Ok(Self {
             config,
             substeps: config.substeps_per_tick(),

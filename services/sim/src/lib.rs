@@ -43,6 +43,8 @@ mod hand_door_tests;
 mod hand_episode;
 #[cfg(test)]
 mod hand_grasp_tests;
+#[cfg(test)]
+mod hand_hammer_tests;
 mod multibody;
 mod registry;
 mod task;
@@ -63,6 +65,7 @@ pub use task::{
 pub use tasks::cube_push::CubePush;
 pub use tasks::drawer::Drawer;
 pub use tasks::hand_door::HandDoor;
+pub use tasks::hand_hammer::HandHammer;
 pub use tasks::hand_pick_place::HandPickPlace;
 pub use tasks::pick_place::{PickPlace, cube_start_for_seed, layout};
 pub use world::{CONTACT_NATURAL_FREQUENCY, PAD_FRICTION, square_offset};

@@ -5,8 +5,8 @@ use shared_types::TaskId;
 use crate::config::{SimConfig, SimError};
 use crate::task::SimTask;
 use crate::tasks::{
-    cube_push::CubePush, drawer::Drawer, hand_door::HandDoor, hand_pick_place::HandPickPlace,
-    pick_place::PickPlace,
+    cube_push::CubePush, drawer::Drawer, hand_door::HandDoor, hand_hammer::HandHammer,
+    hand_pick_place::HandPickPlace, pick_place::PickPlace,
 };
 
 /// The simulation of `task` with `config`, reset with episode seed 0. It
@@ -22,8 +22,6 @@ pub fn build(task: TaskId, config: SimConfig) -> Result<Box<dyn SimTask>, SimErr
         TaskId::GripperCubePush => Box::new(CubePush::new(config)?),
         TaskId::HandPickPlace => Box::new(HandPickPlace::new(config)?),
         TaskId::HandArticulated => Box::new(HandDoor::new(config)?),
-        TaskId::HandToolUse => {
-            return Err(SimError::NotSimulated(task.spec().name));
-        }
+        TaskId::HandToolUse => Box::new(HandHammer::new(config)?),
     })
 }

@@ -7,12 +7,13 @@ use teleop_kinematics::panda::HOME;
 use teleop_sim::tasks::{cube_push, drawer};
 use teleop_sim::{CubePush, Drawer, SimConfig, SimTask};
 
-const TASKS: [TaskId; 5] = [
+const TASKS: [TaskId; 6] = [
     TaskId::GripperPickPlace,
     TaskId::GripperArticulated,
     TaskId::GripperCubePush,
     TaskId::HandPickPlace,
     TaskId::HandArticulated,
+    TaskId::HandToolUse,
 ];
 
 fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
@@ -116,11 +117,8 @@ fn the_same_seed_gives_the_same_episode_bit_for_bit() {
 }
 
 #[test]
-fn the_tasks_not_simulated_yet_say_so() {
-    let task = TaskId::HandToolUse;
-    assert!(!task.spec().simulated);
-    let err = teleop_sim::build(task, SimConfig::default()).expect_err("not simulated");
-    assert!(err.to_string().contains(task.spec().name), "{err}");
+fn every_catalog_task_is_simulated() {
+    assert_eq!(TASKS.len(), shared_types::tasks::CATALOG.len());
     for task in TASKS {
         assert!(task.spec().simulated && teleop_sim::build(task, SimConfig::default()).is_ok());
     }

@@ -3,6 +3,7 @@
 pub mod cube_push;
 pub mod drawer;
 pub mod hand_door;
+pub mod hand_hammer;
 pub mod hand_pick_place;
 pub mod pick_place;
 
@@ -18,6 +19,6 @@ pub fn plan_for(task: TaskId) -> Option<Box<dyn TaskPlan>> {
         TaskId::GripperCubePush => Some(Box::new(cube_push::CubePushPlan::default())),
         TaskId::HandPickPlace => Some(Box::new(hand_pick_place::HandPickPlacePlan::default())),
         TaskId::HandArticulated => Some(Box::new(hand_door::HandDoorPlan::default())),
-        TaskId::HandToolUse => None,
+        TaskId::HandToolUse => Some(Box::new(hand_hammer::HandHammerPlan::default())),
     }
 }

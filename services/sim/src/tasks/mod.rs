@@ -5,5 +5,6 @@
 pub mod cube_push;
 pub mod drawer;
 pub mod hand_door;
+pub mod hand_hammer;
 pub mod hand_pick_place;
 pub mod pick_place;
