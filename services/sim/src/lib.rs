@@ -1,6 +1,7 @@
 //! Simulated Franka Panda with a parallel gripper and the gripper tasks of
 //! the paper (pick-and-place, drawer, cube push), and a Shadow-like
-//! dexterous hand on a floating base with its pick-and-place, in rapier3d
+//! dexterous hand on a floating base with its pick-and-place, door and
+//! hammer, in rapier3d
 //! (reduced-coordinate multibodies).
 //!
 //! The library holds no process or transport logic. A driver asks the

@@ -8,12 +8,14 @@
 //! The operator sees the hammer's striking face (its frame) and
 //! orientation and the nail's head. It grasps the handle at a fixed place
 //! relative to the face ([`GRASP_OFFSET`] from the grip point, the sim's
-//! scripted wrap), and once the hammer is up it aims the hand so the face
-//! comes down on the nail, the hammer held as it was seen after the lift
-//! (it may hang a little tilted in the hand). A blow is thrown at
-//! [`STRIKE_SPEED`], faster than the operator reaches, its goal well
-//! below the nail's head so the hand is still at speed when the face
-//! meets it; the operator raises again once it sees the face at the nail.
+//! scripted wrap: next to the head; wrapped 12 cm up the handle, the head
+//! swung out of the hand, 0 of 6), and once the hammer is up it aims the
+//! hand so the face comes down on the nail, the hammer held as it was seen
+//! before the blow (it may hang a little tilted in the hand). A blow is
+//! thrown ([`TaskPlan::thrown_speed`]): the hand moves straight at
+//! [`STRIKE_SPEED`] to 2 cm below the nail's head, where the profile's
+//! spring-damper hand would reach 0.13 m/s on the 9 cm step and never sink
+//! the nail; the operator raises again once it sees the face at the nail.
 
 use nalgebra::{UnitQuaternion, Vector3};
 use shared_types::TaskId;

@@ -1,13 +1,16 @@
 //! Hand tool use (seed section II.A): pick up a hammer standing on the
 //! table and drive a nail into a board with it.
 //!
-//! The hammer stands on its head at [`HAMMER_START`]: a 10 x 4 x 4 cm steel
-//! head (0.30 kg) lying along x, its handle (radius 1.6 cm, 16 cm, 0.08 kg)
-//! upright from the head's middle. The hand grasps the handle with the
-//! same side wrap that lifts the can (palm facing +x, thumb up), carries
-//! the hammer over the nail and strikes down: the head's underside is the
-//! striking face. The hammer's frame is the centre of that face, z along
-//! the handle.
+//! The hammer stands on its head in a holder at [`HAMMER_START`]: a
+//! 10 x 4 x 4 cm head (0.2 kg) lying along x, its handle (5.2 cm thick,
+//! 16 cm long, 0.08 kg: a mallet's grip) upright from the head's middle;
+//! the holder's walls round the head keep it from tipping while the
+//! fingers close. The hand grasps the handle next to the head
+//! ([`GRIP_HEIGHT`]) with the same side wrap that lifts the can (palm
+//! facing +x, thumb up), carries the hammer over the nail and strikes
+//! down: the head's underside is the striking face. The hammer's frame is
+//! the centre of that face, z along the handle. In this task the wrist
+//! pushes down with at most [`WRIST_PUSH_LIMIT`].
 //!
 //! The nail stands in a board (12 x 12 x 2 cm, fixed) whose centre is drawn
 //! in the catalog's 10 x 10 cm square around [`BOARD_NOMINAL`]; it sticks
@@ -114,8 +117,8 @@ pub struct HandHammerObjects {
 /// The simulated hand hammer episode.
 pub type HandHammer = HandEpisode<HandHammerObjects>;
 
-/// The hammer as a body at `pose` (its striking face's centre).
-pub(crate) fn insert_hammer(world: &mut PhysicsWorld, at: [f64; 3]) -> RigidBodyHandle {
+/// The hammer as a body with its striking face's centre at `at`.
+fn insert_hammer(world: &mut PhysicsWorld, at: [f64; 3]) -> RigidBodyHandle {
     let hammer = world.insert_body(
         RigidBodyBuilder::dynamic()
             .translation(v3(at))
