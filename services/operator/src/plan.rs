@@ -109,6 +109,35 @@ pub(crate) fn paced(
     from + way * done
 }
 
+/// How far from its grasp point an operator that closes early closes (m).
+const EARLY_CLOSE_DISTANCE: f64 = 0.03;
+
+/// The last, paced approach of the hand tasks from `from` to the grasp
+/// point `to`: the goal `elapsed` seconds on at [`APPROACH_SPEED`], and
+/// whether the operator closes the hand now: the wrist there (within 0.3
+/// of its `tolerance`), its goal arrived [`SETTLE_TIME`] ago, or, for an
+/// operator that closes early, the wrist within 3 cm.
+pub(crate) fn close_in(
+    from: Vector3<f64>,
+    to: Vector3<f64>,
+    wrist: Vector3<f64>,
+    elapsed: f64,
+    close_early: bool,
+    tolerance: f64,
+) -> (Vector3<f64>, bool) {
+    let goal = paced(from, to, APPROACH_SPEED, elapsed);
+    let left = (wrist - to).norm();
+    let settled = elapsed > (to - from).norm() / APPROACH_SPEED + SETTLE_TIME;
+    let early = close_early && left < EARLY_CLOSE_DISTANCE;
+    (goal, early || left < 0.3 * tolerance || settled)
+}
+
+/// Whether a hand that began closing or opening `elapsed` seconds ago has
+/// done so and the operator has waited its `grip_wait` after.
+pub(crate) fn hand_moved(elapsed: f64, params: &OperatorParams) -> bool {
+    elapsed >= crate::hand_shape::HAND_MOTION_TIME + params.grip_wait
+}
+
 /// A normal sample with standard deviation `std` from `rng` (0 draws
 /// nothing): the operator's one source of Gaussian error.
 pub(crate) fn gauss(rng: &mut ChaCha8Rng, std: f64) -> f64 {

@@ -18,8 +18,7 @@
 use nalgebra::{UnitQuaternion, Vector3};
 use shared_types::TaskId;
 
-use crate::hand_shape::HAND_MOTION_TIME;
-use crate::plan::{APPROACH_SPEED, Intent, PlanContext, SETTLE_TIME, TaskPlan, paced, v3};
+use crate::plan::{Intent, PlanContext, SETTLE_TIME, TaskPlan, close_in, hand_moved, v3};
 use crate::view::SceneView;
 
 pub use teleop_kinematics::hand::hook_orientation;
@@ -207,18 +206,22 @@ impl HandDoorPlan {
                 goal
             }
             Phase::RiseIn => {
-                let goal = paced(self.anchor, self.hook, APPROACH_SPEED, self.phase_time);
-                let left = (s.wrist - self.hook).norm();
-                let settled = self.phase_time
-                    > (self.hook - self.anchor).norm() / APPROACH_SPEED + SETTLE_TIME;
-                if (self.close_early && left < 0.03) || left < 0.3 * tol || settled {
+                let (goal, close) = close_in(
+                    self.anchor,
+                    self.hook,
+                    s.wrist,
+                    self.phase_time,
+                    self.close_early,
+                    tol,
+                );
+                if close {
                     self.enter(Phase::Close, s, cx);
                 }
                 goal
             }
             Phase::Close => {
                 self.grip = 1.0;
-                if self.phase_time >= HAND_MOTION_TIME + cx.params.grip_wait {
+                if hand_moved(self.phase_time, cx.params) {
                     self.enter(Phase::Turn, s, cx);
                 }
                 self.anchor
@@ -254,7 +257,7 @@ impl HandDoorPlan {
             }
             Phase::Release => {
                 self.grip = 0.0;
-                if self.phase_time >= HAND_MOTION_TIME + cx.params.grip_wait {
+                if hand_moved(self.phase_time, cx.params) {
                     self.enter(Phase::Retreat, s, cx);
                 }
                 self.anchor

@@ -21,7 +21,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 use shared_types::TaskId;
 
 use crate::hand_shape::HAND_MOTION_TIME;
-use crate::plan::{APPROACH_SPEED, Intent, PlanContext, SETTLE_TIME, TaskPlan, paced, v3};
+use crate::plan::{Intent, PlanContext, TaskPlan, close_in, hand_moved, paced, v3};
 use crate::view::SceneView;
 
 pub use teleop_kinematics::hand::side_grasp_orientation;
@@ -194,18 +194,22 @@ impl HandHammerPlan {
                 goal
             }
             Phase::Approach => {
-                let goal = paced(self.anchor, self.grasp, APPROACH_SPEED, self.phase_time);
-                let left = (s.wrist - self.grasp).norm();
-                let settled = self.phase_time
-                    > (self.grasp - self.anchor).norm() / APPROACH_SPEED + SETTLE_TIME;
-                if (self.close_early && left < 0.03) || left < 0.3 * tol || settled {
+                let (goal, close) = close_in(
+                    self.anchor,
+                    self.grasp,
+                    s.wrist,
+                    self.phase_time,
+                    self.close_early,
+                    tol,
+                );
+                if close {
                     self.enter(Phase::Close, s, cx);
                 }
                 goal
             }
             Phase::Close => {
                 self.grip = 1.0;
-                if self.phase_time >= HAND_MOTION_TIME + cx.params.grip_wait {
+                if hand_moved(self.phase_time, cx.params) {
                     self.enter(Phase::Lift, s, cx);
                 }
                 self.anchor
@@ -261,10 +265,10 @@ impl HandHammerPlan {
             }
             Phase::Release => {
                 self.grip = 0.0;
-                let opened = HAND_MOTION_TIME + cx.params.grip_wait;
-                if self.phase_time < opened {
+                if !hand_moved(self.phase_time, cx.params) {
                     return self.anchor;
                 }
+                let opened = HAND_MOTION_TIME + cx.params.grip_wait;
                 if self.phase_time > opened + 1.5 && s.standing() {
                     self.enter(Phase::ReachBehind, s, cx);
                 }

@@ -18,8 +18,7 @@
 use nalgebra::{UnitQuaternion, Vector3};
 use shared_types::TaskId;
 
-use crate::hand_shape::HAND_MOTION_TIME;
-use crate::plan::{APPROACH_SPEED, Intent, PlanContext, SETTLE_TIME, TaskPlan, paced, v3};
+use crate::plan::{Intent, PlanContext, TaskPlan, close_in, hand_moved, paced, v3};
 use crate::view::SceneView;
 
 /// The wrist relative to the can's centre when grasping (m).
@@ -185,21 +184,25 @@ impl HandPickPlacePlan {
             Phase::Approach => {
                 // Committed to the grasp point chosen behind the can: aiming
                 // at the can as the palm nudges it would chase it away.
-                let goal = paced(self.anchor, self.grasp, APPROACH_SPEED, self.phase_time);
-                let left = (s.wrist - self.grasp).norm();
-                let early = self.close_early && left < 0.03;
-                let settled = self.phase_time > self.approach_time() + SETTLE_TIME;
+                let (goal, close) = close_in(
+                    self.anchor,
+                    self.grasp,
+                    s.wrist,
+                    self.phase_time,
+                    self.close_early,
+                    tol,
+                );
                 if (s.can - self.aimed_at).norm() > CAN_MOVED && standing {
                     // The palm pushed the can away: back off, aim again.
                     self.enter(Phase::ReachBehind, s, cx);
-                } else if early || left < 0.3 * tol || settled {
+                } else if close {
                     self.enter(Phase::Close, s, cx);
                 }
                 goal
             }
             Phase::Close => {
                 self.grip = 1.0;
-                if self.phase_time >= HAND_MOTION_TIME + cx.params.grip_wait {
+                if hand_moved(self.phase_time, cx.params) {
                     self.enter(Phase::Lift, s, cx);
                 }
                 self.anchor
@@ -242,7 +245,7 @@ impl HandPickPlacePlan {
             }
             Phase::Release => {
                 self.grip = 0.0;
-                if self.phase_time >= HAND_MOTION_TIME + cx.params.grip_wait {
+                if hand_moved(self.phase_time, cx.params) {
                     self.enter(Phase::Retreat, s, cx);
                 }
                 self.anchor
@@ -257,11 +260,6 @@ impl HandPickPlacePlan {
                 goal
             }
         }
-    }
-
-    /// How long the paced approach takes to reach the grasp point (s).
-    fn approach_time(&self) -> f64 {
-        (self.grasp - self.anchor).norm() / APPROACH_SPEED
     }
 
     /// Where the wrist releases the can over the tray.
