@@ -78,7 +78,8 @@ fn x_onto(axis: [f64; 3]) -> Rotation {
     Rotation::from_rotation_arc(Vec3::X, v3(axis).normalize())
 }
 
-fn iso_of(p: &Pose) -> Isometry3<f64> {
+/// A rapier pose as an `f64` isometry.
+pub(crate) fn iso_of(p: &Pose) -> Isometry3<f64> {
     let t = p.translation;
     let r = p.rotation;
     Isometry3::from_parts(

@@ -119,6 +119,16 @@ pub(crate) fn open_box(
     }
 }
 
+/// A cylinder standing along z (rapier's stand along y), `half_height`
+/// and `radius` in metres.
+pub(crate) fn upright_cylinder(half_height: f32, radius: f32) -> ColliderBuilder {
+    ColliderBuilder::cylinder(half_height, radius).rotation(Vec3::new(
+        core::f32::consts::FRAC_PI_2,
+        0.0,
+        0.0,
+    ))
+}
+
 /// `[f64; 3]` as rapier's vector.
 pub(crate) fn v3(a: [f64; 3]) -> Vec3 {
     Vec3::new(a[0] as f32, a[1] as f32, a[2] as f32)

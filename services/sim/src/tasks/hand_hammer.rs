@@ -34,9 +34,10 @@ use shared_types::TaskId;
 
 use crate::config::SimError;
 use crate::hand::SimHand;
+use crate::hand::iso_of;
 use crate::hand_episode::{HandEpisode, HandTask};
 use crate::task::BodyPose;
-use crate::world::{object_groups, square_offset, static_groups, v3, v3f};
+use crate::world::{object_groups, square_offset, static_groups, upright_cylinder, v3, v3f};
 
 /// Where the hammer's striking face stands on the table (m).
 pub const HAMMER_START: [f64; 3] = [0.45, 0.0, 0.0];
@@ -135,9 +136,7 @@ fn insert_hammer(world: &mut PhysicsWorld, at: [f64; 3]) -> RigidBodyHandle {
     );
     let half = 0.5 * HANDLE_LENGTH as f32;
     world.insert_collider(
-        ColliderBuilder::cylinder(half, HANDLE_RADIUS as f32)
-            // Rapier's cylinders stand along y: stand it up along z.
-            .rotation(Vec3::new(core::f32::consts::FRAC_PI_2, 0.0, 0.0))
+        upright_cylinder(half, HANDLE_RADIUS as f32)
             .translation(Vec3::new(0.0, 0.0, 2.0 * hz + half))
             .mass(HANDLE_MASS as f32)
             .friction(HANDLE_FRICTION as f32)
@@ -214,10 +213,8 @@ impl HandTask for HandHammerObjects {
                 .can_sleep(false),
         );
         let (r, h) = (NAIL_HEAD.0 as f32, NAIL_HEAD.1 as f32);
-        let z_up = Vec3::new(core::f32::consts::FRAC_PI_2, 0.0, 0.0);
         world.insert_collider(
-            ColliderBuilder::cylinder(h, r)
-                .rotation(z_up)
+            upright_cylinder(h, r)
                 .translation(Vec3::new(0.0, 0.0, -h))
                 .mass(0.5 * NAIL_MASS as f32)
                 .friction(0.5)
@@ -226,8 +223,7 @@ impl HandTask for HandHammerObjects {
         );
         let shank = 0.5 * NAIL_SHANK_LENGTH as f32;
         world.insert_collider(
-            ColliderBuilder::cylinder(shank, NAIL_SHANK_RADIUS as f32)
-                .rotation(z_up)
+            upright_cylinder(shank, NAIL_SHANK_RADIUS as f32)
                 .translation(Vec3::new(0.0, 0.0, -2.0 * h - shank))
                 .mass(0.5 * NAIL_MASS as f32)
                 .collision_groups(nail_groups()),
@@ -299,17 +295,6 @@ impl HandEpisode<HandHammerObjects> {
 
     /// The hammer's frame: the centre of its striking face (m).
     pub fn hammer_pose(&self) -> Isometry3<f64> {
-        let p = self.world.bodies[self.task.hammer].position();
-        let t = p.translation;
-        let r = p.rotation;
-        Isometry3::from_parts(
-            Translation3::new(f64::from(t.x), f64::from(t.y), f64::from(t.z)),
-            UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-                f64::from(r.w),
-                f64::from(r.x),
-                f64::from(r.y),
-                f64::from(r.z),
-            )),
-        )
+        iso_of(self.world.bodies[self.task.hammer].position())
     }
 }

@@ -29,7 +29,7 @@ use crate::config::SimError;
 use crate::hand::SimHand;
 use crate::hand_episode::{HandEpisode, HandTask};
 use crate::task::BodyPose;
-use crate::world::{object_groups, open_box, square_offset, v3, v3f};
+use crate::world::{object_groups, open_box, square_offset, upright_cylinder, v3, v3f};
 
 /// Can radius (m).
 pub const CAN_RADIUS: f64 = 0.03;
@@ -76,9 +76,7 @@ pub fn can_start_for_seed(episode_seed: u64) -> [f64; 3] {
 /// The can's collider: an upright cylinder of [`CAN_MASS`] and
 /// [`CAN_FRICTION`].
 pub(crate) fn can_collider() -> ColliderBuilder {
-    ColliderBuilder::cylinder(0.5 * CAN_HEIGHT as f32, CAN_RADIUS as f32)
-        // Rapier's cylinders stand along y: stand it up along z.
-        .rotation(Vec3::new(core::f32::consts::FRAC_PI_2, 0.0, 0.0))
+    upright_cylinder(0.5 * CAN_HEIGHT as f32, CAN_RADIUS as f32)
         .mass(CAN_MASS as f32)
         .friction(CAN_FRICTION as f32)
         .collision_groups(object_groups())
