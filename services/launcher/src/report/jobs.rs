@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::sync::{Condvar, Mutex};
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use teleop_experiment::eval::{self, CellResult, DEFAULT_EVAL_SEED, EvalSpec};
 use teleop_experiment::{AgentMode, InProcessGroup};
 use teleop_profile::{SharedControl, stages};
@@ -59,6 +59,14 @@ impl Store {
     pub fn cell(&self, name: &str) -> PathBuf {
         self.root.join("cells").join(format!("{name}.json"))
     }
+
+    /// Why model `name` was left untrained, once its training has ended
+    /// that way.
+    pub fn untrained(&self, name: &str) -> Option<String> {
+        read_json::<TrainingInfo>(&self.model_info(name))
+            .ok()
+            .and_then(|info| info.untrained)
+    }
 }
 
 /// How a dataset's collection went (`collection.json`).
@@ -72,6 +80,9 @@ pub struct CollectionInfo {
     pub kept: u64,
     /// Wall time (s).
     pub wall_s: f64,
+    /// Why nothing was collected (the assisting model was not trained).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub skipped: Option<String>,
 }
 
 /// What a model's training did (`<model>.json`).
@@ -87,6 +98,24 @@ pub struct TrainingInfo {
     pub final_loss: f32,
     /// Wall time of the training loop (s).
     pub train_s: f64,
+    /// Why no model was trained (no successful episode in its data); its
+    /// cells and the collections it would assist are then left out.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub untrained: Option<String>,
+}
+
+impl TrainingInfo {
+    /// The record of a model left untrained for `reason`.
+    fn untrained(reason: String) -> Self {
+        Self {
+            episodes: 0,
+            pairs: 0,
+            epochs: 0,
+            final_loss: 0.0,
+            train_s: 0.0,
+            untrained: Some(reason),
+        }
+    }
 }
 
 /// One unit of work.
@@ -138,7 +167,13 @@ impl Job<'_> {
         match self {
             Job::Collect(_, d) => store.dataset_info(&d.name).is_file(),
             Job::Train(_, m) => store.model_info(&m.name).is_file(),
-            Job::Eval(_, c) => store.cell(&c.name).is_file(),
+            // A cell of an untrained model has nothing to evaluate.
+            Job::Eval(_, c) => {
+                store.cell(&c.name).is_file()
+                    || c.model
+                        .as_ref()
+                        .is_some_and(|m| store.untrained(m).is_some())
+            }
         }
     }
 
@@ -194,6 +229,22 @@ fn collect(plan: &TaskPlan, spec: &DatasetSpec, store: &Store) -> Result<String>
     profile.agent.bootstrap_episodes = 0;
     profile.agent.gamma = 0.0;
     profile.agent.model = None;
+    let mut info = CollectionInfo {
+        episodes_run: 0,
+        successes: 0,
+        kept: 0,
+        wall_s: 0.0,
+        skipped: None,
+    };
+    if let Some(reason) = spec.assist.as_ref().and_then(|(m, _)| store.untrained(m)) {
+        let line = format!("not collected: its assisting model is untrained ({reason})");
+        info.skipped = Some(line.clone());
+        write_atomically(
+            &store.dataset_info(&spec.name),
+            &serde_json::to_string_pretty(&info)?,
+        )?;
+        return Ok(line);
+    }
     let policy = match &spec.assist {
         Some((model, gamma)) => {
             profile.agent.model = Some(store.model(model));
@@ -207,12 +258,6 @@ fn collect(plan: &TaskPlan, spec: &DatasetSpec, store: &Store) -> Result<String>
         MAX_DEMO_BATCHES
     } else {
         1
-    };
-    let mut info = CollectionInfo {
-        episodes_run: 0,
-        successes: 0,
-        kept: 0,
-        wall_s: 0.0,
     };
     for batch in 0..batches {
         profile.seed = spec.seed.wrapping_add(1000 * batch);
@@ -286,11 +331,15 @@ fn train_model(plan: &TaskPlan, spec: &ModelSpec, store: &Store, sizes: &Sizes) 
         records.extend(all.into_iter().filter(|r| r.meta.success()));
     }
     if records.is_empty() {
-        bail!(
-            "{}: no successful episode in {:?} to learn from (more episodes: --demos, --base-episodes)",
-            spec.name,
-            spec.datasets
+        let reason = format!(
+            "no successful episode in {} (more episodes: --demos, --base-episodes)",
+            spec.datasets.join(" + ")
         );
+        write_atomically(
+            &store.model_info(&spec.name),
+            &serde_json::to_string_pretty(&TrainingInfo::untrained(reason.clone()))?,
+        )?;
+        return Ok(format!("not trained: {reason}"));
     }
     let recipe = recipe(spec.kind, plan.profile.clock.rate_hz, sizes.epochs);
     let data = TrainingData::new(&recipe, &records, plan.profile.task_id()?)?;
@@ -304,6 +353,7 @@ fn train_model(plan: &TaskPlan, spec: &ModelSpec, store: &Store, sizes: &Sizes) 
         epochs: trained.epochs,
         final_loss: trained.final_loss,
         train_s: trained.elapsed.as_secs_f64(),
+        untrained: None,
     };
     write_atomically(
         &store.model_info(&spec.name),
@@ -316,6 +366,9 @@ fn train_model(plan: &TaskPlan, spec: &ModelSpec, store: &Store, sizes: &Sizes) 
 }
 
 fn evaluate(plan: &TaskPlan, spec: &CellSpec, store: &Store, sizes: &Sizes) -> Result<String> {
+    if let Some(reason) = spec.model.as_ref().and_then(|m| store.untrained(m)) {
+        return Ok(format!("left out: its model is untrained ({reason})"));
+    }
     let mut profile = plan.profile.clone();
     profile.agent.bootstrap_episodes = 0;
     profile.agent.model = None;
@@ -452,5 +505,77 @@ pub fn run_all(jobs: &[Job<'_>], out: &Path, sizes: &Sizes, threads: usize) -> R
     match s.failure {
         Some(e) => Err(e),
         None => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use teleop_profile::Profile;
+
+    use super::*;
+    use crate::report::plan::{alone_cell, dp_name, task_plan};
+
+    /// A task whose operator never succeeds leaves its models untrained,
+    /// their cells out and the collections they would assist empty, and
+    /// the report goes on instead of failing.
+    #[test]
+    fn a_model_without_successful_episodes_is_left_untrained_and_its_dependants_out() {
+        let out = tempfile::tempdir().expect("tempdir");
+        let profile = Profile::from_toml_str("task = \"gripper-articulated\"").expect("profile");
+        let sizes = Sizes {
+            demos: 2,
+            eval_episodes: 2,
+            base_episodes: 2,
+            extra_episodes: 2,
+            epochs: Some(1),
+        };
+        let plan = task_plan(profile, &sizes, true);
+        let store = Store::new(out.path(), &plan.task);
+        // The 10H collection ran and nothing succeeded.
+        std::fs::create_dir_all(store.dataset("10h")).expect("dataset dir");
+        let empty = CollectionInfo {
+            episodes_run: 2,
+            successes: 0,
+            kept: 0,
+            wall_s: 0.0,
+            skipped: None,
+        };
+        write_atomically(
+            &store.dataset_info("10h"),
+            &serde_json::to_string(&empty).expect("json"),
+        )
+        .expect("write");
+        let dp10 = dp_name("10h", 0.1);
+        let model = plan.models.iter().find(|m| m.name == dp10).expect("model");
+        let line = Job::Train(&plan, model)
+            .run(out.path(), &sizes)
+            .expect("training an empty dataset is not an error");
+        assert!(line.starts_with("not trained"), "{line}");
+        assert!(!store.model(&dp10).exists(), "no model file");
+        assert!(store.untrained(&dp10).is_some());
+
+        let cell = plan
+            .cells
+            .iter()
+            .find(|c| c.name == alone_cell(&dp10))
+            .expect("cell");
+        assert!(
+            Job::Eval(&plan, cell).done(out.path()),
+            "nothing to evaluate"
+        );
+        let line = Job::Eval(&plan, cell)
+            .run(out.path(), &sizes)
+            .expect("eval");
+        assert!(line.starts_with("left out"), "{line}");
+        assert!(!store.cell(&cell.name).exists());
+
+        let assisted = plan.datasets.iter().find(|d| d.name == "30s").expect("30s");
+        let job = Job::Collect(&plan, assisted);
+        assert!(job.ready(out.path()));
+        let line = job.run(out.path(), &sizes).expect("collect");
+        assert!(line.starts_with("not collected"), "{line}");
+        let info: CollectionInfo = read_json(&store.dataset_info("30s")).expect("info");
+        assert_eq!(info.kept, 0);
+        assert!(info.skipped.is_some());
     }
 }

@@ -31,6 +31,12 @@ impl TaskResults {
         let store = Store::new(out, &plan.task);
         let mut cells = BTreeMap::new();
         for c in &plan.cells {
+            if c.model
+                .as_ref()
+                .is_some_and(|m| store.untrained(m).is_some())
+            {
+                continue;
+            }
             cells.insert(c.name.clone(), read_json(&store.cell(&c.name))?);
         }
         let models = plan

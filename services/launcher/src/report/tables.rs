@@ -5,6 +5,7 @@
 
 use std::fmt::Write as _;
 
+use shared_types::TaskId;
 use teleop_experiment::eval::CellResult;
 use teleop_profile::OperatorSkill;
 
@@ -205,6 +206,10 @@ pub fn fig4(tasks: &[TaskResults]) -> String {
                 }
             }
         }
+        // In the order the operator goes through them (the catalog's);
+        // a phase the catalog does not name goes last.
+        let order = TaskId::from_name(&t.task).map_or(&[][..], |id| id.spec().phases);
+        phases.sort_by_key(|p| order.iter().position(|o| o == p).unwrap_or(order.len()));
         let _ = writeln!(
             out,
             "\n{}, by the operator's phase (mean cosine, ticks):\n\n| gamma | {} |\n|---|{}",
@@ -282,11 +287,18 @@ pub fn training(tasks: &[TaskResults]) -> String {
     );
     for t in tasks {
         for (name, d) in &t.datasets {
-            let _ = writeln!(
-                out,
-                "| {} | {name} | {} | {} | {} |",
-                t.task, d.episodes_run, d.successes, d.kept
-            );
+            match &d.skipped {
+                Some(why) => {
+                    let _ = writeln!(out, "| {} | {name} | {why} | - | - |", t.task);
+                }
+                None => {
+                    let _ = writeln!(
+                        out,
+                        "| {} | {name} | {} | {} | {} |",
+                        t.task, d.episodes_run, d.successes, d.kept
+                    );
+                }
+            }
         }
     }
     out.push_str(
@@ -294,11 +306,22 @@ pub fn training(tasks: &[TaskResults]) -> String {
     );
     for t in tasks {
         for (name, m) in &t.models {
-            let _ = writeln!(
-                out,
-                "| {} | {name} | {} | {} | {} | {:.4} | {:.1} |",
-                t.task, m.episodes, m.pairs, m.epochs, m.final_loss, m.train_s
-            );
+            match &m.untrained {
+                Some(why) => {
+                    let _ = writeln!(
+                        out,
+                        "| {} | {name} | not trained: {why} | - | - | - | - |",
+                        t.task
+                    );
+                }
+                None => {
+                    let _ = writeln!(
+                        out,
+                        "| {} | {name} | {} | {} | {} | {:.4} | {:.1} |",
+                        t.task, m.episodes, m.pairs, m.epochs, m.final_loss, m.train_s
+                    );
+                }
+            }
         }
     }
     out
