@@ -70,6 +70,8 @@ pub enum Process {
     /// `teleop-robot-emulator`: plays the robot controller on loopback (no
     /// iceoryx2 node; `teleop-driver-hw` talks to it over UDP).
     RobotEmulator,
+    /// `teleop-console`: the operator's view and controls in a browser.
+    Console,
     /// `teleop run`: starts, watches and supervises the group.
     Launcher,
     /// `teleop set-gamma`: changes gamma of a running group.
@@ -80,7 +82,7 @@ pub enum Process {
 
 impl Process {
     /// Every process.
-    pub const ALL: [Process; 11] = [
+    pub const ALL: [Process; 12] = [
         Process::Clock,
         Process::DriverSim,
         Process::DriverHw,
@@ -89,6 +91,7 @@ impl Process {
         Process::Assist,
         Process::Recorder,
         Process::RobotEmulator,
+        Process::Console,
         Process::Launcher,
         Process::SetGamma,
         Process::SwapDriver,
@@ -106,6 +109,7 @@ impl Process {
             Process::Assist => "assist",
             Process::Recorder => "recorder",
             Process::RobotEmulator => "robot-emulator",
+            Process::Console => "console",
             Process::Launcher => "launcher",
             Process::SetGamma => "set-gamma",
             Process::SwapDriver => "swap-driver",
@@ -124,6 +128,7 @@ impl Process {
             Process::Assist => "teleop-assist",
             Process::Recorder => "teleop-recorder",
             Process::RobotEmulator => "teleop-robot-emulator",
+            Process::Console => "teleop-console",
             Process::Launcher | Process::SetGamma | Process::SwapDriver => "teleop",
         }
     }
@@ -138,6 +143,7 @@ impl Process {
             Process::Assist => Role::Assist,
             Process::Recorder => Role::Recorder,
             Process::RobotEmulator => Role::Robot,
+            Process::Console => Role::Console,
             Process::Launcher => Role::Launcher,
             Process::SetGamma => Role::SetGamma,
             Process::SwapDriver => Role::SwapDriver,
@@ -189,6 +195,9 @@ pub enum Role {
     /// The robot controller the hardware driver talks to over UDP; in the
     /// group, the emulator. Not on iceoryx2.
     Robot,
+    /// Shows the scene and the group's figures to a person and takes their
+    /// controls (optional, outside the loop: nothing waits for it).
+    Console,
     /// Supervises the group; reads its progress.
     Launcher,
     /// `teleop set-gamma`.
@@ -199,7 +208,7 @@ pub enum Role {
 
 impl Role {
     /// Every role.
-    pub const ALL: [Role; 10] = [
+    pub const ALL: [Role; 11] = [
         Role::Clock,
         Role::Driver,
         Role::Operator,
@@ -207,6 +216,7 @@ impl Role {
         Role::Assist,
         Role::Recorder,
         Role::Robot,
+        Role::Console,
         Role::Launcher,
         Role::SetGamma,
         Role::SwapDriver,
@@ -223,6 +233,7 @@ impl Role {
             Role::Assist => Process::Assist.name(),
             Role::Recorder => Process::Recorder.name(),
             Role::Robot => Process::RobotEmulator.name(),
+            Role::Console => Process::Console.name(),
             Role::Launcher => Process::Launcher.name(),
             Role::SetGamma => Process::SetGamma.name(),
             Role::SwapDriver => Process::SwapDriver.name(),
@@ -239,6 +250,7 @@ impl Role {
             Role::Assist => &[Process::Assist],
             Role::Recorder => &[Process::Recorder],
             Role::Robot => &[Process::RobotEmulator],
+            Role::Console => &[Process::Console],
             Role::Launcher => &[Process::Launcher],
             Role::SetGamma => &[Process::SetGamma],
             Role::SwapDriver => &[Process::SwapDriver],
@@ -254,6 +266,7 @@ impl Role {
             Role::Clock => "no ticks until it is back",
             Role::Operator | Role::IkBlend => "the robot holds its last command",
             Role::Driver | Role::Robot => "the loop waits for its driver",
+            Role::Console => "the loop runs on without a view",
             Role::Launcher => "the group stops",
             Role::SetGamma | Role::SwapDriver => "nothing: it is a one-off command",
         }
@@ -366,6 +379,12 @@ pub enum ServiceId {
     Control,
     /// [`crate::DriverSwap`].
     DriverSwap,
+    /// [`crate::SceneShapes`].
+    SceneShapes,
+    /// [`crate::ScenePoses`].
+    ScenePoses,
+    /// [`crate::GroupStatus`].
+    GroupStatus,
 }
 
 /// How a data service is wired.
@@ -379,6 +398,9 @@ pub struct ServiceSpec {
     pub type_name: &'static str,
     /// Who publishes it.
     pub publisher: Role,
+    /// Roles outside the loop that may publish it too (the console's gamma
+    /// beside `teleop set-gamma`); no start order derives from them.
+    pub co_publishers: &'static [Role],
     /// Whether the publisher notifies the event service after each send
     /// (otherwise no subscriber can be woken by it).
     pub notifies: bool,
@@ -400,6 +422,11 @@ impl ServiceSpec {
             .map(|s| s.history)
             .max()
             .unwrap_or(0)
+    }
+
+    /// Whether `role` may publish it.
+    pub fn published_by(&self, role: Role) -> bool {
+        self.publisher == role || self.co_publishers.contains(&role)
     }
 
     /// The spec of the data service named `name`, if the graph has one.
@@ -429,13 +456,14 @@ const fn recorder(wakes: bool) -> Subscription {
 
 use Flow::{Later, OnDemand, SameTick};
 
-static SPECS: [ServiceSpec; 12] = [
+static SPECS: [ServiceSpec; 15] = [
     ServiceSpec {
         id: ServiceId::Tick,
         name: services::TICK,
         type_name: "teleop.Tick.v1",
         publisher: Role::Clock,
         notifies: true,
+        co_publishers: &[],
         subscribers: &[
             sub(Role::Driver, 8, true, SameTick),
             sub(Role::Launcher, MAX_BUFFER, false, Later),
@@ -447,6 +475,7 @@ static SPECS: [ServiceSpec; 12] = [
         type_name: "teleop.Observation.v1",
         publisher: Role::Driver,
         notifies: true,
+        co_publishers: &[],
         subscribers: &[
             sub(Role::Operator, 8, true, SameTick),
             sub(Role::IkBlend, 8, false, SameTick),
@@ -460,6 +489,7 @@ static SPECS: [ServiceSpec; 12] = [
         type_name: "teleop.OperatorInput.v1",
         publisher: Role::Operator,
         notifies: true,
+        co_publishers: &[],
         subscribers: &[sub(Role::IkBlend, 8, true, SameTick), recorder(false)],
     },
     ServiceSpec {
@@ -469,7 +499,9 @@ static SPECS: [ServiceSpec; 12] = [
         publisher: Role::IkBlend,
         // Read with the command of the same tick, which wakes the recorder.
         notifies: false,
-        subscribers: &[recorder(false)],
+        co_publishers: &[],
+        // The console polls every few ms: a 1 kHz loop's worth.
+        subscribers: &[recorder(false), sub(Role::Console, 64, false, Later)],
     },
     ServiceSpec {
         id: ServiceId::AssistRequest,
@@ -477,6 +509,7 @@ static SPECS: [ServiceSpec; 12] = [
         type_name: "teleop.AssistRequest.v2",
         publisher: Role::IkBlend,
         notifies: true,
+        co_publishers: &[],
         subscribers: &[sub(Role::Assist, 8, true, OnDemand)],
     },
     ServiceSpec {
@@ -485,6 +518,7 @@ static SPECS: [ServiceSpec; 12] = [
         type_name: "teleop.AssistReply.v1",
         publisher: Role::Assist,
         notifies: true,
+        co_publishers: &[],
         subscribers: &[sub(Role::IkBlend, 8, true, SameTick)],
     },
     ServiceSpec {
@@ -493,11 +527,13 @@ static SPECS: [ServiceSpec; 12] = [
         type_name: "teleop.Command.v1",
         publisher: Role::IkBlend,
         notifies: true,
+        co_publishers: &[],
         subscribers: &[
             // Applied at the next tick.
             sub(Role::Driver, 8, true, Later),
             recorder(true),
             sub(Role::SetGamma, 16, true, Later),
+            sub(Role::Console, 64, false, Later),
         ],
     },
     ServiceSpec {
@@ -506,6 +542,7 @@ static SPECS: [ServiceSpec; 12] = [
         type_name: "teleop.CommandReceipt.v1",
         publisher: Role::Driver,
         notifies: true,
+        co_publishers: &[],
         subscribers: &[
             // Lockstep: the receipt of tick n starts tick n + 1.
             sub(Role::Clock, 64, true, Later),
@@ -518,10 +555,12 @@ static SPECS: [ServiceSpec; 12] = [
         type_name: "teleop.EpisodeEvent.v2",
         publisher: Role::Driver,
         notifies: true,
+        co_publishers: &[],
         subscribers: &[
             sub(Role::Clock, 64, true, Later),
             recorder(true),
             sub(Role::Launcher, MAX_BUFFER, true, Later),
+            sub(Role::Console, 16, false, Later),
         ],
     },
     ServiceSpec {
@@ -530,6 +569,7 @@ static SPECS: [ServiceSpec; 12] = [
         type_name: "teleop.RecorderStatus.v1",
         publisher: Role::Recorder,
         notifies: true,
+        co_publishers: &[],
         subscribers: &[sub(Role::Launcher, 16, true, Later)],
     },
     ServiceSpec {
@@ -538,6 +578,7 @@ static SPECS: [ServiceSpec; 12] = [
         type_name: "teleop.ControlUpdate.v1",
         publisher: Role::SetGamma,
         notifies: true,
+        co_publishers: &[Role::Console],
         subscribers: &[
             sub(Role::IkBlend, 4, false, Later),
             sub(Role::Launcher, 4, false, Later),
@@ -549,14 +590,49 @@ static SPECS: [ServiceSpec; 12] = [
         type_name: "teleop.DriverSwap.v1",
         publisher: Role::SwapDriver,
         notifies: true,
+        co_publishers: &[],
         subscribers: &[sub(Role::Launcher, 4, true, Later)],
+    },
+    ServiceSpec {
+        id: ServiceId::SceneShapes,
+        name: services::SCENE_SHAPES,
+        type_name: "teleop.SceneShapes.v1",
+        publisher: Role::Driver,
+        // Viewers poll; a console that connects late gets the episode's.
+        notifies: false,
+        co_publishers: &[],
+        subscribers: &[Subscription {
+            history: 1,
+            ..sub(Role::Console, 2, false, Later)
+        }],
+    },
+    ServiceSpec {
+        id: ServiceId::ScenePoses,
+        name: services::SCENE_POSES,
+        type_name: "teleop.ScenePoses.v1",
+        publisher: Role::Driver,
+        notifies: false,
+        co_publishers: &[],
+        subscribers: &[sub(Role::Console, 4, false, Later)],
+    },
+    ServiceSpec {
+        id: ServiceId::GroupStatus,
+        name: services::GROUP_STATUS,
+        type_name: "teleop.GroupStatus.v1",
+        publisher: Role::Launcher,
+        notifies: false,
+        co_publishers: &[],
+        subscribers: &[Subscription {
+            history: 1,
+            ..sub(Role::Console, 4, false, Later)
+        }],
     },
 ];
 
 impl ServiceId {
     /// Every data service, in graph order (the order of
     /// [`crate::services::ALL`]).
-    pub const ALL: [ServiceId; 12] = [
+    pub const ALL: [ServiceId; 15] = [
         ServiceId::Tick,
         ServiceId::Observation,
         ServiceId::OperatorInput,
@@ -569,6 +645,9 @@ impl ServiceId {
         ServiceId::RecorderStatus,
         ServiceId::Control,
         ServiceId::DriverSwap,
+        ServiceId::SceneShapes,
+        ServiceId::ScenePoses,
+        ServiceId::GroupStatus,
     ];
 
     /// How it is wired.
@@ -653,6 +732,8 @@ pub struct GroupOptions {
     pub recorder: bool,
     /// The assist.
     pub assist: bool,
+    /// The console.
+    pub console: bool,
 }
 
 impl GroupOptions {
@@ -667,6 +748,9 @@ impl GroupOptions {
         }
         if self.assist {
             roles.push(Role::Assist);
+        }
+        if self.console {
+            roles.push(Role::Console);
         }
         roles
     }
@@ -803,6 +887,7 @@ mod tests {
             robot_emulator: true,
             recorder: true,
             assist: true,
+            console: true,
         }
     }
 
@@ -834,6 +919,9 @@ mod tests {
                 RecorderStatus::type_name(),
                 ControlUpdate::type_name(),
                 DriverSwap::type_name(),
+                SceneShapes::type_name(),
+                ScenePoses::type_name(),
+                GroupStatus::type_name(),
             ]
         };
         for (id, name) in ServiceId::ALL.iter().zip(names) {
@@ -957,6 +1045,7 @@ mod tests {
         assert_eq!(
             order,
             [
+                Role::Console,
                 Role::Robot,
                 Role::Recorder,
                 Role::IkBlend,
@@ -986,11 +1075,12 @@ mod tests {
 
     #[test]
     fn the_start_order_of_every_group_holds_each_role_once() {
-        for bits in 0..8u8 {
+        for bits in 0..16u8 {
             let options = GroupOptions {
                 robot_emulator: bits & 1 != 0,
                 recorder: bits & 2 != 0,
                 assist: bits & 4 != 0,
+                console: bits & 8 != 0,
             };
             let mut order = options.start_order();
             assert_eq!(order.last(), Some(&Role::Clock), "{options:?}");

@@ -1,15 +1,16 @@
 //! The wire contract of the teleoperation process group.
 //!
 //! Every message that crosses a process boundary is defined here, together
-//! with the names of the iceoryx2 services that carry it, the process graph
+//! with the names of the iceoryx2 services that carry it (the scene for
+//! viewers in [`scene`]), the process graph
 //! ([`graph`]: who publishes and subscribes to what) and the catalog of
 //! tasks (what each index of an observation or action means). Nothing else
 //! is a contract: services may change freely as long as these types do not.
 //!
 //! All messages are `#[repr(C)]`, fixed size, heap free and made only of
 //! `u32`, `u64` and `f32` fields (with explicit padding), so another language
-//! can mirror them byte for byte (see `docs/wire-format.md` and the layout
-//! table in each type's docs). Every type carries an explicit, versioned
+//! can mirror them byte for byte (see the layout table in each type's
+//! docs). Every type carries an explicit, versioned
 //! iceoryx2 `type_name`: a change of layout must bump the version.
 //!
 //! ```
@@ -27,11 +28,14 @@
 #![warn(missing_docs)]
 
 pub mod graph;
+#[macro_use]
 pub mod messages;
+pub mod scene;
 pub mod services;
 pub mod stamps;
 pub mod tasks;
 
 pub use messages::*;
+pub use scene::{PoseWire, ScenePart, ScenePoses, SceneShape, SceneShapes, ShapeKind};
 pub use stamps::{Stage, StageStamps, monotonic_ns};
 pub use tasks::{TaskId, TaskSpec};

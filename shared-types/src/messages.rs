@@ -844,6 +844,78 @@ pub struct DriverSwap {
     pub _reserved: u32,
 }
 
+/// The launcher's figures of the running group, the ones its status line
+/// prints, sent with each status line (about once a second) for viewers
+/// (the console).
+///
+/// | offset | field | type |
+/// |---|---|---|
+/// | 0 | elapsed_ns | u64 (since the first tick) |
+/// | 8 | ticks | u64 |
+/// | 16 | deadline_misses | u64 |
+/// | 24 | latency_p50_ns | u64 (tick to command) |
+/// | 32 | latency_p99_ns | u64 |
+/// | 40 | latency_p999_ns | u64 |
+/// | 48 | latency_max_ns | u64 |
+/// | 56 | episodes_ended | u64 (completed) |
+/// | 64 | successes | u64 |
+/// | 72 | episodes_budget | u64 (0: none) |
+/// | 80 | episode | u64 (the latest episode seen) |
+/// | 88 | commands_human | u64 |
+/// | 96 | commands_shared | u64 |
+/// | 104 | commands_fallback | u64 |
+/// | 112 | restarts | u64 |
+/// | 120 | tick_rate | f32 (ticks per second) |
+/// | 124 | gamma | f32 |
+/// | 128 | down | u32 (processes down right now) |
+/// | 132 | assist_lost | u32 (1: the optional assist was lost) |
+///
+/// Size 136, alignment 8.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "ipc", type_name("teleop.GroupStatus.v1"))]
+#[repr(C)]
+pub struct GroupStatus {
+    /// Time since the first tick (ns).
+    pub elapsed_ns: u64,
+    /// Ticks so far.
+    pub ticks: u64,
+    /// Deadline misses the clock reported.
+    pub deadline_misses: u64,
+    /// Tick-to-command median (ns).
+    pub latency_p50_ns: u64,
+    /// Tick-to-command 99th percentile (ns).
+    pub latency_p99_ns: u64,
+    /// Tick-to-command 99.9th percentile (ns).
+    pub latency_p999_ns: u64,
+    /// Tick-to-command largest (ns).
+    pub latency_max_ns: u64,
+    /// Episodes completed.
+    pub episodes_ended: u64,
+    /// Of those, succeeded.
+    pub successes: u64,
+    /// Episodes the run is to complete (0: until stopped).
+    pub episodes_budget: u64,
+    /// The latest episode seen.
+    pub episode: u64,
+    /// Commands made from the human action.
+    pub commands_human: u64,
+    /// Commands made from the agent's shared action.
+    pub commands_shared: u64,
+    /// Commands that fell back to the human action (assist late).
+    pub commands_fallback: u64,
+    /// Processes the launcher restarted.
+    pub restarts: u64,
+    /// Ticks per second over the last second.
+    pub tick_rate: f32,
+    /// The control ratio in force.
+    pub gamma: f32,
+    /// Processes down right now.
+    pub down: u32,
+    /// 1 when the optional assist was lost.
+    pub assist_lost: u32,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -901,6 +973,12 @@ mod tests {
         );
         assert_eq!(offset_of!(ControlUpdate, gamma), 8);
         assert_eq!((size_of::<DriverSwap>(), align_of::<DriverSwap>()), (16, 8));
+        assert_eq!(
+            (size_of::<GroupStatus>(), align_of::<GroupStatus>()),
+            (136, 8)
+        );
+        assert_eq!(offset_of!(GroupStatus, tick_rate), 120);
+        assert_eq!(offset_of!(GroupStatus, assist_lost), 132);
         assert_eq!(offset_of!(DriverSwap, driver), 8);
     }
 
@@ -955,6 +1033,9 @@ mod tests {
                 RecorderStatus::type_name(),
                 ControlUpdate::type_name(),
                 DriverSwap::type_name(),
+                GroupStatus::type_name(),
+                crate::SceneShapes::type_name(),
+                crate::ScenePoses::type_name(),
             ]
         };
         for name in names {

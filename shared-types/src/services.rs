@@ -35,8 +35,15 @@ pub const CONTROL: &str = "teleop/control";
 /// [`crate::DriverSwap`], `teleop swap-driver` -> launcher.
 pub const DRIVER_SWAP: &str = "teleop/driver_swap";
 
+/// [`crate::SceneShapes`], driver -> console (once per episode).
+pub const SCENE_SHAPES: &str = "teleop/scene_shapes";
+/// [`crate::ScenePoses`], driver -> console (at display rate).
+pub const SCENE_POSES: &str = "teleop/scene_poses";
+/// [`crate::GroupStatus`], launcher -> console (with each status line).
+pub const GROUP_STATUS: &str = "teleop/group_status";
+
 /// Every data service, in graph order.
-pub const ALL: [&str; 12] = [
+pub const ALL: [&str; 15] = [
     TICK,
     OBSERVATION,
     OPERATOR_INPUT,
@@ -49,6 +56,9 @@ pub const ALL: [&str; 12] = [
     RECORDER_STATUS,
     CONTROL,
     DRIVER_SWAP,
+    SCENE_SHAPES,
+    SCENE_POSES,
+    GROUP_STATUS,
 ];
 
 /// The event service that accompanies data service `name`.

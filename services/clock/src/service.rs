@@ -7,8 +7,8 @@ use anyhow::{Context, Result};
 use shared_types::graph::{GroupOptions, Role, ServiceId};
 use shared_types::{
     AssistReply, AssistRequest, ClockMode, Command, CommandReceipt, ControlUpdate, DriverSwap,
-    EpisodeEvent, EpisodeEventKind, HumanAction, Observation, OperatorInput, RecorderStatus, Stage,
-    Tick, monotonic_ns,
+    EpisodeEvent, EpisodeEventKind, GroupStatus, HumanAction, Observation, OperatorInput,
+    RecorderStatus, ScenePoses, SceneShapes, Stage, Tick, monotonic_ns,
 };
 use teleop_runtime::Resume;
 use teleop_runtime::ipc::{
@@ -45,6 +45,9 @@ fn port_counts(ctx: &IpcContext, service: ServiceId) -> Result<PortCounts> {
         ServiceId::RecorderStatus => ctx.graph_port_counts::<RecorderStatus>(service),
         ServiceId::Control => ctx.graph_port_counts::<ControlUpdate>(service),
         ServiceId::DriverSwap => ctx.graph_port_counts::<DriverSwap>(service),
+        ServiceId::SceneShapes => ctx.graph_port_counts::<SceneShapes>(service),
+        ServiceId::ScenePoses => ctx.graph_port_counts::<ScenePoses>(service),
+        ServiceId::GroupStatus => ctx.graph_port_counts::<GroupStatus>(service),
     }?)
 }
 

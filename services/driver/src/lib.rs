@@ -16,6 +16,7 @@
 mod episodes;
 pub mod replay_log;
 mod robot;
+mod scene_feed;
 mod service;
 mod settings;
 mod sim_robot;
@@ -24,6 +25,7 @@ mod stage;
 pub use episodes::{Advanced, EpisodeRunner, ResumeError, TickOutcome, episode_seed};
 pub use replay_log::{LoggedEpisode, ReplayLog};
 pub use robot::{ApplyOutcome, Rejoin, Robot, StepStatus};
+pub use scene_feed::{POSES_PER_SECOND, SceneFeed};
 pub use service::run;
 pub use settings::{DriverSetting, DriverSettings};
 pub use sim_robot::SimRobot;

@@ -1,6 +1,6 @@
 //! The interface every driver's robot implements.
 
-use shared_types::{DriverKind, Observation, TaskId};
+use shared_types::{DriverKind, Observation, ScenePoses, SceneShapes, TaskId};
 
 /// What happened to a command.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -77,5 +77,20 @@ pub trait Robot {
     fn rejoin(&mut self, episode_seed: u64) -> Rejoin {
         let _ = episode_seed;
         Rejoin::Unsupported
+    }
+
+    /// Writes the shapes of the scene into `out` for viewers (the episode
+    /// and task fields are the driver's); false when the robot cannot
+    /// describe its scene (the default: a hardware robot sees no objects).
+    fn scene_shapes(&self, out: &mut SceneShapes) -> bool {
+        let _ = out;
+        false
+    }
+
+    /// Writes the bodies' poses, indexed as [`Robot::scene_shapes`] indexes
+    /// them, into `out`; false when the robot has no scene.
+    fn scene_poses(&self, out: &mut ScenePoses) -> bool {
+        let _ = out;
+        false
     }
 }

@@ -7,13 +7,15 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use shared_types::{
-    Command, CommandReceipt, EpisodeEvent, Observation, Stage, Tick, monotonic_ns, services,
+    Command, CommandReceipt, EpisodeEvent, EpisodeEventKind, Observation, ScenePoses, SceneShapes,
+    Stage, Tick, monotonic_ns, services,
 };
 use teleop_runtime::ipc::{IpcContext, new_waitset};
 use teleop_runtime::{Resume, Throttle, warn_throttled};
 
 use crate::replay_log::ReplayLog;
 use crate::robot::Robot;
+use crate::scene_feed::SceneFeed;
 use crate::stage::{CommandCheck, DriverStage};
 
 /// Runs the driver on `robot` until SIGINT/SIGTERM: the episodes of run
@@ -39,6 +41,10 @@ pub fn run<R: Robot>(
     let observations = ctx.outbox::<Observation>(services::OBSERVATION)?;
     let receipts = ctx.outbox::<CommandReceipt>(services::COMMAND_RECEIPT)?;
     let episode_events = ctx.outbox::<EpisodeEvent>(services::EPISODE_EVENT)?;
+    // For viewers: polled, so sent without a wake-up.
+    let scene_shapes = ctx.outbox::<SceneShapes>(services::SCENE_SHAPES)?;
+    let scene_poses = ctx.outbox::<ScenePoses>(services::SCENE_POSES)?;
+    let mut scene = SceneFeed::new();
 
     let resumed = open_replay_log(&mut stage, replay_log, resume.lost_episode);
     if let Some(lost) = resume.lost_episode
@@ -99,8 +105,10 @@ pub fn run<R: Robot>(
         if !due.is_empty() {
             spinner.paced();
             // A recorder that (re)connected gets the episode events it
-            // missed now, not at the next episode's end.
+            // missed now, not at the next episode's end; a console the
+            // scene's shapes.
             episode_events.deliver_history()?;
+            scene_shapes.deliver_history()?;
         }
         for tick in due {
             let outcome = stage.on_tick(tick.tick);
@@ -113,6 +121,12 @@ pub fn run<R: Robot>(
                     steps = event.steps,
                     "episode event"
                 );
+                if event.kind == EpisodeEventKind::Started as u32
+                    && let Some(shapes) =
+                        scene.on_episode_started(stage.runner().robot(), event.episode)
+                {
+                    scene_shapes.publish(shapes)?;
+                }
             }
             let not_ready = stage.counters().not_ready;
             if !stage.runner().robot().ready() && not_ready % 100 == 1 {
@@ -126,6 +140,11 @@ pub fn run<R: Robot>(
                 obs.stamps = tick.stamps;
                 obs.stamps.mark_now(Stage::Observation);
                 observations.send(&obs)?;
+                let robot = stage.runner().robot();
+                if let Some(poses) = scene.on_observed(robot, obs.tick, obs.episode, monotonic_ns())
+                {
+                    scene_poses.publish(poses)?;
+                }
             }
         }
     }

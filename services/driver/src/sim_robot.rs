@@ -73,6 +73,16 @@ impl Robot for SimRobot {
         }
     }
 
+    fn scene_shapes(&self, out: &mut shared_types::SceneShapes) -> bool {
+        self.sim.scene_shapes(out);
+        true
+    }
+
+    fn scene_poses(&self, out: &mut shared_types::ScenePoses) -> bool {
+        self.sim.scene_poses(out);
+        true
+    }
+
     fn observe(&self, out: &mut Observation) {
         let task = self.sim.task();
         out.task = task as u32;

@@ -4,7 +4,8 @@
 use hdrhistogram::Histogram;
 use shared_types::graph::{Process, Role};
 use shared_types::{
-    CommandReceipt, CommandSource, EpisodeEvent, EpisodeEventKind, RecorderStatus, Stage, Tick,
+    CommandReceipt, CommandSource, EpisodeEvent, EpisodeEventKind, GroupStatus, RecorderStatus,
+    Stage, Tick,
 };
 use teleop_runtime::Resume;
 
@@ -319,6 +320,32 @@ impl Monitor {
         }
     }
 
+    /// The status line's figures as a message for viewers (the console).
+    pub fn group_status(&self, elapsed_s: f64, episodes_budget: u64, gamma: f32) -> GroupStatus {
+        let l = self.latency();
+        GroupStatus {
+            elapsed_ns: (elapsed_s.max(0.0) * 1e9) as u64,
+            ticks: self.ticks,
+            deadline_misses: self.deadline_misses.total(),
+            latency_p50_ns: l.p50,
+            latency_p99_ns: l.p99,
+            latency_p999_ns: l.p999,
+            latency_max_ns: l.max,
+            episodes_ended: self.episodes_completed(),
+            successes: self.successes(),
+            episodes_budget,
+            episode: self.last_episode.unwrap_or(0),
+            commands_human: self.sources.human,
+            commands_shared: self.sources.shared,
+            commands_fallback: self.sources.fallback_human,
+            restarts: self.restarts,
+            tick_rate: self.tick_rate as f32,
+            gamma,
+            down: self.down.len() as u32,
+            assist_lost: u32::from(self.assist_lost_at_s.is_some()),
+        }
+    }
+
     /// The status line.
     pub fn status_line(&self, elapsed_s: f64, episodes_budget: u64, gamma: f32) -> String {
         let l = self.latency();
@@ -432,6 +459,22 @@ mod tests {
                 .contains("restarts 2  DOWN clock"),
             "{line}"
         );
+        // The console's figures are the status line's.
+        let g = m.group_status(3.0, 5, 0.5);
+        assert_eq!(
+            (g.ticks, g.episodes_ended, g.successes, g.episodes_budget),
+            (4, 2, 1, 5)
+        );
+        assert_eq!(
+            (g.deadline_misses, g.latency_max_ns),
+            (m.deadline_misses.total(), l.max)
+        );
+        assert_eq!(
+            (g.commands_human, g.commands_shared, g.commands_fallback),
+            (2, 1, 1)
+        );
+        assert_eq!((g.restarts, g.down, g.assist_lost, g.gamma), (2, 1, 1, 0.5));
+        assert_eq!(g.elapsed_ns, 3_000_000_000);
     }
 
     #[test]

@@ -9,7 +9,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use shared_types::graph::{Process, Role, ServiceId};
-use shared_types::{CommandReceipt, DriverKind, DriverSwap, EpisodeEvent, RecorderStatus, Tick};
+use shared_types::{
+    CommandReceipt, DriverKind, DriverSwap, EpisodeEvent, GroupStatus, RecorderStatus, Tick,
+};
 use teleop_profile::Profile;
 use teleop_runtime::ipc as rt_ipc;
 use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
@@ -103,6 +105,7 @@ pub fn supervise(
     };
     let controls = ctx.inbox_for::<shared_types::ControlUpdate>(ServiceId::Control, me)?;
     let swap_requests = ctx.inbox_for::<DriverSwap>(ServiceId::DriverSwap, me)?;
+    let group_status = ctx.outbox_for::<GroupStatus>(ServiceId::GroupStatus, me)?;
     let mut gamma = profile.agent.gamma;
 
     let spawn = SpawnContext {
@@ -126,6 +129,12 @@ pub fn supervise(
         },
         run_dir.display()
     );
+    if profile.console.enabled {
+        eprintln!(
+            "teleop: console at http://{}/ (open it in a browser)",
+            profile.console.bind
+        );
+    }
     let spawned = Instant::now();
     let mut group = Group::start(
         &processes_of(profile),
@@ -230,6 +239,7 @@ pub fn supervise(
         if last_status.elapsed() >= STATUS_INTERVAL {
             last_status = Instant::now();
             monitor.update_rate(shared_types::monotonic_ns());
+            group_status.publish(&monitor.group_status(elapsed, profile.episodes, gamma))?;
             if tty {
                 eprint!(
                     "\r\x1b[2K{}",

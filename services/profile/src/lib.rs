@@ -20,6 +20,7 @@ pub use profile::{Profile, ProfileError};
 pub use stages::StageSetupError;
 pub use teleop_assist::{AgentSettings, SharedControl};
 pub use teleop_clock::{ClockModeSetting, ClockSettings};
+pub use teleop_console::ConsoleSettings;
 pub use teleop_driver::{DriverSetting, DriverSettings};
 pub use teleop_hardware::{EmulatorSettings, HardwareSettings};
 pub use teleop_ik_blend::IkBlendSettings;

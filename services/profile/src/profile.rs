@@ -24,6 +24,7 @@ use shared_types::TaskId;
 use shared_types::graph::GroupOptions;
 use teleop_assist::AgentSettings;
 use teleop_clock::{ClockModeSetting, ClockSettings};
+use teleop_console::ConsoleSettings;
 use teleop_driver::{DriverSetting, DriverSettings};
 use teleop_hardware::{EmulatorSettings, HardwareSettings};
 use teleop_ik_blend::IkBlendSettings;
@@ -85,6 +86,8 @@ pub struct Profile {
     pub ik_blend: IkBlendSettings,
     /// `[recorder]`.
     pub recorder: RecorderSettings,
+    /// `[console]`.
+    pub console: ConsoleSettings,
     /// `[realtime]`.
     pub realtime: RealtimeSettings,
     /// `[logging]`.
@@ -105,6 +108,7 @@ impl Default for Profile {
             agent: AgentSettings::default(),
             ik_blend: IkBlendSettings::default(),
             recorder: RecorderSettings::default(),
+            console: ConsoleSettings::default(),
             realtime: RealtimeSettings::default(),
             logging: LoggingSettings::default(),
         }
@@ -183,6 +187,7 @@ impl Profile {
         self.ik_blend.validate()?;
         self.realtime.validate()?;
         self.recorder.validate()?;
+        self.console.validate()?;
         Ok(())
     }
 
@@ -262,12 +267,13 @@ impl Profile {
 
     /// Which optional stages a group started from this profile runs: the
     /// recorder when enabled, the assist when a model is named (the
-    /// launcher starts it then), the emulator when enabled.
+    /// launcher starts it then), the emulator and the console when enabled.
     pub fn group_options(&self) -> GroupOptions {
         GroupOptions {
             robot_emulator: self.emulator.enabled,
             recorder: self.recorder.enabled,
             assist: self.agent.model.is_some(),
+            console: self.console.enabled,
         }
     }
 

@@ -294,7 +294,7 @@ impl IpcContext {
     ) -> Result<Outbox<T>, OutboxError> {
         let spec = service.spec();
         check_type::<T>(service)?;
-        if spec.publisher != role {
+        if !spec.published_by(role) {
             return Err(GraphError::NotThePublisher { service, role }.into());
         }
         self.outbox::<T>(spec.name)

@@ -381,6 +381,12 @@ impl<T: GripperTask> SimTask for GripperEpisode<T> {
     fn snapshot(&self, out: &mut Vec<BodyPose>) {
         GripperEpisode::snapshot(self, out);
     }
+    fn scene_shapes(&self, out: &mut shared_types::SceneShapes) {
+        crate::scene::shapes(&self.world, out);
+    }
+    fn scene_poses(&self, out: &mut shared_types::ScenePoses) {
+        crate::scene::poses(&self.world, out);
+    }
     fn config(&self) -> &SimConfig {
         &self.config
     }

@@ -416,6 +416,12 @@ impl<T: HandTask> SimTask for HandEpisode<T> {
     fn snapshot(&self, out: &mut Vec<BodyPose>) {
         HandEpisode::snapshot(self, out);
     }
+    fn scene_shapes(&self, out: &mut shared_types::SceneShapes) {
+        crate::scene::shapes(&self.world, out);
+    }
+    fn scene_poses(&self, out: &mut shared_types::ScenePoses) {
+        crate::scene::poses(&self.world, out);
+    }
     fn config(&self) -> &SimConfig {
         &self.config
     }

@@ -48,6 +48,7 @@ mod hand_grasp_tests;
 mod hand_hammer_tests;
 mod multibody;
 mod registry;
+pub mod scene;
 mod task;
 pub mod tasks;
 mod world;

@@ -200,6 +200,15 @@ pub trait SimTask: Send + core::fmt::Debug {
     /// the task's objects) to `out`.
     fn snapshot(&self, out: &mut Vec<BodyPose>);
 
+    /// Writes the shape of every body of the scene into `out`, for viewers
+    /// ([`crate::scene::shapes`]; the episode and task fields are the
+    /// caller's).
+    fn scene_shapes(&self, out: &mut shared_types::SceneShapes);
+
+    /// Writes the pose of every body of the scene into `out`, indexed as
+    /// [`SimTask::scene_shapes`] indexes them.
+    fn scene_poses(&self, out: &mut shared_types::ScenePoses);
+
     /// The configuration in force.
     fn config(&self) -> &SimConfig;
 

@@ -1,0 +1,103 @@
+//! The console process: the group side reads what it shows and sends the
+//! controls the pages ask for; the web side runs on its own thread. The
+//! console is outside the loop: it only polls what the group publishes,
+//! so nothing waits for it and its death disturbs nothing.
+
+use std::sync::mpsc;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use shared_types::graph::{Process, ServiceId};
+use shared_types::{
+    Command, ControlUpdate, EpisodeEvent, GroupStatus, HumanAction, ScenePoses, SceneShapes,
+    monotonic_ns,
+};
+use teleop_runtime::IpcContext;
+use teleop_runtime::ipc::stop_requested;
+use tokio::sync::watch;
+
+use crate::controls::Control;
+use crate::server::{Shared, serve};
+use crate::settings::ConsoleSettings;
+use crate::view::ConsoleView;
+
+/// How often the group side reads what arrived (a few frames' worth of a
+/// 1 kHz loop fit the console's buffers).
+const POLL: Duration = Duration::from_millis(4);
+
+/// Runs the console until SIGINT/SIGTERM: binds `settings.bind` first (a
+/// clear error when it cannot), then serves the page and polls the group.
+pub fn run(ctx: &IpcContext, settings: &ConsoleSettings) -> Result<()> {
+    let address = settings.address()?;
+    let listener = std::net::TcpListener::bind(address).with_context(|| {
+        format!(
+            "the console cannot listen on {address} (another console running? set console.bind)"
+        )
+    })?;
+    let me = Process::Console.role();
+    let shapes = ctx.inbox_for::<SceneShapes>(ServiceId::SceneShapes, me)?;
+    let poses = ctx.inbox_for::<ScenePoses>(ServiceId::ScenePoses, me)?;
+    let status = ctx.inbox_for::<GroupStatus>(ServiceId::GroupStatus, me)?;
+    let human = ctx.inbox_for::<HumanAction>(ServiceId::HumanAction, me)?;
+    let commands = ctx.inbox_for::<Command>(ServiceId::Command, me)?;
+    let episodes = ctx.inbox_for::<EpisodeEvent>(ServiceId::EpisodeEvent, me)?;
+    let control = ctx.outbox_for::<ControlUpdate>(ServiceId::Control, me)?;
+
+    let (controls_tx, controls_rx) = mpsc::channel::<Control>();
+    let (stop_tx, stop_rx) = watch::channel(false);
+    let shared = Arc::new(Shared {
+        view: Mutex::new(ConsoleView::new()),
+        controls: Mutex::new(controls_tx),
+        frame_period: Duration::from_secs_f64(1.0 / settings.frame_rate_hz),
+        stop: stop_rx,
+    });
+    let web = {
+        let shared = Arc::clone(&shared);
+        std::thread::Builder::new()
+            .name("console-web".to_owned())
+            .spawn(move || serve(listener, shared))
+            .context("starting the console's web thread")?
+    };
+    tracing::info!(url = %format!("http://{address}/"), "console serving");
+
+    while !stop_requested() && !web.is_finished() {
+        {
+            let mut view = shared.view.lock().unwrap_or_else(|e| e.into_inner());
+            shapes.for_each(|s| view.on_shapes(s))?;
+            if let Some(p) = poses.latest()? {
+                view.on_poses(&p);
+            }
+            if let Some(s) = status.latest()? {
+                view.on_status(&s);
+            }
+            human.for_each(|h| view.on_human_action(h))?;
+            let now = monotonic_ns();
+            commands.for_each(|c| view.on_command(c, now))?;
+            episodes.for_each(|e| view.on_episode_event(e))?;
+        }
+        while let Ok(c) = controls_rx.try_recv() {
+            match c {
+                Control::SetGamma(gamma) => {
+                    control.send(&ControlUpdate {
+                        sequence: monotonic_ns(),
+                        gamma,
+                        _reserved: 0,
+                    })?;
+                    tracing::info!(gamma, "gamma set from the console");
+                }
+            }
+            shared
+                .view
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .control_applied();
+        }
+        std::thread::sleep(POLL);
+    }
+    let _ = stop_tx.send(true);
+    match web.join() {
+        Ok(result) => result.context("the console's web server failed"),
+        Err(_) => anyhow::bail!("the console's web thread panicked"),
+    }
+}

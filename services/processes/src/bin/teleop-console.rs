@@ -1,0 +1,11 @@
+//! The console process: the scene and the group's figures in a browser,
+//! and the person's controls.
+
+use anyhow::Context;
+use teleop_profile::ServiceArgs;
+
+fn main() -> anyhow::Result<()> {
+    // Outside the loop: never promoted to real-time scheduling.
+    let (args, ctx, _log) = ServiceArgs::start(shared_types::graph::Process::Console)?;
+    teleop_console::run(&ctx, &args.profile.console).context("console failed")
+}

@@ -1,0 +1,130 @@
+// Drives a real headless Chromium against the console of a running group
+// and checks what a person at the controls relies on. Started by
+// tests/tests/console.rs with the page's address; prints one JSON line of
+// what it measured and exits non-zero, saying why, when a check fails.
+//
+//   node tests/browser/console.mjs --url http://127.0.0.1:PORT/ --out DIR
+
+import { chromium } from "playwright-core";
+import { writeFileSync } from "node:fs";
+import { join } from "node:path";
+
+const args = Object.fromEntries(
+  process.argv.slice(2).reduce((pairs, arg, i, all) => {
+    if (arg.startsWith("--")) pairs.push([arg.slice(2), all[i + 1]]);
+    return pairs;
+  }, []),
+);
+const url = args.url;
+const out = args.out ?? ".";
+if (!url) {
+  console.error("usage: console.mjs --url URL [--out DIR]");
+  process.exit(2);
+}
+
+function fail(why) {
+  console.error(`console.mjs: ${why}`);
+  process.exit(1);
+}
+
+const browser = await chromium.launch({
+  executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
+  args: [
+    "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+    // WebGL in software: the machines have no GPU.
+    "--enable-unsafe-swiftshader", "--use-angle=swiftshader",
+  ],
+});
+const result = {};
+try {
+  const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+  const errors = [];
+  page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+  page.on("pageerror", (e) => errors.push(String(e)));
+  await page.goto(url);
+  const stats = () => page.evaluate(() => ({ ...window.teleopConsole }));
+  const until = async (what, test, ms = 20000) => {
+    const end = Date.now() + ms;
+    for (;;) {
+      const s = await stats();
+      if (test(s)) return s;
+      if (Date.now() > end) fail(`${what} within ${ms} ms; the page shows ${JSON.stringify(s)}`);
+      await page.waitForTimeout(100);
+    }
+  };
+
+  // The page connects, gets a scene and frames.
+  const first = await until("a scene and frames", (s) => s.connected && s.version > 0 && s.frames > 5);
+  result.task = first.task;
+  result.bodies = first.bodies;
+
+  // The 3D view renders, and moves: a grid of the canvas's brightness.
+  const grid = () => page.evaluate(() => {
+    const source = document.querySelector("#view canvas");
+    const w = 64, h = 40;
+    const c = document.createElement("canvas");
+    c.width = w; c.height = h;
+    const g = c.getContext("2d");
+    g.drawImage(source, 0, 0, w, h);
+    const px = g.getImageData(0, 0, w, h).data;
+    const out = [];
+    for (let i = 0; i < px.length; i += 4) out.push((px[i] + px[i + 1] + px[i + 2]) / 3);
+    return out;
+  });
+  const a = await grid();
+  writeFileSync(join(out, "console-1.png"), await page.screenshot());
+  const mean = a.reduce((x, y) => x + y, 0) / a.length;
+  const spread = Math.sqrt(a.reduce((x, y) => x + (y - mean) ** 2, 0) / a.length);
+  result.brightness_spread = spread;
+  if (spread < 10) fail(`the view is blank (brightness spread ${spread.toFixed(1)})`);
+  const t0 = (await stats()).tick;
+  await until("the robot moving on", (s) => s.tick > t0 + 10);
+  await page.waitForTimeout(1500);
+  const b = await grid();
+  writeFileSync(join(out, "console-2.png"), await page.screenshot());
+  const changed = a.filter((v, i) => Math.abs(v - b[i]) > 4).length;
+  result.cells_changed = changed;
+  if (changed === 0) fail("the view did not change while the robot moved");
+
+  // The figures update.
+  const s1 = await stats();
+  const rate1 = await page.textContent("#rate");
+  await page.waitForTimeout(2500);
+  const s2 = await stats();
+  result.status_ticks = [s1.ticks, s2.ticks];
+  if (!(s2.ticks > s1.ticks)) fail(`the status figures did not update (${s1.ticks} then ${s2.ticks})`);
+  if (!rate1 || rate1 === "-") fail("no tick rate shown");
+  result.fps = s2.fps;
+
+  // The gamma slider sets the gamma of the commands.
+  await page.locator("#gamma").fill("0.5");
+  const g = await until("commands made with gamma 0.5", (s) => s.commandGamma === 0.5 && s.gamma === 0.5);
+  result.command_gamma = g.commandGamma;
+
+  // Hostile messages on a socket of the page's own: dropped and counted,
+  // and gamma stays.
+  const before = (await stats()).dropped;
+  await page.evaluate(async () => {
+    const ws = new WebSocket(`ws://${location.host}/ws`);
+    await new Promise((ok) => { ws.onopen = ok; });
+    ws.send("not json");
+    ws.send(JSON.stringify({ type: "set-gamma", gamma: 7 }));
+    ws.send(JSON.stringify({ type: "set-gamma", gamma: 0.1, extra: "x" }));
+    ws.send(JSON.stringify({ type: "launch", gamma: 0.1 }));
+    ws.send(new Uint8Array([1, 2, 3]));
+    await new Promise((ok) => setTimeout(ok, 300));
+    ws.close();
+  });
+  const hostile = await until("the hostile messages counted", (s) => s.dropped >= before + 5);
+  await page.waitForTimeout(500);
+  const after = await stats();
+  result.dropped = hostile.dropped - before;
+  if (after.commandGamma !== 0.5) fail(`a hostile message changed gamma to ${after.commandGamma}`);
+
+  if (errors.length > 0) fail(`console errors: ${errors.join(" | ")}`);
+  result.console_errors = errors.length;
+  console.log(JSON.stringify(result));
+} finally {
+  await browser.close();
+}

@@ -1,0 +1,150 @@
+//! The console, in a real headless Chromium (Debian's `chromium`, driven
+//! by playwright-core from `tests/browser`; `.ci/run` installs both)
+//! against the real group started by the deploy script: the page loads
+//! without errors, the 3D view renders and moves, the figures update, the
+//! gamma slider sets the gamma of the commands, hostile messages are
+//! dropped and counted, another site's page is refused, and killing the
+//! console leaves the loop running.
+
+use std::io::{Read, Write};
+use std::net::{TcpListener, TcpStream};
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use teleop_integration_tests::{Run, service_pid, wait_bounded, workspace_root};
+
+const CHROMIUM: &str = "/usr/bin/chromium";
+
+/// A port free right now on loopback.
+fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .expect("a free port")
+}
+
+/// One HTTP/1.1 request's status line.
+fn http_status(port: u16, request: &str) -> Option<String> {
+    let mut s = TcpStream::connect(("127.0.0.1", port)).ok()?;
+    s.set_read_timeout(Some(Duration::from_secs(2))).ok()?;
+    s.write_all(request.as_bytes()).ok()?;
+    let mut buf = [0u8; 256];
+    let n = s.read(&mut buf).ok()?;
+    String::from_utf8_lossy(&buf[..n])
+        .lines()
+        .next()
+        .map(str::to_owned)
+}
+
+fn wait_for_page(port: u16) {
+    let start = Instant::now();
+    let get = format!("GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nConnection: close\r\n\r\n");
+    while start.elapsed() < Duration::from_secs(30) {
+        if http_status(port, &get).is_some_and(|l| l.contains(" 200 ")) {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    panic!("the console did not serve its page on port {port} within 30 s");
+}
+
+#[test]
+fn a_person_sees_the_robot_and_sets_gamma_and_the_loop_outlives_the_console() {
+    let browser_dir = workspace_root().join("tests/browser");
+    assert!(
+        Path::new(CHROMIUM).exists() && browser_dir.join("node_modules/playwright-core").exists(),
+        "the browser tests need Debian's chromium ({CHROMIUM}) and playwright-core \
+         (npm ci --prefix tests/browser); .ci/run installs both"
+    );
+    let port = free_port();
+    let scratch = tempfile::tempdir().expect("temporary directory");
+    let profile = scratch.path().join("console.toml");
+    std::fs::write(
+        &profile,
+        format!(
+            "task = \"gripper-pick-place\"\nseed = 4\n[clock]\nmode = \"fixed-rate\"\nrate-hz = 50\n\
+             [recorder]\nenabled = false\n[console]\nenabled = true\nbind = \"127.0.0.1:{port}\"\n"
+        ),
+    )
+    .expect("profile");
+    let run = Run::new("console");
+    let group = run
+        .command(
+            profile.to_str().expect("utf-8 path"),
+            &["--episodes", "0", "--duration-s", "45"],
+        )
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("deploy/run.sh");
+    wait_for_page(port);
+
+    // Another site's page in the operator's browser cannot open the socket.
+    let upgrade = |origin: &str| {
+        http_status(
+            port,
+            &format!(
+                "GET /ws HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nOrigin: {origin}\r\nConnection: Upgrade\r\n\
+                 Upgrade: websocket\r\nSec-WebSocket-Version: 13\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n\r\n"
+            ),
+        )
+        .unwrap_or_default()
+    };
+    assert!(
+        upgrade("http://evil.example").contains(" 403 "),
+        "cross-origin socket refused"
+    );
+    assert!(
+        upgrade(&format!("http://127.0.0.1:{port}")).contains(" 101 "),
+        "the page's own origin is let in"
+    );
+
+    let shots = scratch.path().join("shots");
+    std::fs::create_dir_all(&shots).expect("shots dir");
+    let page = Command::new("node")
+        .arg(browser_dir.join("console.mjs"))
+        .args(["--url", &format!("http://127.0.0.1:{port}/")])
+        .arg("--out")
+        .arg(&shots)
+        .env("CHROMIUM", CHROMIUM)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("node tests/browser/console.mjs");
+    let page = wait_bounded(page, Duration::from_secs(120));
+    let said = String::from_utf8_lossy(&page.stdout).to_string();
+    assert!(
+        page.status.success(),
+        "the page's checks failed:\n{said}\n{}",
+        String::from_utf8_lossy(&page.stderr)
+    );
+    let result: serde_json::Value = serde_json::from_str(said.trim()).expect("the page's JSON");
+    eprintln!("console page: {result}");
+    assert_eq!(result["task"], "gripper-pick-place");
+    assert!(result["bodies"].as_u64().unwrap_or(0) > 5, "{result}");
+    assert_eq!(result["command_gamma"], 0.5);
+    assert!(result["dropped"].as_u64().unwrap_or(0) >= 5, "{result}");
+
+    // Killing the console leaves the loop running.
+    let pid = service_pid(&run.prefix, "teleop-console").expect("the console's pid");
+    // SAFETY: kill(2) on a pid of this test's own run.
+    assert_eq!(unsafe { libc::kill(pid, libc::SIGKILL) }, 0);
+    let out = wait_bounded(group, Duration::from_secs(120));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary = run.summary();
+    assert_eq!(summary["ended"], "completed (duration)", "{summary}");
+    assert_eq!(summary["deadline_misses"], 0, "{summary}");
+    let gap = summary["max_command_gap_ms"].as_f64().expect("gap");
+    assert!(gap < 200.0, "the loop paused {gap} ms: {summary}");
+    let console = summary["services"]
+        .as_array()
+        .and_then(|s| s.iter().find(|s| s["name"] == "console"))
+        .expect("the console's record");
+    assert!(console["restarts"].as_u64().unwrap_or(0) >= 1, "{summary}");
+    run.assert_clean(&summary);
+}
