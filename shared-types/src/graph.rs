@@ -385,6 +385,8 @@ pub enum ServiceId {
     ScenePoses,
     /// [`crate::GroupStatus`].
     GroupStatus,
+    /// [`crate::DeviceSample`].
+    DeviceInput,
 }
 
 /// How a data service is wired.
@@ -456,7 +458,7 @@ const fn recorder(wakes: bool) -> Subscription {
 
 use Flow::{Later, OnDemand, SameTick};
 
-static SPECS: [ServiceSpec; 15] = [
+static SPECS: [ServiceSpec; 16] = [
     ServiceSpec {
         id: ServiceId::Tick,
         name: services::TICK,
@@ -481,6 +483,7 @@ static SPECS: [ServiceSpec; 15] = [
             sub(Role::IkBlend, 8, false, SameTick),
             recorder(false),
             sub(Role::SwapDriver, 16, true, Later),
+            sub(Role::Console, 8, false, Later),
         ],
     },
     ServiceSpec {
@@ -627,12 +630,22 @@ static SPECS: [ServiceSpec; 15] = [
             ..sub(Role::Console, 4, false, Later)
         }],
     },
+    ServiceSpec {
+        id: ServiceId::DeviceInput,
+        name: services::DEVICE_INPUT,
+        type_name: "teleop.DeviceSample.v1",
+        publisher: Role::Console,
+        // The operator reads the latest samples when an observation wakes it.
+        notifies: false,
+        co_publishers: &[],
+        subscribers: &[sub(Role::Operator, 32, false, Later)],
+    },
 ];
 
 impl ServiceId {
     /// Every data service, in graph order (the order of
     /// [`crate::services::ALL`]).
-    pub const ALL: [ServiceId; 15] = [
+    pub const ALL: [ServiceId; 16] = [
         ServiceId::Tick,
         ServiceId::Observation,
         ServiceId::OperatorInput,
@@ -648,6 +661,7 @@ impl ServiceId {
         ServiceId::SceneShapes,
         ServiceId::ScenePoses,
         ServiceId::GroupStatus,
+        ServiceId::DeviceInput,
     ];
 
     /// How it is wired.
@@ -922,6 +936,7 @@ mod tests {
                 SceneShapes::type_name(),
                 ScenePoses::type_name(),
                 GroupStatus::type_name(),
+                DeviceSample::type_name(),
             ]
         };
         for (id, name) in ServiceId::ALL.iter().zip(names) {

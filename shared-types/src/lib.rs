@@ -27,14 +27,16 @@
 
 #![warn(missing_docs)]
 
-pub mod graph;
 #[macro_use]
 pub mod messages;
+pub mod device;
+pub mod graph;
 pub mod scene;
 pub mod services;
 pub mod stamps;
 pub mod tasks;
 
+pub use device::{DeviceKind, DeviceMode, DeviceSample};
 pub use messages::*;
 pub use scene::{PoseWire, ScenePart, ScenePoses, SceneShape, SceneShapes, ShapeKind};
 pub use stamps::{Stage, StageStamps, monotonic_ns};

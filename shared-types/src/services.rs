@@ -42,8 +42,11 @@ pub const SCENE_POSES: &str = "teleop/scene_poses";
 /// [`crate::GroupStatus`], launcher -> console (with each status line).
 pub const GROUP_STATUS: &str = "teleop/group_status";
 
+/// [`crate::DeviceSample`], console -> operator (the device bridge).
+pub const DEVICE_INPUT: &str = "teleop/device_input";
+
 /// Every data service, in graph order.
-pub const ALL: [&str; 15] = [
+pub const ALL: [&str; 16] = [
     TICK,
     OBSERVATION,
     OPERATOR_INPUT,
@@ -59,6 +62,7 @@ pub const ALL: [&str; 15] = [
     SCENE_SHAPES,
     SCENE_POSES,
     GROUP_STATUS,
+    DEVICE_INPUT,
 ];
 
 /// The event service that accompanies data service `name`.

@@ -5,55 +5,15 @@
 //
 //   node tests/browser/console.mjs --url http://127.0.0.1:PORT/ --out DIR
 
-import { chromium } from "playwright-core";
 import { writeFileSync } from "node:fs";
 import { join } from "node:path";
+import { fail, openConsole, parseArgs } from "./browser.mjs";
 
-const args = Object.fromEntries(
-  process.argv.slice(2).reduce((pairs, arg, i, all) => {
-    if (arg.startsWith("--")) pairs.push([arg.slice(2), all[i + 1]]);
-    return pairs;
-  }, []),
-);
-const url = args.url;
+const args = parseArgs();
 const out = args.out ?? ".";
-if (!url) {
-  console.error("usage: console.mjs --url URL [--out DIR]");
-  process.exit(2);
-}
-
-function fail(why) {
-  console.error(`console.mjs: ${why}`);
-  process.exit(1);
-}
-
-const browser = await chromium.launch({
-  executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
-  args: [
-    "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-    // WebGL in software: the machines have no GPU.
-    "--enable-unsafe-swiftshader", "--use-angle=swiftshader",
-  ],
-});
+const { browser, page, errors, stats, until } = await openConsole(args.url);
 const result = {};
 try {
-  const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
-  const errors = [];
-  page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
-  page.on("pageerror", (e) => errors.push(String(e)));
-  await page.goto(url);
-  const stats = () => page.evaluate(() => ({ ...window.teleopConsole }));
-  const until = async (what, test, ms = 20000) => {
-    const end = Date.now() + ms;
-    for (;;) {
-      const s = await stats();
-      if (test(s)) return s;
-      if (Date.now() > end) fail(`${what} within ${ms} ms; the page shows ${JSON.stringify(s)}`);
-      await page.waitForTimeout(100);
-    }
-  };
-
   // The page connects, gets a scene and frames.
   const first = await until("a scene and frames", (s) => s.connected && s.version > 0 && s.frames > 5);
   result.task = first.task;

@@ -148,3 +148,143 @@ fn a_person_sees_the_robot_and_sets_gamma_and_the_loop_outlives_the_console() {
     assert!(console["restarts"].as_u64().unwrap_or(0) >= 1, "{summary}");
     run.assert_clean(&summary);
 }
+
+/// A free UDP port on loopback.
+fn free_udp_port() -> u16 {
+    std::net::UdpSocket::bind("127.0.0.1:0")
+        .and_then(|s| s.local_addr())
+        .map(|a| a.port())
+        .expect("a free UDP port")
+}
+
+/// The numbers of field `name` in the operator's last log line `line`
+/// (`name=[1, 2]` or `name=3`).
+fn log_numbers(line: &str, name: &str) -> Vec<u64> {
+    let Some(at) = line.find(&format!("{name}=")) else {
+        return Vec::new();
+    };
+    let rest = &line[at + name.len() + 1..];
+    let end = if rest.starts_with('[') {
+        rest.find(']').unwrap_or(rest.len())
+    } else {
+        rest.find(' ').unwrap_or(rest.len())
+    };
+    rest[..end]
+        .trim_start_matches('[')
+        .split(',')
+        .filter_map(|v| {
+            let digits: String = v.chars().filter(char::is_ascii_digit).collect();
+            digits.parse().ok()
+        })
+        .collect()
+}
+
+#[test]
+fn a_person_drives_the_robot_with_keys_a_headset_and_a_tracker_and_hostile_input_moves_nothing() {
+    let browser_dir = workspace_root().join("tests/browser");
+    assert!(
+        Path::new(CHROMIUM).exists() && browser_dir.join("node_modules/playwright-core").exists(),
+        "the browser tests need Debian's chromium and playwright-core; .ci/run installs both"
+    );
+    let (port, udp) = (free_port(), free_udp_port());
+    let scratch = tempfile::tempdir().expect("temporary directory");
+    let profile = scratch.path().join("device.toml");
+    std::fs::write(
+        &profile,
+        format!(
+            "task = \"gripper-pick-place\"\nseed = 4\n[clock]\nmode = \"fixed-rate\"\nrate-hz = 50\n\
+             [operator]\nsource = \"device\"\ndevice-udp = \"127.0.0.1:{udp}\"\n\
+             [recorder]\nenabled = false\n[console]\nenabled = true\nbind = \"127.0.0.1:{port}\"\n"
+        ),
+    )
+    .expect("profile");
+    let run = Run::new("device");
+    let group = run
+        .command(
+            profile.to_str().expect("utf-8 path"),
+            &["--episodes", "0", "--duration-s", "40"],
+        )
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("deploy/run.sh");
+    wait_for_page(port);
+
+    // Keys and a headset's pose stream, through the page.
+    let page = Command::new("node")
+        .arg(browser_dir.join("device.mjs"))
+        .args(["--url", &format!("http://127.0.0.1:{port}/")])
+        .env("CHROMIUM", CHROMIUM)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("node tests/browser/device.mjs");
+    let page = wait_bounded(page, Duration::from_secs(120));
+    assert!(
+        page.status.success(),
+        "the page's checks failed:\n{}\n{}",
+        String::from_utf8_lossy(&page.stdout),
+        String::from_utf8_lossy(&page.stderr)
+    );
+    eprintln!(
+        "device page: {}",
+        String::from_utf8_lossy(&page.stdout).trim()
+    );
+
+    // Hostile datagrams: unreadable, too long, out of range.
+    let socket = std::net::UdpSocket::bind("127.0.0.1:0").expect("udp");
+    let hostile: [&[u8]; 5] = [
+        b"garbage",
+        &[0xff, 0xfe, 0x00],
+        &[b'x'; 5000],
+        br#"{"type":"device","device":"external","clutch":true,"position":[1e9,0,0]}"#,
+        br#"{"type":"device","device":"keyboard","clutch":true,"linear":[5,0,0]}"#,
+    ];
+    for datagram in hostile {
+        socket.send_to(datagram, ("127.0.0.1", udp)).expect("send");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // The repository's Python tracker example, once the page's device has
+    // been silent long enough to hand over.
+    std::thread::sleep(Duration::from_millis(1200));
+    let tracker = Command::new("python3")
+        .arg(workspace_root().join("clients/device_udp.py"))
+        .args(["--address", &format!("127.0.0.1:{udp}"), "--seconds", "2"])
+        .output()
+        .expect("python3 clients/device_udp.py");
+    assert!(
+        tracker.status.success(),
+        "{}",
+        String::from_utf8_lossy(&tracker.stderr)
+    );
+
+    let out = wait_bounded(group, Duration::from_secs(120));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary = run.summary();
+    assert_eq!(summary["deadline_misses"], 0, "{summary}");
+    assert!(
+        summary["command_sources"]["hold"].as_u64().unwrap_or(0) > 50,
+        "no device, no motion: the robot held: {summary}"
+    );
+    let stopped = run.log_lines("operator", "device bridge) stopped");
+    let line = stopped.last().expect("the bridge's last line");
+    let dropped = log_numbers(line, "dropped");
+    let accepted = log_numbers(line, "accepted");
+    eprintln!("bridge: {line}");
+    assert_eq!(dropped.len(), 5, "{line}");
+    // Malformed: the unreadable and the too long; out of range: two.
+    assert!(dropped[0] >= 3 && dropped[1] >= 2, "{line}");
+    // The page's samples (up to 30/s; fewer where software rendering
+    // holds the page's thread) and the tracker's 30/s for 2 s.
+    assert!(accepted.first().copied().unwrap_or(0) > 80, "{line}");
+    assert!(
+        !run.log_lines("operator", "tracker datagram dropped")
+            .is_empty(),
+        "the drops are said"
+    );
+    run.assert_clean(&summary);
+}

@@ -12,12 +12,14 @@ const GAMMA_SEND_MS = 100;
 
 // What tests and tools can read of the page.
 const stats = { frames: 0, rendered: 0, fps: 0, tick: 0, version: 0, bodies: 0, task: null,
-  ticks: 0, gamma: null, commandGamma: null, source: null, dropped: 0, connected: false };
+  ticks: 0, gamma: null, commandGamma: null, source: null, dropped: 0, connected: false,
+  tcp: null, device: null, deviceSent: 0 };
 window.teleopConsole = stats;
 
 const container = document.getElementById("view");
 const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
-renderer.setPixelRatio(window.devicePixelRatio);
+// Drawn in software where there is no GPU: keep the pixel count modest.
+renderer.setPixelRatio(Math.min(window.devicePixelRatio, 1.5));
 renderer.setSize(window.innerWidth, window.innerHeight);
 container.appendChild(renderer.domElement);
 
@@ -29,6 +31,10 @@ camera.position.set(1.5, -1.05, 0.9);
 const orbit = new OrbitControls(camera, renderer.domElement);
 orbit.target.set(0.38, 0.0, 0.2);
 orbit.update();
+// Drawn when something changed (a frame, the camera, the size), not at
+// every display refresh: the page stays light beside a busy loop.
+let dirty = true;
+orbit.addEventListener("change", () => { dirty = true; });
 scene.add(new THREE.HemisphereLight(0xffffff, 0x303540, 2.2));
 const sun = new THREE.DirectionalLight(0xffffff, 1.6);
 sun.position.set(1.0, -1.5, 2.5);
@@ -70,6 +76,7 @@ function buildScene(message) {
   }
   stats.version = message.version;
   stats.bodies = message.bodies;
+  dirty = true;
   stats.task = message.task;
   text("task", message.task);
 }
@@ -89,6 +96,7 @@ function showFrame(frame) {
       }
     });
     stats.tick = frame.tick;
+    dirty = true;
   }
   text("episode", `${frame.episode} (tick ${frame.tick})`);
   const s = frame.status;
@@ -116,6 +124,8 @@ function showFrame(frame) {
   }
   text("controls", `${frame.controls.applied} / ${frame.controls.dropped}`);
   stats.dropped = frame.controls.dropped;
+  stats.tcp = frame.tcp;
+  if (frame.tcp) text("tcp", frame.tcp.map((v) => v.toFixed(3)).join(", "));
 }
 
 let socket = null;
@@ -161,15 +171,145 @@ slider.addEventListener("input", () => {
   if (gammaTimer === null) gammaTimer = setTimeout(sendGamma, GAMMA_SEND_MS);
 });
 
+// --- Devices -------------------------------------------------------------
+// Each sends {"type":"device", ...} (see services/operator/src/device/wire.rs)
+// to the operator's bridge, at DEVICE_HZ while it is in use. A page that
+// stops sending (closed, hidden, unfocused) lets the bridge hold the robot.
+const DEVICE_HZ = 30;
+const KEYS = {
+  KeyW: [0, 1], ArrowUp: [0, 1], KeyS: [0, -1], ArrowDown: [0, -1],
+  KeyA: [1, 1], ArrowLeft: [1, 1], KeyD: [1, -1], ArrowRight: [1, -1],
+  KeyR: [2, 1], PageUp: [2, 1], KeyF: [2, -1], PageDown: [2, -1],
+};
+const TURN_KEYS = { KeyQ: 1, KeyE: -1 };
+const held = new Set();
+let grip = 0;
+window.addEventListener("keydown", (e) => {
+  if (e.target instanceof HTMLInputElement) return;
+  if (e.code === "Space") { grip = grip > 0.5 ? 0 : 1; e.preventDefault(); }
+  if (e.code in KEYS || e.code in TURN_KEYS) { held.add(e.code); e.preventDefault(); }
+});
+window.addEventListener("keyup", (e) => held.delete(e.code));
+window.addEventListener("blur", () => held.clear());
+
+function send(message) {
+  if (socket?.readyState !== WebSocket.OPEN) return;
+  socket.send(JSON.stringify(message));
+  stats.deviceSent += 1;
+  stats.device = message.device;
+  text("device", message.device);
+}
+
+function keyboardSample() {
+  const linear = [0, 0, 0];
+  for (const code of held) if (code in KEYS) linear[KEYS[code][0]] += KEYS[code][1];
+  let yaw = 0;
+  for (const code of held) if (code in TURN_KEYS) yaw += TURN_KEYS[code];
+  const clamp = (v) => Math.max(-1, Math.min(1, v));
+  return { type: "device", device: "keyboard", clutch: held.size > 0,
+    linear: linear.map(clamp), angular: [0, 0, clamp(yaw)], grip };
+}
+
+const DEADZONE = 0.15;
+function gamepadSample() {
+  const pad = [...(navigator.getGamepads?.() ?? [])].find((p) => p && p.connected);
+  if (!pad) return null;
+  const axis = (i) => { const v = pad.axes[i] ?? 0; return Math.abs(v) < DEADZONE ? 0 : v; };
+  const pressed = (i) => pad.buttons[i]?.pressed ?? false;
+  // Left stick: forward/back and left/right; right stick: up/down and yaw;
+  // left shoulder held: the clutch; right trigger: the grip.
+  return { type: "device", device: "gamepad", clutch: pressed(4),
+    linear: [-axis(1), -axis(0), -axis(3)], angular: [0, 0, -axis(2)],
+    grip: pad.buttons[7]?.value ?? 0 };
+}
+
+// Tools and tests drive the same path a headset's frames take: a pose
+// stream handed to send(). Once used, the keyboard and gamepad stop.
+let injected = false;
+window.teleopConsoleInject = (message) => { injected = true; send(message); };
+
+setInterval(() => {
+  if (xrSession || injected) return; // the headset's frames send their own
+  if (document.visibilityState !== "visible" || !document.hasFocus()) return;
+  send(gamepadSample() ?? keyboardSample());
+}, 1000 / DEVICE_HZ);
+
+// WebXR: tracked hands (wrist and fingertips) or a tracked controller
+// (grip pose, squeeze = clutch, trigger = grip). The headset's frame (y
+// up, -z ahead) is turned into the robot's (z up, x ahead, y left), so a
+// hand moved ahead moves the robot ahead; the bridge follows the motion
+// since the clutch engaged.
+let xrSession = null;
+let xrSpace = null;
+const toRobot = (p) => [-p.z, -p.x, p.y];
+const quatToRobot = (q) => [-q.z, -q.x, q.y, q.w];
+const TIPS = ["index-finger-tip", "middle-finger-tip", "ring-finger-tip", "pinky-finger-tip", "thumb-tip"];
+
+function xrSample(frame) {
+  for (const source of xrSession.inputSources) {
+    if (source.hand) {
+      const wrist = frame.getJointPose(source.hand.get("wrist"), xrSpace);
+      if (!wrist) continue;
+      const tips = [];
+      for (const name of TIPS) {
+        const pose = frame.getJointPose(source.hand.get(name), xrSpace);
+        if (!pose) return null;
+        tips.push(...toRobot(pose.transform.position));
+      }
+      const [ix, iy, iz] = tips.slice(0, 3);
+      const [tx, ty, tz] = tips.slice(12, 15);
+      const pinch = Math.hypot(ix - tx, iy - ty, iz - tz);
+      return { type: "device", device: "xr-hand", clutch: true,
+        position: toRobot(wrist.transform.position),
+        orientation: quatToRobot(wrist.transform.orientation),
+        grip: Math.max(0, Math.min(1, (0.08 - pinch) / 0.06)), fingertips: tips };
+    }
+    if (source.gripSpace && source.gamepad) {
+      const pose = frame.getPose(source.gripSpace, xrSpace);
+      if (!pose) continue;
+      return { type: "device", device: "xr-controller",
+        clutch: source.gamepad.buttons[1]?.pressed ?? false,
+        position: toRobot(pose.transform.position),
+        orientation: quatToRobot(pose.transform.orientation),
+        grip: source.gamepad.buttons[0]?.value ?? 0 };
+    }
+  }
+  return null;
+}
+
+let lastXrSend = 0;
+function onXrFrame(time, frame) {
+  xrSession?.requestAnimationFrame(onXrFrame);
+  if (time - lastXrSend < 1000 / DEVICE_HZ) return;
+  const sample = xrSample(frame);
+  if (sample) { send(sample); lastXrSend = time; }
+}
+
+async function enterXr() {
+  xrSession = await navigator.xr.requestSession("immersive-vr", { optionalFeatures: ["hand-tracking"] });
+  xrSpace = await xrSession.requestReferenceSpace("local");
+  renderer.xr.enabled = true;
+  await renderer.xr.setSession(xrSession);
+  xrSession.addEventListener("end", () => { xrSession = null; renderer.xr.enabled = false; });
+  xrSession.requestAnimationFrame(onXrFrame);
+}
+const xrButton = document.getElementById("xr");
+navigator.xr?.isSessionSupported("immersive-vr").then((ok) => {
+  if (ok) { xrButton.hidden = false; xrButton.onclick = () => enterXr().catch((e) => text("device", `headset: ${e.message}`)); }
+});
+
 window.addEventListener("resize", () => {
   camera.aspect = window.innerWidth / window.innerHeight;
   camera.updateProjectionMatrix();
   renderer.setSize(window.innerWidth, window.innerHeight);
+  dirty = true;
 });
 
 let fpsStart = performance.now();
 let fpsFrames = 0;
 function render(now) {
+  if (!dirty && !renderer.xr.isPresenting) return;
+  dirty = false;
   renderer.render(scene, camera);
   stats.rendered += 1;
   fpsFrames += 1;
@@ -179,6 +319,5 @@ function render(now) {
     fpsStart = now;
     fpsFrames = 0;
   }
-  requestAnimationFrame(render);
 }
-requestAnimationFrame(render);
+renderer.setAnimationLoop(render);

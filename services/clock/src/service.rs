@@ -48,6 +48,7 @@ fn port_counts(ctx: &IpcContext, service: ServiceId) -> Result<PortCounts> {
         ServiceId::SceneShapes => ctx.graph_port_counts::<SceneShapes>(service),
         ServiceId::ScenePoses => ctx.graph_port_counts::<ScenePoses>(service),
         ServiceId::GroupStatus => ctx.graph_port_counts::<GroupStatus>(service),
+        ServiceId::DeviceInput => ctx.graph_port_counts::<shared_types::DeviceSample>(service),
     }?)
 }
 

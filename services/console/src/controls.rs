@@ -3,18 +3,70 @@
 //! limited rate. Anything else is dropped and counted, and nothing moves.
 
 use serde::Deserialize;
-use shared_types::is_valid_gamma;
+use shared_types::{DeviceSample, is_valid_gamma};
+use teleop_operator::device::wire::{MAX_DEVICE_MESSAGE, WireError};
 
 /// Longest message a page may send (bytes).
 pub const MAX_MESSAGE_BYTES: usize = 1024;
 /// Controls a page may send per second; more are dropped.
 pub const MAX_CONTROLS_PER_SECOND: u32 = 20;
 
+/// Device messages a page may send per second (a 60 Hz display's worth,
+/// twice); more are dropped. The operator's bridge has its own limit.
+pub const MAX_DEVICE_MESSAGES_PER_SECOND: u32 = 120;
+
 /// A control a page asked for, checked.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Control {
     /// Set gamma to this (in [0, 1]), as `teleop set-gamma` does.
     SetGamma(f32),
+    /// A device report (keyboard, gamepad, headset) for the operator's
+    /// device bridge, which checks its values.
+    Device(DeviceSample),
+}
+
+/// What a page's message is, by its `type`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MessageKind {
+    /// `set-gamma` (and anything that is not a device report).
+    Control,
+    /// `device`.
+    Device,
+}
+
+#[derive(Deserialize)]
+struct TypeOnly<'a> {
+    #[serde(rename = "type", borrow)]
+    kind: Option<&'a str>,
+}
+
+/// The kind of `text` (a device report or a control), for its rate limit.
+pub fn kind(text: &str) -> MessageKind {
+    let device = text.len() <= MAX_DEVICE_MESSAGE
+        && serde_json::from_str::<TypeOnly<'_>>(text)
+            .ok()
+            .and_then(|t| t.kind)
+            == Some("device");
+    if device {
+        MessageKind::Device
+    } else {
+        MessageKind::Control
+    }
+}
+
+/// Reads one message from a page that `kind` calls a device report, as
+/// the sample of device `device` numbered `sequence`, received at `now_ns`.
+pub fn parse_device(
+    text: &str,
+    device: u32,
+    sequence: u64,
+    now_ns: u64,
+) -> Result<Control, DropReason> {
+    match teleop_operator::device::wire::parse(text, device, sequence, now_ns) {
+        Ok(sample) => Ok(Control::Device(sample)),
+        Err(WireError::TooLong(n)) => Err(DropReason::TooLong(n)),
+        Err(WireError::Malformed(why)) => Err(DropReason::Malformed(why)),
+    }
 }
 
 /// Why a message from a page was dropped.
@@ -64,22 +116,38 @@ pub fn parse(text: &str) -> Result<Control, DropReason> {
     }
 }
 
-/// At most [`MAX_CONTROLS_PER_SECOND`] controls in any second, per page.
-#[derive(Debug, Default)]
+/// At most `per_second` messages in any second.
+#[derive(Debug)]
 pub struct RateLimit {
+    per_second: u32,
     window_start_ns: u64,
     in_window: u32,
 }
 
+impl Default for RateLimit {
+    fn default() -> Self {
+        Self::per_second(MAX_CONTROLS_PER_SECOND)
+    }
+}
+
 impl RateLimit {
-    /// Whether a control arriving at `now_ns` may pass.
+    /// A limit of `per_second` messages a second.
+    pub fn per_second(per_second: u32) -> Self {
+        Self {
+            per_second,
+            window_start_ns: 0,
+            in_window: 0,
+        }
+    }
+
+    /// Whether a message arriving at `now_ns` may pass.
     pub fn allow(&mut self, now_ns: u64) -> bool {
         if now_ns.saturating_sub(self.window_start_ns) >= 1_000_000_000 {
             self.window_start_ns = now_ns;
             self.in_window = 0;
         }
         self.in_window += 1;
-        self.in_window <= MAX_CONTROLS_PER_SECOND
+        self.in_window <= self.per_second
     }
 }
 
@@ -129,6 +197,25 @@ mod tests {
             "a".repeat(2000)
         );
         assert!(matches!(parse(&long), Err(DropReason::TooLong(_))));
+    }
+
+    #[test]
+    fn device_reports_are_told_from_controls_and_read_as_samples() {
+        let text = r#"{"type":"device","device":"keyboard","clutch":true,"linear":[1,0,0]}"#;
+        assert_eq!(kind(text), MessageKind::Device);
+        assert_eq!(
+            kind(r#"{"type":"set-gamma","gamma":0.5}"#),
+            MessageKind::Control
+        );
+        assert_eq!(kind("garbage"), MessageKind::Control);
+        match parse_device(text, 3, 9, 100) {
+            Ok(Control::Device(s)) => assert_eq!((s.device, s.sequence, s.linear[0]), (3, 9, 1.0)),
+            other => panic!("{other:?}"),
+        }
+        assert!(matches!(
+            parse_device(r#"{"type":"device","device":"mouse"}"#, 1, 1, 0),
+            Err(DropReason::Malformed(_))
+        ));
     }
 
     #[test]

@@ -14,7 +14,7 @@ use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use tokio::sync::watch;
 
-use crate::controls::{self, Control, DropReason, RateLimit};
+use crate::controls::{self, Control, DropReason, MessageKind, RateLimit};
 use crate::view::ConsoleView;
 
 /// One asset: its path, its content type and its bytes.
@@ -140,12 +140,18 @@ async fn socket(
         .on_upgrade(move |socket| session(socket, shared, stop))
 }
 
-/// One page: frames out at the frame rate, controls in.
+/// Device ids of the pages' devices: one per session.
+static NEXT_DEVICE: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(1);
+
+/// One page: frames out at the frame rate, controls and device reports in.
 async fn session(mut socket: WebSocket, shared: Arc<Shared>, mut stop: watch::Receiver<bool>) {
     let mut frames = tokio::time::interval(shared.frame_period);
     frames.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let mut sent_version = 0;
     let mut limit = RateLimit::default();
+    let mut device_limit = RateLimit::per_second(controls::MAX_DEVICE_MESSAGES_PER_SECOND);
+    let device = NEXT_DEVICE.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let mut device_sequence = 0u64;
     loop {
         tokio::select! {
             _ = frames.tick() => {
@@ -166,13 +172,16 @@ async fn session(mut socket: WebSocket, shared: Arc<Shared>, mut stop: watch::Re
             message = socket.recv() => match message {
                 None | Some(Err(_)) | Some(Ok(Message::Close(_))) => return,
                 Some(Ok(Message::Text(text))) => {
-                    let checked = controls::parse(text.as_str()).and_then(|c| {
-                        if limit.allow(shared_types::monotonic_ns()) {
-                            Ok(c)
-                        } else {
-                            Err(DropReason::RateLimited)
+                    let now = shared_types::monotonic_ns();
+                    let checked = match controls::kind(text.as_str()) {
+                        MessageKind::Device => {
+                            device_sequence += 1;
+                            controls::parse_device(text.as_str(), device, device_sequence, now)
+                                .and_then(|c| if device_limit.allow(now) { Ok(c) } else { Err(DropReason::RateLimited) })
                         }
-                    });
+                        MessageKind::Control => controls::parse(text.as_str())
+                            .and_then(|c| if limit.allow(now) { Ok(c) } else { Err(DropReason::RateLimited) }),
+                    };
                     match checked {
                         Ok(control) => {
                             let sent = shared

@@ -10,8 +10,8 @@ use std::time::Duration;
 use anyhow::{Context, Result};
 use shared_types::graph::{Process, ServiceId};
 use shared_types::{
-    Command, ControlUpdate, EpisodeEvent, GroupStatus, HumanAction, ScenePoses, SceneShapes,
-    monotonic_ns,
+    Command, ControlUpdate, DeviceSample, EpisodeEvent, GroupStatus, HumanAction, Observation,
+    ScenePoses, SceneShapes, monotonic_ns,
 };
 use teleop_runtime::IpcContext;
 use teleop_runtime::ipc::stop_requested;
@@ -42,7 +42,9 @@ pub fn run(ctx: &IpcContext, settings: &ConsoleSettings) -> Result<()> {
     let human = ctx.inbox_for::<HumanAction>(ServiceId::HumanAction, me)?;
     let commands = ctx.inbox_for::<Command>(ServiceId::Command, me)?;
     let episodes = ctx.inbox_for::<EpisodeEvent>(ServiceId::EpisodeEvent, me)?;
+    let observations = ctx.inbox_for::<Observation>(ServiceId::Observation, me)?;
     let control = ctx.outbox_for::<ControlUpdate>(ServiceId::Control, me)?;
+    let devices = ctx.outbox_for::<DeviceSample>(ServiceId::DeviceInput, me)?;
 
     let (controls_tx, controls_rx) = mpsc::channel::<Control>();
     let (stop_tx, stop_rx) = watch::channel(false);
@@ -75,6 +77,9 @@ pub fn run(ctx: &IpcContext, settings: &ConsoleSettings) -> Result<()> {
             let now = monotonic_ns();
             commands.for_each(|c| view.on_command(c, now))?;
             episodes.for_each(|e| view.on_episode_event(e))?;
+            if let Some(o) = observations.latest()? {
+                view.on_observation(&o);
+            }
         }
         while let Ok(c) = controls_rx.try_recv() {
             match c {
@@ -85,13 +90,15 @@ pub fn run(ctx: &IpcContext, settings: &ConsoleSettings) -> Result<()> {
                         _reserved: 0,
                     })?;
                     tracing::info!(gamma, "gamma set from the console");
+                    shared
+                        .view
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .control_applied();
                 }
+                // The operator's bridge checks the values and counts.
+                Control::Device(sample) => devices.publish(&sample)?,
             }
-            shared
-                .view
-                .lock()
-                .unwrap_or_else(|e| e.into_inner())
-                .control_applied();
         }
         std::thread::sleep(POLL);
     }

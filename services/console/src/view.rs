@@ -7,8 +7,8 @@ use std::collections::VecDeque;
 
 use serde::Serialize;
 use shared_types::{
-    Command, CommandSource, EpisodeEvent, EpisodeEventKind, GroupStatus, HumanAction, ScenePart,
-    ScenePoses, SceneShapes, ShapeKind, TaskId,
+    Command, CommandSource, EpisodeEvent, EpisodeEventKind, GroupStatus, HumanAction, Observation,
+    ScenePart, ScenePoses, SceneShapes, ShapeKind, TaskId,
 };
 
 /// How far back the alignment figure looks (ns).
@@ -75,8 +75,10 @@ pub struct FrameJson {
     pub alignment: Option<f32>,
     /// Controls the console applied and dropped.
     pub controls: ControlCounts,
-    /// Episodes by outcome as this console saw them end.
+    /// How the last episode this console saw end ended.
     pub last_outcome: Option<&'static str>,
+    /// The robot's TCP (m, base frame) at the latest observation.
+    pub tcp: Option<[f32; 3]>,
 }
 
 /// The launcher's figures.
@@ -143,6 +145,7 @@ pub struct ConsoleView {
     cosines: VecDeque<(u64, f32)>,
     controls: ControlCounts,
     last_outcome: Option<&'static str>,
+    tcp: Option<[f32; 3]>,
 }
 
 fn cosine(a: &[f32], b: &[f32]) -> Option<f32> {
@@ -196,6 +199,14 @@ impl ConsoleView {
             .is_some_and(|s| s.episode == poses.episode);
         if keep {
             self.poses = Some(Box::new(*poses));
+        }
+    }
+
+    /// The driver observed the robot.
+    pub fn on_observation(&mut self, obs: &Observation) {
+        let tcp = obs.robot.tcp_position;
+        if tcp.iter().all(|v| v.is_finite()) {
+            self.tcp = Some(tcp);
         }
     }
 
@@ -319,6 +330,7 @@ impl ConsoleView {
             }),
             controls: self.controls,
             last_outcome: self.last_outcome,
+            tcp: self.tcp,
         }
     }
 }

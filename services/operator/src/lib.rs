@@ -14,6 +14,7 @@
 
 #![warn(missing_docs)]
 
+pub mod device;
 pub mod hand_shape;
 mod params;
 mod plan;
@@ -28,7 +29,7 @@ pub use params::OperatorParams;
 pub use plan::{Intent, PlanContext, TaskPlan};
 pub use plans::plan_for;
 pub use service::run;
-pub use settings::{OperatorSettings, OperatorSkill};
+pub use settings::{OperatorInputSource, OperatorSettings, OperatorSkill};
 pub use stage::OperatorStage;
 pub use surrogate::{SurrogateError, SurrogateOperator};
 pub use view::SceneView;

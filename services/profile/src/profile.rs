@@ -184,6 +184,7 @@ impl Profile {
         self.validate_hardware_task(task)?;
         self.validate_state_timeout()?;
         self.agent.validate()?;
+        self.operator.validate()?;
         self.ik_blend.validate()?;
         self.realtime.validate()?;
         self.recorder.validate()?;

@@ -1,11 +1,24 @@
-//! The operator process: the surrogate operator of the profile.
+//! The operator process: the surrogate operator of the profile, or, with
+//! `operator.source = "device"`, the device bridge of a person's input.
 
 use anyhow::Context;
+use teleop_operator::OperatorInputSource;
+use teleop_operator::device::{DeviceBridge, run_device};
 use teleop_profile::{ServiceArgs, stages};
 
 fn main() -> anyhow::Result<()> {
     let (args, ctx, _log) = ServiceArgs::start(shared_types::graph::Process::Operator)?;
     args.promote();
-    let stage = stages::operator(&args.profile)?;
-    teleop_operator::run(&ctx, stage).context("operator failed")
+    let p = &args.profile;
+    match p.operator.source {
+        OperatorInputSource::Surrogate => {
+            let stage = stages::operator(p)?;
+            teleop_operator::run(&ctx, stage).context("operator failed")
+        }
+        OperatorInputSource::Device => {
+            let bridge = DeviceBridge::new(p.task_id()?, p.tick_period_s());
+            let udp = p.operator.device_udp_address()?;
+            run_device(&ctx, bridge, udp).context("operator (device bridge) failed")
+        }
+    }
 }
