@@ -13,8 +13,8 @@ use shared_types::{
     Command, ControlUpdate, DeviceSample, EpisodeEvent, GroupStatus, HumanAction, Observation,
     ScenePoses, SceneShapes, monotonic_ns,
 };
-use teleop_runtime::IpcContext;
 use teleop_runtime::ipc::stop_requested;
+use teleop_runtime::{IpcContext, Outbox};
 use tokio::sync::watch;
 
 use crate::controls::Control;
@@ -22,9 +22,36 @@ use crate::server::{Shared, serve};
 use crate::settings::ConsoleSettings;
 use crate::view::ConsoleView;
 
-/// How often the group side reads what arrived (a few frames' worth of a
-/// 1 kHz loop fit the console's buffers).
+/// How often the group side reads what arrived at most (a few ms of a
+/// 1 kHz loop fit the console's buffers); a page's control wakes it at once.
 const POLL: Duration = Duration::from_millis(4);
+
+/// Sends control `c` from a page to the group.
+fn apply(
+    c: Control,
+    control: &Outbox<ControlUpdate>,
+    devices: &Outbox<DeviceSample>,
+    shared: &Shared,
+) -> Result<()> {
+    match c {
+        Control::SetGamma(gamma) => {
+            control.send(&ControlUpdate {
+                sequence: monotonic_ns(),
+                gamma,
+                _reserved: 0,
+            })?;
+            tracing::info!(gamma, "gamma set from the console");
+            shared
+                .view
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .control_applied();
+        }
+        // The operator's bridge checks the values and counts.
+        Control::Device(sample) => devices.publish(&sample)?,
+    }
+    Ok(())
+}
 
 /// Runs the console until SIGINT/SIGTERM: binds `settings.bind` first (a
 /// clear error when it cannot), then serves the page and polls the group.
@@ -81,26 +108,18 @@ pub fn run(ctx: &IpcContext, settings: &ConsoleSettings) -> Result<()> {
                 view.on_observation(&o);
             }
         }
-        while let Ok(c) = controls_rx.try_recv() {
-            match c {
-                Control::SetGamma(gamma) => {
-                    control.send(&ControlUpdate {
-                        sequence: monotonic_ns(),
-                        gamma,
-                        _reserved: 0,
-                    })?;
-                    tracing::info!(gamma, "gamma set from the console");
-                    shared
-                        .view
-                        .lock()
-                        .unwrap_or_else(|e| e.into_inner())
-                        .control_applied();
-                }
-                // The operator's bridge checks the values and counts.
-                Control::Device(sample) => devices.publish(&sample)?,
-            }
+        // Controls go out as soon as they come: the wait for the next read
+        // of the group is a wait on the pages' controls.
+        let mut arrived: Vec<Control> = controls_rx.try_iter().collect();
+        match controls_rx.recv_timeout(POLL) {
+            Ok(c) => arrived.push(c),
+            Err(mpsc::RecvTimeoutError::Timeout) => {}
+            // Every sender is gone: the web side ended.
+            Err(mpsc::RecvTimeoutError::Disconnected) => break,
         }
-        std::thread::sleep(POLL);
+        for c in arrived {
+            apply(c, &control, &devices, &shared)?;
+        }
     }
     let _ = stop_tx.send(true);
     match web.join() {

@@ -74,6 +74,14 @@ pub struct BridgeCounters {
     pub dropped: [u64; 5],
     /// Ticks the robot was held because no device drove.
     pub held_ticks: u64,
+    /// Samples that drove a tick, and the sum and the largest of their
+    /// ages then (from arriving at their source to the tick's input, ns):
+    /// the bridge's part of the input-to-command latency.
+    pub used: u64,
+    /// Sum of the used samples' ages (ns).
+    pub age_sum_ns: u64,
+    /// The largest used sample's age (ns).
+    pub age_max_ns: u64,
 }
 
 /// Where a clutch engaged: the device's pose and the target's then.
@@ -96,6 +104,8 @@ pub struct DeviceBridge {
     target: Option<(Vector3<f64>, UnitQuaternion<f64>)>,
     /// The hand position reported last (ik-blend reads its motion).
     reported: Option<Vector3<f64>>,
+    /// The sample (device, sequence) that last drove a tick.
+    last_used: Option<(u32, u64)>,
     anchor: Option<Anchor>,
     closure: f64,
     episode: Option<u64>,
@@ -142,6 +152,7 @@ impl DeviceBridge {
             window: (u32::MAX, 0, 0),
             target: None,
             reported: None,
+            last_used: None,
             anchor: None,
             closure: 0.0,
             episode: None,
@@ -270,6 +281,13 @@ impl DeviceBridge {
             self.reported = None;
             return input;
         };
+        if self.last_used != Some((sample.device, sample.sequence)) {
+            self.last_used = Some((sample.device, sample.sequence));
+            let age = now_ns.saturating_sub(sample.received_ns);
+            self.counters.used += 1;
+            self.counters.age_sum_ns += age;
+            self.counters.age_max_ns = self.counters.age_max_ns.max(age);
+        }
         if !tcp.iter().all(|v| v.is_finite()) {
             self.counters.held_ticks += 1;
             return input;

@@ -107,10 +107,18 @@ pub fn run_device(
         }
     }
     let c = bridge.counters();
+    let mean_age_ms = if c.used > 0 {
+        c.age_sum_ns as f64 / c.used as f64 / 1e6
+    } else {
+        0.0
+    };
     tracing::info!(
         accepted = c.accepted,
         dropped = ?c.dropped,
         held_ticks = c.held_ticks,
+        used = c.used,
+        mean_age_ms,
+        max_age_ms = c.age_max_ns as f64 / 1e6,
         "operator (device bridge) stopped"
     );
     Ok(())
