@@ -40,6 +40,8 @@ try {
   if (spread < 10) fail(`the view is blank (brightness spread ${spread.toFixed(1)})`);
   const t0 = (await stats()).tick;
   await until("the robot moving on", (s) => s.tick > t0 + 10);
+  // The feedback arrows at the TCP show the operator's and the command's motion.
+  await until("the motion arrows", (s) => s.arrows && s.arrows[0] && s.arrows[1]);
   await page.waitForTimeout(1500);
   const b = await grid();
   writeFileSync(join(out, "console-2.png"), await page.screenshot());

@@ -44,6 +44,27 @@ let bodies = [];
 const world = new THREE.Group();
 scene.add(world);
 
+// The agent's feedback at the TCP: where the operator's action leads
+// (blue) and where the command, the shared action once blended, leads
+// (orange): each arrow is that motion kept up for LEAD_S.
+const LEAD_S = 0.5;
+const arrows = {
+  human: new THREE.ArrowHelper(new THREE.Vector3(1, 0, 0), new THREE.Vector3(), 0.1, 0x4a9eff),
+  command: new THREE.ArrowHelper(new THREE.Vector3(1, 0, 0), new THREE.Vector3(), 0.1, 0xff9a3c),
+};
+for (const a of Object.values(arrows)) { a.visible = false; scene.add(a); }
+let tickRate = 0;
+function showArrow(arrow, tcp, motion) {
+  if (!tcp || !motion || tickRate <= 0) { arrow.visible = false; return; }
+  const v = new THREE.Vector3(...motion).multiplyScalar(tickRate * LEAD_S);
+  const length = v.length();
+  if (length < 0.002) { arrow.visible = false; return; }
+  arrow.position.set(...tcp);
+  arrow.setDirection(v.normalize());
+  arrow.setLength(length, Math.min(0.02, 0.3 * length), Math.min(0.012, 0.2 * length));
+  arrow.visible = true;
+}
+
 function geometry(shape) {
   const [a, b, c] = shape.size;
   switch (shape.kind) {
@@ -110,6 +131,7 @@ function showFrame(frame) {
     text("health", `${s.restarts} / ${s.down}${s.assist_lost ? " (assist lost)" : ""}`);
     stats.gamma = s.gamma;
     stats.ticks = s.ticks;
+    tickRate = s.tick_rate;
     text("gamma-value", s.gamma.toFixed(2));
   }
   if (frame.command) {
@@ -125,6 +147,9 @@ function showFrame(frame) {
   text("controls", `${frame.controls.applied} / ${frame.controls.dropped}`);
   stats.dropped = frame.controls.dropped;
   stats.tcp = frame.tcp;
+  showArrow(arrows.human, frame.tcp, frame.human_motion);
+  showArrow(arrows.command, frame.tcp, frame.command_motion);
+  stats.arrows = [arrows.human.visible, arrows.command.visible];
   if (frame.tcp) text("tcp", frame.tcp.map((v) => v.toFixed(3)).join(", "));
 }
 

@@ -10,6 +10,8 @@ use shared_types::{
     Command, CommandSource, EpisodeEvent, EpisodeEventKind, GroupStatus, HumanAction, Observation,
     ScenePart, ScenePoses, SceneShapes, ShapeKind, TaskId,
 };
+use teleop_kinematics::fk::forward_kinematics;
+use teleop_kinematics::panda::DOF;
 
 /// How far back the alignment figure looks (ns).
 pub const ALIGNMENT_WINDOW_NS: u64 = 3_000_000_000;
@@ -79,6 +81,11 @@ pub struct FrameJson {
     pub last_outcome: Option<&'static str>,
     /// The robot's TCP (m, base frame) at the latest observation.
     pub tcp: Option<[f32; 3]>,
+    /// Where the operator's action of the last command's tick moves the
+    /// TCP in one tick (m, base frame).
+    pub human_motion: Option<[f32; 3]>,
+    /// Where the command itself (the shared action, once blended) moves it.
+    pub command_motion: Option<[f32; 3]>,
 }
 
 /// The launcher's figures.
@@ -146,6 +153,35 @@ pub struct ConsoleView {
     controls: ControlCounts,
     last_outcome: Option<&'static str>,
     tcp: Option<[f32; 3]>,
+    /// The arm's measured joints at the latest observation.
+    joints: Option<[f64; DOF]>,
+    /// The task of the latest observation.
+    task: Option<TaskId>,
+    /// The last command and the operator's action of its tick.
+    last_pair: Option<(Command, Option<HumanAction>)>,
+}
+
+/// Where `action` (in `task`'s layout) moves the TCP in one tick: through
+/// the arm's kinematics from `joints` for the arm's tasks, the wrist's
+/// translation for the hand's.
+fn tcp_motion(task: TaskId, joints: Option<&[f64; DOF]>, action: &[f32]) -> Option<[f32; 3]> {
+    let spec = task.spec();
+    let motion = if task.is_hand() {
+        let f = spec.action_field("wrist_delta")?;
+        let w = action.get(f.range())?;
+        [w[0], w[1], w[2]]
+    } else {
+        let q = joints?;
+        let deltas = action.get(..DOF)?;
+        let mut moved = *q;
+        for (m, d) in moved.iter_mut().zip(deltas) {
+            *m += f64::from(*d);
+        }
+        let d = forward_kinematics(&moved).translation.vector
+            - forward_kinematics(q).translation.vector;
+        [d.x as f32, d.y as f32, d.z as f32]
+    };
+    motion.iter().all(|v| v.is_finite()).then_some(motion)
 }
 
 fn cosine(a: &[f32], b: &[f32]) -> Option<f32> {
@@ -208,6 +244,15 @@ impl ConsoleView {
         if tcp.iter().all(|v| v.is_finite()) {
             self.tcp = Some(tcp);
         }
+        self.task = TaskId::from_u32(obs.task);
+        let q = &obs.robot.joint_positions;
+        if (obs.robot.joint_count as usize) >= DOF && q[..DOF].iter().all(|v| v.is_finite()) {
+            let mut joints = [0.0; DOF];
+            for (j, v) in joints.iter_mut().zip(q) {
+                *j = f64::from(*v);
+            }
+            self.joints = Some(joints);
+        }
     }
 
     /// The launcher's figures.
@@ -230,11 +275,18 @@ impl ConsoleView {
             gamma: command.gamma,
             source: CommandSource::try_from(command.source).map_or("unknown", CommandSource::name),
         });
-        if let Some(h) = self.human.iter().rev().find(|h| h.tick == command.tick)
+        let human = self
+            .human
+            .iter()
+            .rev()
+            .find(|h| h.tick == command.tick)
+            .copied();
+        if let Some(h) = &human
             && let Some(c) = cosine(h.action(), command.action())
         {
             self.cosines.push_back((now_ns, c));
         }
+        self.last_pair = Some((*command, human));
         while self
             .cosines
             .front()
@@ -285,6 +337,16 @@ impl ConsoleView {
         serde_json::to_string(&self.frame()).ok()
     }
 
+    /// Where one action of the last command's pair moves the TCP.
+    fn motion(
+        &self,
+        pick: impl Fn(&(Command, Option<HumanAction>)) -> Option<&[f32]>,
+    ) -> Option<[f32; 3]> {
+        let task = self.task?;
+        let action = pick(self.last_pair.as_ref()?)?;
+        tcp_motion(task, self.joints.as_ref(), action)
+    }
+
     /// The frame.
     pub fn frame(&self) -> FrameJson {
         let poses = self.poses.as_ref();
@@ -331,6 +393,8 @@ impl ConsoleView {
             controls: self.controls,
             last_outcome: self.last_outcome,
             tcp: self.tcp,
+            human_motion: self.motion(|(_, h)| h.as_ref().map(HumanAction::action)),
+            command_motion: self.motion(|(c, _)| Some(c.action())),
         }
     }
 }
@@ -435,6 +499,42 @@ mod tests {
         assert_eq!(v.frame().alignment, Some(-1.0));
         let c = v.frame().command.expect("command");
         assert_eq!((c.tick, c.source), (10, "shared"));
+    }
+
+    #[test]
+    fn the_operators_and_the_commands_motion_are_shown_at_the_tcp() {
+        let mut v = ConsoleView::new();
+        let mut obs = Observation {
+            task: TaskId::GripperPickPlace as u32,
+            ..Observation::default()
+        };
+        obs.robot.joint_count = DOF as u32;
+        for (q, home) in obs
+            .robot
+            .joint_positions
+            .iter_mut()
+            .zip(teleop_kinematics::panda::HOME)
+        {
+            *q = home as f32;
+        }
+        v.on_observation(&obs);
+        let mut h = HumanAction {
+            tick: 3,
+            ..HumanAction::default()
+        };
+        h.set_action(&[0.0; 8]);
+        let mut c = Command {
+            tick: 3,
+            ..Command::default()
+        };
+        // The first joint turns the arm about z: the TCP moves sideways.
+        c.set_action(&[0.01, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        v.on_human_action(&h);
+        v.on_command(&c, 0);
+        let f = v.frame();
+        assert_eq!(f.human_motion, Some([0.0; 3]));
+        let m = f.command_motion.expect("motion");
+        assert!(m[1].abs() > 1e-3 && m[2].abs() < 1e-4, "{m:?}");
     }
 
     #[test]
