@@ -49,36 +49,98 @@ fn wait_for_page(port: u16) {
     panic!("the console did not serve its page on port {port} within 30 s");
 }
 
+/// The group of a run, started by the deploy script on a profile of
+/// `sections` (TOML after the task and clock lines) with the console on a
+/// free port, for `duration_s`; returns once the page is served.
+struct ConsoleGroup {
+    run: Run,
+    group: std::process::Child,
+    port: u16,
+    _scratch: tempfile::TempDir,
+}
+
+impl ConsoleGroup {
+    fn start(tag: &str, sections: &str, duration_s: u32) -> Self {
+        assert!(
+            Path::new(CHROMIUM).exists()
+                && browser_dir().join("node_modules/playwright-core").exists(),
+            "the browser tests need Debian's chromium ({CHROMIUM}) and playwright-core \
+             (npm ci --prefix tests/browser); .ci/run installs both"
+        );
+        let port = free_port();
+        let scratch = tempfile::tempdir().expect("temporary directory");
+        let profile = scratch.path().join(format!("{tag}.toml"));
+        std::fs::write(
+            &profile,
+            format!(
+                "task = \"gripper-pick-place\"\nseed = 4\n[clock]\nmode = \"fixed-rate\"\nrate-hz = 50\n\
+                 [recorder]\nenabled = false\n[console]\nenabled = true\nbind = \"127.0.0.1:{port}\"\n{sections}"
+            ),
+        )
+        .expect("profile");
+        let run = Run::new(tag);
+        let group = run
+            .command(
+                profile.to_str().expect("utf-8 path"),
+                &["--episodes", "0", "--duration-s", &duration_s.to_string()],
+            )
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("deploy/run.sh");
+        wait_for_page(port);
+        Self {
+            run,
+            group,
+            port,
+            _scratch: scratch,
+        }
+    }
+
+    /// Runs browser check `script` (in tests/browser) on the page with
+    /// `extra` arguments; its JSON line, once it passed.
+    fn check_page(&self, script: &str, extra: &[&std::ffi::OsStr]) -> serde_json::Value {
+        let page = Command::new("node")
+            .arg(browser_dir().join(script))
+            .args(["--url", &format!("http://127.0.0.1:{}/", self.port)])
+            .args(extra)
+            .env("CHROMIUM", CHROMIUM)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("node");
+        let page = wait_bounded(page, Duration::from_secs(120));
+        let said = String::from_utf8_lossy(&page.stdout).to_string();
+        assert!(
+            page.status.success(),
+            "{script}'s checks failed:\n{said}\n{}",
+            String::from_utf8_lossy(&page.stderr)
+        );
+        eprintln!("{script}: {}", said.trim());
+        serde_json::from_str(said.trim()).expect("the page's JSON")
+    }
+
+    /// Waits for the run to end by itself; its summary.
+    fn finish(self) -> (Run, serde_json::Value) {
+        let out = wait_bounded(self.group, Duration::from_secs(120));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let summary = self.run.summary();
+        (self.run, summary)
+    }
+}
+
+fn browser_dir() -> std::path::PathBuf {
+    workspace_root().join("tests/browser")
+}
+
 #[test]
 fn a_person_sees_the_robot_and_sets_gamma_and_the_loop_outlives_the_console() {
-    let browser_dir = workspace_root().join("tests/browser");
-    assert!(
-        Path::new(CHROMIUM).exists() && browser_dir.join("node_modules/playwright-core").exists(),
-        "the browser tests need Debian's chromium ({CHROMIUM}) and playwright-core \
-         (npm ci --prefix tests/browser); .ci/run installs both"
-    );
-    let port = free_port();
-    let scratch = tempfile::tempdir().expect("temporary directory");
-    let profile = scratch.path().join("console.toml");
-    std::fs::write(
-        &profile,
-        format!(
-            "task = \"gripper-pick-place\"\nseed = 4\n[clock]\nmode = \"fixed-rate\"\nrate-hz = 50\n\
-             [recorder]\nenabled = false\n[console]\nenabled = true\nbind = \"127.0.0.1:{port}\"\n"
-        ),
-    )
-    .expect("profile");
-    let run = Run::new("console");
-    let group = run
-        .command(
-            profile.to_str().expect("utf-8 path"),
-            &["--episodes", "0", "--duration-s", "45"],
-        )
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("deploy/run.sh");
-    wait_for_page(port);
+    let group = ConsoleGroup::start("console", "", 45);
+    let port = group.port;
 
     // Another site's page in the operator's browser cannot open the socket.
     let upgrade = |origin: &str| {
@@ -100,43 +162,18 @@ fn a_person_sees_the_robot_and_sets_gamma_and_the_loop_outlives_the_console() {
         "the page's own origin is let in"
     );
 
-    let shots = scratch.path().join("shots");
-    std::fs::create_dir_all(&shots).expect("shots dir");
-    let page = Command::new("node")
-        .arg(browser_dir.join("console.mjs"))
-        .args(["--url", &format!("http://127.0.0.1:{port}/")])
-        .arg("--out")
-        .arg(&shots)
-        .env("CHROMIUM", CHROMIUM)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("node tests/browser/console.mjs");
-    let page = wait_bounded(page, Duration::from_secs(120));
-    let said = String::from_utf8_lossy(&page.stdout).to_string();
-    assert!(
-        page.status.success(),
-        "the page's checks failed:\n{said}\n{}",
-        String::from_utf8_lossy(&page.stderr)
-    );
-    let result: serde_json::Value = serde_json::from_str(said.trim()).expect("the page's JSON");
-    eprintln!("console page: {result}");
+    let shots = tempfile::tempdir().expect("shots dir");
+    let result = group.check_page("console.mjs", &["--out".as_ref(), shots.path().as_os_str()]);
     assert_eq!(result["task"], "gripper-pick-place");
     assert!(result["bodies"].as_u64().unwrap_or(0) > 5, "{result}");
     assert_eq!(result["command_gamma"], 0.5);
     assert!(result["dropped"].as_u64().unwrap_or(0) >= 5, "{result}");
 
     // Killing the console leaves the loop running.
-    let pid = service_pid(&run.prefix, "teleop-console").expect("the console's pid");
+    let pid = service_pid(&group.run.prefix, "teleop-console").expect("the console's pid");
     // SAFETY: kill(2) on a pid of this test's own run.
     assert_eq!(unsafe { libc::kill(pid, libc::SIGKILL) }, 0);
-    let out = wait_bounded(group, Duration::from_secs(120));
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let summary = run.summary();
+    let (run, summary) = group.finish();
     assert_eq!(summary["ended"], "completed (duration)", "{summary}");
     assert_eq!(summary["deadline_misses"], 0, "{summary}");
     let gap = summary["max_command_gap_ms"].as_f64().expect("gap");
@@ -181,55 +218,14 @@ fn log_numbers(line: &str, name: &str) -> Vec<u64> {
 
 #[test]
 fn a_person_drives_the_robot_with_keys_a_headset_and_a_tracker_and_hostile_input_moves_nothing() {
-    let browser_dir = workspace_root().join("tests/browser");
-    assert!(
-        Path::new(CHROMIUM).exists() && browser_dir.join("node_modules/playwright-core").exists(),
-        "the browser tests need Debian's chromium and playwright-core; .ci/run installs both"
+    let udp = free_udp_port();
+    let group = ConsoleGroup::start(
+        "device",
+        &format!("[operator]\nsource = \"device\"\ndevice-udp = \"127.0.0.1:{udp}\"\n"),
+        40,
     );
-    let (port, udp) = (free_port(), free_udp_port());
-    let scratch = tempfile::tempdir().expect("temporary directory");
-    let profile = scratch.path().join("device.toml");
-    std::fs::write(
-        &profile,
-        format!(
-            "task = \"gripper-pick-place\"\nseed = 4\n[clock]\nmode = \"fixed-rate\"\nrate-hz = 50\n\
-             [operator]\nsource = \"device\"\ndevice-udp = \"127.0.0.1:{udp}\"\n\
-             [recorder]\nenabled = false\n[console]\nenabled = true\nbind = \"127.0.0.1:{port}\"\n"
-        ),
-    )
-    .expect("profile");
-    let run = Run::new("device");
-    let group = run
-        .command(
-            profile.to_str().expect("utf-8 path"),
-            &["--episodes", "0", "--duration-s", "40"],
-        )
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("deploy/run.sh");
-    wait_for_page(port);
-
     // Keys and a headset's pose stream, through the page.
-    let page = Command::new("node")
-        .arg(browser_dir.join("device.mjs"))
-        .args(["--url", &format!("http://127.0.0.1:{port}/")])
-        .env("CHROMIUM", CHROMIUM)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("node tests/browser/device.mjs");
-    let page = wait_bounded(page, Duration::from_secs(120));
-    assert!(
-        page.status.success(),
-        "the page's checks failed:\n{}\n{}",
-        String::from_utf8_lossy(&page.stdout),
-        String::from_utf8_lossy(&page.stderr)
-    );
-    eprintln!(
-        "device page: {}",
-        String::from_utf8_lossy(&page.stdout).trim()
-    );
+    group.check_page("device.mjs", &[]);
 
     // Hostile datagrams: unreadable, too long, out of range.
     let socket = std::net::UdpSocket::bind("127.0.0.1:0").expect("udp");
@@ -258,13 +254,7 @@ fn a_person_drives_the_robot_with_keys_a_headset_and_a_tracker_and_hostile_input
         String::from_utf8_lossy(&tracker.stderr)
     );
 
-    let out = wait_bounded(group, Duration::from_secs(120));
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let summary = run.summary();
+    let (run, summary) = group.finish();
     assert_eq!(summary["deadline_misses"], 0, "{summary}");
     assert!(
         summary["command_sources"]["hold"].as_u64().unwrap_or(0) > 50,
