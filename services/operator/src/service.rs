@@ -3,10 +3,31 @@
 
 use anyhow::{Context, Result};
 use shared_types::{Observation, OperatorInput, Stage, services};
-use teleop_runtime::ipc::{IpcContext, new_waitset};
+use teleop_runtime::Inbox;
+use teleop_runtime::ipc::{IpcContext, ServiceWaitSet, Spinner, new_waitset};
 use teleop_runtime::{Throttle, warn_throttled};
 
 use crate::OperatorStage;
+
+/// Waits for the next observations (their event wakes the operator), and
+/// marks the tick's pace when some came; `None` once the process is to
+/// stop. The surrogate's loop and the device bridge's share it.
+pub(crate) fn next_observations(
+    spinner: &mut Spinner,
+    waitset: &ServiceWaitSet,
+    observations: &Inbox<Observation>,
+) -> Result<Option<Vec<Observation>>> {
+    if !spinner.wait(waitset, || observations.has_pending())? {
+        return Ok(None);
+    }
+    observations.drain_events();
+    let mut pending = Vec::new();
+    observations.for_each(|o| pending.push(*o))?;
+    if !pending.is_empty() {
+        spinner.paced();
+    }
+    Ok(Some(pending))
+}
 
 /// Runs `stage` until SIGINT/SIGTERM.
 pub fn run(ctx: &IpcContext, mut stage: OperatorStage) -> Result<()> {
@@ -20,15 +41,9 @@ pub fn run(ctx: &IpcContext, mut stage: OperatorStage) -> Result<()> {
     let mut unusable_warning = Throttle::per_second();
     let mut spinner = ctx.spinner();
     loop {
-        if !spinner.wait(&waitset, || observations.has_pending())? {
+        let Some(pending) = next_observations(&mut spinner, &waitset, &observations)? else {
             break;
-        }
-        observations.drain_events();
-        let mut pending = Vec::new();
-        observations.for_each(|o| pending.push(*o))?;
-        if !pending.is_empty() {
-            spinner.paced();
-        }
+        };
         for obs in pending {
             let mut input = stage.on_observation(&obs);
             if input.valid == 0 {

@@ -12,6 +12,7 @@ use teleop_runtime::{Throttle, warn_throttled};
 
 use super::bridge::DeviceBridge;
 use super::wire::{self, MAX_DEVICE_MESSAGE};
+use crate::service::next_observations;
 
 /// The device id of an external tracker: one per sending address.
 fn udp_device(from: SocketAddr) -> u32 {
@@ -51,16 +52,12 @@ pub fn run_device(
     let mut buf = vec![0u8; MAX_DEVICE_MESSAGE + 1];
     let mut spinner = ctx.spinner();
     loop {
-        if !spinner.wait(&waitset, || observations.has_pending())? {
+        let Some(pending) = next_observations(&mut spinner, &waitset, &observations)? else {
             break;
-        }
-        observations.drain_events();
-        let mut pending = Vec::new();
-        observations.for_each(|o| pending.push(*o))?;
+        };
         if pending.is_empty() {
             continue;
         }
-        spinner.paced();
         let now = monotonic_ns();
         samples.for_each(|s| {
             if let Err(why) = bridge.on_sample(s, now) {
