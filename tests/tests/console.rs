@@ -16,6 +16,11 @@ use teleop_integration_tests::{Run, service_pid, wait_bounded, workspace_root};
 
 const CHROMIUM: &str = "/usr/bin/chromium";
 
+/// One browser test at a time: two Chromiums drawing WebGL in software on
+/// a 2-core machine take the CPU a 50 Hz loop's deadlines need, and the
+/// tests assert no deadline is missed.
+static ONE_BROWSER: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// A port free right now on loopback.
 fn free_port() -> u16 {
     TcpListener::bind("127.0.0.1:0")
@@ -60,7 +65,12 @@ struct ConsoleGroup {
 }
 
 impl ConsoleGroup {
-    fn start(tag: &str, sections: &str, duration_s: u32) -> Self {
+    fn start(
+        tag: &str,
+        sections: &str,
+        duration_s: u32,
+        _one_browser: &std::sync::MutexGuard<'_, ()>,
+    ) -> Self {
         assert!(
             Path::new(CHROMIUM).exists()
                 && browser_dir().join("node_modules/playwright-core").exists(),
@@ -139,7 +149,8 @@ fn browser_dir() -> std::path::PathBuf {
 
 #[test]
 fn a_person_sees_the_robot_and_sets_gamma_and_the_loop_outlives_the_console() {
-    let group = ConsoleGroup::start("console", "", 45);
+    let one_browser = ONE_BROWSER.lock().unwrap_or_else(|e| e.into_inner());
+    let group = ConsoleGroup::start("console", "", 45, &one_browser);
     let port = group.port;
 
     // Another site's page in the operator's browser cannot open the socket.
@@ -218,11 +229,13 @@ fn log_numbers(line: &str, name: &str) -> Vec<u64> {
 
 #[test]
 fn a_person_drives_the_robot_with_keys_a_headset_and_a_tracker_and_hostile_input_moves_nothing() {
+    let one_browser = ONE_BROWSER.lock().unwrap_or_else(|e| e.into_inner());
     let udp = free_udp_port();
     let group = ConsoleGroup::start(
         "device",
         &format!("[operator]\nsource = \"device\"\ndevice-udp = \"127.0.0.1:{udp}\"\n"),
         40,
+        &one_browser,
     );
     // Keys and a headset's pose stream, through the page.
     group.check_page("device.mjs", &[]);
