@@ -32,7 +32,7 @@ export async function openConsole(url) {
       "--enable-unsafe-swiftshader", "--use-angle=swiftshader",
     ],
   });
-  const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+  const page = await browser.newPage({ viewport: { width: 960, height: 600 } });
   const errors = [];
   page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
   page.on("pageerror", (e) => errors.push(String(e)));

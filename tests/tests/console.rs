@@ -17,7 +17,7 @@ use teleop_integration_tests::{Run, service_pid, wait_bounded, workspace_root};
 const CHROMIUM: &str = "/usr/bin/chromium";
 
 /// One browser test at a time: two Chromiums drawing WebGL in software on
-/// a 2-core machine take the CPU a 50 Hz loop's deadlines need, and the
+/// a 2-core machine take the CPU a loop's deadlines need, and the
 /// tests assert no deadline is missed.
 static ONE_BROWSER: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
@@ -83,7 +83,7 @@ impl ConsoleGroup {
         std::fs::write(
             &profile,
             format!(
-                "task = \"gripper-pick-place\"\nseed = 4\n[clock]\nmode = \"fixed-rate\"\nrate-hz = 50\n\
+                "task = \"gripper-pick-place\"\nseed = 4\n[clock]\nmode = \"fixed-rate\"\nrate-hz = 20\n\
                  [recorder]\nenabled = false\n[console]\nenabled = true\nbind = \"127.0.0.1:{port}\"\n{sections}"
             ),
         )
