@@ -78,11 +78,13 @@ pub enum Process {
     SetGamma,
     /// `teleop swap-driver`: asks the launcher to swap the driver.
     SwapDriver,
+    /// `teleop control`: pauses, resumes, resets or skips.
+    RunControl,
 }
 
 impl Process {
     /// Every process.
-    pub const ALL: [Process; 12] = [
+    pub const ALL: [Process; 13] = [
         Process::Clock,
         Process::DriverSim,
         Process::DriverHw,
@@ -95,6 +97,7 @@ impl Process {
         Process::Launcher,
         Process::SetGamma,
         Process::SwapDriver,
+        Process::RunControl,
     ];
 
     /// Its name: the iceoryx2 node name, the log file's name
@@ -113,6 +116,7 @@ impl Process {
             Process::Launcher => "launcher",
             Process::SetGamma => "set-gamma",
             Process::SwapDriver => "swap-driver",
+            Process::RunControl => "run-control",
         }
     }
 
@@ -129,7 +133,9 @@ impl Process {
             Process::Recorder => "teleop-recorder",
             Process::RobotEmulator => "teleop-robot-emulator",
             Process::Console => "teleop-console",
-            Process::Launcher | Process::SetGamma | Process::SwapDriver => "teleop",
+            Process::Launcher | Process::SetGamma | Process::SwapDriver | Process::RunControl => {
+                "teleop"
+            }
         }
     }
 
@@ -147,6 +153,7 @@ impl Process {
             Process::Launcher => Role::Launcher,
             Process::SetGamma => Role::SetGamma,
             Process::SwapDriver => Role::SwapDriver,
+            Process::RunControl => Role::RunControl,
         }
     }
 
@@ -204,11 +211,13 @@ pub enum Role {
     SetGamma,
     /// `teleop swap-driver`.
     SwapDriver,
+    /// `teleop control`.
+    RunControl,
 }
 
 impl Role {
     /// Every role.
-    pub const ALL: [Role; 11] = [
+    pub const ALL: [Role; 12] = [
         Role::Clock,
         Role::Driver,
         Role::Operator,
@@ -220,6 +229,7 @@ impl Role {
         Role::Launcher,
         Role::SetGamma,
         Role::SwapDriver,
+        Role::RunControl,
     ];
 
     /// The name of the slot in the launcher's records (`summary.json`):
@@ -237,6 +247,7 @@ impl Role {
             Role::Launcher => Process::Launcher.name(),
             Role::SetGamma => Process::SetGamma.name(),
             Role::SwapDriver => Process::SwapDriver.name(),
+            Role::RunControl => Process::RunControl.name(),
         }
     }
 
@@ -254,6 +265,7 @@ impl Role {
             Role::Launcher => &[Process::Launcher],
             Role::SetGamma => &[Process::SetGamma],
             Role::SwapDriver => &[Process::SwapDriver],
+            Role::RunControl => &[Process::RunControl],
         }
     }
 
@@ -268,7 +280,9 @@ impl Role {
             Role::Driver | Role::Robot => "the loop waits for its driver",
             Role::Console => "the loop runs on without a view",
             Role::Launcher => "the group stops",
-            Role::SetGamma | Role::SwapDriver => "nothing: it is a one-off command",
+            Role::SetGamma | Role::SwapDriver | Role::RunControl => {
+                "nothing: it is a one-off command"
+            }
         }
     }
 
@@ -387,6 +401,8 @@ pub enum ServiceId {
     GroupStatus,
     /// [`crate::DeviceSample`].
     DeviceInput,
+    /// [`crate::RunControl`].
+    RunControl,
 }
 
 /// How a data service is wired.
@@ -458,7 +474,7 @@ const fn recorder(wakes: bool) -> Subscription {
 
 use Flow::{Later, OnDemand, SameTick};
 
-static SPECS: [ServiceSpec; 16] = [
+static SPECS: [ServiceSpec; 17] = [
     ServiceSpec {
         id: ServiceId::Tick,
         name: services::TICK,
@@ -469,6 +485,8 @@ static SPECS: [ServiceSpec; 16] = [
         subscribers: &[
             sub(Role::Driver, 8, true, SameTick),
             sub(Role::Launcher, MAX_BUFFER, false, Later),
+            // `teleop control` sees the ticks stop and start again.
+            sub(Role::RunControl, 16, true, Later),
         ],
     },
     ServiceSpec {
@@ -564,6 +582,8 @@ static SPECS: [ServiceSpec; 16] = [
             recorder(true),
             sub(Role::Launcher, MAX_BUFFER, true, Later),
             sub(Role::Console, 16, false, Later),
+            // `teleop control` sees the episode it reset or skipped end.
+            sub(Role::RunControl, 16, true, Later),
         ],
     },
     ServiceSpec {
@@ -621,14 +641,19 @@ static SPECS: [ServiceSpec; 16] = [
     ServiceSpec {
         id: ServiceId::GroupStatus,
         name: services::GROUP_STATUS,
-        type_name: "teleop.GroupStatus.v1",
+        type_name: "teleop.GroupStatus.v2",
         publisher: Role::Launcher,
         notifies: false,
         co_publishers: &[],
-        subscribers: &[Subscription {
-            history: 1,
-            ..sub(Role::Console, 4, false, Later)
-        }],
+        subscribers: &[
+            Subscription {
+                history: 1,
+                ..sub(Role::Console, 4, false, Later)
+            },
+            // `teleop control` waits until the launcher shows its pause
+            // or resume (the request lives in its memory until read).
+            sub(Role::RunControl, 4, false, Later),
+        ],
     },
     ServiceSpec {
         id: ServiceId::DeviceInput,
@@ -640,12 +665,28 @@ static SPECS: [ServiceSpec; 16] = [
         co_publishers: &[],
         subscribers: &[sub(Role::Operator, 32, false, Later)],
     },
+    ServiceSpec {
+        id: ServiceId::RunControl,
+        name: services::RUN_CONTROL,
+        type_name: "teleop.RunControl.v1",
+        publisher: Role::RunControl,
+        notifies: true,
+        // The console's buttons beside `teleop control`.
+        co_publishers: &[Role::Console],
+        subscribers: &[
+            // Pause and resume at once, also between ticks.
+            sub(Role::Clock, 8, true, Later),
+            // Reset and skip: taken at once, done at its next tick.
+            sub(Role::Driver, 8, true, Later),
+            sub(Role::Launcher, 8, false, Later),
+        ],
+    },
 ];
 
 impl ServiceId {
     /// Every data service, in graph order (the order of
     /// [`crate::services::ALL`]).
-    pub const ALL: [ServiceId; 16] = [
+    pub const ALL: [ServiceId; 17] = [
         ServiceId::Tick,
         ServiceId::Observation,
         ServiceId::OperatorInput,
@@ -662,6 +703,7 @@ impl ServiceId {
         ServiceId::ScenePoses,
         ServiceId::GroupStatus,
         ServiceId::DeviceInput,
+        ServiceId::RunControl,
     ];
 
     /// How it is wired.
@@ -937,6 +979,7 @@ mod tests {
                 ScenePoses::type_name(),
                 GroupStatus::type_name(),
                 DeviceSample::type_name(),
+                RunControl::type_name(),
             ]
         };
         for (id, name) in ServiceId::ALL.iter().zip(names) {
@@ -1166,6 +1209,7 @@ mod tests {
             Role::Launcher,
             Role::SetGamma,
             Role::SwapDriver,
+            Role::RunControl,
         ] {
             assert!(!r.is_stage(), "{r}");
         }

@@ -723,7 +723,7 @@ pub struct CommandReceipt {
 /// | 32 | kind | u32 ([`EpisodeEventKind`]) |
 /// | 36 | task | u32 ([`crate::TaskId`]) |
 /// | 40 | time_ns | u64 (monotonic) |
-/// | 48 | flags | u32 ([`EpisodeEvent::LAST_PERIOD_HELD`]) |
+/// | 48 | flags | u32 ([`EpisodeEvent::LAST_PERIOD_HELD`], [`EpisodeEvent::ON_REQUEST`]) |
 /// | 52 | _reserved | u32 |
 ///
 /// Size 56, alignment 8.
@@ -748,7 +748,8 @@ pub struct EpisodeEvent {
     pub task: u32,
     /// Monotonic time of the event (ns).
     pub time_ns: u64,
-    /// Bit set of [`EpisodeEvent::LAST_PERIOD_HELD`].
+    /// Bit set of [`EpisodeEvent::LAST_PERIOD_HELD`] and
+    /// [`EpisodeEvent::ON_REQUEST`].
     pub flags: u32,
     /// Always 0.
     pub _reserved: u32,
@@ -758,6 +759,9 @@ impl EpisodeEvent {
     /// `flags` bit of an end: the episode's last control period ran on
     /// held setpoints (see [`Observation::HELD_BEFORE`]).
     pub const LAST_PERIOD_HELD: u32 = 1;
+    /// `flags` bit of an aborted end: a person ended the episode (a reset
+    /// or a skip, [`RunAction`]), not a driver that stopped.
+    pub const ON_REQUEST: u32 = 1 << 1;
 
     /// Whether [`Self::LAST_PERIOD_HELD`] is set.
     pub fn last_period_held(&self) -> bool {
@@ -844,6 +848,56 @@ pub struct DriverSwap {
     pub _reserved: u32,
 }
 
+wire_enum! {
+    /// What a [`RunControl`] asks of the running group.
+    RunAction {
+        /// The clock stops ticking: the robot holds where it is, nothing
+        /// steps, and no deadline is missed while paused.
+        Pause = 1 => "pause",
+        /// The clock ticks again from the next period.
+        Resume = 2 => "resume",
+        /// The driver ends the episode in progress (aborted, on request:
+        /// not recorded, not counted) and starts it again from its first
+        /// state: the same seed, under the next episode number.
+        ResetEpisode = 3 => "reset",
+        /// The driver ends the episode in progress (aborted, on request)
+        /// and starts the next one.
+        SkipEpisode = 4 => "skip",
+    }
+}
+
+/// A person's request to pause, resume, reset or skip (the console's
+/// buttons, `teleop control`). The clock takes pause and resume, the
+/// driver reset and skip (at its next tick), the launcher notes the pause.
+/// A zeroed message (action 0) asks nothing and is dropped.
+///
+/// | offset | field | type |
+/// |---|---|---|
+/// | 0 | sequence | u64 (increasing per sender) |
+/// | 8 | action | u32 ([`RunAction`]) |
+/// | 12 | _reserved | u32 |
+///
+/// Size 16, alignment 8.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "ipc", type_name("teleop.RunControl.v1"))]
+#[repr(C)]
+pub struct RunControl {
+    /// Sequence number of the request.
+    pub sequence: u64,
+    /// The [`RunAction`] as u32.
+    pub action: u32,
+    /// Always 0.
+    pub _reserved: u32,
+}
+
+impl RunControl {
+    /// The request, if its action is known.
+    pub fn action(&self) -> Option<RunAction> {
+        RunAction::try_from(self.action).ok()
+    }
+}
+
 /// The launcher's figures of the running group, the ones its status line
 /// prints, sent with each status line (about once a second) for viewers
 /// (the console).
@@ -869,11 +923,13 @@ pub struct DriverSwap {
 /// | 124 | gamma | f32 |
 /// | 128 | down | u32 (processes down right now) |
 /// | 132 | assist_lost | u32 (1: the optional assist was lost) |
+/// | 136 | paused | u32 (1: paused on request) |
+/// | 140 | _reserved | u32 |
 ///
-/// Size 136, alignment 8.
+/// Size 144, alignment 8.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
-#[cfg_attr(feature = "ipc", type_name("teleop.GroupStatus.v1"))]
+#[cfg_attr(feature = "ipc", type_name("teleop.GroupStatus.v2"))]
 #[repr(C)]
 pub struct GroupStatus {
     /// Time since the first tick (ns).
@@ -914,6 +970,10 @@ pub struct GroupStatus {
     pub down: u32,
     /// 1 when the optional assist was lost.
     pub assist_lost: u32,
+    /// 1 while the group is paused on request ([`RunAction::Pause`]).
+    pub paused: u32,
+    /// Always 0.
+    pub _reserved: u32,
 }
 
 #[cfg(test)]
@@ -975,8 +1035,11 @@ mod tests {
         assert_eq!((size_of::<DriverSwap>(), align_of::<DriverSwap>()), (16, 8));
         assert_eq!(
             (size_of::<GroupStatus>(), align_of::<GroupStatus>()),
-            (136, 8)
+            (144, 8)
         );
+        assert_eq!(offset_of!(GroupStatus, paused), 136);
+        assert_eq!((size_of::<RunControl>(), align_of::<RunControl>()), (16, 8));
+        assert_eq!(offset_of!(RunControl, action), 8);
         assert_eq!(offset_of!(GroupStatus, tick_rate), 120);
         assert_eq!(offset_of!(GroupStatus, assist_lost), 132);
         assert_eq!(offset_of!(DriverSwap, driver), 8);
@@ -1034,6 +1097,7 @@ mod tests {
                 ControlUpdate::type_name(),
                 DriverSwap::type_name(),
                 GroupStatus::type_name(),
+                RunControl::type_name(),
                 crate::SceneShapes::type_name(),
                 crate::ScenePoses::type_name(),
             ]

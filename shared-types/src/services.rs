@@ -45,8 +45,12 @@ pub const GROUP_STATUS: &str = "teleop/group_status";
 /// [`crate::DeviceSample`], console -> operator (the device bridge).
 pub const DEVICE_INPUT: &str = "teleop/device_input";
 
+/// [`crate::RunControl`], `teleop control` and the console -> clock,
+/// driver, launcher.
+pub const RUN_CONTROL: &str = "teleop/run_control";
+
 /// Every data service, in graph order.
-pub const ALL: [&str; 16] = [
+pub const ALL: [&str; 17] = [
     TICK,
     OBSERVATION,
     OPERATOR_INPUT,
@@ -63,6 +67,7 @@ pub const ALL: [&str; 16] = [
     SCENE_POSES,
     GROUP_STATUS,
     DEVICE_INPUT,
+    RUN_CONTROL,
 ];
 
 /// The event service that accompanies data service `name`.

@@ -64,6 +64,31 @@ try {
   const g = await until("commands made with gamma 0.5", (s) => s.commandGamma === 0.5 && s.gamma === 0.5);
   result.command_gamma = g.commandGamma;
 
+  // Pause: the ticks stop and the page says so; resume: they go on.
+  await page.click("#pause");
+  await until("the group paused", (s) => s.paused);
+  await page.waitForTimeout(300);
+  const held1 = (await stats()).tick;
+  await page.waitForTimeout(1500);
+  const held2 = (await stats()).tick;
+  result.paused_ticks = [held1, held2];
+  if (held2 !== held1) fail(`the robot moved while paused (tick ${held1} then ${held2})`);
+  if ((await page.textContent("#pause")) !== "Resume") fail("the pause button does not offer to resume");
+  await page.click("#pause");
+  await until("ticking again", (s) => !s.paused && s.tick > held2);
+
+  // Skip: the next episode, with its own seed; reset: that episode again,
+  // from the same seed, under the next number.
+  const before_skip = await until("an episode with a seed", (s) => s.seed !== null);
+  await page.click("#skip");
+  const skipped = await until("the next episode", (s) => s.episode > before_skip.episode
+    && s.lastOutcome === "aborted on request" && s.seed !== before_skip.seed);
+  await page.waitForTimeout(500);
+  await page.click("#reset");
+  const reset = await until("the episode again", (s) => s.episode > skipped.episode);
+  if (reset.seed !== skipped.seed) fail(`the reset episode has seed ${reset.seed}, not ${skipped.seed}`);
+  result.episodes_seen = [before_skip.episode, skipped.episode, reset.episode];
+
   // Hostile messages on a socket of the page's own: dropped and counted,
   // and gamma stays.
   const before = (await stats()).dropped;

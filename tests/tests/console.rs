@@ -2,8 +2,8 @@
 //! by playwright-core from `tests/browser`; `.ci/run` installs both)
 //! against the real group started by the deploy script: the page loads
 //! without errors, the 3D view renders and moves, the figures update, the
-//! gamma slider sets the gamma of the commands, hostile messages are
-//! dropped and counted, another site's page is refused, and killing the
+//! gamma slider sets the gamma of the commands, the buttons pause, resume,
+//! skip and reset, hostile messages are dropped and counted, another site's page is refused, and killing the
 //! console leaves the loop running.
 
 use std::io::{Read, Write};
@@ -179,6 +179,10 @@ fn a_person_sees_the_robot_and_sets_gamma_and_the_loop_outlives_the_console() {
     assert!(result["bodies"].as_u64().unwrap_or(0) > 5, "{result}");
     assert_eq!(result["command_gamma"], 0.5);
     assert!(result["dropped"].as_u64().unwrap_or(0) >= 5, "{result}");
+    assert_eq!(
+        result["paused_ticks"][0], result["paused_ticks"][1],
+        "{result}"
+    );
 
     // Killing the console leaves the loop running.
     let pid = service_pid(&group.run.prefix, "teleop-console").expect("the console's pid");
@@ -187,8 +191,18 @@ fn a_person_sees_the_robot_and_sets_gamma_and_the_loop_outlives_the_console() {
     let (run, summary) = group.finish();
     assert_eq!(summary["ended"], "completed (duration)", "{summary}");
     assert_eq!(summary["deadline_misses"], 0, "{summary}");
+    // The pause asked for is no gap, and no miss.
     let gap = summary["max_command_gap_ms"].as_f64().expect("gap");
     assert!(gap < 200.0, "the loop paused {gap} ms: {summary}");
+    assert_eq!(summary["pauses"], 1, "{summary}");
+    assert!(
+        summary["paused_s"].as_f64().unwrap_or(0.0) > 1.5,
+        "{summary}"
+    );
+    assert_eq!(
+        summary["episodes_on_request"], 2,
+        "skip and reset: {summary}"
+    );
     let console = summary["services"]
         .as_array()
         .and_then(|s| s.iter().find(|s| s["name"] == "console"))

@@ -1,5 +1,6 @@
 // The console page: draws the scene the driver describes, moves it with
-// each frame, shows the launcher's figures and sends gamma. Everything it
+// each frame, shows the launcher's figures and sends gamma, pause, resume,
+// reset and skip. Everything it
 // knows comes over /ws (see services/console/src/lib.rs for the messages).
 
 import * as THREE from "three";
@@ -13,7 +14,8 @@ const GAMMA_SEND_MS = 100;
 // What tests and tools can read of the page.
 const stats = { frames: 0, rendered: 0, fps: 0, tick: 0, version: 0, bodies: 0, task: null,
   ticks: 0, gamma: null, commandGamma: null, source: null, dropped: 0, connected: false,
-  tcp: null, device: null, deviceSent: 0 };
+  tcp: null, device: null, deviceSent: 0, episode: null, seed: null, paused: false,
+  lastOutcome: null };
 window.teleopConsole = stats;
 
 const container = document.getElementById("view");
@@ -120,6 +122,10 @@ function showFrame(frame) {
     dirty = true;
   }
   text("episode", `${frame.episode} (tick ${frame.tick})`);
+  stats.episode = frame.episode;
+  stats.seed = frame.seed;
+  stats.lastOutcome = frame.last_outcome;
+  if (frame.last_outcome) text("outcome", frame.last_outcome);
   const s = frame.status;
   if (s) {
     const [p50, p99, p999, max] = s.latency_ms.map((v) => v.toFixed(2));
@@ -133,6 +139,7 @@ function showFrame(frame) {
     stats.ticks = s.ticks;
     tickRate = s.tick_rate;
     text("gamma-value", s.gamma.toFixed(2));
+    showPaused(s.paused);
   }
   if (frame.command) {
     stats.source = frame.command.source;
@@ -194,6 +201,30 @@ function sendGamma() {
 }
 slider.addEventListener("input", () => {
   if (gammaTimer === null) gammaTimer = setTimeout(sendGamma, GAMMA_SEND_MS);
+});
+
+// Pause, resume, reset, skip: as `teleop control` does. The pause button
+// shows what the launcher says, not what was last clicked.
+function sendRun(action) {
+  if (socket?.readyState === WebSocket.OPEN) socket.send(JSON.stringify({ type: "run", action }));
+}
+const pauseButton = document.getElementById("pause");
+function showPaused(paused) {
+  stats.paused = paused;
+  pauseButton.textContent = paused ? "Resume" : "Pause";
+  pauseButton.className = paused ? "paused" : "";
+  const link = document.getElementById("link");
+  if (stats.connected) {
+    link.textContent = paused ? "paused" : "live";
+    link.className = paused ? "paused" : "ok";
+  }
+}
+function togglePause() { sendRun(stats.paused ? "resume" : "pause"); }
+pauseButton.addEventListener("click", togglePause);
+document.getElementById("reset").addEventListener("click", () => sendRun("reset"));
+document.getElementById("skip").addEventListener("click", () => sendRun("skip"));
+window.addEventListener("keydown", (e) => {
+  if (e.code === "KeyP" && !(e.target instanceof HTMLInputElement)) togglePause();
 });
 
 // --- Devices -------------------------------------------------------------

@@ -27,6 +27,7 @@ pub struct Pacer {
     misses: u64,
     episodes_ended: u64,
     max_episodes: u64,
+    paused: bool,
 }
 
 impl Pacer {
@@ -51,7 +52,25 @@ impl Pacer {
             misses: 0,
             episodes_ended,
             max_episodes,
+            paused: false,
         }
+    }
+
+    /// Stops emitting until [`Self::resume`]: periods that pass meanwhile
+    /// are neither ticks nor misses.
+    pub fn pause(&mut self) {
+        self.paused = true;
+    }
+
+    /// Emits again: fixed-rate at the next period, lockstep at once when
+    /// the last tick's receipt is in.
+    pub fn resume(&mut self) {
+        self.paused = false;
+    }
+
+    /// Whether it is paused.
+    pub fn paused(&self) -> bool {
+        self.paused
     }
 
     /// Deadline misses so far.
@@ -97,6 +116,9 @@ impl Pacer {
     pub fn decide(&mut self, periods: u64) -> PacerDecision {
         if self.finished() {
             return PacerDecision::Finished;
+        }
+        if self.paused {
+            return PacerDecision::Wait;
         }
         match self.mode {
             ClockMode::FixedRate => {
@@ -169,6 +191,32 @@ mod tests {
         p.on_receipt(2);
         assert_eq!(p.decide(3), PacerDecision::Emit(3));
         assert_eq!(p.misses(), 3);
+    }
+
+    #[test]
+    fn a_pause_emits_nothing_and_misses_nothing() {
+        let mut p = Pacer::new(ClockMode::FixedRate, 0);
+        assert_eq!(p.decide(1), PacerDecision::Emit(0));
+        p.pause();
+        p.on_receipt(0);
+        // Periods pass (also several at a wake-up): no tick, no miss.
+        assert_eq!(p.decide(1), PacerDecision::Wait);
+        assert_eq!(p.decide(5), PacerDecision::Wait);
+        p.resume();
+        assert_eq!(p.decide(0), PacerDecision::Wait, "the next period, not now");
+        assert_eq!(p.decide(1), PacerDecision::Emit(1));
+        assert_eq!(p.misses(), 0);
+
+        let mut p = Pacer::new(ClockMode::Lockstep, 0);
+        assert_eq!(p.decide(0), PacerDecision::Emit(0));
+        p.pause();
+        p.on_receipt(0);
+        assert_eq!(p.decide(0), PacerDecision::Wait);
+        assert_eq!(p.decide(1), PacerDecision::Wait, "a timeout while paused");
+        assert!(p.paused());
+        p.resume();
+        assert_eq!(p.decide(0), PacerDecision::Emit(1));
+        assert_eq!(p.misses(), 0);
     }
 
     #[test]

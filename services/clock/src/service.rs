@@ -8,7 +8,7 @@ use shared_types::graph::{GroupOptions, Role, ServiceId};
 use shared_types::{
     AssistReply, AssistRequest, ClockMode, Command, CommandReceipt, ControlUpdate, DriverSwap,
     EpisodeEvent, EpisodeEventKind, GroupStatus, HumanAction, Observation, OperatorInput,
-    RecorderStatus, ScenePoses, SceneShapes, Stage, Tick, monotonic_ns,
+    RecorderStatus, RunAction, RunControl, ScenePoses, SceneShapes, Stage, Tick, monotonic_ns,
 };
 use teleop_runtime::Resume;
 use teleop_runtime::ipc::{
@@ -49,6 +49,7 @@ fn port_counts(ctx: &IpcContext, service: ServiceId) -> Result<PortCounts> {
         ServiceId::ScenePoses => ctx.graph_port_counts::<ScenePoses>(service),
         ServiceId::GroupStatus => ctx.graph_port_counts::<GroupStatus>(service),
         ServiceId::DeviceInput => ctx.graph_port_counts::<shared_types::DeviceSample>(service),
+        ServiceId::RunControl => ctx.graph_port_counts::<RunControl>(service),
     }?)
 }
 
@@ -105,6 +106,7 @@ pub fn run(run: &ClockRun, ctx: &IpcContext, resume: &Resume) -> Result<()> {
     let ticks = ctx.outbox_for::<Tick>(ServiceId::Tick, Role::Clock)?;
     let receipts = ctx.inbox_for::<CommandReceipt>(ServiceId::CommandReceipt, Role::Clock)?;
     let episodes = ctx.inbox_for::<EpisodeEvent>(ServiceId::EpisodeEvent, Role::Clock)?;
+    let run_controls = ctx.inbox_for::<RunControl>(ServiceId::RunControl, Role::Clock)?;
 
     let group = run.group;
     if !wait_for_pipeline(ctx, group)? {
@@ -123,6 +125,9 @@ pub fn run(run: &ClockRun, ctx: &IpcContext, resume: &Resume) -> Result<()> {
     let _episode_guard = waitset
         .attach_notification(episodes.listener())
         .context("attaching episode events")?;
+    let _run_control_guard = waitset
+        .attach_notification(run_controls.listener())
+        .context("attaching run controls")?;
     let timer = match mode {
         ClockMode::FixedRate => Some(PeriodicTimer::new(
             monotonic_ns() + period.as_nanos() as u64,
@@ -142,6 +147,11 @@ pub fn run(run: &ClockRun, ctx: &IpcContext, resume: &Resume) -> Result<()> {
         resume.next_tick,
         resume.completed_episodes,
     );
+    if resume.paused {
+        // The clock this one replaces was paused: the group stays so.
+        pacer.pause();
+        tracing::info!("paused, as the clock this one replaces was");
+    }
     let mut tick = Tick {
         period_ns: period.as_nanos() as u64,
         mode: mode as u32,
@@ -174,6 +184,22 @@ pub fn run(run: &ClockRun, ctx: &IpcContext, resume: &Resume) -> Result<()> {
         let mut periods = timer.as_ref().map_or(0, PeriodicTimer::expirations);
         receipts.drain_events();
         receipts.for_each(|r| pacer.on_receipt(r.tick))?;
+        run_controls.drain_events();
+        let was_paused = pacer.paused();
+        run_controls.for_each(|c| match c.action() {
+            Some(RunAction::Pause) => pacer.pause(),
+            Some(RunAction::Resume) => pacer.resume(),
+            // The driver's.
+            Some(RunAction::ResetEpisode | RunAction::SkipEpisode) => {}
+            None => tracing::warn!(action = c.action, "unknown run control dropped"),
+        })?;
+        if pacer.paused() != was_paused {
+            tracing::info!(
+                tick = pacer.ticks(),
+                paused = pacer.paused(),
+                "paused or resumed on request"
+            );
+        }
         episodes.drain_events();
         episodes.for_each(|e| {
             if EpisodeEventKind::try_from(e.kind).is_ok_and(EpisodeEventKind::counts_as_completed) {
@@ -182,6 +208,7 @@ pub fn run(run: &ClockRun, ctx: &IpcContext, resume: &Resume) -> Result<()> {
         })?;
         if mode == ClockMode::Lockstep
             && !pacer.finished()
+            && !pacer.paused()
             && pacer.awaiting_receipt()
             && monotonic_ns() - last_emit_ns >= lockstep_timeout.as_nanos() as u64
         {

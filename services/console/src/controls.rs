@@ -3,7 +3,7 @@
 //! limited rate. Anything else is dropped and counted, and nothing moves.
 
 use serde::Deserialize;
-use shared_types::{DeviceSample, is_valid_gamma};
+use shared_types::{DeviceSample, RunAction, is_valid_gamma};
 use teleop_operator::device::wire::{MAX_DEVICE_MESSAGE, WireError};
 
 /// Longest message a page may send (bytes).
@@ -23,12 +23,14 @@ pub enum Control {
     /// A device report (keyboard, gamepad, headset) for the operator's
     /// device bridge, which checks its values.
     Device(DeviceSample),
+    /// Pause, resume, reset or skip, as `teleop control` does.
+    Run(RunAction),
 }
 
 /// What a page's message is, by its `type`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MessageKind {
-    /// `set-gamma` (and anything that is not a device report).
+    /// `set-gamma`, `run` (and anything that is not a device report).
     Control,
     /// `device`.
     Device,
@@ -93,6 +95,16 @@ pub enum DropReason {
 #[serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)]
 enum Wire {
     SetGamma { gamma: f64 },
+    Run { action: RunWire },
+}
+
+#[derive(Deserialize)]
+#[serde(rename_all = "kebab-case")]
+enum RunWire {
+    Pause,
+    Resume,
+    Reset,
+    Skip,
 }
 
 /// Reads one text message from a page.
@@ -113,6 +125,12 @@ pub fn parse(text: &str) -> Result<Control, DropReason> {
                 )))
             }
         }
+        Wire::Run { action } => Ok(Control::Run(match action {
+            RunWire::Pause => RunAction::Pause,
+            RunWire::Resume => RunAction::Resume,
+            RunWire::Reset => RunAction::ResetEpisode,
+            RunWire::Skip => RunAction::SkipEpisode,
+        })),
     }
 }
 
@@ -165,6 +183,26 @@ mod tests {
             parse(r#"{"type":"set-gamma","gamma":1}"#),
             Ok(Control::SetGamma(1.0))
         );
+    }
+
+    #[test]
+    fn pause_resume_reset_and_skip_are_controls() {
+        for (text, action) in [
+            ("pause", RunAction::Pause),
+            ("resume", RunAction::Resume),
+            ("reset", RunAction::ResetEpisode),
+            ("skip", RunAction::SkipEpisode),
+        ] {
+            let message = format!(r#"{{"type":"run","action":"{text}"}}"#);
+            assert_eq!(parse(&message), Ok(Control::Run(action)));
+        }
+        for bad in [
+            r#"{"type":"run"}"#,
+            r#"{"type":"run","action":"stop"}"#,
+            r#"{"type":"run","action":"pause","episode":3}"#,
+        ] {
+            assert!(matches!(parse(bad), Err(DropReason::Malformed(_))), "{bad}");
+        }
     }
 
     #[test]

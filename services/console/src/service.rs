@@ -11,7 +11,7 @@ use anyhow::{Context, Result};
 use shared_types::graph::{Process, ServiceId};
 use shared_types::{
     Command, ControlUpdate, DeviceSample, EpisodeEvent, GroupStatus, HumanAction, Observation,
-    ScenePoses, SceneShapes, monotonic_ns,
+    RunControl, ScenePoses, SceneShapes, monotonic_ns,
 };
 use teleop_runtime::ipc::stop_requested;
 use teleop_runtime::{IpcContext, Outbox};
@@ -26,29 +26,43 @@ use crate::view::ConsoleView;
 /// 1 kHz loop fit the console's buffers); a page's control wakes it at once.
 const POLL: Duration = Duration::from_millis(4);
 
+/// Where the console's controls go.
+struct ControlOutboxes {
+    gamma: Outbox<ControlUpdate>,
+    devices: Outbox<DeviceSample>,
+    run: Outbox<RunControl>,
+}
+
 /// Sends control `c` from a page to the group.
-fn apply(
-    c: Control,
-    control: &Outbox<ControlUpdate>,
-    devices: &Outbox<DeviceSample>,
-    shared: &Shared,
-) -> Result<()> {
+fn apply(c: Control, out: &ControlOutboxes, shared: &Shared) -> Result<()> {
+    let applied = || {
+        shared
+            .view
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .control_applied();
+    };
     match c {
         Control::SetGamma(gamma) => {
-            control.send(&ControlUpdate {
+            out.gamma.send(&ControlUpdate {
                 sequence: monotonic_ns(),
                 gamma,
                 _reserved: 0,
             })?;
             tracing::info!(gamma, "gamma set from the console");
-            shared
-                .view
-                .lock()
-                .unwrap_or_else(|e| e.into_inner())
-                .control_applied();
+            applied();
+        }
+        Control::Run(action) => {
+            out.run.send(&RunControl {
+                sequence: monotonic_ns(),
+                action: action as u32,
+                _reserved: 0,
+            })?;
+            tracing::info!(action = action.name(), "run control from the console");
+            applied();
         }
         // The operator's bridge checks the values and counts.
-        Control::Device(sample) => devices.publish(&sample)?,
+        Control::Device(sample) => out.devices.publish(&sample)?,
     }
     Ok(())
 }
@@ -70,8 +84,11 @@ pub fn run(ctx: &IpcContext, settings: &ConsoleSettings) -> Result<()> {
     let commands = ctx.inbox_for::<Command>(ServiceId::Command, me)?;
     let episodes = ctx.inbox_for::<EpisodeEvent>(ServiceId::EpisodeEvent, me)?;
     let observations = ctx.inbox_for::<Observation>(ServiceId::Observation, me)?;
-    let control = ctx.outbox_for::<ControlUpdate>(ServiceId::Control, me)?;
-    let devices = ctx.outbox_for::<DeviceSample>(ServiceId::DeviceInput, me)?;
+    let outboxes = ControlOutboxes {
+        gamma: ctx.outbox_for::<ControlUpdate>(ServiceId::Control, me)?,
+        devices: ctx.outbox_for::<DeviceSample>(ServiceId::DeviceInput, me)?,
+        run: ctx.outbox_for::<RunControl>(ServiceId::RunControl, me)?,
+    };
 
     let (controls_tx, controls_rx) = mpsc::channel::<Control>();
     let (stop_tx, stop_rx) = watch::channel(false);
@@ -118,7 +135,7 @@ pub fn run(ctx: &IpcContext, settings: &ConsoleSettings) -> Result<()> {
             Err(mpsc::RecvTimeoutError::Disconnected) => break,
         }
         for c in arrived {
-            apply(c, &control, &devices, &shared)?;
+            apply(c, &outboxes, &shared)?;
         }
     }
     let _ = stop_tx.send(true);

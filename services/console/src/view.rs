@@ -77,8 +77,11 @@ pub struct FrameJson {
     pub alignment: Option<f32>,
     /// Controls the console applied and dropped.
     pub controls: ControlCounts,
-    /// How the last episode this console saw end ended.
+    /// How the last episode this console saw end ended (`aborted on
+    /// request` for a reset or skip).
     pub last_outcome: Option<&'static str>,
+    /// The seed of the episode in progress (a reset runs it again).
+    pub seed: Option<u64>,
     /// The robot's TCP (m, base frame) at the latest observation.
     pub tcp: Option<[f32; 3]>,
     /// Where the operator's action of the last command's tick moves the
@@ -117,6 +120,8 @@ pub struct StatusJson {
     pub down: u32,
     /// Whether the assist was lost.
     pub assist_lost: bool,
+    /// Whether the group is paused on request.
+    pub paused: bool,
 }
 
 /// The last command.
@@ -152,6 +157,7 @@ pub struct ConsoleView {
     cosines: VecDeque<(u64, f32)>,
     controls: ControlCounts,
     last_outcome: Option<&'static str>,
+    seed: Option<u64>,
     tcp: Option<[f32; 3]>,
     /// The arm's measured joints at the latest observation.
     joints: Option<[f64; DOF]>,
@@ -298,10 +304,13 @@ impl ConsoleView {
 
     /// An episode event.
     pub fn on_episode_event(&mut self, event: &EpisodeEvent) {
-        if let Ok(kind) = EpisodeEventKind::try_from(event.kind)
-            && kind.is_end()
-        {
-            self.last_outcome = Some(kind.name());
+        match EpisodeEventKind::try_from(event.kind) {
+            Ok(EpisodeEventKind::Started) => self.seed = Some(event.seed),
+            Ok(EpisodeEventKind::Aborted) if event.flags & EpisodeEvent::ON_REQUEST != 0 => {
+                self.last_outcome = Some("aborted on request");
+            }
+            Ok(kind) => self.last_outcome = Some(kind.name()),
+            Err(_) => {}
         }
     }
 
@@ -385,6 +394,7 @@ impl ConsoleView {
                 restarts: s.restarts,
                 down: s.down,
                 assist_lost: s.assist_lost != 0,
+                paused: s.paused != 0,
             }),
             command: self.command,
             alignment: (!self.cosines.is_empty()).then(|| {
@@ -392,6 +402,7 @@ impl ConsoleView {
             }),
             controls: self.controls,
             last_outcome: self.last_outcome,
+            seed: self.seed,
             tcp: self.tcp,
             human_motion: self.motion(|(_, h)| h.as_ref().map(HumanAction::action)),
             command_motion: self.motion(|(c, _)| Some(c.action())),

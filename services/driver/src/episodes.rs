@@ -23,6 +23,16 @@ pub fn episode_seed(run_seed: u64, episode: u64) -> u64 {
     z ^ (z >> 31)
 }
 
+/// A person's request to end the episode in progress early
+/// ([`EpisodeRunner::request`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EpisodeRequest {
+    /// End it and start it again from its first state (its seed).
+    Reset,
+    /// End it and start the next one.
+    Skip,
+}
+
 /// What one tick produced.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TickOutcome {
@@ -52,6 +62,10 @@ pub struct EpisodeRunner<R: Robot> {
     log: Option<ReplayLog>,
     /// The first tick after a resume from the replay log.
     resumed: Option<Resumed>,
+    /// An early end asked for, done at the next tick.
+    requested: Option<EpisodeRequest>,
+    /// The seed of the next episode, when it is not its own (a reset).
+    next_seed: Option<u64>,
 }
 
 /// What the first tick after a resume does.
@@ -121,7 +135,31 @@ impl<R: Robot> EpisodeRunner<R> {
             done: max_episodes > 0 && resume.completed_episodes >= max_episodes,
             log: None,
             resumed: None,
+            requested: None,
+            next_seed: None,
         }
+    }
+
+    /// Ends the episode in progress at the next tick, as aborted on
+    /// request ([`EpisodeEvent::ON_REQUEST`]: not recorded, not counted
+    /// toward the budget), and starts the next one: for a reset, again
+    /// from the same seed, under the next number. Returns false when no
+    /// episode is running (nothing to end). An episode that ends by itself
+    /// at that tick ends as it would have, and the request is dropped.
+    pub fn request(&mut self, request: EpisodeRequest) -> bool {
+        if !self.active || self.done {
+            return false;
+        }
+        self.requested = Some(request);
+        true
+    }
+
+    /// Whether `seed` is one this run gives an episode numbered up to
+    /// `episode`: its own, or an earlier one's that it was reset to.
+    fn is_run_seed(&self, seed: u64, episode: u64) -> bool {
+        (0..=episode)
+            .rev()
+            .any(|e| episode_seed(self.run_seed, e) == seed)
     }
 
     /// Logs every period from now on to `log` (see [`ReplayLog`]).
@@ -141,14 +179,15 @@ impl<R: Robot> EpisodeRunner<R> {
         if self.active {
             return Err(ResumeError::Busy);
         }
-        let seed = episode_seed(self.run_seed, logged.episode);
-        if logged.seed != seed || logged.task != self.robot.task() as u32 {
+        let seed = logged.seed;
+        if !self.is_run_seed(seed, logged.episode) || logged.task != self.robot.task() as u32 {
             return Err(ResumeError::NotThisEpisode {
                 what: format!(
-                    "episode {} seeded {} of task {}, not this run's (seed {seed}, task {})",
+                    "episode {} seeded {} of task {}, not this run's (seed {}, task {})",
                     logged.episode,
                     logged.seed,
                     logged.task,
+                    episode_seed(self.run_seed, logged.episode),
                     self.robot.task() as u32
                 ),
             });
@@ -274,7 +313,11 @@ impl<R: Robot> EpisodeRunner<R> {
     }
 
     fn start(&mut self, tick: u64, events: &mut Vec<EpisodeEvent>) {
-        self.seed = episode_seed(self.run_seed, self.episode);
+        self.seed = self
+            .next_seed
+            .take()
+            .unwrap_or_else(|| episode_seed(self.run_seed, self.episode));
+        self.requested = None;
         self.robot.reset(self.seed);
         if let Some(log) = &mut self.log {
             log.start(self.episode, self.seed, self.robot.task() as u32);
@@ -370,7 +413,9 @@ impl<R: Robot> EpisodeRunner<R> {
             };
             out.held = period.held;
             out.rejected = period.rejected;
+            let requested = self.requested.take();
             let end = match period.status {
+                StepStatus::Running if requested.is_some() => Some(EpisodeEventKind::Aborted),
                 StepStatus::Running => None,
                 StepStatus::Succeeded => Some(EpisodeEventKind::Succeeded),
                 StepStatus::TimedOut => Some(EpisodeEventKind::TimedOut),
@@ -380,6 +425,12 @@ impl<R: Robot> EpisodeRunner<R> {
                 let mut event = self.event(kind, tick);
                 if period.held {
                     event.flags |= EpisodeEvent::LAST_PERIOD_HELD;
+                }
+                if period.status == StepStatus::Running {
+                    event.flags |= EpisodeEvent::ON_REQUEST;
+                    if requested == Some(EpisodeRequest::Reset) {
+                        self.next_seed = Some(self.seed);
+                    }
                 }
                 out.events.push(event);
                 self.episode += 1;
@@ -527,6 +578,7 @@ mod tests {
             next_episode: 3,
             completed_episodes: 1,
             lost_episode: Some(2),
+            paused: false,
         };
         let mut r = EpisodeRunner::resumed(runner(0).robot, 5, 2, &resume);
         let first = r.on_tick(40, None);
@@ -547,6 +599,58 @@ mod tests {
         let end = r.on_tick(43, Some(&[0.0]));
         assert_eq!(kinds(&end), [EpisodeEventKind::Succeeded]);
         assert!(r.done());
+    }
+
+    #[test]
+    fn a_reset_runs_the_same_seed_again_and_a_skip_the_next_neither_counted() {
+        let mut r = EpisodeRunner::new(
+            Scripted {
+                length: 10,
+                steps: 0,
+                applied: vec![],
+                seeds: vec![],
+            },
+            5,
+            1,
+        );
+        r.on_tick(0, None);
+        r.on_tick(1, Some(&[0.1]));
+        assert!(r.request(EpisodeRequest::Reset));
+        let reset = r.on_tick(2, Some(&[0.2]));
+        assert_eq!(
+            kinds(&reset),
+            [EpisodeEventKind::Aborted, EpisodeEventKind::Started]
+        );
+        let (end, start) = (reset.events[0], reset.events[1]);
+        assert_eq!((end.episode, end.steps), (0, 2));
+        assert_ne!(end.flags & EpisodeEvent::ON_REQUEST, 0);
+        assert_eq!((start.episode, start.seed), (1, episode_seed(5, 0)));
+        let obs = reset.observation.expect("the retry's first observation");
+        assert_eq!((obs.episode, obs.episode_step), (1, 0));
+
+        assert!(r.request(EpisodeRequest::Skip));
+        let skip = r.on_tick(3, Some(&[0.3]));
+        assert_eq!(
+            skip.events[1].seed,
+            episode_seed(5, 2),
+            "the next one's own seed"
+        );
+        assert_eq!(skip.events[1].episode, 2);
+        // Neither counted toward the budget of 1.
+        assert!(!r.done());
+        assert_eq!(
+            r.robot().seeds,
+            [episode_seed(5, 0), episode_seed(5, 0), episode_seed(5, 2)]
+        );
+        // An episode that ends by itself at the request's tick ends as it would.
+        for t in 4..13 {
+            r.on_tick(t, Some(&[0.0]));
+        }
+        assert!(r.request(EpisodeRequest::Skip));
+        let natural = r.on_tick(13, Some(&[0.0]));
+        assert_eq!(kinds(&natural), [EpisodeEventKind::Succeeded]);
+        assert_eq!(natural.events[0].flags & EpisodeEvent::ON_REQUEST, 0);
+        assert!(r.done() && !r.request(EpisodeRequest::Reset));
     }
 
     #[test]

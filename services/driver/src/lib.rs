@@ -22,7 +22,9 @@ mod settings;
 mod sim_robot;
 mod stage;
 
-pub use episodes::{Advanced, EpisodeRunner, ResumeError, TickOutcome, episode_seed};
+pub use episodes::{
+    Advanced, EpisodeRequest, EpisodeRunner, ResumeError, TickOutcome, episode_seed,
+};
 pub use replay_log::{LoggedEpisode, ReplayLog};
 pub use robot::{ApplyOutcome, Rejoin, Robot, StepStatus};
 pub use scene_feed::{POSES_PER_SECOND, SceneFeed};

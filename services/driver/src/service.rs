@@ -7,8 +7,8 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use shared_types::{
-    Command, CommandReceipt, EpisodeEvent, EpisodeEventKind, Observation, ScenePoses, SceneShapes,
-    Stage, Tick, monotonic_ns, services,
+    Command, CommandReceipt, EpisodeEvent, EpisodeEventKind, Observation, RunControl, ScenePoses,
+    SceneShapes, Stage, Tick, monotonic_ns, services,
 };
 use teleop_runtime::ipc::{IpcContext, new_waitset};
 use teleop_runtime::{Resume, Throttle, warn_throttled};
@@ -38,6 +38,9 @@ pub fn run<R: Robot>(
     let mut stage = DriverStage::new(robot, seed, episodes, resume);
     let ticks = ctx.inbox::<Tick>(services::TICK, 8)?;
     let commands = ctx.inbox::<Command>(services::COMMAND, 8)?;
+    // A reset or skip is taken when it comes (also while paused) and ends
+    // the episode at the next tick.
+    let run_controls = ctx.inbox::<RunControl>(services::RUN_CONTROL, 8)?;
     let observations = ctx.outbox::<Observation>(services::OBSERVATION)?;
     let receipts = ctx.outbox::<CommandReceipt>(services::COMMAND_RECEIPT)?;
     let episode_events = ctx.outbox::<EpisodeEvent>(services::EPISODE_EVENT)?;
@@ -63,6 +66,9 @@ pub fn run<R: Robot>(
     let _command_guard = waitset
         .attach_notification(commands.listener())
         .context("attaching commands")?;
+    let _run_control_guard = waitset
+        .attach_notification(run_controls.listener())
+        .context("attaching run controls")?;
 
     let mut stale_warning = Throttle::per_second();
     let mut malformed_warning = Throttle::per_second();
@@ -74,6 +80,12 @@ pub fn run<R: Robot>(
         }
         commands.drain_events();
         ticks.drain_events();
+        run_controls.drain_events();
+        run_controls.for_each(|c| {
+            if let Some(request) = stage.on_run_control(c) {
+                tracing::info!(?request, "the episode ends at the next tick, on request");
+            }
+        })?;
 
         let mut arrived = Vec::new();
         commands.for_each(|c| arrived.push(*c))?;

@@ -1,10 +1,10 @@
 //! The driver stage: one entry point per message (a command, a tick), for
 //! the process loop and the in-process runner alike.
 
-use shared_types::{Command, CommandReceipt, Stage};
+use shared_types::{Command, CommandReceipt, RunAction, RunControl, Stage};
 use teleop_runtime::Resume;
 
-use crate::episodes::{Advanced, EpisodeRunner, ResumeError, TickOutcome};
+use crate::episodes::{Advanced, EpisodeRequest, EpisodeRunner, ResumeError, TickOutcome};
 use crate::replay_log::{LoggedEpisode, ReplayLog};
 use crate::robot::Robot;
 
@@ -94,6 +94,19 @@ impl<R: Robot> DriverStage<R> {
     /// The checks' counters so far.
     pub fn counters(&self) -> DriverCounters {
         self.counters
+    }
+
+    /// A person's reset or skip ([`RunAction`]): the episode in progress
+    /// ends at the next tick ([`EpisodeRunner::request`]). Returns what was
+    /// asked, when it is the driver's and an episode is running to end;
+    /// pause and resume are the clock's.
+    pub fn on_run_control(&mut self, control: &RunControl) -> Option<EpisodeRequest> {
+        let request = match control.action()? {
+            RunAction::ResetEpisode => EpisodeRequest::Reset,
+            RunAction::SkipEpisode => EpisodeRequest::Skip,
+            RunAction::Pause | RunAction::Resume => return None,
+        };
+        self.runner.request(request).then_some(request)
     }
 
     /// Checks `command` and keeps it for the next tick when it is good; the

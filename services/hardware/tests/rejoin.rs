@@ -25,6 +25,7 @@ fn lost_first_episode(next_tick: u64) -> Resume {
         next_episode: 1,
         completed_episodes: 0,
         lost_episode: Some(0),
+        paused: false,
     }
 }
 

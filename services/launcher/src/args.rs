@@ -13,6 +13,10 @@ usage: teleop run --profile PATH [options]
        teleop set-gamma --prefix NAME GAMMA    change gamma of a running group
        teleop swap-driver --prefix NAME sim|hardware
                                                replace the running group's driver
+       teleop control --prefix NAME pause|resume|reset|skip
+                                               pause or resume the running group's clock,
+                                               or end its episode and start it again
+                                               (reset) or the next one (skip)
        teleop eval --profile PATH [--model PATH] [--operators ..] [--gammas ..]
                    [--autonomous] [--episodes N] [--seed N] [--out DIR]
                                                success, effort and alignment per cell
@@ -159,6 +163,14 @@ pub enum LaunchArgs {
         /// The new control ratio.
         gamma: f32,
     },
+    /// Pause, resume, reset or skip in the running group under an
+    /// iceoryx2 prefix.
+    Control {
+        /// The run's iceoryx2 prefix (printed by `teleop run`).
+        prefix: String,
+        /// What to do.
+        action: shared_types::RunAction,
+    },
     /// Replace the driver of the running group under an iceoryx2 prefix.
     SwapDriver {
         /// The run's iceoryx2 prefix (printed by `teleop run`).
@@ -180,6 +192,9 @@ impl LaunchArgs {
         }
         if command == "swap-driver" {
             return Self::parse_swap_driver(args);
+        }
+        if command == "control" {
+            return Self::parse_control(args);
         }
         if command == "learn" {
             return Ok(LaunchArgs::Learn(crate::learn::LearnArgs::parse(args)?));
@@ -308,6 +323,24 @@ impl LaunchArgs {
         Ok(LaunchArgs::SetGamma { prefix, gamma })
     }
 
+    fn parse_control(args: impl Iterator<Item = String>) -> Result<Self> {
+        let (prefix, value) =
+            Self::prefix_and_value("control", "an action (pause, resume, reset, skip)", args)?;
+        use shared_types::RunAction;
+        let action = [
+            RunAction::Pause,
+            RunAction::Resume,
+            RunAction::ResetEpisode,
+            RunAction::SkipEpisode,
+        ]
+        .into_iter()
+        .find(|a| a.name() == value)
+        .with_context(|| {
+            format!("control: unknown action {value:?} (pause, resume, reset, skip)\n{USAGE}")
+        })?;
+        Ok(LaunchArgs::Control { prefix, action })
+    }
+
     fn parse_swap_driver(args: impl Iterator<Item = String>) -> Result<Self> {
         let (prefix, value) =
             Self::prefix_and_value("swap-driver", "a driver (sim, hardware)", args)?;
@@ -366,6 +399,24 @@ mod tests {
             "set-gamma --prefix p",
             "set-gamma --prefix p 1.5",
             "set-gamma --prefix p x",
+        ] {
+            assert!(parse(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn control_takes_a_prefix_and_an_action() {
+        assert_eq!(
+            parse("control --prefix p reset").expect("ok"),
+            LaunchArgs::Control {
+                prefix: "p".into(),
+                action: shared_types::RunAction::ResetEpisode
+            }
+        );
+        for bad in [
+            "control --prefix p",
+            "control pause",
+            "control --prefix p stop",
         ] {
             assert!(parse(bad).is_err(), "{bad}");
         }

@@ -5,7 +5,7 @@ use hdrhistogram::Histogram;
 use shared_types::graph::{Process, Role};
 use shared_types::{
     CommandReceipt, CommandSource, EpisodeEvent, EpisodeEventKind, GroupStatus, RecorderStatus,
-    Stage, Tick,
+    RunAction, RunControl, Stage, Tick,
 };
 use teleop_runtime::Resume;
 
@@ -142,6 +142,12 @@ pub struct Monitor {
     pub down: Vec<Process>,
     /// The last driver swap, as the status line shows it.
     pub last_swap: Option<String>,
+    /// Since when the group is paused on request (monotonic ns).
+    pub paused_since_ns: Option<u64>,
+    /// Pauses on request so far.
+    pub pauses: u64,
+    /// Time spent paused, not counting a pause in progress (ns).
+    pub paused_ns: u64,
 }
 
 impl Default for Monitor {
@@ -178,7 +184,37 @@ impl Monitor {
             restarts: 0,
             down: Vec::new(),
             last_swap: None,
+            paused_since_ns: None,
+            pauses: 0,
+            paused_ns: 0,
         }
+    }
+
+    /// A person asked to pause or resume (reset and skip show as the
+    /// episode's end). A pause is no gap in the commands: the gap counts
+    /// again from the first command after it.
+    pub fn on_run_control(&mut self, control: &RunControl, now_ns: u64) {
+        match control.action() {
+            Some(RunAction::Pause) if self.paused_since_ns.is_none() => {
+                self.paused_since_ns = Some(now_ns);
+                self.pauses += 1;
+            }
+            Some(RunAction::Resume) => {
+                if let Some(since) = self.paused_since_ns.take() {
+                    self.paused_ns += now_ns.saturating_sub(since);
+                }
+                self.last_command_ns = None;
+            }
+            _ => {}
+        }
+    }
+
+    /// Episodes ended on a person's request (reset or skip).
+    pub fn episodes_on_request(&self) -> u64 {
+        self.episodes
+            .iter()
+            .filter(|e| e.flags & EpisodeEvent::ON_REQUEST != 0)
+            .count() as u64
     }
 
     /// A tick went out.
@@ -239,6 +275,7 @@ impl Monitor {
             next_episode: self.last_episode.map_or(0, |e| e + 1),
             completed_episodes: self.episodes_completed(),
             lost_episode: self.episode_in_progress,
+            paused: self.paused_since_ns.is_some(),
         }
     }
 
@@ -343,6 +380,8 @@ impl Monitor {
             gamma,
             down: self.down.len() as u32,
             assist_lost: u32::from(self.assist_lost_at_s.is_some()),
+            paused: u32::from(self.paused_since_ns.is_some()),
+            _reserved: 0,
         }
     }
 
@@ -379,6 +418,9 @@ impl Monitor {
         }
         if let Some(swap) = &self.last_swap {
             agent.push_str(&format!("  {swap}"));
+        }
+        if self.paused_since_ns.is_some() {
+            agent.push_str("  PAUSED");
         }
         format!(
             "{elapsed_s:6.1}s  ticks {} ({:.0}/s)  misses {}  tick->cmd p50 {:.2} p99 {:.2} p99.9 {:.2} max {:.2} ms  episodes {ended}{budget}  success {success:.0}%  gamma {gamma:.2}{agent}",
@@ -509,6 +551,7 @@ mod tests {
                 next_episode: 2,
                 completed_episodes: 1,
                 lost_episode: Some(1),
+                paused: false,
             }
         );
         // The replacement clock counts its misses from 0 again.
@@ -544,5 +587,41 @@ mod tests {
             ..Default::default()
         });
         assert!(m.recorder_caught_up());
+    }
+
+    #[test]
+    fn a_pause_is_counted_said_and_no_command_gap() {
+        let mut m = Monitor::new();
+        let control = |action: RunAction| RunControl {
+            action: action as u32,
+            ..Default::default()
+        };
+        let mut receipt = CommandReceipt::default();
+        receipt.stamps.mark(Stage::CommandReceived, 1_000_000);
+        m.on_receipt(&receipt);
+        m.on_run_control(&control(RunAction::Pause), 2_000_000);
+        assert!(m.resume().paused, "a replacement clock starts paused");
+        assert_eq!(m.group_status(1.0, 0, 0.0).paused, 1);
+        assert!(m.status_line(1.0, 0, 0.0).contains("PAUSED"));
+        m.on_run_control(&control(RunAction::Resume), 3_002_000_000);
+        receipt.stamps.mark(Stage::CommandReceived, 3_003_000_000);
+        m.on_receipt(&receipt);
+        receipt.stamps.mark(Stage::CommandReceived, 3_004_000_000);
+        m.on_receipt(&receipt);
+        assert_eq!(m.max_command_gap_ns, 1_000_000, "the pause is not a gap");
+        assert_eq!((m.pauses, m.paused_ns), (1, 3_000_000_000));
+        assert!(!m.resume().paused && !m.status_line(1.0, 0, 0.0).contains("PAUSED"));
+        // Skipped and reset episodes are told apart from a driver's abort.
+        m.on_episode(&EpisodeEvent {
+            kind: EpisodeEventKind::Aborted as u32,
+            flags: EpisodeEvent::ON_REQUEST,
+            ..Default::default()
+        });
+        m.on_episode(&EpisodeEvent {
+            kind: EpisodeEventKind::Aborted as u32,
+            episode: 1,
+            ..Default::default()
+        });
+        assert_eq!((m.episodes_aborted(), m.episodes_on_request()), (2, 1));
     }
 }

@@ -19,6 +19,9 @@ pub struct EpisodeOutcome {
     pub seed: u64,
     /// `succeeded`, `timed-out` or `aborted`.
     pub outcome: String,
+    /// Whether it was aborted on a person's request (reset or skip),
+    /// not because its driver stopped.
+    pub on_request: bool,
     /// Ticks it lasted.
     pub steps: u64,
 }
@@ -56,8 +59,15 @@ pub struct RunSummary {
     pub held_ticks: u64,
     /// Episodes, in order (aborted ones included).
     pub episodes: Vec<EpisodeOutcome>,
-    /// Episodes aborted because their driver stopped (not in the budget).
+    /// Episodes aborted because their driver stopped or on a person's
+    /// request (not in the budget).
     pub episodes_aborted: u64,
+    /// Of those, ended on request (reset or skip).
+    pub episodes_on_request: u64,
+    /// Pauses on request.
+    pub pauses: u64,
+    /// Time spent paused (s); the command gap leaves it out.
+    pub paused_s: f64,
     /// Fraction of the completed (not aborted) episodes that succeeded.
     pub success_rate: f64,
     /// Episodes the recorder wrote.
@@ -111,6 +121,7 @@ impl RunSummary {
                     .unwrap_or("unknown")
                     .to_owned(),
                 steps: e.steps,
+                on_request: e.flags & shared_types::EpisodeEvent::ON_REQUEST != 0,
             })
             .collect();
         let completed = monitor.episodes_completed();
@@ -139,6 +150,9 @@ impl RunSummary {
             held_ticks: monitor.held_ticks.total(),
             episodes,
             episodes_aborted: monitor.episodes_aborted(),
+            episodes_on_request: monitor.episodes_on_request(),
+            pauses: monitor.pauses,
+            paused_s: monitor.paused_ns as f64 / 1e9,
             success_rate,
             episodes_written: monitor.episodes_written.total(),
             episodes_discarded: monitor.episodes_discarded.total(),
@@ -218,10 +232,22 @@ impl RunSummary {
         if let Some(plot) = &self.latency_plot {
             agent.push_str(&format!("\n  latency plot: {}", plot.display()));
         }
-        if self.episodes_aborted > 0 {
+        if self.episodes_aborted > self.episodes_on_request {
             agent.push_str(&format!(
                 "\n  {} episodes aborted (driver stopped), not counted",
-                self.episodes_aborted
+                self.episodes_aborted - self.episodes_on_request
+            ));
+        }
+        if self.episodes_on_request > 0 {
+            agent.push_str(&format!(
+                "\n  {} episodes reset or skipped on request, not counted",
+                self.episodes_on_request
+            ));
+        }
+        if self.pauses > 0 {
+            agent.push_str(&format!(
+                "\n  paused {} times, {:.1} s in all",
+                self.pauses, self.paused_s
             ));
         }
         format!(

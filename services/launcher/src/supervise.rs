@@ -104,6 +104,7 @@ pub fn supervise(
         recorder_status: ctx.inbox_for::<RecorderStatus>(ServiceId::RecorderStatus, me)?,
     };
     let controls = ctx.inbox_for::<shared_types::ControlUpdate>(ServiceId::Control, me)?;
+    let run_controls = ctx.inbox_for::<shared_types::RunControl>(ServiceId::RunControl, me)?;
     let swap_requests = ctx.inbox_for::<DriverSwap>(ServiceId::DriverSwap, me)?;
     let group_status = ctx.outbox_for::<GroupStatus>(ServiceId::GroupStatus, me)?;
     let mut gamma = profile.agent.gamma;
@@ -175,6 +176,18 @@ pub fn supervise(
         {
             gamma = update.gamma;
         }
+        // Before the receipts: the first command after a resume starts the
+        // command gap afresh.
+        run_controls.for_each(|c| {
+            let was = monitor.paused_since_ns.is_some();
+            monitor.on_run_control(c, shared_types::monotonic_ns());
+            if monitor.paused_since_ns.is_some() != was && !quiet && !tty {
+                eprintln!(
+                    "teleop: {} on request",
+                    if was { "resumed" } else { "paused" }
+                );
+            }
+        })?;
         inboxes.read(&mut monitor, &mut group)?;
         if started.is_none() && monitor.ticks > 0 {
             started = Some(Instant::now());

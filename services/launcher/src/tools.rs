@@ -1,12 +1,13 @@
-//! The launcher's clients of a running group: `teleop set-gamma` and
-//! `teleop swap-driver` join the group under its prefix for a moment, send
-//! their request and wait until it shows in the loop.
+//! The launcher's clients of a running group: `teleop set-gamma`,
+//! `teleop swap-driver` and `teleop control` join the group under its
+//! prefix for a moment, send their request and wait until it shows in the
+//! loop.
 
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
-use shared_types::DriverKind;
 use shared_types::graph::{Process, Role, ServiceId};
+use shared_types::{DriverKind, EpisodeEvent, EpisodeEventKind, RunAction};
 use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
 
 use crate::swap_lock::SwapLock;
@@ -134,5 +135,126 @@ pub fn swap_driver(prefix: &str, to: DriverKind) -> Result<SwapSeen> {
     anyhow::bail!(
         "the swap to {} was requested but no observation from it arrived within {SWAP_CONFIRM:?} (see the run's launcher and driver logs)",
         to.name()
+    )
+}
+
+/// What `teleop control` saw its request do.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ControlSeen {
+    /// Paused: no tick came for a while after the last one (or none came).
+    Paused {
+        /// The last tick seen before the pause, if any came.
+        last_tick: Option<u64>,
+    },
+    /// Ticking again from this tick.
+    Resumed {
+        /// The first tick after the request.
+        first_tick: u64,
+    },
+    /// The episode in progress ended on request.
+    Ended {
+        /// The episode that ended.
+        episode: u64,
+        /// The tick it ended at.
+        tick: u64,
+    },
+    /// The driver took a reset or skip, but no tick came to do it: the
+    /// group is paused and does it at its first tick after a resume.
+    Waiting,
+}
+
+/// How long `teleop control` waits for its request to show.
+const CONTROL_CONFIRM: Duration = Duration::from_secs(3);
+
+/// `teleop control`: sends `action` to the group under `prefix` and waits
+/// until the loop shows it: no more ticks (pause), a tick (resume), or
+/// the episode's end on request (reset, skip); a pause or resume also
+/// waits for the launcher's status to show it (the launcher reads requests
+/// every 20 ms, and a request lives in the memory of this process). A reset or skip while paused
+/// waits for the resume: [`ControlSeen::Waiting`] once no tick came for a
+/// second (the driver has the request by then: it wakes on it).
+pub fn run_control(prefix: &str, action: RunAction) -> Result<ControlSeen> {
+    let ctx = IpcContext::new(Process::RunControl.name(), prefix)?;
+    let me = Process::RunControl.role();
+    let ticks = ctx.inbox_for::<shared_types::Tick>(ServiceId::Tick, me)?;
+    let episodes = ctx.inbox_for::<EpisodeEvent>(ServiceId::EpisodeEvent, me)?;
+    let status = ctx.inbox_for::<shared_types::GroupStatus>(ServiceId::GroupStatus, me)?;
+    let requests = ctx.outbox_for::<shared_types::RunControl>(ServiceId::RunControl, me)?;
+    if requests.subscribers() == 0 {
+        anyhow::bail!(
+            "no group is running under iceoryx2 prefix {prefix:?} (nothing listens on {})",
+            ServiceId::RunControl
+        );
+    }
+    requests.send(&shared_types::RunControl {
+        sequence: shared_types::monotonic_ns(),
+        action: action as u32,
+        _reserved: 0,
+    })?;
+    let waitset = new_waitset()?;
+    let _ticks = waitset
+        .attach_notification(ticks.listener())
+        .context("attaching ticks")?;
+    let _episodes = waitset
+        .attach_notification(episodes.listener())
+        .context("attaching episode events")?;
+    let sent = Instant::now();
+    let mut last_tick: Option<(u64, Instant, u64)> = None;
+    // The launcher shows a pause or resume once it has read the request:
+    // this process (which holds the request) may then exit.
+    let mut launcher_paused = None;
+    while sent.elapsed() < CONTROL_CONFIRM {
+        if !wait_for_events(&waitset, Some(Duration::from_millis(20)))? {
+            anyhow::bail!("interrupted before the {} was confirmed", action.name());
+        }
+        ticks.drain_events();
+        episodes.drain_events();
+        let mut ended = None;
+        episodes.for_each(|e| {
+            if e.kind == EpisodeEventKind::Aborted as u32 && e.flags & EpisodeEvent::ON_REQUEST != 0
+            {
+                ended = Some((e.episode, e.tick));
+            }
+        })?;
+        ticks.for_each(|t| last_tick = Some((t.tick, Instant::now(), t.period_ns)))?;
+        if let Some(s) = status.latest()? {
+            launcher_paused = Some(s.paused != 0);
+        }
+        let quiet_for = |period_ns: u64| {
+            // Three periods, and at least a tenth of a second.
+            Duration::from_nanos(period_ns.saturating_mul(3)).max(Duration::from_millis(100))
+        };
+        match action {
+            RunAction::Pause if launcher_paused != Some(true) => {}
+            RunAction::Resume if launcher_paused != Some(false) => {}
+            RunAction::Pause => match last_tick {
+                Some((tick, at, period)) if at.elapsed() >= quiet_for(period) => {
+                    return Ok(ControlSeen::Paused {
+                        last_tick: Some(tick),
+                    });
+                }
+                None if sent.elapsed() >= Duration::from_secs(1) => {
+                    return Ok(ControlSeen::Paused { last_tick: None });
+                }
+                _ => {}
+            },
+            RunAction::Resume => {
+                if let Some((tick, _, _)) = last_tick {
+                    return Ok(ControlSeen::Resumed { first_tick: tick });
+                }
+            }
+            RunAction::ResetEpisode | RunAction::SkipEpisode => {
+                if let Some((episode, tick)) = ended {
+                    return Ok(ControlSeen::Ended { episode, tick });
+                }
+                if last_tick.is_none() && sent.elapsed() >= Duration::from_secs(1) {
+                    return Ok(ControlSeen::Waiting);
+                }
+            }
+        }
+    }
+    anyhow::bail!(
+        "{} was sent but the loop did not show it within {CONTROL_CONFIRM:?} (is the group ticking, with an episode in progress?)",
+        action.name()
     )
 }

@@ -187,12 +187,18 @@ impl EpisodeAssembler {
         self.started.remove(&event.episode);
         self.mark_concluded(event.episode);
         if kind == EpisodeEventKind::Aborted {
-            // Its driver stopped mid-episode: whatever arrived is dropped.
+            // Its driver stopped mid-episode, or a person ended it: whatever
+            // arrived is dropped.
             let before = self.rows.len();
             self.rows.retain(|_, r| r.episode != event.episode);
+            let reason = if event.flags & EpisodeEvent::ON_REQUEST != 0 {
+                "aborted on request (reset or skipped by the operator)"
+            } else {
+                "aborted (its driver stopped mid-episode)"
+            };
             return Some(Err(Discarded {
                 episode: event.episode,
-                reason: "aborted (its driver stopped mid-episode)".to_owned(),
+                reason: reason.to_owned(),
                 missing_rows: (before - self.rows.len()) as u64,
             }));
         }

@@ -20,11 +20,15 @@ pub struct Resume {
     /// An episode that started but will never end (its driver died): the
     /// new driver announces it as aborted, so every stage drops it.
     pub lost_episode: Option<u64>,
+    /// The group was paused on request: a replacement clock starts paused.
+    pub paused: bool,
 }
 
 /// A `--resume` value could not be read.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("bad --resume value {value:?}: {reason} (expected tick=N,episode=N,completed=N[,lost=N])")]
+#[error(
+    "bad --resume value {value:?}: {reason} (expected tick=N,episode=N,completed=N[,lost=N][,paused])"
+)]
 pub struct ResumeParseError {
     value: String,
     reason: String,
@@ -47,6 +51,9 @@ impl fmt::Display for Resume {
         if let Some(lost) = self.lost_episode {
             write!(f, ",lost={lost}")?;
         }
+        if self.paused {
+            write!(f, ",paused")?;
+        }
         Ok(())
     }
 }
@@ -62,6 +69,10 @@ impl FromStr for Resume {
         let mut out = Resume::default();
         let mut seen = [false; 3];
         for part in s.split(',') {
+            if part == "paused" {
+                out.paused = true;
+                continue;
+            }
             let (key, value) = part
                 .split_once('=')
                 .ok_or_else(|| err(format!("{part:?} is not key=value")))?;
@@ -99,6 +110,14 @@ mod tests {
                 next_episode: 5,
                 completed_episodes: 3,
                 lost_episode: Some(4),
+                paused: false,
+            },
+            Resume {
+                next_tick: 7,
+                next_episode: 1,
+                completed_episodes: 0,
+                lost_episode: None,
+                paused: true,
             },
         ] {
             assert_eq!(r.to_string().parse::<Resume>(), Ok(r));

@@ -30,6 +30,33 @@ fn main() -> Result<()> {
             eprintln!("gamma {gamma} in force under {prefix} from tick {tick}");
             Ok(())
         }
+        LaunchArgs::Control { prefix, action } => {
+            use teleop_launcher::tools::ControlSeen;
+            match teleop_launcher::tools::run_control(&prefix, action)? {
+                ControlSeen::Paused {
+                    last_tick: Some(tick),
+                } => eprintln!("paused under {prefix} after tick {tick}"),
+                ControlSeen::Paused { last_tick: None } => {
+                    eprintln!("paused under {prefix} (no tick came since the request)")
+                }
+                ControlSeen::Resumed { first_tick } => {
+                    eprintln!("ticking again under {prefix} from tick {first_tick}")
+                }
+                ControlSeen::Ended { episode, tick } => eprintln!(
+                    "episode {episode} ended on request at tick {tick}: {}",
+                    if action == shared_types::RunAction::ResetEpisode {
+                        "it starts again from its first state"
+                    } else {
+                        "the next one starts"
+                    }
+                ),
+                ControlSeen::Waiting => eprintln!(
+                    "{} taken; no tick is coming (paused?): it is done at the first tick after a resume",
+                    action.name()
+                ),
+            }
+            Ok(())
+        }
         LaunchArgs::SwapDriver { prefix, driver } => {
             let seen = teleop_launcher::tools::swap_driver(&prefix, driver)?;
             let from = if seen.gap_from_observation {
