@@ -56,7 +56,7 @@ fn teleop_eval_writes_the_table_and_refuses_bad_arguments() {
         assert!(!out.status.success(), "{args:?}");
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert!(
-            stderr.contains("need a model") || stderr.contains("unknown profile"),
+            stderr.contains("need a model") || stderr.contains("unknown operator"),
             "{args:?}: {stderr}"
         );
     }

@@ -276,27 +276,33 @@ fn raw_block(
     Ok(())
 }
 
-fn main() -> Result<()> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    if args.first().map(String::as_str) == Some("--echo") {
-        let (Some(mode), Some(prefix)) = (args.get(1), args.get(2)) else {
-            bail!("--echo MODE PREFIX [WORK_NS]")
-        };
-        let work_ns = args.get(3).and_then(|w| w.parse().ok()).unwrap_or(0);
+/// One IPC hop between two real processes, the typed path against raw
+/// iceoryx2 events.
+#[derive(Debug, clap::Parser)]
+#[command(name = "teleop-bench-ipc", version)]
+struct Cli {
+    /// Round trips in all, over the blocks.
+    #[arg(long, value_name = "N", default_value_t = 20_000)]
+    round_trips: usize,
+    /// Interleaved blocks of each kind.
+    #[arg(long, value_name = "B", default_value_t = 5)]
+    blocks: usize,
+    /// Internal: be the echo peer (MODE PREFIX [WORK_NS]).
+    #[arg(long, hide = true, num_args = 2..=3, value_names = ["MODE", "PREFIX", "WORK_NS"])]
+    echo: Vec<String>,
+}
+
+fn main() -> std::process::ExitCode {
+    use clap::Parser as _;
+    teleop_runtime::cli::exit_code(run(Cli::parse()))
+}
+
+fn run(cli: Cli) -> Result<()> {
+    if let [mode, prefix, rest @ ..] = cli.echo.as_slice() {
+        let work_ns = rest.first().and_then(|w| w.parse().ok()).unwrap_or(0);
         return echo(mode, prefix, work_ns);
     }
-    let mut round_trips = 20_000usize;
-    let mut blocks = 5usize;
-    let mut it = args.iter();
-    while let Some(a) = it.next() {
-        match a.as_str() {
-            "--round-trips" => round_trips = it.next().context("--round-trips N")?.parse()?,
-            "--blocks" => blocks = it.next().context("--blocks B")?.parse()?,
-            other => bail!(
-                "unknown argument {other:?}\nusage: teleop-bench-ipc [--round-trips N] [--blocks B]"
-            ),
-        }
-    }
+    let (round_trips, blocks) = (cli.round_trips, cli.blocks);
     iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
     let per_block = (round_trips / blocks.max(1)).max(100);
     let mut typed = histogram();

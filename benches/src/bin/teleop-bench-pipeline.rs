@@ -4,11 +4,16 @@
 //! breakdown) for fixed-rate 20 Hz with the assist at gamma 0.5, 100 Hz and
 //! 1 kHz without it, and the lockstep throughput.
 //!
-//! `teleop-bench-pipeline [--seconds-20hz S] [--seconds-100hz S] [--seconds-1khz S] [--seconds-lockstep S] [--model PATH] [--spin-us N,N..] [--quick]`
+//! `teleop-bench-pipeline [--seconds-20hz S] [--seconds-100hz S] [--seconds-1khz S] [--seconds-lockstep S] [--model PATH] [--spin-us N,N..] [--console off,on,page] [--quick]`
 //!
 //! Defaults: 30 s, 60 s, 60 s and 20 s. `--spin-us` runs each fixed-rate
 //! case once per `realtime.spin-us` value, one after the other (default:
-//! the profile's), so the values compare within one run. The assist case uses `--model`
+//! the profile's), so the values compare within one run. `--console` does
+//! the same for the console: `off` (default), `on` (the console runs, no
+//! page open) and `page` (a headless Chromium keeps the page open for the
+//! run: `node tests/browser/watch.mjs`, which needs Debian's chromium and
+//! `npm ci --prefix tests/browser`; it prints the frames the page received
+//! and drew a second). The assist case uses `--model`
 //! (default `models/default.safetensors`, the deploy script's), and when it
 //! is missing bootstraps a small one in the scratch directory (10 episodes:
 //! the latency depends on the network's size, not on how well it learned).
@@ -21,6 +26,54 @@ use std::process::Command;
 use anyhow::{Context, Result, bail};
 use serde_json::Value;
 
+/// Whether the console runs, and a page watches it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Console {
+    Off,
+    On,
+    Page,
+}
+
+impl Console {
+    fn parse(text: &str) -> Result<Self, String> {
+        Ok(match text {
+            "off" => Console::Off,
+            "on" => Console::On,
+            "page" => Console::Page,
+            other => return Err(format!("{other:?} is not off, on or page")),
+        })
+    }
+
+    fn suffix(self) -> &'static str {
+        match self {
+            Console::Off => "",
+            Console::On => " console",
+            Console::Page => " console+page",
+        }
+    }
+}
+
+/// A port free right now on loopback.
+fn free_port() -> Result<u16> {
+    Ok(std::net::TcpListener::bind("127.0.0.1:0")?
+        .local_addr()?
+        .port())
+}
+
+/// Whether the console on `port` serves its page.
+fn page_served(port: u16) -> bool {
+    use std::io::{Read, Write};
+    let Ok(mut s) = std::net::TcpStream::connect(("127.0.0.1", port)) else {
+        return false;
+    };
+    let _ = s.set_read_timeout(Some(std::time::Duration::from_secs(1)));
+    let request = format!("GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nConnection: close\r\n\r\n");
+    let mut buf = [0u8; 64];
+    s.write_all(request.as_bytes()).is_ok()
+        && s.read(&mut buf)
+            .is_ok_and(|n| String::from_utf8_lossy(&buf[..n]).contains(" 200 "))
+}
+
 struct Case {
     name: &'static str,
     mode: &'static str,
@@ -30,22 +83,67 @@ struct Case {
     assist: Option<PathBuf>,
 }
 
-/// The profile with `realtime.spin-us` set to `spin_us` (None: as it is).
-fn profile_with_spin(profile: &Path, spin_us: Option<u32>, scratch: &Path) -> Result<PathBuf> {
-    let Some(spin) = spin_us else {
+/// The profile with `realtime.spin-us` set to `spin_us` (None: as it is)
+/// and the console on `console_port` (None: as it is).
+fn profile_with(
+    profile: &Path,
+    spin_us: Option<u32>,
+    console_port: Option<u16>,
+    scratch: &Path,
+) -> Result<PathBuf> {
+    if spin_us.is_none() && console_port.is_none() {
         return Ok(profile.to_owned());
-    };
-    let text = std::fs::read_to_string(profile)
+    }
+    let mut text = std::fs::read_to_string(profile)
         .with_context(|| format!("reading {}", profile.display()))?;
-    if text.lines().any(|l| l.trim() == "[realtime]") {
+    for (table, flag) in [("[realtime]", "--spin-us"), ("[console]", "--console")] {
+        if text.lines().any(|l| l.trim() == table) {
+            bail!(
+                "{} has a {table} table: set it there instead of {flag}",
+                profile.display()
+            );
+        }
+    }
+    if let Some(spin) = spin_us {
+        text.push_str(&format!("\n[realtime]\nspin-us = {spin}\n"));
+    }
+    if let Some(port) = console_port {
+        text.push_str(&format!(
+            "\n[console]\nenabled = true\nbind = \"127.0.0.1:{port}\"\n"
+        ));
+    }
+    let path = scratch.join(format!(
+        "profile-spin-{}-console-{}.toml",
+        spin_us.map_or("default".to_owned(), |s| s.to_string()),
+        console_port.unwrap_or(0)
+    ));
+    std::fs::write(&path, text)?;
+    Ok(path)
+}
+
+/// Keeps a headless page on the console at `port` for `seconds` (once it
+/// serves); its JSON line (frames received and drawn a second).
+fn watch_page(root: &Path, port: u16, seconds: f64) -> Result<Value> {
+    let start = std::time::Instant::now();
+    while !page_served(port) {
+        if start.elapsed() > std::time::Duration::from_secs(60) {
+            bail!("the console did not serve its page on port {port} within 60 s");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    let out = Command::new("node")
+        .arg(root.join("tests/browser/watch.mjs"))
+        .args(["--url", &format!("http://127.0.0.1:{port}/")])
+        .args(["--seconds", &format!("{}", (seconds - 3.0).max(1.0))])
+        .output()
+        .context("running node tests/browser/watch.mjs (needs node, chromium and npm ci --prefix tests/browser)")?;
+    if !out.status.success() {
         bail!(
-            "{} has a [realtime] table: set spin-us there instead of --spin-us",
-            profile.display()
+            "the page watcher failed: {}",
+            String::from_utf8_lossy(&out.stderr).trim()
         );
     }
-    let path = scratch.join(format!("profile-spin-{spin}.toml"));
-    std::fs::write(&path, format!("{text}\n[realtime]\nspin-us = {spin}\n"))?;
-    Ok(path)
+    serde_json::from_slice(&out.stdout).context("the page watcher's JSON")
 }
 
 fn run_case(launcher: &Path, profile: &Path, case: &Case, scratch: &Path) -> Result<Value> {
@@ -100,43 +198,61 @@ fn run_case(launcher: &Path, profile: &Path, case: &Case, scratch: &Path) -> Res
     Ok(serde_json::from_str(&text)?)
 }
 
-fn main() -> Result<()> {
-    let mut secs = (60.0, 60.0, 20.0);
-    let mut secs_20hz = 30.0;
-    let mut model: Option<PathBuf> = None;
-    let mut spins: Vec<Option<u32>> = vec![None];
-    let mut args = std::env::args().skip(1);
-    while let Some(a) = args.next() {
-        let mut num = |name: &str| -> Result<f64> {
-            args.next()
-                .with_context(|| format!("{name} needs seconds"))?
-                .parse()
-                .with_context(|| name.to_owned())
-        };
-        match a.as_str() {
-            "--seconds-20hz" => secs_20hz = num("--seconds-20hz")?,
-            "--model" => model = Some(args.next().context("--model needs a path")?.into()),
-            "--spin-us" => {
-                let list = args.next().context("--spin-us needs values")?;
-                spins = list
-                    .split(',')
-                    .map(|v| v.trim().parse().map(Some))
-                    .collect::<Result<_, _>>()
-                    .with_context(|| format!("--spin-us {list:?}: expected N,N.."))?;
-            }
-            "--seconds-100hz" => secs.0 = num("--seconds-100hz")?,
-            "--seconds-1khz" => secs.1 = num("--seconds-1khz")?,
-            "--seconds-lockstep" => secs.2 = num("--seconds-lockstep")?,
-            "--quick" => {
-                secs = (10.0, 10.0, 5.0);
-                // An episode takes about 10 s at 20 Hz: the breakdown needs one.
-                secs_20hz = 25.0;
-            }
-            other => bail!(
-                "unknown argument {other:?}\nusage: teleop-bench-pipeline [--seconds-20hz S] [--seconds-100hz S] [--seconds-1khz S] [--seconds-lockstep S] [--model PATH] [--spin-us N,N..] [--quick]"
-            ),
-        }
+/// The pipeline bench: the whole group through the launcher, per case
+/// tick-to-command percentiles, misses and every hop.
+#[derive(Debug, clap::Parser)]
+#[command(name = "teleop-bench-pipeline", version)]
+struct Cli {
+    /// Seconds of the 20 Hz case with the assist at gamma 0.5.
+    #[arg(long, value_name = "S", default_value_t = 30.0)]
+    seconds_20hz: f64,
+    /// Seconds of the 100 Hz case.
+    #[arg(long, value_name = "S", default_value_t = 60.0)]
+    seconds_100hz: f64,
+    /// Seconds of the 1 kHz case.
+    #[arg(long, value_name = "S", default_value_t = 60.0)]
+    seconds_1khz: f64,
+    /// Seconds of each lockstep case.
+    #[arg(long, value_name = "S", default_value_t = 20.0)]
+    seconds_lockstep: f64,
+    /// The 20 Hz case's model (default: models/default.safetensors,
+    /// bootstrapped into the scratch directory when missing).
+    #[arg(long, value_name = "PATH")]
+    model: Option<PathBuf>,
+    /// Run each fixed-rate case once per realtime.spin-us value.
+    #[arg(long, value_name = "N,N..", value_delimiter = ',')]
+    spin_us: Vec<u32>,
+    /// Run each fixed-rate case once per console setting: off, on (no
+    /// page) or page (a headless Chromium watching).
+    #[arg(long, value_name = "off,on,page", value_delimiter = ',', default_value = "off", value_parser = Console::parse)]
+    console: Vec<Console>,
+    /// 10 s, 10 s and 5 s (25 s at 20 Hz, so an episode completes).
+    #[arg(long)]
+    quick: bool,
+}
+
+fn main() -> std::process::ExitCode {
+    use clap::Parser as _;
+    teleop_runtime::cli::exit_code(run(Cli::parse()))
+}
+
+fn run(cli: Cli) -> Result<()> {
+    let (mut secs, mut secs_20hz) = (
+        (cli.seconds_100hz, cli.seconds_1khz, cli.seconds_lockstep),
+        cli.seconds_20hz,
+    );
+    if cli.quick {
+        secs = (10.0, 10.0, 5.0);
+        // An episode takes about 10 s at 20 Hz: the breakdown needs one.
+        secs_20hz = 25.0;
     }
+    let model = cli.model;
+    let spins: Vec<Option<u32>> = if cli.spin_us.is_empty() {
+        vec![None]
+    } else {
+        cli.spin_us.into_iter().map(Some).collect()
+    };
+    let consoles = cli.console;
     let exe = std::env::current_exe()?;
     let bin_dir = exe.parent().context("bench executable has no directory")?;
     let launcher = bin_dir.join("teleop");
@@ -210,23 +326,51 @@ fn main() -> Result<()> {
         "cpu %"
     );
     let mut breakdowns = Vec::new();
+    let mut pages = Vec::new();
     let runs = cases.iter().flat_map(|case| {
-        // Spinning is for fixed-rate runs only (the loop is busy in lockstep).
-        let spins = if case.mode == "fixed-rate" {
-            spins.clone()
+        // Spinning and the console are for fixed-rate runs only (the loop
+        // is busy in lockstep).
+        let (spins, consoles) = if case.mode == "fixed-rate" {
+            (spins.clone(), consoles.clone())
         } else {
-            vec![None]
+            (vec![None], vec![Console::Off])
         };
-        spins.into_iter().map(move |spin| (case, spin))
+        spins.into_iter().flat_map(move |spin| {
+            consoles
+                .clone()
+                .into_iter()
+                .map(move |console| (case, spin, console))
+        })
     });
-    for (case, spin) in runs {
+    for (case, spin, console) in runs {
         let name = match spin {
-            Some(us) => format!("{} spin{us}", case.name),
-            None => case.name.to_owned(),
+            Some(us) => format!("{} spin{us}{}", case.name, console.suffix()),
+            None => format!("{}{}", case.name, console.suffix()),
         };
         eprintln!("running {name} for {} s ...", case.seconds);
-        let profile = profile_with_spin(&profile, spin, &scratch)?;
-        let s = run_case(&launcher, &profile, case, &scratch)?;
+        let port = (console != Console::Off).then(free_port).transpose()?;
+        let profile = profile_with(&profile, spin, port, &scratch)?;
+        let (s, page) = std::thread::scope(|scope| -> Result<(Value, Option<Value>)> {
+            let watcher = match (console, port) {
+                (Console::Page, Some(port)) => {
+                    let root = &root;
+                    Some(scope.spawn(move || watch_page(root, port, case.seconds)))
+                }
+                _ => None,
+            };
+            let s = run_case(&launcher, &profile, case, &scratch)?;
+            let page = match watcher {
+                Some(w) => Some(
+                    w.join()
+                        .map_err(|_| anyhow::anyhow!("the page watcher panicked"))??,
+                ),
+                None => None,
+            };
+            Ok((s, page))
+        })?;
+        if let Some(page) = page {
+            pages.push((name.clone(), page));
+        }
         breakdowns.push((name.clone(), s["stage_breakdown"].clone()));
         let l = &s["tick_to_command_ns"];
         let ms = |v: &Value| v.as_f64().unwrap_or(0.0) / 1e6;
@@ -250,6 +394,18 @@ fn main() -> Result<()> {
     println!(
         "tick->command: the clock's tick stamp to the command's arrival at the driver (the physics runs ahead of the tick, after the command's receipt)"
     );
+    if !pages.is_empty() {
+        println!(
+            "\nthe console's page (headless Chromium, WebGL in software where there is no GPU):"
+        );
+        for (name, page) in &pages {
+            println!(
+                "{name:<23} {:.1} frames received a second, {:.1} drawn",
+                page["frames_per_s"].as_f64().unwrap_or(0.0),
+                page["drawn_per_s"].as_f64().unwrap_or(0.0)
+            );
+        }
+    }
     println!("\nper hop, from the stage stamps of the recorded episodes (us: p50 / p99 / p99.9):");
     for (name, hops) in breakdowns {
         let us = |v: &Value| v.as_f64().unwrap_or(0.0) / 1e3;

@@ -3,67 +3,61 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use teleop_profile::{OperatorSkill, Profile};
 
 use crate::eval::{DEFAULT_EVAL_SEED, EvalSpec, run, to_markdown, write_results};
 
-/// The usage line.
-pub const USAGE: &str = "usage: teleop eval --profile PATH [--model PATH] [--operators skilled,unskilled] [--gammas 0,0.25,0.5,0.75] [--autonomous] [--episodes N (40)] [--seed N] [--out DIR]";
+/// `teleop eval`'s arguments.
+#[derive(Debug, Clone, PartialEq, clap::Args)]
+pub struct EvalArgs {
+    /// The profile (task, rate, agent).
+    #[arg(long, value_name = "PATH")]
+    pub profile: PathBuf,
+    /// The policy's model file (default: the profile's).
+    #[arg(long, value_name = "PATH")]
+    pub model: Option<PathBuf>,
+    /// The surrogate operators, one row of cells each.
+    #[arg(long, value_name = "NAME,..", value_delimiter = ',', default_value = "skilled", value_parser = parse_operator)]
+    pub operators: Vec<OperatorSkill>,
+    /// The gammas, one column of cells each.
+    #[arg(long, value_name = "G,..", value_delimiter = ',', default_value = "0")]
+    pub gammas: Vec<f32>,
+    /// Also the policy alone, with no operator.
+    #[arg(long)]
+    pub autonomous: bool,
+    /// Episodes per cell.
+    #[arg(long, value_name = "N", default_value_t = 40)]
+    pub episodes: u64,
+    /// The evaluation's run seed (held out from training).
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_EVAL_SEED)]
+    pub seed: u64,
+    /// Where results.json and results.md go.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
 
-/// Parses `args` (after `eval`), runs the grid with progress on stderr,
-/// prints the markdown table and writes the files into `--out`.
-pub fn main(args: impl IntoIterator<Item = String>) -> Result<()> {
-    let mut args = args.into_iter();
-    let mut profile_path = None;
-    let mut model: Option<PathBuf> = None;
-    let mut operators = vec![OperatorSkill::Skilled];
-    let mut gammas = vec![0.0];
-    let mut autonomous = false;
-    let mut episodes = 40;
-    let mut seed = DEFAULT_EVAL_SEED;
-    let mut out: Option<PathBuf> = None;
-    while let Some(arg) = args.next() {
-        let mut value = || {
-            args.next()
-                .with_context(|| format!("{arg} needs a value\n{USAGE}"))
-        };
-        match arg.as_str() {
-            "--profile" => profile_path = Some(PathBuf::from(value()?)),
-            "--model" => model = Some(PathBuf::from(value()?)),
-            "--operators" => {
-                operators = value()?
-                    .split(',')
-                    .map(|o| match o {
-                        "skilled" => Ok(OperatorSkill::Skilled),
-                        "unskilled" => Ok(OperatorSkill::Unskilled),
-                        other => {
-                            bail!("--operators: unknown profile {other:?} (skilled, unskilled)")
-                        }
-                    })
-                    .collect::<Result<_>>()?
-            }
-            "--gammas" => {
-                gammas = value()?
-                    .split(',')
-                    .map(|g| {
-                        g.parse::<f32>()
-                            .with_context(|| format!("--gammas: {g:?} is not a number"))
-                    })
-                    .collect::<Result<_>>()?
-            }
-            "--autonomous" => autonomous = true,
-            "--episodes" => episodes = value()?.parse().context("--episodes takes a count")?,
-            "--seed" => seed = value()?.parse().context("--seed takes an integer")?,
-            "--out" => out = Some(PathBuf::from(value()?)),
-            "--help" | "-h" => {
-                println!("{USAGE}");
-                return Ok(());
-            }
-            other => bail!("unknown argument {other:?}\n{USAGE}"),
-        }
+fn parse_operator(text: &str) -> Result<OperatorSkill, String> {
+    match text {
+        "skilled" => Ok(OperatorSkill::Skilled),
+        "unskilled" => Ok(OperatorSkill::Unskilled),
+        other => Err(format!("unknown operator {other:?} (skilled, unskilled)")),
     }
-    let path = profile_path.with_context(|| format!("missing --profile\n{USAGE}"))?;
+}
+
+/// Runs the grid of `args` with progress on stderr, prints the markdown
+/// table and writes the files into `--out`.
+pub fn main(args: EvalArgs) -> Result<()> {
+    let EvalArgs {
+        profile: path,
+        model,
+        operators,
+        gammas,
+        autonomous,
+        episodes,
+        seed,
+        out,
+    } = args;
     let mut profile = Profile::load(&path)?;
     // The model of the command line, else the profile's.
     if let Some(m) = model {

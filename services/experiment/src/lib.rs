@@ -16,6 +16,7 @@
 
 pub mod eval;
 pub mod eval_cli;
+pub mod experiment_cli;
 pub mod metrics;
 
 use anyhow::{Context, Result};

@@ -1,74 +1,133 @@
-//! The launcher's command line.
+//! The launcher's command line (clap): `teleop` is the front door, one
+//! subcommand per job; the per-stage binaries are what it starts.
 
 use std::path::PathBuf;
+use std::time::Duration;
 
-use anyhow::{Context, Result, bail};
-use shared_types::DriverKind;
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand};
+use shared_types::{DriverKind, RunAction};
 use teleop_profile::{ClockModeSetting, OperatorSkill, Profile};
 
-/// Usage text.
-pub const USAGE: &str = "\
-usage: teleop run --profile PATH [options]
-       teleop check --profile PATH
-       teleop set-gamma --prefix NAME GAMMA    change gamma of a running group
-       teleop swap-driver --prefix NAME sim|hardware
-                                               replace the running group's driver
-       teleop control --prefix NAME pause|resume|reset|skip
-                                               pause or resume the running group's clock,
-                                               or end its episode and start it again
-                                               (reset) or the next one (skip)
-       teleop eval --profile PATH [--model PATH] [--operators ..] [--gammas ..]
-                   [--autonomous] [--episodes N] [--seed N] [--out DIR]
-                                               success, effort and alignment per cell
-       teleop learn --profile PATH --out DIR [--human-episodes N] [--round-episodes N]
-                    [--gammas ..] [--validation-episodes N] [--eval-episodes N] [--epochs N]
-                                               joint-learning rounds of rising gamma (resumable)
-       teleop report --out DIR [--profiles P,..] [--demos N] [--eval-episodes N]
-                     [--base-episodes N] [--extra-episodes N] [--epochs N] [--rate-hz HZ] [--jobs N]
-                                               the paper's Tables I-III, Figs. 1 and 4 (resumable)
-
-run options (each overrides the profile):
-  --episodes N          stop after N episodes (0: until Ctrl-C)
-  --seed N              run seed
-  --operator NAME       skilled | unskilled
-  --mode NAME           fixed-rate | lockstep
-  --rate-hz HZ          tick rate
-  --dataset DIR         dataset directory
-  --gamma G             control ratio in [0, 1]
-  --model PATH          agent model file
-  --bootstrap-episodes N  human-only episodes to collect and train on when
-                        the model file is missing (0: the model must exist)
-  --no-agent            human-only: no model, no assist, gamma 0
-  --runs-dir DIR        parent of the run directory
-  --duration-s SECONDS  stop after this long of ticking (0: no limit)
-  --prefix NAME         iceoryx2 prefix of the run (default: unique per run)
-  --quiet               no live status line, only the final summary";
+/// `teleop`: shared-control teleoperation with a diffusion assistive agent.
+#[derive(Debug, Parser)]
+#[command(
+    name = "teleop",
+    version,
+    propagate_version = true,
+    about = "Shared-control teleoperation: start the process group, steer it while it runs, evaluate, learn, run the paper's experiments."
+)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: LaunchArgs,
+}
 
 /// Profile fields the command line can override.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, Args)]
 pub struct Overrides {
-    /// `--episodes`.
+    /// Stop after N episodes (0: until Ctrl-C).
+    #[arg(long, value_name = "N")]
     pub episodes: Option<u64>,
-    /// `--seed`.
+    /// The run seed.
+    #[arg(long, value_name = "N")]
     pub seed: Option<u64>,
-    /// `--operator`.
+    /// The surrogate operator: skilled or unskilled.
+    #[arg(long, value_name = "NAME", value_parser = parse_operator)]
     pub operator: Option<OperatorSkill>,
-    /// `--mode`.
+    /// The clock: fixed-rate or lockstep.
+    #[arg(long, value_name = "NAME", value_parser = parse_mode)]
     pub mode: Option<ClockModeSetting>,
-    /// `--rate-hz`.
+    /// The tick rate.
+    #[arg(long, value_name = "HZ")]
     pub rate_hz: Option<f64>,
-    /// `--dataset`.
+    /// The dataset directory.
+    #[arg(long, value_name = "DIR")]
     pub dataset: Option<PathBuf>,
-    /// `--runs-dir`.
+    /// The parent of the run directory.
+    #[arg(long, value_name = "DIR")]
     pub runs_dir: Option<PathBuf>,
-    /// `--gamma`.
+    /// The control ratio, in [0, 1].
+    #[arg(long, value_name = "G")]
     pub gamma: Option<f32>,
-    /// `--model`.
+    /// The agent's model file.
+    #[arg(long, value_name = "PATH")]
     pub model: Option<PathBuf>,
-    /// `--bootstrap-episodes`.
+    /// Human-only episodes to collect and train on when the model file is
+    /// missing (0: the model must exist).
+    #[arg(long, value_name = "N")]
     pub bootstrap_episodes: Option<u64>,
-    /// `--no-agent` (applied after the agent options).
+    /// Human-only: no model, no assist, gamma 0 (applied after the agent
+    /// options).
+    #[arg(long)]
     pub no_agent: bool,
+}
+
+fn parse_operator(text: &str) -> Result<OperatorSkill, String> {
+    match text {
+        "skilled" => Ok(OperatorSkill::Skilled),
+        "unskilled" => Ok(OperatorSkill::Unskilled),
+        other => Err(format!("unknown operator {other:?} (skilled, unskilled)")),
+    }
+}
+
+fn parse_mode(text: &str) -> Result<ClockModeSetting, String> {
+    match text {
+        "fixed-rate" => Ok(ClockModeSetting::FixedRate),
+        "lockstep" => Ok(ClockModeSetting::Lockstep),
+        other => Err(format!("unknown mode {other:?} (fixed-rate, lockstep)")),
+    }
+}
+
+fn parse_gamma(text: &str) -> Result<f32, String> {
+    let gamma: f32 = text
+        .parse()
+        .map_err(|_| format!("{text:?} is not a number"))?;
+    if shared_types::is_valid_gamma(gamma) {
+        Ok(gamma)
+    } else {
+        Err(format!("gamma {gamma} is outside [0, 1]"))
+    }
+}
+
+fn parse_driver(text: &str) -> Result<DriverKind, String> {
+    match text {
+        "sim" => Ok(DriverKind::Sim),
+        "hardware" => Ok(DriverKind::Hardware),
+        other => Err(format!("unknown driver {other:?} (sim, hardware)")),
+    }
+}
+
+fn parse_action(text: &str) -> Result<RunAction, String> {
+    [
+        RunAction::Pause,
+        RunAction::Resume,
+        RunAction::ResetEpisode,
+        RunAction::SkipEpisode,
+    ]
+    .into_iter()
+    .find(|a| a.name() == text)
+    .ok_or_else(|| format!("unknown action {text:?} (pause, resume, reset, skip)"))
+}
+
+fn parse_duration(text: &str) -> Result<f64, String> {
+    let s: f64 = text
+        .parse()
+        .map_err(|_| format!("{text:?} is not a number of seconds"))?;
+    if s.is_finite() && s >= 0.0 {
+        Ok(s)
+    } else {
+        Err("must be a non-negative number of seconds".to_owned())
+    }
+}
+
+/// A count of at least 1 (`--epochs`, `--jobs`).
+pub fn at_least_one(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(n) if n > 0 => Ok(n),
+        Ok(_) => Err("must be at least 1".to_owned()),
+        Err(_) => Err(format!("{text:?} is not a count")),
+    }
 }
 
 impl Overrides {
@@ -116,240 +175,121 @@ impl Overrides {
     }
 }
 
-/// The value of option `name` as a count of at least 1.
-pub fn count(value: &str, name: &str) -> Result<u64> {
-    let n: u64 = value
-        .parse()
-        .with_context(|| format!("{name} takes a count, got {value:?}"))?;
-    anyhow::ensure!(n > 0, "{name} must be at least 1");
-    Ok(n)
-}
-
-/// A parsed `teleop` command line.
-#[derive(Debug, Clone, PartialEq)]
+/// A `teleop` subcommand.
+#[derive(Debug, Clone, PartialEq, Subcommand)]
 pub enum LaunchArgs {
-    /// Run the joint-learning rounds (`teleop learn`).
-    Learn(crate::learn::LearnArgs),
-    /// Run the paper's experiments into a report (`teleop report`).
-    Report(crate::report::ReportArgs),
-    /// Evaluate a policy or shared-control mode in process
-    /// (`teleop_experiment::eval_cli`).
-    Eval {
-        /// The arguments after `eval`.
-        args: Vec<String>,
-    },
-    /// Start the group.
+    /// Start the process group from a profile and supervise it (restarts,
+    /// driver swaps) until the run ends; prints the summary.
     Run {
-        /// The profile file.
+        /// The profile (TOML; deploy/profiles/ has one per job).
+        #[arg(long, value_name = "PATH")]
         profile: PathBuf,
-        /// Overrides of its fields.
+        /// Overrides of the profile's fields.
+        #[command(flatten)]
         overrides: Overrides,
-        /// iceoryx2 prefix, if given.
+        /// The run's iceoryx2 prefix (default: unique per run).
+        #[arg(long, value_name = "NAME")]
         prefix: Option<String>,
-        /// Stop after this long of ticking.
-        duration: Option<std::time::Duration>,
-        /// No live status line.
+        /// No live status line, only the final summary.
+        #[arg(long)]
         quiet: bool,
+        /// Stop after this long of ticking (0: no limit).
+        #[arg(long = "duration-s", value_name = "SECONDS", value_parser = parse_duration)]
+        duration_s: Option<f64>,
     },
     /// Validate a profile and print it resolved.
     Check {
-        /// The profile file.
+        /// The profile.
+        #[arg(long, value_name = "PATH")]
         profile: PathBuf,
     },
-    /// Change gamma of the running group under an iceoryx2 prefix.
+    /// Change gamma of a running group.
     SetGamma {
-        /// The run's iceoryx2 prefix (printed by `teleop run`).
+        /// The run's iceoryx2 prefix (printed by teleop run).
+        #[arg(long, value_name = "NAME")]
         prefix: String,
-        /// The new control ratio.
+        /// The new control ratio, in [0, 1].
+        #[arg(value_parser = parse_gamma)]
         gamma: f32,
     },
-    /// Pause, resume, reset or skip in the running group under an
-    /// iceoryx2 prefix.
-    Control {
-        /// The run's iceoryx2 prefix (printed by `teleop run`).
-        prefix: String,
-        /// What to do.
-        action: shared_types::RunAction,
-    },
-    /// Replace the driver of the running group under an iceoryx2 prefix.
+    /// Replace the running group's driver (sim or hardware) while the rest
+    /// keeps running.
     SwapDriver {
-        /// The run's iceoryx2 prefix (printed by `teleop run`).
+        /// The run's iceoryx2 prefix.
+        #[arg(long, value_name = "NAME")]
         prefix: String,
-        /// The driver kind to run from now on.
+        /// The driver to run from now on: sim or hardware.
+        #[arg(value_parser = parse_driver)]
         driver: DriverKind,
+    },
+    /// Pause or resume the running group's clock, or end its episode and
+    /// start it again (reset) or the next one (skip).
+    Control {
+        /// The run's iceoryx2 prefix.
+        #[arg(long, value_name = "NAME")]
+        prefix: String,
+        /// pause, resume, reset or skip.
+        #[arg(value_parser = parse_action)]
+        action: RunAction,
+    },
+    /// Evaluate a policy or shared-control mode in process: success,
+    /// effort and alignment per cell.
+    Eval(teleop_experiment::eval_cli::EvalArgs),
+    /// Run the joint-learning rounds of rising gamma (resumable).
+    Learn(crate::learn::LearnArgs),
+    /// Run the paper's Tables I-III and Figs. 1 and 4 into a report
+    /// (resumable).
+    Report(crate::report::ReportArgs),
+    /// Train the diffusion agent (or a BC baseline) on a recorded dataset.
+    Train(teleop_train::cli::TrainArgs),
+    /// Run a profile's episodes in one process (no iceoryx2) and print them.
+    Experiment(teleop_experiment::experiment_cli::ExperimentArgs),
+    /// Run a benchmark: the whole pipeline's latency, or one IPC hop
+    /// (`teleop bench pipeline --help` is the benchmark's own help).
+    #[command(disable_help_flag = true, disable_version_flag = true)]
+    Bench {
+        /// Which: pipeline (teleop-bench-pipeline) or ipc
+        /// (teleop-bench-ipc).
+        #[arg(value_enum)]
+        which: BenchKind,
+        /// Its own options (see `teleop bench pipeline --help`).
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<String>,
     },
 }
 
+/// A benchmark binary `teleop bench` runs (built beside `teleop` by
+/// `cargo build --release --bins`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BenchKind {
+    /// The process group through the launcher: tick-to-command percentiles,
+    /// misses, every hop.
+    Pipeline,
+    /// One iceoryx2 hop between two processes.
+    Ipc,
+}
+
+impl BenchKind {
+    /// Its binary.
+    pub fn binary(self) -> &'static str {
+        match self {
+            BenchKind::Pipeline => "teleop-bench-pipeline",
+            BenchKind::Ipc => "teleop-bench-ipc",
+        }
+    }
+}
+
 impl LaunchArgs {
-    /// Parses the arguments after the program name.
+    /// Parses the arguments after the program name (for tests and tools;
+    /// `teleop` itself uses [`Cli::parse`], which prints help and exits).
     pub fn parse(args: impl IntoIterator<Item = String>) -> Result<Self> {
-        let mut args = args.into_iter();
-        let command = args
-            .next()
-            .with_context(|| format!("missing command\n{USAGE}"))?;
-        if command == "set-gamma" {
-            return Self::parse_set_gamma(args);
-        }
-        if command == "swap-driver" {
-            return Self::parse_swap_driver(args);
-        }
-        if command == "control" {
-            return Self::parse_control(args);
-        }
-        if command == "learn" {
-            return Ok(LaunchArgs::Learn(crate::learn::LearnArgs::parse(args)?));
-        }
-        if command == "report" {
-            return Ok(LaunchArgs::Report(crate::report::ReportArgs::parse(args)?));
-        }
-        if command == "eval" {
-            return Ok(LaunchArgs::Eval {
-                args: args.collect(),
-            });
-        }
-        let mut profile = None;
-        let mut overrides = Overrides::default();
-        let mut prefix = None;
-        let mut quiet = false;
-        let mut duration = None;
-        while let Some(arg) = args.next() {
-            let mut value = || {
-                args.next()
-                    .with_context(|| format!("{arg} needs a value\n{USAGE}"))
-            };
-            match arg.as_str() {
-                "--profile" => profile = Some(PathBuf::from(value()?)),
-                "--episodes" => {
-                    overrides.episodes = Some(value()?.parse().context("--episodes takes a count")?)
-                }
-                "--seed" => {
-                    overrides.seed = Some(value()?.parse().context("--seed takes an integer")?)
-                }
-                "--operator" => {
-                    overrides.operator = Some(match value()?.as_str() {
-                        "skilled" => OperatorSkill::Skilled,
-                        "unskilled" => OperatorSkill::Unskilled,
-                        other => {
-                            bail!("--operator: unknown profile {other:?} (skilled, unskilled)")
-                        }
-                    })
-                }
-                "--mode" => {
-                    overrides.mode = Some(match value()?.as_str() {
-                        "fixed-rate" => ClockModeSetting::FixedRate,
-                        "lockstep" => ClockModeSetting::Lockstep,
-                        other => bail!("--mode: unknown mode {other:?} (fixed-rate, lockstep)"),
-                    })
-                }
-                "--rate-hz" => {
-                    overrides.rate_hz = Some(value()?.parse().context("--rate-hz takes a number")?)
-                }
-                "--dataset" => overrides.dataset = Some(PathBuf::from(value()?)),
-                "--runs-dir" => overrides.runs_dir = Some(PathBuf::from(value()?)),
-                "--gamma" => {
-                    overrides.gamma = Some(value()?.parse().context("--gamma takes a number")?)
-                }
-                "--model" => overrides.model = Some(PathBuf::from(value()?)),
-                "--bootstrap-episodes" => {
-                    overrides.bootstrap_episodes = Some(
-                        value()?
-                            .parse()
-                            .context("--bootstrap-episodes takes a count")?,
-                    )
-                }
-                "--no-agent" => overrides.no_agent = true,
-                "--prefix" => prefix = Some(value()?),
-                "--duration-s" => {
-                    let s: f64 = value()?.parse().context("--duration-s takes seconds")?;
-                    if !(s.is_finite() && s >= 0.0) {
-                        bail!("--duration-s must be a non-negative number of seconds");
-                    }
-                    duration = (s > 0.0).then(|| std::time::Duration::from_secs_f64(s));
-                }
-                "--quiet" => quiet = true,
-                "-h" | "--help" => bail!("{USAGE}"),
-                other => bail!("unknown argument {other:?}\n{USAGE}"),
-            }
-        }
-        let profile = profile.with_context(|| format!("missing --profile\n{USAGE}"))?;
-        match command.as_str() {
-            "run" => Ok(LaunchArgs::Run {
-                profile,
-                overrides,
-                prefix,
-                quiet,
-                duration,
-            }),
-            "check" => Ok(LaunchArgs::Check { profile }),
-            other => bail!("unknown command {other:?}\n{USAGE}"),
-        }
+        let cli = Cli::try_parse_from(std::iter::once("teleop".to_owned()).chain(args))?;
+        Ok(cli.command)
     }
 
-    /// `--prefix NAME VALUE` (in any order) of the commands that steer a
-    /// running group.
-    fn prefix_and_value(
-        command: &str,
-        what: &str,
-        mut args: impl Iterator<Item = String>,
-    ) -> Result<(String, String)> {
-        let mut prefix = None;
-        let mut value = None;
-        while let Some(arg) = args.next() {
-            if arg == "--prefix" {
-                prefix = Some(
-                    args.next()
-                        .with_context(|| format!("--prefix needs a value\n{USAGE}"))?,
-                );
-            } else if value.is_none() {
-                value = Some(arg);
-            } else {
-                bail!("{command}: unexpected argument {arg:?}\n{USAGE}");
-            }
-        }
-        Ok((
-            prefix.with_context(|| format!("{command} needs --prefix\n{USAGE}"))?,
-            value.with_context(|| format!("{command} needs {what}\n{USAGE}"))?,
-        ))
-    }
-
-    fn parse_set_gamma(args: impl Iterator<Item = String>) -> Result<Self> {
-        let (prefix, value) = Self::prefix_and_value("set-gamma", "a gamma", args)?;
-        let gamma: f32 = value
-            .parse()
-            .with_context(|| format!("set-gamma: {value:?} is not a number\n{USAGE}"))?;
-        if !shared_types::is_valid_gamma(gamma) {
-            bail!("set-gamma: gamma {gamma} is outside [0, 1]");
-        }
-        Ok(LaunchArgs::SetGamma { prefix, gamma })
-    }
-
-    fn parse_control(args: impl Iterator<Item = String>) -> Result<Self> {
-        let (prefix, value) =
-            Self::prefix_and_value("control", "an action (pause, resume, reset, skip)", args)?;
-        use shared_types::RunAction;
-        let action = [
-            RunAction::Pause,
-            RunAction::Resume,
-            RunAction::ResetEpisode,
-            RunAction::SkipEpisode,
-        ]
-        .into_iter()
-        .find(|a| a.name() == value)
-        .with_context(|| {
-            format!("control: unknown action {value:?} (pause, resume, reset, skip)\n{USAGE}")
-        })?;
-        Ok(LaunchArgs::Control { prefix, action })
-    }
-
-    fn parse_swap_driver(args: impl Iterator<Item = String>) -> Result<Self> {
-        let (prefix, value) =
-            Self::prefix_and_value("swap-driver", "a driver (sim, hardware)", args)?;
-        let driver = match value.as_str() {
-            "sim" => DriverKind::Sim,
-            "hardware" => DriverKind::Hardware,
-            other => bail!("swap-driver: unknown driver {other:?} (sim, hardware)\n{USAGE}"),
-        };
-        Ok(LaunchArgs::SwapDriver { prefix, driver })
+    /// The duration limit of `teleop run` (None: none).
+    pub fn duration_limit(duration_s: Option<f64>) -> Option<Duration> {
+        duration_s.filter(|s| *s > 0.0).map(Duration::from_secs_f64)
     }
 }
 
@@ -471,8 +411,8 @@ mod tests {
     #[test]
     fn bad_arguments_are_named() {
         for (line, needle) in [
-            ("run", "missing --profile"),
-            ("fly --profile p", "unknown command"),
+            ("run", "--profile"),
+            ("fly --profile p", "unrecognized subcommand"),
             ("run --profile p --episodes x", "--episodes"),
             ("run --profile p --operator expert", "expert"),
             ("run --profile p --bogus", "--bogus"),

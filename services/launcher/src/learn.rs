@@ -25,7 +25,6 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use crate::args::count;
 use anyhow::{Context, Result, bail, ensure};
 use teleop_experiment::eval::{self, CellResult, DEFAULT_EVAL_SEED, EvalSpec};
 use teleop_profile::{ClockModeSetting, Profile};
@@ -34,87 +33,68 @@ use teleop_recorder::Dataset;
 use crate::session::launch_profile;
 use crate::training::{TrainingData, model_kind, recipe_for_mode, train_and_save};
 
-/// The usage line.
-pub const USAGE: &str = "usage: teleop learn --profile PATH --out DIR [--human-episodes N (10)] [--round-episodes N (10)] [--gammas 0.25,0.5,0.75] [--validation-episodes N (10)] [--eval-episodes N (20)] [--epochs N]";
-
 /// The validation runs' seed: held out from collection and evaluation.
 const VALIDATION_SEED: u64 = DEFAULT_EVAL_SEED + 1;
 
 /// What to run.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, clap::Args)]
 pub struct LearnArgs {
     /// The profile (task, rate, operator, `agent.mode`).
+    #[arg(long, value_name = "PATH")]
     pub profile: PathBuf,
     /// Where the rounds go.
+    #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// Episodes of the human-only round.
+    #[arg(long, value_name = "N", default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..))]
     pub human_episodes: u64,
     /// Episodes of each assisted round.
+    #[arg(long, value_name = "N", default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..))]
     pub round_episodes: u64,
-    /// The gamma ladder; one assisted round per rung.
+    /// The gamma ladder, rising, each in (0, 1]; one assisted round per rung.
+    #[arg(long, value_name = "G,G,..", value_delimiter = ',', default_values_t = [0.25, 0.5, 0.75], value_parser = parse_rung)]
     pub gammas: Vec<f32>,
     /// Episodes per cell of the validation before a gamma goes up.
+    #[arg(long, value_name = "N", default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..))]
     pub validation_episodes: u64,
     /// Episodes per cell of the evaluation after each round.
+    #[arg(long, value_name = "N", default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..))]
     pub eval_episodes: u64,
     /// Training epochs (default: the model kind's).
+    #[arg(long, value_name = "N", value_parser = crate::args::at_least_one)]
     pub epochs: Option<usize>,
 }
 
+fn parse_rung(text: &str) -> Result<f32, String> {
+    match text.parse::<f32>() {
+        Ok(v) if v > 0.0 && shared_types::is_valid_gamma(v) => Ok(v),
+        Ok(v) => Err(format!("{v} is not in (0, 1]")),
+        Err(_) => Err(format!("{text:?} is not a number")),
+    }
+}
+
 impl LearnArgs {
-    /// Parses the arguments after `learn`.
+    /// Parses the arguments after `learn` (for tests; `teleop learn` parses
+    /// through [`crate::args::Cli`]) and [checks](Self::check) them.
     pub fn parse(args: impl IntoIterator<Item = String>) -> Result<Self> {
-        let mut args = args.into_iter();
-        let mut profile = None;
-        let mut out = None;
-        let mut parsed = Self {
-            profile: PathBuf::new(),
-            out: PathBuf::new(),
-            human_episodes: 10,
-            round_episodes: 10,
-            gammas: vec![0.25, 0.5, 0.75],
-            validation_episodes: 10,
-            eval_episodes: 20,
-            epochs: None,
-        };
-        while let Some(arg) = args.next() {
-            let mut value = || {
-                args.next()
-                    .with_context(|| format!("{arg} needs a value\n{USAGE}"))
-            };
-            match arg.as_str() {
-                "--profile" => profile = Some(PathBuf::from(value()?)),
-                "--out" => out = Some(PathBuf::from(value()?)),
-                "--human-episodes" => parsed.human_episodes = count(&value()?, &arg)?,
-                "--round-episodes" => parsed.round_episodes = count(&value()?, &arg)?,
-                "--validation-episodes" => parsed.validation_episodes = count(&value()?, &arg)?,
-                "--eval-episodes" => parsed.eval_episodes = count(&value()?, &arg)?,
-                "--epochs" => parsed.epochs = Some(count(&value()?, &arg)? as usize),
-                "--gammas" => {
-                    parsed.gammas = value()?
-                        .split(',')
-                        .map(|g| {
-                            let v: f32 = g
-                                .parse()
-                                .with_context(|| format!("--gammas: {g:?} is not a number"))?;
-                            ensure!(
-                                v > 0.0 && shared_types::is_valid_gamma(v),
-                                "--gammas: {v} is not in (0, 1]"
-                            );
-                            Ok(v)
-                        })
-                        .collect::<Result<_>>()?;
-                    ensure!(
-                        parsed.gammas.windows(2).all(|w| w[0] < w[1]),
-                        "--gammas must rise"
-                    );
-                }
-                other => bail!("unknown argument {other:?}\n{USAGE}"),
-            }
+        #[derive(clap::Parser)]
+        struct Learn {
+            #[command(flatten)]
+            args: LearnArgs,
         }
-        parsed.profile = profile.with_context(|| format!("missing --profile\n{USAGE}"))?;
-        parsed.out = out.with_context(|| format!("missing --out\n{USAGE}"))?;
+        use clap::Parser as _;
+        let parsed = Learn::try_parse_from(std::iter::once("learn".to_owned()).chain(args))?.args;
+        parsed.check()?;
         Ok(parsed)
+    }
+
+    /// What clap cannot check alone: the ladder rises.
+    pub fn check(&self) -> Result<()> {
+        ensure!(
+            self.gammas.windows(2).all(|w| w[0] < w[1]),
+            "--gammas must rise"
+        );
+        Ok(())
     }
 }
 
@@ -172,6 +152,7 @@ pub fn finished_rounds(out: &Path) -> Result<Vec<RoundReport>> {
 
 /// Runs (or resumes) the rounds of `args`; returns every round's report.
 pub fn learn(args: &LearnArgs) -> Result<Vec<RoundReport>> {
+    args.check()?;
     let profile = Profile::load(&args.profile)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;

@@ -56,7 +56,7 @@ pub mod swap_lock;
 pub mod tools;
 pub mod training;
 
-pub use args::{LaunchArgs, Overrides};
+pub use args::{Cli, LaunchArgs, Overrides};
 pub use launch::launch;
 pub use session::launch_profile;
 pub use summary::RunSummary;

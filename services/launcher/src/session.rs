@@ -3,7 +3,7 @@
 
 use std::time::Duration;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use shared_types::graph::Process;
 use teleop_profile::Profile;
 use teleop_runtime::ipc as rt_ipc;
@@ -32,6 +32,10 @@ pub fn launch_profile(
         .or_else(|| std::env::var(rt_ipc::PREFIX_ENV).ok())
         .unwrap_or_else(|| format!("tlp{}_", std::process::id()));
     let _log = teleop_runtime::logging::init(Process::Launcher.name(), Some(&run_dir), "warn")?;
+    // The iceoryx2 tools and the Python client find the group from here:
+    // `cd <run dir> && iox2 service list`.
+    rt_ipc::write_run_config(&prefix, &run_dir)
+        .context("writing the run's iceoryx2 configuration")?;
     let stale = rt_ipc::remove_stale_nodes(&prefix)?;
     if stale.removed > 0 {
         tracing::warn!(

@@ -9,19 +9,18 @@ use shared_types::graph::Process;
 
 use teleop_runtime::ipc::{IpcContext, NodeError};
 use teleop_runtime::logging::{LogGuard, RUN_DIR_ENV};
-use teleop_runtime::resume::{Resume, ResumeParseError};
+use teleop_runtime::resume::Resume;
 
 use crate::profile::{Profile, ProfileError};
 
 /// A service's command line could not be used.
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {
-    /// An argument is unknown or lacks its value.
-    #[error("{0}\nusage: {1} --profile PATH [--run-dir DIR] [--resume STATE]")]
-    Usage(String, String),
-    /// The `--resume` value is malformed.
-    #[error(transparent)]
-    Resume(#[from] ResumeParseError),
+    /// An argument is unknown, lacks its value or is malformed (the
+    /// `--resume` state included); also `--help` and `--version`, which
+    /// are no failure.
+    #[error("{}", .0.to_string().trim_end())]
+    Usage(#[source] clap::Error),
     /// The profile is unreadable or invalid.
     #[error(transparent)]
     Profile(#[from] ProfileError),
@@ -48,57 +47,62 @@ pub struct ServiceArgs {
     pub resume: Resume,
 }
 
+/// The command line of every service process (clap): what the launcher
+/// passes.
+#[derive(Debug, clap::Parser)]
+#[command(
+    version,
+    about = "A stage of the teleop process group. The launcher (teleop run) starts it; run by hand only to debug."
+)]
+struct StageCli {
+    /// The run's effective profile (TOML).
+    #[arg(long, value_name = "PATH")]
+    profile: PathBuf,
+    /// The run directory: the log goes to <DIR>/logs/<process>.log.
+    #[arg(long, value_name = "DIR", env = RUN_DIR_ENV)]
+    run_dir: Option<PathBuf>,
+    /// Where the group is, for a replacement the launcher restarts
+    /// (tick=N,episode=N,completed=N[,lost=N][,paused]).
+    #[arg(long, value_name = "STATE", default_value_t = Resume::default())]
+    resume: Resume,
+}
+
 impl ServiceArgs {
-    /// Parses `args` (without the program name) for `process`.
+    /// Parses `args` (without the program name) for `process`. `--help`
+    /// and `--version` come back as [`CliError::Usage`] with clap's text
+    /// (see [`CliError::exit_code`]).
     pub fn parse(
         process: Process,
         args: impl IntoIterator<Item = String>,
     ) -> Result<Self, CliError> {
-        let usage = |msg: String| CliError::Usage(msg, process.name().to_owned());
-        let mut profile_path = None;
-        let mut run_dir = std::env::var_os(RUN_DIR_ENV).map(PathBuf::from);
-        let mut resume = Resume::default();
-        let mut args = args.into_iter();
-        while let Some(arg) = args.next() {
-            match arg.as_str() {
-                "--profile" => {
-                    profile_path = Some(PathBuf::from(
-                        args.next()
-                            .ok_or_else(|| usage("--profile needs a path".into()))?,
-                    ))
-                }
-                "--run-dir" => {
-                    run_dir = Some(PathBuf::from(
-                        args.next()
-                            .ok_or_else(|| usage("--run-dir needs a path".into()))?,
-                    ))
-                }
-                "--resume" => {
-                    resume = args
-                        .next()
-                        .ok_or_else(|| usage("--resume needs a value".into()))?
-                        .parse()?
-                }
-                other => return Err(usage(format!("unknown argument {other:?}"))),
-            }
-        }
-        let profile_path = profile_path.ok_or_else(|| usage("missing --profile".into()))?;
-        let profile = Profile::load(&profile_path)?;
+        use clap::{CommandFactory as _, FromArgMatches as _};
+        // Named after the binary, not this crate (its --version and usage).
+        let matches = StageCli::command()
+            .name(process.binary())
+            .try_get_matches_from(std::iter::once(process.binary().to_owned()).chain(args))
+            .map_err(CliError::Usage)?;
+        let cli = StageCli::from_arg_matches(&matches).map_err(CliError::Usage)?;
+        let profile = Profile::load(&cli.profile)?;
         Ok(Self {
             process,
             profile,
-            profile_path,
-            run_dir,
-            resume,
+            profile_path: cli.profile,
+            run_dir: cli.run_dir,
+            resume: cli.resume,
         })
     }
 
-    /// Parses the process's own arguments, installs logging (as
+    /// Parses the process's own arguments (printing help, the version or
+    /// a usage error and exiting, as clap does), installs logging (as
     /// `process`'s log) and creates its iceoryx2 node: the common start of
     /// every service `main`. Keep the returned [`LogGuard`] alive until the
     /// process ends.
     pub fn start(process: Process) -> Result<(Self, IpcContext, LogGuard), CliError> {
-        let args = Self::parse(process, std::env::args().skip(1))?;
+        let args = match Self::parse(process, std::env::args().skip(1)) {
+            // Help, version or a usage error: clap's text and exit code.
+            Err(CliError::Usage(e)) => e.exit(),
+            other => other?,
+        };
         let guard = teleop_runtime::logging::init(process.name(), args.run_dir.as_deref(), "warn")?;
         let mut ctx = IpcContext::from_env(process.name())?;
         let p = &args.profile;

@@ -39,8 +39,10 @@ pub const PREFIX_ENV: &str = "TELEOP_IOX_PREFIX";
 /// Prefix used when [`PREFIX_ENV`] is not set.
 pub const DEFAULT_PREFIX: &str = "teleop_";
 
+pub mod config_file;
 pub mod error;
 
+pub use config_file::{CONFIG_FILE, ConfigFileError, run_config_toml, write_run_config};
 pub use error::{
     CleanupError, ConfigError, GraphError, InboxError, IpcError, NodeError, NodeListError,
     OutboxError, ReceiveError, SendError, ServiceError, WaitSetError,

@@ -15,6 +15,7 @@
 
 #![warn(missing_docs)]
 
+pub mod cli;
 pub mod ipc;
 pub mod logging;
 pub mod realtime;

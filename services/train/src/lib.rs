@@ -12,6 +12,7 @@
 pub mod bc;
 pub mod bc_rnn;
 pub mod candle_net;
+pub mod cli;
 pub mod process;
 pub mod recipe;
 pub mod train;

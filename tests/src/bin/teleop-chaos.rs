@@ -20,7 +20,34 @@ use anyhow::{Context, Result, bail};
 use teleop_integration_tests::chaos::{self, CASES, Case, Fault, Plan, Soak};
 use teleop_integration_tests::{build_binaries, trained_model, workspace_root};
 
-const USAGE: &str = "usage: teleop-chaos [--case 100hz|20hz-assist|all] [--seed N] [--kills N] [--stalls N] [--quick] [--model PATH] [--out DIR]";
+/// The chaos soak: kills and stalls the group's services at seeded times
+/// and checks the loop recovers.
+#[derive(Debug, clap::Parser)]
+#[command(name = "teleop-chaos", version)]
+struct Cli {
+    /// 100hz, 20hz-assist or all.
+    #[arg(long, default_value = "all")]
+    case: String,
+    /// The seed of the fault times and targets.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Kills per case (default: the plan's).
+    #[arg(long, value_name = "N")]
+    kills: Option<usize>,
+    /// Stalls per case (default: the plan's).
+    #[arg(long, value_name = "N")]
+    stalls: Option<usize>,
+    /// The short plan (as CI runs it) instead of the soak.
+    #[arg(long)]
+    quick: bool,
+    /// The assist case's model (default: models/default.safetensors, or a
+    /// small one trained first).
+    #[arg(long, value_name = "PATH")]
+    model: Option<PathBuf>,
+    /// Where the runs go (default: a directory under the system's temp).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+}
 
 struct Args {
     cases: Vec<Case>,
@@ -30,31 +57,18 @@ struct Args {
 }
 
 fn parse() -> Result<Args> {
-    let mut case = "all".to_owned();
-    let mut seed = 1u64;
-    let mut kills = None;
-    let mut stalls = None;
-    let mut quick = false;
-    let mut model = None;
-    let mut out = std::env::temp_dir().join(format!("chaos-{}", std::process::id()));
-    let mut args = std::env::args().skip(1);
-    while let Some(a) = args.next() {
-        let mut value = || {
-            args.next()
-                .with_context(|| format!("{a} needs a value\n{USAGE}"))
-        };
-        match a.as_str() {
-            "--case" => case = value()?,
-            "--seed" => seed = value()?.parse().context("--seed takes an integer")?,
-            "--kills" => kills = Some(value()?.parse().context("--kills takes a count")?),
-            "--stalls" => stalls = Some(value()?.parse().context("--stalls takes a count")?),
-            "--quick" => quick = true,
-            "--model" => model = Some(PathBuf::from(value()?)),
-            "--out" => out = PathBuf::from(value()?),
-            "-h" | "--help" => bail!("{USAGE}"),
-            other => bail!("unknown argument {other:?}\n{USAGE}"),
-        }
-    }
+    use clap::Parser as _;
+    let Cli {
+        case,
+        seed,
+        kills,
+        stalls,
+        quick,
+        model,
+        out,
+    } = Cli::parse();
+    let out =
+        out.unwrap_or_else(|| std::env::temp_dir().join(format!("chaos-{}", std::process::id())));
     let cases: Vec<Case> = CASES
         .into_iter()
         .filter(|c| case == "all" || c.name == case)
@@ -159,7 +173,11 @@ fn run_case(case: &Case, args: &Args, n: usize) -> Result<bool> {
     Ok(violations.is_empty())
 }
 
-fn main() -> Result<()> {
+fn main() -> std::process::ExitCode {
+    teleop_runtime::cli::exit_code(run())
+}
+
+fn run() -> Result<()> {
     let args = parse()?;
     build_binaries();
     let mut passed = true;

@@ -4,17 +4,29 @@
 //! run the joint-learning rounds (`teleop learn`), or run the paper's
 //! experiments into a report (`teleop report`).
 
+use std::process::ExitCode;
+
 use anyhow::Result;
-use teleop_launcher::{LaunchArgs, launch};
+use clap::Parser as _;
+use teleop_launcher::{Cli, LaunchArgs, launch};
 use teleop_profile::Profile;
 
-fn main() -> Result<()> {
+fn main() -> ExitCode {
     // Training (the bootstrap, `learn`, `report`) runs candle on one thread
     // per model. SAFETY: the first statement of main; no other thread
     // exists yet.
     unsafe { teleop_train::process::one_matmul_thread_by_default() };
-    match LaunchArgs::parse(std::env::args().skip(1))? {
-        LaunchArgs::Eval { args } => teleop_experiment::eval_cli::main(args),
+    // Help, the version and usage errors: clap prints and exits.
+    let cli = Cli::parse();
+    teleop_runtime::cli::exit_code(run(cli.command))
+}
+
+fn run(command: LaunchArgs) -> Result<()> {
+    match command {
+        LaunchArgs::Eval(args) => teleop_experiment::eval_cli::main(args),
+        LaunchArgs::Train(args) => teleop_train::cli::main(args),
+        LaunchArgs::Experiment(args) => teleop_experiment::experiment_cli::main(args),
+        LaunchArgs::Bench { which, args } => bench(which, &args),
         LaunchArgs::Learn(args) => {
             let reports = teleop_launcher::learn::learn(&args)?;
             print!("{}", teleop_launcher::learn::to_markdown(&reports));
@@ -83,8 +95,9 @@ fn main() -> Result<()> {
             overrides,
             prefix,
             quiet,
-            duration,
+            duration_s,
         } => {
+            let duration = LaunchArgs::duration_limit(duration_s);
             let summary = launch(&profile, &overrides, prefix, quiet, duration)?;
             println!("{}", summary.report());
             if summary.ended.starts_with("failed") {
@@ -93,4 +106,23 @@ fn main() -> Result<()> {
             Ok(())
         }
     }
+}
+
+/// Runs benchmark `which` (a binary beside this one) with `args`, as its
+/// own process: its exit status is this one's.
+fn bench(which: teleop_launcher::args::BenchKind, args: &[String]) -> Result<()> {
+    use anyhow::Context as _;
+    let exe = std::env::current_exe().context("finding the teleop executable")?;
+    let binary = exe.with_file_name(which.binary());
+    anyhow::ensure!(
+        binary.is_file(),
+        "{} is not built (cargo build --release --bins)",
+        binary.display()
+    );
+    let status = std::process::Command::new(&binary)
+        .args(args)
+        .status()
+        .with_context(|| format!("running {}", binary.display()))?;
+    anyhow::ensure!(status.success(), "{} failed: {status}", which.binary());
+    Ok(())
 }

@@ -29,16 +29,12 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use crate::args::count;
 use anyhow::{Context, Result, bail, ensure};
 use teleop_profile::{ClockModeSetting, Profile};
 
 use jobs::{Job, read_json, run_all};
 use plan::{Sizes, TaskPlan, task_plan};
 use results::TaskResults;
-
-/// The usage line.
-pub const USAGE: &str = "usage: teleop report --out DIR [--profiles P,P,.. (the three gripper lockstep profiles)] [--demos N (30)] [--eval-episodes N (40)] [--base-episodes N (10)] [--extra-episodes N (30)] [--epochs N] [--rate-hz HZ] [--jobs N (2)]";
 
 /// The profiles of the default report.
 const DEFAULT_PROFILES: [&str; 3] = [
@@ -48,75 +44,57 @@ const DEFAULT_PROFILES: [&str; 3] = [
 ];
 
 /// What to run.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, clap::Args)]
 pub struct ReportArgs {
-    /// Where everything goes.
+    /// Where everything goes (resumable: a second run goes on from there).
+    #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// One profile per task.
+    #[arg(long, value_name = "P,P,..", value_delimiter = ',', default_values = DEFAULT_PROFILES)]
     pub profiles: Vec<PathBuf>,
     /// Successful demonstrations per operator.
+    #[arg(long, value_name = "N", default_value_t = 30, value_parser = clap::value_parser!(u64).range(1..))]
     pub demos: u64,
     /// Evaluation episodes per cell.
+    #[arg(long, value_name = "N", default_value_t = 40, value_parser = clap::value_parser!(u64).range(1..))]
     pub eval_episodes: u64,
     /// Table III's first human-only episodes.
+    #[arg(long, value_name = "N", default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..))]
     pub base_episodes: u64,
     /// Table III's further episodes.
+    #[arg(long, value_name = "N", default_value_t = 30, value_parser = clap::value_parser!(u64).range(1..))]
     pub extra_episodes: u64,
-    /// Epochs of every model (None: each kind's default).
+    /// Epochs of every model (default: each kind's).
+    #[arg(long, value_name = "N", value_parser = crate::args::at_least_one)]
     pub epochs: Option<usize>,
-    /// The control rate of every task (None: each profile's).
+    /// The control rate of every task (default: each profile's).
+    #[arg(long, value_name = "HZ", value_parser = positive_rate)]
     pub rate_hz: Option<f64>,
     /// Threads running jobs.
     #[serde(skip)]
+    #[arg(long, value_name = "N", default_value_t = 2, value_parser = crate::args::at_least_one)]
     pub jobs: usize,
 }
 
+fn positive_rate(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(hz) if hz.is_finite() && hz > 0.0 => Ok(hz),
+        Ok(_) => Err("must be positive".to_owned()),
+        Err(_) => Err(format!("{text:?} is not a number")),
+    }
+}
+
 impl ReportArgs {
-    /// Parses the arguments after `report`.
+    /// Parses the arguments after `report` (for tests; `teleop report`
+    /// parses through [`crate::args::Cli`]).
     pub fn parse(args: impl IntoIterator<Item = String>) -> Result<Self> {
-        let mut args = args.into_iter();
-        let mut out = None;
-        let mut parsed = Self {
-            out: PathBuf::new(),
-            profiles: DEFAULT_PROFILES.iter().map(PathBuf::from).collect(),
-            demos: 30,
-            eval_episodes: 40,
-            base_episodes: 10,
-            extra_episodes: 30,
-            epochs: None,
-            rate_hz: None,
-            jobs: 2,
-        };
-        while let Some(arg) = args.next() {
-            let mut value = || {
-                args.next()
-                    .with_context(|| format!("{arg} needs a value\n{USAGE}"))
-            };
-            match arg.as_str() {
-                "--out" => out = Some(PathBuf::from(value()?)),
-                "--profiles" => {
-                    parsed.profiles = value()?.split(',').map(PathBuf::from).collect();
-                }
-                "--demos" => parsed.demos = count(&value()?, &arg)?,
-                "--eval-episodes" => parsed.eval_episodes = count(&value()?, &arg)?,
-                "--base-episodes" => parsed.base_episodes = count(&value()?, &arg)?,
-                "--extra-episodes" => parsed.extra_episodes = count(&value()?, &arg)?,
-                "--epochs" => parsed.epochs = Some(count(&value()?, &arg)? as usize),
-                "--jobs" => parsed.jobs = count(&value()?, &arg)? as usize,
-                "--rate-hz" => {
-                    let v = value()?;
-                    let hz: f64 = v
-                        .parse()
-                        .with_context(|| format!("--rate-hz takes a number, got {v:?}"))?;
-                    ensure!(hz.is_finite() && hz > 0.0, "--rate-hz must be positive");
-                    parsed.rate_hz = Some(hz);
-                }
-                "--help" | "-h" => bail!("{USAGE}"),
-                other => bail!("unknown argument {other:?}\n{USAGE}"),
-            }
+        #[derive(clap::Parser)]
+        struct Report {
+            #[command(flatten)]
+            args: ReportArgs,
         }
-        parsed.out = out.with_context(|| format!("missing --out\n{USAGE}"))?;
-        Ok(parsed)
+        use clap::Parser as _;
+        Ok(Report::try_parse_from(std::iter::once("report".to_owned()).chain(args))?.args)
     }
 
     fn sizes(&self) -> Sizes {

@@ -4,7 +4,11 @@
 use anyhow::Context;
 use teleop_profile::ServiceArgs;
 
-fn main() -> anyhow::Result<()> {
+fn main() -> std::process::ExitCode {
+    teleop_runtime::cli::exit_code(run())
+}
+
+fn run() -> anyhow::Result<()> {
     // Outside the loop: never promoted to real-time scheduling.
     let (args, ctx, _log) = ServiceArgs::start(shared_types::graph::Process::Console)?;
     teleop_console::run(&ctx, &args.profile.console).context("console failed")

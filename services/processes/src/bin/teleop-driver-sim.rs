@@ -3,7 +3,11 @@
 use anyhow::Context;
 use teleop_profile::{ServiceArgs, stages};
 
-fn main() -> anyhow::Result<()> {
+fn main() -> std::process::ExitCode {
+    teleop_runtime::cli::exit_code(run())
+}
+
+fn run() -> anyhow::Result<()> {
     let (args, ctx, _log) = ServiceArgs::start(shared_types::graph::Process::DriverSim)?;
     args.promote();
     let p = &args.profile;

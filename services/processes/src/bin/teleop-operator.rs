@@ -6,7 +6,11 @@ use teleop_operator::OperatorInputSource;
 use teleop_operator::device::{DeviceBridge, run_device};
 use teleop_profile::{ServiceArgs, stages};
 
-fn main() -> anyhow::Result<()> {
+fn main() -> std::process::ExitCode {
+    teleop_runtime::cli::exit_code(run())
+}
+
+fn run() -> anyhow::Result<()> {
     let (args, ctx, _log) = ServiceArgs::start(shared_types::graph::Process::Operator)?;
     args.promote();
     let p = &args.profile;

@@ -3,7 +3,11 @@
 use anyhow::Context;
 use teleop_profile::ServiceArgs;
 
-fn main() -> anyhow::Result<()> {
+fn main() -> std::process::ExitCode {
+    teleop_runtime::cli::exit_code(run())
+}
+
+fn run() -> anyhow::Result<()> {
     let (args, ctx, _log) = ServiceArgs::start(shared_types::graph::Process::Recorder)?;
     let p = &args.profile;
     let template = p.episode_meta(p.clock.mode_name(), teleop_recorder::run_id_from_env());

@@ -14,16 +14,48 @@
 
 use std::net::{IpAddr, SocketAddr};
 use std::path::PathBuf;
-use std::str::FromStr;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
+use clap::Parser;
 use iceoryx2_bb_posix::signal::SignalHandler;
 use teleop_hardware::Emulator;
 use teleop_profile::{Profile, stages};
 use teleop_runtime::logging::RUN_DIR_ENV;
 
-const USAGE: &str = "usage: teleop-robot-emulator --profile PATH [--port N] [--seed N] [--loss P] \
-[--latency-ms X] [--jitter-ms Y] [--watchdog-cycles N] [--bind IP] [--run-dir DIR]";
+/// Plays the robot controller for teleop-driver-hw on loopback.
+#[derive(Debug, Parser)]
+#[command(name = "teleop-robot-emulator", version)]
+struct Cli {
+    /// The profile (its [emulator] and [hardware] sections).
+    #[arg(long, value_name = "PATH")]
+    profile: PathBuf,
+    /// The UDP port to serve on (emulator.port).
+    #[arg(long)]
+    port: Option<u16>,
+    /// The seed of the emulated losses and delays (emulator.seed).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Share of datagrams dropped, in [0, 1) (emulator.loss).
+    #[arg(long)]
+    loss: Option<f64>,
+    /// Added one-way latency (emulator.latency-ms).
+    #[arg(long, value_name = "MS")]
+    latency_ms: Option<f64>,
+    /// Jitter on the latency (emulator.jitter-ms).
+    #[arg(long, value_name = "MS")]
+    jitter_ms: Option<f64>,
+    /// Control cycles without a command before the robot stops
+    /// (emulator.watchdog-cycles).
+    #[arg(long, value_name = "N")]
+    watchdog_cycles: Option<u32>,
+    /// Address to bind instead of loopback (needs
+    /// hardware.allow-non-loopback and hardware.key-file).
+    #[arg(long, value_name = "IP")]
+    bind: Option<IpAddr>,
+    /// The run directory: the log goes to <DIR>/logs/.
+    #[arg(long, value_name = "DIR", env = RUN_DIR_ENV)]
+    run_dir: Option<PathBuf>,
+}
 
 struct Args {
     profile: Profile,
@@ -31,57 +63,41 @@ struct Args {
     run_dir: Option<PathBuf>,
 }
 
-fn value<T: FromStr>(flag: &str, v: Option<String>) -> Result<T>
-where
-    T::Err: std::fmt::Display,
-{
-    let v = v.with_context(|| format!("{flag} needs a value\n{USAGE}"))?;
-    v.parse()
-        .map_err(|e| anyhow::anyhow!("{flag} {v:?}: {e}\n{USAGE}"))
-}
-
 fn parse() -> Result<Args> {
-    let mut profile_path = None;
-    let mut run_dir = std::env::var_os(RUN_DIR_ENV).map(PathBuf::from);
-    let mut bind = None;
-    let mut overrides: Vec<(String, Option<String>)> = Vec::new();
-    let mut args = std::env::args().skip(1);
-    while let Some(arg) = args.next() {
-        match arg.as_str() {
-            "--profile" => profile_path = Some(value::<PathBuf>(&arg, args.next())?),
-            "--run-dir" => run_dir = Some(value::<PathBuf>(&arg, args.next())?),
-            "--bind" => bind = Some(value::<IpAddr>(&arg, args.next())?),
-            "--port" | "--seed" | "--loss" | "--latency-ms" | "--jitter-ms"
-            | "--watchdog-cycles" => overrides.push((arg.clone(), args.next())),
-            "--help" | "-h" => {
-                println!("{USAGE}");
-                std::process::exit(0);
-            }
-            other => bail!("unknown argument {other:?}\n{USAGE}"),
-        }
-    }
-    let path = profile_path.with_context(|| format!("missing --profile\n{USAGE}"))?;
-    let mut profile = Profile::load(&path)?;
+    let cli = Cli::parse();
+    let mut profile = Profile::load(&cli.profile)?;
     let em = &mut profile.emulator;
-    for (flag, v) in overrides {
-        match flag.as_str() {
-            "--port" => em.port = value(&flag, v)?,
-            "--seed" => em.seed = value(&flag, v)?,
-            "--loss" => em.loss = value(&flag, v)?,
-            "--latency-ms" => em.latency_ms = value(&flag, v)?,
-            "--jitter-ms" => em.jitter_ms = value(&flag, v)?,
-            _ => em.watchdog_cycles = value(&flag, v)?,
-        }
+    if let Some(v) = cli.port {
+        em.port = v;
+    }
+    if let Some(v) = cli.seed {
+        em.seed = v;
+    }
+    if let Some(v) = cli.loss {
+        em.loss = v;
+    }
+    if let Some(v) = cli.latency_ms {
+        em.latency_ms = v;
+    }
+    if let Some(v) = cli.jitter_ms {
+        em.jitter_ms = v;
+    }
+    if let Some(v) = cli.watchdog_cycles {
+        em.watchdog_cycles = v;
     }
     profile.validate().context("checking the options")?;
     Ok(Args {
         profile,
-        bind,
-        run_dir,
+        bind: cli.bind,
+        run_dir: cli.run_dir,
     })
 }
 
-fn main() -> Result<()> {
+fn main() -> std::process::ExitCode {
+    teleop_runtime::cli::exit_code(run())
+}
+
+fn run() -> Result<()> {
     let args = parse()?;
     let _log = teleop_runtime::logging::init(
         shared_types::graph::Process::RobotEmulator.name(),

@@ -1,7 +1,6 @@
-//! Trains the diffusion agent (or, with `--policy bc` / `bc-rnn`, a BC
-//! baseline) on a recorded dataset and writes a model file.
-//!
-//! `teleop-train --dataset DIR --out PATH [--policy diffusion|bc|bc-rnn] [--task NAME (default: the dataset's)] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--horizon T] [--previous-action on|off (default: on below 15 Hz)] [--previous-action-dropout P] [--action-norm minmax|pct:P|z:C]`
+//! `teleop train` and `teleop-train`: trains the diffusion agent (or, with
+//! `--policy bc` / `bc-rnn`, a BC baseline) on a recorded dataset and
+//! writes a model file.
 
 use std::path::PathBuf;
 
@@ -9,74 +8,113 @@ use anyhow::{Context, Result, bail};
 use shared_types::TaskId;
 use teleop_agent::NormalizationKind;
 use teleop_dataset::Dataset;
-use teleop_train::{BcConfig, BcRnnConfig, Recipe, TrainConfig, TrainingData, train_and_save};
 
-const USAGE: &str = "usage: teleop-train --dataset DIR --out PATH [--policy diffusion|bc|bc-rnn] [--task NAME (default: the dataset's)] [--epochs N] [--seed N] [--batch N] [--noise-ratio R] [--horizon T] [--previous-action on|off (default: on below 15 Hz)] [--previous-action-dropout P] [--action-norm minmax|pct:P|z:C]";
+use crate::{BcConfig, BcRnnConfig, Recipe, TrainConfig, TrainingData, train_and_save};
 
-fn main() -> Result<()> {
-    // SAFETY: the first statement of main; no other thread exists yet.
-    unsafe { teleop_train::process::one_matmul_thread_by_default() };
-    let mut dataset = None;
-    let mut out = None;
-    let mut task = None;
-    let mut config = TrainConfig::default();
-    let mut previous_action = None;
-    let mut kind = "diffusion";
-    let mut epochs = None;
-    let mut args = std::env::args().skip(1);
-    while let Some(arg) = args.next() {
-        let mut value = || {
-            args.next()
-                .with_context(|| format!("{arg} needs a value\n{USAGE}"))
-        };
-        match arg.as_str() {
-            "--dataset" => dataset = Some(PathBuf::from(value()?)),
-            "--out" => out = Some(PathBuf::from(value()?)),
-            "--task" => {
-                let name = value()?;
-                task = Some(
-                    TaskId::from_name(&name).with_context(|| format!("unknown task {name:?}"))?,
-                );
-            }
-            "--policy" => {
-                kind = match value()?.as_str() {
-                    "diffusion" => "diffusion",
-                    "bc" => "bc",
-                    "bc-rnn" => "bc-rnn",
-                    other => bail!("--policy: unknown policy {other:?} (diffusion, bc, bc-rnn)"),
-                }
-            }
-            "--epochs" => epochs = Some(value()?.parse().context("--epochs takes a count")?),
-            "--seed" => config.seed = value()?.parse().context("--seed takes an integer")?,
-            "--batch" => config.batch_size = value()?.parse().context("--batch takes a count")?,
-            "--noise-ratio" => {
-                config.noise_ratio = value()?.parse().context("--noise-ratio takes a number")?
-            }
-            "--horizon" => {
-                config.horizon = value()?
-                    .parse()
-                    .ok()
-                    .filter(|&t: &usize| t > 0)
-                    .context("--horizon takes a positive count of actions")?
-            }
-            "--previous-action" => {
-                previous_action = Some(match value()?.as_str() {
-                    "on" => true,
-                    "off" => false,
-                    other => bail!("--previous-action takes on or off, not {other:?}"),
-                })
-            }
-            "--previous-action-dropout" => {
-                config.previous_action_dropout = value()?
-                    .parse()
-                    .ok()
-                    .filter(|p: &f32| (0.0..=1.0).contains(p))
-                    .context("--previous-action-dropout takes a fraction in [0, 1]")?
-            }
-            "--action-norm" => config.action_normalization = parse_norm(&value()?)?,
-            other => bail!("unknown argument {other:?}\n{USAGE}"),
-        }
+/// The policy to train.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PolicyKind {
+    /// The diffusion agent (the assist's).
+    Diffusion,
+    /// Behaviour cloning, one MLP step.
+    Bc,
+    /// Behaviour cloning with a recurrent network.
+    BcRnn,
+}
+
+/// What to train, on what.
+#[derive(Debug, Clone, PartialEq, clap::Args)]
+pub struct TrainArgs {
+    /// The dataset directory (one file per episode).
+    #[arg(long, value_name = "DIR")]
+    pub dataset: PathBuf,
+    /// The model file to write.
+    #[arg(long, value_name = "PATH")]
+    pub out: PathBuf,
+    /// The policy to train.
+    #[arg(long, value_enum, default_value_t = PolicyKind::Diffusion)]
+    pub policy: PolicyKind,
+    /// The task (default: the dataset's; episodes of another are refused).
+    #[arg(long, value_name = "NAME", value_parser = parse_task)]
+    pub task: Option<TaskId>,
+    /// Training epochs (default: the recipe's for the data's size).
+    #[arg(long, value_name = "N")]
+    pub epochs: Option<usize>,
+    /// The training seed.
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u64>,
+    /// Pairs per batch.
+    #[arg(long, value_name = "N")]
+    pub batch: Option<usize>,
+    /// The diffusion noise ratio r.
+    #[arg(long, value_name = "R")]
+    pub noise_ratio: Option<f32>,
+    /// Actions the diffusion agent predicts per state.
+    #[arg(long, value_name = "T", value_parser = clap::value_parser!(u64).range(1..))]
+    pub horizon: Option<u64>,
+    /// Condition on the previous command: on or off (default: on below
+    /// 15 Hz).
+    #[arg(long, value_name = "on|off", value_parser = parse_on_off)]
+    pub previous_action: Option<bool>,
+    /// Dropout of the previous command while training, in [0, 1].
+    #[arg(long, value_name = "P", value_parser = parse_fraction)]
+    pub previous_action_dropout: Option<f32>,
+    /// Action normalisation: minmax, pct:P or z:C.
+    #[arg(long, value_name = "KIND", value_parser = parse_norm)]
+    pub action_norm: Option<NormalizationKind>,
+}
+
+fn parse_task(name: &str) -> Result<TaskId, String> {
+    TaskId::from_name(name).ok_or_else(|| format!("unknown task {name:?}"))
+}
+
+fn parse_on_off(text: &str) -> Result<bool, String> {
+    match text {
+        "on" => Ok(true),
+        "off" => Ok(false),
+        other => Err(format!("takes on or off, not {other:?}")),
     }
+}
+
+fn parse_fraction(text: &str) -> Result<f32, String> {
+    match text.parse::<f32>() {
+        Ok(p) if (0.0..=1.0).contains(&p) => Ok(p),
+        _ => Err(format!("{text:?} is not a fraction in [0, 1]")),
+    }
+}
+
+/// Trains as `args` says, with progress on stderr; prints where the model
+/// went.
+pub fn main(args: TrainArgs) -> Result<()> {
+    let mut config = TrainConfig::default();
+    if let Some(v) = args.seed {
+        config.seed = v;
+    }
+    if let Some(v) = args.batch {
+        config.batch_size = v;
+    }
+    if let Some(v) = args.noise_ratio {
+        config.noise_ratio = v;
+    }
+    if let Some(v) = args.horizon {
+        config.horizon = v as usize;
+    }
+    if let Some(v) = args.previous_action_dropout {
+        config.previous_action_dropout = v;
+    }
+    if let Some(v) = args.action_norm {
+        config.action_normalization = v;
+    }
+    let previous_action = args.previous_action;
+    let task = args.task;
+    let epochs = args.epochs;
+    let kind = match args.policy {
+        PolicyKind::Diffusion => "diffusion",
+        PolicyKind::Bc => "bc",
+        PolicyKind::BcRnn => "bc-rnn",
+    };
+    let dataset_dir = args.dataset;
+    let out = args.out;
     let diffusion_only = config.horizon != 1
         || previous_action.is_some()
         || config.previous_action_dropout != TrainConfig::default().previous_action_dropout;
@@ -85,8 +123,6 @@ fn main() -> Result<()> {
             "--horizon and --previous-action(-dropout) are options of the diffusion agent, not of --policy {kind}"
         );
     }
-    let dataset_dir = dataset.with_context(|| format!("missing --dataset\n{USAGE}"))?;
-    let out = out.with_context(|| format!("missing --out\n{USAGE}"))?;
     let data = Dataset::open(&dataset_dir)
         .with_context(|| format!("opening {}", dataset_dir.display()))?;
     if data.is_empty() {
@@ -183,7 +219,11 @@ fn epoch_progress(epochs: usize) -> impl FnMut(usize, f32, std::time::Duration) 
 }
 
 /// `minmax`, `pct:P` (P-th..(100-P)-th percentile) or `z:C` (mean -+ C std).
-fn parse_norm(v: &str) -> Result<NormalizationKind> {
+fn parse_norm(v: &str) -> Result<NormalizationKind, String> {
+    parse_norm_checked(v).map_err(|e| e.to_string())
+}
+
+fn parse_norm_checked(v: &str) -> Result<NormalizationKind> {
     let num = |x: &str| -> Result<f32> {
         let n: f32 = x
             .parse()
