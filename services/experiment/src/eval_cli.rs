@@ -88,21 +88,27 @@ pub fn main(args: EvalArgs) -> Result<()> {
             .unwrap_or_default()
     );
     let start = Instant::now();
-    let every = (episodes / 4).max(1);
+    let progress = std::cell::RefCell::new(teleop_progress::Progress::new(
+        "evaluating",
+        cells as u64 * episodes,
+        "episodes",
+    ));
     let results = run(
         &spec,
-        |cell, cells, done| {
-            if done % every == 0 && done < episodes {
-                eprintln!("  cell {}/{cells}: {done}/{episodes} episodes", cell + 1);
-            }
+        |cell, cells, _| {
+            progress
+                .borrow_mut()
+                .advance(1, format!("cell {}/{cells}", cell + 1))
         },
         |c| {
-            eprintln!(
+            progress.borrow().say(&format!(
                 "  {} {} {} gamma {:.2}: {}/{} succeeded ({:.1} s)",
                 c.mode, c.policy, c.operator, c.gamma, c.successes, c.episodes, c.wall_s
-            )
+            ))
         },
-    )?;
+    );
+    progress.into_inner().finish();
+    let results = results?;
     print!("{}", to_markdown(&results));
     if let Some(dir) = out {
         let files = write_results(&dir, &spec, &results)?;

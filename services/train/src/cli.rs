@@ -193,8 +193,13 @@ pub fn main(args: TrainArgs) -> Result<()> {
         config.action_normalization,
         config.seed
     );
-    let trained = train_and_save(&recipe, &training, &out, epoch_progress(epochs))
-        .with_context(|| format!("training {} into {}", recipe.name(), out.display()))?;
+    let mut progress = teleop_progress::Progress::new("training", epochs as u64, "epochs");
+    let trained = train_and_save(&recipe, &training, &out, |_, loss, _| {
+        progress.advance(1, format!("loss {loss:.4}"))
+    })
+    .with_context(|| format!("training {} into {}", recipe.name(), out.display()));
+    progress.finish();
+    let trained = trained?;
     println!(
         "model written to {} ({:.1} s, final loss {:.4})",
         out.display(),
@@ -202,20 +207,6 @@ pub fn main(args: TrainArgs) -> Result<()> {
         trained.final_loss
     );
     Ok(())
-}
-
-/// Prints about 20 epochs' losses of `epochs`.
-fn epoch_progress(epochs: usize) -> impl FnMut(usize, f32, std::time::Duration) {
-    let every = (epochs / 20).max(1);
-    move |epoch, loss, elapsed| {
-        if epoch % every == 0 || epoch + 1 == epochs {
-            eprintln!(
-                "  epoch {:>5}/{epochs}  loss {loss:.4}  {:.1} s",
-                epoch + 1,
-                elapsed.as_secs_f64()
-            );
-        }
-    }
 }
 
 /// `minmax`, `pct:P` (P-th..(100-P)-th percentile) or `z:C` (mean -+ C std).
