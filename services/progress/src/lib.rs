@@ -79,11 +79,7 @@ impl Progress {
                 bar.inc(n);
             }
             None => {
-                let tenth = if self.total == 0 {
-                    0
-                } else {
-                    self.done * 10 / self.total
-                };
+                let tenth = (self.done * 10).checked_div(self.total).unwrap_or(0);
                 if tenth > self.last_tenth || self.last_line.elapsed() >= PLAIN_EVERY {
                     self.last_tenth = tenth;
                     self.last_line = Instant::now();
