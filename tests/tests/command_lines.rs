@@ -126,3 +126,46 @@ fn user_errors_are_one_clear_line_without_a_backtrace() {
         }
     }
 }
+
+#[test]
+fn the_front_door_collects_and_trains_with_a_learning_curve() {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let dataset = dir.path().join("demos");
+    let model = dir.path().join("agent.safetensors");
+    let collect = run(
+        "teleop",
+        &[
+            "experiment",
+            "--profile",
+            workspace_root()
+                .join("deploy/profiles/lockstep.toml")
+                .to_str()
+                .expect("utf-8 path"),
+            "--episodes",
+            "3",
+            "--dataset",
+            dataset.to_str().expect("utf-8 path"),
+        ],
+    );
+    assert!(collect.status.success(), "{collect:?}");
+    let train = run(
+        "teleop",
+        &[
+            "train",
+            "--dataset",
+            dataset.to_str().expect("utf-8 path"),
+            "--out",
+            model.to_str().expect("utf-8 path"),
+            "--epochs",
+            "4",
+        ],
+    );
+    let said = String::from_utf8_lossy(&train.stderr);
+    assert!(train.status.success(), "{said}");
+    assert!(model.is_file(), "the model");
+    // Not a terminal: plain progress lines, then the curve beside the model.
+    assert!(said.contains("training 4/4 epochs"), "{said}");
+    let curve = dir.path().join("agent.loss.png");
+    let png = std::fs::read(&curve).expect("the learning curve");
+    assert_eq!(&png[1..4], b"PNG");
+}

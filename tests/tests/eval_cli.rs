@@ -42,7 +42,7 @@ fn teleop_eval_writes_the_table_and_refuses_bad_arguments() {
         stderr.contains("2/2 episodes") || stderr.contains("succeeded"),
         "{stderr}"
     );
-    for f in ["eval.csv", "eval.json", "eval.md"] {
+    for f in ["eval.csv", "eval.json", "eval.md", "success.png"] {
         assert!(out_dir.join(f).is_file(), "{f}");
     }
 

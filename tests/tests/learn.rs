@@ -126,4 +126,5 @@ fn learn_runs_every_round_and_resumes_after_an_interruption() {
         "{reports}"
     );
     assert!(out.join("learn.md").is_file());
+    assert!(out.join("learning.png").is_file(), "the learning curve");
 }

@@ -357,5 +357,47 @@ pub fn write_results(dir: &Path, spec: &EvalSpec, cells: &[CellResult]) -> Resul
         std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
         paths.push(path);
     }
+    let plot = dir.join("success.png");
+    success_plot(&plot, spec, cells)?;
+    paths.push(plot);
     Ok(paths)
+}
+
+/// `success.png`: each operator's success against gamma (0: the operator
+/// alone), the policy alone at gamma 1.
+fn success_plot(path: &Path, spec: &EvalSpec, cells: &[CellResult]) -> Result<()> {
+    let mut series: Vec<teleop_plots::Series> = Vec::new();
+    for cell in cells {
+        let label = if cell.mode == "autonomous" {
+            "the policy alone".to_owned()
+        } else {
+            format!("{} operator", cell.operator)
+        };
+        let x = if cell.mode == "autonomous" {
+            1.0
+        } else {
+            f64::from(cell.gamma)
+        };
+        match series.iter_mut().find(|s| s.label == label) {
+            Some(s) => s.points.push((x, cell.success_rate)),
+            None => series.push(teleop_plots::Series {
+                label,
+                points: vec![(x, cell.success_rate)],
+            }),
+        }
+    }
+    for s in &mut series {
+        s.points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    }
+    let axes = teleop_plots::Axes {
+        caption: format!(
+            "{} at {} Hz: success against gamma ({} episodes a cell)",
+            spec.profile.task, spec.profile.clock.rate_hz, spec.episodes
+        ),
+        x: "gamma".into(),
+        y: "success".into(),
+        y_range: Some((0.0, 1.0)),
+    };
+    teleop_plots::line_chart(path, &axes, &series)?;
+    Ok(())
 }

@@ -3,46 +3,14 @@
 //! stage stamps) as a cumulative curve on a log time axis.
 
 use std::path::Path;
-use std::sync::OnceLock;
 
 use hdrhistogram::Histogram;
 use plotters::prelude::*;
-use plotters::style::FontStyle;
 
 use crate::breakdown::StageBreakdown;
 
 /// The plot's size in pixels.
 const SIZE: (u32, u32) = (1200, 900);
-
-/// Where Debian and most distributions keep a sans-serif TTF; the first
-/// found labels the plot (`TELEOP_PLOT_FONT` names another).
-const FONT_CANDIDATES: [&str; 5] = [
-    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/TTF/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
-    "/usr/share/fonts/liberation-sans/LiberationSans-Regular.ttf",
-];
-
-/// The font plotters draws text with, registered once per process: `false`
-/// when none was found (the plot is drawn without text).
-pub(crate) fn font_registered() -> bool {
-    static REGISTERED: OnceLock<bool> = OnceLock::new();
-    *REGISTERED.get_or_init(|| {
-        let named = std::env::var("TELEOP_PLOT_FONT").ok();
-        let paths = named.iter().map(String::as_str).chain(FONT_CANDIDATES);
-        for path in paths {
-            if let Ok(bytes) = std::fs::read(path) {
-                // plotters keeps fonts for the process's lifetime.
-                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-                if plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok() {
-                    return true;
-                }
-            }
-        }
-        false
-    })
-}
 
 /// Errors drawing the plot.
 #[derive(Debug, thiserror::Error)]
@@ -62,7 +30,7 @@ pub fn write(
     tick_to_command: &Histogram<u64>,
     hops: &StageBreakdown,
 ) -> Result<bool, PlotError> {
-    let text = font_registered();
+    let text = teleop_plots::font_registered();
     let root = BitMapBackend::new(path, SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let (top, bottom) = root.split_vertically(SIZE.1 / 2);

@@ -387,11 +387,30 @@ fn choose_gamma(
     Ok((proposed, None))
 }
 
-/// `learn.json` and `learn.md` over all rounds.
+/// `learn.json`, `learn.md` and the learning curve `learning.png` over
+/// all rounds.
 fn write_summary(out: &Path, reports: &[RoundReport]) -> Result<()> {
     let json = serde_json::to_string_pretty(reports).context("encoding the rounds")?;
     std::fs::write(out.join("learn.json"), json).context("writing learn.json")?;
     std::fs::write(out.join("learn.md"), to_markdown(reports)).context("writing learn.md")?;
+    let curve = |label: &str, cell: fn(&RoundReport) -> &CellResult| teleop_plots::Series {
+        label: label.to_owned(),
+        points: reports
+            .iter()
+            .map(|r| (r.round as f64, cell(r).success_rate))
+            .collect(),
+    };
+    let series = [
+        curve("the operator at the round's gamma", |r| &r.assisted),
+        curve("the agent alone", |r| &r.autonomous),
+    ];
+    let axes = teleop_plots::Axes {
+        caption: "joint learning: success after each round".to_owned(),
+        x: "round (0: human-only)".to_owned(),
+        y: "success".to_owned(),
+        y_range: Some((0.0, 1.0)),
+    };
+    teleop_plots::line_chart(&out.join("learning.png"), &axes, &series)?;
     Ok(())
 }
 

@@ -194,12 +194,30 @@ pub fn main(args: TrainArgs) -> Result<()> {
         config.seed
     );
     let mut progress = teleop_progress::Progress::new("training", epochs as u64, "epochs");
-    let trained = train_and_save(&recipe, &training, &out, |_, loss, _| {
+    let mut losses = Vec::with_capacity(epochs);
+    let trained = train_and_save(&recipe, &training, &out, |epoch, loss, _| {
+        losses.push(((epoch + 1) as f64, f64::from(loss)));
         progress.advance(1, format!("loss {loss:.4}"))
     })
     .with_context(|| format!("training {} into {}", recipe.name(), out.display()));
     progress.finish();
     let trained = trained?;
+    let curve = out.with_extension("loss.png");
+    let axes = teleop_plots::Axes {
+        caption: format!("{}: training loss", recipe.name()),
+        x: "epoch".into(),
+        y: "loss".into(),
+        y_range: None,
+    };
+    let series = [teleop_plots::Series {
+        label: format!("{} pairs", training.pairs().len()),
+        points: losses,
+    }];
+    match teleop_plots::line_chart(&curve, &axes, &series) {
+        Ok(_) => eprintln!("learning curve: {}", curve.display()),
+        // The model is written: a missing figure is no failure of it.
+        Err(e) => eprintln!("warning: {e}"),
+    }
     println!(
         "model written to {} ({:.1} s, final loss {:.4})",
         out.display(),

@@ -13,7 +13,7 @@ use plotters::prelude::*;
 use super::plan::{ModelKind, SHARED_GAMMAS, dp_name, model_name, shared_cell};
 use super::results::TaskResults;
 use super::tables::{collection_rows, fig1_series};
-use crate::latency_plot::font_registered;
+use teleop_plots::font_registered;
 use teleop_profile::OperatorSkill;
 
 /// One panel's size in pixels.
