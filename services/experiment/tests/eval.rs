@@ -39,7 +39,7 @@ fn bc_trained_on(dir: &Path, seed: u64, episodes: u64) -> (Policy, PathBuf) {
 }
 
 #[test]
-fn a_grid_of_cells_with_consistent_figures_in_three_formats() {
+fn a_grid_of_cells_with_consistent_figures_in_three_formats_and_a_plot() {
     let dir = tempfile::tempdir().expect("tempdir");
     let spec = EvalSpec {
         profile: profile(),
@@ -80,7 +80,9 @@ fn a_grid_of_cells_with_consistent_figures_in_three_formats() {
 
     let out = dir.path().join("results");
     let files = write_results(&out, &spec, &cells).expect("write");
-    assert_eq!(files.len(), 3);
+    assert_eq!(files.len(), 4);
+    let png = std::fs::read(out.join("success.png")).expect("success against gamma");
+    assert_eq!(&png[1..4], b"PNG");
     let csv = std::fs::read_to_string(out.join("eval.csv")).expect("csv");
     assert_eq!(csv, to_csv(&cells));
     assert_eq!(csv.lines().count(), 6);
