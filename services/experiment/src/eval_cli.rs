@@ -18,7 +18,7 @@ pub struct EvalArgs {
     #[arg(long, value_name = "PATH")]
     pub model: Option<PathBuf>,
     /// The surrogate operators, one row of cells each.
-    #[arg(long, value_name = "NAME,..", value_delimiter = ',', default_value = "skilled", value_parser = parse_operator)]
+    #[arg(long, value_name = "NAME,..", value_delimiter = ',', default_value = "skilled", value_parser = OperatorSkill::parse)]
     pub operators: Vec<OperatorSkill>,
     /// The gammas, one column of cells each.
     #[arg(long, value_name = "G,..", value_delimiter = ',', default_value = "0")]
@@ -35,14 +35,6 @@ pub struct EvalArgs {
     /// Where results.json and results.md go.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-}
-
-fn parse_operator(text: &str) -> Result<OperatorSkill, String> {
-    match text {
-        "skilled" => Ok(OperatorSkill::Skilled),
-        "unskilled" => Ok(OperatorSkill::Unskilled),
-        other => Err(format!("unknown operator {other:?} (skilled, unskilled)")),
-    }
 }
 
 /// Runs the grid of `args` with progress on stderr, prints the markdown

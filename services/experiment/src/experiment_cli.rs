@@ -20,7 +20,7 @@ pub struct ExperimentArgs {
     #[arg(long, value_name = "N")]
     pub episodes: Option<u64>,
     /// The surrogate operator: skilled or unskilled.
-    #[arg(long, value_name = "NAME", value_parser = parse_operator)]
+    #[arg(long, value_name = "NAME", value_parser = OperatorSkill::parse)]
     pub operator: Option<OperatorSkill>,
     /// Write the episodes here as a dataset.
     #[arg(long, value_name = "DIR")]
@@ -34,14 +34,6 @@ pub struct ExperimentArgs {
     /// The policy alone, with no operator (needs --model).
     #[arg(long)]
     pub autonomous: bool,
-}
-
-fn parse_operator(text: &str) -> Result<OperatorSkill, String> {
-    match text {
-        "skilled" => Ok(OperatorSkill::Skilled),
-        "unskilled" => Ok(OperatorSkill::Unskilled),
-        other => Err(format!("unknown operator {other:?} (skilled, unskilled)")),
-    }
 }
 
 /// Runs the episodes of `args`, one line each on stderr, the totals on

@@ -33,7 +33,7 @@ pub struct Overrides {
     #[arg(long, value_name = "N")]
     pub seed: Option<u64>,
     /// The surrogate operator: skilled or unskilled.
-    #[arg(long, value_name = "NAME", value_parser = parse_operator)]
+    #[arg(long, value_name = "NAME", value_parser = OperatorSkill::parse)]
     pub operator: Option<OperatorSkill>,
     /// The clock: fixed-rate or lockstep.
     #[arg(long, value_name = "NAME", value_parser = parse_mode)]
@@ -61,14 +61,6 @@ pub struct Overrides {
     /// options).
     #[arg(long)]
     pub no_agent: bool,
-}
-
-fn parse_operator(text: &str) -> Result<OperatorSkill, String> {
-    match text {
-        "skilled" => Ok(OperatorSkill::Skilled),
-        "unskilled" => Ok(OperatorSkill::Unskilled),
-        other => Err(format!("unknown operator {other:?} (skilled, unskilled)")),
-    }
 }
 
 fn parse_mode(text: &str) -> Result<ClockModeSetting, String> {

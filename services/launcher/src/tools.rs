@@ -12,6 +12,23 @@ use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
 
 use crate::swap_lock::SwapLock;
 
+/// The outbox of this command's role on `service` of the group under
+/// `prefix`, or an error saying no group runs there (nothing subscribes).
+fn outbox_to_group<T: std::fmt::Debug + Copy + iceoryx2::prelude::ZeroCopySend + 'static>(
+    ctx: &IpcContext,
+    service: ServiceId,
+    me: Role,
+    prefix: &str,
+) -> Result<teleop_runtime::Outbox<T>> {
+    let outbox = ctx.outbox_for::<T>(service, me)?;
+    if outbox.subscribers() == 0 {
+        anyhow::bail!(
+            "no group is running under iceoryx2 prefix {prefix:?} (nothing listens on {service})"
+        );
+    }
+    Ok(outbox)
+}
+
 /// How long `teleop set-gamma` waits for a command made with the new gamma.
 const SET_GAMMA_CONFIRM: Duration = Duration::from_secs(2);
 
@@ -24,13 +41,8 @@ pub fn set_gamma(prefix: &str, gamma: f32) -> Result<u64> {
     let ctx = IpcContext::new(Process::SetGamma.name(), prefix)?;
     let me = Process::SetGamma.role();
     let commands = ctx.inbox_for::<shared_types::Command>(ServiceId::Command, me)?;
-    let control = ctx.outbox_for::<shared_types::ControlUpdate>(ServiceId::Control, me)?;
-    if control.subscribers() == 0 {
-        anyhow::bail!(
-            "no group is running under iceoryx2 prefix {prefix:?} (nothing listens on {})",
-            ServiceId::Control
-        );
-    }
+    let control =
+        outbox_to_group::<shared_types::ControlUpdate>(&ctx, ServiceId::Control, me, prefix)?;
     control.send(&shared_types::ControlUpdate {
         sequence: shared_types::monotonic_ns(),
         gamma,
@@ -86,13 +98,8 @@ pub fn swap_driver(prefix: &str, to: DriverKind) -> Result<SwapSeen> {
     let ctx = IpcContext::new(Process::SwapDriver.name(), prefix)?;
     let me = Role::SwapDriver;
     let observations = ctx.inbox_for::<shared_types::Observation>(ServiceId::Observation, me)?;
-    let requests = ctx.outbox_for::<shared_types::DriverSwap>(ServiceId::DriverSwap, me)?;
-    if requests.subscribers() == 0 {
-        anyhow::bail!(
-            "no group is running under iceoryx2 prefix {prefix:?} (nothing listens on {})",
-            ServiceId::DriverSwap
-        );
-    }
+    let requests =
+        outbox_to_group::<shared_types::DriverSwap>(&ctx, ServiceId::DriverSwap, me, prefix)?;
     let _one_at_a_time = SwapLock::acquire(prefix)?;
     requests.send(&shared_types::DriverSwap {
         sequence: shared_types::monotonic_ns(),
@@ -179,13 +186,8 @@ pub fn run_control(prefix: &str, action: RunAction) -> Result<ControlSeen> {
     let ticks = ctx.inbox_for::<shared_types::Tick>(ServiceId::Tick, me)?;
     let episodes = ctx.inbox_for::<EpisodeEvent>(ServiceId::EpisodeEvent, me)?;
     let status = ctx.inbox_for::<shared_types::GroupStatus>(ServiceId::GroupStatus, me)?;
-    let requests = ctx.outbox_for::<shared_types::RunControl>(ServiceId::RunControl, me)?;
-    if requests.subscribers() == 0 {
-        anyhow::bail!(
-            "no group is running under iceoryx2 prefix {prefix:?} (nothing listens on {})",
-            ServiceId::RunControl
-        );
-    }
+    let requests =
+        outbox_to_group::<shared_types::RunControl>(&ctx, ServiceId::RunControl, me, prefix)?;
     requests.send(&shared_types::RunControl {
         sequence: shared_types::monotonic_ns(),
         action: action as u32,

@@ -22,6 +22,15 @@ impl OperatorSkill {
             OperatorSkill::Unskilled => "unskilled",
         }
     }
+
+    /// The skill named `name` (`skilled`, `unskilled`): what the command
+    /// lines take.
+    pub fn parse(name: &str) -> Result<Self, String> {
+        [OperatorSkill::Skilled, OperatorSkill::Unskilled]
+            .into_iter()
+            .find(|s| s.name() == name)
+            .ok_or_else(|| format!("unknown operator {name:?} (skilled, unskilled)"))
+    }
 }
 
 /// Who operates: the surrogate or a person's device.
