@@ -36,6 +36,25 @@ pub fn build_binaries() {
     });
 }
 
+/// The Python interpreter of the tests that run Python:
+/// `$TELEOP_TEST_PYTHON`, else the venv `.ci/run` makes in
+/// `target/py-venv` with `tests/python/requirements.txt`. Panics saying how
+/// to make it when neither exists.
+pub fn test_python() -> PathBuf {
+    if let Some(python) = std::env::var_os("TELEOP_TEST_PYTHON") {
+        return PathBuf::from(python);
+    }
+    let venv = workspace_root().join("target/py-venv/bin/python");
+    assert!(
+        venv.exists(),
+        "the Python tests need a venv with tests/python/requirements.txt at {} \
+         (python3 -m venv target/py-venv && target/py-venv/bin/pip install -r \
+         tests/python/requirements.txt; .ci/run makes it) or $TELEOP_TEST_PYTHON",
+        venv.display()
+    );
+    venv
+}
+
 /// Runs made by this test process so far.
 static RUNS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
 

@@ -7,7 +7,7 @@ use std::process::{Command, Output};
 use teleop_integration_tests::workspace_root;
 
 /// Every binary the workspace builds.
-const BINARIES: [&str; 15] = [
+const BINARIES: [&str; 16] = [
     "teleop",
     "teleop-clock",
     "teleop-driver-sim",
@@ -23,6 +23,7 @@ const BINARIES: [&str; 15] = [
     "teleop-bench-pipeline",
     "teleop-bench-ipc",
     "teleop-chaos",
+    "teleop-dataset",
 ];
 
 fn run(binary: &str, args: &[&str]) -> Output {
@@ -62,6 +63,7 @@ fn help_and_version_work_everywhere() {
         "report",
         "experiment",
         "bench",
+        "dataset",
     ] {
         assert!(help.contains(&format!("  {job} ")), "teleop {job}: {help}");
     }
@@ -105,6 +107,16 @@ fn user_errors_are_one_clear_line_without_a_backtrace() {
             "cannot read profile",
         ),
         ("teleop-bench-pipeline", &["--console", "maybe"], "maybe"),
+        (
+            "teleop",
+            &["dataset", "export", "--dataset", "/nonexistent", "/tmp/x"],
+            "/nonexistent",
+        ),
+        (
+            "teleop-dataset",
+            &["import", "--dataset", "/tmp/x", "/nonexistent"],
+            "/nonexistent/meta/info.json",
+        ),
     ] {
         let out = run(binary, args);
         let err = String::from_utf8_lossy(&out.stderr);

@@ -248,6 +248,14 @@ pub enum LaunchArgs {
         #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
         args: Vec<String>,
     },
+    /// Export recorded episodes as a LeRobot v3.0 dataset, or import one
+    /// (teleop-dataset; `teleop dataset --help` is its own help).
+    #[command(disable_help_flag = true, disable_version_flag = true)]
+    Dataset {
+        /// export or import, and their options.
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<String>,
+    },
 }
 
 /// A benchmark binary `teleop bench` runs (built beside `teleop` by

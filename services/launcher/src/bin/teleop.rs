@@ -1,8 +1,9 @@
 //! `teleop`: start the process group from a profile (`teleop run`), check
 //! a profile (`teleop check`), or steer a running group (`teleop set-gamma`,
 //! `teleop swap-driver`), evaluate a policy in process (`teleop eval`), or
-//! run the joint-learning rounds (`teleop learn`), or run the paper's
-//! experiments into a report (`teleop report`).
+//! run the joint-learning rounds (`teleop learn`), run the paper's
+//! experiments into a report (`teleop report`), or export and import
+//! datasets (`teleop dataset`, the teleop-dataset binary).
 
 use std::process::ExitCode;
 
@@ -26,7 +27,8 @@ fn run(command: LaunchArgs) -> Result<()> {
         LaunchArgs::Eval(args) => teleop_experiment::eval_cli::main(args),
         LaunchArgs::Train(args) => teleop_train::cli::main(args),
         LaunchArgs::Experiment(args) => teleop_experiment::experiment_cli::main(args),
-        LaunchArgs::Bench { which, args } => bench(which, &args),
+        LaunchArgs::Bench { which, args } => beside(which.binary(), &args),
+        LaunchArgs::Dataset { args } => beside("teleop-dataset", &args),
         LaunchArgs::Learn(args) => {
             let reports = teleop_launcher::learn::learn(&args)?;
             print!("{}", teleop_launcher::learn::to_markdown(&reports));
@@ -108,21 +110,24 @@ fn run(command: LaunchArgs) -> Result<()> {
     }
 }
 
-/// Runs benchmark `which` (a binary beside this one) with `args`, as its
-/// own process: its exit status is this one's.
-fn bench(which: teleop_launcher::args::BenchKind, args: &[String]) -> Result<()> {
+/// Runs `binary` (built beside this one) with `args`, as its own process:
+/// its exit status is this one's.
+fn beside(binary: &str, args: &[String]) -> Result<()> {
     use anyhow::Context as _;
     let exe = std::env::current_exe().context("finding the teleop executable")?;
-    let binary = exe.with_file_name(which.binary());
+    let path = exe.with_file_name(binary);
     anyhow::ensure!(
-        binary.is_file(),
+        path.is_file(),
         "{} is not built (cargo build --release --bins)",
-        binary.display()
+        path.display()
     );
-    let status = std::process::Command::new(&binary)
+    let status = std::process::Command::new(&path)
         .args(args)
         .status()
-        .with_context(|| format!("running {}", binary.display()))?;
-    anyhow::ensure!(status.success(), "{} failed: {status}", which.binary());
+        .with_context(|| format!("running {}", path.display()))?;
+    if !status.success() {
+        // It said why; pass its status on without another line.
+        std::process::exit(status.code().unwrap_or(1));
+    }
     Ok(())
 }
