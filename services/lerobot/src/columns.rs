@@ -102,11 +102,7 @@ type PlainReader<T> = dyn Fn(&dyn Array) -> Result<Vec<T>, ColumnError>;
 
 /// The values of `array`, row-major, `width` per row, each plain run of
 /// values read by `plain`.
-fn read<T>(
-    array: &dyn Array,
-    width: usize,
-    plain: &PlainReader<T>,
-) -> Result<Vec<T>, ColumnError> {
+fn read<T>(array: &dyn Array, width: usize, plain: &PlainReader<T>) -> Result<Vec<T>, ColumnError> {
     match array.data_type() {
         DataType::FixedSizeList(..) | DataType::List(_) | DataType::LargeList(_) => {
             let mut out = Vec::with_capacity(array.len() * width);
