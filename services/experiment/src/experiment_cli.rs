@@ -82,15 +82,24 @@ pub fn main(args: ExperimentArgs) -> Result<()> {
         None => {}
     }
     let start = Instant::now();
+    // A bar with the rate and time left on a terminal, the episode lines
+    // above it; plain lines (and a count every tenth) in a log.
+    let mut progress =
+        teleop_progress::Progress::new("collecting", profile.episodes, "episodes");
+    let mut succeeded = 0u64;
     let (summaries, records) = group.run(|s| {
-        eprintln!(
+        progress.say(&format!(
             "episode {:>4}  seed {:>20}  {:<10} {:>5} ticks",
             s.episode,
             s.seed,
             s.outcome.name(),
             s.steps
-        );
+        ));
+        succeeded += u64::from(s.outcome == shared_types::EpisodeEventKind::Succeeded);
+        let done = progress.done() + 1;
+        progress.advance(1, format!("{succeeded}/{done} succeeded"));
     })?;
+    progress.finish();
     let (rate, mean) = success_stats(&summaries);
     let ticks: u64 = summaries.iter().map(|s| s.steps).sum();
     println!(
