@@ -7,7 +7,7 @@ use std::process::{Command, Output};
 use teleop_integration_tests::workspace_root;
 
 /// Every binary the workspace builds.
-const BINARIES: [&str; 16] = [
+const BINARIES: [&str; 17] = [
     "teleop",
     "teleop-clock",
     "teleop-driver-sim",
@@ -24,6 +24,7 @@ const BINARIES: [&str; 16] = [
     "teleop-bench-ipc",
     "teleop-chaos",
     "teleop-dataset",
+    "teleop-py-mirrors",
 ];
 
 fn run(binary: &str, args: &[&str]) -> Output {

@@ -84,8 +84,7 @@ pub fn main(args: ExperimentArgs) -> Result<()> {
     let start = Instant::now();
     // A bar with the rate and time left on a terminal, the episode lines
     // above it; plain lines (and a count every tenth) in a log.
-    let mut progress =
-        teleop_progress::Progress::new("collecting", profile.episodes, "episodes");
+    let mut progress = teleop_progress::Progress::new("collecting", profile.episodes, "episodes");
     let mut succeeded = 0u64;
     let (summaries, records) = group.run(|s| {
         progress.say(&format!(
