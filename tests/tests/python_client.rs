@@ -1,15 +1,14 @@
 //! The Python client (`clients/python`) on real groups: it finds a running
 //! run from its runs directory, reads the observations as the recorder
 //! records them and drives the robot through the device bridge; it plays
-//! the operator of a group that runs none; and its own tests pass. Each
+//! the operator of a group whose operator is external; and its own tests pass. Each
 //! group has its own iceoryx2 prefix, and nothing of it is left after.
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
-use shared_types::graph::{GroupOptions, Process, Role};
 use teleop_integration_tests::{Run, assert_success, test_python, wait_bounded, workspace_root};
 
 fn client_dir() -> PathBuf {
@@ -114,113 +113,47 @@ fn python_reads_the_observations_the_run_records_and_drives_through_the_bridge()
     );
 }
 
-/// The stages of a group started by hand, stopped in the graph's order.
-struct Stages {
-    running: Vec<(Process, Child)>,
-}
-
-impl Stages {
-    /// Starts `processes` in order, as the launcher would.
-    fn start(processes: &[Process], profile: &Path, run_dir: &Path, prefix: &str) -> Self {
-        let bin = workspace_root().join("target/release");
-        let running = processes
-            .iter()
-            .map(|&p| {
-                let child = Command::new(bin.join(p.binary()))
-                    .arg("--profile")
-                    .arg(profile)
-                    .arg("--run-dir")
-                    .arg(run_dir)
-                    .env(teleop_runtime::ipc::PREFIX_ENV, prefix)
-                    .stdin(Stdio::null())
-                    .spawn()
-                    .unwrap_or_else(|e| panic!("starting {p}: {e}"));
-                (p, child)
-            })
-            .collect();
-        Self { running }
-    }
-
-    /// SIGTERM to each, the last started first; their exit statuses.
-    fn stop(&mut self) -> Vec<(Process, Option<ExitStatus>)> {
-        let mut statuses = Vec::new();
-        while let Some((p, mut child)) = self.running.pop() {
-            // SAFETY: signalling our own child, not yet reaped.
-            unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
-            let deadline = Instant::now() + Duration::from_secs(5);
-            let status = loop {
-                match child.try_wait() {
-                    Ok(Some(status)) => break Some(status),
-                    Ok(None) if Instant::now() < deadline => {
-                        std::thread::sleep(Duration::from_millis(10))
-                    }
-                    _ => {
-                        let _ = child.kill();
-                        let _ = child.wait();
-                        break None;
-                    }
-                }
-            };
-            statuses.push((p, status));
-        }
-        statuses
-    }
-}
-
-impl Drop for Stages {
-    fn drop(&mut self) {
-        // A failed test's group goes too.
-        self.stop();
-    }
-}
-
 #[test]
-fn a_python_operator_drives_a_group_that_runs_none() {
+fn a_python_operator_drives_a_group_with_an_external_operator() {
     let run = Run::new("pyop");
-    let run_dir = run.dir.path().join("run");
-    std::fs::create_dir_all(run_dir.join("logs")).expect("run dir");
-    let profile = run_dir.join("profile.toml");
+    let profile = run.dir.path().join("external.toml");
     std::fs::write(
         &profile,
-        "task = \"gripper-pick-place\"\nseed = 5\n\
+        "task = \"gripper-pick-place\"\nseed = 5\nepisodes = 1\n\
          [clock]\nmode = \"lockstep\"\nrate-hz = 20\n\
-         [recorder]\nenabled = false\n",
+         [recorder]\nenabled = false\n\
+         [operator]\nsource = \"external\"\n",
     )
     .expect("profile");
-    teleop_runtime::ipc::write_run_config(&run.prefix, &run_dir).expect("the run's config");
-    // The graph's start order of the group, less its operator: Python
-    // plays it, and the clock waits for it to connect.
-    let processes: Vec<Process> = GroupOptions::default()
-        .start_order()
-        .into_iter()
-        .filter(|r| *r != Role::Operator)
-        .filter_map(|r| match r {
-            Role::Driver => Some(Process::DriverSim),
-            other => other.processes().first().copied(),
-        })
-        .collect();
-    assert_eq!(
-        processes,
-        [Process::IkBlend, Process::DriverSim, Process::Clock]
-    );
-    let mut stages = Stages::start(&processes, &profile, &run_dir, &run.prefix);
-    let script = python("tests/operate.py", &["--run-dir", utf8(&run_dir)]);
+    // `teleop run` starts no operator; the clock waits for Python's.
+    let mut group = run
+        .command(utf8(&profile), &[])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("starting deploy/run.sh");
+    let script = python("tests/operate.py", &["--runs-dir", utf8(&run.runs_dir())]);
     let script = wait_bounded(script, Duration::from_secs(40));
-    let statuses = stages.stop();
+    // SAFETY: signalling our own child, not yet reaped.
+    unsafe { libc::kill(group.id() as libc::pid_t, libc::SIGTERM) };
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while group.try_wait().ok().flatten().is_none() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = group.kill();
+    let out = group.wait_with_output().expect("the launcher's output");
     assert_success(&script);
     eprintln!("{}", String::from_utf8_lossy(&script.stdout).trim());
-    for (p, status) in statuses {
-        assert!(
-            status.is_some_and(|s| s.success()),
-            "{p} did not stop cleanly on SIGTERM ({status:?}); see {}",
-            run_dir.join("logs").display()
-        );
-    }
-    assert_eq!(
-        teleop_runtime::ipc::count_nodes(&run.prefix).ok(),
-        Some(0),
-        "every node closed, the client's too"
+    let summary = run.summary();
+    let services = summary["services"].as_array().cloned().unwrap_or_default();
+    let names: Vec<&str> = services.iter().filter_map(|s| s["name"].as_str()).collect();
+    assert!(
+        names.contains(&"ik-blend") && !names.contains(&"operator"),
+        "the group's services {names:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
     );
+    assert!(services.iter().all(|s| s["restarts"] == 0), "{summary}");
+    run.assert_clean(&summary);
 }
 
 #[test]

@@ -1,5 +1,5 @@
 """Integration script (tests/tests/python_client.rs): plays the operator of a
-group that runs none. Answers each observation with an ``OperatorInput``
+group whose operator is external (``[operator] source = "external"``). Answers each observation with an ``OperatorInput``
 that moves the wrist ``--move-y`` metres to the left over the first ticks,
 holding the TCP's first orientation, then checks that the robot followed
 and that ik-blend made a human command of every input. Exits 1 with the
@@ -22,12 +22,19 @@ def check(ok: bool, what: str) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--run-dir", required=True)
+    where = parser.add_mutually_exclusive_group(required=True)
+    where.add_argument("--run-dir", help="the run's directory")
+    where.add_argument("--runs-dir", help="the runs directory (its newest run not ended)")
     parser.add_argument("--ticks", type=int, default=60)
     parser.add_argument("--move-y", type=float, default=0.04)
     args = parser.parse_args()
 
-    with tc.Group.from_run_dir(args.run_dir) as group:
+    group = (
+        tc.Group.from_run_dir(args.run_dir)
+        if args.run_dir
+        else tc.Group.from_runs_dir(args.runs_dir, timeout=20)
+    )
+    with group:
         # Subscribed before the first tick: the clock waits for an operator.
         observations = group.subscribe(tc.Observation, timeout=20)
         commands = group.subscribe(tc.Command, buffer=256, timeout=20)

@@ -4,7 +4,7 @@
 
 use shared_types::DriverKind;
 use shared_types::graph::{Process, Role};
-use teleop_profile::{DriverSetting, Profile};
+use teleop_profile::{DriverSetting, OperatorInputSource, Profile};
 
 /// Whether `profile` runs the assist process: whenever it names a model,
 /// so gamma can be raised from 0 while running (ik-blend only asks the
@@ -31,12 +31,17 @@ fn process_of(role: Role, driver: DriverKind) -> Option<Process> {
 
 /// The processes of `profile`'s group in start order: consumers first, the
 /// clock last (stopped in the reverse order).
+/// With `[operator] source = "external"` another program plays the
+/// operator: the role stays in the graph (the clock waits for its
+/// publisher) but no process of the group plays it.
 pub fn processes_of(profile: &Profile) -> Vec<Process> {
     let driver = driver_kind(profile);
+    let external = profile.operator.source == OperatorInputSource::External;
     profile
         .group_options()
         .start_order()
         .into_iter()
+        .filter(|&role| !(external && role == Role::Operator))
         .filter_map(|role| process_of(role, driver))
         .collect()
 }
@@ -70,6 +75,21 @@ mod tests {
         );
         p.agent.model = None;
         assert!(!names(&p).contains(&Process::Assist), "no model, no assist");
+    }
+
+    #[test]
+    fn an_external_operator_is_no_process_of_the_group() {
+        let mut p = Profile::default();
+        p.operator.source = OperatorInputSource::External;
+        assert_eq!(
+            names(&p),
+            [
+                Process::Recorder,
+                Process::IkBlend,
+                Process::DriverSim,
+                Process::Clock
+            ]
+        );
     }
 
     #[test]

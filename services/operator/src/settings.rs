@@ -43,6 +43,10 @@ pub enum OperatorInputSource {
     /// A person: the console's keyboard, gamepad or headset, or an external
     /// tracker over UDP, through the device bridge.
     Device,
+    /// Another program publishes `OperatorInput` itself (a tracker script
+    /// through the Python client): the group runs no operator process, and
+    /// the clock's first tick waits for that publisher.
+    External,
 }
 
 /// `[operator]`.
@@ -52,7 +56,8 @@ pub enum OperatorInputSource {
 pub struct OperatorSettings {
     /// Surrogate skill.
     pub profile: OperatorSkill,
-    /// Who operates (`device`: a person, through the device bridge).
+    /// Who operates (`device`: a person, through the device bridge;
+    /// `external`: another program's `OperatorInput`).
     pub source: OperatorInputSource,
     /// With `source = "device"`: where the bridge takes JSON datagrams from
     /// external trackers (loopback by default; "" takes none).

@@ -24,5 +24,9 @@ fn run() -> anyhow::Result<()> {
             let udp = p.operator.device_udp_address()?;
             run_device(&ctx, bridge, udp).context("operator (device bridge) failed")
         }
+        OperatorInputSource::External => anyhow::bail!(
+            "the profile's operator is external (another program publishes OperatorInput): \
+             the group runs no teleop-operator"
+        ),
     }
 }
