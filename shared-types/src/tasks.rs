@@ -301,6 +301,15 @@ impl TaskId {
         CATALOG.iter().find(|t| t.name == name).map(|t| t.id)
     }
 
+    /// The task called `name`, or why not, naming the catalog's tasks:
+    /// what profiles and command lines take.
+    pub fn parse(name: &str) -> Result<TaskId, String> {
+        Self::from_name(name).ok_or_else(|| {
+            let names: Vec<&str> = CATALOG.iter().map(|t| t.name).collect();
+            format!("unknown task {name:?}; known tasks: {}", names.join(", "))
+        })
+    }
+
     /// The task with wire value `value`.
     pub fn from_u32(value: u32) -> Option<TaskId> {
         CATALOG.get(value as usize).map(|t| t.id)
@@ -311,6 +320,19 @@ impl TaskId {
 mod tests {
     use super::*;
     use crate::messages::{ACTION_CAPACITY, STATE_CAPACITY};
+
+    #[test]
+    fn a_task_parses_by_name_and_an_unknown_one_lists_the_catalog() {
+        assert_eq!(
+            TaskId::parse("gripper-articulated"),
+            Ok(TaskId::GripperArticulated)
+        );
+        let err = TaskId::parse("juggling").expect_err("not a task");
+        assert!(err.contains("\"juggling\""), "{err}");
+        for spec in &CATALOG {
+            assert!(err.contains(spec.name), "{err}");
+        }
+    }
 
     #[test]
     fn phase_codes_name_the_catalogs_phases_and_0_is_unknown() {

@@ -409,17 +409,20 @@ pub fn read(
     let info = Info::read(root)?;
     let episodes_dir = root.join(layout::EPISODES_DIR);
     let episode_files = layout::table_files(&episodes_dir).map_err(io(&episodes_dir))?;
-    let Some(first) = episode_files.first() else {
+    let tables = episode_files
+        .iter()
+        .map(|f| Table::read(f))
+        .collect::<Result<Vec<_>, _>>()?;
+    let Some(first) = tables.first() else {
         return Err(ImportError::Missing {
             path: episodes_dir,
             what: "episodes table (chunk-*/file-*.parquet)".to_owned(),
         });
     };
     let mut metas = BTreeMap::new();
-    let task = find_task(root, &Table::read(first)?, options)?;
-    for file in &episode_files {
-        let table = Table::read(file)?;
-        read_metas(&table, task, &info, root, &mut metas)?;
+    let task = find_task(root, first, options)?;
+    for table in &tables {
+        read_metas(table, task, &info, root, &mut metas)?;
     }
     let data_dir = root.join(layout::DATA_DIR);
     let data_files = layout::table_files(&data_dir).map_err(io(&data_dir))?;

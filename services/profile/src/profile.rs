@@ -147,20 +147,7 @@ impl Profile {
 
     /// The task, resolved from the catalog.
     pub fn task_id(&self) -> Result<TaskId, ProfileError> {
-        TaskId::from_name(&self.task).ok_or_else(|| {
-            let names: Vec<_> = shared_types::tasks::CATALOG
-                .iter()
-                .map(|t| t.name)
-                .collect();
-            invalid(
-                "task",
-                format!(
-                    "unknown task {:?}; known tasks: {}",
-                    self.task,
-                    names.join(", ")
-                ),
-            )
-        })
+        TaskId::parse(&self.task).map_err(|e| invalid("task", e))
     }
 
     /// Checks every range; the error names the first bad field. Each

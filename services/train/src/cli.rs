@@ -35,7 +35,7 @@ pub struct TrainArgs {
     #[arg(long, value_enum, default_value_t = PolicyKind::Diffusion)]
     pub policy: PolicyKind,
     /// The task (default: the dataset's; episodes of another are refused).
-    #[arg(long, value_name = "NAME", value_parser = parse_task)]
+    #[arg(long, value_name = "NAME", value_parser = TaskId::parse)]
     pub task: Option<TaskId>,
     /// Training epochs (default: the recipe's for the data's size).
     #[arg(long, value_name = "N")]
@@ -62,10 +62,6 @@ pub struct TrainArgs {
     /// Action normalisation: minmax, pct:P or z:C.
     #[arg(long, value_name = "KIND", value_parser = parse_norm)]
     pub action_norm: Option<NormalizationKind>,
-}
-
-fn parse_task(name: &str) -> Result<TaskId, String> {
-    TaskId::from_name(name).ok_or_else(|| format!("unknown task {name:?}"))
 }
 
 fn parse_on_off(text: &str) -> Result<bool, String> {

@@ -54,16 +54,12 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         dataset: PathBuf,
         /// The task, for a dataset that does not name one of ours.
-        #[arg(long, value_name = "NAME", value_parser = parse_task)]
+        #[arg(long, value_name = "NAME", value_parser = TaskId::parse)]
         task: Option<TaskId>,
         /// The dataset to read.
         #[arg(value_name = "IN")]
         input: PathBuf,
     },
-}
-
-fn parse_task(name: &str) -> Result<TaskId, String> {
-    TaskId::from_name(name).ok_or_else(|| format!("unknown task {name:?}"))
 }
 
 fn main() -> ExitCode {
