@@ -232,32 +232,32 @@ impl Table {
         }
     }
 
-    /// Column `name` as f64, `width` per row; `None` when absent.
-    fn f64s(&self, name: &str, width: usize) -> Result<Option<Vec<f64>>, ImportError> {
+    /// Column `name` read by `read`, `width` per row, its row groups
+    /// concatenated; `None` when absent.
+    fn values<T>(
+        &self,
+        name: &str,
+        width: usize,
+        read: fn(&dyn Array, usize) -> Result<Vec<T>, ColumnError>,
+    ) -> Result<Option<Vec<T>>, ImportError> {
         let Some(parts) = self.columns.get(name) else {
             return Ok(None);
         };
         let mut out = Vec::with_capacity(self.rows * width);
         for part in parts {
-            out.extend(
-                columns::read_f64(part.as_ref(), width).map_err(|e| self.column_error(name, e))?,
-            );
+            out.extend(read(part.as_ref(), width).map_err(|e| self.column_error(name, e))?);
         }
         Ok(Some(out))
     }
 
+    /// Column `name` as f64, `width` per row; `None` when absent.
+    fn f64s(&self, name: &str, width: usize) -> Result<Option<Vec<f64>>, ImportError> {
+        self.values(name, width, columns::read_f64)
+    }
+
     /// Column `name` as i64, `width` per row; `None` when absent.
     fn i64s(&self, name: &str, width: usize) -> Result<Option<Vec<i64>>, ImportError> {
-        let Some(parts) = self.columns.get(name) else {
-            return Ok(None);
-        };
-        let mut out = Vec::with_capacity(self.rows * width);
-        for part in parts {
-            out.extend(
-                columns::read_i64(part.as_ref(), width).map_err(|e| self.column_error(name, e))?,
-            );
-        }
-        Ok(Some(out))
+        self.values(name, width, columns::read_i64)
     }
 
     /// Column `name` as non-negative integers.
