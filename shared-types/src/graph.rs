@@ -216,6 +216,17 @@ pub enum Role {
 }
 
 impl Role {
+    /// Its bit in a role mask ([`role_mask`]).
+    pub fn bit(self) -> u64 {
+        let i = Role::ALL.iter().position(|&r| r == self).unwrap_or(63);
+        1 << i
+    }
+
+    /// The role named `name` ([`Role::name`]), if there is one.
+    pub fn named(name: &str) -> Option<Role> {
+        Role::ALL.iter().copied().find(|r| r.name() == name)
+    }
+
     /// Every role.
     pub const ALL: [Role; 12] = [
         Role::Clock,
@@ -403,6 +414,8 @@ pub enum ServiceId {
     DeviceInput,
     /// [`crate::RunControl`].
     RunControl,
+    /// [`crate::HostReady`].
+    HostReady,
 }
 
 /// How a data service is wired.
@@ -474,7 +487,7 @@ const fn recorder(wakes: bool) -> Subscription {
 
 use Flow::{Later, OnDemand, SameTick};
 
-static SPECS: [ServiceSpec; 17] = [
+static SPECS: [ServiceSpec; 18] = [
     ServiceSpec {
         id: ServiceId::Tick,
         name: services::TICK,
@@ -681,12 +694,22 @@ static SPECS: [ServiceSpec; 17] = [
             sub(Role::Launcher, 8, false, Later),
         ],
     },
+    ServiceSpec {
+        id: ServiceId::HostReady,
+        name: services::HOST_READY,
+        type_name: "teleop.HostReady.v1",
+        publisher: Role::Launcher,
+        // The clock polls it while it waits for the pipeline.
+        notifies: false,
+        co_publishers: &[],
+        subscribers: &[sub(Role::Clock, 8, false, OnDemand)],
+    },
 ];
 
 impl ServiceId {
     /// Every data service, in graph order (the order of
     /// [`crate::services::ALL`]).
-    pub const ALL: [ServiceId; 17] = [
+    pub const ALL: [ServiceId; 18] = [
         ServiceId::Tick,
         ServiceId::Observation,
         ServiceId::OperatorInput,
@@ -704,6 +727,7 @@ impl ServiceId {
         ServiceId::GroupStatus,
         ServiceId::DeviceInput,
         ServiceId::RunControl,
+        ServiceId::HostReady,
     ];
 
     /// How it is wired.
@@ -820,6 +844,12 @@ impl GroupOptions {
     pub fn readiness(self) -> Vec<Requirement> {
         readiness(&self.roles())
     }
+
+    /// What one host of the group, where the roles `local` admits play,
+    /// waits for: see [`readiness_on_host`].
+    pub fn readiness_on_host(self, local: impl Fn(Role) -> bool) -> Vec<Requirement> {
+        readiness_on_host(&self.roles(), local)
+    }
 }
 
 /// Whether `first` must be started before `then` when both are in the
@@ -903,32 +933,62 @@ pub struct Requirement {
 /// launcher and the commands are not counted: the launcher subscribes
 /// before it starts anything.
 pub fn readiness(roles: &[Role]) -> Vec<Requirement> {
+    readiness_on_host(roles, |_| true)
+}
+
+/// [`readiness`] as one host of a group spread over several sees it, the
+/// roles for which `local` is true playing here and the others elsewhere,
+/// joined by a link tunnel that holds one publisher and one subscriber on
+/// every service it carries. Here, a service must have its publisher (or
+/// the tunnel's, for one published elsewhere) and every local subscriber,
+/// plus the tunnel's subscriber when a subscriber elsewhere waits for it.
+/// A service no local role publishes or waits for is not checked. The
+/// roles elsewhere are known ready from their host's [`crate::HostReady`].
+pub fn readiness_on_host(roles: &[Role], local: impl Fn(Role) -> bool) -> Vec<Requirement> {
     let waited = |r: Role| roles.contains(&r) && r.is_waited_for();
     let mut needs: Vec<Requirement> = ServiceId::ALL
         .iter()
         .map(|s| s.spec())
         .filter(|spec| waited(spec.publisher))
-        .map(|spec| Requirement {
-            service: spec.id,
-            publishers: 1,
-            subscribers: spec
-                .subscribers
-                .iter()
-                .filter(|sub| sub.flow != Flow::OnDemand && waited(sub.role))
-                .count(),
+        .filter_map(|spec| {
+            let waiting = || {
+                spec.subscribers
+                    .iter()
+                    .filter(|sub| sub.flow != Flow::OnDemand && waited(sub.role))
+            };
+            let here = waiting().filter(|sub| local(sub.role)).count();
+            let elsewhere = waiting().any(|sub| !local(sub.role));
+            let published_here = local(spec.publisher);
+            (published_here || here > 0).then_some(Requirement {
+                service: spec.id,
+                publishers: 1,
+                subscribers: here + usize::from(published_here && elsewhere),
+            })
         })
         .collect();
     // An assist the group runs is connected before the first tick: ik-blend
     // decides a tick human-only while none is, so a lockstep run would not
     // be the seed's run (the in-process runner asks its agent from tick 0).
-    if roles.contains(&Role::Assist)
-        && let Some(need) = needs
+    if roles.contains(&Role::Assist) && (local(Role::Assist) || local(Role::IkBlend)) {
+        match needs
             .iter_mut()
             .find(|n| n.service == ServiceId::AssistRequest)
-    {
-        need.subscribers = need.subscribers.max(1);
+        {
+            Some(need) => need.subscribers = need.subscribers.max(1),
+            None => needs.push(Requirement {
+                service: ServiceId::AssistRequest,
+                publishers: 1,
+                subscribers: 1,
+            }),
+        }
     }
     needs
+}
+
+/// The bitmask of `roles` in [`crate::HostReady::roles`]: bit i for
+/// [`Role::ALL`]\[i\].
+pub fn role_mask(roles: &[Role]) -> u64 {
+    roles.iter().fold(0, |mask, &r| mask | r.bit())
 }
 
 #[cfg(test)]
@@ -937,6 +997,43 @@ mod tests {
     use crate::*;
     #[cfg(feature = "ipc")]
     use iceoryx2::prelude::ZeroCopySend;
+
+    #[test]
+    fn a_host_waits_for_its_own_ports_and_the_tunnels_not_for_the_other_hosts() {
+        let group = GroupOptions {
+            recorder: true,
+            ..GroupOptions::default()
+        };
+        let need = |needs: &[Requirement], id: ServiceId| {
+            needs
+                .iter()
+                .find(|n| n.service == id)
+                .map(|n| (n.publishers, n.subscribers))
+        };
+        let one_host = group.readiness();
+        let main = group.readiness_on_host(|r| r != Role::Driver);
+        let robot = group.readiness_on_host(|r| r == Role::Driver);
+        // The tick: the clock here; the driver's subscriber is the tunnel's.
+        assert_eq!(
+            need(&main, ServiceId::Tick),
+            need(&one_host, ServiceId::Tick)
+        );
+        // The robot's host: the tunnel publishes the tick, the driver takes it.
+        assert_eq!(need(&robot, ServiceId::Tick), Some((1, 1)));
+        // Observations: published there, every subscriber here.
+        assert_eq!(
+            need(&main, ServiceId::Observation),
+            need(&one_host, ServiceId::Observation)
+        );
+        // There: the driver and the tunnel's subscriber that carries them here.
+        assert_eq!(need(&robot, ServiceId::Observation), Some((1, 1)));
+        // The operator's input is nothing to the robot's host.
+        assert_eq!(need(&robot, ServiceId::OperatorInput), None);
+        assert_eq!(role_mask(&[Role::Clock, Role::Driver]), 0b11);
+        assert_eq!(Role::named("ik-blend"), Some(Role::IkBlend));
+        assert_eq!(Role::named("driver"), Some(Role::Driver));
+        assert_eq!(Role::named("nobody"), None);
+    }
 
     fn full() -> GroupOptions {
         GroupOptions {
@@ -980,6 +1077,7 @@ mod tests {
                 GroupStatus::type_name(),
                 DeviceSample::type_name(),
                 RunControl::type_name(),
+                HostReady::type_name(),
             ]
         };
         for (id, name) in ServiceId::ALL.iter().zip(names) {

@@ -848,6 +848,28 @@ pub struct DriverSwap {
     pub _reserved: u32,
 }
 
+/// A host's launcher says that the roles it plays are connected (its
+/// part of the group's readiness holds), for a group spread over hosts by
+/// the link tunnel: port counts do not cross hosts, so the clock waits for
+/// this before the first tick. Republished with every status line.
+///
+/// | offset | field | type |
+/// |---|---|---|
+/// | 0 | roles | u64 (bit i: [`crate::graph::Role::ALL`]\[i\] is played and connected) |
+/// | 8 | stamp_ns | u64 (CLOCK_MONOTONIC when sent) |
+///
+/// Size 16, alignment 8.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "ipc", type_name("teleop.HostReady.v1"))]
+#[repr(C)]
+pub struct HostReady {
+    /// The roles the host plays, as a [`crate::graph::Role::ALL`] bitmask.
+    pub roles: u64,
+    /// When it was sent (CLOCK_MONOTONIC, ns).
+    pub stamp_ns: u64,
+}
+
 wire_enum! {
     /// What a [`RunControl`] asks of the running group.
     RunAction {
@@ -1043,6 +1065,8 @@ mod tests {
         assert_eq!(offset_of!(GroupStatus, tick_rate), 120);
         assert_eq!(offset_of!(GroupStatus, assist_lost), 132);
         assert_eq!(offset_of!(DriverSwap, driver), 8);
+        assert_eq!((size_of::<HostReady>(), align_of::<HostReady>()), (16, 8));
+        assert_eq!(offset_of!(HostReady, stamp_ns), 8);
     }
 
     #[test]
@@ -1098,6 +1122,7 @@ mod tests {
                 DriverSwap::type_name(),
                 GroupStatus::type_name(),
                 RunControl::type_name(),
+                HostReady::type_name(),
                 crate::SceneShapes::type_name(),
                 crate::ScenePoses::type_name(),
             ]

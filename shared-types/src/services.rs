@@ -49,8 +49,12 @@ pub const DEVICE_INPUT: &str = "teleop/device_input";
 /// driver, launcher.
 pub const RUN_CONTROL: &str = "teleop/run_control";
 
+/// [`crate::HostReady`], each host's launcher -> clock (a group over
+/// several hosts).
+pub const HOST_READY: &str = "teleop/host_ready";
+
 /// Every data service, in graph order.
-pub const ALL: [&str; 17] = [
+pub const ALL: [&str; 18] = [
     TICK,
     OBSERVATION,
     OPERATOR_INPUT,
@@ -68,6 +72,7 @@ pub const ALL: [&str; 17] = [
     GROUP_STATUS,
     DEVICE_INPUT,
     RUN_CONTROL,
+    HOST_READY,
 ];
 
 /// The event service that accompanies data service `name`.

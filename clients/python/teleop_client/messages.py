@@ -779,6 +779,26 @@ class DriverSwap(Message):
         return "teleop.DriverSwap.v1"
 
 
+class HostReady(Message):
+    """A host's launcher says that the roles it plays are connected (its part
+    of the group's readiness holds), for a group spread over hosts by the
+    link tunnel: port counts do not cross hosts, so the clock waits for this
+    before the first tick. Republished with every status line.
+    """
+
+    _fields_ = [
+        # The roles the host plays, as a `graph.Role.ALL` bitmask.
+        ("roles", ctypes.c_uint64),
+        # When it was sent (CLOCK_MONOTONIC, ns).
+        ("stamp_ns", ctypes.c_uint64),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        """The iceoryx2 type name: a change of layout bumps its version."""
+        return "teleop.HostReady.v1"
+
+
 class RunControl(Message):
     """A person's request to pause, resume, reset or skip (the console's
     buttons, `teleop control`). The clock takes pause and resume, the driver
@@ -998,6 +1018,10 @@ class services:  # noqa: N801 (shared_types::services, by its name)
     launcher.
     """
 
+    HOST_READY = "teleop/host_ready"
+    """`HostReady`, each host's launcher -> clock (a group over several hosts).
+    """
+
 
 class ServiceSpec(NamedTuple):
     """A data service of the process graph (shared_types::graph)."""
@@ -1172,6 +1196,15 @@ SERVICES: Dict[str, ServiceSpec] = {
             publisher="run-control",
             co_publishers=("console",),
             notifies=True,
+            history_size=0,
+        ),
+        ServiceSpec(
+            name="teleop/host_ready",
+            type_name="teleop.HostReady.v1",
+            message=HostReady,
+            publisher="launcher",
+            co_publishers=(),
+            notifies=False,
             history_size=0,
         ),
     )
@@ -1367,6 +1400,7 @@ MIRRORS: Dict[str, type] = {
     "RecorderStatus": RecorderStatus,
     "ControlUpdate": ControlUpdate,
     "DriverSwap": DriverSwap,
+    "HostReady": HostReady,
     "RunControl": RunControl,
     "GroupStatus": GroupStatus,
     "SceneShape": SceneShape,
@@ -1515,6 +1549,7 @@ RUST_LAYOUTS: Dict[str, Tuple[int, int, Dict[str, Tuple[int, str]]]] = {
         "driver": (8, "u32"),
         "_reserved": (12, "u32"),
     }),
+    "HostReady": (16, 8, {"roles": (0, "u64"), "stamp_ns": (8, "u64")}),
     "RunControl": (16, 8, {
         "sequence": (0, "u64"),
         "action": (8, "u32"),

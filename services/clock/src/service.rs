@@ -4,16 +4,14 @@
 use core::time::Duration;
 
 use anyhow::{Context, Result};
-use shared_types::graph::{GroupOptions, Role, ServiceId};
+use shared_types::graph::{GroupOptions, Role, ServiceId, role_mask};
 use shared_types::{
-    AssistReply, AssistRequest, ClockMode, Command, CommandReceipt, ControlUpdate, DriverSwap,
-    EpisodeEvent, EpisodeEventKind, GroupStatus, HumanAction, Observation, OperatorInput,
-    RecorderStatus, RunAction, RunControl, ScenePoses, SceneShapes, Stage, Tick, monotonic_ns,
+    ClockMode, CommandReceipt, EpisodeEvent, EpisodeEventKind, HostReady, RunAction, RunControl,
+    Stage, Tick, monotonic_ns,
 };
 use teleop_runtime::Resume;
-use teleop_runtime::ipc::{
-    IpcContext, PortCounts, new_waitset, sleep_unless_stopped, wait_for_events,
-};
+use teleop_runtime::ipc as rt_ipc;
+use teleop_runtime::ipc::{IpcContext, new_waitset, sleep_unless_stopped, wait_for_events};
 use teleop_runtime::timer::PeriodicTimer;
 
 use crate::pacer::{Pacer, PacerDecision};
@@ -28,59 +26,55 @@ pub struct ClockRun {
     pub episodes: u64,
     /// Which optional stages the group runs (the readiness check waits for them).
     pub group: GroupOptions,
-}
-
-/// The connected ports of graph service `service` (typed by its message).
-fn port_counts(ctx: &IpcContext, service: ServiceId) -> Result<PortCounts> {
-    Ok(match service {
-        ServiceId::Tick => ctx.graph_port_counts::<Tick>(service),
-        ServiceId::Observation => ctx.graph_port_counts::<Observation>(service),
-        ServiceId::OperatorInput => ctx.graph_port_counts::<OperatorInput>(service),
-        ServiceId::HumanAction => ctx.graph_port_counts::<HumanAction>(service),
-        ServiceId::AssistRequest => ctx.graph_port_counts::<AssistRequest>(service),
-        ServiceId::AssistReply => ctx.graph_port_counts::<AssistReply>(service),
-        ServiceId::Command => ctx.graph_port_counts::<Command>(service),
-        ServiceId::CommandReceipt => ctx.graph_port_counts::<CommandReceipt>(service),
-        ServiceId::EpisodeEvent => ctx.graph_port_counts::<EpisodeEvent>(service),
-        ServiceId::RecorderStatus => ctx.graph_port_counts::<RecorderStatus>(service),
-        ServiceId::Control => ctx.graph_port_counts::<ControlUpdate>(service),
-        ServiceId::DriverSwap => ctx.graph_port_counts::<DriverSwap>(service),
-        ServiceId::SceneShapes => ctx.graph_port_counts::<SceneShapes>(service),
-        ServiceId::ScenePoses => ctx.graph_port_counts::<ScenePoses>(service),
-        ServiceId::GroupStatus => ctx.graph_port_counts::<GroupStatus>(service),
-        ServiceId::DeviceInput => ctx.graph_port_counts::<shared_types::DeviceSample>(service),
-        ServiceId::RunControl => ctx.graph_port_counts::<RunControl>(service),
-    }?)
+    /// The group's roles on another host (`[link]`): their readiness comes
+    /// from that host's [`HostReady`], not from port counts here.
+    pub elsewhere: Vec<Role>,
 }
 
 /// What must be connected before the first tick, so no stage misses the
 /// start of the first episode: the graph's readiness for the group (every
-/// stage, the recorder when it runs, the assist when the profile runs one). The clock
-/// itself subscribes to receipts and episode events, so those checks
-/// count it too.
-fn pipeline_ready(ctx: &IpcContext, group: GroupOptions) -> Result<Option<String>> {
-    for need in group.readiness() {
-        let counts = port_counts(ctx, need.service)?;
-        if counts.publishers < need.publishers || counts.subscribers < need.subscribers {
-            return Ok(Some(format!(
-                "{}: {}/{} publishers, {}/{} subscribers",
-                need.service,
-                counts.publishers,
-                need.publishers,
-                counts.subscribers,
-                need.subscribers
-            )));
-        }
+/// stage, the recorder when it runs, the assist when the profile runs one)
+/// as this host sees it, and, for a group over two hosts, the other host's
+/// [`HostReady`] naming every role it plays. The clock itself subscribes
+/// to receipts and episode events, so those checks count it too.
+fn pipeline_ready(
+    run: &ClockRun,
+    ctx: &IpcContext,
+    hosts: &rt_ipc::Inbox<HostReady>,
+    ready: &mut u64,
+) -> Result<Option<String>> {
+    let elsewhere = role_mask(&run.elsewhere);
+    let needs = run.group.readiness_on_host(|r| !run.elsewhere.contains(&r));
+    if let Some(missing) = ctx.unmet_readiness(&needs)? {
+        return Ok(Some(missing));
     }
-    Ok(None)
+    if elsewhere == 0 {
+        return Ok(None);
+    }
+    hosts.for_each(|h| *ready |= h.roles)?;
+    if *ready & elsewhere == elsewhere {
+        return Ok(None);
+    }
+    let waiting: Vec<&str> = run
+        .elsewhere
+        .iter()
+        .filter(|r| *ready & r.bit() == 0)
+        .map(|r| r.name())
+        .collect();
+    Ok(Some(format!(
+        "the other host's {} (over the link tunnel)",
+        waiting.join(", ")
+    )))
 }
 
 /// Waits until every stage is connected. Returns false on a termination
 /// request.
-fn wait_for_pipeline(ctx: &IpcContext, group: GroupOptions) -> Result<bool> {
+fn wait_for_pipeline(run: &ClockRun, ctx: &IpcContext) -> Result<bool> {
+    let hosts = ctx.inbox_for::<HostReady>(ServiceId::HostReady, Role::Clock)?;
+    let mut ready_elsewhere = 0;
     let mut last_report = 0;
     loop {
-        match pipeline_ready(ctx, group)? {
+        match pipeline_ready(run, ctx, &hosts, &mut ready_elsewhere)? {
             None => return Ok(true),
             Some(missing) => {
                 let now = monotonic_ns();
@@ -108,8 +102,7 @@ pub fn run(run: &ClockRun, ctx: &IpcContext, resume: &Resume) -> Result<()> {
     let episodes = ctx.inbox_for::<EpisodeEvent>(ServiceId::EpisodeEvent, Role::Clock)?;
     let run_controls = ctx.inbox_for::<RunControl>(ServiceId::RunControl, Role::Clock)?;
 
-    let group = run.group;
-    if !wait_for_pipeline(ctx, group)? {
+    if !wait_for_pipeline(run, ctx)? {
         return Ok(());
     }
     tracing::info!(

@@ -61,6 +61,11 @@ pub struct Overrides {
     /// options).
     #[arg(long)]
     pub no_agent: bool,
+    /// This is the other host of a group over two hosts: play the roles
+    /// the profile's `[link] remote` names (its tunnel connects to
+    /// `link.endpoint`).
+    #[arg(long)]
+    pub remote: bool,
 }
 
 fn parse_mode(text: &str) -> Result<ClockModeSetting, String> {
@@ -159,6 +164,9 @@ impl Overrides {
             profile.agent.model = None;
             profile.agent.bootstrap_episodes = 0;
             profile.agent.gamma = 0.0;
+        }
+        if self.remote {
+            profile.link.side = teleop_profile::LinkSide::Remote;
         }
         profile
             .validate()

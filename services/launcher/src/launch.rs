@@ -25,7 +25,11 @@ pub fn launch(
 ) -> Result<RunSummary> {
     let mut profile = Profile::load(profile_path)?;
     overrides.apply(&mut profile)?;
-    crate::bootstrap::bootstrap(&profile, prefix.clone(), quiet)?;
-    crate::bootstrap::check_model(&profile)?;
+    // The agent's model is needed where the assist plays (the other host
+    // of a linked group may run only the driver).
+    if profile.link.plays_here(shared_types::graph::Role::Assist) {
+        crate::bootstrap::bootstrap(&profile, prefix.clone(), quiet)?;
+        crate::bootstrap::check_model(&profile)?;
+    }
     launch_profile(&profile, prefix, quiet, duration)
 }

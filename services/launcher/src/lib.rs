@@ -20,6 +20,8 @@
 //!   cleanup, summary, [`rusage`].
 //! - [`supervise`]: the supervision loop over the [`group`], the
 //!   [`monitor`] and the status line.
+//! - [`link_tunnel`]: the iceoryx2 zenoh link tunnel of a group over two
+//!   hosts (`[link]`).
 //! - [`group`]: the supervised processes ([`children`], [`backoff`]),
 //!   restarts and driver swaps.
 //! - [`plan`]: which processes a profile's group has, in start order (from
@@ -44,6 +46,7 @@ pub mod group;
 pub mod latency_plot;
 pub mod launch;
 pub mod learn;
+pub mod link_tunnel;
 pub mod monitor;
 pub mod plan;
 pub mod report;

@@ -33,7 +33,8 @@ fn process_of(role: Role, driver: DriverKind) -> Option<Process> {
 /// clock last (stopped in the reverse order).
 /// With `[operator] source = "external"` another program plays the
 /// operator: the role stays in the graph (the clock waits for its
-/// publisher) but no process of the group plays it.
+/// publisher) but no process of the group plays it. In a group over two
+/// hosts (`[link]`), only the roles that play on this host.
 pub fn processes_of(profile: &Profile) -> Vec<Process> {
     let driver = driver_kind(profile);
     let external = profile.operator.source == OperatorInputSource::External;
@@ -42,6 +43,7 @@ pub fn processes_of(profile: &Profile) -> Vec<Process> {
         .start_order()
         .into_iter()
         .filter(|&role| !(external && role == Role::Operator))
+        .filter(|&role| profile.link.plays_here(role))
         .filter_map(|role| process_of(role, driver))
         .collect()
 }
@@ -90,6 +92,25 @@ mod tests {
                 Process::Clock
             ]
         );
+    }
+
+    #[test]
+    fn each_host_of_a_linked_group_starts_its_own_roles() {
+        let mut p = Profile::default();
+        p.link.remote = vec!["driver".to_owned()];
+        assert_eq!(
+            names(&p),
+            [
+                Process::Recorder,
+                Process::IkBlend,
+                Process::Operator,
+                Process::Clock
+            ]
+        );
+        p.link.side = teleop_profile::LinkSide::Remote;
+        p.emulator.enabled = true;
+        p.driver.kind = DriverSetting::Hardware;
+        assert_eq!(names(&p), [Process::RobotEmulator, Process::DriverHw]);
     }
 
     #[test]

@@ -8,9 +8,10 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
-use shared_types::graph::{Process, Role, ServiceId};
+use shared_types::graph::{Process, Role, ServiceId, role_mask};
 use shared_types::{
-    CommandReceipt, DriverKind, DriverSwap, EpisodeEvent, GroupStatus, RecorderStatus, Tick,
+    CommandReceipt, DriverKind, DriverSwap, EpisodeEvent, GroupStatus, HostReady, RecorderStatus,
+    Tick,
 };
 use teleop_profile::Profile;
 use teleop_runtime::ipc as rt_ipc;
@@ -19,6 +20,7 @@ use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
 use crate::backoff::RestartPolicy;
 use crate::children::{SpawnContext, bin_dir};
 use crate::group::{Group, RecoverySignal, ServiceRecord, SwapRecord};
+use crate::link_tunnel::LinkTunnel;
 use crate::monitor::Monitor;
 use crate::plan::{driver_kind, processes_of};
 
@@ -107,6 +109,17 @@ pub fn supervise(
     let run_controls = ctx.inbox_for::<shared_types::RunControl>(ServiceId::RunControl, me)?;
     let swap_requests = ctx.inbox_for::<DriverSwap>(ServiceId::DriverSwap, me)?;
     let group_status = ctx.outbox_for::<GroupStatus>(ServiceId::GroupStatus, me)?;
+    let link = &profile.link;
+    let host_ready = ctx.outbox_for::<HostReady>(ServiceId::HostReady, me)?;
+    let roles_here: Vec<Role> = profile
+        .group_options()
+        .roles()
+        .into_iter()
+        .filter(|&r| link.plays_here(r))
+        .collect();
+    let readiness_here = profile
+        .group_options()
+        .readiness_on_host(|r| link.plays_here(r));
     let mut gamma = profile.agent.gamma;
 
     let spawn = SpawnContext {
@@ -136,6 +149,24 @@ pub fn supervise(
             profile.console.bind
         );
     }
+    if link.is_linked() {
+        let elsewhere: Vec<&str> = profile.roles_elsewhere().iter().map(|r| r.name()).collect();
+        eprintln!(
+            "teleop: a group over two hosts: {} on the other host, linked {} {}",
+            elsewhere.join(", "),
+            match link.side {
+                teleop_profile::LinkSide::Main => "listening on",
+                teleop_profile::LinkSide::Remote => "to",
+            },
+            link.endpoint
+        );
+    }
+    // Before the stages: it mirrors the other host's services as they come.
+    let mut tunnel = if link.is_linked() {
+        Some(LinkTunnel::start(profile, run_dir)?)
+    } else {
+        None
+    };
     let spawned = Instant::now();
     let mut group = Group::start(
         &processes_of(profile),
@@ -211,10 +242,22 @@ pub fn supervise(
         if let Some(reason) = group.restart_due(&mut monitor) {
             break reason;
         }
+        if let Some(t) = tunnel.as_mut()
+            && let Some(status) = t.poll_exit()
+        {
+            break format!(
+                "failed: the link tunnel exited ({status}); see {}",
+                t.log.display()
+            );
+        }
         // Every request in order (one per `teleop swap-driver` call, which
         // holds the group's swap lock while it waits), not only the latest.
         let mut swaps = Vec::new();
         swap_requests.for_each(|r| swaps.push(*r))?;
+        if !link.plays_here(Role::Driver) && !swaps.is_empty() {
+            // The launcher of the driver's host swaps it.
+            swaps.clear();
+        }
         let mut swap_failed = None;
         for request in swaps {
             match DriverKind::try_from(request.driver) {
@@ -252,7 +295,16 @@ pub fn supervise(
         if last_status.elapsed() >= STATUS_INTERVAL {
             last_status = Instant::now();
             monitor.update_rate(shared_types::monotonic_ns());
-            group_status.publish(&monitor.group_status(elapsed, profile.episodes, gamma))?;
+            // One host speaks for the group: the main one.
+            if link.side == teleop_profile::LinkSide::Main {
+                group_status.publish(&monitor.group_status(elapsed, profile.episodes, gamma))?;
+            }
+            if link.is_linked() && ctx.unmet_readiness(&readiness_here)?.is_none() {
+                host_ready.publish(&HostReady {
+                    roles: role_mask(&roles_here),
+                    stamp_ns: shared_types::monotonic_ns(),
+                })?;
+            }
             if tty {
                 eprint!(
                     "\r\x1b[2K{}",
@@ -284,6 +336,9 @@ pub fn supervise(
     }
     let duration = started.map_or(0.0, |s| s.elapsed().as_secs_f64());
     let killed = group.stop_all(STOP_GRACE);
+    if let Some(t) = tunnel.as_mut() {
+        t.stop(STOP_GRACE);
+    }
     // The recorder's last status arrives while it stops.
     if let Some(s) = inboxes.recorder_status.latest()? {
         monitor.on_recorder_status(&s);

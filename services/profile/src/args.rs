@@ -110,6 +110,11 @@ impl ServiceArgs {
             p.realtime.spin(p.clock.is_fixed_rate()),
             std::time::Duration::from_secs_f64(p.tick_period_s()),
         );
+        if p.link.is_linked() {
+            teleop_runtime::ipc::set_link_poll(std::time::Duration::from_millis(
+                p.link.stage_poll_ms,
+            ));
+        }
         if args.resume.is_fresh() {
             tracing::info!(profile = %args.profile_path.display(), "{process} starting");
         } else {

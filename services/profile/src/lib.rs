@@ -8,14 +8,17 @@
 //! - [`stages`]: each stage built from a profile, for the process mains
 //!   (`teleop-processes`) and the in-process runner alike.
 //! - [`args`]: the arguments and start-up every service `main` shares.
+//! - [`link`]: `[link]`, the group over two hosts.
 
 #![warn(missing_docs)]
 
 pub mod args;
+pub mod link;
 pub mod profile;
 pub mod stages;
 
 pub use args::ServiceArgs;
+pub use link::{LinkSettings, LinkSide};
 pub use profile::{Profile, ProfileError};
 pub use stages::StageSetupError;
 pub use teleop_assist::{AgentSettings, SharedControl};

@@ -35,6 +35,8 @@ use teleop_runtime::InvalidSetting;
 use teleop_runtime::logging::LoggingSettings;
 use teleop_runtime::realtime::RealtimeSettings;
 
+use crate::link::LinkSettings;
+
 /// The profile is unreadable or invalid.
 #[derive(Debug, thiserror::Error)]
 pub enum ProfileError {
@@ -92,6 +94,8 @@ pub struct Profile {
     pub realtime: RealtimeSettings,
     /// `[logging]`.
     pub logging: LoggingSettings,
+    /// `[link]`: the group over two hosts.
+    pub link: LinkSettings,
 }
 
 impl Default for Profile {
@@ -111,6 +115,7 @@ impl Default for Profile {
             console: ConsoleSettings::default(),
             realtime: RealtimeSettings::default(),
             logging: LoggingSettings::default(),
+            link: LinkSettings::default(),
         }
     }
 }
@@ -176,6 +181,8 @@ impl Profile {
         self.realtime.validate()?;
         self.recorder.validate()?;
         self.console.validate()?;
+        self.link.validate()?;
+        self.validate_link_roles()?;
         Ok(())
     }
 
@@ -263,6 +270,30 @@ impl Profile {
             assist: self.agent.model.is_some(),
             console: self.console.enabled,
         }
+    }
+
+    /// The roles of the group that play on the other host of a linked
+    /// group (`[link]`), as this host sees it; empty on one host.
+    pub fn roles_elsewhere(&self) -> Vec<shared_types::graph::Role> {
+        self.group_options()
+            .roles()
+            .into_iter()
+            .filter(|&r| !self.link.plays_here(r))
+            .collect()
+    }
+
+    /// Every role `link.remote` names is one the group runs.
+    fn validate_link_roles(&self) -> Result<(), ProfileError> {
+        let roles = self.group_options().roles();
+        for role in self.link.remote_roles() {
+            if !roles.contains(&role) {
+                return Err(invalid(
+                    "link.remote",
+                    format!("names {role}, which this profile's group does not run"),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// The profile as TOML (for the run directory, so a run can be redone).

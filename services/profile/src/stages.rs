@@ -38,6 +38,7 @@ pub fn clock(p: &Profile) -> ClockRun {
         settings: p.clock.clone(),
         episodes: p.episodes,
         group: p.group_options(),
+        elsewhere: p.roles_elsewhere(),
     }
 }
 

@@ -16,7 +16,7 @@
 //! ```
 
 use core::fmt::Debug;
-use core::sync::atomic::{AtomicBool, Ordering};
+use core::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use core::time::Duration;
 use std::time::Instant;
 
@@ -75,8 +75,25 @@ pub fn run_config(prefix: &str) -> Result<Config, ConfigError> {
     let root_path = Path::new(root.as_bytes())
         .map_err(|source| ConfigError::InvalidRootPath { path: root, source })?;
     config.global.set_root_path(&root_path);
+    // The graph's limits as the defaults: a service some other program
+    // creates first (the link tunnel's mirror of one the other host offers,
+    // the iox2 tool) then admits every stage that opens it with them.
+    let pubsub = &mut config.defaults.publish_subscribe;
+    pubsub.max_publishers = MAX_PUBLISHERS;
+    pubsub.max_subscribers = MAX_SUBSCRIBERS;
+    pubsub.subscriber_max_buffer_size = MAX_BUFFER;
+    pubsub.publisher_history_size = shared_types::graph::RECORDER_HISTORY;
+    pubsub.max_nodes = MAX_NODES;
+    let event = &mut config.defaults.event;
+    event.max_notifiers = EVENT_MAX_NOTIFIERS;
+    event.max_listeners = MAX_SUBSCRIBERS;
+    event.max_nodes = MAX_NODES;
     Ok(config)
 }
+
+/// Notifiers an event service admits: the data service's publishers, a
+/// link tunnel's and a spare.
+const EVENT_MAX_NOTIFIERS: usize = MAX_PUBLISHERS + 2;
 
 /// The process's iceoryx2 node and configuration.
 #[derive(Debug)]
@@ -187,7 +204,7 @@ impl IpcContext {
         self.node
             .service_builder(&service_name)
             .event()
-            .max_notifiers(MAX_PUBLISHERS + 2)
+            .max_notifiers(EVENT_MAX_NOTIFIERS)
             .max_listeners(MAX_SUBSCRIBERS)
             .max_nodes(MAX_NODES)
             .open_or_create()
@@ -327,6 +344,54 @@ impl IpcContext {
     ) -> Result<PortCounts, IpcError> {
         check_type::<T>(service)?;
         Ok(self.port_counts::<T>(service.name())?)
+    }
+
+    /// Publishers and subscribers connected to graph service `service`
+    /// right now, typed by the graph's message for it.
+    pub fn service_port_counts(&self, service: ServiceId) -> Result<PortCounts, IpcError> {
+        use shared_types::*;
+        match service {
+            ServiceId::Tick => self.graph_port_counts::<Tick>(service),
+            ServiceId::Observation => self.graph_port_counts::<Observation>(service),
+            ServiceId::OperatorInput => self.graph_port_counts::<OperatorInput>(service),
+            ServiceId::HumanAction => self.graph_port_counts::<HumanAction>(service),
+            ServiceId::AssistRequest => self.graph_port_counts::<AssistRequest>(service),
+            ServiceId::AssistReply => self.graph_port_counts::<AssistReply>(service),
+            ServiceId::Command => self.graph_port_counts::<Command>(service),
+            ServiceId::CommandReceipt => self.graph_port_counts::<CommandReceipt>(service),
+            ServiceId::EpisodeEvent => self.graph_port_counts::<EpisodeEvent>(service),
+            ServiceId::RecorderStatus => self.graph_port_counts::<RecorderStatus>(service),
+            ServiceId::Control => self.graph_port_counts::<ControlUpdate>(service),
+            ServiceId::DriverSwap => self.graph_port_counts::<DriverSwap>(service),
+            ServiceId::SceneShapes => self.graph_port_counts::<SceneShapes>(service),
+            ServiceId::ScenePoses => self.graph_port_counts::<ScenePoses>(service),
+            ServiceId::GroupStatus => self.graph_port_counts::<GroupStatus>(service),
+            ServiceId::DeviceInput => self.graph_port_counts::<DeviceSample>(service),
+            ServiceId::RunControl => self.graph_port_counts::<RunControl>(service),
+            ServiceId::HostReady => self.graph_port_counts::<HostReady>(service),
+        }
+    }
+
+    /// The first of `needs` not met by the ports connected right now, as
+    /// a line for the log; `None` when every one is.
+    pub fn unmet_readiness(
+        &self,
+        needs: &[shared_types::graph::Requirement],
+    ) -> Result<Option<String>, IpcError> {
+        for need in needs {
+            let counts = self.service_port_counts(need.service)?;
+            if counts.publishers < need.publishers || counts.subscribers < need.subscribers {
+                return Ok(Some(format!(
+                    "{}: {}/{} publishers, {}/{} subscribers",
+                    need.service,
+                    counts.publishers,
+                    need.publishers,
+                    counts.subscribers,
+                    need.subscribers
+                )));
+            }
+        }
+        Ok(None)
     }
 }
 
@@ -537,6 +602,11 @@ pub fn wait_for_events(
     waitset: &WaitSet<ipc::Service>,
     timeout: Option<Duration>,
 ) -> Result<bool, WaitSetError> {
+    let timeout = match (timeout, link_poll()) {
+        (t, None) => t,
+        (None, Some(poll)) => Some(poll),
+        (Some(t), Some(poll)) => Some(t.min(poll)),
+    };
     let result = match timeout {
         None => waitset.wait_and_process_once(|_| CallbackProgression::Continue),
         Some(t) => waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, t),
@@ -552,6 +622,30 @@ pub fn wait_for_events(
         WaitSetRunResult::Interrupt => !stop_requested(),
         WaitSetRunResult::StopRequest | WaitSetRunResult::AllEventsHandled => true,
     })
+}
+
+/// How often a stage of a group over two hosts looks at its inboxes
+/// without being woken (ns; 0: only when woken).
+static LINK_POLL_NS: AtomicU64 = AtomicU64::new(0);
+
+/// Makes every [`wait_for_events`] of this process return after `poll` at
+/// the latest, for a stage of a group over two hosts: the link tunnel
+/// carries a sample and its wake-up notification separately, and one
+/// sent while the tunnel is mid-cycle crosses after its notification, so
+/// the stage it woke found nothing and would sleep on with the sample in
+/// its inbox. Its loop then takes it at the next look. Zero turns it off.
+pub fn set_link_poll(poll: Duration) {
+    LINK_POLL_NS.store(
+        u64::try_from(poll.as_nanos()).unwrap_or(u64::MAX),
+        Ordering::Relaxed,
+    );
+}
+
+fn link_poll() -> Option<Duration> {
+    match LINK_POLL_NS.load(Ordering::Relaxed) {
+        0 => None,
+        ns => Some(Duration::from_nanos(ns)),
+    }
 }
 
 /// [`wait_for_events`], after polling `ready` for up to `spin`: a message
