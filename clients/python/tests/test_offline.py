@@ -71,7 +71,8 @@ class Mirrors(unittest.TestCase):
         task = tc.TASKS[tc.TaskId.GRIPPER_PICK_PLACE]
         self.assertEqual((task.observation_dim, task.action_dim), (27, 8))
         self.assertEqual(sum(f.len for f in task.observation), task.observation_dim)
-        self.assertEqual(len(tc.SERVICES), 17)
+        self.assertEqual(len(tc.SERVICES), 18)
+        self.assertEqual(tc.SERVICES[tc.services.HOST_READY].publisher, "launcher")
         for name, spec in tc.SERVICES.items():
             self.assertEqual(spec.name, name)
             self.assertEqual(spec.message.type_name(), spec.type_name)

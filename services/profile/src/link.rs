@@ -131,7 +131,9 @@ impl LinkSettings {
             ));
         }
         let valid_endpoint = self.endpoint.split_once('/').is_some_and(|(proto, addr)| {
-            matches!(proto, "tcp" | "udp" | "tls" | "quic")
+            // tls and quic need certificates the generated zenoh
+            // configuration does not carry.
+            matches!(proto, "tcp" | "udp")
                 && addr
                     .rsplit_once(':')
                     .is_some_and(|(host, port)| !host.is_empty() && port.parse::<u16>().is_ok())
@@ -140,7 +142,7 @@ impl LinkSettings {
             return Err(InvalidSetting::new(
                 "link.endpoint",
                 format!(
-                    "{:?} is not a zenoh endpoint like \"tcp/10.0.0.1:7447\" (tcp, udp, tls or quic)",
+                    "{:?} is not a zenoh endpoint like \"tcp/10.0.0.1:7447\" (tcp or udp)",
                     self.endpoint
                 ),
             ));
