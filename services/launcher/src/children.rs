@@ -63,17 +63,7 @@ impl Service {
             // Its own process group: a terminal's Ctrl-C reaches the launcher
             // only, which then stops the services in order.
             .process_group(0);
-        // SAFETY: the closure runs in the child between fork and exec and
-        // only calls prctl, which is async-signal-safe.
-        unsafe {
-            command.pre_exec(|| {
-                // If the launcher dies, the services get SIGTERM and stop.
-                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
-                    return Err(std::io::Error::last_os_error());
-                }
-                Ok(())
-            });
-        }
+        die_with_launcher(&mut command);
         let child = command.spawn().with_context(|| {
             format!(
                 "starting {process} ({}); build it with `cargo build --release`",
@@ -94,34 +84,66 @@ impl Service {
 
     /// The exit status, if the process has exited (reaps it).
     pub fn poll_exit(&mut self) -> Option<ExitStatus> {
-        if self.exited.is_none()
-            && let Ok(Some(status)) = self.child.try_wait()
-        {
-            self.exited = Some(status);
-        }
-        self.exited
+        poll_child(&mut self.child, &mut self.exited)
     }
 
     /// Asks the process to stop (SIGTERM), waits up to `grace`, then kills
     /// it. Always reaps it. Returns its exit status and whether it had to
     /// be killed.
     pub fn stop(&mut self, grace: Duration) -> (Option<ExitStatus>, bool) {
-        if let Some(status) = self.poll_exit() {
+        stop_child(&mut self.child, &mut self.exited, grace)
+    }
+}
+
+/// Makes the child `command` starts get SIGTERM when the launcher dies, so
+/// nothing of a group outlives it.
+pub(crate) fn die_with_launcher(command: &mut Command) {
+    // SAFETY: the closure runs in the child between fork and exec and
+    // only calls prctl, which is async-signal-safe.
+    unsafe {
+        command.pre_exec(|| {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+}
+
+/// The exit status of `child`, once it has exited (reaps it, remembering
+/// it in `exited`).
+pub(crate) fn poll_child(child: &mut Child, exited: &mut Option<ExitStatus>) -> Option<ExitStatus> {
+    if exited.is_none()
+        && let Ok(Some(status)) = child.try_wait()
+    {
+        *exited = Some(status);
+    }
+    *exited
+}
+
+/// Asks `child` to stop (SIGTERM), waits up to `grace`, then kills it.
+/// Always reaps it. Returns its exit status and whether it had to be
+/// killed.
+pub(crate) fn stop_child(
+    child: &mut Child,
+    exited: &mut Option<ExitStatus>,
+    grace: Duration,
+) -> (Option<ExitStatus>, bool) {
+    if let Some(status) = poll_child(child, exited) {
+        return (Some(status), false);
+    }
+    // SAFETY: signalling our own, not yet reaped child by pid.
+    unsafe {
+        libc::kill(child.id() as libc::pid_t, libc::SIGTERM);
+    }
+    let deadline = Instant::now() + grace;
+    while Instant::now() < deadline {
+        if let Some(status) = poll_child(child, exited) {
             return (Some(status), false);
         }
-        // SAFETY: signalling our own, not yet reaped child by pid.
-        unsafe {
-            libc::kill(self.child.id() as libc::pid_t, libc::SIGTERM);
-        }
-        let deadline = Instant::now() + grace;
-        while Instant::now() < deadline {
-            if let Some(status) = self.poll_exit() {
-                return (Some(status), false);
-            }
-            std::thread::sleep(Duration::from_millis(5));
-        }
-        let _ = self.child.kill();
-        self.exited = self.child.wait().ok();
-        (self.exited, true)
+        std::thread::sleep(Duration::from_millis(5));
     }
+    let _ = child.kill();
+    *exited = child.wait().ok();
+    (*exited, true)
 }

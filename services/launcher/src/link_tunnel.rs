@@ -10,15 +10,17 @@
 //! polls every [`POLL_MS`] for discovery and for the services nobody
 //! notifies (scene poses, status). Only `teleop/*` services cross.
 
-use std::os::unix::process::CommandExt;
+use std::os::unix::process::CommandExt as _;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
 use shared_types::graph::{Role, ServiceId};
 use shared_types::services;
 use teleop_profile::{LinkSide, Profile};
+
+use crate::children::{die_with_launcher, poll_child, stop_child};
 
 /// How often the tunnel looks for new services and unnotified samples (ms).
 pub const POLL_MS: u64 = 50;
@@ -130,16 +132,7 @@ impl LinkTunnel {
             .stdout(out)
             .stderr(err)
             .process_group(0);
-        // SAFETY: only prctl, which is async-signal-safe, between fork and exec.
-        unsafe {
-            command.pre_exec(|| {
-                // The tunnel goes when the launcher does.
-                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
-                    return Err(std::io::Error::last_os_error());
-                }
-                Ok(())
-            });
-        }
+        die_with_launcher(&mut command);
         let child = command
             .spawn()
             .with_context(|| format!("starting the link tunnel {}", program.display()))?;
@@ -153,32 +146,12 @@ impl LinkTunnel {
 
     /// The exit status, once it has exited (reaps it).
     pub fn poll_exit(&mut self) -> Option<ExitStatus> {
-        if self.exited.is_none()
-            && let Ok(Some(status)) = self.child.try_wait()
-        {
-            self.exited = Some(status);
-        }
-        self.exited
+        poll_child(&mut self.child, &mut self.exited)
     }
 
     /// Stops it (SIGTERM, then SIGKILL after `grace`) and reaps it.
     pub fn stop(&mut self, grace: Duration) {
-        if self.poll_exit().is_some() {
-            return;
-        }
-        // SAFETY: signalling our own child, not yet reaped, by pid.
-        unsafe {
-            libc::kill(self.child.id() as libc::pid_t, libc::SIGTERM);
-        }
-        let deadline = Instant::now() + grace;
-        while Instant::now() < deadline {
-            if self.poll_exit().is_some() {
-                return;
-            }
-            std::thread::sleep(Duration::from_millis(5));
-        }
-        let _ = self.child.kill();
-        self.exited = self.child.wait().ok();
+        stop_child(&mut self.child, &mut self.exited, grace);
     }
 }
 
