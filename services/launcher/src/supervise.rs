@@ -256,6 +256,10 @@ pub fn supervise(
         swap_requests.for_each(|r| swaps.push(*r))?;
         if !link.plays_here(Role::Driver) && !swaps.is_empty() {
             // The launcher of the driver's host swaps it.
+            tracing::info!(
+                requests = swaps.len(),
+                "driver swap left to the driver's host"
+            );
             swaps.clear();
         }
         let mut swap_failed = None;
