@@ -4,7 +4,7 @@
 use core::time::Duration;
 
 use anyhow::{Context, Result};
-use shared_types::graph::{GroupOptions, Role, ServiceId, role_mask};
+use shared_types::graph::{GroupOptions, Requirement, Role, ServiceId, role_mask};
 use shared_types::{
     ClockMode, CommandReceipt, EpisodeEvent, EpisodeEventKind, HostReady, RunAction, RunControl,
     Stage, Tick, monotonic_ns,
@@ -40,12 +40,12 @@ pub struct ClockRun {
 fn pipeline_ready(
     run: &ClockRun,
     ctx: &IpcContext,
+    needs: &[Requirement],
     hosts: &rt_ipc::Inbox<HostReady>,
     ready: &mut u64,
 ) -> Result<Option<String>> {
     let elsewhere = role_mask(&run.elsewhere);
-    let needs = run.group.readiness_on_host(|r| !run.elsewhere.contains(&r));
-    if let Some(missing) = ctx.unmet_readiness(&needs)? {
+    if let Some(missing) = ctx.unmet_readiness(needs)? {
         return Ok(Some(missing));
     }
     if elsewhere == 0 {
@@ -71,10 +71,11 @@ fn pipeline_ready(
 /// request.
 fn wait_for_pipeline(run: &ClockRun, ctx: &IpcContext) -> Result<bool> {
     let hosts = ctx.inbox_for::<HostReady>(ServiceId::HostReady, Role::Clock)?;
+    let needs = run.group.readiness_on_host(|r| !run.elsewhere.contains(&r));
     let mut ready_elsewhere = 0;
     let mut last_report = 0;
     loop {
-        match pipeline_ready(run, ctx, &hosts, &mut ready_elsewhere)? {
+        match pipeline_ready(run, ctx, &needs, &hosts, &mut ready_elsewhere)? {
             None => return Ok(true),
             Some(missing) => {
                 let now = monotonic_ns();
