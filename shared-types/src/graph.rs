@@ -602,7 +602,7 @@ static SPECS: [ServiceSpec; 18] = [
     ServiceSpec {
         id: ServiceId::RecorderStatus,
         name: services::RECORDER_STATUS,
-        type_name: "teleop.RecorderStatus.v1",
+        type_name: "teleop.RecorderStatus.v2",
         publisher: Role::Recorder,
         notifies: true,
         co_publishers: &[],

@@ -769,31 +769,59 @@ impl EpisodeEvent {
     }
 }
 
-/// The recorder's progress, published after each episode it writes.
+/// The recorder's progress, published when it starts and after each
+/// episode it handles. Counts are this recorder's (a replacement starts
+/// from 0).
 ///
 /// | offset | field | type |
 /// |---|---|---|
 /// | 0 | episodes_written | u64 |
-/// | 8 | episodes_discarded | u64 (incomplete at shutdown, or with gaps) |
-/// | 16 | last_episode | u64 |
-/// | 24 | samples_lost | u64 |
+/// | 8 | episodes_discarded | u64 (completed, could not be written) |
+/// | 16 | episodes_skipped | u64 (on disk already) |
+/// | 24 | episodes_aborted | u64 (not completed, not recorded) |
+/// | 32 | last_episode | u64 |
+/// | 40 | samples_lost | u64 |
+/// | 48 | rows_with_gaps | u64 |
 ///
-/// Size 32, alignment 8.
+/// Size 56, alignment 8.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
-#[cfg_attr(feature = "ipc", type_name("teleop.RecorderStatus.v1"))]
+#[cfg_attr(feature = "ipc", type_name("teleop.RecorderStatus.v2"))]
 #[repr(C)]
 pub struct RecorderStatus {
-    /// Episodes written to the dataset in this run.
+    /// Episodes this recorder wrote to the dataset.
     pub episodes_written: u64,
-    /// Episodes not written (incomplete or with missing ticks).
+    /// Completed episodes it could not write (its first ticks were never
+    /// seen, an observation was lost, or the write failed).
     pub episodes_discarded: u64,
-    /// The highest episode number handled so far: written, or discarded
-    /// at its end (a launcher waits for this to reach the last episode that
-    /// ended before it stops the group).
+    /// Completed episodes an earlier recorder of the run had written: seen
+    /// again in the journal or the publishers' history, not written twice.
+    pub episodes_skipped: u64,
+    /// Episodes that ended aborted (their driver stopped, or a person reset
+    /// or skipped them): not completed, so not recorded.
+    pub episodes_aborted: u64,
+    /// The highest episode number handled so far: written, discarded,
+    /// skipped or aborted at its end (a launcher waits for this to reach
+    /// the last episode that ended before it stops the group). Meaningful
+    /// once [`Self::episodes_handled`] is above 0.
     pub last_episode: u64,
-    /// Samples known to be lost (tick gaps).
+    /// Rows of discarded episodes (steps whose observation was lost).
     pub samples_lost: u64,
+    /// Rows written with a part missing (an operator input, human action or
+    /// command the recorder never received: its sender was down, stalled
+    /// or restarting, held periods included), marked in the episode's
+    /// `gaps`.
+    pub rows_with_gaps: u64,
+}
+
+impl RecorderStatus {
+    /// Episodes handled so far: written, discarded, skipped or aborted.
+    pub fn episodes_handled(&self) -> u64 {
+        self.episodes_written
+            + self.episodes_discarded
+            + self.episodes_skipped
+            + self.episodes_aborted
+    }
 }
 
 /// Whether `gamma` is a valid control ratio: finite and in [0, 1]. The
@@ -1047,7 +1075,7 @@ mod tests {
         );
         assert_eq!(
             (size_of::<RecorderStatus>(), align_of::<RecorderStatus>()),
-            (32, 8)
+            (56, 8)
         );
         assert_eq!(
             (size_of::<ControlUpdate>(), align_of::<ControlUpdate>()),

@@ -62,7 +62,7 @@ def main():
     expect(schema.field("teleop.human_action").type == pa.list_(pa.float32(), act_dim), "human action type")
     expect(schema.field("teleop.stamps_ns").type == pa.list_(pa.int64(), 8), "stamps type")
     expect(schema.field("timestamp").type == pa.float32(), "timestamp type")
-    for key in ["frame_index", "episode_index", "index", "task_index", "teleop.command_source"]:
+    for key in ["frame_index", "episode_index", "index", "task_index", "teleop.command_source", "teleop.gaps"]:
         expect(schema.field(key).type == pa.int64(), f"{key} type")
     expect(schema.names == list(features), f"columns {schema.names} != features")
     hf = json.loads(schema.metadata[b"huggingface"])["info"]["features"]
@@ -82,6 +82,7 @@ def main():
             expect(row["action"] == ep["commands"][t], f"{where}: action (the command)")
             expect(row["teleop.human_action"] == ep["human_actions"][t], f"{where}: human action")
             expect(row["teleop.command_source"] == ep["command_sources"][t], f"{where}: source")
+            expect(row["teleop.gaps"] == ep["gaps"][t], f"{where}: gaps")
             expect(row["teleop.gamma"] == ep["gamma"], f"{where}: gamma")
             expect(row["teleop.tick"] == ep["ticks"][t], f"{where}: tick")
             expect(row["teleop.stamps_ns"] == ep["stamps"][t], f"{where}: stamps")

@@ -48,6 +48,7 @@ fn expected(dataset: &Path) -> Value {
             "commands": rows(&e.commands, e.action_dim),
             "human_actions": rows(&e.human_actions, e.action_dim),
             "command_sources": e.command_sources,
+            "gaps": e.gaps,
             "stamps": e.stamps.chunks(8).collect::<Vec<_>>(),
         })).collect::<Vec<_>>(),
     })
@@ -55,6 +56,8 @@ fn expected(dataset: &Path) -> Value {
 
 #[test]
 fn pyarrow_reads_the_export_as_lerobot_and_a_foreign_dataset_imports() {
+    // Before anything runs: a missing venv fails here, in one line.
+    let python = test_python();
     build_binaries();
     let dir = tempfile::tempdir().expect("temporary directory");
     let demos = dir.path().join("demos");
@@ -89,7 +92,7 @@ fn pyarrow_reads_the_export_as_lerobot_and_a_foreign_dataset_imports() {
     let want = dir.path().join("expected.json");
     std::fs::write(&want, expected(&demos).to_string()).expect("writing expected.json");
     let foreign = dir.path().join("foreign");
-    let check = Command::new(test_python())
+    let check = Command::new(&python)
         .arg(workspace_root().join("tests/python/check_lerobot_export.py"))
         .args([path(&out), path(&want), path(&foreign)])
         .output()

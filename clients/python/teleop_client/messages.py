@@ -718,25 +718,39 @@ class EpisodeEvent(Message):
 
 
 class RecorderStatus(Message):
-    """The recorder's progress, published after each episode it writes."""
+    """The recorder's progress, published when it starts and after each episode
+    it handles. Counts are this recorder's (a replacement starts from 0).
+    """
 
     _fields_ = [
-        # Episodes written to the dataset in this run.
+        # Episodes this recorder wrote to the dataset.
         ("episodes_written", ctypes.c_uint64),
-        # Episodes not written (incomplete or with missing ticks).
+        # Completed episodes it could not write (its first ticks were never
+        # seen, an observation was lost, or the write failed).
         ("episodes_discarded", ctypes.c_uint64),
-        # The highest episode number handled so far: written, or discarded at
-        # its end (a launcher waits for this to reach the last episode that
-        # ended before it stops the group).
+        # Completed episodes an earlier recorder of the run had written: seen
+        # again in the journal or the publishers' history, not written twice.
+        ("episodes_skipped", ctypes.c_uint64),
+        # Episodes that ended aborted (their driver stopped, or a person reset
+        # or skipped them): not completed, so not recorded.
+        ("episodes_aborted", ctypes.c_uint64),
+        # The highest episode number handled so far: written, discarded,
+        # skipped or aborted at its end (a launcher waits for this to reach the
+        # last episode that ended before it stops the group). Meaningful once
+        # `episodes_handled` is above 0.
         ("last_episode", ctypes.c_uint64),
-        # Samples known to be lost (tick gaps).
+        # Rows of discarded episodes (steps whose observation was lost).
         ("samples_lost", ctypes.c_uint64),
+        # Rows written with a part missing (an operator input, human action or
+        # command the recorder never received while its sender restarted),
+        # marked in the episode's `gaps`.
+        ("rows_with_gaps", ctypes.c_uint64),
     ]
 
     @staticmethod
     def type_name() -> str:
         """The iceoryx2 type name: a change of layout bumps its version."""
-        return "teleop.RecorderStatus.v1"
+        return "teleop.RecorderStatus.v2"
 
 
 class ControlUpdate(Message):
@@ -1128,7 +1142,7 @@ SERVICES: Dict[str, ServiceSpec] = {
         ),
         ServiceSpec(
             name="teleop/recorder_status",
-            type_name="teleop.RecorderStatus.v1",
+            type_name="teleop.RecorderStatus.v2",
             message=RecorderStatus,
             publisher="recorder",
             co_publishers=(),
@@ -1533,11 +1547,14 @@ RUST_LAYOUTS: Dict[str, Tuple[int, int, Dict[str, Tuple[int, str]]]] = {
         "flags": (48, "u32"),
         "_reserved": (52, "u32"),
     }),
-    "RecorderStatus": (32, 8, {
+    "RecorderStatus": (56, 8, {
         "episodes_written": (0, "u64"),
         "episodes_discarded": (8, "u64"),
-        "last_episode": (16, "u64"),
-        "samples_lost": (24, "u64"),
+        "episodes_skipped": (16, "u64"),
+        "episodes_aborted": (24, "u64"),
+        "last_episode": (32, "u64"),
+        "samples_lost": (40, "u64"),
+        "rows_with_gaps": (48, "u64"),
     }),
     "ControlUpdate": (16, 8, {
         "sequence": (0, "u64"),

@@ -17,5 +17,5 @@ mod service;
 mod settings;
 
 pub use pacer::{Pacer, PacerDecision};
-pub use service::{ClockRun, run};
+pub use service::{ClockRun, PipelineNotReady, run};
 pub use settings::{ClockModeSetting, ClockSettings};

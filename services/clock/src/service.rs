@@ -29,6 +29,9 @@ pub struct ClockRun {
     /// The group's roles on another host (`[link]`): their readiness comes
     /// from that host's [`HostReady`], not from port counts here.
     pub elsewhere: Vec<Role>,
+    /// The group's roles another program plays (an external operator): a
+    /// pipeline that never connects names them.
+    pub outside: Vec<Role>,
 }
 
 /// What must be connected before the first tick, so no stage misses the
@@ -67,18 +70,74 @@ fn pipeline_ready(
     )))
 }
 
+/// The pipeline was not connected within `clock.ready-timeout-s`.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "the pipeline was not connected within {waited_s} s (clock.ready-timeout-s): still missing {missing}{hint}"
+)]
+pub struct PipelineNotReady {
+    /// How long the clock waited (s).
+    pub waited_s: f64,
+    /// What was still missing when it gave up (a service's port counts).
+    pub missing: String,
+    /// Which roles that service waits for, and which of them a program
+    /// outside the group plays.
+    pub hint: String,
+}
+
+/// The roles of the group `run` that the service named at the start of
+/// `missing` waits for, those played outside the group said so.
+fn not_ready_hint(run: &ClockRun, missing: &str) -> String {
+    let Some(spec) = ServiceId::ALL
+        .iter()
+        .map(|s| s.spec())
+        .find(|s| missing.starts_with(&format!("{}:", s.name)))
+    else {
+        return String::new();
+    };
+    let roles = run.group.roles();
+    let users: Vec<Role> = std::iter::once(spec.publisher)
+        .chain(spec.subscribers.iter().map(|s| s.role))
+        .filter(|r| roles.contains(r) && *r != Role::Clock)
+        .collect();
+    let outside: Vec<&str> = users
+        .iter()
+        .filter(|r| run.outside.contains(r))
+        .map(|r| r.name())
+        .collect();
+    let names: Vec<&str> = users.iter().map(|r| r.name()).collect();
+    let mut hint = format!(" (its ports: {})", names.join(", "));
+    if !outside.is_empty() {
+        hint.push_str(&format!(
+            "; the {} is a program outside the group (operator.source = \"external\"): start it",
+            outside.join(", ")
+        ));
+    }
+    hint
+}
+
 /// Waits until every stage is connected. Returns false on a termination
-/// request.
+/// request, and [`PipelineNotReady`] past the settings' ready timeout.
 fn wait_for_pipeline(run: &ClockRun, ctx: &IpcContext) -> Result<bool> {
     let hosts = ctx.inbox_for::<HostReady>(ServiceId::HostReady, Role::Clock)?;
     let needs = run.group.readiness_on_host(|r| !run.elsewhere.contains(&r));
     let mut ready_elsewhere = 0;
     let mut last_report = 0;
+    let started = monotonic_ns();
+    let timeout_ns = (run.settings.ready_timeout_s * 1e9) as u64;
     loop {
         match pipeline_ready(run, ctx, &needs, &hosts, &mut ready_elsewhere)? {
             None => return Ok(true),
             Some(missing) => {
                 let now = monotonic_ns();
+                if now - started > timeout_ns {
+                    return Err(PipelineNotReady {
+                        waited_s: run.settings.ready_timeout_s,
+                        hint: not_ready_hint(run, &missing),
+                        missing,
+                    }
+                    .into());
+                }
                 if now - last_report > 2_000_000_000 {
                     tracing::info!(%missing, "waiting for the pipeline");
                     last_report = now;

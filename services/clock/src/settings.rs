@@ -37,6 +37,10 @@ pub struct ClockSettings {
     /// Lockstep: a tick whose command has not reached the driver after this
     /// long counts as a miss and the next tick goes out anyway.
     pub lockstep_timeout_ms: u64,
+    /// The clock gives up, and the run fails saying what is missing, when
+    /// the pipeline is not connected this long after it started (an
+    /// external operator that never came, a stage that cannot start).
+    pub ready_timeout_s: f64,
 }
 
 impl Default for ClockSettings {
@@ -45,6 +49,7 @@ impl Default for ClockSettings {
             mode: ClockModeSetting::FixedRate,
             rate_hz: 10.0,
             lockstep_timeout_ms: 1000,
+            ready_timeout_s: 120.0,
         }
     }
 }
@@ -78,6 +83,13 @@ impl ClockSettings {
             return Err(InvalidSetting::new(
                 "clock.lockstep-timeout-ms",
                 "must be at least 1",
+            ));
+        }
+        let ready = self.ready_timeout_s;
+        if !(ready.is_finite() && ready > 0.0) {
+            return Err(InvalidSetting::new(
+                "clock.ready-timeout-s",
+                format!("{ready} is not a positive number of seconds"),
             ));
         }
         Ok(())

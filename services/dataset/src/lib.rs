@@ -13,14 +13,15 @@
 //! | `command_sources` | U32 | [T] | `shared_types::CommandSource` |
 //! | `phases` | U32 | [T] | the operator's phase: 1 + index into `phase_names`, 0 unknown |
 //! | `stamps` | U64 | [T, 8] | stage timestamps, `shared_types::Stage` order |
+//! | `gaps` | U32 | [T] | parts the recorder never received ([`gaps`]), 0 for a whole row |
 //!
 //! Metadata (all strings): `format` (= [`FORMAT_VERSION`]), `task`,
 //! `observation_dim`, `action_dim`, `robot_state_dim` (8 when absent: files
 //! written before the hand), `episode`, `seed`, `outcome`,
 //! `success`, `steps`, `operator_profile`, `gamma`, `rate_hz`, `clock_mode`,
 //! `driver`, `run_id`, `phase_names` (the task's phases, comma-separated),
-//! `profile` (the whole profile TOML). Files without `phases` (written
-//! before it) read as all 0.
+//! `profile` (the whole profile TOML). Files without `phases` or `gaps`
+//! (written before them) read as all 0.
 
 #![warn(missing_docs)]
 
@@ -40,6 +41,26 @@ pub const ARM_ROBOT_STATE_DIM: usize = 8;
 /// Values per row of `robot_states` for a hand: 22 joints, then the
 /// wrist's position 3 and quaternion (x, y, z, w) 4.
 pub const HAND_ROBOT_STATE_DIM: usize = 29;
+
+/// The parts of a row the recorder never received, as bits of
+/// [`EpisodeRecord::gaps`]: a row is kept with its gaps marked (and the
+/// missing values zero) rather than the whole episode thrown away.
+pub mod gaps {
+    /// The operator's input (it was restarting): `operator_inputs` and
+    /// `phases` are zero.
+    pub const OPERATOR_INPUT: u32 = 1;
+    /// The human action `a_h` (ik-blend was restarting): `human_actions`
+    /// is zero; the command is still what was applied.
+    pub const HUMAN_ACTION: u32 = 2;
+    /// The command the driver applied: `commands` is zero, and what the
+    /// robot did in that period is unknown (training skips the row).
+    pub const COMMAND: u32 = 4;
+}
+
+/// The file name of episode `episode` of run `run_id` in a dataset.
+pub fn episode_file_name(run_id: &str, episode: u64) -> String {
+    format!("{run_id}-e{episode:05}.{EXTENSION}")
+}
 
 /// Values per row of `robot_states` for `task`'s robot.
 pub fn robot_state_dim(task: TaskId) -> usize {
@@ -169,6 +190,8 @@ pub struct Row {
     pub phase: u32,
     /// Stage timestamps.
     pub stamps: [u64; Stage::COUNT],
+    /// The parts never received ([`gaps`]).
+    pub gaps: u32,
 }
 
 impl Row {
@@ -184,6 +207,7 @@ impl Row {
             command_source: 0,
             phase: 0,
             stamps: [0; Stage::COUNT],
+            gaps: 0,
         }
     }
 }
@@ -218,6 +242,8 @@ pub struct EpisodeRecord {
     pub phases: Vec<u32>,
     /// Stage stamps, row-major [T, 8].
     pub stamps: Vec<u64>,
+    /// The parts of each row never received [T] ([`gaps`]).
+    pub gaps: Vec<u32>,
 }
 
 impl EpisodeRecord {
@@ -240,6 +266,7 @@ impl EpisodeRecord {
             command_sources: Vec::new(),
             phases: Vec::new(),
             stamps: Vec::new(),
+            gaps: Vec::new(),
         }
     }
 
@@ -267,6 +294,7 @@ impl EpisodeRecord {
         self.command_sources.push(row.command_source);
         self.phases.push(row.phase);
         self.stamps.extend_from_slice(&row.stamps);
+        self.gaps.push(row.gaps);
     }
 
     /// Number of rows (ticks).
@@ -299,6 +327,27 @@ impl EpisodeRecord {
         &self.commands[t * self.action_dim..(t + 1) * self.action_dim]
     }
 
+    /// Whether row `t`'s command is what the robot did in its period: not
+    /// a period the driver held in, nor a command the recorder never got.
+    /// The rows training learns from.
+    pub fn command_applied(&self, t: usize) -> bool {
+        self.command_sources.get(t) != Some(&(shared_types::CommandSource::Held as u32))
+            && self.gaps.get(t).is_none_or(|g| g & gaps::COMMAND == 0)
+    }
+
+    /// Whether row `t` has the operator's input and the human action (what
+    /// fidelity and alignment compare).
+    pub fn human_action_known(&self, t: usize) -> bool {
+        self.gaps
+            .get(t)
+            .is_none_or(|g| g & (gaps::OPERATOR_INPUT | gaps::HUMAN_ACTION) == 0)
+    }
+
+    /// Rows with any part never received.
+    pub fn rows_with_gaps(&self) -> usize {
+        self.gaps.iter().filter(|g| **g != 0).count()
+    }
+
     /// Stage stamps of row `t`.
     pub fn stamps_of(&self, t: usize) -> &[u64] {
         &self.stamps[t * Stage::COUNT..(t + 1) * Stage::COUNT]
@@ -306,7 +355,7 @@ impl EpisodeRecord {
 
     /// The file name this episode is stored under.
     pub fn file_name(&self) -> String {
-        format!("{}-e{:05}.{EXTENSION}", self.meta.run_id, self.meta.episode)
+        episode_file_name(&self.meta.run_id, self.meta.episode)
     }
 
     fn metadata(&self) -> HashMap<String, String> {
@@ -406,6 +455,7 @@ pub fn write_episode(dir: &Path, record: &EpisodeRecord) -> Result<PathBuf, Reco
             u32_bytes(&record.command_sources),
         ),
         ("phases", Dtype::U32, vec![t], u32_bytes(&record.phases)),
+        ("gaps", Dtype::U32, vec![t], u32_bytes(&record.gaps)),
         (
             "stamps",
             Dtype::U64,
@@ -604,6 +654,11 @@ pub fn read_episode(path: &Path) -> Result<EpisodeRecord, RecordError> {
             vec![0; t]
         },
         stamps: r.u64s("stamps", &[t, Stage::COUNT])?,
+        gaps: if r.tensors.names().contains(&"gaps") {
+            r.u32s("gaps", &[t])?
+        } else {
+            vec![0; t]
+        },
     };
     Ok(record)
 }
@@ -684,6 +739,7 @@ mod tests {
             row.command_source = 1;
             row.phase = (t % 3) as u32;
             row.stamps[0] = 7 + t as u64;
+            row.gaps = (t % 2) as u32 * gaps::OPERATOR_INPUT;
             r.push_row(&row);
         }
         r
@@ -739,6 +795,18 @@ mod tests {
             .map(|e| e.expect("e").file_name())
             .collect();
         assert_eq!(names.len(), 1, "no temporary file stays behind: {names:?}");
+    }
+
+    #[test]
+    fn rows_with_gaps_say_what_training_and_the_alignment_may_use() {
+        let mut r = record(4);
+        r.gaps = vec![0, gaps::OPERATOR_INPUT, gaps::COMMAND, 0];
+        r.command_sources[3] = shared_types::CommandSource::Held as u32;
+        let applied: Vec<bool> = (0..4).map(|t| r.command_applied(t)).collect();
+        assert_eq!(applied, [true, true, false, false]);
+        let known: Vec<bool> = (0..4).map(|t| r.human_action_known(t)).collect();
+        assert_eq!(known, [true, false, true, true]);
+        assert_eq!(r.rows_with_gaps(), 2);
     }
 
     #[test]

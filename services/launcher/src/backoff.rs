@@ -1,6 +1,10 @@
 //! When a service that died is started again: exponential backoff that
-//! resets once a replacement has stayed up, and a limit on restarts in a
-//! row so a service that cannot start ends the run instead of flapping.
+//! resets once a replacement has recovered (its own output reached the
+//! loop) or stayed up, and a limit on restarts in a row so a service that
+//! cannot start ends the run instead of flapping. A service killed again
+//! and again from outside that comes back each time is restarted at once
+//! each time: while the recorder is down, the publishers' history is the
+//! only copy of what it has not recorded.
 
 use std::time::{Duration, Instant};
 
@@ -13,7 +17,8 @@ pub struct RestartPolicy {
     pub max: Duration,
     /// A replacement that ran this long resets the backoff.
     pub stable_after: Duration,
-    /// Deaths in a row (each before `stable_after`) that end the run.
+    /// Deaths in a row (each before `stable_after`, none recovered in
+    /// between) that end the run.
     pub max_quick_deaths: u32,
 }
 
@@ -82,6 +87,12 @@ impl Backoff {
     pub fn on_start(&mut self, now: Instant) {
         self.started_at = now;
     }
+
+    /// The replacement recovered: its own first output reached the loop.
+    /// It is no longer a service that cannot start.
+    pub fn on_recovered(&mut self) {
+        self.quick_deaths = 0;
+    }
 }
 
 #[cfg(test)]
@@ -136,5 +147,20 @@ mod tests {
         b.on_start(later);
         let much_later = later + Duration::from_secs(11);
         assert_eq!(wait(b.on_death(much_later), much_later).as_millis(), 100);
+    }
+
+    #[test]
+    fn a_replacement_that_recovered_is_restarted_at_once_however_often_it_is_killed() {
+        let t0 = Instant::now();
+        let mut b = Backoff::new(policy(), t0);
+        let mut now = t0;
+        // Killed 2.5 s after each start, more often than the policy's
+        // quick deaths, each replacement recovered in between.
+        for _ in 0..10 {
+            now += Duration::from_millis(2500);
+            assert_eq!(wait(b.on_death(now), now).as_millis(), 100);
+            b.on_start(now);
+            b.on_recovered();
+        }
     }
 }

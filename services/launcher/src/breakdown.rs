@@ -25,6 +25,8 @@ pub struct HopLatency {
 pub struct StageBreakdown {
     /// Episodes of the run the breakdown read.
     pub episodes: usize,
+    /// Their rows with a part the recorder never received.
+    pub rows_with_gaps: usize,
     hops: Vec<(String, Histogram<u64>)>,
 }
 
@@ -45,6 +47,7 @@ impl StageBreakdown {
             }
             let record = read_episode(path)?;
             breakdown.episodes += 1;
+            breakdown.rows_with_gaps += record.rows_with_gaps();
             for t in 0..record.len() {
                 breakdown.add_tick(record.stamps_of(t));
             }

@@ -110,6 +110,8 @@ pub struct Group {
     driver: DriverKind,
     pending_swap: Option<PendingSwap>,
     swaps: Vec<SwapRecord>,
+    /// Services that had to be killed when they were stopped for good.
+    killed: Vec<String>,
 }
 
 impl Group {
@@ -128,6 +130,7 @@ impl Group {
             driver,
             pending_swap: None,
             swaps: Vec::new(),
+            killed: Vec::new(),
         };
         for &id in services {
             match Service::spawn(id, &group.spawn) {
@@ -236,9 +239,40 @@ impl Group {
     /// run must end, if a replacement cannot be started.
     pub fn restart_due(&mut self, monitor: &mut Monitor) -> Option<String> {
         let now = Instant::now();
+        self.restart_where(monitor, |m| m.restart_at.is_some_and(|at| at <= now))
+    }
+
+    /// Starts `process`'s replacement now if it waits for one, whatever
+    /// its backoff says (the run is ending and only it can finish what is
+    /// left). Returns why, if it cannot be started.
+    pub fn restart_now(&mut self, process: Process, monitor: &mut Monitor) -> Option<String> {
+        self.restart_where(monitor, |m| m.id == process && m.restart_at.is_some())
+    }
+
+    /// Stops `process` (SIGTERM, then SIGKILL after `grace`) for good: it
+    /// is not restarted.
+    pub fn stop_member(&mut self, process: Process, grace: std::time::Duration) {
+        if let Some(m) = self.members.iter_mut().find(|m| m.id == process) {
+            m.restart_at = None;
+            if let Some(mut p) = m.process.take() {
+                let (status, killed) = p.stop(grace);
+                tracing::info!(name = m.id.name(), ?status, killed, "stopped");
+                if killed {
+                    self.killed.push(m.id.name().to_owned());
+                }
+            }
+        }
+    }
+
+    fn restart_where(
+        &mut self,
+        monitor: &mut Monitor,
+        due: impl Fn(&Member) -> bool,
+    ) -> Option<String> {
+        let now = Instant::now();
         let resume = monitor.resume();
         for m in &mut self.members {
-            if m.process.is_some() || m.restart_at.is_none_or(|at| at > now) {
+            if m.process.is_some() || !due(m) {
                 continue;
             }
             // The emulator plays the robot: it has no group progress to resume.
@@ -282,6 +316,7 @@ impl Group {
                     .push(at_ns.saturating_sub(died) as f64 / 1e6);
                 m.died_ns = None;
                 m.respawned_ns = None;
+                m.backoff.on_recovered();
             }
         }
     }
@@ -386,21 +421,14 @@ impl Group {
 
     /// Stops every service in the graph's stop order, the reverse of the
     /// start order (the clock before the recorder, so it writes what
-    /// finished). Returns those that had to be
-    /// killed.
+    /// finished). Returns those that had to be killed, here or in an
+    /// earlier [`Group::stop_member`].
     pub fn stop_all(&mut self, grace: std::time::Duration) -> Vec<String> {
-        let mut killed = Vec::new();
-        for m in self.members.iter_mut().rev() {
-            let Some(p) = m.process.as_mut() else {
-                continue;
-            };
-            let (status, was_killed) = p.stop(grace);
-            tracing::info!(name = m.id.name(), ?status, was_killed, "stopped");
-            if was_killed {
-                killed.push(m.id.name().to_owned());
-            }
+        for i in (0..self.members.len()).rev() {
+            let id = self.members[i].id;
+            self.stop_member(id, grace);
         }
-        killed
+        self.killed.clone()
     }
 
     /// The current process id of `id`, if it runs.

@@ -229,7 +229,7 @@ impl Monitor {
         self.recorder = *status;
         // The status a recorder sends when it starts handles no episode:
         // `last_episode` 0 means "none yet" there, not episode 0.
-        self.recorder_reported |= status.episodes_written + status.episodes_discarded > 0;
+        self.recorder_reported |= status.episodes_handled() > 0;
         self.episodes_written.report(status.episodes_written);
         self.episodes_discarded.report(status.episodes_discarded);
     }
@@ -573,7 +573,7 @@ mod tests {
             "no report from the new recorder yet"
         );
         m.on_recorder_status(&RecorderStatus {
-            episodes_discarded: 1,
+            episodes_aborted: 1,
             last_episode: 1,
             ..Default::default()
         });
@@ -582,7 +582,7 @@ mod tests {
         assert!(!m.recorder_caught_up());
         m.on_recorder_status(&RecorderStatus {
             episodes_written: 1,
-            episodes_discarded: 1,
+            episodes_aborted: 1,
             last_episode: 2,
             ..Default::default()
         });

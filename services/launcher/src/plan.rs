@@ -4,7 +4,7 @@
 
 use shared_types::DriverKind;
 use shared_types::graph::{Process, Role};
-use teleop_profile::{DriverSetting, OperatorInputSource, Profile};
+use teleop_profile::{DriverSetting, Profile};
 
 /// Whether `profile` runs the assist process: whenever it names a model,
 /// so gamma can be raised from 0 while running (ik-blend only asks the
@@ -37,12 +37,12 @@ fn process_of(role: Role, driver: DriverKind) -> Option<Process> {
 /// hosts (`[link]`), only the roles that play on this host.
 pub fn processes_of(profile: &Profile) -> Vec<Process> {
     let driver = driver_kind(profile);
-    let external = profile.operator.source == OperatorInputSource::External;
+    let outside = profile.roles_played_outside();
     profile
         .group_options()
         .start_order()
         .into_iter()
-        .filter(|&role| !(external && role == Role::Operator))
+        .filter(|role| !outside.contains(role))
         .filter(|&role| profile.link.plays_here(role))
         .filter_map(|role| process_of(role, driver))
         .collect()
@@ -82,7 +82,7 @@ mod tests {
     #[test]
     fn an_external_operator_is_no_process_of_the_group() {
         let mut p = Profile::default();
-        p.operator.source = OperatorInputSource::External;
+        p.operator.source = teleop_profile::OperatorInputSource::External;
         assert_eq!(
             names(&p),
             [

@@ -95,14 +95,23 @@ fn add_latency_breakdown(
     profile: &Profile,
     dir: &RunDir,
 ) {
-    let breakdown = if profile.recorder.enabled {
-        StageBreakdown::of_run(&profile.recorder.dataset, &dir.id).unwrap_or_else(|e| {
-            tracing::warn!(error = %e, "reading the run's episodes for the latency breakdown");
-            StageBreakdown::default()
-        })
-    } else {
-        StageBreakdown::default()
-    };
+    let read = profile
+        .recorder
+        .enabled
+        .then(|| StageBreakdown::of_run(&profile.recorder.dataset, &dir.id))
+        .and_then(|r| {
+            r.map_err(|e| {
+                tracing::warn!(error = %e, "reading the run's episodes for the latency breakdown");
+            })
+            .ok()
+        });
+    if let Some(b) = &read {
+        // The truth on disk: a recorder killed between writing a file and
+        // reporting it never counted it, and its replacement skips it.
+        summary.episodes_written = b.episodes as u64;
+        summary.rows_with_gaps = b.rows_with_gaps as u64;
+    }
+    let breakdown = read.unwrap_or_default();
     summary.stage_breakdown = breakdown.percentiles();
     summary.stage_breakdown_episodes = breakdown.episodes;
     if monitor.latency_histogram().is_empty() {

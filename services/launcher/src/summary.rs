@@ -70,10 +70,14 @@ pub struct RunSummary {
     pub paused_s: f64,
     /// Fraction of the completed (not aborted) episodes that succeeded.
     pub success_rate: f64,
-    /// Episodes the recorder wrote.
+    /// Episodes of the run on disk in the dataset when it ended (what the
+    /// recorders wrote, each once).
     pub episodes_written: u64,
-    /// Episodes the recorder discarded.
+    /// Completed episodes the recorders could not write.
     pub episodes_discarded: u64,
+    /// Rows of the written episodes with a part the recorder never
+    /// received (marked in the episodes' `gaps`).
+    pub rows_with_gaps: u64,
     /// Commands that reached the driver, by source (human, shared,
     /// fallback-human, hold).
     pub command_sources: SourceCounts,
@@ -156,6 +160,7 @@ impl RunSummary {
             success_rate,
             episodes_written: monitor.episodes_written.total(),
             episodes_discarded: monitor.episodes_discarded.total(),
+            rows_with_gaps: 0,
             command_sources: monitor.sources,
             assist: false,
             assist_lost_at_s: monitor.assist_lost_at_s,
@@ -248,6 +253,12 @@ impl RunSummary {
             agent.push_str(&format!(
                 "\n  paused {} times, {:.1} s in all",
                 self.pauses, self.paused_s
+            ));
+        }
+        if self.rows_with_gaps > 0 {
+            agent.push_str(&format!(
+                "\n  {} rows written with a part missing (a stage down or restarting), marked in the episodes' gaps",
+                self.rows_with_gaps
             ));
         }
         format!(

@@ -29,7 +29,7 @@ const STATUS_INTERVAL: Duration = Duration::from_millis(250);
 /// How long a service gets to stop after SIGTERM before it is killed.
 const STOP_GRACE: Duration = Duration::from_secs(5);
 /// How long the launcher waits for the recorder to write the last episodes.
-const RECORDER_FLUSH: Duration = Duration::from_secs(10);
+const RECORDER_FLUSH: Duration = Duration::from_secs(15);
 
 /// What [`supervise`] saw of a run.
 #[derive(Debug)]
@@ -194,7 +194,6 @@ pub fn supervise(
     let mut started: Option<Instant> = None;
     let mut last_status = Instant::now();
     let mut last_plain_status = Instant::now();
-    let mut budget_reached_at: Option<Instant> = None;
     let ended = loop {
         if !wait_for_events(&waitset, None)? {
             break "interrupted".to_owned();
@@ -326,19 +325,22 @@ pub fn supervise(
             break "completed (duration)".to_owned();
         }
         if profile.episodes > 0 && monitor.episodes_completed() >= profile.episodes {
-            let since = *budget_reached_at.get_or_insert_with(Instant::now);
-            if !profile.recorder.enabled || monitor.recorder_caught_up() {
-                break "completed".to_owned();
-            }
-            if since.elapsed() > RECORDER_FLUSH {
-                break "completed (recorder did not confirm every episode)".to_owned();
-            }
+            break "completed".to_owned();
         }
     };
     if tty {
         eprintln!();
     }
+    // The loop's time: the wait for the recorder below is not the loop's.
     let duration = started.map_or(0.0, |s| s.elapsed().as_secs_f64());
+    let mut ended = ended;
+    if profile.recorder.enabled
+        && link.plays_here(Role::Recorder)
+        && !ended.starts_with("failed")
+        && !flush_recorder(&mut group, &inboxes, &mut monitor, prefix)?
+    {
+        ended.push_str(" (recorder did not confirm every episode)");
+    }
     let killed = group.stop_all(STOP_GRACE);
     if let Some(t) = tunnel.as_mut() {
         t.stop(STOP_GRACE);
@@ -357,6 +359,50 @@ pub fn supervise(
         swaps: group.swaps().to_vec(),
         wall_s: spawned.elapsed().as_secs_f64(),
     })
+}
+
+/// Before the group stops: every episode that ended must be handled by a
+/// recorder, the one running or one started now (without the backoff's
+/// wait) in place of one that died, while the publishers' history still
+/// holds the episode. The clock stops first, so no more episodes end.
+/// Returns whether the recorder caught up within [`RECORDER_FLUSH`].
+fn flush_recorder(
+    group: &mut Group,
+    inboxes: &Inboxes,
+    monitor: &mut Monitor,
+    prefix: &str,
+) -> Result<bool> {
+    inboxes.read(monitor, group)?;
+    if monitor.recorder_caught_up() {
+        return Ok(true);
+    }
+    group.stop_member(Process::Clock, STOP_GRACE);
+    let deadline = Instant::now() + RECORDER_FLUSH;
+    tracing::info!("waiting for the recorder to write the episodes that ended");
+    loop {
+        let exited = group.poll_exits();
+        inboxes.read(monitor, group)?;
+        if monitor.recorder_caught_up() {
+            return Ok(true);
+        }
+        // Restarts are scheduled, and only the recorder's is done now.
+        if let Err(reason) = group.on_exits(&exited, monitor, true, prefix) {
+            tracing::warn!(%reason, "while waiting for the recorder");
+            return Ok(false);
+        }
+        if let Some(reason) = group.restart_now(Process::Recorder, monitor) {
+            tracing::warn!(%reason, "while waiting for the recorder");
+            return Ok(false);
+        }
+        if Instant::now() > deadline {
+            tracing::warn!(
+                last = monitor.recorder.last_episode,
+                "the recorder did not confirm every episode in time"
+            );
+            return Ok(false);
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
 }
 
 /// `process` died and will be restarted: say so, with what the loop does

@@ -310,6 +310,7 @@ fn values_of(
         ),
         Source::CommandSource => ints(&|t| i64::from(record.command_sources[t])),
         Source::Phase => ints(&|t| i64::from(record.phases[t])),
+        Source::Gaps => ints(&|t| i64::from(record.gaps[t])),
         Source::Tick => ints(&|t| saturating_i64(record.ticks[t])),
         Source::Stamps => Values::Int64(record.stamps.iter().map(|&s| saturating_i64(s)).collect()),
         Source::FrameIndex => ints(&|t| t as i64),

@@ -43,6 +43,8 @@ pub enum Source {
     CommandSource,
     /// The operator's phase.
     Phase,
+    /// The parts of the row the recorder never received.
+    Gaps,
     /// The episode's gamma, on every frame.
     Gamma,
     /// The tick number.
@@ -198,6 +200,13 @@ pub fn features(spec: &TaskSpec, robot_state_dim: usize) -> Vec<Feature> {
             width: 1,
             names: None,
             source: Source::Phase,
+        },
+        Feature {
+            key: "teleop.gaps",
+            dtype: Dtype::Int64,
+            width: 1,
+            names: None,
+            source: Source::Gaps,
         },
         Feature {
             key: "teleop.gamma",

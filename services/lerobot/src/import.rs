@@ -5,7 +5,7 @@
 //! `observation.state` and `action` of one of our tasks' widths; what it
 //! lacks is filled in and said so in [`ImportSummary::filled`]: the human
 //! action is the action, the command source `human`, the robot state,
-//! operator input, phase and stamps 0, the outcome `succeeded` (LeRobot
+//! operator input, phase, gaps and stamps 0, the outcome `succeeded` (LeRobot
 //! datasets hold demonstrations).
 
 use std::collections::BTreeMap;
@@ -549,6 +549,7 @@ fn read_rows(
         table.f64s("teleop.command_source", 1)?,
     );
     let phase = optional("teleop.phase", table.f64s("teleop.phase", 1)?);
+    let gaps = optional("teleop.gaps", table.f64s("teleop.gaps", 1)?);
     for name in ["teleop.tick", "teleop.stamps_ns"] {
         if !table.has(name) {
             filled.push(name);
@@ -597,6 +598,7 @@ fn read_rows(
             command_source: wire(&source, t),
             phase: wire(&phase, t),
             stamps: row_stamps,
+            gaps: wire(&gaps, t),
         });
     }
     Ok(())

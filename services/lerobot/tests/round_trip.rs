@@ -37,6 +37,7 @@ fn episode(task: TaskId, number: u64, rows: usize, outcome: &str) -> EpisodeReco
             command: (0..spec.action_dim).map(|i| x * 0.02 - i as f32).collect(),
             command_source: (t % 3) as u32,
             phase: (t % 4) as u32,
+            gaps: (t % 3 == 1) as u32,
             stamps,
         });
     }

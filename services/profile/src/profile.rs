@@ -272,6 +272,17 @@ impl Profile {
         }
     }
 
+    /// The roles of the group that another program plays, outside the
+    /// group's processes (the operator with `operator.source =
+    /// "external"`): the graph still waits for them.
+    pub fn roles_played_outside(&self) -> Vec<shared_types::graph::Role> {
+        if self.operator.source == teleop_operator::OperatorInputSource::External {
+            vec![shared_types::graph::Role::Operator]
+        } else {
+            Vec::new()
+        }
+    }
+
     /// The roles of the group that play on the other host of a linked
     /// group (`[link]`), as this host sees it; empty on one host.
     pub fn roles_elsewhere(&self) -> Vec<shared_types::graph::Role> {

@@ -39,6 +39,7 @@ pub fn clock(p: &Profile) -> ClockRun {
         episodes: p.episodes,
         group: p.group_options(),
         elsewhere: p.roles_elsewhere(),
+        outside: p.roles_played_outside(),
     }
 }
 

@@ -14,8 +14,12 @@
 //! next observation, or the end, says so) is written with a zero command of
 //! source [`CommandSource::Held`], whatever arrived for it: that is what
 //! the robot did while the operator, ik-blend or assist was down or late.
-//! An episode with any other missing part is discarded and counted, never
-//! written half.
+//! A row missing its operator input, human action or command (their sender
+//! restarted between sending and the recorder reading them) is written with
+//! the missing part zero and marked in the row's `gaps`, so training and
+//! the alignment skip what is unknown and the completed episode is kept.
+//! Only an episode whose first tick or an observation never arrived is
+//! discarded and counted: a step without its observation has no row.
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -27,7 +31,7 @@ use shared_types::{
     OperatorInput, TaskId,
 };
 
-use teleop_dataset::{EpisodeMeta, EpisodeRecord, Row, robot_state_row};
+use teleop_dataset::{EpisodeMeta, EpisodeRecord, Row, gaps, robot_state_row};
 
 #[derive(Debug, Default, Clone)]
 struct PartialRow {
@@ -49,8 +53,10 @@ pub struct Discarded {
     pub episode: u64,
     /// What was missing.
     pub reason: String,
-    /// Rows that were missing a part.
+    /// Rows that were missing a part (for an aborted episode: its rows).
     pub missing_rows: u64,
+    /// The episode was aborted (not completed), not lost.
+    pub aborted: bool,
 }
 
 /// Episode assembly state: the recorder stage, one entry point per message
@@ -200,6 +206,7 @@ impl EpisodeAssembler {
                 episode: event.episode,
                 reason: reason.to_owned(),
                 missing_rows: (before - self.rows.len()) as u64,
+                aborted: true,
             }));
         }
         let end_tick = event.tick;
@@ -236,20 +243,19 @@ impl EpisodeAssembler {
             match steps.remove(&step).map(|(_, r)| r) {
                 Some(PartialRow {
                     observation: Some(mut row),
+                    operator_input,
+                    human_action,
+                    command,
                     ..
-                }) if held => {
-                    // What the robot did: nothing was applied.
-                    row.command.fill(0.0);
-                    row.command_source = CommandSource::Held as u32;
+                }) => {
+                    row.gaps = gap_bits(operator_input, human_action, command || held);
+                    if held {
+                        // What the robot did: nothing was applied.
+                        row.command.fill(0.0);
+                        row.command_source = CommandSource::Held as u32;
+                    }
                     record.push_row(&row);
                 }
-                Some(PartialRow {
-                    observation: Some(row),
-                    operator_input: true,
-                    human_action: true,
-                    command: true,
-                    ..
-                }) => record.push_row(&row),
                 other => {
                     missing += 1;
                     first_missing.get_or_insert_with(|| (step, missing_parts(other.as_ref())));
@@ -261,6 +267,7 @@ impl EpisodeAssembler {
                 episode: event.episode,
                 reason: "its first tick was not seen (the recorder joined mid-episode)".to_owned(),
                 missing_rows: missing,
+                aborted: false,
             }));
         }
         if missing > 0 || record.len() as u64 != event.steps {
@@ -274,6 +281,7 @@ impl EpisodeAssembler {
                     None => format!("{missing} of {} steps incomplete", event.steps),
                 },
                 missing_rows: missing,
+                aborted: false,
             }));
         }
         Some(Ok(record))
@@ -285,28 +293,25 @@ impl EpisodeAssembler {
     }
 }
 
-/// Which parts a row lacks, for the discard's reason.
-fn missing_parts(row: Option<&PartialRow>) -> String {
-    let Some(r) = row else {
-        return "every part".to_owned();
-    };
-    let mut parts = Vec::new();
-    if r.observation.is_none() {
-        parts.push("observation");
+/// A row's [`gaps`] bits from which of its parts arrived.
+fn gap_bits(operator_input: bool, human_action: bool, command: bool) -> u32 {
+    [
+        (operator_input, gaps::OPERATOR_INPUT),
+        (human_action, gaps::HUMAN_ACTION),
+        (command, gaps::COMMAND),
+    ]
+    .into_iter()
+    .filter(|(arrived, _)| !arrived)
+    .fold(0, |bits, (_, bit)| bits | bit)
+}
+
+/// What a step without a row lacked, for the discard's reason: its parts
+/// that arrived are no row without the observation.
+fn missing_parts(row: Option<&PartialRow>) -> &'static str {
+    match row {
+        None => "every part",
+        Some(_) => "its observation",
     }
-    if !r.operator_input {
-        parts.push("operator input");
-    }
-    if !r.human_action {
-        parts.push("human action");
-    }
-    if !r.command {
-        parts.push("command");
-    }
-    if parts.is_empty() {
-        parts.push("nothing (another episode's row)");
-    }
-    parts.join(", ")
 }
 
 #[cfg(test)]
@@ -481,17 +486,41 @@ mod tests {
     }
 
     #[test]
-    fn an_episode_with_a_missing_command_is_discarded() {
+    fn an_episode_with_a_missing_command_is_kept_with_the_gap_marked() {
         let mut a = assembler();
         a.on_episode_event(&event(EpisodeEventKind::Started, 0, 0, 0));
         for t in 0..4 {
             feed_tick(&mut a, 0, t, 0, t == 2);
         }
-        let d = a
+        let r = a
             .on_episode_event(&event(EpisodeEventKind::TimedOut, 0, 4, 4))
             .expect("end")
-            .expect_err("gap");
-        assert_eq!(d.missing_rows, 1);
+            .expect("kept");
+        assert_eq!(r.gaps, [0, 0, gaps::COMMAND, 0]);
+        assert_eq!(r.command(2), &[0.0; 8], "unknown: zero");
+        assert!(!r.command_applied(2) && r.command_applied(3));
+        assert!(r.human_action_known(2));
+    }
+
+    #[test]
+    fn a_restarted_operators_lost_inputs_are_gaps_and_the_episode_is_kept() {
+        // The operator died after sending ticks 2 and 3's inputs; ik-blend
+        // made their commands, the recorder never read the inputs.
+        let mut a = assembler();
+        for t in 0..6 {
+            feed_row(&mut a, 0, t, t, false, Parts::All);
+        }
+        for t in [2, 3] {
+            a.rows.get_mut(&t).expect("row").operator_input = false;
+        }
+        let r = a
+            .on_episode_event(&event(EpisodeEventKind::Succeeded, 0, 6, 6))
+            .expect("end")
+            .expect("kept");
+        let input = gaps::OPERATOR_INPUT;
+        assert_eq!(r.gaps, [0, 0, input, input, 0, 0]);
+        assert_eq!(r.rows_with_gaps(), 2);
+        assert!(r.command_applied(2) && !r.human_action_known(2));
     }
 
     #[test]
@@ -516,22 +545,26 @@ mod tests {
         }
         // What did arrive is kept: the late command's human action.
         assert_eq!(r.human_action(2), &[0.1; 8]);
+        // What never came is marked: the operator was down at steps 1, 3.
+        let down = gaps::OPERATOR_INPUT | gaps::HUMAN_ACTION;
+        assert_eq!(r.gaps, [0, down, 0, down]);
+        assert!((0..4).all(|t| t == 0 || !r.command_applied(t)));
     }
 
     #[test]
-    fn a_missing_command_the_driver_did_not_hold_for_is_still_a_gap() {
+    fn a_missing_command_the_driver_did_not_hold_for_is_a_gap_training_skips() {
         // The command reached the driver (no held flag after it) but not the
-        // recorder: the row cannot be written truthfully.
+        // recorder: what the robot did in that period is unknown.
         let mut a = assembler();
         feed_row(&mut a, 0, 0, 0, false, Parts::All);
         feed_row(&mut a, 0, 1, 1, false, Parts::NoCommand);
         feed_row(&mut a, 0, 2, 2, false, Parts::All);
-        let d = a
+        let r = a
             .on_episode_event(&event(EpisodeEventKind::Succeeded, 0, 3, 3))
             .expect("end")
-            .expect_err("gap");
-        assert_eq!(d.missing_rows, 1);
-        assert!(d.reason.contains("step 1, missing command"), "{}", d.reason);
+            .expect("kept");
+        assert_eq!(r.gaps, [0, gaps::COMMAND, 0]);
+        assert!(!r.command_applied(1));
     }
 
     #[test]

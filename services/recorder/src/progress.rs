@@ -18,8 +18,9 @@ pub(crate) struct Progress {
     /// What the recorder reports.
     pub status: RecorderStatus,
     journal: Journal,
-    /// Episodes handed to the writer: episode -> (first tick, end tick).
-    writing: BTreeMap<u64, (u64, u64)>,
+    /// Episodes handed to the writer: episode -> (first tick, end tick,
+    /// rows with gaps).
+    writing: BTreeMap<u64, (u64, u64, u64)>,
     /// The latest concluded episodes, for the journal's markers.
     concluded: VecDeque<u64>,
     /// Ticks before this belong to concluded episodes.
@@ -49,25 +50,38 @@ impl Progress {
         self.journal.append(entries)
     }
 
-    /// An episode of ticks `first..end` went to the writer.
-    pub fn on_sent(&mut self, episode: u64, first: u64, end: u64) {
-        self.writing.insert(episode, (first, end));
+    /// An episode of ticks `first..end`, `gap_rows` of its rows with a
+    /// part missing, went to the writer.
+    pub fn on_sent(&mut self, episode: u64, first: u64, end: u64, gap_rows: u64) {
+        self.writing.insert(episode, (first, end, gap_rows));
     }
 
-    /// An episode a replay found already on disk: done, not counted again.
+    /// An episode an earlier recorder of the run wrote (seen again in the
+    /// journal or the publishers' history): done, skipped, not written or
+    /// discarded again.
     pub fn on_already_written(&mut self, episode: u64, end: u64) {
+        self.status.episodes_skipped += 1;
+        self.status.last_episode = self.status.last_episode.max(episode);
         self.conclude(episode, end);
     }
 
     /// The writer wrote (or failed to write) `episode`.
     pub fn on_written(&mut self, episode: u64, ok: bool) {
+        let (_, end, gap_rows) = self.writing.remove(&episode).unwrap_or_default();
         if ok {
             self.status.episodes_written += 1;
+            self.status.rows_with_gaps += gap_rows;
         } else {
             self.status.episodes_discarded += 1;
         }
         self.status.last_episode = self.status.last_episode.max(episode);
-        let end = self.writing.remove(&episode).map_or(0, |(_, end)| end);
+        self.conclude(episode, end);
+    }
+
+    /// `episode`, ending at tick `end`, was aborted: nothing to record.
+    pub fn on_aborted(&mut self, episode: u64, end: u64) {
+        self.status.episodes_aborted += 1;
+        self.status.last_episode = self.status.last_episode.max(episode);
         self.conclude(episode, end);
     }
 
@@ -99,7 +113,7 @@ impl Progress {
         let keep_from = self
             .writing
             .values()
-            .map(|(first, _)| *first)
+            .map(|(first, _, _)| *first)
             .min()
             .unwrap_or(self.done_before)
             .min(self.done_before);

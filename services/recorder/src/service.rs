@@ -79,23 +79,52 @@ fn feed(
     None
 }
 
-/// An assembled episode goes to the writer; a discarded one is counted.
-/// Returns whether it was discarded.
+/// An assembled episode goes to the writer; a discarded one is counted;
+/// one an earlier recorder of the run wrote (its file is in `dir`: seen
+/// again in the journal or the publishers' history) is skipped, whatever
+/// was assembled of it this time. Returns whether the status changed
+/// without a write.
 fn hand_on(
     progress: &mut Progress,
     writer: &crossbeam_channel::Sender<EpisodeRecord>,
+    dir: &Path,
+    run_id: &str,
     event: EpisodeEvent,
     outcome: Result<EpisodeRecord, Discarded>,
 ) -> Result<bool> {
+    if dir
+        .join(teleop_dataset::episode_file_name(run_id, event.episode))
+        .exists()
+    {
+        tracing::info!(
+            episode = event.episode,
+            "episode already written by an earlier recorder of the run: skipped"
+        );
+        progress.on_already_written(event.episode, event.tick);
+        return Ok(true);
+    }
     match outcome {
         Ok(record) => {
             // Not `tick - steps`: ticks a stalled driver missed are no rows.
             let first = record.ticks.first().copied().unwrap_or(event.tick);
-            progress.on_sent(event.episode, first, event.tick);
+            let gap_rows = record.rows_with_gaps() as u64;
+            if gap_rows > 0 {
+                tracing::warn!(
+                    episode = event.episode,
+                    gap_rows,
+                    "episode kept with rows whose parts never arrived (marked in its gaps)"
+                );
+            }
+            progress.on_sent(event.episode, first, event.tick, gap_rows);
             writer
                 .send(record)
                 .context("the episode writer thread stopped")?;
             Ok(false)
+        }
+        Err(d) if d.aborted => {
+            progress.on_aborted(d.episode, event.tick);
+            tracing::info!(episode = d.episode, reason = %d.reason, "episode not recorded");
+            Ok(true)
         }
         Err(d) => {
             progress.on_discarded(d.episode, event.tick, d.missing_rows);
@@ -183,13 +212,7 @@ pub fn run(ctx: &IpcContext, task: TaskId, dataset: &Path, template: EpisodeMeta
             .filter_map(|entry| feed(&mut assembler, entry))
             .collect();
         for (event, outcome) in ended {
-            if let Ok(record) = &outcome
-                && dir.join(record.file_name()).exists()
-            {
-                progress.on_already_written(event.episode, event.tick);
-                continue;
-            }
-            hand_on(&mut progress, &episode_tx, event, outcome)?;
+            hand_on(&mut progress, &episode_tx, &dir, &run_id, event, outcome)?;
         }
         tracing::info!(
             messages = taken,
@@ -268,7 +291,7 @@ pub fn run(ctx: &IpcContext, task: TaskId, dataset: &Path, template: EpisodeMeta
         let mut discarded = false;
         for entry in &entries {
             if let Some((event, outcome)) = feed(&mut assembler, entry) {
-                discarded |= hand_on(&mut progress, &episode_tx, event, outcome)?;
+                discarded |= hand_on(&mut progress, &episode_tx, &dir, &run_id, event, outcome)?;
             }
         }
         publish_progress(&mut progress, false, discarded)?;
@@ -278,7 +301,7 @@ pub fn run(ctx: &IpcContext, task: TaskId, dataset: &Path, template: EpisodeMeta
     }
     let in_progress = assembler.in_progress();
     if in_progress > 0 {
-        progress.status.episodes_discarded += in_progress as u64;
+        // Not completed, so not discarded: the driver never ended them.
         tracing::info!(
             in_progress,
             "episodes in progress at shutdown are not written"
@@ -293,6 +316,8 @@ pub fn run(ctx: &IpcContext, task: TaskId, dataset: &Path, template: EpisodeMeta
     tracing::info!(
         written = progress.status.episodes_written,
         discarded = progress.status.episodes_discarded,
+        skipped = progress.status.episodes_skipped,
+        rows_with_gaps = progress.status.rows_with_gaps,
         "recorder stopped"
     );
     progress.finish().context("removing the journal")?;

@@ -12,7 +12,7 @@ use candle_nn::{AdamW, Optimizer, ParamsAdamW};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
-use shared_types::{CommandSource, TaskId};
+use shared_types::TaskId;
 use teleop_agent::bc_rnn::{BC_RNN_DEFAULT_HIDDEN, BC_RNN_DEFAULT_SEQ_LEN};
 use teleop_agent::{BcRnnMeta, BcRnnPolicy, BcRnnWeights, NormalizationKind};
 use teleop_dataset::EpisodeRecord;
@@ -84,7 +84,7 @@ impl SequencePairs {
         for r in records {
             let mut start = pairs.len();
             for t in 0..r.len() {
-                let held = r.command_sources.get(t) == Some(&(CommandSource::Held as u32));
+                let held = !r.command_applied(t);
                 let before = pairs.len();
                 if !held {
                     pairs.push(r.observation(t), r.command(t))?;

@@ -15,7 +15,7 @@ use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
-use shared_types::{CommandSource, TaskId};
+use shared_types::TaskId;
 use teleop_dataset::{Dataset, EpisodeRecord};
 
 use crate::TrainError;
@@ -158,8 +158,8 @@ pub struct TrainingPairs {
     /// Rows left out because a value was not finite.
     pub skipped_rows: usize,
     /// Rows left out because the driver held its setpoints in them
-    /// ([`CommandSource::Held`]: no command was applied, so no
-    /// demonstration).
+    /// ([`shared_types::CommandSource::Held`]: no command was applied, so no
+    /// demonstration), or the recorder never received their command.
     pub held_rows: usize,
     /// Control rate of the episodes (Hz), when they came from recordings:
     /// all must share it, since actions are per-tick deltas.
@@ -343,7 +343,7 @@ impl TrainingPairs {
                 )));
             }
             for t in 0..rows {
-                if r.command_sources.get(t) == Some(&(CommandSource::Held as u32)) {
+                if !r.command_applied(t) {
                     pairs.held_rows += 1;
                     continue;
                 }
