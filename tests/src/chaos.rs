@@ -18,7 +18,7 @@ use teleop_kinematics::panda::{DOF, Q_MAX, Q_MIN};
 use teleop_profile::{DriverSetting, Profile};
 use teleop_recorder::Dataset;
 
-use crate::service_pid;
+use crate::{Spawned, service_pid};
 
 /// splitmix64: every schedule is seeded, so a failure can be replayed.
 #[derive(Debug, Clone)]
@@ -52,12 +52,38 @@ impl SplitMix64 {
     }
 }
 
+/// In which order the faults come.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Order {
+    /// Every service's kills and stalls shuffled (seeded), kills of one
+    /// service [`Plan::same_service_kill_gap`] apart.
+    Shuffled,
+    /// Kills only, of these roles in turn (a role the group does not run
+    /// is left out), one every [`Plan::gap_ms`]'s lower bound, as fast as
+    /// a service's replacement allows: what a flaky machine does to a
+    /// long collection run.
+    Rotation(&'static [Role]),
+}
+
+/// Issue 30's pattern: the recorder every other kill, between the
+/// operator, ik-blend and the clock.
+pub const RECORDER_ROTATION: &[Role] = &[
+    Role::Recorder,
+    Role::Operator,
+    Role::Recorder,
+    Role::IkBlend,
+    Role::Recorder,
+    Role::Clock,
+];
+
 /// How much chaos, and how fast.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plan {
     /// Seed of the order, the gaps and the stall lengths.
     pub seed: u64,
-    /// SIGKILLs per service.
+    /// In which order.
+    pub order: Order,
+    /// SIGKILLs per service ([`Order::Rotation`]: in all).
     pub kills: usize,
     /// Stalls per service.
     pub stalls: usize,
@@ -76,6 +102,7 @@ impl Plan {
     pub fn soak(seed: u64) -> Self {
         Self {
             seed,
+            order: Order::Shuffled,
             kills: 20,
             stalls: 5,
             stall_ms: (500, 2000),
@@ -94,11 +121,41 @@ impl Plan {
         }
     }
 
-    /// The seeded order of the faults against `victims`. Kills of one
-    /// service are spread so that (at the shortest gaps) they are
+    /// Issue 30's kill pattern: 20 kills, one every 2.5 s, in
+    /// [`RECORDER_ROTATION`] (the recorder killed every 5 s), no stalls.
+    pub fn rotation() -> Self {
+        Self {
+            seed: 0,
+            order: Order::Rotation(RECORDER_ROTATION),
+            kills: 20,
+            stalls: 0,
+            stall_ms: (0, 0),
+            gap_ms: (2500, 2500),
+            same_service_kill_gap: Duration::ZERO,
+        }
+    }
+
+    /// The order of the faults against `victims`. Shuffled: seeded, kills
+    /// of one service spread so that (at the shortest gaps) they are
     /// [`Plan::same_service_kill_gap`] apart; the injector waits where a
     /// slow restart made them closer.
     pub fn schedule(&self, victims: &[Process]) -> Vec<Event> {
+        if let Order::Rotation(roles) = self.order {
+            let turn: Vec<Process> = roles
+                .iter()
+                .filter_map(|r| victims.iter().copied().find(|p| p.role() == *r))
+                .collect();
+            return turn
+                .iter()
+                .cycle()
+                .take(if turn.is_empty() { 0 } else { self.kills })
+                .map(|&process| Event {
+                    process,
+                    fault: Fault::Kill,
+                    gap: Duration::from_millis(self.gap_ms.0),
+                })
+                .collect();
+        }
         let mut rng = SplitMix64::new(self.seed);
         let mut pool: Vec<Event> = Vec::new();
         for &process in victims {
@@ -331,6 +388,8 @@ pub struct Report {
     pub rows: u64,
     /// Rows the driver held in (no command applied).
     pub held_rows: u64,
+    /// Rows written with a part the recorder never received (their gaps).
+    pub gap_rows: u64,
     /// Rows whose command is non-finite or outside ik-blend's per-tick
     /// limits, or whose measured joints are outside the joint limits.
     pub out_of_limits: Vec<String>,
@@ -375,7 +434,7 @@ impl fmt::Display for Report {
         write!(
             f,
             "{:.0} s: {} completed, {} aborted, {} written, {} unwritten, {} corrupt; \
-             {} rows, {} held, {} out of limits (gripper measured {:.4}..{:.4} m); {} commands refused by the driver; \
+             {} rows, {} held, {} with gaps, {} out of limits (gripper measured {:.4}..{:.4} m); {} commands refused by the driver; \
              slowest recovery {:.0} ms",
             self.duration_s,
             self.completed,
@@ -385,6 +444,7 @@ impl fmt::Display for Report {
             self.corrupt.len(),
             self.rows,
             self.held_rows,
+            self.gap_rows,
             self.out_of_limits.len(),
             self.gripper_width_range.0,
             self.gripper_width_range.1,
@@ -480,6 +540,7 @@ pub fn check(run_dir: &Path, dataset: &Path, injected: &Injected) -> Result<Repo
             }
         };
         report.written += 1;
+        report.gap_rows += record.rows_with_gaps() as u64;
         on_disk.push(record.meta.episode);
         for t in 0..record.len() {
             report.rows += 1;
@@ -548,8 +609,8 @@ pub struct Case {
     pub assist: bool,
 }
 
-/// The issue's two: 100 Hz without the agent, 20 Hz with the assist.
-pub const CASES: [Case; 2] = [
+/// 100 Hz without the agent, 20 Hz with the assist, and 20 Hz without.
+pub const CASES: [Case; 3] = [
     Case {
         name: "100hz",
         rate_hz: 100,
@@ -559,6 +620,11 @@ pub const CASES: [Case; 2] = [
         name: "20hz-assist",
         rate_hz: 20,
         assist: true,
+    },
+    Case {
+        name: "20hz",
+        rate_hz: 20,
+        assist: false,
     },
 ];
 
@@ -676,20 +742,9 @@ pub fn run(
     soak: &Soak<'_>,
     progress: impl FnMut(usize, &Event),
 ) -> Result<Outcome, SoakError> {
-    let mut child = group.spawn().map_err(|e| SoakError::Start(e.to_string()))?;
-    let result = faults_then_stop(&mut child, soak, progress);
-    if result.is_err() {
-        // Whatever failed: stop the group rather than leave it running.
-        // SAFETY: signalling our own child by pid.
-        unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) };
-        let deadline = Instant::now() + Duration::from_secs(30);
-        while matches!(child.try_wait(), Ok(None)) && Instant::now() < deadline {
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        let _ = child.kill();
-        let _ = child.wait();
-    }
-    let injected = result?;
+    // Whatever fails, the guard stops the group rather than leave it running.
+    let mut child = Spawned::start_with(&mut group);
+    let injected = faults_then_stop(&mut child, soak, progress)?;
     let run_dir = latest_run(soak.runs_dir)?;
     let report = check(&run_dir, soak.dataset, &injected)?;
     Ok(Outcome {
@@ -700,7 +755,7 @@ pub fn run(
 }
 
 fn faults_then_stop(
-    child: &mut std::process::Child,
+    child: &mut Spawned,
     soak: &Soak<'_>,
     progress: impl FnMut(usize, &Event),
 ) -> Result<Injected, SoakError> {
@@ -733,20 +788,18 @@ fn faults_then_stop(
             return Err(SoakError::NotBack(process.binary()));
         }
     }
-    // SAFETY: signalling our own child (the launcher, after exec) by pid.
-    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) };
+    child.signal(libc::SIGINT);
     let deadline = Instant::now() + Duration::from_secs(60);
     loop {
         match child.try_wait() {
-            Ok(Some(status)) if status.success() => return Ok(injected),
-            Ok(Some(status)) => return Err(SoakError::Exit(status.to_string())),
-            Ok(None) if Instant::now() > deadline => {
+            Some(status) if status.success() => return Ok(injected),
+            Some(status) => return Err(SoakError::Exit(status.to_string())),
+            None if Instant::now() > deadline => {
                 return Err(SoakError::Exit(
                     "did not stop within 60 s of SIGINT".to_owned(),
                 ));
             }
-            Ok(None) => std::thread::sleep(Duration::from_millis(50)),
-            Err(e) => return Err(SoakError::Exit(e.to_string())),
+            None => std::thread::sleep(Duration::from_millis(50)),
         }
     }
 }
@@ -775,6 +828,25 @@ mod tests {
                 assert!((500..=2000).contains(&(d.as_millis() as u64)), "{d:?}");
             }
         }
+    }
+
+    #[test]
+    fn a_rotation_kills_the_roles_in_turn_every_gap() {
+        let plan = Plan::rotation();
+        let events = plan.schedule(&GROUP);
+        assert_eq!(events.len(), 20);
+        // ik-blend is not in GROUP: left out of the turn.
+        let names: Vec<Process> = events.iter().take(6).map(|e| e.process).collect();
+        use Process::{Clock, Operator, Recorder};
+        assert_eq!(
+            names,
+            [Recorder, Operator, Recorder, Recorder, Clock, Recorder]
+        );
+        assert!(
+            events
+                .iter()
+                .all(|e| e.fault == Fault::Kill && e.gap == Duration::from_millis(2500))
+        );
     }
 
     #[test]

@@ -82,6 +82,17 @@ impl Run {
         }
     }
 
+    /// A run under `prefix` whose directory is inside `parent` (for a test
+    /// process another test starts, and kills: the parent's directory goes
+    /// with the parent).
+    pub fn within(prefix: &str, parent: &Path) -> Self {
+        build_binaries();
+        Self {
+            prefix: prefix.to_owned(),
+            dir: tempfile::tempdir_in(parent).expect("temporary directory"),
+        }
+    }
+
     /// The dataset directory of this run.
     pub fn dataset(&self) -> PathBuf {
         self.dir.path().join("dataset")
@@ -95,6 +106,7 @@ impl Run {
     /// The deploy-script command for `profile` with `extra` options.
     pub fn command(&self, profile: &str, extra: &[&str]) -> Command {
         let mut c = Command::new(workspace_root().join("deploy/run.sh"));
+        die_with_test(&mut c);
         c.arg(workspace_root().join(profile))
             .arg("--runs-dir")
             .arg(self.runs_dir())
@@ -109,15 +121,15 @@ impl Run {
         c
     }
 
+    /// Starts the deploy script; the group is stopped when the returned
+    /// guard is dropped.
+    pub fn spawn(&self, profile: &str, extra: &[&str]) -> Spawned {
+        Spawned::start(&mut self.command(profile, extra))
+    }
+
     /// Runs the deploy script to the end (bounded by `limit`).
     pub fn run(&self, profile: &str, extra: &[&str], limit: Duration) -> Output {
-        let child = self
-            .command(profile, extra)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("starting deploy/run.sh");
-        wait_bounded(child, limit)
+        self.spawn(profile, extra).wait(limit)
     }
 
     /// The `summary.json` of the (single) run made so far.
@@ -196,23 +208,189 @@ impl Drop for Run {
     }
 }
 
-/// Waits for `child` at most `limit`, killing it past that.
-pub fn wait_bounded(mut child: Child, limit: Duration) -> Output {
-    let start = Instant::now();
-    loop {
-        match child.try_wait() {
-            Ok(Some(_)) => return child.wait_with_output().expect("output"),
-            Ok(None) if start.elapsed() > limit => {
-                let _ = child.kill();
-                let out = child.wait_with_output().expect("output");
+/// How long a process a test started gets to stop after SIGTERM before it
+/// is killed: the launcher gives each service 5 s.
+pub const STOP_GRACE: Duration = Duration::from_secs(20);
+
+/// Makes the process `command` starts get SIGTERM when the test thread
+/// that started it ends, however it ends (a panic, or the test binary
+/// killed): a launcher stops its group on SIGTERM, and its services die
+/// with it, so nothing a test started outlives the test.
+pub fn die_with_test(command: &mut Command) -> &mut Command {
+    use std::os::unix::process::CommandExt;
+    // SAFETY: the closure runs in the child between fork and exec and only
+    // calls prctl and getppid, which are async-signal-safe.
+    let parent = std::process::id() as libc::pid_t;
+    unsafe {
+        command.pre_exec(move || {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            // The parent may have died before the prctl: then no signal comes.
+            if libc::getppid() != parent {
+                return Err(std::io::Error::other(
+                    "the test died before its child started",
+                ));
+            }
+            Ok(())
+        })
+    }
+}
+
+/// A process a test started (a group's launcher, a Python or a browser
+/// script): its output is collected while it runs, and dropping it stops
+/// it — SIGTERM, [`STOP_GRACE`], then SIGKILL — and reaps it, whatever
+/// failed in the test meanwhile. It also dies with the test thread
+/// ([`die_with_test`]).
+#[derive(Debug)]
+pub struct Spawned {
+    child: Option<Child>,
+    what: String,
+    out: Option<std::sync::mpsc::Receiver<(bool, Vec<u8>)>>,
+}
+
+impl Spawned {
+    /// Starts `command` with its stdout and stderr collected.
+    pub fn start(command: &mut Command) -> Self {
+        Self::start_with(command.stdout(Stdio::piped()).stderr(Stdio::piped()))
+    }
+
+    /// Starts `command` with the stdout and stderr it was given (a log
+    /// file, say): what is piped is collected.
+    pub fn start_with(command: &mut Command) -> Self {
+        let what = format!("{:?}", command.get_program());
+        die_with_test(command);
+        let mut child = command
+            .spawn()
+            .unwrap_or_else(|e| panic!("starting {what}: {e}"));
+        let (tx, rx) = std::sync::mpsc::channel();
+        let pipes: [(bool, Option<Box<dyn std::io::Read + Send>>); 2] = [
+            (
+                true,
+                child
+                    .stdout
+                    .take()
+                    .map(|p| Box::new(p) as Box<dyn std::io::Read + Send>),
+            ),
+            (
+                false,
+                child
+                    .stderr
+                    .take()
+                    .map(|p| Box::new(p) as Box<dyn std::io::Read + Send>),
+            ),
+        ];
+        for (is_stdout, pipe) in pipes {
+            let tx = tx.clone();
+            if let Some(mut pipe) = pipe {
+                std::thread::spawn(move || {
+                    let mut buf = Vec::new();
+                    let _ = pipe.read_to_end(&mut buf);
+                    let _ = tx.send((is_stdout, buf));
+                });
+            }
+        }
+        Self {
+            child: Some(child),
+            what,
+            out: Some(rx),
+        }
+    }
+
+    /// Its process id.
+    pub fn id(&self) -> u32 {
+        self.child.as_ref().map_or(0, Child::id)
+    }
+
+    /// Sends `signal` to it, while it has not been reaped.
+    pub fn signal(&mut self, signal: libc::c_int) {
+        if self.try_wait().is_none() {
+            // SAFETY: signalling our own child, not yet reaped, by pid.
+            unsafe { libc::kill(self.id() as libc::pid_t, signal) };
+        }
+    }
+
+    /// Its exit status, once it exited (reaps it).
+    pub fn try_wait(&mut self) -> Option<std::process::ExitStatus> {
+        self.child
+            .as_mut()
+            .and_then(|c| c.try_wait().ok().flatten())
+    }
+
+    /// Waits for it to exit by itself at most `limit`; past that, stops it
+    /// and panics with its output.
+    pub fn wait(mut self, limit: Duration) -> Output {
+        let start = Instant::now();
+        while self.try_wait().is_none() {
+            if start.elapsed() > limit {
+                let out = self.finish(Duration::from_secs(5));
                 panic!(
-                    "timed out after {limit:?}\nstdout:\n{}\nstderr:\n{}",
+                    "{} timed out after {limit:?} (stopped)\nstdout:\n{}\nstderr:\n{}",
+                    self.what,
                     String::from_utf8_lossy(&out.stdout),
                     String::from_utf8_lossy(&out.stderr)
                 );
             }
-            Ok(None) => std::thread::sleep(Duration::from_millis(20)),
-            Err(e) => panic!("waiting for the child: {e}"),
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        self.finish(STOP_GRACE)
+    }
+
+    /// Asks it to stop (SIGTERM) and waits for it: killed after `grace`.
+    pub fn stop(mut self, grace: Duration) -> Output {
+        self.finish(grace)
+    }
+
+    /// SIGTERM unless it exited, SIGKILL after `grace`, reaped; its output.
+    fn finish(&mut self, grace: Duration) -> Output {
+        let Some(mut child) = self.child.take() else {
+            return Output {
+                status: std::process::ExitStatus::default(),
+                stdout: Vec::new(),
+                stderr: Vec::new(),
+            };
+        };
+        if matches!(child.try_wait(), Ok(None)) {
+            // SAFETY: signalling our own child, not yet reaped, by pid.
+            unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+            let deadline = Instant::now() + grace;
+            while matches!(child.try_wait(), Ok(None)) && Instant::now() < deadline {
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            let _ = child.kill();
+        }
+        let status = child.wait().unwrap_or_default();
+        let (mut stdout, mut stderr) = (Vec::new(), Vec::new());
+        if let Some(rx) = self.out.take() {
+            // A grandchild that inherited a pipe may hold it open a little
+            // longer (the services die with the launcher): bounded.
+            for _ in 0..2 {
+                match rx.recv_timeout(Duration::from_secs(10)) {
+                    Ok((true, b)) => stdout = b,
+                    Ok((false, b)) => stderr = b,
+                    Err(_) => break,
+                }
+            }
+        }
+        Output {
+            status,
+            stdout,
+            stderr,
+        }
+    }
+}
+
+impl Drop for Spawned {
+    fn drop(&mut self) {
+        if self.child.is_some() {
+            let out = self.finish(STOP_GRACE);
+            if std::thread::panicking() {
+                eprintln!(
+                    "{} stopped after the test failed; its stderr:\n{}",
+                    self.what,
+                    String::from_utf8_lossy(&out.stderr)
+                );
+            }
         }
     }
 }
@@ -339,6 +517,105 @@ pub fn service_pid(prefix: &str, binary: &str) -> Option<i32> {
             .any(|w| w == needle.as_bytes())
             .then_some(pid)
     })
+}
+
+/// How many control periods without a command a test calls a stall: what
+/// a user would call broken (1 s at 20 Hz), well above what a loaded
+/// 2-core machine costs a fixed-rate loop (a missed deadline is one
+/// period). Timing figures are the pipeline bench's, not the tests'.
+pub const STALL_PERIODS: f64 = 20.0;
+
+/// The largest gap between two commands reaching the driver in `summary`
+/// (a pause on request is no gap), in control periods at `rate_hz`.
+pub fn max_gap_periods(summary: &Value, rate_hz: f64) -> f64 {
+    summary["max_command_gap_ms"]
+        .as_f64()
+        .unwrap_or(f64::INFINITY)
+        * rate_hz
+        / 1e3
+}
+
+/// Asserts that a fixed-rate run at `rate_hz` never stalled
+/// ([`STALL_PERIODS`]) and prints its missed deadlines, which the tests
+/// report and the pipeline bench measures.
+pub fn assert_no_stall(summary: &Value, rate_hz: f64) {
+    let periods = max_gap_periods(summary, rate_hz);
+    eprintln!(
+        "{} deadline misses in {} ticks; largest command gap {periods:.1} periods",
+        summary["deadline_misses"], summary["ticks"]
+    );
+    assert!(
+        periods < STALL_PERIODS,
+        "the loop stalled {periods:.1} periods: {summary}"
+    );
+}
+
+/// Asserts that every tick's command is accounted for: each tick of the
+/// run reached the driver as a command of one source (human, shared,
+/// fallback, hold) or was a period the driver held in, but for the last
+/// `in_flight` ticks, whose commands the stop may have cut off.
+pub fn assert_commands_accounted(summary: &Value, in_flight: u64) {
+    let n = |v: &Value| v.as_u64().unwrap_or(0);
+    let sources = &summary["command_sources"];
+    let commands: u64 = ["human", "shared", "fallback_human", "hold", "unknown"]
+        .iter()
+        .map(|k| n(&sources[*k]))
+        .sum();
+    let held = n(&summary["held_ticks"]);
+    let ticks = n(&summary["ticks"]);
+    assert_eq!(
+        n(&sources["unknown"]),
+        0,
+        "a command of no known source: {summary}"
+    );
+    assert!(
+        commands + held <= ticks && commands + held + in_flight >= ticks,
+        "{ticks} ticks, {commands} commands and {held} held periods: {summary}"
+    );
+}
+
+/// `profile` (relative to the workspace root) with `edit` applied,
+/// written into `dir`; its path.
+pub fn profile_with(
+    dir: &Path,
+    profile: &str,
+    edit: impl FnOnce(&mut teleop_profile::Profile),
+) -> String {
+    let mut p = teleop_profile::Profile::load(&workspace_root().join(profile))
+        .unwrap_or_else(|e| panic!("{profile}: {e}"));
+    edit(&mut p);
+    let name = Path::new(profile)
+        .file_name()
+        .map_or("profile.toml".into(), |n| n.to_string_lossy().into_owned());
+    let path = dir.join(format!("edited-{name}"));
+    std::fs::write(&path, p.to_toml_string()).expect("writing the profile");
+    path.to_str().expect("utf-8 path").to_owned()
+}
+
+/// A lockstep test's receipt timeout: a tick waits this long for its
+/// command before it counts as missed, so "no miss" means a stage stopped
+/// answering, not that the shared machine was busy.
+pub const GENEROUS_LOCKSTEP_TIMEOUT_MS: u64 = 30_000;
+
+/// The pids of every process of the run with iceoryx2 prefix `prefix`:
+/// its services (by their environment) and its launcher (by its
+/// `--prefix` argument).
+pub fn processes_of_run(prefix: &str) -> Vec<i32> {
+    let env = format!("{}={prefix}\0", teleop_runtime::ipc::PREFIX_ENV);
+    let arg = format!("\0--prefix\0{prefix}\0");
+    let Ok(dir) = std::fs::read_dir("/proc") else {
+        return Vec::new();
+    };
+    dir.filter_map(|e| {
+        let e = e.ok()?;
+        let pid: i32 = e.file_name().to_str()?.parse().ok()?;
+        let has = |file: &str, needle: &str| {
+            std::fs::read(e.path().join(file))
+                .is_ok_and(|b| b.windows(needle.len()).any(|w| w == needle.as_bytes()))
+        };
+        (has("environ", &env) || has("cmdline", &arg)).then_some(pid)
+    })
+    .collect()
 }
 
 /// Panics with the output unless the process succeeded.

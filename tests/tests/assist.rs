@@ -5,11 +5,10 @@
 //! behind.
 
 use std::path::{Path, PathBuf};
-use std::process::Stdio;
 use std::time::{Duration, Instant};
 
 use shared_types::CommandSource;
-use teleop_integration_tests::{Run, assert_success, service_pid, trained_model, wait_bounded};
+use teleop_integration_tests::{Run, assert_success, service_pid, trained_model};
 use teleop_recorder::Dataset;
 
 const EPISODES: u64 = 3;
@@ -74,12 +73,7 @@ fn the_agent_shares_control_and_its_loss_falls_back_to_the_human_until_restarted
     let episodes = 8;
     let run = Run::new("assist_kill");
     let profile = write_profile(run.dir.path(), &model, episodes);
-    let child = run
-        .command(profile.to_str().expect("utf-8 path"), &[])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("deploy/run.sh");
+    let child = run.spawn(profile.to_str().expect("utf-8 path"), &[]);
     let start = Instant::now();
     let pid = loop {
         let written = Dataset::open(&run.dataset()).map_or(0, |d| d.len());
@@ -96,7 +90,7 @@ fn the_agent_shares_control_and_its_loss_falls_back_to_the_human_until_restarted
     };
     // SAFETY: signalling the assist process of our own run, by pid.
     assert_eq!(unsafe { libc::kill(pid, libc::SIGKILL) }, 0);
-    let out = wait_bounded(child, Duration::from_secs(60));
+    let out = child.wait(Duration::from_secs(60));
     assert_success(&out);
     let summary = run.summary();
     eprintln!("assist killed: {summary}");

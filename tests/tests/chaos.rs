@@ -6,6 +6,9 @@
 //! is not completed), and no recorded command may be non-finite or outside
 //! the limits. Episodes time out after 8 s
 //! ([`chaos::EPISODE_TIMEOUT_S`]). The soak (`teleop-chaos`) runs the same code 20 kills per service long.
+//! Two more runs kill in a rotation (issue 30's pattern, with and without
+//! the assist): 20 kills 2.5 s apart, the recorder every other one, and
+//! every completed episode must be on disk, counted once.
 
 use std::process::Stdio;
 use std::sync::Mutex;
@@ -18,7 +21,9 @@ use teleop_profile::Profile;
 /// One group at a time: two would share the 2 cores CI has.
 static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
-fn chaos_run(case: &Case, tag: &str, seed: u64) {
+/// The run (its directory lives as long as it), what the chaos did and
+/// found, and the run's summary.
+fn chaos_run(case: &Case, tag: &str, plan: &Plan) -> (Run, chaos::Outcome, serde_json::Value) {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let run = Run::new(tag);
     let model = case
@@ -29,14 +34,13 @@ fn chaos_run(case: &Case, tag: &str, seed: u64) {
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let mut group = run.command(profile_path.to_str().expect("utf-8 path"), &args);
     group.stdout(Stdio::null()).stderr(Stdio::null());
-    let plan = Plan::short(seed);
     let runs_dir = run.runs_dir();
     let dataset = run.dataset();
     let soak = Soak {
         prefix: &run.prefix,
         runs_dir: &runs_dir,
         dataset: &dataset,
-        plan: &plan,
+        plan,
         episode_within: Duration::from_secs(90),
     };
     let outcome = chaos::run(group, &soak, |i, e| eprintln!("{i}: {e:?}"))
@@ -44,6 +48,19 @@ fn chaos_run(case: &Case, tag: &str, seed: u64) {
     let report = &outcome.report;
     eprintln!("{}: {:?}\n{report}", case.name, outcome.injected);
     assert_eq!(report.violations(), Vec::<String>::new(), "{report}");
+    let summary = run.summary();
+    run.assert_clean(&summary);
+    // What the summary says is what is on disk: no episode counted twice
+    // (a restarted recorder skips what an earlier one wrote) or lost.
+    assert_eq!(summary["episodes_written"], report.written, "{summary}");
+    assert_eq!(summary["episodes_discarded"], 0, "{summary}");
+    (run, outcome, summary)
+}
+
+/// Every service killed and stalled once.
+fn shuffled(case: &Case, tag: &str, seed: u64) {
+    let (_run, outcome, _) = chaos_run(case, tag, &Plan::short(seed));
+    let report = &outcome.report;
     // The run did what the plan said and the checks saw real data.
     let services =
         chaos::victims(&Profile::load(&outcome.run_dir.join("profile.toml")).expect("profile"));
@@ -52,16 +69,34 @@ fn chaos_run(case: &Case, tag: &str, seed: u64) {
     assert!(report.completed >= 2 && report.rows > 100, "{report}");
     // The operator's and ik-blend's outages were held, not lost.
     assert!(report.held_rows > 0, "{report}");
-    let summary = run.summary();
-    run.assert_clean(&summary);
+}
+
+/// Issue 30's pattern: 20 kills 2.5 s apart, the recorder every other one.
+fn rotation(case: &Case, tag: &str) {
+    let (_run, outcome, _) = chaos_run(case, tag, &Plan::rotation());
+    let report = &outcome.report;
+    assert_eq!(outcome.injected.kills.values().sum::<u64>(), 20);
+    assert_eq!(outcome.injected.kills.get("recorder"), Some(&10));
+    assert!(report.completed >= 3, "{report}");
+    assert_eq!(report.completed, report.written, "{report}");
 }
 
 #[test]
 fn chaos_at_100hz_loses_no_completed_episode() {
-    chaos_run(&CASES[0], "ch100", 0xc4a05);
+    shuffled(&CASES[0], "ch100", 0xc4a05);
 }
 
 #[test]
 fn chaos_at_20hz_with_the_assist_loses_no_completed_episode() {
-    chaos_run(&CASES[1], "ch20", 0xc4a06);
+    shuffled(&CASES[1], "ch20", 0xc4a06);
+}
+
+#[test]
+fn the_recorder_killed_every_five_seconds_loses_no_completed_episode() {
+    rotation(&CASES[2], "chrot");
+}
+
+#[test]
+fn the_same_kills_with_the_assist_lose_no_completed_episode() {
+    rotation(&CASES[1], "chrota");
 }

@@ -1,16 +1,15 @@
 //! Fault injection through the deploy script: every service of the group is
 //! SIGKILLed at seeded random moments, twice each, while a lockstep run
 //! goes on. The launcher must restart each one where the group was, the
-//! loop must go on completing episodes afterwards, and every episode
-//! written must be complete and readable: a kill may cost the episode in
-//! progress (the recorder's), never a finished one, and a driver kill
-//! costs none (its replacement resumes the episode).
+//! loop must go on completing episodes afterwards, and every episode the
+//! driver completed must be written, once, complete and readable: no kill
+//! costs a finished one, and a driver kill costs none (its replacement
+//! resumes the episode).
 
-use std::process::Stdio;
 use std::time::{Duration, Instant};
 
 use teleop_integration_tests::chaos::SplitMix64;
-use teleop_integration_tests::{Run, assert_success, service_pid, wait_bounded};
+use teleop_integration_tests::{Run, assert_success, service_pid};
 use teleop_recorder::Dataset;
 
 /// The services killed, by binary, with their name in the summary.
@@ -28,12 +27,7 @@ const EPISODES_AFTER: usize = 10;
 #[test]
 fn every_service_killed_twice_is_restarted_and_no_finished_episode_is_lost() {
     let run = Run::new("faults");
-    let child = run
-        .command("deploy/profiles/lockstep.toml", &["--episodes", "0"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("deploy/run.sh");
+    let mut child = run.spawn("deploy/profiles/lockstep.toml", &["--episodes", "0"]);
 
     // The kill schedule is seeded, so a failure can be replayed.
     let mut rng = SplitMix64::new(0x5eed);
@@ -81,12 +75,8 @@ fn every_service_killed_twice_is_restarted_and_no_finished_episode_is_lost() {
         assert!(Instant::now() < deadline, "the loop did not recover");
         std::thread::sleep(Duration::from_millis(20));
     }
-    // SAFETY: signalling our own child (the launcher, after exec) by pid.
-    assert_eq!(
-        unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) },
-        0
-    );
-    let out = wait_bounded(child, Duration::from_secs(60));
+    child.signal(libc::SIGINT);
+    let out = child.wait(Duration::from_secs(60));
     assert_success(&out);
     let summary = run.summary();
     eprintln!(
@@ -126,28 +116,24 @@ fn every_service_killed_twice_is_restarted_and_no_finished_episode_is_lost() {
     assert!(completed >= EPISODES_AFTER as u64, "{summary}");
     assert_eq!(aborted, 0, "{summary}");
 
-    // Everything on disk is complete and readable, and only the episodes a
-    // kill hit are missing: each kill costs at most the episode in progress
-    // and (recorder) the one ending while it was down.
+    // Everything on disk is complete and readable, and every completed
+    // episode is there, counted once: the recorder's replacement rebuilds
+    // the episode in progress from its journal and the publishers'
+    // history, skips what an earlier recorder wrote, and the run waits for
+    // it before it stops (the SIGINT cuts off only the episode in progress,
+    // which is not completed).
     let dataset = Dataset::open(&run.dataset()).expect("dataset");
     let written = dataset.load_all().expect("every episode file reads back");
-    // A recorder killed between renaming a file and reporting it leaves a
-    // complete file it never counted: at most one per recorder kill.
-    let reported = summary["episodes_written"].as_u64().expect("written");
     let on_disk = written.len() as u64;
-    assert!(
-        (reported..=reported + ROUNDS as u64).contains(&on_disk),
-        "{on_disk} files, {reported} reported: {summary}"
+    assert_eq!(summary["episodes_written"], on_disk, "{summary}");
+    assert_eq!(
+        on_disk,
+        completed,
+        "{on_disk} of {completed} completed episodes written after {} kills: {:#?}",
+        kills.len(),
+        run.log_lines("recorder", "discarded")
     );
-    // Each kill may cost the episode it hit and (recorder) the one that
-    // ended while it was down; the SIGINT costs the one in progress.
-    let max_lost = (2 * kills.len()) as u64 + 1;
-    assert!(
-        written.len() as u64 + max_lost >= completed,
-        "{} of {completed} completed episodes written after {} kills",
-        written.len(),
-        kills.len()
-    );
+    assert_eq!(summary["episodes_discarded"], 0, "{summary}");
     for record in &written {
         let steps = record.len();
         assert!(steps > 0, "episode {} is empty", record.meta.episode);

@@ -4,10 +4,9 @@
 //! controller in the episode in progress, and every episode is written
 //! whole; none is aborted.
 
-use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-use teleop_integration_tests::{Run, assert_success, hardware_profile, service_pid, wait_bounded};
+use teleop_integration_tests::{Run, assert_success, hardware_profile, service_pid};
 use teleop_recorder::Dataset;
 
 const DRIVER: &str = "teleop-driver-hw";
@@ -33,12 +32,7 @@ fn wait_for_written(run: &Run, n: usize) {
 fn a_killed_hardware_driver_is_replaced_and_its_episode_goes_on() {
     let run = Run::new("hwrst");
     let profile = hardware_profile(run.dir.path());
-    let child = run
-        .command(&profile, &["--rate-hz", "20", "--episodes", "0"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("deploy/run.sh");
+    let mut child = run.spawn(&profile, &["--rate-hz", "20", "--episodes", "0"]);
 
     for k in 0..KILLS {
         // A second into an episode: the one after the k-th written.
@@ -54,12 +48,8 @@ fn a_killed_hardware_driver_is_replaced_and_its_episode_goes_on() {
         }
     }
     wait_for_written(&run, KILLS + 2);
-    // SAFETY: signalling our own child (the launcher, after exec) by pid.
-    assert_eq!(
-        unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) },
-        0
-    );
-    let out = wait_bounded(child, Duration::from_secs(30));
+    child.signal(libc::SIGINT);
+    let out = child.wait(Duration::from_secs(30));
     assert_success(&out);
     let summary = run.summary();
     eprintln!("summary: {summary}");

@@ -3,10 +3,10 @@
 //! first round and run again: it goes on from round 1, keeps round 0's data
 //! and model untouched, and reports every round.
 
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
-use teleop_integration_tests::{build_binaries, wait_bounded, workspace_root};
+use teleop_integration_tests::{Spawned, build_binaries, workspace_root};
 use teleop_recorder::Dataset;
 
 fn learn_command(profile: &std::path::Path, out: &std::path::Path) -> Command {
@@ -30,9 +30,7 @@ fn learn_command(profile: &std::path::Path, out: &std::path::Path) -> Command {
             "--epochs",
             "5",
         ])
-        .current_dir(workspace_root())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped());
+        .current_dir(workspace_root());
     c
 }
 
@@ -52,7 +50,7 @@ fn learn_runs_every_round_and_resumes_after_an_interruption() {
     let out = dir.path().join("learn");
 
     // First run: interrupted once round 0 is done.
-    let child = learn_command(&profile, &out).spawn().expect("teleop learn");
+    let mut child = Spawned::start(&mut learn_command(&profile, &out));
     let round0 = out.join("round-0/report.json");
     let start = Instant::now();
     while !round0.is_file() {
@@ -62,12 +60,8 @@ fn learn_runs_every_round_and_resumes_after_an_interruption() {
         );
         std::thread::sleep(Duration::from_millis(10));
     }
-    // SAFETY: signalling our own child by pid.
-    assert_eq!(
-        unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) },
-        0
-    );
-    let first = wait_bounded(child, Duration::from_secs(120));
+    child.signal(libc::SIGINT);
+    let first = child.wait(Duration::from_secs(120));
     let model0 = out.join("round-0/model.safetensors");
     let model0_bytes = std::fs::read(&model0).expect("round 0's model");
     let first_err = String::from_utf8_lossy(&first.stderr);
@@ -76,10 +70,7 @@ fn learn_runs_every_round_and_resumes_after_an_interruption() {
     }
 
     // Second run: goes on after round 0, to the end.
-    let second = wait_bounded(
-        learn_command(&profile, &out).spawn().expect("teleop learn"),
-        Duration::from_secs(180),
-    );
+    let second = Spawned::start(&mut learn_command(&profile, &out)).wait(Duration::from_secs(180));
     let err = String::from_utf8_lossy(&second.stderr);
     assert!(second.status.success(), "{err}");
     assert!(err.contains("done earlier"), "{err}");

@@ -1,10 +1,10 @@
 //! Changing gamma while the group runs: `teleop set-gamma` reaches ik-blend,
 //! which starts asking the agent from its next tick.
 
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::Duration;
 
-use teleop_integration_tests::{Run, trained_model, wait_bounded, workspace_root};
+use teleop_integration_tests::{Run, trained_model, workspace_root};
 
 #[test]
 fn gamma_raised_while_running_hands_commands_to_the_agent() {
@@ -21,15 +21,10 @@ fn gamma_raised_while_running_hands_commands_to_the_agent() {
     )
     .expect("profile");
     let run = Run::new("live_gamma");
-    let child = run
-        .command(
-            profile.to_str().expect("utf-8 path"),
-            &["--episodes", "0", "--duration-s", "4"],
-        )
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("deploy/run.sh");
+    let child = run.spawn(
+        profile.to_str().expect("utf-8 path"),
+        &["--episodes", "0", "--duration-s", "4"],
+    );
     // Human-only for about two seconds, then the agent takes a share.
     std::thread::sleep(Duration::from_secs(2));
     let set = Command::new(workspace_root().join("target/release/teleop"))
@@ -41,7 +36,7 @@ fn gamma_raised_while_running_hands_commands_to_the_agent() {
         "{}",
         String::from_utf8_lossy(&set.stderr)
     );
-    let out = wait_bounded(child, Duration::from_secs(60));
+    let out = child.wait(Duration::from_secs(60));
     assert!(
         out.status.success(),
         "{}",

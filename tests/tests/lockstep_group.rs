@@ -5,15 +5,21 @@
 
 use std::time::Duration;
 
-use teleop_integration_tests::{Run, assert_success};
+use teleop_integration_tests::{
+    GENEROUS_LOCKSTEP_TIMEOUT_MS, Run, assert_commands_accounted, assert_success, profile_with,
+};
 use teleop_recorder::Dataset;
 
 const EPISODES: usize = 10;
 
 fn run_operator(operator: &'static str) -> (Run, serde_json::Value) {
     let run = Run::new(operator);
+    // A miss is then a stage that stopped answering, not a busy machine.
+    let profile = profile_with(run.dir.path(), "deploy/profiles/lockstep.toml", |p| {
+        p.clock.lockstep_timeout_ms = GENEROUS_LOCKSTEP_TIMEOUT_MS;
+    });
     let out = run.run(
-        "deploy/profiles/lockstep.toml",
+        &profile,
         &["--operator", operator, "--episodes", &EPISODES.to_string()],
         Duration::from_secs(240),
     );
@@ -43,6 +49,9 @@ fn skilled_and_unskilled_operators_through_the_deploy_script() {
             "lockstep never misses: {summary}"
         );
         assert_eq!(summary["rejected_commands"], 0, "{summary}");
+        // Lockstep: every tick's command arrives before the next tick (the
+        // last tick's is cut off by the stop).
+        assert_commands_accounted(summary, 1);
         assert_eq!(
             summary["episodes_written"],
             EPISODES as u64,

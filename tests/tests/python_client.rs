@@ -5,28 +5,26 @@
 //! group has its own iceoryx2 prefix, and nothing of it is left after.
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Command;
+use std::time::Duration;
 
 use serde_json::Value;
-use teleop_integration_tests::{Run, assert_success, test_python, wait_bounded, workspace_root};
+use teleop_integration_tests::{Run, Spawned, assert_success, test_python, workspace_root};
 
 fn client_dir() -> PathBuf {
     workspace_root().join("clients/python")
 }
 
-/// The test Python running `script` (under clients/python) with `args`,
-/// the client importable.
-fn python(script: &str, args: &[&str]) -> Child {
-    Command::new(test_python())
-        .arg(client_dir().join(script))
-        .args(args)
-        .env("PYTHONPATH", client_dir())
-        .current_dir(workspace_root())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("starting the test Python")
+/// The test Python `python` running `script` (under clients/python) with
+/// `args`, the client importable.
+fn python(python: &Path, script: &str, args: &[&str]) -> Spawned {
+    Spawned::start(
+        Command::new(python)
+            .arg(client_dir().join(script))
+            .args(args)
+            .env("PYTHONPATH", client_dir())
+            .current_dir(workspace_root()),
+    )
 }
 
 fn utf8(path: &Path) -> &str {
@@ -35,6 +33,8 @@ fn utf8(path: &Path) -> &str {
 
 #[test]
 fn python_reads_the_observations_the_run_records_and_drives_through_the_bridge() {
+    // Before any group is started: a missing venv fails here.
+    let interpreter = test_python();
     let run = Run::new("pyread");
     let profile = run.dir.path().join("device.toml");
     std::fs::write(
@@ -45,14 +45,10 @@ fn python_reads_the_observations_the_run_records_and_drives_through_the_bridge()
          [operator]\nsource = \"device\"\ndevice-udp = \"\"\n",
     )
     .expect("profile");
-    let group = run
-        .command(utf8(&profile), &[])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("deploy/run.sh");
+    let group = run.spawn(utf8(&profile), &[]);
     let seen_path = run.dir.path().join("seen.json");
     let script = python(
+        &interpreter,
         "tests/watch_and_drive.py",
         &[
             "--runs-dir",
@@ -65,8 +61,8 @@ fn python_reads_the_observations_the_run_records_and_drives_through_the_bridge()
             "50",
         ],
     );
-    let script = wait_bounded(script, Duration::from_secs(40));
-    let group = wait_bounded(group, Duration::from_secs(60));
+    let script = script.wait(Duration::from_secs(40));
+    let group = group.wait(Duration::from_secs(60));
     assert_success(&script);
     assert_success(&group);
     eprintln!("{}", String::from_utf8_lossy(&script.stdout).trim());
@@ -115,6 +111,7 @@ fn python_reads_the_observations_the_run_records_and_drives_through_the_bridge()
 
 #[test]
 fn a_python_operator_drives_a_group_with_an_external_operator() {
+    let interpreter = test_python();
     let run = Run::new("pyop");
     let profile = run.dir.path().join("external.toml");
     std::fs::write(
@@ -126,22 +123,14 @@ fn a_python_operator_drives_a_group_with_an_external_operator() {
     )
     .expect("profile");
     // `teleop run` starts no operator; the clock waits for Python's.
-    let mut group = run
-        .command(utf8(&profile), &[])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("starting deploy/run.sh");
-    let script = python("tests/operate.py", &["--runs-dir", utf8(&run.runs_dir())]);
-    let script = wait_bounded(script, Duration::from_secs(40));
-    // SAFETY: signalling our own child, not yet reaped.
-    unsafe { libc::kill(group.id() as libc::pid_t, libc::SIGTERM) };
-    let deadline = Instant::now() + Duration::from_secs(20);
-    while group.try_wait().ok().flatten().is_none() && Instant::now() < deadline {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let _ = group.kill();
-    let out = group.wait_with_output().expect("the launcher's output");
+    let group = run.spawn(utf8(&profile), &[]);
+    let script = python(
+        &interpreter,
+        "tests/operate.py",
+        &["--runs-dir", utf8(&run.runs_dir())],
+    )
+    .wait(Duration::from_secs(40));
+    let out = group.stop(Duration::from_secs(20));
     assert_success(&script);
     eprintln!("{}", String::from_utf8_lossy(&script.stdout).trim());
     let summary = run.summary();

@@ -4,10 +4,9 @@
 //! replacement rebuilds the episode in progress from its journal and gets
 //! the ticks it missed from the publishers' history.
 
-use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-use teleop_integration_tests::{Run, assert_success, service_pid, wait_bounded};
+use teleop_integration_tests::{Run, assert_success, service_pid};
 use teleop_recorder::Dataset;
 
 const EPISODES: u64 = 4;
@@ -16,21 +15,16 @@ const KILLS: usize = 3;
 #[test]
 fn a_recorder_killed_mid_episode_loses_no_tick() {
     let run = Run::new("reckill");
-    let mut child = run
-        .command(
-            "deploy/profiles/default.toml",
-            &[
-                "--rate-hz",
-                "100",
-                "--no-agent",
-                "--episodes",
-                &EPISODES.to_string(),
-            ],
-        )
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("deploy/run.sh");
+    let mut child = run.spawn(
+        "deploy/profiles/default.toml",
+        &[
+            "--rate-hz",
+            "100",
+            "--no-agent",
+            "--episodes",
+            &EPISODES.to_string(),
+        ],
+    );
 
     // Seeded moments 0.4 to 1.3 s apart: the kills land mid-episode (an
     // episode lasts about 8 s at 100 Hz).
@@ -41,8 +35,8 @@ fn a_recorder_killed_mid_episode_loses_no_tick() {
     while Dataset::open(&run.dataset()).is_err()
         || service_pid(&run.prefix, "teleop-clock").is_none()
     {
-        if let Ok(Some(status)) = child.try_wait() {
-            let out = wait_bounded(child, Duration::from_secs(1));
+        if let Some(status) = child.try_wait() {
+            let out = child.wait(Duration::from_secs(1));
             panic!(
                 "the launcher exited at once ({status}): {}",
                 String::from_utf8_lossy(&out.stderr)
@@ -71,7 +65,7 @@ fn a_recorder_killed_mid_episode_loses_no_tick() {
         assert_eq!(unsafe { libc::kill(pid, libc::SIGKILL) }, 0);
         kills += 1;
     }
-    let out = wait_bounded(child, Duration::from_secs(120));
+    let out = child.wait(Duration::from_secs(120));
     assert_success(&out);
     let summary = run.summary();
     eprintln!("summary: {summary}");

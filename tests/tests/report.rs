@@ -5,10 +5,10 @@
 //! refused and changes nothing.
 
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
-use teleop_integration_tests::{build_binaries, wait_bounded, workspace_root};
+use teleop_integration_tests::{Spawned, build_binaries, workspace_root};
 
 fn report_command(out: &Path, demos: &str) -> Command {
     let mut c = Command::new(workspace_root().join("target/release/teleop"));
@@ -27,9 +27,7 @@ fn report_command(out: &Path, demos: &str) -> Command {
             "--epochs",
             "1",
         ])
-        .current_dir(workspace_root())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped());
+        .current_dir(workspace_root());
     c
 }
 
@@ -46,7 +44,7 @@ fn the_tiny_report_writes_every_table_and_figure_and_resumes() {
     let out = dir.path().join("report");
 
     // First run: interrupted once a model exists.
-    let child = report_command(&out, "2").spawn().expect("teleop report");
+    let mut child = Spawned::start(&mut report_command(&out, "2"));
     let model = out.join("gripper-pick-place/models/bc-skilled.json");
     let start = Instant::now();
     while !model.is_file() {
@@ -56,12 +54,8 @@ fn the_tiny_report_writes_every_table_and_figure_and_resumes() {
         );
         std::thread::sleep(Duration::from_millis(10));
     }
-    // SAFETY: signalling our own child by pid.
-    assert_eq!(
-        unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) },
-        0
-    );
-    let first = wait_bounded(child, Duration::from_secs(120));
+    child.signal(libc::SIGINT);
+    let first = child.wait(Duration::from_secs(120));
     let first_err = String::from_utf8_lossy(&first.stderr);
     assert!(!first.status.success(), "{first_err}");
     assert!(first_err.contains("interrupted"), "{first_err}");
@@ -70,10 +64,7 @@ fn the_tiny_report_writes_every_table_and_figure_and_resumes() {
         .expect("the interrupted run's model");
 
     // Second run: goes on to the end.
-    let second = wait_bounded(
-        report_command(&out, "2").spawn().expect("teleop report"),
-        Duration::from_secs(600),
-    );
+    let second = Spawned::start(&mut report_command(&out, "2")).wait(Duration::from_secs(600));
     let err = String::from_utf8_lossy(&second.stderr);
     assert!(second.status.success(), "{err}");
     assert!(err.contains("done earlier"), "it went on: {err}");
@@ -130,12 +121,35 @@ fn the_tiny_report_writes_every_table_and_figure_and_resumes() {
         assert!(cells.contains_key("alone-bc-rnn-unskilled"));
     }
 
+    // Table I's values are its evaluated cells', each recomputed here from
+    // the cell's successes and episodes.
+    for task in [
+        "gripper-pick-place",
+        "gripper-articulated",
+        "gripper-cube-push",
+    ] {
+        let row = table_row(&md, "## Table I", task);
+        let mut expected = Vec::new();
+        for kind in ["bc", "bc-rnn", "dp"] {
+            for data in ["skilled", "unskilled"] {
+                let cell = out.join(format!("{task}/cells/alone-{kind}-{data}.json"));
+                expected.push(match std::fs::read_to_string(&cell) {
+                    // A model with no successful episode to learn from is
+                    // left untrained: no cell.
+                    Err(_) => "-".to_owned(),
+                    Ok(text) => success_text(
+                        &serde_json::from_str(&text).expect("the cell's JSON"),
+                        &cell,
+                    ),
+                });
+            }
+        }
+        assert_eq!(row, expected, "Table I, {task}:\n{md}");
+    }
+
     // Other sizes on the same directory: refused, nothing changed.
     let before = std::fs::read(out.join("report.md")).expect("report.md");
-    let third = wait_bounded(
-        report_command(&out, "3").spawn().expect("teleop report"),
-        Duration::from_secs(60),
-    );
+    let third = Spawned::start(&mut report_command(&out, "3")).wait(Duration::from_secs(60));
     let err = String::from_utf8_lossy(&third.stderr);
     assert!(!third.status.success());
     assert!(err.contains("other arguments"), "{err}");
@@ -143,4 +157,52 @@ fn the_tiny_report_writes_every_table_and_figure_and_resumes() {
         std::fs::read(out.join("report.md")).expect("report.md"),
         before
     );
+}
+
+/// The cells of `task`'s row in the table under `heading` of `md`.
+fn table_row(md: &str, heading: &str, task: &str) -> Vec<String> {
+    let section = md
+        .split("\n## ")
+        .find(|s| s.starts_with(&format!("{}:", heading.trim_start_matches("## "))))
+        .unwrap_or_else(|| panic!("{heading} missing:\n{md}"));
+    let line = section
+        .lines()
+        .find(|l| l.starts_with(&format!("| {task} |")))
+        .unwrap_or_else(|| panic!("no {task} row under {heading}:\n{section}"));
+    line.split('|')
+        .map(str::trim)
+        .filter(|c| !c.is_empty())
+        .skip(1)
+        .map(str::to_owned)
+        .collect()
+}
+
+/// What a table shows for an evaluated cell: its rate and Wilson 95%
+/// interval in %, and its episodes, computed from its counts.
+fn success_text(cell: &serde_json::Value, path: &Path) -> String {
+    let n = cell["episodes"].as_u64().expect("episodes");
+    let k = cell["successes"].as_u64().expect("successes");
+    assert!(n > 0 && k <= n, "{}: {cell}", path.display());
+    let p = k as f64 / n as f64;
+    assert_eq!(cell["success_rate"].as_f64(), Some(p), "{}", path.display());
+    let (z, nf) = (1.959_963_984_540_054_f64, n as f64);
+    let denom = 1.0 + z * z / nf;
+    let centre = (p + z * z / (2.0 * nf)) / denom;
+    let half = z * (p * (1.0 - p) / nf + z * z / (4.0 * nf * nf)).sqrt() / denom;
+    let lo = if k == 0 {
+        0.0
+    } else {
+        (centre - half).max(0.0)
+    };
+    let hi = if k == n {
+        1.0
+    } else {
+        (centre + half).min(1.0)
+    };
+    format!(
+        "{:.0}% ({:.0}-{:.0}) n={n}",
+        100.0 * p,
+        100.0 * lo,
+        100.0 * hi
+    )
 }

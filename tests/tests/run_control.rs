@@ -4,10 +4,12 @@
 //! deadline missed, a reset runs the episode again from its seed, a skip
 //! starts the next one, and neither is recorded or counted.
 
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Output};
 use std::time::Duration;
 
-use teleop_integration_tests::{Run, wait_bounded, workspace_root};
+use teleop_integration_tests::{
+    GENEROUS_LOCKSTEP_TIMEOUT_MS, Run, assert_commands_accounted, workspace_root,
+};
 
 fn control(prefix: &str, action: &str) -> Output {
     Command::new(workspace_root().join("target/release/teleop"))
@@ -29,19 +31,17 @@ fn a_person_pauses_resets_and_skips_the_running_group() {
     let profile = scratch.path().join("control.toml");
     std::fs::write(
         &profile,
-        "task = \"gripper-pick-place\"\nseed = 11\n[clock]\nmode = \"lockstep\"\nrate-hz = 20\n",
+        format!(
+            "task = \"gripper-pick-place\"\nseed = 11\n[clock]\nmode = \"lockstep\"\nrate-hz = 20\n\
+             lockstep-timeout-ms = {GENEROUS_LOCKSTEP_TIMEOUT_MS}\n"
+        ),
     )
     .expect("profile");
     let run = Run::new("run_control");
-    let group = run
-        .command(
-            profile.to_str().expect("utf-8 path"),
-            &["--episodes", "0", "--duration-s", "9"],
-        )
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("deploy/run.sh");
+    let group = run.spawn(
+        profile.to_str().expect("utf-8 path"),
+        &["--episodes", "0", "--duration-s", "9"],
+    );
     std::thread::sleep(Duration::from_secs(2));
 
     let paused = said(&control(&run.prefix, "pause"));
@@ -61,7 +61,7 @@ fn a_person_pauses_resets_and_skips_the_running_group() {
     let bad_text = String::from_utf8_lossy(&bad.stderr);
     assert!(bad_text.contains("unknown action"), "{bad_text}");
 
-    let out = wait_bounded(group, Duration::from_secs(90));
+    let out = group.wait(Duration::from_secs(90));
     assert!(
         out.status.success(),
         "{}",
@@ -72,8 +72,14 @@ fn a_person_pauses_resets_and_skips_the_running_group() {
     assert_eq!(summary["pauses"], 1, "{summary}");
     let paused_s = summary["paused_s"].as_f64().unwrap_or(0.0);
     assert!(paused_s > 1.0, "paused {paused_s} s: {summary}");
-    let gap = summary["max_command_gap_ms"].as_f64().expect("gap");
-    assert!(gap < 500.0, "a pause is not a gap: {gap} ms: {summary}");
+    // A pause is no gap: the largest gap between commands is shorter than
+    // the pause (a lockstep loop's gaps are its slowest ticks).
+    let gap_s = summary["max_command_gap_ms"].as_f64().expect("gap") / 1e3;
+    assert!(
+        gap_s < paused_s,
+        "a pause is not a gap: {gap_s} s against {paused_s} s paused: {summary}"
+    );
+    assert_commands_accounted(&summary, 1);
     assert_eq!(summary["episodes_on_request"], 2, "{summary}");
 
     // The reset episode's successor runs its seed again; the skipped one's

@@ -6,13 +6,19 @@
 //! and says which driver ran it.
 
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use teleop_integration_tests::{
-    Run, assert_success, hardware_profile, wait_bounded, workspace_root,
+    Run, STALL_PERIODS, Spawned, assert_success, hardware_profile, max_gap_periods, workspace_root,
 };
 use teleop_recorder::Dataset;
+
+/// The group's rate.
+const RATE_HZ: f64 = 20.0;
+/// A swap stops one driver and starts another (a process start, its ports,
+/// the emulator's handshake): a stall is five times a loop's.
+const SWAP_STALL_PERIODS: f64 = 5.0 * STALL_PERIODS;
 
 /// Episodes written so far, with the driver each ran on.
 fn drivers_written(dataset: &Path) -> Vec<String> {
@@ -54,50 +60,47 @@ fn swap(prefix: &str, to: &str) {
 }
 
 /// Two `teleop swap-driver` calls at once: each is either served or
-/// refused at once because the other is in progress; at least one is
-/// served, and the group swaps once.
+/// refused at once because the other is in progress (before the served one
+/// has finished); at least one is served, and the group swaps once.
 fn swap_twice_at_once(prefix: &str, to: &str) {
     let calls: Vec<_> = (0..2)
         .map(|_| {
             let started = Instant::now();
-            let child = swap_command(prefix, to)
-                .stdout(Stdio::null())
-                .stderr(Stdio::piped())
-                .spawn()
-                .expect("teleop swap-driver");
+            let child = Spawned::start(&mut swap_command(prefix, to));
             (started, child)
         })
         .collect();
-    let mut served = 0;
+    let mut served = Vec::new();
+    let mut refused = Vec::new();
     for (started, child) in calls {
-        let out = child.wait_with_output().expect("swap-driver exit");
+        let out = child.wait(Duration::from_secs(60));
         let took = started.elapsed();
         let text = String::from_utf8_lossy(&out.stderr);
         eprintln!("swap-driver after {took:?}: {}", text.trim());
         if out.status.success() {
             assert!(text.contains(&format!("{to} driver running")), "{text}");
-            served += 1;
+            served.push(took);
         } else {
             assert!(text.contains("is swapping the driver"), "{text}");
-            assert!(
-                took < Duration::from_secs(3),
-                "refused after {took:?}: {text}"
-            );
+            refused.push(took);
         }
     }
-    assert!(served >= 1, "neither call was served");
+    assert!(!served.is_empty(), "neither call was served");
+    // Refused at once: it did not wait for the swap it was refused for.
+    for took in refused {
+        assert!(
+            took < served[0],
+            "refused after {took:?}, served in {served:?}"
+        );
+    }
 }
 
 #[test]
 fn the_driver_is_swapped_to_sim_and_back_while_the_rest_keeps_running() {
     let run = Run::new("swap");
     let profile = hardware_profile(run.dir.path());
-    let child = run
-        .command(&profile, &["--rate-hz", "20", "--episodes", "0"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("deploy/run.sh");
+    let rate = RATE_HZ.to_string();
+    let mut child = run.spawn(&profile, &["--rate-hz", &rate, "--episodes", "0"]);
     let dataset = run.dataset();
 
     let n = wait_for_episode_on(&dataset, "hardware", 0);
@@ -105,18 +108,15 @@ fn the_driver_is_swapped_to_sim_and_back_while_the_rest_keeps_running() {
     let n = wait_for_episode_on(&dataset, "sim", n);
     swap(&run.prefix, "hardware");
     wait_for_episode_on(&dataset, "hardware", n);
-    // SAFETY: signalling our own child (the launcher, after exec) by pid.
-    assert_eq!(
-        unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) },
-        0
-    );
-    let out = wait_bounded(child, Duration::from_secs(30));
+    child.signal(libc::SIGINT);
+    let out = child.wait(Duration::from_secs(30));
     assert_success(&out);
     let summary = run.summary();
     eprintln!("summary: {summary}");
     assert_eq!(summary["ended"], "interrupted", "{summary}");
 
-    // Two swaps, each with a measured gap of a few ticks (50 ms each).
+    // Two swaps, each with a measured gap short of a stall (the gap's
+    // figures are the pipeline bench's).
     let swaps = summary["swaps"].as_array().expect("swaps");
     assert_eq!(swaps.len(), 2, "{summary}");
     assert_eq!(
@@ -125,10 +125,20 @@ fn the_driver_is_swapped_to_sim_and_back_while_the_rest_keeps_running() {
     );
     for s in swaps {
         let gap = s["gap_ms"].as_f64().expect("a command came after the swap");
-        assert!(gap > 0.0 && gap < 2_000.0, "swap gap {gap} ms");
+        let periods = gap * RATE_HZ / 1e3;
+        eprintln!(
+            "swap {} -> {}: gap {periods:.1} periods",
+            s["from"], s["to"]
+        );
+        assert!(
+            gap > 0.0 && periods < SWAP_STALL_PERIODS,
+            "swap gap {periods:.1} periods"
+        );
     }
-    let max_gap = summary["max_command_gap_ms"].as_f64().expect("gap");
-    assert!(max_gap < 2_000.0, "largest command gap {max_gap} ms");
+    assert!(
+        max_gap_periods(&summary, RATE_HZ) < SWAP_STALL_PERIODS,
+        "{summary}"
+    );
 
     // No service restarted; only the driver slot had new processes (the
     // two swaps), every other service kept its one process.

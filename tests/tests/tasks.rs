@@ -6,7 +6,7 @@
 
 use std::time::Duration;
 
-use teleop_integration_tests::{Run, assert_success};
+use teleop_integration_tests::{GENEROUS_LOCKSTEP_TIMEOUT_MS, Run, assert_success, profile_with};
 use teleop_recorder::Dataset;
 
 const EPISODES: usize = 20;
@@ -14,8 +14,12 @@ const EPISODES: usize = 20;
 fn run_task(tag: &str, profile: &'static str) -> (Run, serde_json::Value) {
     // The tag names the run's iceoryx2 prefix: one per parallel run.
     let run = Run::new(tag);
+    // A miss is then a stage that stopped answering, not a busy machine.
+    let profile = profile_with(run.dir.path(), profile, |p| {
+        p.clock.lockstep_timeout_ms = GENEROUS_LOCKSTEP_TIMEOUT_MS;
+    });
     let out = run.run(
-        profile,
+        &profile,
         &[
             "--operator",
             "skilled",

@@ -10,11 +10,11 @@
 //! test's own; it needs root (CAP_NET_ADMIN) and `iox2-link-tunnel-zenoh`
 //! (`.ci/run` installs it).
 
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Output};
 use std::time::Duration;
 
 use serde_json::Value;
-use teleop_integration_tests::{Run, assert_success, wait_bounded};
+use teleop_integration_tests::{Run, Spawned, assert_success};
 use teleop_recorder::Dataset;
 
 const EPISODES: u64 = 3;
@@ -88,7 +88,6 @@ impl Hosts {
         if let Some(dir) = command.get_current_dir() {
             c.current_dir(dir);
         }
-        c.stdout(Stdio::piped()).stderr(Stdio::piped());
         c
     }
 }
@@ -164,16 +163,16 @@ fn the_driver_on_another_host_runs_the_seeds_episodes_over_the_link_tunnel() {
     let profile = write_profile(main.dir.path(), Some(&hosts.main_address));
     // The robot's host first: its tunnel keeps trying until the main
     // host's listens.
-    let robot_child = Hosts::inside(&hosts.robot, &robot.command(&profile, &["--remote"]))
-        .spawn()
-        .expect("starting the robot's host");
-    let main_out = wait_bounded(
-        Hosts::inside(&hosts.main, &main.command(&profile, &[]))
-            .spawn()
-            .expect("starting the main host"),
-        Duration::from_secs(240),
-    );
-    let robot_out = wait_bounded(robot_child, Duration::from_secs(60));
+    let robot_child = Spawned::start(&mut Hosts::inside(
+        &hosts.robot,
+        &robot.command(&profile, &["--remote"]),
+    ));
+    let main_out = Spawned::start(&mut Hosts::inside(
+        &hosts.main,
+        &main.command(&profile, &[]),
+    ))
+    .wait(Duration::from_secs(240));
+    let robot_out = robot_child.wait(Duration::from_secs(60));
     assert!(
         main_out.status.success(),
         "main host: {}\nrobot host: {}\ntunnel logs: {:?} {:?}",

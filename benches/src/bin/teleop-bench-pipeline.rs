@@ -13,7 +13,9 @@
 //! page open) and `page` (a headless Chromium keeps the page open for the
 //! run: `node tests/browser/watch.mjs`, which needs Debian's chromium and
 //! `npm ci --prefix tests/browser`; it prints the frames the page received
-//! and drew a second). The assist case uses `--model`
+//! and drew a second). With the console on, `off` runs too, first, and
+//! each console case is compared with it: the baseline measured in the
+//! same run, on the same machine. The assist case uses `--model`
 //! (default `models/default.safetensors`, the deploy script's), and when it
 //! is missing bootstraps a small one in the scratch directory (10 episodes:
 //! the latency depends on the network's size, not on how well it learned).
@@ -252,7 +254,12 @@ fn run(cli: Cli) -> Result<()> {
     } else {
         cli.spin_us.into_iter().map(Some).collect()
     };
-    let consoles = cli.console;
+    // A console case is compared with the same case without it, run first.
+    let mut consoles = cli.console;
+    if consoles.iter().any(|c| *c != Console::Off) {
+        consoles.retain(|c| *c != Console::Off);
+        consoles.insert(0, Console::Off);
+    }
     let exe = std::env::current_exe()?;
     let bin_dir = exe.parent().context("bench executable has no directory")?;
     let launcher = bin_dir.join("teleop");
@@ -327,6 +334,8 @@ fn run(cli: Cli) -> Result<()> {
     );
     let mut breakdowns = Vec::new();
     let mut pages = Vec::new();
+    // (case, spin, console, summary): for the comparisons with `off`.
+    let mut results: Vec<(&str, Option<u32>, Console, Value)> = Vec::new();
     let runs = cases.iter().flat_map(|case| {
         // Spinning and the console are for fixed-rate runs only (the loop
         // is busy in lockstep).
@@ -372,6 +381,7 @@ fn run(cli: Cli) -> Result<()> {
             pages.push((name.clone(), page));
         }
         breakdowns.push((name.clone(), s["stage_breakdown"].clone()));
+        results.push((case.name, spin, console, s.clone()));
         let l = &s["tick_to_command_ns"];
         let ms = |v: &Value| v.as_f64().unwrap_or(0.0) / 1e6;
         println!(
@@ -394,6 +404,36 @@ fn run(cli: Cli) -> Result<()> {
     println!(
         "tick->command: the clock's tick stamp to the command's arrival at the driver (the physics runs ahead of the tick, after the command's receipt)"
     );
+    let compared: Vec<String> = results
+        .iter()
+        .filter(|(_, _, console, _)| *console != Console::Off)
+        .filter_map(|(case, spin, console, s)| {
+            let (_, _, _, base) = results
+                .iter()
+                .find(|(c, sp, co, _)| c == case && sp == spin && *co == Console::Off)?;
+            let p99 = |v: &Value| v["tick_to_command_ns"]["p99"].as_f64().unwrap_or(0.0) / 1e6;
+            let misses = |v: &Value| v["deadline_misses"].as_u64().unwrap_or(0);
+            Some(format!(
+                "{:<23} misses {} against {} off, tick->command p99 {:.3} ms against {:.3} ms off ({:.2}x)",
+                format!(
+                    "{case}{}{}",
+                    spin.map_or(String::new(), |us| format!(" spin{us}")),
+                    console.suffix()
+                ),
+                misses(s),
+                misses(base),
+                p99(s),
+                p99(base),
+                p99(s) / p99(base).max(1e-9)
+            ))
+        })
+        .collect();
+    if !compared.is_empty() {
+        println!("\nthe console against the same case without it, in this run:");
+        for line in compared {
+            println!("{line}");
+        }
+    }
     if !pages.is_empty() {
         println!(
             "\nthe console's page (headless Chromium, WebGL in software where there is no GPU):"

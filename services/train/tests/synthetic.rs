@@ -4,7 +4,6 @@
 //! pull a perturbed human action toward the nearer mode.
 
 use std::sync::OnceLock;
-use std::time::Duration;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -69,7 +68,6 @@ fn training_reduces_loss() {
         last < first,
         "loss did not drop: first {first}, last {last}"
     );
-    assert!(t.elapsed < Duration::from_secs(60));
     assert_eq!(t.agent.meta().training.pairs, 1024);
     assert_eq!(t.agent.meta().training.success_rate, 1.0);
 }

@@ -25,7 +25,7 @@ use teleop_integration_tests::{build_binaries, trained_model, workspace_root};
 #[derive(Debug, clap::Parser)]
 #[command(name = "teleop-chaos", version)]
 struct Cli {
-    /// 100hz, 20hz-assist or all.
+    /// 100hz, 20hz-assist, 20hz or all.
     #[arg(long, default_value = "all")]
     case: String,
     /// The seed of the fault times and targets.
@@ -40,6 +40,10 @@ struct Cli {
     /// The short plan (as CI runs it) instead of the soak.
     #[arg(long)]
     quick: bool,
+    /// Kills only, in a rotation with the recorder every other one, 2.5 s
+    /// apart (20 kills by default), instead of the shuffled plan.
+    #[arg(long, conflicts_with = "quick")]
+    rotation: bool,
     /// The assist case's model (default: models/default.safetensors, or a
     /// small one trained first).
     #[arg(long, value_name = "PATH")]
@@ -64,6 +68,7 @@ fn parse() -> Result<Args> {
         kills,
         stalls,
         quick,
+        rotation,
         model,
         out,
     } = Cli::parse();
@@ -74,9 +79,11 @@ fn parse() -> Result<Args> {
         .filter(|c| case == "all" || c.name == case)
         .collect();
     if cases.is_empty() {
-        bail!("--case: unknown case {case:?} (100hz, 20hz-assist, all)");
+        bail!("--case: unknown case {case:?} (100hz, 20hz-assist, 20hz, all)");
     }
-    let mut plan = if quick {
+    let mut plan = if rotation {
+        Plan::rotation()
+    } else if quick {
         Plan::short(seed)
     } else {
         Plan::soak(seed)

@@ -1,0 +1,79 @@
+//! The README's headline as a regression test: on gripper pick-and-place
+//! at 20 Hz, the unskilled surrogate operator assisted by the diffusion
+//! agent at gamma 0.5 succeeds more often than alone, on a fixed set of
+//! seeds the agent's training never saw. It runs in this process through
+//! the in-process runner (the stages of the process group, held
+//! bit-identical to it by `determinism.rs`), deterministic for its seeds,
+//! in seconds: the agent is `tests/models/gripper-pick-place-20hz.safetensors`,
+//! made by the recipe in `tests/models/README.md` (the deploy script's
+//! bootstrap recipe: 100 skilled lockstep episodes of profile seed 1, the
+//! `teleop train` defaults).
+//!
+//! The evaluation seed was not looked at while choosing anything: gamma
+//! 0.5 and the episode count were chosen on profile seed 5001 (alone 40%,
+//! assisted 60% at gamma 0.5 and 45% at 0.75, 20 episodes each). This is a
+//! floor for regressions, not the figure: the README's tables come from
+//! `teleop eval`.
+
+use teleop_experiment::{AgentMode, InProcessGroup, success_stats};
+use teleop_integration_tests::workspace_root;
+use teleop_profile::{OperatorSkill, Profile};
+
+/// The evaluation's profile seed (its episodes' seeds are checked against
+/// the model's training seeds below).
+const HELD_OUT_SEED: u64 = 9_301;
+const EPISODES: u64 = 20;
+const GAMMA: f32 = 0.5;
+const MODEL: &str = "tests/models/gripper-pick-place-20hz.safetensors";
+
+fn unskilled(gamma: f32) -> Profile {
+    let mut p = Profile::load(&workspace_root().join("deploy/profiles/lockstep.toml"))
+        .expect("the lockstep profile");
+    p.seed = HELD_OUT_SEED;
+    p.episodes = EPISODES;
+    p.operator.profile = OperatorSkill::Unskilled;
+    p.agent.gamma = gamma;
+    p
+}
+
+#[test]
+fn the_assisted_unskilled_operator_succeeds_more_often_than_alone_on_held_out_seeds() {
+    let alone_profile = unskilled(0.0);
+    let task = alone_profile.task_id().expect("task");
+    let agent = teleop_agent::load(&workspace_root().join(MODEL), task).expect("the test's model");
+    let trained_on = agent.meta().training.episode_seeds.clone();
+    assert!(!trained_on.is_empty(), "{MODEL} records its training seeds");
+
+    let alone = InProcessGroup::new(&alone_profile, false)
+        .expect("group")
+        .run(|_| {})
+        .expect("the operator alone")
+        .0;
+    let assisted = InProcessGroup::new(&unskilled(GAMMA), false)
+        .expect("group")
+        .with_agent(agent, AgentMode::Shared)
+        .expect("agent")
+        .run(|_| {})
+        .expect("the operator assisted")
+        .0;
+
+    // Held out: the same seeds in both arms, none of them trained on.
+    let seeds: Vec<u64> = alone.iter().map(|e| e.seed).collect();
+    assert_eq!(seeds, assisted.iter().map(|e| e.seed).collect::<Vec<_>>());
+    assert!(
+        seeds.iter().all(|s| !trained_on.contains(s)),
+        "an evaluation seed trained the agent"
+    );
+    let (alone_rate, _) = success_stats(&alone);
+    let (assisted_rate, _) = success_stats(&assisted);
+    eprintln!(
+        "unskilled operator, {EPISODES} episodes of profile seed {HELD_OUT_SEED}: alone {:.0}%, \
+         assisted at gamma {GAMMA} {:.0}%",
+        100.0 * alone_rate,
+        100.0 * assisted_rate,
+    );
+    assert!(
+        assisted_rate > alone_rate,
+        "assisted {assisted_rate} is not above alone {alone_rate}"
+    );
+}
