@@ -109,7 +109,7 @@ fn hand_on(
             let first = record.ticks.first().copied().unwrap_or(event.tick);
             let gap_rows = record.rows_with_gaps() as u64;
             if gap_rows > 0 {
-                tracing::warn!(
+                tracing::info!(
                     episode = event.episode,
                     gap_rows,
                     "episode kept with rows whose parts never arrived (marked in its gaps)"

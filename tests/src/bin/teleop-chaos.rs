@@ -17,7 +17,7 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
-use teleop_integration_tests::chaos::{self, CASES, Case, Fault, Plan, Soak};
+use teleop_integration_tests::chaos::{self, CASES, Case, Fault, Order, Plan, Soak};
 use teleop_integration_tests::{build_binaries, trained_model, workspace_root};
 
 /// The chaos soak: kills and stalls the group's services at seeded times
@@ -150,8 +150,15 @@ fn run_case(case: &Case, args: &Args, n: usize) -> Result<bool> {
         episode_within: Duration::from_secs(120),
     };
     println!(
-        "{}: {} kills and {} stalls per service, seed {}",
-        case.name, args.plan.kills, args.plan.stalls, args.plan.seed
+        "{}: {} kills and {} stalls {}, seed {}",
+        case.name,
+        args.plan.kills,
+        args.plan.stalls,
+        match args.plan.order {
+            Order::Shuffled => "per service",
+            Order::Rotation(_) => "in all, in a rotation",
+        },
+        args.plan.seed
     );
     let outcome = chaos::run(group, &soak, |i, e| {
         let what = match e.fault {
