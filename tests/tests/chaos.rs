@@ -18,13 +18,12 @@ use teleop_integration_tests::chaos::{self, CASES, Case, Plan, Soak};
 use teleop_integration_tests::{Run, trained_model};
 use teleop_profile::Profile;
 
-/// One group at a time: two would share the 2 cores CI has.
+/// One test's groups at a time: more would share the 2 cores CI has.
 static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 /// The run (its directory lives as long as it), what the chaos did and
 /// found, and the run's summary.
 fn chaos_run(case: &Case, tag: &str, plan: &Plan) -> (Run, chaos::Outcome, serde_json::Value) {
-    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let run = Run::new(tag);
     let model = case
         .assist
@@ -59,6 +58,7 @@ fn chaos_run(case: &Case, tag: &str, plan: &Plan) -> (Run, chaos::Outcome, serde
 
 /// Every service killed and stalled once.
 fn shuffled(case: &Case, tag: &str, seed: u64) {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let (_run, outcome, _) = chaos_run(case, tag, &Plan::short(seed));
     let report = &outcome.report;
     // The run did what the plan said and the checks saw real data.
@@ -91,12 +91,12 @@ fn chaos_at_20hz_with_the_assist_loses_no_completed_episode() {
     shuffled(&CASES[1], "ch20", 0xc4a06);
 }
 
+/// Both rotations at once: two 20 Hz groups take a fraction of the 2
+/// cores, and the minute each lasts is spent once.
 #[test]
-fn the_recorder_killed_every_five_seconds_loses_no_completed_episode() {
+fn the_recorder_killed_every_five_seconds_loses_no_completed_episode_with_or_without_the_assist() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let assisted = std::thread::spawn(|| rotation(&CASES[1], "chrota"));
     rotation(&CASES[2], "chrot");
-}
-
-#[test]
-fn the_same_kills_with_the_assist_lose_no_completed_episode() {
-    rotation(&CASES[1], "chrota");
+    assisted.join().expect("the rotation with the assist");
 }

@@ -50,6 +50,12 @@ SCENE_BODIES = 48
 SCENE_SHAPES = 96
 """Most shapes a scene has."""
 
+DEFAULT_TUNING_SEED = 1000003
+"""The run seed an evaluation uses unless told otherwise: a tuning seed."""
+
+DEFAULT_TEST_SEED = 2000003
+"""The run seed of reported figures unless told otherwise."""
+
 
 # How a run's iceoryx2 configuration is found (teleop_runtime::ipc).
 
@@ -742,8 +748,8 @@ class RecorderStatus(Message):
         # Rows of discarded episodes (steps whose observation was lost).
         ("samples_lost", ctypes.c_uint64),
         # Rows written with a part missing (an operator input, human action or
-        # command the recorder never received while its sender restarted),
-        # marked in the episode's `gaps`.
+        # command the recorder never received: its sender was down, stalled or
+        # restarting, held periods included), marked in the episode's `gaps`.
         ("rows_with_gaps", ctypes.c_uint64),
     ]
 
