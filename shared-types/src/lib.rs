@@ -32,6 +32,7 @@ pub mod messages;
 pub mod device;
 pub mod graph;
 pub mod scene;
+pub mod seeds;
 pub mod services;
 pub mod stamps;
 pub mod tasks;

@@ -60,4 +60,59 @@ fn teleop_eval_writes_the_table_and_refuses_bad_arguments() {
             "{args:?}: {stderr}"
         );
     }
+
+    // A model is never measured on its training episodes, by any tool;
+    // tuning seeds (the default) are said to be for choosing, test seeds
+    // are not warned about.
+    let model = workspace_root().join("tests/models/gripper-pick-place-20hz.safetensors");
+    for tool in [
+        vec!["eval", "--gammas", "0.5", "--seed", "1"],
+        vec!["experiment", "--gamma", "0.5"],
+    ] {
+        let out = teleop()
+            .args(&tool)
+            .args([
+                "--profile",
+                "deploy/profiles/lockstep.toml",
+                "--episodes",
+                "1",
+                "--model",
+            ])
+            .arg(&model)
+            .output()
+            .expect("teleop");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{tool:?}: {stderr}");
+        assert!(
+            stderr.contains("trained on episode seed"),
+            "{tool:?}: {stderr}"
+        );
+    }
+    for (set, warned) in [("tuning", true), ("test", false)] {
+        let out = teleop()
+            .args([
+                "eval",
+                "--profile",
+                "deploy/profiles/lockstep.toml",
+                "--gammas",
+                "0.5",
+            ])
+            .args(["--episodes", "1", "--seed-set", set, "--model"])
+            .arg(&model)
+            .output()
+            .expect("teleop eval");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{set}: {stderr}");
+        assert_eq!(
+            stderr.contains("is a tuning seed"),
+            warned,
+            "{set}: {stderr}"
+        );
+        assert!(
+            stderr.contains(&format!("({set} seeds)")),
+            "{set}: {stderr}"
+        );
+        let table = String::from_utf8_lossy(&out.stdout);
+        assert!(table.contains(&format!("| {set} ")), "{table}");
+    }
 }

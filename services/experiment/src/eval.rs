@@ -11,18 +11,15 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail, ensure};
+use anyhow::{Context, Result, ensure};
 use shared_types::EpisodeEventKind;
 use teleop_agent::Policy;
-use teleop_driver::episode_seed;
 use teleop_profile::{OperatorSkill, Profile};
 
+use crate::held_out::{self, HeldOutError};
 use crate::metrics::{ALIGNMENT_BINS, AlignmentBin, wilson_95};
 use crate::{AgentMode, EpisodeSummary, InProcessGroup};
-
-/// The default run seed of evaluations: far from the profiles' own seeds
-/// (1, 7, 77 ...), so their collections are not evaluated on.
-pub const DEFAULT_EVAL_SEED: u64 = 1_000_003;
+use shared_types::seeds::SeedSet;
 
 /// What to evaluate.
 #[derive(Debug, Clone)]
@@ -41,6 +38,16 @@ pub struct EvalSpec {
     pub episodes: u64,
     /// The run seed of every cell: each cell sees the same episode seeds.
     pub seed: u64,
+    /// Evaluate a model that records no training seeds anyway (its
+    /// held-out episodes cannot be checked).
+    pub allow_unrecorded_seeds: bool,
+}
+
+impl EvalSpec {
+    /// The seed set of the run seed: what the figures may be used for.
+    pub fn seed_set(&self) -> SeedSet {
+        SeedSet::of(self.seed)
+    }
 }
 
 /// One cell's results.
@@ -82,6 +89,13 @@ pub struct CellResult {
     /// appearance over the cell's episodes.
     #[serde(default)]
     pub alignment_by_phase: Vec<PhaseCell>,
+    /// The run seed of its episodes.
+    #[serde(default)]
+    pub run_seed: u64,
+    /// Its seed set (`training`, `tuning`, `test`): what the figure may be
+    /// used for; empty in results written before the sets.
+    #[serde(default)]
+    pub seed_set: String,
 }
 
 /// One phase's alignment in a cell.
@@ -164,6 +178,8 @@ impl CellResult {
                     })
                 })
                 .collect(),
+            run_seed: 0,
+            seed_set: String::new(),
         }
     }
 }
@@ -177,21 +193,17 @@ fn policy_name(policy: &Policy) -> &'static str {
     }
 }
 
-/// Refuses an evaluation whose episodes the model was trained on.
-pub fn check_held_out(spec: &EvalSpec) -> Result<()> {
-    let Some((policy, path)) = &spec.policy else {
-        return Ok(());
-    };
-    let trained = &policy.training().episode_seeds;
-    for e in 0..spec.episodes {
-        let seed = episode_seed(spec.seed, e);
-        if trained.contains(&seed) {
-            bail!(
-                "{}: the model was trained on episode seed {seed} (episode {e} of run seed {}): evaluate on another --seed",
-                path.display(),
-                spec.seed
-            );
-        }
+/// Refuses an evaluation whose episodes trained its model, or whose model
+/// records no training seeds (unless the spec allows it).
+pub fn check_held_out(spec: &EvalSpec) -> Result<(), HeldOutError> {
+    if let Some((policy, path)) = &spec.policy {
+        held_out::check(
+            policy,
+            path,
+            spec.seed,
+            spec.episodes,
+            spec.allow_unrecorded_seeds,
+        )?;
     }
     Ok(())
 }
@@ -258,7 +270,7 @@ pub fn run(
             Some(AgentMode::Shared) => "shared",
             Some(AgentMode::Autonomous) => "autonomous",
         };
-        let cell = CellResult::from_summaries(
+        let mut cell = CellResult::from_summaries(
             name,
             policy,
             op,
@@ -267,6 +279,8 @@ pub fn run(
             &summaries,
             start.elapsed().as_secs_f64(),
         );
+        cell.run_seed = spec.seed;
+        cell.seed_set = spec.seed_set().name().to_owned();
         on_cell(&cell);
         results.push(cell);
     }
@@ -278,12 +292,12 @@ pub fn run(
 pub fn to_csv(cells: &[CellResult]) -> String {
     let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.6}"));
     let mut out = String::from(
-        "mode,policy,operator,gamma,episodes,successes,success_rate,ci95_low,ci95_high,ticks_per_success,seconds_per_success,hand_path_per_success_m,alignment,wall_s\n",
+        "mode,policy,operator,gamma,episodes,successes,success_rate,ci95_low,ci95_high,ticks_per_success,seconds_per_success,hand_path_per_success_m,alignment,wall_s,run_seed,seed_set\n",
     );
     for c in cells {
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{:.6},{:.6},{:.6},{},{},{},{},{:.3}",
+            "{},{},{},{},{},{},{:.6},{:.6},{:.6},{},{},{},{},{:.3},{},{}",
             c.mode,
             c.policy,
             c.operator,
@@ -297,7 +311,9 @@ pub fn to_csv(cells: &[CellResult]) -> String {
             opt(c.seconds_per_success),
             opt(c.hand_path_per_success_m),
             opt(c.alignment),
-            c.wall_s
+            c.wall_s,
+            c.run_seed,
+            c.seed_set
         );
     }
     out
@@ -307,12 +323,12 @@ pub fn to_csv(cells: &[CellResult]) -> String {
 pub fn to_markdown(cells: &[CellResult]) -> String {
     let opt = |v: Option<f64>, digits: usize| v.map_or("-".to_owned(), |v| format!("{v:.digits$}"));
     let mut out = String::from(
-        "| mode | policy | operator | gamma | success (95% CI) | ticks / success | s / success | hand path / success (m) | alignment |\n|---|---|---|---|---|---|---|---|---|\n",
+        "| mode | policy | operator | gamma | success (95% CI) | ticks / success | s / success | hand path / success (m) | alignment | seeds |\n|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for c in cells {
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {:.2} | {}/{} = {:.0}% ({:.0}-{:.0}%) | {} | {} | {} | {} |",
+            "| {} | {} | {} | {:.2} | {}/{} = {:.0}% ({:.0}-{:.0}%) | {} | {} | {} | {} | {} {} |",
             c.mode,
             c.policy,
             c.operator,
@@ -325,7 +341,9 @@ pub fn to_markdown(cells: &[CellResult]) -> String {
             opt(c.ticks_per_success, 1),
             opt(c.seconds_per_success, 2),
             opt(c.hand_path_per_success_m, 3),
-            opt(c.alignment, 3)
+            opt(c.alignment, 3),
+            c.seed_set,
+            c.run_seed
         );
     }
     out
@@ -339,6 +357,7 @@ pub fn write_results(dir: &Path, spec: &EvalSpec, cells: &[CellResult]) -> Resul
         "task": spec.profile.task,
         "rate_hz": spec.profile.clock.rate_hz,
         "seed": spec.seed,
+        "seed_set": spec.seed_set().name(),
         "episodes_per_cell": spec.episodes,
         "model": spec.policy.as_ref().map(|(_, p)| p.display().to_string()),
         "cells": cells,
@@ -391,8 +410,11 @@ fn success_plot(path: &Path, spec: &EvalSpec, cells: &[CellResult]) -> Result<()
     }
     let axes = teleop_plots::Axes {
         caption: format!(
-            "{} at {} Hz: success against gamma ({} episodes a cell)",
-            spec.profile.task, spec.profile.clock.rate_hz, spec.episodes
+            "{} at {} Hz: success against gamma ({} episodes a cell, {} seeds)",
+            spec.profile.task,
+            spec.profile.clock.rate_hz,
+            spec.episodes,
+            spec.seed_set()
         ),
         x: "gamma".into(),
         y: "success".into(),

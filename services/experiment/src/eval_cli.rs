@@ -6,7 +6,9 @@ use std::time::Instant;
 use anyhow::{Result, bail};
 use teleop_profile::{OperatorSkill, Profile};
 
-use crate::eval::{DEFAULT_EVAL_SEED, EvalSpec, run, to_markdown, write_results};
+use crate::eval::{EvalSpec, run, to_markdown, write_results};
+use crate::held_out;
+use shared_types::seeds::SeedSet;
 
 /// `teleop eval`'s arguments.
 #[derive(Debug, Clone, PartialEq, clap::Args)]
@@ -29,9 +31,17 @@ pub struct EvalArgs {
     /// Episodes per cell.
     #[arg(long, value_name = "N", default_value_t = 40)]
     pub episodes: u64,
-    /// The evaluation's run seed (held out from training).
-    #[arg(long, value_name = "N", default_value_t = DEFAULT_EVAL_SEED)]
-    pub seed: u64,
+    /// The seed set whose default run seed the evaluation uses: tuning
+    /// (choosing) or test (reported figures only).
+    #[arg(long, value_name = "SET", default_value = "tuning", value_parser = SeedSet::parse)]
+    pub seed_set: SeedSet,
+    /// The evaluation's run seed (default: the seed set's; never the
+    /// model's training episodes).
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u64>,
+    /// Evaluate a model that records no training seeds anyway.
+    #[arg(long)]
+    pub allow_unrecorded_seeds: bool,
     /// Where results.json and results.md go.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -47,9 +57,12 @@ pub fn main(args: EvalArgs) -> Result<()> {
         gammas,
         autonomous,
         episodes,
+        seed_set,
         seed,
+        allow_unrecorded_seeds,
         out,
     } = args;
+    let seed = seed.unwrap_or(seed_set.default_seed());
     let mut profile = Profile::load(&path)?;
     // The model of the command line, else the profile's.
     if let Some(m) = model {
@@ -68,12 +81,20 @@ pub fn main(args: EvalArgs) -> Result<()> {
         autonomous,
         episodes,
         seed,
+        allow_unrecorded_seeds,
     };
+    if let Some((p, m)) = &spec.policy {
+        let held_out = held_out::check(p, m, seed, episodes, allow_unrecorded_seeds)?;
+        if let Some(w) = held_out.warning() {
+            eprintln!("teleop eval: warning: {w}");
+        }
+    }
     let cells = spec.operators.len() * spec.gammas.len() + usize::from(spec.autonomous);
     eprintln!(
-        "teleop eval: {} at {} Hz, {cells} cells x {episodes} episodes, run seed {seed}{}",
+        "teleop eval: {} at {} Hz, {cells} cells x {episodes} episodes, run seed {seed} ({} seeds){}",
         spec.profile.task,
         spec.profile.clock.rate_hz,
+        spec.seed_set(),
         spec.policy
             .as_ref()
             .map(|(p, m)| format!(", {} {}", p.kind(), m.display()))

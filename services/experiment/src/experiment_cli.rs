@@ -34,6 +34,9 @@ pub struct ExperimentArgs {
     /// The policy alone, with no operator (needs --model).
     #[arg(long)]
     pub autonomous: bool,
+    /// Run a model that records no training seeds anyway.
+    #[arg(long)]
+    pub allow_unrecorded_seeds: bool,
 }
 
 /// Runs the episodes of `args`, one line each on stderr, the totals on
@@ -47,6 +50,7 @@ pub fn main(args: ExperimentArgs) -> Result<()> {
         model,
         gamma,
         autonomous,
+        allow_unrecorded_seeds,
     } = args;
     let mut profile = Profile::load(&path)?;
     if let Some(n) = episodes {
@@ -74,6 +78,17 @@ pub fn main(args: ExperimentArgs) -> Result<()> {
             let policy =
                 teleop_agent::load_policy_for_rate(path, profile.task_id()?, profile.clock.rate_hz)
                     .with_context(|| format!("loading {}", path.display()))?;
+            // The model is measured here: never on its own training episodes.
+            let held_out = crate::held_out::check(
+                &policy,
+                path,
+                profile.seed,
+                profile.episodes,
+                allow_unrecorded_seeds,
+            )?;
+            if let Some(w) = held_out.warning() {
+                eprintln!("teleop experiment: warning: {w}");
+            }
             group = group.with_policy(policy, mode)?;
         }
         None if autonomous || profile.agent.gamma > 0.0 => {

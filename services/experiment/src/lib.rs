@@ -17,6 +17,7 @@
 pub mod eval;
 pub mod eval_cli;
 pub mod experiment_cli;
+pub mod held_out;
 pub mod metrics;
 
 use anyhow::{Context, Result};

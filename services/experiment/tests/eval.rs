@@ -19,6 +19,12 @@ fn profile() -> Profile {
 /// A small BC policy trained on `episodes` skilled episodes of run seed
 /// `seed`, written to `dir`.
 fn bc_trained_on(dir: &Path, seed: u64, episodes: u64) -> (Policy, PathBuf) {
+    bc_trained(dir, seed, episodes, true)
+}
+
+/// [`bc_trained_on`], recording its training episodes' seeds or not (as
+/// models made before they were recorded).
+fn bc_trained(dir: &Path, seed: u64, episodes: u64, record_seeds: bool) -> (Policy, PathBuf) {
     let mut p = profile();
     p.seed = seed;
     p.episodes = episodes;
@@ -26,7 +32,11 @@ fn bc_trained_on(dir: &Path, seed: u64, episodes: u64) -> (Policy, PathBuf) {
         .expect("group")
         .run(|_| {})
         .expect("collection");
-    let pairs = TrainingPairs::from_records(&records, p.task_id().expect("task")).expect("pairs");
+    let mut pairs =
+        TrainingPairs::from_records(&records, p.task_id().expect("task")).expect("pairs");
+    if !record_seeds {
+        pairs.episode_seeds.clear();
+    }
     let config = BcConfig {
         epochs: 30,
         hidden: 64,
@@ -48,7 +58,8 @@ fn a_grid_of_cells_with_consistent_figures_in_three_formats_and_a_plot() {
         gammas: vec![0.0, 0.5],
         autonomous: true,
         episodes: 3,
-        seed: 5_000,
+        seed: 1_005_000,
+        allow_unrecorded_seeds: false,
     };
     let mut episodes_seen = 0;
     let cells = run(&spec, |_, _, _| episodes_seen += 1, |_| {}).expect("eval");
@@ -90,7 +101,13 @@ fn a_grid_of_cells_with_consistent_figures_in_three_formats_and_a_plot() {
         serde_json::from_str(&std::fs::read_to_string(out.join("eval.json")).expect("json"))
             .expect("valid JSON");
     assert_eq!(json["cells"].as_array().map(Vec::len), Some(5));
-    assert_eq!(json["seed"], 5_000);
+    assert_eq!(json["seed"], 1_005_000);
+    assert_eq!(json["seed_set"], "tuning");
+    assert!(
+        cells
+            .iter()
+            .all(|c| c.seed_set == "tuning" && c.run_seed == 1_005_000)
+    );
     let md = std::fs::read_to_string(out.join("eval.md")).expect("md");
     assert_eq!(md.lines().count(), 7);
 }
@@ -106,6 +123,7 @@ fn a_model_is_not_evaluated_on_its_training_episodes() {
         autonomous: false,
         episodes: 5,
         seed: 9,
+        allow_unrecorded_seeds: false,
     };
     let e = check_held_out(&spec).expect_err("the training run's seeds");
     assert!(
@@ -116,4 +134,11 @@ fn a_model_is_not_evaluated_on_its_training_episodes() {
     assert!(run(&spec, |_, _, _| {}, |_| {}).is_err());
     spec.seed = 10;
     check_held_out(&spec).expect("other seeds");
+
+    // A model that does not say what trained it is refused unless asked.
+    spec.policy = Some(bc_trained(dir.path(), 9, 2, false));
+    let e = check_held_out(&spec).expect_err("no recorded seeds");
+    assert!(e.to_string().contains("--allow-unrecorded-seeds"), "{e}");
+    spec.allow_unrecorded_seeds = true;
+    check_held_out(&spec).expect("allowed");
 }

@@ -26,15 +26,19 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail, ensure};
-use teleop_experiment::eval::{self, CellResult, DEFAULT_EVAL_SEED, EvalSpec};
+use shared_types::seeds;
+use teleop_experiment::eval::{self, CellResult, EvalSpec};
 use teleop_profile::{ClockModeSetting, Profile};
 use teleop_recorder::Dataset;
 
 use crate::session::launch_profile;
 use crate::training::{TrainingData, model_kind, recipe_for_mode, train_and_save};
 
-/// The validation runs' seed: held out from collection and evaluation.
-const VALIDATION_SEED: u64 = DEFAULT_EVAL_SEED + 1;
+/// The validation runs' seed, which chooses whether gamma goes up: a tuning
+/// seed, held out from collection and from the evaluation's test seed.
+const VALIDATION_SEED: u64 = seeds::DEFAULT_TUNING_SEED + 1;
+/// The evaluation after each round, which is reported: a test seed.
+const EVALUATION_SEED: u64 = seeds::DEFAULT_TEST_SEED;
 
 /// What to run.
 #[derive(Debug, Clone, PartialEq, clap::Args)]
@@ -294,7 +298,8 @@ fn run_round(
         gammas: vec![gamma],
         autonomous: true,
         episodes: args.eval_episodes,
-        seed: DEFAULT_EVAL_SEED,
+        seed: EVALUATION_SEED,
+        allow_unrecorded_seeds: false,
     };
     let mut cells = eval::run(&spec, |_, _, _| {}, |_| {})?.into_iter();
     let (Some(assisted), Some(autonomous)) = (cells.next(), cells.next()) else {
@@ -368,6 +373,7 @@ fn choose_gamma(
         autonomous: false,
         episodes: args.validation_episodes,
         seed: VALIDATION_SEED,
+        allow_unrecorded_seeds: false,
     };
     let cells = eval::run(&spec, |_, _, _| {}, |_| {})?;
     let (now, next) = (&cells[0], &cells[1]);
@@ -442,6 +448,12 @@ pub fn to_markdown(reports: &[RoundReport]) -> String {
             r.autonomous.episodes,
         );
     }
+    let _ = writeln!(
+        out,
+        "\nEvaluated on {} run seed {EVALUATION_SEED}; gamma raised after a validation on {} run seed {VALIDATION_SEED}.",
+        seeds::SeedSet::of(EVALUATION_SEED),
+        seeds::SeedSet::of(VALIDATION_SEED)
+    );
     out
 }
 

@@ -9,7 +9,11 @@ use std::sync::{Condvar, Mutex};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use teleop_experiment::eval::{self, CellResult, DEFAULT_EVAL_SEED, EvalSpec};
+use teleop_experiment::eval::{self, CellResult, EvalSpec};
+
+/// The run seed of every evaluated cell of the report: its figures are
+/// reported, so a test seed ([`shared_types::seeds`]).
+pub const REPORT_SEED: u64 = shared_types::seeds::DEFAULT_TEST_SEED;
 use teleop_experiment::{AgentMode, InProcessGroup};
 use teleop_profile::{SharedControl, stages};
 use teleop_recorder::{Dataset, EpisodeRecord};
@@ -401,7 +405,8 @@ fn evaluate(plan: &TaskPlan, spec: &CellSpec, store: &Store, sizes: &Sizes) -> R
         },
         autonomous: spec.autonomous,
         episodes: sizes.eval_episodes,
-        seed: DEFAULT_EVAL_SEED,
+        seed: REPORT_SEED,
+        allow_unrecorded_seeds: false,
     };
     let cells = eval::run(&spec_eval, |_, _, _| {}, |_| {})?;
     let cell: &CellResult = cells.first().context("the evaluation gave no cell")?;

@@ -200,10 +200,11 @@ fn markdown(args: &ReportArgs, results: &[TaskResults], wall_s: f64) -> String {
     let mut out = String::from("# Experiment report\n\n");
     let _ = writeln!(
         out,
-        "{} demonstrations per operator, {} evaluation episodes per cell on the held-out run seed {}, Table III with {} + {} episodes, epochs {}; {} threads; {wall_s:.0} s this run. Success is shown as rate (95% Wilson interval) and n.\n",
+        "{} demonstrations per operator, {} evaluation episodes per cell on the held-out run seed {} ({} seeds), Table III with {} + {} episodes, epochs {}; {} threads; {wall_s:.0} s this run. Success is shown as rate (95% Wilson interval) and n.\n",
         args.demos,
         args.eval_episodes,
-        teleop_experiment::eval::DEFAULT_EVAL_SEED,
+        jobs::REPORT_SEED,
+        shared_types::seeds::SeedSet::of(jobs::REPORT_SEED),
         args.base_episodes,
         args.extra_episodes,
         args.epochs
