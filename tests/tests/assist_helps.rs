@@ -1,5 +1,6 @@
-//! The README's headline as a regression test: on gripper pick-and-place
-//! at 20 Hz, the unskilled surrogate operator assisted by the diffusion
+//! A regression floor for the assist: on gripper pick-and-place at 20 Hz,
+//! the unskilled surrogate operator (the demonstrator's plan with the
+//! unskilled errors) assisted by the diffusion
 //! agent at gamma 0.5 succeeds more often than alone, on a fixed set of
 //! seeds the agent's training never saw. It runs in this process through
 //! the in-process runner (the stages of the process group, held
@@ -13,8 +14,10 @@
 //! ([`shared_types::seeds`]), which chose nothing: gamma 0.5 and the
 //! episode count were chosen on tuning seed 1000003 (`teleop eval
 //! --seed-set tuning`, 20 episodes a cell: alone 30%, 55% at gamma 0.5,
-//! 65% at 0.75). This is a floor for regressions, not the figure: the
-//! README's tables come from `teleop eval`.
+//! 65% at 0.75). This is a floor for regressions, not a figure: the
+//! README's come from `deploy/measure.sh` (three agents, operators who
+//! trained nothing), and `services/experiment/tests/readme_results.rs`
+//! holds the README to them.
 
 use teleop_experiment::{AgentMode, InProcessGroup, success_stats};
 use teleop_integration_tests::workspace_root;

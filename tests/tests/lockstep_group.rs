@@ -11,6 +11,10 @@ use teleop_integration_tests::{
 use teleop_recorder::Dataset;
 
 const EPISODES: usize = 10;
+/// A tuning seed ([`shared_types::seeds`]): the unskilled surrogate's band
+/// is checked on a seed its parameters were not chosen on (they were
+/// chosen on the profile's seed 1).
+const TUNING_SEED: u64 = 1_000_101;
 
 fn run_operator(operator: &'static str) -> (Run, serde_json::Value) {
     let run = Run::new(operator);
@@ -20,7 +24,14 @@ fn run_operator(operator: &'static str) -> (Run, serde_json::Value) {
     });
     let out = run.run(
         &profile,
-        &["--operator", operator, "--episodes", &EPISODES.to_string()],
+        &[
+            "--operator",
+            operator,
+            "--episodes",
+            &EPISODES.to_string(),
+            "--seed",
+            &TUNING_SEED.to_string(),
+        ],
         Duration::from_secs(240),
     );
     assert_success(&out);

@@ -67,3 +67,51 @@ fn the_same_seed_gives_the_same_recorded_episodes() {
         assert!(x.phases.iter().all(|&p| p != 0), "{:?}", x.phases);
     }
 }
+
+/// Episodes of `name` on tuning seed 1000101 by the operator `spec`: its
+/// success rate and mean ticks per success.
+fn run_operator(name: &str, spec: &str, episodes: u64) -> (f64, f64) {
+    let mut p = profile(name, OperatorSkill::Skilled, 1_000_101);
+    p.episodes = episodes;
+    teleop_profile::OperatorSpec::parse(spec)
+        .expect("operator")
+        .apply(&mut p.operator);
+    let (summaries, _) = InProcessGroup::new(&p, false)
+        .expect("group")
+        .run(|_| {})
+        .expect("run");
+    success_stats(&summaries)
+}
+
+#[test]
+fn every_persona_solves_every_gripper_task_in_its_own_time() {
+    for name in [
+        "lockstep.toml",
+        "lockstep-drawer.toml",
+        "lockstep-cube-push.toml",
+    ] {
+        let mut times = Vec::new();
+        for persona in teleop_operator::PERSONAS {
+            let (rate, ticks) = run_operator(name, persona.name, 3);
+            eprintln!("{name}: {} {rate} ({ticks} ticks)", persona.name);
+            assert!(rate >= 0.66, "{name}: {} succeeded {rate}", persona.name);
+            times.push(ticks);
+        }
+        // Five ways of doing it, not one: their times differ.
+        let (lo, hi) = times
+            .iter()
+            .fold((f64::MAX, 0.0f64), |(lo, hi), t| (lo.min(*t), hi.max(*t)));
+        assert!(hi > 1.2 * lo, "{name}: {times:?}");
+    }
+}
+
+#[test]
+fn a_noisy_pilot_costs_the_held_out_operator_its_successes() {
+    let (clean, _) = run_operator("lockstep.toml", "held-out", 4);
+    let (noisy, _) = run_operator("lockstep.toml", "noisy-0.8", 4);
+    let (laggy, _) = run_operator("lockstep.toml", "laggy-0.8", 4);
+    eprintln!("held-out {clean}, noisy-0.8 {noisy}, laggy-0.8 {laggy}");
+    assert!(clean >= 0.75, "{clean}");
+    assert!(noisy < clean, "noisy {noisy} against {clean}");
+    assert!(laggy > 0.0, "a laggy pilot still gets there: {laggy}");
+}

@@ -17,6 +17,8 @@
 pub mod device;
 pub mod hand_shape;
 mod params;
+pub mod persona;
+pub mod pilot;
 mod plan;
 pub mod plans;
 mod service;
@@ -26,13 +28,15 @@ mod surrogate;
 mod view;
 
 pub use params::OperatorParams;
+pub use persona::{PERSONAS, Persona, PersonaChoice, Style};
+pub use pilot::{Pilot, PilotKind, PilotSpec};
 pub use plan::{Intent, PlanContext, TaskPlan};
 pub use plans::plan_for;
 pub use service::run;
-pub use settings::{OperatorInputSource, OperatorSettings, OperatorSkill};
-pub use stage::OperatorStage;
+pub use settings::{OperatorInputSource, OperatorSettings, OperatorSkill, OperatorSpec};
+pub use stage::{OperatorSetupError, OperatorStage};
 pub use surrogate::{SurrogateError, SurrogateOperator};
-pub use view::SceneView;
+pub use view::{PRIVILEGED, SceneView};
 
 /// Seed of the operator's randomness for one episode: derived from the
 /// episode's seed so every episode is reproducible on its own.

@@ -37,41 +37,48 @@ pub struct OperatorParams {
 }
 
 impl OperatorParams {
+    /// The skilled surrogate: smooth, accurate, quick to react.
+    pub const SKILLED: Self = Self {
+        max_speed: 0.25,
+        natural_frequency: 6.0,
+        damping_ratio: 1.0,
+        position_noise: 0.0005,
+        tremor: (0.0005, 8.0),
+        reaction_lag: 0.1,
+        hesitation: (0.0, 0.0),
+        wrong_move: (0.0, 0.0, 0.0),
+        grasp_error: (0.001, 0.002),
+        early_close: 0.0,
+        place_error: 0.01,
+        tolerance: 0.012,
+        grip_wait: 0.6,
+        drop_rate: 0.0,
+    };
+
+    /// The unskilled surrogate: noisy, laggy, hesitant, overshoots,
+    /// sometimes wrong.
+    pub const UNSKILLED: Self = Self {
+        max_speed: 0.12,
+        natural_frequency: 4.0,
+        damping_ratio: 0.35,
+        position_noise: 0.003,
+        tremor: (0.004, 7.0),
+        reaction_lag: 0.5,
+        hesitation: (0.25, 1.5),
+        wrong_move: (0.15, 0.6, 0.15),
+        grasp_error: (0.01, 0.015),
+        early_close: 0.35,
+        place_error: 0.05,
+        tolerance: 0.02,
+        grip_wait: 0.4,
+        drop_rate: 0.08,
+    };
+
     /// The profile for `skill`.
     pub fn for_skill(skill: OperatorSkill) -> Self {
         match skill {
-            OperatorSkill::Skilled => Self {
-                max_speed: 0.25,
-                natural_frequency: 6.0,
-                damping_ratio: 1.0,
-                position_noise: 0.0005,
-                tremor: (0.0005, 8.0),
-                reaction_lag: 0.1,
-                hesitation: (0.0, 0.0),
-                wrong_move: (0.0, 0.0, 0.0),
-                grasp_error: (0.001, 0.002),
-                early_close: 0.0,
-                place_error: 0.01,
-                tolerance: 0.012,
-                grip_wait: 0.6,
-                drop_rate: 0.0,
-            },
-            OperatorSkill::Unskilled => Self {
-                max_speed: 0.12,
-                natural_frequency: 4.0,
-                damping_ratio: 0.35,
-                position_noise: 0.003,
-                tremor: (0.004, 7.0),
-                reaction_lag: 0.5,
-                hesitation: (0.25, 1.5),
-                wrong_move: (0.15, 0.6, 0.15),
-                grasp_error: (0.01, 0.015),
-                early_close: 0.35,
-                place_error: 0.05,
-                tolerance: 0.02,
-                grip_wait: 0.4,
-                drop_rate: 0.08,
-            },
+            OperatorSkill::Skilled => Self::SKILLED,
+            OperatorSkill::Unskilled => Self::UNSKILLED,
         }
     }
 }

@@ -14,13 +14,18 @@ use rand_distr::{Distribution, StandardNormal};
 use shared_types::TaskId;
 
 use crate::params::OperatorParams;
+use crate::persona::Style;
 use crate::view::SceneView;
 
-/// What the plan may use of the operator: its profile and its randomness.
+/// What the plan may use of the operator: its profile, its persona's way
+/// of doing the task, and its randomness.
 #[derive(Debug)]
 pub struct PlanContext<'a> {
     /// The operator's profile (errors, tolerances, waits).
     pub params: &'a OperatorParams,
+    /// The persona's approach, grasp, place and carry (the demonstrator's:
+    /// all zero).
+    pub style: &'a Style,
     /// The operator's seeded randomness (shared with the hand, in order).
     pub rng: &'a mut ChaCha8Rng,
     /// Seconds per tick.
@@ -43,6 +48,39 @@ impl PlanContext<'_> {
     /// rate of 0 draws nothing).
     pub fn per_second(&mut self, rate: f64) -> bool {
         rate > 0.0 && self.rng.random_bool((rate * self.period).min(1.0))
+    }
+
+    /// Where the operator aims on what it grasps, from the plan's grasp
+    /// point: the persona's bias plus the profile's grasp error (x, y
+    /// horizontal, z height).
+    pub fn aim(&mut self) -> Vector3<f64> {
+        let (dz, dxy) = self.params.grasp_error;
+        let g = self.style.grasp_offset;
+        let x = self.gauss(dxy);
+        let y = self.gauss(dxy);
+        let z = self.gauss(dz);
+        Vector3::new(g[0] + x, g[1] + y, g[2] + z)
+    }
+
+    /// The approach point's offset from above what is grasped, for the
+    /// plan's approach `height`: the persona's side and height.
+    pub fn approach(&self, height: f64) -> Vector3<f64> {
+        let o = self.style.approach_offset;
+        Vector3::new(o[0], o[1], height + self.style.approach_height)
+    }
+
+    /// The carry height for the plan's `height`.
+    pub fn carry_height(&self, height: f64) -> f64 {
+        height + self.style.carry_height
+    }
+
+    /// Where over the target the operator places, from its centre: the
+    /// persona's bias plus a horizontal error of std `error`.
+    pub fn place_aim(&mut self, error: f64) -> Vector3<f64> {
+        let p = self.style.place_offset;
+        let x = self.gauss(error);
+        let y = self.gauss(error);
+        Vector3::new(p[0] + x, p[1] + y, 0.0)
     }
 }
 

@@ -16,12 +16,13 @@ use std::collections::VecDeque;
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use shared_types::{FINGERTIP_VALUES, OperatorInput, OperatorSource, TaskId};
+use shared_types::{FINGERTIP_VALUES, OperatorInput, OperatorSource, STATE_CAPACITY, TaskId};
 use teleop_kinematics::fk::forward_kinematics;
 use teleop_kinematics::panda::HOME;
 
 use crate::hand_shape::{CLOSURE_RATE, local_fingertips};
 use crate::params::OperatorParams;
+use crate::persona::Style;
 use crate::plan::{self, PlanContext, TaskPlan, v3};
 use crate::plans::plan_for;
 use crate::view::SceneView;
@@ -33,6 +34,15 @@ const INNER_DT: f64 = 0.005;
 #[derive(Debug)]
 pub struct SurrogateOperator {
     params: OperatorParams,
+    style: Style,
+    /// Position noise of what it sees (m, std): a bias per episode and
+    /// half of it again per tick, on every 3-vector it reads.
+    perception_noise: f64,
+    /// Its own randomness for what it sees, so the hand's stream does not
+    /// depend on whether it misperceives.
+    perception_rng: ChaCha8Rng,
+    perception_bias: [f32; STATE_CAPACITY],
+    last_phase: &'static str,
     period: f64,
     rng: ChaCha8Rng,
     plan: Box<dyn TaskPlan>,
@@ -52,6 +62,17 @@ pub struct SurrogateOperator {
     tremor_phase: f64,
     /// The dexterous hand's closure (0 open, 1 closed); hand tasks only.
     closure: f64,
+}
+
+/// The index ranges of `task`'s 3-vector observation fields: positions and
+/// offsets, which a person sees with an error (quaternions and scalars
+/// are left as they are).
+fn vector_fields(task: TaskId) -> impl Iterator<Item = core::ops::Range<usize>> {
+    task.spec()
+        .observation
+        .iter()
+        .filter(|f| f.len == 3)
+        .map(|f| f.range())
 }
 
 /// The fixed top-down hand orientation: the TCP at home, turned about the
@@ -82,6 +103,11 @@ impl SurrogateOperator {
             .unwrap_or_else(top_down_orientation);
         Ok(Self {
             params,
+            style: Style::default(),
+            perception_noise: 0.0,
+            perception_rng: ChaCha8Rng::seed_from_u64(0),
+            perception_bias: [0.0; STATE_CAPACITY],
+            last_phase: "",
             period,
             rng: ChaCha8Rng::seed_from_u64(0),
             plan,
@@ -104,6 +130,16 @@ impl SurrogateOperator {
         self.plan.phase()
     }
 
+    /// From the next episode on, moves and errs as `params` and does the
+    /// task in `style` (a persona), seeing positions with `perception_noise`
+    /// (m, std).
+    pub fn set_operator(&mut self, params: OperatorParams, style: Style, perception_noise: f64) {
+        self.lag_ticks = (params.reaction_lag / self.period).round() as usize;
+        self.params = params;
+        self.style = style;
+        self.perception_noise = perception_noise;
+    }
+
     /// The task it operates.
     pub fn task(&self) -> TaskId {
         self.plan.task()
@@ -122,12 +158,42 @@ impl SurrogateOperator {
         self.wrong_move = None;
         self.tremor_phase = self.rng.random_range(0.0..core::f64::consts::TAU);
         self.closure = 0.0;
+        self.perception_rng = ChaCha8Rng::seed_from_u64(seed ^ 0x7065_7263_6569_7665);
+        self.perception_bias = [0.0; STATE_CAPACITY];
+        if self.perception_noise > 0.0 {
+            let noise = self.perception_noise;
+            let rng = &mut self.perception_rng;
+            for f in vector_fields(view.task) {
+                for i in f {
+                    self.perception_bias[i] = plan::gauss(rng, noise) as f32;
+                }
+            }
+        }
+        let view = self.perceive(view);
         let mut cx = PlanContext {
             params: &self.params,
+            style: &self.style,
             rng: &mut self.rng,
             period: self.period,
         };
-        self.plan.reset(view, &mut cx);
+        self.plan.reset(&view, &mut cx);
+        self.last_phase = self.plan.phase();
+    }
+
+    /// `view` as the operator sees it: every position off by its episode's
+    /// bias and this tick's jitter.
+    fn perceive(&mut self, view: &SceneView) -> SceneView {
+        if self.perception_noise <= 0.0 {
+            return *view;
+        }
+        let jitter = 0.5 * self.perception_noise;
+        let mut offsets = self.perception_bias;
+        for f in vector_fields(view.task) {
+            for i in f {
+                offsets[i] += plan::gauss(&mut self.perception_rng, jitter) as f32;
+            }
+        }
+        view.offset(&offsets)
     }
 
     fn gauss(&mut self, std: f64) -> f64 {
@@ -198,19 +264,28 @@ impl SurrogateOperator {
     /// One tick: what the tracker reports for the operator's hand.
     pub fn act(&mut self, view: &SceneView) -> OperatorInput {
         // `view` shows the robot after the hand motion reported so far.
-        self.seen.push_back((*view, self.hand));
+        let view = self.perceive(view);
+        self.seen.push_back((view, self.hand));
         while self.seen.len() > self.lag_ticks + 1 {
             self.seen.pop_front();
         }
-        let (perceived, hand_then) = self.seen.front().copied().unwrap_or((*view, self.hand));
+        let (perceived, hand_then) = self.seen.front().copied().unwrap_or((view, self.hand));
         // The TCP it saw, moved on by its own hand motion since.
         self.believed_tcp = v3(perceived.tcp) + (self.hand - hand_then);
         let mut cx = PlanContext {
             params: &self.params,
+            style: &self.style,
             rng: &mut self.rng,
             period: self.period,
         };
         let intent = self.plan.intent(&perceived, &mut cx);
+        let phase = self.plan.phase();
+        let (pause, pause_s) = self.style.pause;
+        if phase != self.last_phase && pause > 0.0 && self.rng.random_bool(pause.min(1.0)) {
+            // A deliberate pause before the next phase: the hand holds.
+            self.hesitation_left = self.hesitation_left.max(pause_s);
+        }
+        self.last_phase = phase;
         if let Some(o) = self.plan.wrist_orientation() {
             // A plan may turn the hand with what it holds (a door's lever).
             self.orientation = o;

@@ -1,7 +1,15 @@
 //! What the operator sees of the scene: the robot's TCP and gripper, and
-//! the task observation, read by the catalog's field names.
+//! the task observation, read by the catalog's field names — but only what
+//! a person at the controls could see ([`PRIVILEGED`] fields are the
+//! simulation's, not the scene's).
 
 use shared_types::{Observation, STATE_CAPACITY, TaskId};
+
+/// Observation fields a person at the controls cannot see: quantities of
+/// the simulation, not of the scene (the drawer's remaining opening is its
+/// success measure to the millimetre). No plan reads them: one that tried
+/// would panic in the test that runs every plan.
+pub const PRIVILEGED: &[(TaskId, &str)] = &[(TaskId::GripperArticulated, "remaining_opening")];
 
 /// The scene as the operator sees it (base frame, metres).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -62,6 +70,16 @@ impl SceneView {
         &self.values[..self.len]
     }
 
+    /// This view with `offsets` added to its values: the scene as an
+    /// operator who misjudges it sees it.
+    pub fn offset(&self, offsets: &[f32; STATE_CAPACITY]) -> Self {
+        let mut seen = *self;
+        for (v, d) in seen.values[..seen.len].iter_mut().zip(offsets) {
+            *v += d;
+        }
+        seen
+    }
+
     /// The 3-vector field `name` of the task's observation layout.
     ///
     /// # Panics
@@ -76,8 +94,13 @@ impl SceneView {
     /// The values of the `len`-value field `name`.
     ///
     /// # Panics
-    /// If the task has no field of that name and length.
+    /// If the task has no field of that name and length, or if a person
+    /// cannot see it ([`PRIVILEGED`]).
     fn field(&self, name: &str, len: usize) -> &[f32] {
+        assert!(
+            !PRIVILEGED.contains(&(self.task, name)),
+            "`{name}` is not something a person at the controls sees"
+        );
         let field = self
             .task
             .spec()
@@ -109,18 +132,42 @@ impl SceneView {
             .unwrap_or_else(nalgebra::UnitQuaternion::identity)
     }
 
-    /// The scalar field `name` of the task's observation layout.
-    ///
-    /// # Panics
-    /// If the task has no 1-value field of that name.
-    pub fn scalar(&self, name: &str) -> f32 {
-        self.field(name, 1)[0]
-    }
-
     /// The TCP plus the field `name` (a "thing from TCP" vector): where
     /// that thing is.
     pub fn from_tcp(&self, name: &str) -> [f32; 3] {
         let d = self.vector(name);
         [self.tcp[0] + d[0], self.tcp[1] + d[1], self.tcp[2] + d[2]]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn drawer_view() -> SceneView {
+        let spec = TaskId::GripperArticulated.spec();
+        SceneView::new(
+            TaskId::GripperArticulated,
+            [0.3, 0.0, 0.4],
+            0.0,
+            &vec![0.01; spec.observation_dim],
+        )
+    }
+
+    #[test]
+    #[should_panic(expected = "not something a person at the controls sees")]
+    fn a_person_cannot_read_the_drawers_remaining_opening() {
+        let _ = drawer_view().field("remaining_opening", 1);
+    }
+
+    #[test]
+    fn offsets_move_what_is_seen_and_nothing_else() {
+        let view = drawer_view();
+        let mut offsets = [0.0; STATE_CAPACITY];
+        offsets[12] = 0.005;
+        let seen = view.offset(&offsets);
+        assert!((seen.vector("handle_from_tcp")[0] - 0.015).abs() < 1e-6);
+        assert_eq!(seen.tcp, view.tcp);
+        assert_eq!(seen.values()[0], view.values()[0]);
     }
 }

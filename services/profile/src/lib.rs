@@ -27,7 +27,7 @@ pub use teleop_console::ConsoleSettings;
 pub use teleop_driver::{DriverSetting, DriverSettings};
 pub use teleop_hardware::{EmulatorSettings, HardwareSettings};
 pub use teleop_ik_blend::IkBlendSettings;
-pub use teleop_operator::{OperatorInputSource, OperatorSettings, OperatorSkill};
+pub use teleop_operator::{OperatorInputSource, OperatorSettings, OperatorSkill, OperatorSpec};
 pub use teleop_recorder::RecorderSettings;
 pub use teleop_runtime::logging::LoggingSettings;
 pub use teleop_runtime::realtime::RealtimeSettings;

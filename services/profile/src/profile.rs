@@ -250,14 +250,33 @@ impl Profile {
             episode: 0,
             seed: 0,
             outcome: String::new(),
-            operator_profile: self.operator.profile.name().to_owned(),
+            operator_profile: self.operator.label(),
             gamma: self.agent.gamma,
             rate_hz: self.clock.rate_hz,
             clock_mode: clock_mode.to_owned(),
             driver: "sim".to_owned(),
             run_id,
             profile: self.to_toml_string(),
+            persona: String::new(),
+            assist_seed: self.seed,
         }
+    }
+
+    /// Who operates each episode, by its seed, when the operator is this
+    /// profile's surrogate (the persona's name, `demonstrator` for the plan
+    /// as written); None for a person or another program, whose name the
+    /// profile does not know.
+    pub fn persona_of(&self) -> Result<Option<teleop_recorder::PersonaOf>, ProfileError> {
+        if self.operator.source != teleop_operator::OperatorInputSource::Surrogate {
+            return Ok(None);
+        }
+        let choice = self.operator.persona_choice()?;
+        Ok(Some(Box::new(move |seed| {
+            choice
+                .for_episode(seed)
+                .map_or("demonstrator", |p| p.name)
+                .to_owned()
+        })))
     }
 
     /// Which optional stages a group started from this profile runs: the

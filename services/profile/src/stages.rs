@@ -7,7 +7,7 @@ use teleop_clock::ClockRun;
 use teleop_driver::SimRobot;
 use teleop_hardware::{EmulatorConfig, HardwareError, UdpRobot, UdpRobotConfig};
 use teleop_ik_blend::{IkBlendStage, UnsupportedTask};
-use teleop_operator::{OperatorStage, SurrogateError};
+use teleop_operator::{OperatorSetupError, OperatorStage};
 use teleop_sim::SimError;
 
 use crate::{Profile, ProfileError};
@@ -18,9 +18,9 @@ pub enum StageSetupError {
     /// The profile's task is unknown.
     #[error(transparent)]
     Profile(#[from] ProfileError),
-    /// The surrogate has no plan for the task.
+    /// The surrogate has no plan for the task, or `[operator]` is wrong.
     #[error(transparent)]
-    Operator(#[from] SurrogateError),
+    Operator(#[from] OperatorSetupError),
     /// ik-blend cannot drive the task's action.
     #[error(transparent)]
     IkBlend(#[from] UnsupportedTask),

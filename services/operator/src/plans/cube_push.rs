@@ -89,8 +89,7 @@ impl CubePushPlan {
         self.phase_time = 0.0;
         match phase {
             Phase::ReachAbove => {
-                let (dz, dxy) = cx.params.grasp_error;
-                self.aim = Vector3::new(cx.gauss(dxy), cx.gauss(dxy), cx.gauss(dz));
+                self.aim = cx.aim();
                 let e = 0.2 * cx.params.place_error;
                 self.target_error = Vector3::new(cx.gauss(e), cx.gauss(e), 0.0);
             }
@@ -116,7 +115,7 @@ impl CubePushPlan {
         let target = self.target(s);
         match self.phase {
             Phase::ReachAbove => {
-                let goal = self.behind(s, APPROACH_HEIGHT);
+                let goal = self.behind(s, cx.approach(APPROACH_HEIGHT).z);
                 if (s.tcp - goal).norm() < tol {
                     self.enter(Phase::Descend, s, cx);
                 }

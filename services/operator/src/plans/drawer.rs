@@ -1,6 +1,11 @@
 //! The drawer plan: reach above the gap behind the handle bar, lower the
 //! closed fingers into it, pull the drawer out to its target opening,
 //! lift out; retry when the fingers land on the bar or slip off it.
+//!
+//! The operator is told how far to open the drawer ([`TOLD_OPENING`]) and
+//! judges how far it is open by how far it has seen the handle move since
+//! the episode began, as a person would: it does not read the
+//! simulation's remaining opening.
 
 use nalgebra::Vector3;
 use shared_types::TaskId;
@@ -22,6 +27,10 @@ const SLIPPED: f64 = 0.03;
 const DESCEND_PATIENCE: f64 = 2.0;
 /// Remaining opening at which the operator judges the drawer open (m).
 const OPEN_ENOUGH: f64 = 0.004;
+/// How far the operator is told to open the drawer (m): the task's
+/// instruction (the simulation's target opening; a test checks they
+/// agree).
+pub const TOLD_OPENING: f64 = 0.15;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Phase {
@@ -40,6 +49,8 @@ pub struct DrawerPlan {
     /// How far off the operator judges the target opening (m).
     judgement: f64,
     anchor: Vector3<f64>,
+    /// Where it saw the handle when the episode began (the drawer shut).
+    handle_at_start: Vector3<f64>,
 }
 
 impl Default for DrawerPlan {
@@ -50,6 +61,7 @@ impl Default for DrawerPlan {
             aim: Vector3::zeros(),
             judgement: 0.0,
             anchor: Vector3::zeros(),
+            handle_at_start: Vector3::zeros(),
         }
     }
 }
@@ -57,15 +69,22 @@ impl Default for DrawerPlan {
 struct Seen {
     /// Where the fingers go: in the gap behind the bar, below its centre.
     hook: Vector3<f64>,
+    /// How much further it should open, as the operator judges it from
+    /// the handle's travel (the drawer opens toward -x).
     remaining: f64,
     tcp: Vector3<f64>,
 }
 
-fn seen(view: &SceneView) -> Seen {
-    let handle = v3(view.from_tcp("handle_from_tcp"));
+/// Where the handle bar's centre is.
+fn handle(view: &SceneView) -> Vector3<f64> {
+    v3(view.from_tcp("handle_from_tcp"))
+}
+
+fn seen(view: &SceneView, handle_at_start: &Vector3<f64>) -> Seen {
+    let handle = handle(view);
     Seen {
         hook: handle + Vector3::new(HOOK_OFFSET_X, 0.0, -HOOK_DEPTH),
-        remaining: f64::from(view.scalar("remaining_opening")),
+        remaining: TOLD_OPENING - (handle_at_start.x - handle.x),
         tcp: v3(view.tcp),
     }
 }
@@ -76,8 +95,7 @@ impl DrawerPlan {
         self.phase_time = 0.0;
         match phase {
             Phase::ReachAbove => {
-                let (dz, dxy) = cx.params.grasp_error;
-                self.aim = Vector3::new(cx.gauss(dxy), cx.gauss(dxy), cx.gauss(dz));
+                self.aim = cx.aim();
                 // A sloppy operator misjudges where "open" is.
                 self.judgement = cx.gauss(0.3 * cx.params.place_error);
             }
@@ -91,7 +109,7 @@ impl DrawerPlan {
         let open = (s.remaining - self.judgement).abs() < OPEN_ENOUGH;
         match self.phase {
             Phase::ReachAbove => {
-                let goal = s.hook + self.aim + Vector3::new(0.0, 0.0, APPROACH_HEIGHT);
+                let goal = s.hook + self.aim + cx.approach(APPROACH_HEIGHT);
                 if (s.tcp - goal).norm() < tol {
                     self.enter(Phase::Descend, s, cx);
                 }
@@ -143,11 +161,12 @@ impl TaskPlan for DrawerPlan {
     }
 
     fn reset(&mut self, view: &SceneView, cx: &mut PlanContext<'_>) {
-        self.enter(Phase::ReachAbove, &seen(view), cx);
+        self.handle_at_start = handle(view);
+        self.enter(Phase::ReachAbove, &seen(view, &self.handle_at_start), cx);
     }
 
     fn intent(&mut self, view: &SceneView, cx: &mut PlanContext<'_>) -> Intent {
-        let goal = self.goal(&seen(view), cx);
+        let goal = self.goal(&seen(view, &self.handle_at_start), cx);
         self.phase_time += cx.period;
         Intent { goal, grip: 1.0 }
     }

@@ -165,8 +165,7 @@ impl HandDoorPlan {
         self.anchor = s.wrist;
         match phase {
             Phase::Reach => {
-                let (dz, dxy) = cx.params.grasp_error;
-                self.aim = Vector3::new(cx.gauss(dxy), cx.gauss(dxy), cx.gauss(dz));
+                self.aim = cx.aim();
                 self.close_early = cx.chance(cx.params.early_close);
                 self.grip = 0.0;
                 self.orientation = s.door_turn() * hook_orientation();

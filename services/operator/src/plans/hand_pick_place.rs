@@ -131,14 +131,12 @@ impl HandPickPlacePlan {
         self.phase_time = 0.0;
         match phase {
             Phase::ReachBehind => {
-                let (dz, dxy) = cx.params.grasp_error;
-                self.aim = Vector3::new(cx.gauss(dxy), cx.gauss(dxy), cx.gauss(dz));
+                self.aim = cx.aim();
                 self.close_early = cx.chance(cx.params.early_close);
                 self.grip = 0.0;
             }
             Phase::Carry => {
-                let e = cx.params.place_error;
-                self.place_offset = Vector3::new(cx.gauss(e), cx.gauss(e), 0.0);
+                self.place_offset = cx.place_aim(cx.params.place_error);
                 self.anchor = s.wrist;
             }
             Phase::Close | Phase::Release | Phase::Retreat => self.anchor = s.wrist,
@@ -213,18 +211,19 @@ impl HandPickPlacePlan {
                 self.anchor
             }
             Phase::Lift => {
-                let top = Vector3::new(self.anchor.x, self.anchor.y, CARRY_HEIGHT);
+                let carry = cx.carry_height(CARRY_HEIGHT);
+                let top = Vector3::new(self.anchor.x, self.anchor.y, carry);
                 let goal = paced(self.anchor, top, CARRY_SPEED, self.phase_time);
                 if self.phase_time > 0.8 && !self.can_in_hand(s) {
                     self.enter(Phase::Retreat, s, cx);
-                } else if s.wrist.z > CARRY_HEIGHT - tol {
+                } else if s.wrist.z > carry - tol {
                     self.enter(Phase::Carry, s, cx);
                 }
                 goal
             }
             Phase::Carry => {
                 let over = self.over_tray(s);
-                let end = Vector3::new(over.x, over.y, CARRY_HEIGHT);
+                let end = Vector3::new(over.x, over.y, cx.carry_height(CARRY_HEIGHT));
                 let goal = paced(self.anchor, end, CARRY_SPEED, self.phase_time);
                 if !self.can_in_hand(s) {
                     self.enter(Phase::Retreat, s, cx);

@@ -90,14 +90,12 @@ impl PickPlacePlan {
         self.phase_time = 0.0;
         match phase {
             Phase::ReachAbove => {
-                let (dz, dxy) = cx.params.grasp_error;
-                self.aim = Vector3::new(cx.gauss(dxy), cx.gauss(dxy), cx.gauss(dz));
+                self.aim = cx.aim();
                 self.close_early = cx.chance(cx.params.early_close);
                 self.grip = 0.0;
             }
             Phase::Carry => {
-                let e = cx.params.place_error;
-                self.place_offset = Vector3::new(cx.gauss(e), cx.gauss(e), 0.0);
+                self.place_offset = cx.place_aim(cx.params.place_error);
             }
             Phase::Lift | Phase::Release | Phase::Retreat | Phase::Close => self.anchor = s.tcp,
             Phase::Descend | Phase::Lower => {}
@@ -130,7 +128,8 @@ impl PickPlacePlan {
         let cube_in_hand = (cube - tcp).norm() < CUBE_IN_HAND;
         match self.phase {
             Phase::ReachAbove => {
-                let goal = cube + Vector3::new(self.aim.x, self.aim.y, APPROACH_HEIGHT);
+                let goal =
+                    cube + Vector3::new(self.aim.x, self.aim.y, 0.0) + cx.approach(APPROACH_HEIGHT);
                 // Already over the cube and lower (the agent went first).
                 let over = (tcp.xy() - goal.xy()).norm() < tol && tcp.z < goal.z;
                 if over || (tcp - goal).norm() < tol {
@@ -160,17 +159,18 @@ impl PickPlacePlan {
                 self.anchor
             }
             Phase::Lift => {
-                let goal = Vector3::new(self.anchor.x, self.anchor.y, CARRY_HEIGHT);
+                let carry = cx.carry_height(CARRY_HEIGHT);
+                let goal = Vector3::new(self.anchor.x, self.anchor.y, carry);
                 if self.phase_time > 0.6 && !cube_in_hand {
                     self.enter(Phase::ReachAbove, s, cx);
-                } else if tcp.z > CARRY_HEIGHT - tol {
+                } else if tcp.z > carry - tol {
                     self.enter(Phase::Carry, s, cx);
                 }
                 goal
             }
             Phase::Carry => {
                 let over = target + self.place_offset;
-                let goal = Vector3::new(over.x, over.y, CARRY_HEIGHT);
+                let goal = Vector3::new(over.x, over.y, cx.carry_height(CARRY_HEIGHT));
                 if !cube_in_hand {
                     self.enter(Phase::ReachAbove, s, cx);
                 } else if (tcp - goal).norm() < tol {
