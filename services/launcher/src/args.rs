@@ -7,7 +7,7 @@ use std::time::Duration;
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 use shared_types::{DriverKind, RunAction};
-use teleop_profile::{ClockModeSetting, OperatorSkill, Profile};
+use teleop_profile::{ClockModeSetting, OperatorSpec, Profile};
 
 /// `teleop`: shared-control teleoperation with a diffusion assistive agent.
 #[derive(Debug, Parser)]
@@ -32,9 +32,10 @@ pub struct Overrides {
     /// The run seed.
     #[arg(long, value_name = "N")]
     pub seed: Option<u64>,
-    /// The surrogate operator: skilled or unskilled.
-    #[arg(long, value_name = "NAME", value_parser = OperatorSkill::parse)]
-    pub operator: Option<OperatorSkill>,
+    /// The surrogate operator: skilled, unskilled, a persona (ada .. eli)
+    /// or held-out, noisy[-RATE], laggy[-RATE].
+    #[arg(long, value_name = "NAME", value_parser = OperatorSpec::parse)]
+    pub operator: Option<OperatorSpec>,
     /// The clock: fixed-rate or lockstep.
     #[arg(long, value_name = "NAME", value_parser = parse_mode)]
     pub mode: Option<ClockModeSetting>,
@@ -137,7 +138,7 @@ impl Overrides {
             profile.seed = v;
         }
         if let Some(v) = self.operator {
-            profile.operator.profile = v;
+            v.apply(&mut profile.operator);
         }
         if let Some(v) = self.mode {
             profile.clock.mode = v;
@@ -235,6 +236,9 @@ pub enum LaunchArgs {
     /// Evaluate a policy or shared-control mode in process: success,
     /// effort and alignment per cell.
     Eval(teleop_experiment::eval_cli::EvalArgs),
+    /// Measure offline, from held-out episodes, how close the assist keeps
+    /// the operator's actions and how far it moves corrupted ones back.
+    Fidelity(teleop_experiment::fidelity_cli::FidelityArgs),
     /// Run the joint-learning rounds of rising gamma (resumable).
     Learn(crate::learn::LearnArgs),
     /// Run the paper's Tables I-III and Figs. 1 and 4 into a report
@@ -325,7 +329,10 @@ mod tests {
         };
         assert_eq!(profile, PathBuf::from("p.toml"));
         assert_eq!(overrides.episodes, Some(3));
-        assert_eq!(overrides.operator, Some(OperatorSkill::Unskilled));
+        assert_eq!(
+            overrides.operator,
+            Some(teleop_profile::OperatorSkill::Unskilled.into())
+        );
         assert!(quiet);
         let mut p = Profile::default();
         overrides.apply(&mut p).expect("valid");

@@ -28,7 +28,7 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail, ensure};
 use shared_types::seeds;
 use teleop_experiment::eval::{self, CellResult, EvalSpec};
-use teleop_profile::{ClockModeSetting, Profile};
+use teleop_profile::{ClockModeSetting, OperatorSpec, Profile};
 use teleop_recorder::Dataset;
 
 use crate::session::launch_profile;
@@ -294,7 +294,7 @@ fn run_round(
     let spec = EvalSpec {
         profile: eval_profile,
         policy: Some((policy, model.clone())),
-        operators: vec![profile.operator.profile],
+        operators: vec![OperatorSpec::of_settings(&profile.operator)?],
         gammas: vec![gamma],
         autonomous: true,
         episodes: args.eval_episodes,
@@ -368,7 +368,7 @@ fn choose_gamma(
     let spec = EvalSpec {
         profile: p,
         policy: Some((policy, last.model.clone())),
-        operators: vec![profile.operator.profile],
+        operators: vec![OperatorSpec::of_settings(&profile.operator)?],
         gammas: vec![current, proposed],
         autonomous: false,
         episodes: args.validation_episodes,
@@ -405,6 +405,11 @@ fn write_summary(out: &Path, reports: &[RoundReport]) -> Result<()> {
             .iter()
             .map(|r| (r.round as f64, cell(r).success_rate))
             .collect(),
+        intervals: reports
+            .iter()
+            .map(|r| (r.round as f64, cell(r).ci95_low, cell(r).ci95_high))
+            .collect(),
+        scatter: Vec::new(),
     };
     let series = [
         curve("the operator at the round's gamma", |r| &r.assisted),

@@ -208,6 +208,7 @@ pub fn main(args: TrainArgs) -> Result<()> {
     let series = [teleop_plots::Series {
         label: format!("{} pairs", training.pairs().len()),
         points: losses,
+        ..Default::default()
     }];
     match teleop_plots::line_chart(&curve, &axes, &series) {
         Ok(_) => eprintln!("learning curve: {}", curve.display()),

@@ -25,6 +25,7 @@ fn main() -> ExitCode {
 fn run(command: LaunchArgs) -> Result<()> {
     match command {
         LaunchArgs::Eval(args) => teleop_experiment::eval_cli::main(args),
+        LaunchArgs::Fidelity(args) => teleop_experiment::fidelity_cli::main(args),
         LaunchArgs::Train(args) => teleop_train::cli::main(args),
         LaunchArgs::Experiment(args) => teleop_experiment::experiment_cli::main(args),
         LaunchArgs::Bench { which, args } => beside(which.binary(), &args),

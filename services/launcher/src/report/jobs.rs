@@ -397,7 +397,7 @@ fn evaluate(plan: &TaskPlan, spec: &CellSpec, store: &Store, sizes: &Sizes) -> R
     let spec_eval = EvalSpec {
         profile,
         policy,
-        operators: vec![spec.operator],
+        operators: vec![spec.operator.into()],
         gammas: if spec.autonomous {
             Vec::new()
         } else {
