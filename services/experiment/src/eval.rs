@@ -14,8 +14,9 @@ use std::time::Instant;
 use anyhow::{Context, Result, ensure};
 use shared_types::EpisodeEventKind;
 use teleop_agent::Policy;
-use teleop_profile::{OperatorSkill, Profile};
+use teleop_profile::{OperatorSpec, Profile};
 
+use crate::agents;
 use crate::held_out::{self, HeldOutError};
 use crate::metrics::{ALIGNMENT_BINS, AlignmentBin, wilson_95};
 use crate::{AgentMode, EpisodeSummary, InProcessGroup};
@@ -28,8 +29,8 @@ pub struct EvalSpec {
     pub profile: Profile,
     /// The policy and its file, for cells with gamma > 0 or alone.
     pub policy: Option<(Policy, PathBuf)>,
-    /// Operator profiles.
-    pub operators: Vec<OperatorSkill>,
+    /// The operators, one row of cells each.
+    pub operators: Vec<OperatorSpec>,
     /// Control ratios; 0 is the operator alone.
     pub gammas: Vec<f32>,
     /// Also a cell of the policy alone (gamma 1, the operator ignored).
@@ -96,6 +97,10 @@ pub struct CellResult {
     /// used for; empty in results written before the sets.
     #[serde(default)]
     pub seed_set: String,
+    /// Which of several agents (models, in the order given) acted: `None`
+    /// for the operator alone and for an evaluation of one model.
+    #[serde(default)]
+    pub agent: Option<usize>,
 }
 
 /// One phase's alignment in a cell.
@@ -110,11 +115,20 @@ pub struct PhaseCell {
 }
 
 impl CellResult {
+    /// The policy and, for one of several agents, which: `diffusion`,
+    /// `diffusion (agent 1)`, `-`.
+    pub fn policy_label(&self) -> String {
+        match self.agent {
+            Some(a) => format!("{} (agent {a})", self.policy),
+            None => self.policy.clone(),
+        }
+    }
+
     /// The cell's figures from its episodes.
     fn from_summaries(
         mode: &str,
         policy: &str,
-        operator: OperatorSkill,
+        operator: &OperatorSpec,
         gamma: f32,
         period_s: f64,
         summaries: &[EpisodeSummary],
@@ -155,7 +169,7 @@ impl CellResult {
         Self {
             mode: mode.to_owned(),
             policy: policy.to_owned(),
-            operator: operator.name().to_owned(),
+            operator: operator.name(),
             gamma,
             episodes: n,
             successes: k,
@@ -180,6 +194,7 @@ impl CellResult {
                 .collect(),
             run_seed: 0,
             seed_set: String::new(),
+            agent: None,
         }
     }
 }
@@ -235,7 +250,7 @@ pub fn run(
         "gamma > 0 and --autonomous need a model (--model)"
     );
     check_held_out(spec)?;
-    let mut cells: Vec<(OperatorSkill, f32, Option<AgentMode>)> = Vec::new();
+    let mut cells: Vec<(OperatorSpec, f32, Option<AgentMode>)> = Vec::new();
     for &op in &spec.operators {
         for &g in &spec.gammas {
             cells.push((op, g, (g > 0.0).then_some(AgentMode::Shared)));
@@ -250,7 +265,7 @@ pub fn run(
         let mut profile = spec.profile.clone();
         profile.seed = spec.seed;
         profile.episodes = spec.episodes;
-        profile.operator.profile = op;
+        op.apply(&mut profile.operator);
         profile.agent.gamma = gamma;
         profile.validate().context("the evaluation profile")?;
         let start = Instant::now();
@@ -273,7 +288,7 @@ pub fn run(
         let mut cell = CellResult::from_summaries(
             name,
             policy,
-            op,
+            &op,
             gamma,
             profile.tick_period_s(),
             &summaries,
@@ -292,12 +307,12 @@ pub fn run(
 pub fn to_csv(cells: &[CellResult]) -> String {
     let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.6}"));
     let mut out = String::from(
-        "mode,policy,operator,gamma,episodes,successes,success_rate,ci95_low,ci95_high,ticks_per_success,seconds_per_success,hand_path_per_success_m,alignment,wall_s,run_seed,seed_set\n",
+        "mode,policy,operator,gamma,episodes,successes,success_rate,ci95_low,ci95_high,ticks_per_success,seconds_per_success,hand_path_per_success_m,alignment,wall_s,run_seed,seed_set,agent\n",
     );
     for c in cells {
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{:.6},{:.6},{:.6},{},{},{},{},{:.3},{},{}",
+            "{},{},{},{},{},{},{:.6},{:.6},{:.6},{},{},{},{},{:.3},{},{},{}",
             c.mode,
             c.policy,
             c.operator,
@@ -313,7 +328,8 @@ pub fn to_csv(cells: &[CellResult]) -> String {
             opt(c.alignment),
             c.wall_s,
             c.run_seed,
-            c.seed_set
+            c.seed_set,
+            c.agent.map_or(String::new(), |a| a.to_string())
         );
     }
     out
@@ -330,7 +346,7 @@ pub fn to_markdown(cells: &[CellResult]) -> String {
             out,
             "| {} | {} | {} | {:.2} | {}/{} = {:.0}% ({:.0}-{:.0}%) | {} | {} | {} | {} | {} {} |",
             c.mode,
-            c.policy,
+            c.policy_label(),
             c.operator,
             c.gamma,
             c.successes,
@@ -349,26 +365,40 @@ pub fn to_markdown(cells: &[CellResult]) -> String {
     out
 }
 
-/// Writes `eval.csv`, `eval.json` and `eval.md` into `dir` (created if
-/// needed); returns the paths.
-pub fn write_results(dir: &Path, spec: &EvalSpec, cells: &[CellResult]) -> Result<Vec<PathBuf>> {
+/// Writes `eval.csv`, `eval.json` and `eval.md` (the cells, then the
+/// agents' spread and the team criterion) and `success.png` into `dir`
+/// (created if needed); `models` are the agents' files, in agent order.
+/// Returns the paths.
+pub fn write_results(
+    dir: &Path,
+    spec: &EvalSpec,
+    models: &[PathBuf],
+    cells: &[CellResult],
+) -> Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let rows = agents::spread(cells);
     let json = serde_json::json!({
         "task": spec.profile.task,
         "rate_hz": spec.profile.clock.rate_hz,
         "seed": spec.seed,
         "seed_set": spec.seed_set().name(),
         "episodes_per_cell": spec.episodes,
-        "model": spec.policy.as_ref().map(|(_, p)| p.display().to_string()),
+        "models": models.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
         "cells": cells,
+        "spread": rows,
     });
+    let markdown = format!(
+        "{}\nAcross agents (mean, spread, each agent's 95% interval; team: shared success minus the better of the operator alone and the agent alone):\n\n{}",
+        to_markdown(cells),
+        agents::to_markdown(&rows)
+    );
     let files = [
         ("eval.csv", to_csv(cells)),
         (
             "eval.json",
             serde_json::to_string_pretty(&json).context("encoding the results")?,
         ),
-        ("eval.md", to_markdown(cells)),
+        ("eval.md", markdown),
     ];
     let mut paths = Vec::new();
     for (name, text) in files {
@@ -377,32 +407,44 @@ pub fn write_results(dir: &Path, spec: &EvalSpec, cells: &[CellResult]) -> Resul
         paths.push(path);
     }
     let plot = dir.join("success.png");
-    success_plot(&plot, spec, cells)?;
+    success_plot(&plot, spec, &rows)?;
     paths.push(plot);
     Ok(paths)
 }
 
 /// `success.png`: each operator's success against gamma (0: the operator
-/// alone), the policy alone at gamma 1.
-fn success_plot(path: &Path, spec: &EvalSpec, cells: &[CellResult]) -> Result<()> {
+/// alone), the policy alone at gamma 1: the agents' mean, the pooled 95%
+/// interval and, with several agents, each agent's point.
+fn success_plot(path: &Path, spec: &EvalSpec, rows: &[agents::SpreadRow]) -> Result<()> {
     let mut series: Vec<teleop_plots::Series> = Vec::new();
-    for cell in cells {
-        let label = if cell.mode == "autonomous" {
+    let agents = rows.iter().map(|r| r.agents).max().unwrap_or(1);
+    for row in rows {
+        let label = if row.mode == "autonomous" {
             "the policy alone".to_owned()
         } else {
-            format!("{} operator", cell.operator)
+            format!("{} operator", row.operator)
         };
-        let x = if cell.mode == "autonomous" {
+        let x = if row.mode == "autonomous" {
             1.0
         } else {
-            f64::from(cell.gamma)
+            f64::from(row.gamma)
         };
-        match series.iter_mut().find(|s| s.label == label) {
-            Some(s) => s.points.push((x, cell.success_rate)),
-            None => series.push(teleop_plots::Series {
-                label,
-                points: vec![(x, cell.success_rate)],
-            }),
+        let i = match series.iter().position(|s| s.label == label) {
+            Some(i) => i,
+            None => {
+                series.push(teleop_plots::Series {
+                    label,
+                    ..Default::default()
+                });
+                series.len() - 1
+            }
+        };
+        let s = &mut series[i];
+        s.points.push((x, row.mean_success));
+        s.intervals.push((x, row.pooled_ci95.0, row.pooled_ci95.1));
+        if row.agents > 1 {
+            s.scatter
+                .extend(row.per_agent.iter().map(|a| (x, a.success)));
         }
     }
     for s in &mut series {
@@ -410,10 +452,12 @@ fn success_plot(path: &Path, spec: &EvalSpec, cells: &[CellResult]) -> Result<()
     }
     let axes = teleop_plots::Axes {
         caption: format!(
-            "{} at {} Hz: success against gamma ({} episodes a cell, {} seeds)",
+            "{} at {} Hz: success against gamma ({} episodes a cell, {} agent{}, {} seeds)",
             spec.profile.task,
             spec.profile.clock.rate_hz,
             spec.episodes,
+            agents,
+            if agents == 1 { "" } else { "s" },
             spec.seed_set()
         ),
         x: "gamma".into(),

@@ -4,9 +4,10 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Result, bail};
-use teleop_profile::{OperatorSkill, Profile};
+use teleop_profile::{OperatorSpec, Profile};
 
-use crate::eval::{EvalSpec, run, to_markdown, write_results};
+use crate::agents;
+use crate::eval::{EvalSpec, to_markdown, write_results};
 use crate::held_out;
 use shared_types::seeds::SeedSet;
 
@@ -16,12 +17,21 @@ pub struct EvalArgs {
     /// The profile (task, rate, agent).
     #[arg(long, value_name = "PATH")]
     pub profile: PathBuf,
-    /// The policy's model file (default: the profile's).
-    #[arg(long, value_name = "PATH")]
-    pub model: Option<PathBuf>,
-    /// The surrogate operators, one row of cells each.
-    #[arg(long, value_name = "NAME,..", value_delimiter = ',', default_value = "skilled", value_parser = OperatorSkill::parse)]
-    pub operators: Vec<OperatorSkill>,
+    /// The policy's model file (default: the profile's); several, comma
+    /// separated, are several agents (each trained from its own seeds):
+    /// every assisted cell runs once per agent and the tables give their
+    /// mean and spread.
+    #[arg(
+        long = "model",
+        alias = "models",
+        value_name = "PATH,..",
+        value_delimiter = ','
+    )]
+    pub models: Vec<PathBuf>,
+    /// The surrogate operators, one row of cells each: skilled, unskilled,
+    /// a persona (ada .. eli) or held-out, noisy[-RATE], laggy[-RATE].
+    #[arg(long, value_name = "NAME,..", value_delimiter = ',', default_value = "skilled", value_parser = OperatorSpec::parse)]
+    pub operators: Vec<OperatorSpec>,
     /// The gammas, one column of cells each.
     #[arg(long, value_name = "G,..", value_delimiter = ',', default_value = "0")]
     pub gammas: Vec<f32>,
@@ -52,7 +62,7 @@ pub struct EvalArgs {
 pub fn main(args: EvalArgs) -> Result<()> {
     let EvalArgs {
         profile: path,
-        model,
+        models,
         operators,
         gammas,
         autonomous,
@@ -63,19 +73,25 @@ pub fn main(args: EvalArgs) -> Result<()> {
         out,
     } = args;
     let seed = seed.unwrap_or(seed_set.default_seed());
-    let mut profile = Profile::load(&path)?;
-    // The model of the command line, else the profile's.
-    if let Some(m) = model {
-        profile.agent.model = Some(m);
-    }
-    let policy = match &profile.agent.model {
-        Some(m) if m.is_file() => Some((teleop_profile::stages::policy(&profile)?, m.clone())),
-        Some(m) => bail!("model file {} does not exist", m.display()),
-        None => None,
+    let profile = Profile::load(&path)?;
+    // The models of the command line, else the profile's.
+    let files: Vec<PathBuf> = if models.is_empty() {
+        profile.agent.model.iter().cloned().collect()
+    } else {
+        models
     };
+    let mut policies = Vec::with_capacity(files.len());
+    for m in &files {
+        if !m.is_file() {
+            bail!("model file {} does not exist", m.display());
+        }
+        let mut p = profile.clone();
+        p.agent.model = Some(m.clone());
+        policies.push((teleop_profile::stages::policy(&p)?, m.clone()));
+    }
     let spec = EvalSpec {
         profile,
-        policy,
+        policy: None,
         operators,
         gammas,
         autonomous,
@@ -83,22 +99,26 @@ pub fn main(args: EvalArgs) -> Result<()> {
         seed,
         allow_unrecorded_seeds,
     };
-    if let Some((p, m)) = &spec.policy {
+    for (p, m) in &policies {
         let held_out = held_out::check(p, m, seed, episodes, allow_unrecorded_seeds)?;
         if let Some(w) = held_out.warning() {
             eprintln!("teleop eval: warning: {w}");
         }
     }
-    let cells = spec.operators.len() * spec.gammas.len() + usize::from(spec.autonomous);
+    let alone = spec.operators.len() * spec.gammas.iter().filter(|g| **g == 0.0).count();
+    let per_agent = spec.operators.len() * spec.gammas.iter().filter(|g| **g > 0.0).count()
+        + usize::from(spec.autonomous);
+    let cells = alone + per_agent * policies.len().max(1);
     eprintln!(
         "teleop eval: {} at {} Hz, {cells} cells x {episodes} episodes, run seed {seed} ({} seeds){}",
         spec.profile.task,
         spec.profile.clock.rate_hz,
         spec.seed_set(),
-        spec.policy
-            .as_ref()
-            .map(|(p, m)| format!(", {} {}", p.kind(), m.display()))
-            .unwrap_or_default()
+        match policies.as_slice() {
+            [] => String::new(),
+            [(p, m)] => format!(", {} {}", p.kind(), m.display()),
+            many => format!(", {} agents ({})", many.len(), many[0].0.kind()),
+        }
     );
     let start = Instant::now();
     let progress = std::cell::RefCell::new(teleop_progress::Progress::new(
@@ -106,8 +126,9 @@ pub fn main(args: EvalArgs) -> Result<()> {
         cells as u64 * episodes,
         "episodes",
     ));
-    let results = run(
+    let results = agents::run(
         &spec,
+        &policies,
         |cell, cells, _| {
             progress
                 .borrow_mut()
@@ -116,15 +137,24 @@ pub fn main(args: EvalArgs) -> Result<()> {
         |c| {
             progress.borrow().say(&format!(
                 "  {} {} {} gamma {:.2}: {}/{} succeeded ({:.1} s)",
-                c.mode, c.policy, c.operator, c.gamma, c.successes, c.episodes, c.wall_s
+                c.mode,
+                c.policy_label(),
+                c.operator,
+                c.gamma,
+                c.successes,
+                c.episodes,
+                c.wall_s
             ))
         },
     );
     progress.into_inner().finish();
     let results = results?;
     print!("{}", to_markdown(&results));
+    if policies.len() > 1 {
+        print!("\n{}", agents::to_markdown(&agents::spread(&results)));
+    }
     if let Some(dir) = out {
-        let files = write_results(&dir, &spec, &results)?;
+        let files = write_results(&dir, &spec, &files, &results)?;
         for f in files {
             eprintln!("  wrote {}", f.display());
         }

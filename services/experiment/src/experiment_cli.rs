@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use teleop_profile::{OperatorSkill, Profile};
+use teleop_profile::{OperatorSpec, Profile};
 
 use crate::{AgentMode, InProcessGroup, success_stats};
 
@@ -19,9 +19,10 @@ pub struct ExperimentArgs {
     /// Episodes to run (default: the profile's, 10 if it has none).
     #[arg(long, value_name = "N")]
     pub episodes: Option<u64>,
-    /// The surrogate operator: skilled or unskilled.
-    #[arg(long, value_name = "NAME", value_parser = OperatorSkill::parse)]
-    pub operator: Option<OperatorSkill>,
+    /// The surrogate operator: skilled, unskilled, a persona (ada .. eli)
+    /// or held-out, noisy[-RATE], laggy[-RATE].
+    #[arg(long, value_name = "NAME", value_parser = OperatorSpec::parse)]
+    pub operator: Option<OperatorSpec>,
     /// Write the episodes here as a dataset.
     #[arg(long, value_name = "DIR")]
     pub dataset: Option<PathBuf>,
@@ -60,7 +61,7 @@ pub fn main(args: ExperimentArgs) -> Result<()> {
         profile.episodes = 10;
     }
     if let Some(o) = operator {
-        profile.operator.profile = o;
+        o.apply(&mut profile.operator);
     }
     if let Some(g) = gamma {
         profile.agent.gamma = g;
@@ -119,7 +120,7 @@ pub fn main(args: ExperimentArgs) -> Result<()> {
     println!(
         "{} episodes, operator {}, {}, success {:.0}%, mean ticks per success {:.1}, {:.1} s ({:.0} ticks/s)",
         summaries.len(),
-        profile.operator.profile.name(),
+        profile.operator.label(),
         if autonomous {
             "autonomous agent".to_owned()
         } else {

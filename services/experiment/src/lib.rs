@@ -14,9 +14,12 @@
 
 #![warn(missing_docs)]
 
+pub mod agents;
 pub mod eval;
 pub mod eval_cli;
 pub mod experiment_cli;
+pub mod fidelity;
+pub mod fidelity_cli;
 pub mod held_out;
 pub mod metrics;
 
@@ -210,6 +213,9 @@ impl InProcessGroup {
                             a.on_observation(obs);
                             a.on_operator_input(input);
                             a.on_human_action(&human.human);
+                            if let Some(reply) = &m.reply {
+                                a.on_assist_reply(reply);
+                            }
                             a.on_command(cmd);
                         }
                         for event in &m.events {
@@ -265,10 +271,14 @@ impl InProcessGroup {
 /// The recorder's assembler for an in-process run of `profile`.
 fn assembler_for(profile: &Profile) -> Result<EpisodeAssembler> {
     let run_id = format!("inproc-s{}", profile.seed);
-    Ok(EpisodeAssembler::new(
+    let assembler = EpisodeAssembler::new(
         profile.task_id()?,
         profile.episode_meta("in-process", run_id),
-    ))
+    );
+    Ok(match profile.persona_of()? {
+        Some(f) => assembler.with_persona_of(f),
+        None => assembler,
+    })
 }
 
 /// The messages of one tick, as the steps fill them in.

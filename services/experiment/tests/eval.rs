@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 
 use teleop_agent::Policy;
 use teleop_experiment::InProcessGroup;
+use teleop_experiment::agents;
 use teleop_experiment::eval::{EvalSpec, check_held_out, run, to_csv, write_results};
 use teleop_profile::{OperatorSkill, Profile};
 use teleop_train::{BcConfig, TrainingPairs, train_bc};
@@ -25,6 +26,17 @@ fn bc_trained_on(dir: &Path, seed: u64, episodes: u64) -> (Policy, PathBuf) {
 /// [`bc_trained_on`], recording its training episodes' seeds or not (as
 /// models made before they were recorded).
 fn bc_trained(dir: &Path, seed: u64, episodes: u64, record_seeds: bool) -> (Policy, PathBuf) {
+    bc_trained_as(dir, "bc.safetensors", seed, episodes, record_seeds)
+}
+
+/// [`bc_trained`] into `dir/name`.
+fn bc_trained_as(
+    dir: &Path,
+    name: &str,
+    seed: u64,
+    episodes: u64,
+    record_seeds: bool,
+) -> (Policy, PathBuf) {
     let mut p = profile();
     p.seed = seed;
     p.episodes = episodes;
@@ -43,7 +55,7 @@ fn bc_trained(dir: &Path, seed: u64, episodes: u64, record_seeds: bool) -> (Poli
         ..BcConfig::default()
     };
     let trained = train_bc(&pairs, &config, |_, _, _| {}).expect("train");
-    let path = dir.join("bc.safetensors");
+    let path = dir.join(name);
     teleop_agent::save_bc(&trained.policy, &path).expect("save");
     (Policy::Bc(Box::new(trained.policy)), path)
 }
@@ -54,7 +66,10 @@ fn a_grid_of_cells_with_consistent_figures_in_three_formats_and_a_plot() {
     let spec = EvalSpec {
         profile: profile(),
         policy: Some(bc_trained_on(dir.path(), 1, 3)),
-        operators: vec![OperatorSkill::Skilled, OperatorSkill::Unskilled],
+        operators: vec![
+            OperatorSkill::Skilled.into(),
+            OperatorSkill::Unskilled.into(),
+        ],
         gammas: vec![0.0, 0.5],
         autonomous: true,
         episodes: 3,
@@ -90,7 +105,8 @@ fn a_grid_of_cells_with_consistent_figures_in_three_formats_and_a_plot() {
     assert_eq!(cells[0].successes, 3, "{:?}", cells[0]);
 
     let out = dir.path().join("results");
-    let files = write_results(&out, &spec, &cells).expect("write");
+    let models = [spec.policy.clone().expect("model").1];
+    let files = write_results(&out, &spec, &models, &cells).expect("write");
     assert_eq!(files.len(), 4);
     let png = std::fs::read(out.join("success.png")).expect("success against gamma");
     assert_eq!(&png[1..4], b"PNG");
@@ -109,7 +125,11 @@ fn a_grid_of_cells_with_consistent_figures_in_three_formats_and_a_plot() {
             .all(|c| c.seed_set == "tuning" && c.run_seed == 1_005_000)
     );
     let md = std::fs::read_to_string(out.join("eval.md")).expect("md");
-    assert_eq!(md.lines().count(), 7);
+    // The cells' table (header, rule, 5 rows), then the spread's.
+    let (cells_md, spread_md) = md.split_once("Across agents").expect("the spread's table");
+    assert_eq!(cells_md.trim().lines().count(), 7, "{md}");
+    // Its caption's rest, a blank line, header, rule, 5 rows.
+    assert_eq!(spread_md.trim().lines().count(), 2 + 2 + 5, "{md}");
 }
 
 #[test]
@@ -118,7 +138,7 @@ fn a_model_is_not_evaluated_on_its_training_episodes() {
     let mut spec = EvalSpec {
         profile: profile(),
         policy: Some(bc_trained_on(dir.path(), 9, 2)),
-        operators: vec![OperatorSkill::Skilled],
+        operators: vec![OperatorSkill::Skilled.into()],
         gammas: vec![0.5],
         autonomous: false,
         episodes: 5,
@@ -141,4 +161,79 @@ fn a_model_is_not_evaluated_on_its_training_episodes() {
     assert!(e.to_string().contains("--allow-unrecorded-seeds"), "{e}");
     spec.allow_unrecorded_seeds = true;
     check_held_out(&spec).expect("allowed");
+}
+
+#[test]
+fn several_agents_share_the_operators_cells_and_report_their_spread() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let models = [
+        bc_trained_as(dir.path(), "a.safetensors", 1, 3, true),
+        bc_trained_as(dir.path(), "b.safetensors", 2, 3, true),
+    ];
+    let spec = EvalSpec {
+        profile: profile(),
+        policy: None,
+        operators: vec![OperatorSkill::Skilled.into()],
+        gammas: vec![0.0, 0.5],
+        autonomous: true,
+        episodes: 2,
+        seed: 1_005_000,
+        allow_unrecorded_seeds: false,
+    };
+    let mut seen = Vec::new();
+    let cells = agents::run(&spec, &models, |i, n, _| seen.push((i, n)), |_| {}).expect("eval");
+    // The operator alone once; each agent's shared and alone cells.
+    let shape: Vec<_> = cells.iter().map(|c| (c.mode.as_str(), c.agent)).collect();
+    assert_eq!(
+        shape,
+        [
+            ("human", None),
+            ("shared", Some(0)),
+            ("autonomous", Some(0)),
+            ("shared", Some(1)),
+            ("autonomous", Some(1))
+        ]
+    );
+    assert_eq!(seen.len(), 10);
+    assert!(seen.iter().all(|&(i, n)| n == 5 && i < 5), "{seen:?}");
+    assert_eq!(seen.last(), Some(&(4, 5)));
+    let rows = agents::spread(&cells);
+    let agents_per_row: Vec<_> = rows.iter().map(|r| (r.mode.as_str(), r.agents)).collect();
+    assert_eq!(
+        agents_per_row,
+        [("human", 1), ("shared", 2), ("autonomous", 2)]
+    );
+    let shared = &rows[1];
+    let rates = [cells[1].success_rate, cells[3].success_rate];
+    assert!((shared.mean_success - (rates[0] + rates[1]) / 2.0).abs() < 1e-12);
+    assert!(
+        shared.team.is_some(),
+        "the operator and the agents alone ran"
+    );
+
+    let out = dir.path().join("results");
+    let files: Vec<PathBuf> = models.iter().map(|m| m.1.clone()).collect();
+    write_results(&out, &spec, &files, &cells).expect("write");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("eval.json")).expect("json"))
+            .expect("valid JSON");
+    assert_eq!(json["models"].as_array().map(Vec::len), Some(2));
+    assert_eq!(json["spread"].as_array().map(Vec::len), Some(3));
+    assert_eq!(json["cells"][3]["agent"], 1);
+    let md = std::fs::read_to_string(out.join("eval.md")).expect("md");
+    assert!(
+        md.contains("diffusion") || md.contains("bc (agent 1)"),
+        "{md}"
+    );
+    assert!(md.contains("Across agents"), "{md}");
+
+    // One agent trained on the evaluation's episodes: nothing runs.
+    let bad = [
+        models[0].clone(),
+        bc_trained_as(dir.path(), "c.safetensors", 1_005_000, 2, true),
+    ];
+    let mut ran = 0;
+    let e = agents::run(&spec, &bad, |_, _, _| ran += 1, |_| {}).expect_err("trained on them");
+    assert!(e.to_string().contains("c.safetensors"), "{e}");
+    assert_eq!(ran, 0);
 }

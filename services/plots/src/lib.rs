@@ -50,12 +50,18 @@ pub struct PlotError {
 }
 
 /// One labelled line of a [`line_chart`].
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct Series {
     /// Its legend.
     pub label: String,
     /// Its points, in x order.
     pub points: Vec<(f64, f64)>,
+    /// Vertical intervals `(x, low, high)` drawn as error bars (a success
+    /// rate's 95% interval).
+    pub intervals: Vec<(f64, f64, f64)>,
+    /// Points drawn as small hollow markers without a line (each agent's
+    /// figure beside the agents' mean).
+    pub scatter: Vec<(f64, f64)>,
 }
 
 /// The axes of a [`line_chart`].
@@ -81,7 +87,15 @@ pub fn line_chart(path: &Path, axes: &Axes, series: &[Series]) -> Result<bool, P
         why,
     };
     let text = font_registered();
-    let all = || series.iter().flat_map(|s| s.points.iter().copied());
+    let all = || {
+        series.iter().flat_map(|s| {
+            s.points
+                .iter()
+                .copied()
+                .chain(s.scatter.iter().copied())
+                .chain(s.intervals.iter().map(|&(x, _, hi)| (x, hi)))
+        })
+    };
     let (x_min, x_max) = all().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (x, _)| {
         (lo.min(x), hi.max(x))
     });
@@ -137,6 +151,25 @@ pub fn line_chart(path: &Path, axes: &Axes, series: &[Series]) -> Result<bool, P
                 PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2))
             });
         }
+        let finite = |v: &[f64]| v.iter().all(|v| v.is_finite());
+        chart
+            .draw_series(
+                s.intervals
+                    .iter()
+                    .filter(|&&(x, lo, hi)| finite(&[x, lo, hi]))
+                    .map(|&(x, lo, hi)| {
+                        PathElement::new([(x, lo), (x, hi)], color.stroke_width(1))
+                    }),
+            )
+            .map_err(|e| fail(e.to_string()))?;
+        chart
+            .draw_series(
+                s.scatter
+                    .iter()
+                    .filter(|&&(x, y)| finite(&[x, y]))
+                    .map(|&p| Circle::new(p, 3, color.stroke_width(1))),
+            )
+            .map_err(|e| fail(e.to_string()))?;
         if points.len() <= 60 {
             chart
                 .draw_series(
@@ -174,6 +207,8 @@ mod tests {
             points: (0..50)
                 .map(|i| (i as f64, 1.0 / (1.0 + i as f64)))
                 .collect(),
+            intervals: vec![(10.0, 0.05, 0.15), (20.0, f64::NAN, 0.1)],
+            scatter: vec![(30.0, 0.04)],
         }];
         let axes = Axes {
             caption: "training".into(),

@@ -1,0 +1,88 @@
+//! The README quotes the measuring stick's output, not numbers typed by
+//! hand: every `docs/results/<task>/eval.json` has its table of the agents'
+//! spread in the README verbatim, and every percentage of a headline block
+//! (`<!-- headline: PATH -->` .. `<!-- /headline -->`) is a mean success of
+//! the JSON it names.
+
+use std::path::{Path, PathBuf};
+
+use teleop_experiment::agents::{self, SpreadRow};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn spread_of(path: &Path) -> Vec<SpreadRow> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let json: serde_json::Value =
+        serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_value(json["spread"].clone())
+        .unwrap_or_else(|e| panic!("{}: its spread: {e}", path.display()))
+}
+
+/// The `NN%` figures of `text`.
+fn percentages(text: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    for (i, _) in text.match_indices('%') {
+        let digits: String = text[..i]
+            .chars()
+            .rev()
+            .take_while(char::is_ascii_digit)
+            .collect();
+        if !digits.is_empty() {
+            out.push(format!("{}%", digits.chars().rev().collect::<String>()));
+        }
+    }
+    out
+}
+
+#[test]
+fn every_results_table_and_headline_in_the_readme_is_its_json() {
+    let readme = std::fs::read_to_string(root().join("README.md")).expect("README.md");
+    let results = root().join("docs/results");
+    let mut tables = 0;
+    for entry in std::fs::read_dir(&results).expect("docs/results") {
+        let eval = entry.expect("entry").path().join("eval.json");
+        if !eval.is_file() {
+            continue;
+        }
+        let table = agents::to_markdown(&spread_of(&eval));
+        assert!(
+            readme.contains(&table),
+            "README.md does not quote {} as it is; its table:\n{table}",
+            eval.display()
+        );
+        tables += 1;
+    }
+    assert!(tables > 0, "no results under {}", results.display());
+
+    let mut headlines = 0;
+    for block in readme.split("<!-- headline: ").skip(1) {
+        let (path, rest) = block.split_once(" -->").expect("a headline's marker ends");
+        let (text, _) = rest
+            .split_once("<!-- /headline -->")
+            .expect("a headline block is closed");
+        let means: Vec<String> = spread_of(&root().join(path))
+            .iter()
+            .map(|r| format!("{:.0}%", 100.0 * r.mean_success))
+            .collect();
+        let quoted = percentages(text);
+        assert!(!quoted.is_empty(), "the headline of {path} quotes nothing");
+        for q in quoted {
+            assert!(
+                means.contains(&q),
+                "the headline quotes {q}, which is no mean success of {path} ({means:?})"
+            );
+        }
+        headlines += 1;
+    }
+    assert!(headlines > 0, "the README has no headline block");
+}
+
+#[test]
+fn percentages_are_read_as_written() {
+    assert_eq!(
+        percentages("from 25% to 80% (20-65% band), 100%"),
+        ["25%", "80%", "65%", "100%"]
+    );
+}
