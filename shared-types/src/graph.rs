@@ -553,7 +553,9 @@ static SPECS: [ServiceSpec; 18] = [
         publisher: Role::Assist,
         notifies: true,
         co_publishers: &[],
-        subscribers: &[sub(Role::IkBlend, 8, true, SameTick)],
+        // The recorder keeps each proposal beside the command made of it;
+        // read with the command of the same tick, which wakes it.
+        subscribers: &[sub(Role::IkBlend, 8, true, SameTick), recorder(false)],
     },
     ServiceSpec {
         id: ServiceId::Command,

@@ -92,6 +92,24 @@ fn compare(deploy_profile: &str, model: &Path, mode: &str) {
         assert_eq!(a.commands, b.commands, "commands: {what}");
         assert_eq!(a.command_sources, b.command_sources, "sources: {what}");
         assert_eq!(a.phases, b.phases, "operator phases: {what}");
+        // The provenance: the agent's proposals, k, gamma, the persona.
+        assert_eq!(a.agent_actions, b.agent_actions, "proposals: {what}");
+        assert_eq!(a.proposals, b.proposals, "proposal kinds: {what}");
+        assert_eq!(a.denoise_steps, b.denoise_steps, "k: {what}");
+        assert_eq!(a.gammas, b.gammas, "gammas: {what}");
+        assert_eq!(a.command_flags, b.command_flags, "flags: {what}");
+        assert_eq!(a.meta.persona, b.meta.persona, "{what}");
+        assert_eq!(a.meta.persona, "demonstrator", "{what}");
+        assert_eq!(a.meta.assist_seed, profile.seed, "{what}");
+        let proposed = (0..a.len())
+            .filter(|&t| a.agent_action(t).is_some())
+            .count();
+        assert!(
+            proposed > a.len() / 2,
+            "the agent proposed at {proposed} of {} ticks: {what}",
+            a.len()
+        );
+        assert!(a.gammas.iter().all(|&g| g == 0.5), "{what}");
         assert!(
             a.phases.iter().all(|&p| p != 0),
             "every tick's phase: {what}"

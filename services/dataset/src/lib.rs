@@ -57,6 +57,24 @@ pub mod gaps {
     pub const COMMAND: u32 = 4;
 }
 
+/// What the agent proposed at a row, as [`EpisodeRecord::proposals`]:
+/// with the agent's action (`agent_actions`), the executed command, the
+/// operator's action, gamma and k, a recorded teleoperation can be
+/// recomputed and re-assisted offline by another agent.
+pub mod proposal {
+    /// No reply of the agent was recorded (no agent, gamma 0, or its reply
+    /// was lost): `agent_actions` is zero.
+    pub const NONE: u32 = 0;
+    /// The agent's action `a_s` (the diffusion agent's denoised action, a
+    /// BC policy's own), as the assist replied it; the command's source
+    /// says whether the blend used it (a reply past the deadline is
+    /// recorded but not blended).
+    pub const PROPOSED: u32 = 1;
+    /// The agent replied with an error status; `agent_actions` is zero and
+    /// the operator's action went through.
+    pub const REFUSED: u32 = 2;
+}
+
 /// The file name of episode `episode` of run `run_id` in a dataset.
 pub fn episode_file_name(run_id: &str, episode: u64) -> String {
     format!("{run_id}-e{episode:05}.{EXTENSION}")
@@ -143,6 +161,13 @@ pub struct EpisodeMeta {
     pub run_id: String,
     /// The run's whole profile (TOML).
     pub profile: String,
+    /// The surrogate persona who operated the episode (drawn from its seed
+    /// for a set), `demonstrator` for the task plan as written, empty for
+    /// a person or a file from before personas.
+    pub persona: String,
+    /// The run seed the assist's sampler noise derives from
+    /// (`teleop_agent::sampling_seed(assist_seed, episode, tick)`).
+    pub assist_seed: u64,
 }
 
 impl EpisodeMeta {
@@ -165,6 +190,8 @@ impl EpisodeMeta {
             driver: "sim".to_owned(),
             run_id: "example".to_owned(),
             profile: String::new(),
+            persona: String::new(),
+            assist_seed: 1,
         }
     }
 }
@@ -192,6 +219,16 @@ pub struct Row {
     pub stamps: [u64; Stage::COUNT],
     /// The parts never received ([`gaps`]).
     pub gaps: u32,
+    /// The agent's proposal (action_dim values; empty: none).
+    pub agent_action: Vec<f32>,
+    /// Which proposal ([`proposal`]).
+    pub proposal: u32,
+    /// Network evaluations the agent spent (the diffusion agent's k).
+    pub denoise_steps: u32,
+    /// The effective gamma of the command.
+    pub gamma: f32,
+    /// The command's safety flags (`Command::FLAG_*`).
+    pub command_flags: u32,
 }
 
 impl Row {
@@ -208,6 +245,11 @@ impl Row {
             phase: 0,
             stamps: [0; Stage::COUNT],
             gaps: 0,
+            agent_action: Vec::new(),
+            proposal: proposal::NONE,
+            denoise_steps: 0,
+            gamma: 0.0,
+            command_flags: 0,
         }
     }
 }
@@ -244,6 +286,17 @@ pub struct EpisodeRecord {
     pub stamps: Vec<u64>,
     /// The parts of each row never received [T] ([`gaps`]).
     pub gaps: Vec<u32>,
+    /// The agent's proposals, row-major [T, action_dim] (zero where
+    /// [`Self::proposals`] says none).
+    pub agent_actions: Vec<f32>,
+    /// Which proposal each row had [T] ([`proposal`]).
+    pub proposals: Vec<u32>,
+    /// The agent's network evaluations per row [T] (k).
+    pub denoise_steps: Vec<u32>,
+    /// The effective gamma of each row's command [T].
+    pub gammas: Vec<f32>,
+    /// Each command's safety flags [T] (`Command::FLAG_*`).
+    pub command_flags: Vec<u32>,
 }
 
 impl EpisodeRecord {
@@ -267,6 +320,11 @@ impl EpisodeRecord {
             phases: Vec::new(),
             stamps: Vec::new(),
             gaps: Vec::new(),
+            agent_actions: Vec::new(),
+            proposals: Vec::new(),
+            denoise_steps: Vec::new(),
+            gammas: Vec::new(),
+            command_flags: Vec::new(),
         }
     }
 
@@ -295,6 +353,11 @@ impl EpisodeRecord {
         self.phases.push(row.phase);
         self.stamps.extend_from_slice(&row.stamps);
         self.gaps.push(row.gaps);
+        fit(&mut self.agent_actions, &row.agent_action, self.action_dim);
+        self.proposals.push(row.proposal);
+        self.denoise_steps.push(row.denoise_steps);
+        self.gammas.push(row.gamma);
+        self.command_flags.push(row.command_flags);
     }
 
     /// Number of rows (ticks).
@@ -348,6 +411,12 @@ impl EpisodeRecord {
         self.gaps.iter().filter(|g| **g != 0).count()
     }
 
+    /// The agent's proposal at row `t`, if it made one.
+    pub fn agent_action(&self, t: usize) -> Option<&[f32]> {
+        (self.proposals.get(t) == Some(&proposal::PROPOSED))
+            .then(|| &self.agent_actions[t * self.action_dim..(t + 1) * self.action_dim])
+    }
+
     /// Stage stamps of row `t`.
     pub fn stamps_of(&self, t: usize) -> &[u64] {
         &self.stamps[t * Stage::COUNT..(t + 1) * Stage::COUNT]
@@ -384,6 +453,8 @@ impl EpisodeRecord {
                     .unwrap_or_default(),
             ),
             ("profile", m.profile.clone()),
+            ("persona", m.persona.clone()),
+            ("assist_seed", m.assist_seed.to_string()),
         ]
         .into_iter()
         .map(|(k, v)| (k.to_owned(), v))
@@ -456,6 +527,31 @@ pub fn write_episode(dir: &Path, record: &EpisodeRecord) -> Result<PathBuf, Reco
         ),
         ("phases", Dtype::U32, vec![t], u32_bytes(&record.phases)),
         ("gaps", Dtype::U32, vec![t], u32_bytes(&record.gaps)),
+        (
+            "agent_actions",
+            Dtype::F32,
+            vec![t, record.action_dim],
+            f32_bytes(&record.agent_actions),
+        ),
+        (
+            "proposals",
+            Dtype::U32,
+            vec![t],
+            u32_bytes(&record.proposals),
+        ),
+        (
+            "denoise_steps",
+            Dtype::U32,
+            vec![t],
+            u32_bytes(&record.denoise_steps),
+        ),
+        ("gammas", Dtype::F32, vec![t], f32_bytes(&record.gammas)),
+        (
+            "command_flags",
+            Dtype::U32,
+            vec![t],
+            u32_bytes(&record.command_flags),
+        ),
         (
             "stamps",
             Dtype::U64,
@@ -624,6 +720,9 @@ pub fn read_episode(path: &Path) -> Result<EpisodeRecord, RecordError> {
         ARM_ROBOT_STATE_DIM
     };
     let t: usize = r.meta_parse("steps")?;
+    let gamma: f32 = r.meta_parse("gamma")?;
+    let names = r.tensors.names();
+    let has = |name: &str| names.contains(&name);
     let record = EpisodeRecord {
         meta: EpisodeMeta {
             task,
@@ -631,12 +730,18 @@ pub fn read_episode(path: &Path) -> Result<EpisodeRecord, RecordError> {
             seed: r.meta_parse("seed")?,
             outcome: r.meta("outcome")?,
             operator_profile: r.meta("operator_profile")?,
-            gamma: r.meta_parse("gamma")?,
+            gamma,
             rate_hz: r.meta_parse("rate_hz")?,
             clock_mode: r.meta("clock_mode")?,
             driver: r.meta("driver")?,
             run_id: r.meta("run_id")?,
             profile: r.meta("profile")?,
+            persona: r.meta.get("persona").cloned().unwrap_or_default(),
+            assist_seed: if r.meta.contains_key("assist_seed") {
+                r.meta_parse("assist_seed")?
+            } else {
+                0
+            },
         },
         observation_dim: obs_dim,
         action_dim: act_dim,
@@ -648,14 +753,40 @@ pub fn read_episode(path: &Path) -> Result<EpisodeRecord, RecordError> {
         human_actions: r.f32s("human_actions", &[t, act_dim])?,
         commands: r.f32s("commands", &[t, act_dim])?,
         command_sources: r.u32s("command_sources", &[t])?,
-        phases: if r.tensors.names().contains(&"phases") {
+        phases: if has("phases") {
             r.u32s("phases", &[t])?
         } else {
             vec![0; t]
         },
         stamps: r.u64s("stamps", &[t, Stage::COUNT])?,
-        gaps: if r.tensors.names().contains(&"gaps") {
+        gaps: if has("gaps") {
             r.u32s("gaps", &[t])?
+        } else {
+            vec![0; t]
+        },
+        // Files from before provenance: no proposal, the episode's gamma.
+        agent_actions: if has("agent_actions") {
+            r.f32s("agent_actions", &[t, act_dim])?
+        } else {
+            vec![0.0; t * act_dim]
+        },
+        proposals: if has("proposals") {
+            r.u32s("proposals", &[t])?
+        } else {
+            vec![proposal::NONE; t]
+        },
+        denoise_steps: if has("denoise_steps") {
+            r.u32s("denoise_steps", &[t])?
+        } else {
+            vec![0; t]
+        },
+        gammas: if has("gammas") {
+            r.f32s("gammas", &[t])?
+        } else {
+            vec![gamma; t]
+        },
+        command_flags: if has("command_flags") {
+            r.u32s("command_flags", &[t])?
         } else {
             vec![0; t]
         },
@@ -740,8 +871,17 @@ mod tests {
             row.phase = (t % 3) as u32;
             row.stamps[0] = 7 + t as u64;
             row.gaps = (t % 2) as u32 * gaps::OPERATOR_INPUT;
+            if t % 3 != 0 {
+                row.agent_action = vec![0.5 + t as f32; 8];
+                row.proposal = proposal::PROPOSED;
+                row.denoise_steps = 2 + t as u32;
+            }
+            row.gamma = 0.25 * (t % 4) as f32;
+            row.command_flags = (t % 2) as u32;
             r.push_row(&row);
         }
+        r.meta.persona = "dee".to_owned();
+        r.meta.assist_seed = 77;
         r
     }
 
@@ -807,6 +947,64 @@ mod tests {
         let known: Vec<bool> = (0..4).map(|t| r.human_action_known(t)).collect();
         assert_eq!(known, [true, false, true, true]);
         assert_eq!(r.rows_with_gaps(), 2);
+    }
+
+    #[test]
+    fn each_row_says_what_the_agent_proposed_and_a_file_without_it_reads_as_none() {
+        let r = record(3);
+        assert_eq!(r.agent_action(0), None);
+        assert_eq!(r.agent_action(1), Some(&[1.5_f32; 8][..]));
+        assert_eq!(r.denoise_steps, [0, 3, 4]);
+        assert_eq!(r.gammas, [0.0, 0.25, 0.5]);
+        // A file from before provenance: the tensors are absent.
+        let dir = tempfile::tempdir().expect("tmp");
+        let mut old = r.clone();
+        old.meta.persona.clear();
+        let t = old.len();
+        let path = write_without(
+            dir.path(),
+            &old,
+            &[
+                "agent_actions",
+                "proposals",
+                "denoise_steps",
+                "gammas",
+                "command_flags",
+            ],
+        );
+        let back = read_episode(&path).expect("an older file reads");
+        assert_eq!(back.proposals, vec![proposal::NONE; t]);
+        assert_eq!(back.gammas, vec![old.meta.gamma; t]);
+        assert_eq!(back.agent_actions.len(), t * 8);
+        assert_eq!(back.observations, r.observations);
+    }
+
+    /// `record` written with the tensors `skip` left out (as a file made
+    /// before they existed).
+    fn write_without(dir: &Path, record: &EpisodeRecord, skip: &[&str]) -> PathBuf {
+        let full = write_episode(dir, &{
+            let mut r = record.clone();
+            let t = r.len();
+            r.agent_actions = vec![0.0; t * r.action_dim];
+            r.proposals = vec![0; t];
+            r.denoise_steps = vec![0; t];
+            r.gammas = vec![0.0; t];
+            r.command_flags = vec![0; t];
+            r
+        })
+        .expect("write");
+        let bytes = std::fs::read(&full).expect("read");
+        let tensors = SafeTensors::deserialize(&bytes).expect("parse");
+        let (_, header) = SafeTensors::read_metadata(&bytes).expect("header");
+        let kept: Vec<(String, TensorView<'_>)> = tensors
+            .tensors()
+            .into_iter()
+            .filter(|(name, _)| !skip.contains(&name.as_str()))
+            .collect();
+        let out =
+            safetensors::tensor::serialize(kept, header.metadata().clone()).expect("serialize");
+        std::fs::write(&full, out).expect("write");
+        full
     }
 
     #[test]

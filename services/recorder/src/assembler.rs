@@ -27,11 +27,15 @@ use std::collections::{BTreeMap, BTreeSet};
 const CONCLUDED_KEPT: usize = 64;
 
 use shared_types::{
-    Command, CommandSource, DriverKind, EpisodeEvent, EpisodeEventKind, HumanAction, Observation,
-    OperatorInput, TaskId,
+    AssistReply, Command, CommandSource, DriverKind, EpisodeEvent, EpisodeEventKind, HumanAction,
+    Observation, OperatorInput, TaskId,
 };
 
-use teleop_dataset::{EpisodeMeta, EpisodeRecord, Row, gaps, robot_state_row};
+use teleop_dataset::{EpisodeMeta, EpisodeRecord, Row, gaps, proposal, robot_state_row};
+
+/// Who operated the episode of a seed (a surrogate persona's name), for
+/// [`EpisodeMeta::persona`].
+pub type PersonaOf = Box<dyn Fn(u64) -> String + Send>;
 
 #[derive(Debug, Default, Clone)]
 struct PartialRow {
@@ -68,13 +72,25 @@ pub struct Discarded {
 /// Time budget: each `on_*` call copies one message into its row (well
 /// under 10 us); an episode's end builds its record (about 1 ms for a
 /// 30 s episode), off the loop's critical path in the recorder process.
-#[derive(Debug)]
 pub struct EpisodeAssembler {
     task: TaskId,
     template: EpisodeMeta,
+    persona_of: Option<PersonaOf>,
     rows: BTreeMap<u64, PartialRow>,
     started: BTreeMap<u64, EpisodeEvent>,
     concluded: BTreeSet<u64>,
+}
+
+impl std::fmt::Debug for EpisodeAssembler {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("EpisodeAssembler")
+            .field("task", &self.task)
+            .field("template", &self.template)
+            .field("persona_of", &self.persona_of.is_some())
+            .field("rows", &self.rows.len())
+            .field("started", &self.started.len())
+            .finish()
+    }
 }
 
 impl EpisodeAssembler {
@@ -84,10 +100,17 @@ impl EpisodeAssembler {
         Self {
             task,
             template,
+            persona_of: None,
             rows: BTreeMap::new(),
             started: BTreeMap::new(),
             concluded: BTreeSet::new(),
         }
+    }
+
+    /// Names each episode's operator with `persona_of(episode seed)`.
+    pub fn with_persona_of(mut self, persona_of: PersonaOf) -> Self {
+        self.persona_of = Some(persona_of);
+        self
     }
 
     /// Marks `episode` as done (written or discarded by an earlier
@@ -165,6 +188,8 @@ impl EpisodeAssembler {
         if let Some(row) = &mut r.observation {
             row.command = command.action().to_vec();
             row.command_source = command.source;
+            row.gamma = command.gamma;
+            row.command_flags = command.flags;
             // The command's stamps are a superset of the earlier stages'.
             for (dst, src) in row.stamps.iter_mut().zip(command.stamps.ns) {
                 if src != 0 {
@@ -172,6 +197,22 @@ impl EpisodeAssembler {
                 }
             }
             r.command = true;
+        }
+    }
+
+    /// Records the agent's reply of its tick: its proposal and the network
+    /// evaluations it spent (k).
+    pub fn on_assist_reply(&mut self, reply: &AssistReply) {
+        let r = self.row(reply.tick);
+        if let Some(row) = &mut r.observation {
+            row.denoise_steps = reply.denoise_steps;
+            if reply.status == 0 {
+                row.agent_action = reply.action().to_vec();
+                row.proposal = proposal::PROPOSED;
+            } else {
+                row.agent_action.clear();
+                row.proposal = proposal::REFUSED;
+            }
         }
     }
 
@@ -230,6 +271,9 @@ impl EpisodeAssembler {
         meta.episode = event.episode;
         meta.seed = event.seed;
         meta.outcome = kind.name().to_owned();
+        if let Some(persona_of) = &self.persona_of {
+            meta.persona = persona_of(event.seed);
+        }
         let mut record = EpisodeRecord::new(meta, spec.observation_dim, spec.action_dim);
         let mut missing = 0u64;
         let mut first_missing = None;
@@ -435,6 +479,54 @@ mod tests {
         assert_eq!(r.stamps_of(2)[Stage::Command as usize], 22);
         assert!(r.meta.success() && r.meta.seed == 40);
         assert_eq!(a.in_progress(), 0);
+    }
+
+    #[test]
+    fn each_row_keeps_the_agents_proposal_k_gamma_and_the_persona() {
+        let mut a = assembler().with_persona_of(Box::new(|seed| format!("persona-of-{seed}")));
+        for t in 0..3 {
+            feed_tick(&mut a, 0, t, 0, false);
+        }
+        // Tick 1: a proposal of 4 network evaluations; tick 2: a refusal.
+        let mut reply = AssistReply {
+            tick: 1,
+            episode: 0,
+            denoise_steps: 4,
+            ..AssistReply::default()
+        };
+        reply.set_action(&[0.7; 8]);
+        a.on_assist_reply(&reply);
+        a.on_assist_reply(&AssistReply {
+            tick: 2,
+            episode: 0,
+            status: 3,
+            ..AssistReply::default()
+        });
+        let mut c = Command {
+            tick: 1,
+            episode: 0,
+            gamma: 0.5,
+            flags: Command::FLAG_CLAMPED,
+            ..Command::default()
+        };
+        c.set_action(&[0.3; 8]);
+        a.on_command(&c);
+        let r = a
+            .on_episode_event(&event(EpisodeEventKind::Succeeded, 0, 3, 3))
+            .expect("end")
+            .expect("complete");
+        assert_eq!(r.agent_action(0), None);
+        assert_eq!(r.agent_action(1), Some(&[0.7; 8][..]));
+        assert_eq!(r.agent_action(2), None);
+        assert_eq!(
+            r.proposals,
+            [proposal::NONE, proposal::PROPOSED, proposal::REFUSED]
+        );
+        assert_eq!(r.denoise_steps, [0, 4, 0]);
+        assert_eq!(r.gammas, [0.0, 0.5, 0.0]);
+        assert_eq!(r.command_flags, [0, Command::FLAG_CLAMPED, 0]);
+        assert_eq!(r.command(1), &[0.3; 8]);
+        assert_eq!(r.meta.persona, "persona-of-40");
     }
 
     #[test]

@@ -19,7 +19,7 @@ use std::fs::{File, OpenOptions};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
-use shared_types::{Command, EpisodeEvent, HumanAction, Observation, OperatorInput};
+use shared_types::{AssistReply, Command, EpisodeEvent, HumanAction, Observation, OperatorInput};
 
 // 02: episode events grew to 56 bytes (flags).
 const MAGIC: &[u8; 8] = b"TLJRNL02";
@@ -39,6 +39,8 @@ pub enum Entry {
     HumanAction(HumanAction),
     /// A command.
     Command(Command),
+    /// The agent's reply.
+    AssistReply(AssistReply),
     /// An episode event.
     Event(EpisodeEvent),
     /// The episode is written or discarded: a replay skips its end.
@@ -87,6 +89,8 @@ unsafe impl Raw for HumanAction {}
 unsafe impl Raw for Command {}
 // SAFETY: as above.
 unsafe impl Raw for EpisodeEvent {}
+// SAFETY: as above (its `_reserved` word keeps the arrays aligned).
+unsafe impl Raw for AssistReply {}
 
 impl Entry {
     fn kind(&self) -> u8 {
@@ -97,6 +101,7 @@ impl Entry {
             Entry::Command(_) => 4,
             Entry::Event(_) => 5,
             Entry::Concluded(_) => 6,
+            Entry::AssistReply(_) => 7,
         }
     }
 
@@ -107,6 +112,7 @@ impl Entry {
             Entry::OperatorInput(m) => m.bytes(),
             Entry::HumanAction(m) => m.bytes(),
             Entry::Command(m) => m.bytes(),
+            Entry::AssistReply(m) => m.bytes(),
             Entry::Event(m) => m.bytes(),
             Entry::Concluded(e) => {
                 concluded = e.to_le_bytes();
@@ -126,6 +132,7 @@ impl Entry {
             4 => Entry::Command(Raw::from_bytes(payload)?),
             5 => Entry::Event(Raw::from_bytes(payload)?),
             6 => Entry::Concluded(u64::from_le_bytes(payload.try_into().ok()?)),
+            7 => Entry::AssistReply(Raw::from_bytes(payload)?),
             _ => return None,
         })
     }
@@ -137,6 +144,7 @@ impl Entry {
             Entry::OperatorInput(m) => Some(m.tick),
             Entry::HumanAction(m) => Some(m.tick),
             Entry::Command(m) => Some(m.tick),
+            Entry::AssistReply(m) => Some(m.tick),
             Entry::Event(m) => Some(m.tick),
             Entry::Concluded(_) => None,
         }

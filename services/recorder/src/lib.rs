@@ -34,7 +34,7 @@ mod progress;
 mod service;
 mod settings;
 
-pub use assembler::{Discarded, EpisodeAssembler};
+pub use assembler::{Discarded, EpisodeAssembler, PersonaOf};
 pub use service::{RUN_ID_ENV, run, run_id_from_env};
 pub use settings::RecorderSettings;
 /// The episode format the recorder writes (the `teleop-dataset` crate,

@@ -10,7 +10,8 @@ use anyhow::{Context, Result};
 use crossbeam_channel::{Receiver, Sender};
 use shared_types::graph::{Role, ServiceId};
 use shared_types::{
-    Command, EpisodeEvent, HumanAction, Observation, OperatorInput, RecorderStatus, TaskId,
+    AssistReply, Command, EpisodeEvent, HumanAction, Observation, OperatorInput, RecorderStatus,
+    TaskId,
 };
 use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
 use teleop_runtime::wakeup::Wakeup;
@@ -73,6 +74,7 @@ fn feed(
         Entry::OperatorInput(i) => assembler.on_operator_input(i),
         Entry::HumanAction(h) => assembler.on_human_action(h),
         Entry::Command(c) => assembler.on_command(c),
+        Entry::AssistReply(r) => assembler.on_assist_reply(r),
         Entry::Concluded(e) => assembler.mark_concluded(*e),
         Entry::Event(e) => return assembler.on_episode_event(e).map(|o| (*e, o)),
     }
@@ -136,9 +138,19 @@ fn hand_on(
 
 /// Records the episodes of `task` into `dataset` until SIGINT/SIGTERM,
 /// then writes every episode that had finished before it stops. Each
-/// episode's metadata is `template` with its episode, seed and outcome.
-pub fn run(ctx: &IpcContext, task: TaskId, dataset: &Path, template: EpisodeMeta) -> Result<()> {
+/// episode's metadata is `template` with its episode, seed and outcome,
+/// and its persona from `persona_of` when the operator is a surrogate.
+pub fn run(
+    ctx: &IpcContext,
+    task: TaskId,
+    dataset: &Path,
+    template: EpisodeMeta,
+    persona_of: Option<crate::assembler::PersonaOf>,
+) -> Result<()> {
     let mut assembler = EpisodeAssembler::new(task, template);
+    if let Some(f) = persona_of {
+        assembler = assembler.with_persona_of(f);
+    }
     // Its subscriptions as the graph declares them (buffer depth, which
     // ones wake it). Episode events first: the clock counts the recorder's
     // data subscriptions before it starts, and this one then already exists.
@@ -148,6 +160,7 @@ pub fn run(ctx: &IpcContext, task: TaskId, dataset: &Path, template: EpisodeMeta
     let inputs = ctx.inbox_for::<OperatorInput>(ServiceId::OperatorInput, me)?;
     let human_actions = ctx.inbox_for::<HumanAction>(ServiceId::HumanAction, me)?;
     let commands = ctx.inbox_for::<Command>(ServiceId::Command, me)?;
+    let replies = ctx.inbox_for::<AssistReply>(ServiceId::AssistReply, me)?;
     let status_out = ctx.outbox_for::<RecorderStatus>(ServiceId::RecorderStatus, me)?;
 
     let waitset = new_waitset().context("creating the recorder's WaitSet")?;
@@ -157,6 +170,7 @@ pub fn run(ctx: &IpcContext, task: TaskId, dataset: &Path, template: EpisodeMeta
         (ServiceId::Observation, observations.listener()),
         (ServiceId::OperatorInput, inputs.listener()),
         (ServiceId::HumanAction, human_actions.listener()),
+        (ServiceId::AssistReply, replies.listener()),
     ];
     let mut _wake_guards = Vec::new();
     let mut waking = Vec::new();
@@ -264,8 +278,9 @@ pub fn run(ctx: &IpcContext, task: TaskId, dataset: &Path, template: EpisodeMeta
         }
         written_wakeup.take();
         // Order matters. The queues are taken against the order of the
-        // loop — episode events, commands, human actions, operator inputs,
-        // observations — and fed to the assembler along it. Each message
+        // loop — episode events, commands, the agent's replies, human
+        // actions, operator inputs, observations — and fed to the assembler
+        // along it. Each message
         // taken was sent after the messages it depends on, so those are
         // taken in this wake too: an episode's end comes after the command
         // of its last tick, a command after its tick's observation. (Taking
@@ -273,9 +288,10 @@ pub fn run(ctx: &IpcContext, task: TaskId, dataset: &Path, template: EpisodeMeta
         // observation not taken yet, and discard a complete episode.)
         let mut ended = Vec::new();
         events.for_each(|e| ended.push(*e))?;
-        let (mut cmds, mut humans, mut ins, mut obs) =
-            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let (mut cmds, mut reps, mut humans, mut ins, mut obs) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
         commands.for_each(|c| cmds.push(*c))?;
+        replies.for_each(|r| reps.push(*r))?;
         human_actions.for_each(|h| humans.push(*h))?;
         inputs.for_each(|i| ins.push(*i))?;
         observations.for_each(|o| obs.push(*o))?;
@@ -283,6 +299,7 @@ pub fn run(ctx: &IpcContext, task: TaskId, dataset: &Path, template: EpisodeMeta
         entries.extend(obs.iter().map(|o| Entry::Observation(*o)));
         entries.extend(ins.iter().map(|i| Entry::OperatorInput(*i)));
         entries.extend(humans.iter().map(|h| Entry::HumanAction(*h)));
+        entries.extend(reps.iter().map(|r| Entry::AssistReply(*r)));
         entries.extend(cmds.iter().map(|c| Entry::Command(*c)));
         entries.extend(ended.iter().map(|e| Entry::Event(*e)));
         // Journaled before it is fed, in the order fed: a replay feeds the

@@ -110,7 +110,15 @@ pub fn dict(prefix: &str, items: &[String], indent: usize) -> String {
 fn fields(fields: &[Field]) -> String {
     let items: Vec<String> = fields
         .iter()
-        .map(|f| format!("TaskField({}, {}, {})", py_str(f.name), f.start, f.len))
+        .map(|f| {
+            format!(
+                "TaskField({}, {}, {}, {})",
+                py_str(f.name),
+                f.start,
+                f.len,
+                py_bool(f.scene)
+            )
+        })
         .collect();
     argument_tuple(&items)
 }
@@ -134,7 +142,8 @@ pub fn tasks(contract: &Contract) -> String {
     let mut out = String::from(
         "\n\nclass TaskField(NamedTuple):\n    \
          \"\"\"A named range of an observation or action vector.\"\"\"\n\n    \
-         name: str\n    start: int\n    len: int\n\n\n\
+         name: str\n    start: int\n    len: int\n    \
+         scene: bool\n\n\n\
          class TaskSpec(NamedTuple):\n    \
          \"\"\"A task of the catalog (shared_types::tasks): what each index means.\"\"\"\n\n    \
          id: TaskId\n    name: str\n    observation_dim: int\n    action_dim: int\n    \

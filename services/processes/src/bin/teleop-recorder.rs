@@ -11,6 +11,13 @@ fn run() -> anyhow::Result<()> {
     let (args, ctx, _log) = ServiceArgs::start(shared_types::graph::Process::Recorder)?;
     let p = &args.profile;
     let template = p.episode_meta(p.clock.mode_name(), teleop_recorder::run_id_from_env());
-    teleop_recorder::run(&ctx, p.task_id()?, &p.recorder.dataset, template)
-        .context("recorder failed")
+    let persona_of = p.persona_of()?;
+    teleop_recorder::run(
+        &ctx,
+        p.task_id()?,
+        &p.recorder.dataset,
+        template,
+        persona_of,
+    )
+    .context("recorder failed")
 }
