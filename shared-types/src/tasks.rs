@@ -15,6 +15,10 @@ pub struct Field {
     pub start: usize,
     /// Number of entries.
     pub len: usize,
+    /// Whether the field describes the scene (an object, a handle, a
+    /// target) rather than only the robot itself: LeRobot's
+    /// `observation.environment_state` is these fields.
+    pub scene: bool,
 }
 
 impl Field {
@@ -24,8 +28,24 @@ impl Field {
     }
 }
 
+/// A field of the robot itself (or of an action).
 const fn field(name: &'static str, start: usize, len: usize) -> Field {
-    Field { name, start, len }
+    Field {
+        name,
+        start,
+        len,
+        scene: false,
+    }
+}
+
+/// A field that describes the scene: an object, a handle, a target.
+const fn scene(name: &'static str, start: usize, len: usize) -> Field {
+    Field {
+        name,
+        start,
+        len,
+        scene: true,
+    }
 }
 
 /// Which task a message, dataset or model belongs to.
@@ -94,6 +114,17 @@ impl TaskSpec {
         self.observation.iter().copied().find(|f| f.name == name)
     }
 
+    /// The observation's scene fields (objects, handles, targets), in
+    /// order: what a LeRobot policy reads as `observation.environment_state`.
+    pub fn scene_fields(&self) -> impl Iterator<Item = Field> + '_ {
+        self.observation.iter().copied().filter(|f| f.scene)
+    }
+
+    /// The width of [`Self::scene_fields`] together.
+    pub fn scene_dim(&self) -> usize {
+        self.scene_fields().map(|f| f.len).sum()
+    }
+
     /// The action field called `name`.
     pub fn action_field(&self, name: &str) -> Option<Field> {
         self.action.iter().copied().find(|f| f.name == name)
@@ -104,15 +135,15 @@ impl TaskSpec {
 /// to the cube, the finger separation, the cube position, and the vectors to
 /// the target (container centre at cube-resting height).
 pub const GRIPPER_PICK_PLACE_OBSERVATION: &[Field] = &[
-    field("cube_from_link7", 0, 3),
-    field("cube_from_hand", 3, 3),
-    field("cube_from_left_finger", 6, 3),
-    field("cube_from_right_finger", 9, 3),
-    field("cube_from_tcp", 12, 3),
+    scene("cube_from_link7", 0, 3),
+    scene("cube_from_hand", 3, 3),
+    scene("cube_from_left_finger", 6, 3),
+    scene("cube_from_right_finger", 9, 3),
+    scene("cube_from_tcp", 12, 3),
     field("left_from_right_finger", 15, 3),
-    field("cube_position", 18, 3),
-    field("target_from_cube", 21, 3),
-    field("target_from_flange", 24, 3),
+    scene("cube_position", 18, 3),
+    scene("target_from_cube", 21, 3),
+    scene("target_from_flange", 24, 3),
 ];
 
 /// Gripper pick-and-place action (8): joint deltas and gripper width delta.
@@ -128,25 +159,25 @@ pub const GRIPPER_JOINT_ACTION: &[Field] = &[field("joint_deltas", 0, 7)];
 /// the handle bar's centre, and the drawer's remaining distance to its
 /// target opening (m; negative past it).
 pub const GRIPPER_ARTICULATED_OBSERVATION: &[Field] = &[
-    field("handle_from_link7", 0, 3),
-    field("handle_from_hand", 3, 3),
-    field("handle_from_left_finger", 6, 3),
-    field("handle_from_right_finger", 9, 3),
-    field("handle_from_tcp", 12, 3),
-    field("remaining_opening", 15, 1),
+    scene("handle_from_link7", 0, 3),
+    scene("handle_from_hand", 3, 3),
+    scene("handle_from_left_finger", 6, 3),
+    scene("handle_from_right_finger", 9, 3),
+    scene("handle_from_tcp", 12, 3),
+    scene("remaining_opening", 15, 1),
 ];
 
 /// Gripper cube-push observation (22): vectors from three gripper bodies
 /// to the cube, the flange pose (position, quaternion x, y, z, w), and the
 /// vectors to the target from the cube and from the flange.
 pub const GRIPPER_CUBE_PUSH_OBSERVATION: &[Field] = &[
-    field("cube_from_left_finger", 0, 3),
-    field("cube_from_right_finger", 3, 3),
-    field("cube_from_tcp", 6, 3),
+    scene("cube_from_left_finger", 0, 3),
+    scene("cube_from_right_finger", 3, 3),
+    scene("cube_from_tcp", 6, 3),
     field("flange_position", 9, 3),
     field("flange_orientation", 12, 4),
-    field("target_from_cube", 16, 3),
-    field("target_from_flange", 19, 3),
+    scene("target_from_cube", 16, 3),
+    scene("target_from_flange", 19, 3),
 ];
 
 const HAND_ACTION: &[Field] = &[
@@ -157,17 +188,17 @@ const HAND_ACTION: &[Field] = &[
 const HAND_PICK_PLACE_OBSERVATION: &[Field] = &[
     field("fingertips", 0, 15),
     field("wrist_position", 15, 3),
-    field("object_position", 18, 3),
-    field("container_position", 21, 3),
+    scene("object_position", 18, 3),
+    scene("container_position", 21, 3),
 ];
 
 const HAND_ARTICULATED_OBSERVATION: &[Field] = &[
     field("fingertips", 0, 15),
     field("wrist_position", 15, 3),
-    field("handle_position", 18, 3),
-    field("handle_orientation", 21, 4),
-    field("door_base_position", 25, 3),
-    field("door_base_orientation", 28, 4),
+    scene("handle_position", 18, 3),
+    scene("handle_orientation", 21, 4),
+    scene("door_base_position", 25, 3),
+    scene("door_base_orientation", 28, 4),
 ];
 
 // The seed lists 28 of the 32 values (hand 18, hammer 7, nail 3); the last 4
@@ -176,10 +207,10 @@ const HAND_ARTICULATED_OBSERVATION: &[Field] = &[
 const HAND_TOOL_USE_OBSERVATION: &[Field] = &[
     field("fingertips", 0, 15),
     field("wrist_position", 15, 3),
-    field("hammer_position", 18, 3),
-    field("hammer_orientation", 21, 4),
-    field("nail_position", 25, 3),
-    field("nail_orientation", 28, 4),
+    scene("hammer_position", 18, 3),
+    scene("hammer_orientation", 21, 4),
+    scene("nail_position", 25, 3),
+    scene("nail_orientation", 28, 4),
 ];
 
 /// Every task of the seed, indexed by `TaskId as usize`.
@@ -398,5 +429,29 @@ mod tests {
             .spec()
             .observation_field("cube_position");
         assert_eq!(cube.map(|f| f.range()), Some(18..21));
+    }
+
+    #[test]
+    fn every_task_has_scene_fields_and_robot_fields() {
+        for t in &CATALOG {
+            let scene = t.scene_dim();
+            assert!(scene > 0, "{}: no scene field", t.name);
+            assert!(t.action.iter().all(|f| !f.scene), "{}", t.name);
+            // The hands see their own fingertips and wrist; the arms see
+            // the scene only through vectors to it, except their own
+            // finger gap (pick-place) or flange (push).
+            let own: Vec<_> = t.observation.iter().filter(|f| !f.scene).collect();
+            assert_eq!(
+                own.is_empty(),
+                t.id == TaskId::GripperArticulated,
+                "{}: {own:?}",
+                t.name
+            );
+        }
+        assert_eq!(TaskId::GripperPickPlace.spec().scene_dim(), 24);
+        assert_eq!(TaskId::GripperArticulated.spec().scene_dim(), 16);
+        assert_eq!(TaskId::GripperCubePush.spec().scene_dim(), 15);
+        assert_eq!(TaskId::HandPickPlace.spec().scene_dim(), 6);
+        assert_eq!(TaskId::HandToolUse.spec().scene_dim(), 14);
     }
 }

@@ -1,8 +1,10 @@
 //! `teleop dataset export --format lerobot` read by pyarrow as LeRobot
 //! reads it: schema, lengths and every value against the source episodes
-//! (tests/python/check_lerobot_export.py, in the test venv); then a dataset
-//! holding only LeRobot's columns, as another tool writes it, imported
-//! back with `--task`.
+//! (tests/python/check_lerobot_export.py, in the test venv), the robot's
+//! state as `observation.state` and the scene's fields as
+//! `observation.environment_state`; then a dataset of LeRobot's columns
+//! only is refused (no task observation), and one whose state is the task
+//! observation, as another tool writes it, imported back with `--task`.
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -22,6 +24,16 @@ fn path(p: &Path) -> &str {
     p.to_str().expect("utf-8 path")
 }
 
+/// `teleop dataset import ARGS` fails saying `reason` and writes nothing
+/// at `out`.
+fn refused_import(args: &[&str], reason: &str, out: &Path) {
+    let refused = teleop(&[&["dataset", "import"], args].concat());
+    let said = String::from_utf8_lossy(&refused.stderr);
+    assert!(!refused.status.success(), "{said}");
+    assert!(said.contains(reason), "{said}");
+    assert!(!out.exists(), "a refused import wrote {}", out.display());
+}
+
 /// What the Python check compares the export against, from our files.
 fn expected(dataset: &Path) -> Value {
     let episodes = Dataset::open(dataset)
@@ -37,6 +49,7 @@ fn expected(dataset: &Path) -> Value {
         "fps": first.meta.rate_hz,
         "observation_dim": first.observation_dim,
         "action_dim": first.action_dim,
+        "robot_state_dim": first.robot_state_dim,
         "instruction": "Pick up the cube and place it in the container.",
         "episodes": episodes.iter().map(|e| json!({
             "length": e.len(),
@@ -45,6 +58,7 @@ fn expected(dataset: &Path) -> Value {
             "gamma": f64::from(e.meta.gamma),
             "ticks": e.ticks,
             "observations": rows(&e.observations, e.observation_dim),
+            "robot_states": rows(&e.robot_states, e.robot_state_dim),
             "commands": rows(&e.commands, e.action_dim),
             "human_actions": rows(&e.human_actions, e.action_dim),
             "command_sources": e.command_sources,
@@ -104,23 +118,29 @@ fn pyarrow_reads_the_export_as_lerobot_and_a_foreign_dataset_imports() {
         String::from_utf8_lossy(&check.stderr)
     );
 
-    // A dataset of LeRobot's columns only, its task in words we do not
-    // know: refused without --task, imported with it.
+    // LeRobot's columns only: its robot state and scene fields are not the
+    // task observation our agents read, and the import says so.
+    let lerobot_only = dir.path().join("foreign-lerobot-only");
     let back = dir.path().join("back");
-    let refused = teleop(&[
-        "dataset",
-        "import",
-        "--dataset",
-        path(&back),
-        path(&foreign),
-    ]);
-    let said = String::from_utf8_lossy(&refused.stderr);
-    assert!(!refused.status.success(), "{said}");
-    assert!(
-        said.contains("\"stack the blocks\" is none of ours"),
-        "{said}"
+    refused_import(
+        &[
+            "--task",
+            "gripper-pick-place",
+            "--dataset",
+            path(&back),
+            path(&lerobot_only),
+        ],
+        "observation.state has 8 values per frame, not the 27",
+        &back,
     );
-    assert!(!back.exists(), "a refused import wrote {}", back.display());
+
+    // Another tool's dataset whose state is our task observation, its task
+    // in words we do not know: refused without --task, imported with it.
+    refused_import(
+        &["--dataset", path(&back), path(&foreign)],
+        "\"stack the blocks\" is none of ours",
+        &back,
+    );
     let imported = teleop(&[
         "dataset",
         "import",

@@ -284,9 +284,10 @@ impl DataFiles {
 }
 
 /// The values of `feature` over `record`'s rows (`episode_index` and the
-/// export's running `index` from `first_index`).
+/// export's running `index` from `first_index`); `record` is of `spec`'s task.
 fn values_of(
     feature: &Feature,
+    spec: &TaskSpec,
     record: &EpisodeRecord,
     episode_index: usize,
     first_index: usize,
@@ -296,11 +297,23 @@ fn values_of(
     let ints = |f: &dyn Fn(usize) -> i64| Values::Int64((0..n).map(f).collect());
     match feature.source {
         Source::Observation => Values::Float32(record.observations.clone()),
+        Source::Environment => Values::Float32(
+            (0..n)
+                .flat_map(|t| {
+                    let s = record.observation(t);
+                    spec.scene_fields().flat_map(move |f| s[f.range()].to_vec())
+                })
+                .collect(),
+        ),
         Source::Command => Values::Float32(record.commands.clone()),
         Source::HumanAction => Values::Float32(record.human_actions.clone()),
         Source::RobotState => Values::Float32(record.robot_states.clone()),
         Source::OperatorInput => Values::Float32(record.operator_inputs.clone()),
-        Source::Gamma => Values::Float32(vec![record.meta.gamma; n]),
+        Source::Gamma => Values::Float32(record.gammas.clone()),
+        Source::AgentAction => Values::Float32(record.agent_actions.clone()),
+        Source::Proposal => ints(&|t| i64::from(record.proposals[t])),
+        Source::DenoiseSteps => ints(&|t| i64::from(record.denoise_steps[t])),
+        Source::CommandFlags => ints(&|t| i64::from(record.command_flags[t])),
         Source::Timestamp => Values::Float32(
             record
                 .ticks
@@ -438,7 +451,7 @@ fn write_all(
         let mut arrays = Vec::with_capacity(s0.features.len());
         let mut stats = Vec::with_capacity(s0.features.len());
         for feature in &s0.features {
-            let values = values_of(feature, &record, episode_index, frames);
+            let values = values_of(feature, s0.spec, &record, episode_index, frames);
             stats.push(FeatureStats::of(&values.to_f64(), feature.width));
             arrays.push(columns::to_array(feature, values));
         }

@@ -1,7 +1,11 @@
 //! The columns of a LeRobot data file for one of our tasks: LeRobot's own
-//! (`observation.state`, `action`, `timestamp`, the indices) and ours
-//! (`teleop.*`), each with its dtype, shape and names as `meta/info.json`
-//! declares them. Export, the stats and import all read this one table.
+//! (`observation.state`: the robot's joints and gripper or wrist;
+//! `observation.environment_state`: the task observation's scene fields,
+//! the objects, handles and targets; `action`, `timestamp`, the indices)
+//! and ours (`teleop.*`: the whole task observation our agents read, the
+//! human action, ...), each with its dtype, shape and names as
+//! `meta/info.json` declares them. Export, the stats and import all read
+//! this one table.
 
 use serde_json::{Value, json};
 use shared_types::tasks::Field;
@@ -31,6 +35,8 @@ impl Dtype {
 pub enum Source {
     /// The task observation `s`.
     Observation,
+    /// The scene fields of `s` (`TaskSpec::scene_fields`).
+    Environment,
     /// The command applied (LeRobot's `action`).
     Command,
     /// The human action `a_h`.
@@ -45,8 +51,16 @@ pub enum Source {
     Phase,
     /// The parts of the row the recorder never received.
     Gaps,
-    /// The episode's gamma, on every frame.
+    /// The effective gamma of each frame's command.
     Gamma,
+    /// The agent's proposal `a_s` (zero where it made none).
+    AgentAction,
+    /// Which proposal (`teleop_dataset::proposal`).
+    Proposal,
+    /// The agent's network evaluations (k).
+    DenoiseSteps,
+    /// The command's safety flags.
+    CommandFlags,
     /// The tick number.
     Tick,
     /// The stage stamps (ns).
@@ -144,7 +158,7 @@ fn robot_state_names(spec: &TaskSpec, width: usize) -> Vec<String> {
 }
 
 /// The data file's columns for `spec` (robot states `robot_state_dim` wide),
-/// in file order: LeRobot's state and action, ours, then LeRobot's indices.
+/// in file order: LeRobot's states and action, ours, then LeRobot's indices.
 pub fn features(spec: &TaskSpec, robot_state_dim: usize) -> Vec<Feature> {
     let vector = |key, source, width, names: Vec<String>| Feature {
         key,
@@ -154,12 +168,19 @@ pub fn features(spec: &TaskSpec, robot_state_dim: usize) -> Vec<Feature> {
         source,
     };
     let action_names = field_names(spec.action);
+    let scene: Vec<Field> = spec.scene_fields().collect();
     let mut out = vec![
         vector(
             "observation.state",
-            Source::Observation,
-            spec.observation_dim,
-            field_names(spec.observation),
+            Source::RobotState,
+            robot_state_dim,
+            robot_state_names(spec, robot_state_dim),
+        ),
+        vector(
+            "observation.environment_state",
+            Source::Environment,
+            spec.scene_dim(),
+            field_names(&scene),
         ),
         vector(
             "action",
@@ -168,16 +189,22 @@ pub fn features(spec: &TaskSpec, robot_state_dim: usize) -> Vec<Feature> {
             action_names.clone(),
         ),
         vector(
+            "teleop.observation",
+            Source::Observation,
+            spec.observation_dim,
+            field_names(spec.observation),
+        ),
+        vector(
             "teleop.human_action",
             Source::HumanAction,
             spec.action_dim,
-            action_names,
+            action_names.clone(),
         ),
         vector(
-            "teleop.robot_state",
-            Source::RobotState,
-            robot_state_dim,
-            robot_state_names(spec, robot_state_dim),
+            "teleop.agent_action",
+            Source::AgentAction,
+            spec.action_dim,
+            action_names,
         ),
         vector(
             "teleop.operator_input",
@@ -214,6 +241,27 @@ pub fn features(spec: &TaskSpec, robot_state_dim: usize) -> Vec<Feature> {
             width: 1,
             names: None,
             source: Source::Gamma,
+        },
+        Feature {
+            key: "teleop.proposal",
+            dtype: Dtype::Int64,
+            width: 1,
+            names: None,
+            source: Source::Proposal,
+        },
+        Feature {
+            key: "teleop.denoise_steps",
+            dtype: Dtype::Int64,
+            width: 1,
+            names: None,
+            source: Source::DenoiseSteps,
+        },
+        Feature {
+            key: "teleop.command_flags",
+            dtype: Dtype::Int64,
+            width: 1,
+            names: None,
+            source: Source::CommandFlags,
         },
         Feature {
             key: "teleop.tick",
@@ -277,7 +325,10 @@ mod tests {
         let pick = TaskId::GripperPickPlace.spec();
         let f = features(pick, 8);
         assert_eq!(f[0].key, "observation.state");
-        assert_eq!(f[1].key, "action");
+        assert_eq!(f[0].width, 8);
+        assert_eq!(f[1].key, "observation.environment_state");
+        assert_eq!(f[1].width, 24);
+        assert_eq!(f[2].key, "action");
         let keys: Vec<_> = f.iter().rev().take(5).map(|f| f.key).collect();
         assert_eq!(
             keys,

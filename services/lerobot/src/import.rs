@@ -1,8 +1,11 @@
 //! A LeRobot v3.0 dataset read back into our episode files.
 //!
-//! Our own exports come back whole (the `teleop.*` columns and the
-//! episodes' `teleop/*` metadata). A dataset another tool wrote needs only
-//! `observation.state` and `action` of one of our tasks' widths; what it
+//! Our own exports come back whole (the task observation from
+//! `teleop.observation`, the robot state from `observation.state`, the
+//! other `teleop.*` columns and the episodes' `teleop/*` metadata). A
+//! dataset another tool wrote (or one of our exports from before
+//! `observation.environment_state`) needs only `observation.state` of our
+//! task observation's width and `action` of its action's; what it
 //! lacks is filled in and said so in [`ImportSummary::filled`]: the human
 //! action is the action, the command source `human`, the robot state,
 //! operator input, phase, gaps and stamps 0, the outcome `succeeded` (LeRobot
@@ -135,6 +138,21 @@ pub enum ImportError {
         /// Its width.
         found: usize,
         /// The task's.
+        expected: usize,
+        /// The task.
+        task: &'static str,
+    },
+    /// `observation.state` is not the task observation's width (it is a
+    /// robot state) and no `teleop.observation` holds the task observation.
+    #[error(
+        "{path}: observation.state has {found} values per frame, not the {expected} of task {task}'s observation, and there is no teleop.observation: an import needs the task observation our agents read"
+    )]
+    NoTaskObservation {
+        /// `meta/info.json`.
+        path: PathBuf,
+        /// `observation.state`'s width.
+        found: usize,
+        /// The task observation's.
         expected: usize,
         /// The task.
         task: &'static str,
@@ -453,17 +471,19 @@ fn read_metas(
 ) -> Result<(), ImportError> {
     let index = table.require("episode_index", table.i64s("episode_index", 1)?)?;
     let text = |name| table.strings(name);
-    let (runs, outcomes, profiles, clocks, drivers, profile_toml) = (
+    let (runs, outcomes, profiles, clocks, drivers, profile_toml, personas) = (
         text("teleop/run_id")?,
         text("teleop/outcome")?,
         text("teleop/operator_profile")?,
         text("teleop/clock_mode")?,
         text("teleop/driver")?,
         text("teleop/profile")?,
+        text("teleop/persona")?,
     );
-    let (numbers, seeds) = (
+    let (numbers, seeds, assist_seeds) = (
         table.u64s("teleop/episode", 1)?,
         table.u64s("teleop/seed", 1)?,
+        table.u64s("teleop/assist_seed", 1)?,
     );
     let (gammas, rates) = (
         table.f64s("teleop/gamma", 1)?,
@@ -490,6 +510,8 @@ fn read_metas(
             driver: pick(&drivers, i, "lerobot"),
             run_id: pick(&runs, i, &format!("lerobot-{dir_name}")),
             profile: pick(&profile_toml, i, ""),
+            persona: pick(&personas, i, ""),
+            assist_seed: assist_seeds.as_ref().map_or(0, |v| v[i]),
         };
         metas.insert(e, meta);
     }
@@ -507,9 +529,33 @@ fn read_rows(
 ) -> Result<(), ImportError> {
     let spec = task.spec();
     let robot_dim = teleop_dataset::robot_state_dim(task);
-    let obs_w = info.width("observation.state", spec.observation_dim, spec.name)?;
+    // Ours: the task observation is `teleop.observation` and LeRobot's
+    // state the robot's. Another tool's (or an export before the split):
+    // `observation.state` is the task observation, the robot state ours.
+    let (obs_key, robot_key) = if info.widths.contains_key("teleop.observation") {
+        ("teleop.observation", "observation.state")
+    } else {
+        ("observation.state", "teleop.robot_state")
+    };
+    let obs_w = info
+        .width(obs_key, spec.observation_dim, spec.name)
+        .map_err(|e| match e {
+            ImportError::Shape {
+                path,
+                feature: "observation.state",
+                found,
+                expected,
+                task,
+            } => ImportError::NoTaskObservation {
+                path,
+                found,
+                expected,
+                task,
+            },
+            e => e,
+        })?;
     let act_w = info.width("action", spec.action_dim, spec.name)?;
-    for (name, w) in [("observation.state", obs_w), ("action", act_w)] {
+    for (name, w) in [(obs_key, obs_w), ("action", act_w)] {
         if w.is_none() {
             return Err(ImportError::Missing {
                 path: info.path.clone(),
@@ -518,11 +564,8 @@ fn read_rows(
         }
     }
     info.width("teleop.human_action", spec.action_dim, spec.name)?;
-    info.width("teleop.robot_state", robot_dim, spec.name)?;
-    let obs = table.require(
-        "observation.state",
-        table.f64s("observation.state", spec.observation_dim)?,
-    )?;
+    info.width(robot_key, robot_dim, spec.name)?;
+    let obs = table.require(obs_key, table.f64s(obs_key, spec.observation_dim)?)?;
     let action = table.require("action", table.f64s("action", spec.action_dim)?)?;
     let episode = table.require("episode_index", table.i64s("episode_index", 1)?)?;
     let frame = table.require("frame_index", table.u64s("frame_index", 1)?)?;
@@ -536,10 +579,7 @@ fn read_rows(
         "teleop.human_action",
         table.f64s("teleop.human_action", spec.action_dim)?,
     );
-    let robot = optional(
-        "teleop.robot_state",
-        table.f64s("teleop.robot_state", robot_dim)?,
-    );
+    let robot = optional(robot_key, table.f64s(robot_key, robot_dim)?);
     let input = optional(
         "teleop.operator_input",
         table.f64s("teleop.operator_input", OPERATOR_INPUT_DIM)?,
@@ -550,6 +590,20 @@ fn read_rows(
     );
     let phase = optional("teleop.phase", table.f64s("teleop.phase", 1)?);
     let gaps = optional("teleop.gaps", table.f64s("teleop.gaps", 1)?);
+    let agent = optional(
+        "teleop.agent_action",
+        table.f64s("teleop.agent_action", spec.action_dim)?,
+    );
+    let proposals = optional("teleop.proposal", table.f64s("teleop.proposal", 1)?);
+    let denoise = optional(
+        "teleop.denoise_steps",
+        table.f64s("teleop.denoise_steps", 1)?,
+    );
+    let gammas = optional("teleop.gamma", table.f64s("teleop.gamma", 1)?);
+    let flags = optional(
+        "teleop.command_flags",
+        table.f64s("teleop.command_flags", 1)?,
+    );
     for name in ["teleop.tick", "teleop.stamps_ns"] {
         if !table.has(name) {
             filled.push(name);
@@ -599,6 +653,13 @@ fn read_rows(
             phase: wire(&phase, t),
             stamps: row_stamps,
             gaps: wire(&gaps, t),
+            agent_action: agent
+                .as_ref()
+                .map_or_else(Vec::new, |v| slice(v, spec.action_dim)),
+            proposal: wire(&proposals, t),
+            denoise_steps: wire(&denoise, t),
+            gamma: gammas.as_ref().map_or(meta.gamma, |v| v[t] as f32),
+            command_flags: wire(&flags, t),
         });
     }
     Ok(())

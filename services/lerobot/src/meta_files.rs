@@ -155,6 +155,13 @@ pub(crate) fn write_episodes(
         ("teleop/clock_mode".into(), strings(&|e| m(e).clock_mode)),
         ("teleop/driver".into(), strings(&|e| m(e).driver)),
         ("teleop/profile".into(), strings(&|e| m(e).profile)),
+        ("teleop/persona".into(), strings(&|e| m(e).persona)),
+        (
+            "teleop/assist_seed".into(),
+            Arc::new(UInt64Array::from_iter_values(
+                entries.iter().map(|e| e.meta.assist_seed),
+            )) as ArrayRef,
+        ),
     ]);
     write_table(
         root,

@@ -17,6 +17,8 @@ fn episode(task: TaskId, number: u64, rows: usize, outcome: &str) -> EpisodeReco
         outcome: outcome.to_owned(),
         gamma: 0.25,
         profile: "[run]\nname = \"x\"\n".to_owned(),
+        persona: "eli".to_owned(),
+        assist_seed: 2_000_003,
         ..EpisodeMeta::example()
     };
     let mut r = EpisodeRecord::new(meta, spec.observation_dim, spec.action_dim);
@@ -39,6 +41,19 @@ fn episode(task: TaskId, number: u64, rows: usize, outcome: &str) -> EpisodeReco
             phase: (t % 4) as u32,
             gaps: (t % 3 == 1) as u32,
             stamps,
+            agent_action: if t % 2 == 0 {
+                (0..spec.action_dim).map(|i| x * 0.03 + i as f32).collect()
+            } else {
+                Vec::new()
+            },
+            proposal: if t % 2 == 0 {
+                teleop_dataset::proposal::PROPOSED
+            } else {
+                teleop_dataset::proposal::NONE
+            },
+            denoise_steps: (t % 5) as u32,
+            gamma: 0.25 * (t % 3) as f32,
+            command_flags: (t % 2) as u32,
         });
     }
     r
