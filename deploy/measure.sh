@@ -1,0 +1,106 @@
+#!/usr/bin/env bash
+# The measuring stick on one task (issue 31): AGENTS diffusion agents, each
+# trained on TRAIN human-only episodes of the training personas (ada, ben,
+# cai) from its own training seeds, then measured on test seeds only:
+#   - offline fidelity (teleop fidelity) on EPISODES held-out-persona episodes;
+#   - closed loop (teleop eval): OPERATORS alone and at GAMMAS with every
+#     agent, and every agent alone, with the agents' spread and the team
+#     criterion.
+# Nothing here is tuned; the seeds are shared_types::seeds' sets.
+#
+#   deploy/measure.sh deploy/profiles/lockstep.toml [OUT]
+#
+# OUT defaults to docs/results/<the profile's task>; it gets eval.{json,md,csv},
+# success.png, fidelity-agent-N.{json,md} and measure.json (the commit, the
+# command, the seeds and the wall time). Environment: AGENTS (3), TRAIN
+# (100), EPISODES (20), GAMMAS (0,0.25,0.5,0.75),
+# OPERATORS (held-out,noisy,laggy,unskilled); QUICK=1 is the version for the
+# slow hand tasks (TRAIN 50, EPISODES 10, GAMMAS 0,0.5, OPERATORS
+# held-out,unskilled), and its measure.json says "quick": true.
+set -euo pipefail
+
+profile=${1:?usage: deploy/measure.sh PROFILE [OUT]}
+[ -f "$profile" ] || { echo "measure: no profile $profile" >&2; exit 2; }
+task=$(sed -nE 's/^task = "([a-z-]+)"/\1/p' "$profile")
+[ -n "$task" ] || { echo "measure: $profile names no task" >&2; exit 2; }
+out=${2:-docs/results/$task}
+quick=${QUICK:-0}
+if [ "$quick" = 1 ]; then
+    : "${TRAIN:=50}" "${EPISODES:=10}" "${GAMMAS:=0,0.5}" "${OPERATORS:=held-out,unskilled}"
+fi
+agents=${AGENTS:-3}
+train=${TRAIN:-100}
+episodes=${EPISODES:-20}
+gammas=${GAMMAS:-0,0.25,0.5,0.75}
+operators=${OPERATORS:-held-out,noisy,laggy,unskilled}
+# Training run seeds (the training set: below 1,000,000), one per agent;
+# the held-out episodes of the offline fidelity, a test seed apart from
+# the closed loop's default test seed (2,000,003).
+train_seed0=101
+fidelity_seed=2000503
+
+cd "$(dirname "$0")/.."
+start=$(date +%s)
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+cargo build --release --locked --bins
+# One binary for the whole run, whatever is built meanwhile; the commit it
+# was built from (marked when the tree had changes).
+cp target/release/teleop "$work/teleop"
+teleop=$work/teleop
+commit=$(git rev-parse HEAD)
+git diff --quiet HEAD -- . ':(exclude)docs/results' || commit="$commit+changes"
+mkdir -p "$out"
+
+# A copy of the profile with another run seed.
+seeded() {
+    sed -E "s/^seed = .*/seed = $2/" "$profile" >"$1"
+    grep -q "^seed = $2\$" "$1" || { echo "measure: $profile has no 'seed = N' line" >&2; exit 2; }
+}
+
+models=()
+for i in $(seq 1 "$agents"); do
+    seed=$((train_seed0 + i - 1))
+    echo "measure: agent $i/$agents: $train training-persona episodes on run seed $seed, training seed $i"
+    seeded "$work/train-$i.toml" "$seed"
+    "$teleop" experiment --profile "$work/train-$i.toml" --episodes "$train" \
+        --operator training --dataset "$work/demos-$i" >/dev/null
+    "$teleop" train --dataset "$work/demos-$i" --seed "$i" --out "$work/agent-$i.safetensors"
+    models+=("$work/agent-$i.safetensors")
+done
+
+echo "measure: offline fidelity on $episodes held-out-persona episodes (test run seed $fidelity_seed)"
+seeded "$work/held-out.toml" "$fidelity_seed"
+"$teleop" experiment --profile "$work/held-out.toml" --episodes "$episodes" \
+    --operator held-out --dataset "$work/held-out" >/dev/null
+for i in $(seq 1 "$agents"); do
+    "$teleop" fidelity --dataset "$work/held-out" --model "${models[$((i - 1))]}" \
+        --gammas "${gammas#0,}" --seed "$i" --out "$work/fidelity-$i"
+    for ext in json md; do
+        cp "$work/fidelity-$i/fidelity.$ext" "$out/fidelity-agent-$i.$ext"
+    done
+done
+
+echo "measure: closed loop on the test seeds"
+model_list=$(IFS=,; echo "${models[*]}")
+"$teleop" eval --profile "$profile" --model "$model_list" --operators "$operators" \
+    --gammas "$gammas" --autonomous --episodes "$episodes" --seed-set test --out "$out"
+
+wall=$(($(date +%s) - start))
+cat >"$out/measure.json" <<EOF
+{
+  "commit": "$commit",
+  "quick": $([ "$quick" = 1 ] && echo true || echo false),
+  "command": "AGENTS=$agents TRAIN=$train EPISODES=$episodes GAMMAS=$gammas OPERATORS=$operators deploy/measure.sh $profile $out",
+  "profile": "$profile",
+  "agents": $agents,
+  "training_episodes_per_agent": $train,
+  "training_run_seeds": [$(seq -s, "$train_seed0" $((train_seed0 + agents - 1)))],
+  "training_seeds": [$(seq -s, 1 "$agents")],
+  "fidelity_run_seed": $fidelity_seed,
+  "episodes_per_cell": $episodes,
+  "eval_seed_set": "test",
+  "wall_s": $wall
+}
+EOF
+echo "measure: wrote $out in $wall s"
