@@ -14,7 +14,9 @@
 # success.png, fidelity-agent-N.{json,md} and measure.json (the commit, the
 # command, the seeds and the wall time). Environment: AGENTS (3), TRAIN
 # (100), EPISODES (20), GAMMAS (0,0.25,0.5,0.75),
-# OPERATORS (held-out,noisy,laggy,unskilled); QUICK=1 is the version for the
+# OPERATORS (held-out,noisy,laggy,unskilled), SEED_SET (test: the reported
+# figures; tuning: for choosing a recipe or a setting, never reported as a
+# result); QUICK=1 is the version for the
 # slow hand tasks (TRAIN 50, EPISODES 10, GAMMAS 0,0.5, OPERATORS
 # held-out,unskilled), and its measure.json says "quick": true.
 set -euo pipefail
@@ -33,11 +35,17 @@ train=${TRAIN:-100}
 episodes=${EPISODES:-20}
 gammas=${GAMMAS:-0,0.25,0.5,0.75}
 operators=${OPERATORS:-held-out,noisy,laggy,unskilled}
+seed_set=${SEED_SET:-test}
 # Training run seeds (the training set: below 1,000,000), one per agent;
-# the held-out episodes of the offline fidelity, a test seed apart from
-# the closed loop's default test seed (2,000,003).
+# the held-out episodes of the offline fidelity, a seed of the evaluated
+# set apart from the closed loop's default one (test 2,000,003, tuning
+# 1,000,003).
 train_seed0=101
-fidelity_seed=2000503
+case "$seed_set" in
+    test) fidelity_seed=2000503 ;;
+    tuning) fidelity_seed=1000503 ;;
+    *) echo "measure: SEED_SET is test or tuning, not $seed_set" >&2; exit 2 ;;
+esac
 
 cd "$(dirname "$0")/.."
 start=$(date +%s)
@@ -81,17 +89,17 @@ for i in $(seq 1 "$agents"); do
     done
 done
 
-echo "measure: closed loop on the test seeds"
+echo "measure: closed loop on the $seed_set seeds"
 model_list=$(IFS=,; echo "${models[*]}")
 "$teleop" eval --profile "$profile" --model "$model_list" --operators "$operators" \
-    --gammas "$gammas" --autonomous --episodes "$episodes" --seed-set test --out "$out"
+    --gammas "$gammas" --autonomous --episodes "$episodes" --seed-set "$seed_set" --out "$out"
 
 wall=$(($(date +%s) - start))
 cat >"$out/measure.json" <<EOF
 {
   "commit": "$commit",
   "quick": $([ "$quick" = 1 ] && echo true || echo false),
-  "command": "AGENTS=$agents TRAIN=$train EPISODES=$episodes GAMMAS=$gammas OPERATORS=$operators deploy/measure.sh $profile $out",
+  "command": "AGENTS=$agents TRAIN=$train EPISODES=$episodes GAMMAS=$gammas OPERATORS=$operators SEED_SET=$seed_set deploy/measure.sh $profile $out",
   "profile": "$profile",
   "agents": $agents,
   "training_episodes_per_agent": $train,
@@ -99,7 +107,7 @@ cat >"$out/measure.json" <<EOF
   "training_seeds": [$(seq -s, 1 "$agents")],
   "fidelity_run_seed": $fidelity_seed,
   "episodes_per_cell": $episodes,
-  "eval_seed_set": "test",
+  "eval_seed_set": "$seed_set",
   "wall_s": $wall
 }
 EOF

@@ -4,8 +4,10 @@ reaches the robot.
 - ``Operator`` publishes ``OperatorInput`` itself, one per observation, as
   the surrogate operator does: it takes the operator's place, so it is for a
   group that runs no operator process of its own (two operators would
-  answer every tick). ik-blend maps the wrist's motion from tick to tick
-  onto the robot's TCP (clutched), its orientation and the grip absolutely.
+  answer every tick). ik-blend maps the wrist's motion from tick to tick,
+  its displacement and its turn, onto the robot's TCP (clutched), and the
+  grip absolutely (``[ik-blend] orientation = "absolute"`` turns the TCP to
+  the wrist's orientation instead).
 - ``Device`` sends ``DeviceSample`` reports to the device bridge of a group
   run with ``[operator] source = "device"``, as the console does: the bridge
   checks every sample (range, speed, staleness) and turns the latest into

@@ -65,10 +65,16 @@ pub struct HandBlend {
 }
 
 impl HandBlend {
-    /// The pipeline for ticks within `limits`.
+    /// The pipeline for ticks within `limits`, the wrist retargeted by
+    /// default (relative).
     pub fn new(limits: HandLimits) -> Self {
+        Self::with_retargeting(Retargeting::default(), limits)
+    }
+
+    /// The pipeline with the wrist mapped by `retargeting`.
+    pub fn with_retargeting(retargeting: Retargeting, limits: HandLimits) -> Self {
         Self {
-            solver: HandActionSolver::new(Retargeting::default(), HAND_SCALE, limits),
+            solver: HandActionSolver::new(retargeting, HAND_SCALE, limits),
             limits,
             counters: SafetyCounters::default(),
         }

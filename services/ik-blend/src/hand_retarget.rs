@@ -4,9 +4,10 @@
 //! the wrist's translation (m) and rotation vector (rad), both in the base
 //! frame (the wrist moves to `p + dp`, `exp(dw) R`).
 //!
-//! The wrist is mapped as the arm's TCP is ([`crate::retarget`]): its
-//! position relative (clutched: the measured wrist moved by the hand's
-//! motion since the previous tick), its orientation absolute. The
+//! The wrist is mapped as the arm's TCP is ([`crate::retarget`]): relative
+//! (clutched: the measured wrist moved and turned by the hand's motion
+//! since the previous tick; its orientation absolute with
+//! [`crate::OrientationMapping::Absolute`]). The
 //! fingertips are taken relative to the operator's wrist, in the wrist's
 //! frame, scaled from the operator's hand to the robot's (`hand_scale`),
 //! and placed on the wrist target; the hand IK
@@ -97,12 +98,20 @@ impl HandActionSolver {
             self.declutch();
             return invalid;
         };
-        let dp = self
-            .clutch
-            .motion(input.episode, input.tick, operator.translation.vector);
-        let wrist = Isometry3::from_parts(
-            Translation3::from(hand.wrist.translation.vector + dp),
+        let motion = self.clutch.motion(
+            input.episode,
+            input.tick,
+            operator.translation.vector,
             operator.rotation,
+        );
+        let rotation = self.retargeting.orientation.target(
+            hand.wrist.rotation,
+            operator.rotation,
+            motion.rotation,
+        );
+        let wrist = Isometry3::from_parts(
+            Translation3::from(hand.wrist.translation.vector + motion.translation),
+            rotation,
         );
         let targets = HandTargets {
             wrist,
@@ -234,7 +243,7 @@ mod tests {
     }
 
     #[test]
-    fn the_wrist_moves_by_the_operators_motion_and_turns_to_its_orientation() {
+    fn the_wrist_moves_and_turns_by_the_operators_motion() {
         let mut s = solver();
         let robot = robot_at();
         let q = [0.0; FINGER_JOINTS];

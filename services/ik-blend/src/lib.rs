@@ -30,7 +30,7 @@ pub use blend::{BlendDecision, blend, choose};
 pub use hand_blend::{HAND_SCALE, HandBlend, HandCommand};
 pub use hand_retarget::{HandActionOutput, HandActionSolver, MeasuredHand};
 pub use hand_safety::{HAND_ACTION_DIM, HandLimits};
-pub use retarget::{HumanActionOutput, HumanActionSolver, Retargeting};
+pub use retarget::{HumanActionOutput, HumanActionSolver, OrientationMapping, Retargeting};
 pub use safety::{SafetyCounters, SafetyLimits};
 pub use service::run;
 pub use settings::IkBlendSettings;

@@ -2,34 +2,64 @@
 //! drives the gripper, as in the seed's real-robot setup. The IK turns the
 //! TCP target into joint deltas: the human action `a_h`.
 //!
-//! Position is mapped *relative* (clutched): each tick the TCP target
-//! position is the measured TCP position (forward kinematics of the
-//! measured joints) moved by the hand's displacement since the previous
-//! tick, so the translation in `a_h` is the operator's frame-to-frame
-//! motion carried over to the robot, as in the paper. Where the hand is in
+//! The pose is mapped *relative* (clutched): each tick the TCP target is the
+//! measured TCP pose (forward kinematics of the measured joints) moved by
+//! the hand's displacement and turned by the hand's turn since the previous
+//! tick, so `a_h` is the operator's frame-to-frame motion carried over to
+//! the robot, as in the paper. Where the hand is and how it is turned in
 //! absolute terms does not matter: when the robot does not follow the hand
 //! exactly (shared control, a clamped step, a contact), `a_h` stays "what
 //! the operator just did" instead of becoming "go back to where my hand
 //! is". The operator closes the loop by watching the robot.
 //!
-//! Orientation and grip stay absolute: the TCP target orientation is the
-//! hand's orientation, the gripper's target opening follows hand closure
-//! (as a bounded step from the measured width). Both are states the
-//! operator holds (the gripper turned like the hand, closed like it), not
-//! positions that drift apart: a relative orientation would let any
-//! rotation the agent adds stay for good, since the operator has no
-//! offset to undo it against.
+//! Orientation was once mapped absolutely (the TCP turned to the hand's
+//! orientation, [`OrientationMapping::Absolute`], still selectable): then
+//! every turn the agent added came back in the next `a_h` as a catch-up
+//! turn no demonstration holds, the assist turned it into joint deltas
+//! that wandered further, and the gap grew through the episode (issue 32).
+//!
+//! The grip stays absolute: the gripper's target opening follows hand
+//! closure (as a bounded step from the measured width), a state the
+//! operator holds, closed like the hand.
 
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use serde::{Deserialize, Serialize};
 use shared_types::OperatorInput;
 use teleop_kinematics::fk::forward_kinematics;
 use teleop_kinematics::ik::{IkConfig, IkSolver};
 use teleop_kinematics::panda::{DOF, GRIPPER_MAX_WIDTH};
 
-pub use crate::clutch::CLUTCH_JUMP;
 use crate::clutch::Clutch;
+pub use crate::clutch::{CLUTCH_JUMP, CLUTCH_TURN_JUMP};
 use crate::safety::SafetyLimits;
 use crate::{ACTION_DIM, MeasuredArm};
+
+/// How the hand's orientation becomes the TCP's (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OrientationMapping {
+    /// The TCP turns by the hand's turn since the previous tick.
+    #[default]
+    Relative,
+    /// The TCP turns to the hand's orientation.
+    Absolute,
+}
+
+impl OrientationMapping {
+    /// The TCP target orientation from the measured one, the hand's
+    /// orientation and its turn since the previous tick.
+    pub(crate) fn target(
+        self,
+        measured: UnitQuaternion<f64>,
+        hand: UnitQuaternion<f64>,
+        turn: UnitQuaternion<f64>,
+    ) -> UnitQuaternion<f64> {
+        match self {
+            Self::Relative => turn * measured,
+            Self::Absolute => hand,
+        }
+    }
+}
 
 /// Maps the tracker's wrist frame to the robot's base frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -38,14 +68,18 @@ pub struct Retargeting {
     pub position_scale: f64,
     /// Tracker origin in the robot base frame (m).
     pub position_offset: [f64; 3],
+    /// How the hand's orientation reaches the TCP.
+    pub orientation: OrientationMapping,
 }
 
 impl Default for Retargeting {
-    /// Identity: the surrogate operator already works in the base frame.
+    /// Identity: the surrogate operator already works in the base frame;
+    /// orientation relative.
     fn default() -> Self {
         Self {
             position_scale: 1.0,
             position_offset: [0.0; 3],
+            orientation: OrientationMapping::Relative,
         }
     }
 }
@@ -107,15 +141,16 @@ impl HumanActionSolver {
         }
     }
 
-    /// Forgets the previous hand position: the next input moves nothing, the
+    /// Forgets the previous hand pose: the next input moves nothing, the
     /// ones after it move the robot by the hand's motion from there.
     pub fn declutch(&mut self) {
         self.clutch.release();
     }
 
     /// `a_h` for `input` from the measured state `arm`: the joint deltas
-    /// that move the measured TCP by the hand's displacement since the
-    /// previous input and turn it to the hand's orientation, and the width delta to the grip's target opening, each
+    /// that move and turn the measured TCP by the hand's motion since the
+    /// previous input (or to its orientation, [`OrientationMapping::Absolute`]),
+    /// and the width delta to the grip's target opening, each
     /// limited to what one tick may move. An invalid input (untracked, not
     /// finite) or a non-finite arm gives no action and declutches.
     pub fn solve(&mut self, arm: &MeasuredArm, input: &OperatorInput) -> HumanActionOutput {
@@ -133,13 +168,20 @@ impl HumanActionSolver {
             return invalid;
         };
         let seed: [f64; DOF] = arm.q.map(f64::from);
-        let dp = self
-            .clutch
-            .motion(input.episode, input.tick, hand.translation.vector);
-        let tcp = forward_kinematics(&seed);
-        let target = Isometry3::from_parts(
-            Translation3::from(tcp.translation.vector + dp),
+        let motion = self.clutch.motion(
+            input.episode,
+            input.tick,
+            hand.translation.vector,
             hand.rotation,
+        );
+        let tcp = forward_kinematics(&seed);
+        let rotation =
+            self.retargeting
+                .orientation
+                .target(tcp.rotation, hand.rotation, motion.rotation);
+        let target = Isometry3::from_parts(
+            Translation3::from(tcp.translation.vector + motion.translation),
+            rotation,
         );
         let solution = self.ik.solve(&target, &seed);
         let mut action = [0.0f32; ACTION_DIM];
@@ -252,13 +294,61 @@ mod tests {
     }
 
     #[test]
-    fn the_tcp_turns_to_the_hands_orientation() {
+    fn the_tcp_turns_by_the_hands_turn_not_to_its_orientation() {
         let mut solver = solver();
+        let tcp = forward_kinematics(&HOME);
+        // The hand held at an orientation far from the TCP's: nothing turns.
+        let mut hand = away_from_the_tcp();
+        hand.rotation = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.4) * hand.rotation;
+        for tick in 0..2 {
+            let out = solver.solve(
+                &home_arm(),
+                &OperatorInput {
+                    tick,
+                    ..input_at(&hand, 0.0)
+                },
+            );
+            assert!(out.valid && out.action.iter().all(|a| a.abs() < 1e-3));
+        }
+        // Turned by 0.03 rad about z: the TCP turns by that, from where it is.
+        let turn = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.03);
+        hand.rotation = turn * hand.rotation;
+        let out = solver.solve(
+            &home_arm(),
+            &OperatorInput {
+                tick: 2,
+                ..input_at(&hand, 0.0)
+            },
+        );
+        let reached = reached(&out.action);
+        assert!(reached.rotation.angle_to(&(turn * tcp.rotation)) < 2e-3);
+        assert!((reached.translation.vector - tcp.translation.vector).norm() < 2e-3);
+        // A turn of more than CLUTCH_TURN_JUMP in one tick is a tracking
+        // jump: it re-clutches instead of turning the robot.
+        hand.rotation = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), 0.6) * hand.rotation;
+        let out = solver.solve(
+            &home_arm(),
+            &OperatorInput {
+                tick: 3,
+                ..input_at(&hand, 0.0)
+            },
+        );
+        assert!(out.valid && out.action.iter().all(|a| a.abs() < 1e-3));
+    }
+
+    #[test]
+    fn absolute_orientation_turns_the_tcp_to_the_hands_orientation() {
+        let retargeting = Retargeting {
+            orientation: OrientationMapping::Absolute,
+            ..Retargeting::default()
+        };
+        let mut solver =
+            HumanActionSolver::new(retargeting, SafetyLimits::for_period(0.1, 0.5, 0.1));
         let start = away_from_the_tcp();
         let turn = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.03);
         let turned = Isometry3::from_parts(start.translation, turn * start.rotation);
-        // Orientation is absolute: already on the first input, and again
-        // on the next one with the hand held still (the robot did not turn).
+        // Already on the first input, and again on the next one with the
+        // hand held still (the robot did not turn).
         for _ in 0..2 {
             let out = solver.solve(&home_arm(), &input_at(&turned, 0.0));
             let tcp = forward_kinematics(&HOME);

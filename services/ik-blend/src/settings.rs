@@ -1,9 +1,10 @@
-//! `[ik-blend]`: the safety stage's per-tick limits.
+//! `[ik-blend]`: the safety stage's per-tick limits and how the hand's
+//! orientation is mapped.
 
 use serde::{Deserialize, Serialize};
 use teleop_runtime::InvalidSetting;
 
-use crate::SafetyLimits;
+use crate::{OrientationMapping, Retargeting, SafetyLimits};
 
 /// `[ik-blend]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -15,6 +16,10 @@ pub struct IkBlendSettings {
     pub max_velocity_fraction: f64,
     /// Largest gripper width change per second (m/s).
     pub gripper_speed: f64,
+    /// `"relative"` (the TCP turns by the hand's turn each tick, the
+    /// default) or `"absolute"` (the TCP turns to the hand's orientation):
+    /// see [`crate::retarget`].
+    pub orientation: OrientationMapping,
 }
 
 impl Default for IkBlendSettings {
@@ -22,6 +27,7 @@ impl Default for IkBlendSettings {
         Self {
             max_velocity_fraction: 0.5,
             gripper_speed: 0.1,
+            orientation: OrientationMapping::Relative,
         }
     }
 }
@@ -44,6 +50,15 @@ impl IkBlendSettings {
             ));
         }
         Ok(())
+    }
+
+    /// The retargeting of the surrogate's and the devices' base frame with
+    /// this orientation mapping.
+    pub fn retargeting(&self) -> Retargeting {
+        Retargeting {
+            orientation: self.orientation,
+            ..Retargeting::default()
+        }
     }
 
     /// The per-tick limits at `period` seconds per tick.

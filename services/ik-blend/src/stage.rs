@@ -113,8 +113,18 @@ pub struct IkBlendStage {
 
 impl IkBlendStage {
     /// The stage for the arm task `task` at control ratio `gamma`, with
-    /// per-tick `limits` (a hand task: [`Self::for_hand`]).
+    /// per-tick `limits` (a hand task: [`Self::for_hand`]), orientation
+    /// mapped relative.
     pub fn new(task: TaskId, gamma: f32, limits: SafetyLimits) -> Result<Self, UnsupportedTask> {
+        Self::arm(task, gamma, limits, Retargeting::default())
+    }
+
+    fn arm(
+        task: TaskId,
+        gamma: f32,
+        limits: SafetyLimits,
+        retargeting: Retargeting,
+    ) -> Result<Self, UnsupportedTask> {
         let action_dim = task.spec().action_dim;
         if task.is_hand() || (action_dim != DOF && action_dim != ACTION_DIM) {
             return Err(UnsupportedTask {
@@ -122,13 +132,22 @@ impl IkBlendStage {
                 action_dim,
             });
         }
-        let ik_blend = IkBlend::with_action_dim(Retargeting::default(), limits, action_dim);
+        let ik_blend = IkBlend::with_action_dim(retargeting, limits, action_dim);
         Ok(Self::with(Pipeline::Arm(ik_blend), action_dim, gamma))
     }
 
     /// The stage for the hand task `task` at control ratio `gamma`, with
-    /// per-tick `limits`.
+    /// per-tick `limits`, the wrist mapped relative.
     pub fn for_hand(task: TaskId, gamma: f32, limits: HandLimits) -> Result<Self, UnsupportedTask> {
+        Self::hand(task, gamma, limits, Retargeting::default())
+    }
+
+    fn hand(
+        task: TaskId,
+        gamma: f32,
+        limits: HandLimits,
+        retargeting: Retargeting,
+    ) -> Result<Self, UnsupportedTask> {
         let action_dim = task.spec().action_dim;
         if !task.is_hand() || action_dim != HAND_ACTION_DIM {
             return Err(UnsupportedTask {
@@ -137,7 +156,7 @@ impl IkBlendStage {
             });
         }
         Ok(Self::with(
-            Pipeline::Hand(HandBlend::new(limits)),
+            Pipeline::Hand(HandBlend::with_retargeting(retargeting, limits)),
             action_dim,
             gamma,
         ))
@@ -157,17 +176,24 @@ impl IkBlendStage {
     /// The stage for `task` at control ratio `gamma` at `period` seconds
     /// per tick: the arm with the `[ik-blend]` limits of `settings`, the
     /// hand with the hand model's speeds
-    /// ([`HandLimits::default_for_period`]).
+    /// ([`HandLimits::default_for_period`]), both with its orientation
+    /// mapping.
     pub fn from_settings(
         task: TaskId,
         gamma: f32,
         settings: &IkBlendSettings,
         period: f64,
     ) -> Result<Self, UnsupportedTask> {
+        let retargeting = settings.retargeting();
         if task.is_hand() {
-            Self::for_hand(task, gamma, HandLimits::default_for_period(period))
+            Self::hand(
+                task,
+                gamma,
+                HandLimits::default_for_period(period),
+                retargeting,
+            )
         } else {
-            Self::new(task, gamma, settings.limits(period))
+            Self::arm(task, gamma, settings.limits(period), retargeting)
         }
     }
 

@@ -70,6 +70,13 @@ impl OperatorStage {
         Ok(stage)
     }
 
+    /// Whether the surrogate steers the gripper's orientation by what it
+    /// sees (ik-blend's relative mapping, the default) or holds its hand
+    /// at the orientation it wants (the absolute mapping).
+    pub fn set_orientation_feedback(&mut self, on: bool) {
+        self.operator.set_orientation_feedback(on);
+    }
+
     /// Starts the episode of `episode_seed` as its persona, from `view`.
     fn start_episode(&mut self, episode_seed: u64, view: &SceneView) {
         let persona = self.persona.for_episode(episode_seed);

@@ -8,8 +8,12 @@
 //! model of its own motion). When the robot does not follow the hand (the
 //! agent shares control, a step is clamped), what it sees corrects that
 //! belief after its reaction lag, and its hand motion aims from where the
-//! robot really is. Its hand stays top-down: ik-blend maps hand
-//! orientation absolutely, so that is the gripper orientation it asks for.
+//! robot really is. Orientation is steered the same way: ik-blend turns the
+//! TCP by the hand's turn each tick, so the surrogate turns its hand until
+//! the gripper it believes it sees points as the plan wants (top-down, or
+//! with a door's lever), at a person's wrist speed; with ik-blend's
+//! absolute orientation mapping it holds its hand at the plan's orientation
+//! instead ([`SurrogateOperator::set_orientation_feedback`]).
 
 use std::collections::VecDeque;
 
@@ -30,6 +34,12 @@ use crate::view::SceneView;
 /// Hand dynamics are integrated at this step whatever the tick rate.
 const INNER_DT: f64 = 0.005;
 
+/// How fast the hand turns the gripper it sees toward the orientation it
+/// wants (1/s: the error falls by e in 1/6 s), and at most (rad/s): a
+/// person's deliberate wrist turn.
+const TURN_RATE: f64 = 6.0;
+const MAX_TURN_SPEED: f64 = 2.0;
+
 /// A seeded surrogate human operator (see the module docs).
 #[derive(Debug)]
 pub struct SurrogateOperator {
@@ -49,11 +59,17 @@ pub struct SurrogateOperator {
     time: f64,
     hand: Vector3<f64>,
     velocity: Vector3<f64>,
-    /// The hand's orientation: the plan's, or top-down with the fingers
-    /// on a world axis.
+    /// The gripper orientation it wants: the plan's, or top-down with the
+    /// fingers on a world axis.
     orientation: UnitQuaternion<f64>,
-    /// What it saw, each with where its hand was when that was observed.
-    seen: VecDeque<(SceneView, Vector3<f64>)>,
+    /// Whether it turns its hand by what it sees (ik-blend's relative
+    /// orientation mapping) or holds it at `orientation` (absolute).
+    orientation_feedback: bool,
+    /// The hand's orientation as the tracker reports it.
+    hand_turn: UnitQuaternion<f64>,
+    /// What it saw, each with where its hand was and how it was turned
+    /// when that was observed.
+    seen: VecDeque<(SceneView, Vector3<f64>, UnitQuaternion<f64>)>,
     /// Where it believes the robot's TCP is now.
     believed_tcp: Vector3<f64>,
     lag_ticks: usize,
@@ -115,6 +131,8 @@ impl SurrogateOperator {
             hand: Vector3::zeros(),
             velocity: Vector3::zeros(),
             orientation,
+            orientation_feedback: true,
+            hand_turn: orientation,
             seen: VecDeque::new(),
             believed_tcp: Vector3::zeros(),
             lag_ticks: (params.reaction_lag / period).round() as usize,
@@ -140,6 +158,13 @@ impl SurrogateOperator {
         self.perception_noise = perception_noise;
     }
 
+    /// Whether it steers the gripper's orientation by what it sees (true,
+    /// the default: ik-blend maps orientation relative) or holds its hand
+    /// at the orientation it wants (false: ik-blend maps it absolutely).
+    pub fn set_orientation_feedback(&mut self, on: bool) {
+        self.orientation_feedback = on;
+    }
+
     /// The task it operates.
     pub fn task(&self) -> TaskId {
         self.plan.task()
@@ -152,6 +177,9 @@ impl SurrogateOperator {
         self.time = 0.0;
         self.hand = v3(view.tcp);
         self.believed_tcp = self.hand;
+        // The hand starts turned as the gripper is, as it starts where the
+        // gripper is.
+        self.hand_turn = view.tcp_orientation;
         self.velocity = Vector3::zeros();
         self.seen.clear();
         self.hesitation_left = 0.0;
@@ -261,17 +289,35 @@ impl SurrogateOperator {
         }
     }
 
+    /// Turns the hand one tick so that the gripper, believed turned as
+    /// `believed`, heads for the orientation it wants.
+    fn turn_hand(&mut self, believed: UnitQuaternion<f64>) {
+        let error = (self.orientation * believed.inverse()).scaled_axis();
+        let angle = error.norm();
+        if angle < 1e-9 {
+            return;
+        }
+        let step =
+            (angle * (1.0 - (-TURN_RATE * self.period).exp())).min(MAX_TURN_SPEED * self.period);
+        self.hand_turn = UnitQuaternion::from_scaled_axis(error * (step / angle)) * self.hand_turn;
+    }
+
     /// One tick: what the tracker reports for the operator's hand.
     pub fn act(&mut self, view: &SceneView) -> OperatorInput {
         // `view` shows the robot after the hand motion reported so far.
         let view = self.perceive(view);
-        self.seen.push_back((view, self.hand));
+        self.seen.push_back((view, self.hand, self.hand_turn));
         while self.seen.len() > self.lag_ticks + 1 {
             self.seen.pop_front();
         }
-        let (perceived, hand_then) = self.seen.front().copied().unwrap_or((view, self.hand));
+        let (perceived, hand_then, turn_then) =
+            self.seen
+                .front()
+                .copied()
+                .unwrap_or((view, self.hand, self.hand_turn));
         // The TCP it saw, moved on by its own hand motion since.
         self.believed_tcp = v3(perceived.tcp) + (self.hand - hand_then);
+        let believed_turn = self.hand_turn * turn_then.inverse() * perceived.tcp_orientation;
         let mut cx = PlanContext {
             params: &self.params,
             style: &self.style,
@@ -291,6 +337,11 @@ impl SurrogateOperator {
             self.orientation = o;
         }
         self.move_hand(intent.goal);
+        if self.orientation_feedback {
+            self.turn_hand(believed_turn);
+        } else {
+            self.hand_turn = self.orientation;
+        }
         self.time += self.period;
 
         let (amp, hz) = self.params.tremor;
@@ -302,7 +353,7 @@ impl SurrogateOperator {
                 self.gauss(noise) - 0.5 * tremor,
                 self.gauss(noise),
             );
-        let q = self.orientation.into_inner();
+        let q = self.hand_turn.into_inner();
         let fingertips = if self.plan.task().is_hand() {
             self.fingertips(reported, f64::from(intent.grip))
         } else {
@@ -330,7 +381,7 @@ impl SurrogateOperator {
         let noise = self.params.position_noise;
         let mut out = [0.0f32; FINGERTIP_VALUES];
         for (f, tip) in local_fingertips(self.closure).iter().enumerate() {
-            let p = wrist + self.orientation * tip;
+            let p = wrist + self.hand_turn * tip;
             for k in 0..3 {
                 out[3 * f + k] = (p[k] + self.gauss(noise)) as f32;
             }
@@ -389,12 +440,32 @@ mod tests {
         assert_ne!(run(3), run(4));
     }
 
-    /// A robot whose TCP follows the reported hand's motion, as ik-blend's
-    /// relative retargeting makes it: `ticks` ticks from `view`, with
-    /// `push` added to the TCP (as if the agent moved it) at tick
-    /// `push_at`; stops early once the operator judges the approach point
-    /// reached (it leaves `reach-above`). Returns the last view and
-    /// input.
+    fn rotation(q: [f32; 4]) -> UnitQuaternion<f64> {
+        UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            f64::from(q[3]),
+            f64::from(q[0]),
+            f64::from(q[1]),
+            f64::from(q[2]),
+        ))
+    }
+
+    /// `view` after the robot followed the hand from `input` to `next`, as
+    /// ik-blend's relative retargeting makes it: moved and turned by the
+    /// hand's motion.
+    fn followed(mut view: SceneView, input: &OperatorInput, next: &OperatorInput) -> SceneView {
+        for i in 0..3 {
+            view.tcp[i] += next.wrist_position[i] - input.wrist_position[i];
+        }
+        let turn = rotation(next.wrist_orientation) * rotation(input.wrist_orientation).inverse();
+        view.tcp_orientation = turn * view.tcp_orientation;
+        view
+    }
+
+    /// A robot that follows the reported hand's motion: `ticks` ticks
+    /// from `view`, with `push` added to the TCP (as if the agent moved
+    /// it) at tick `push_at`; stops early once the operator judges the
+    /// approach point reached (it leaves `reach-above`). Returns the last
+    /// view and input.
     fn follow(
         op: &mut SurrogateOperator,
         mut view: SceneView,
@@ -405,9 +476,11 @@ mod tests {
         let mut input = op.act(&view);
         for t in 0..ticks {
             let next = op.act(&view);
-            let push = if t == push_at { push } else { [0.0; 3] };
-            for (i, p) in push.iter().enumerate() {
-                view.tcp[i] += next.wrist_position[i] - input.wrist_position[i] + p;
+            view = followed(view, &input, &next);
+            if t == push_at {
+                for (i, p) in push.iter().enumerate() {
+                    view.tcp[i] += p;
+                }
             }
             input = next;
             if op.phase() != "reach-above" {
@@ -431,17 +504,13 @@ mod tests {
     fn the_robot_heads_for_the_cube_and_the_orientation_is_top_down() {
         let mut op = surrogate(OperatorSkill::Skilled);
         op.reset(1, &view());
-        let (seen, input) = follow(&mut op, view(), 60, usize::MAX, [0.0; 3]);
+        let (seen, _) = follow(&mut op, view(), 60, usize::MAX, [0.0; 3]);
         assert_eq!(op.phase(), "descend");
         let d = distance(seen.tcp, ABOVE_THE_CUBE);
         assert!(d < 0.03, "TCP at {:?}", seen.tcp);
-        let q = input.wrist_orientation;
-        let rot = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-            f64::from(q[3]),
-            f64::from(q[0]),
-            f64::from(q[1]),
-            f64::from(q[2]),
-        ));
+        // The gripper, which started unturned, was turned top-down (the
+        // hand need not be: only its turns reach the robot).
+        let rot = seen.tcp_orientation;
         let approach = rot * Vector3::z();
         assert!(approach.z < -0.99, "TCP z axis points down: {approach:?}");
         let fingers = rot * Vector3::y();
@@ -449,6 +518,34 @@ mod tests {
             fingers.x.abs() > 0.999 || fingers.y.abs() > 0.999,
             "fingers along a world axis: {fingers:?}"
         );
+    }
+
+    #[test]
+    fn it_turns_back_a_gripper_the_agent_turned() {
+        let mut op = surrogate(OperatorSkill::Skilled);
+        let mut view = view();
+        view.tcp_orientation = top_down_orientation();
+        op.reset(1, &view);
+        let mut input = op.act(&view);
+        // The agent turns the gripper 0.4 rad about the approach axis.
+        view.tcp_orientation =
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.4) * view.tcp_orientation;
+        let turned = view.tcp_orientation;
+        for _ in 0..40 {
+            let next = op.act(&view);
+            view = followed(view, &input, &next);
+            input = next;
+        }
+        // Its hand turned by about the opposite, not to where it was held.
+        let gap = view.tcp_orientation.angle_to(&top_down_orientation());
+        assert!(gap < 0.02, "{gap} rad from top-down");
+        assert!(turned.angle_to(&top_down_orientation()) > 0.39);
+        // With the absolute mapping it just holds its hand top-down.
+        let mut op = surrogate(OperatorSkill::Skilled);
+        op.set_orientation_feedback(false);
+        op.reset(1, &view);
+        let held = rotation(op.act(&view).wrist_orientation);
+        assert!(held.angle_to(&top_down_orientation()) < 1e-6);
     }
 
     #[test]
@@ -548,10 +645,9 @@ mod tests {
         let mut input = first;
         for _ in 0..200 {
             let next = op.act(&view);
-            for k in 0..3 {
-                view.tcp[k] += next.wrist_position[k] - input.wrist_position[k];
-            }
-            view = hand_view(can, view.tcp);
+            let moved = followed(view, &input, &next);
+            view = hand_view(can, moved.tcp);
+            view.tcp_orientation = moved.tcp_orientation;
             input = next;
             if op.phase() == "lift" {
                 break;

@@ -3,7 +3,10 @@
 //! a person at the controls could see ([`PRIVILEGED`] fields are the
 //! simulation's, not the scene's).
 
+use nalgebra::{Quaternion, UnitQuaternion};
 use shared_types::{Observation, STATE_CAPACITY, TaskId};
+use teleop_kinematics::fk::forward_kinematics;
+use teleop_kinematics::panda::DOF;
 
 /// Observation fields a person at the controls cannot see: quantities of
 /// the simulation, not of the scene (the drawer's remaining opening is its
@@ -18,6 +21,10 @@ pub struct SceneView {
     pub task: TaskId,
     /// The robot's tool centre point.
     pub tcp: [f32; 3],
+    /// How the TCP (the arm's gripper, the hand's palm) is turned, in the
+    /// frame ik-blend maps the hand's orientation onto: a person sees which
+    /// way the gripper points.
+    pub tcp_orientation: UnitQuaternion<f64>,
     /// Gripper opening.
     pub gripper_width: f32,
     values: [f32; STATE_CAPACITY],
@@ -40,18 +47,20 @@ impl SceneView {
         if !finite {
             return None;
         }
+        let tcp_orientation = tcp_orientation(task, obs)?;
         let mut copy = [0.0; STATE_CAPACITY];
         copy[..values.len()].copy_from_slice(values);
         Some(Self {
             task,
             tcp: obs.robot.tcp_position,
+            tcp_orientation,
             gripper_width: obs.robot.gripper_width,
             values: copy,
             len: values.len(),
         })
     }
 
-    /// A view made of its parts (tests, tools).
+    /// A view made of its parts (tests, tools), the TCP unturned.
     pub fn new(task: TaskId, tcp: [f32; 3], gripper_width: f32, values: &[f32]) -> Self {
         let mut copy = [0.0; STATE_CAPACITY];
         let len = values.len().min(STATE_CAPACITY);
@@ -59,6 +68,7 @@ impl SceneView {
         Self {
             task,
             tcp,
+            tcp_orientation: UnitQuaternion::identity(),
             gripper_width,
             values: copy,
             len,
@@ -120,16 +130,15 @@ impl SceneView {
     ///
     /// # Panics
     /// If the task has no 4-value field of that name.
-    pub fn quaternion(&self, name: &str) -> nalgebra::UnitQuaternion<f64> {
+    pub fn quaternion(&self, name: &str) -> UnitQuaternion<f64> {
         let v = self.field(name, 4);
-        let q = nalgebra::Quaternion::new(
+        let q = Quaternion::new(
             f64::from(v[3]),
             f64::from(v[0]),
             f64::from(v[1]),
             f64::from(v[2]),
         );
-        nalgebra::UnitQuaternion::try_new(q, 1e-9)
-            .unwrap_or_else(nalgebra::UnitQuaternion::identity)
+        UnitQuaternion::try_new(q, 1e-9).unwrap_or_else(UnitQuaternion::identity)
     }
 
     /// The TCP plus the field `name` (a "thing from TCP" vector): where
@@ -138,6 +147,23 @@ impl SceneView {
         let d = self.vector(name);
         [self.tcp[0] + d[0], self.tcp[1] + d[1], self.tcp[2] + d[2]]
     }
+}
+
+/// The TCP's orientation of `obs` in ik-blend's frame: the arm's from the
+/// forward kinematics of its measured joints (as ik-blend computes it), the
+/// hand's palm as measured. None when it is not finite or degenerate.
+fn tcp_orientation(task: TaskId, obs: &Observation) -> Option<UnitQuaternion<f64>> {
+    let joints = &obs.robot.joint_positions;
+    if !task.is_hand() && obs.robot.joint_count as usize >= DOF {
+        let q: [f64; DOF] = core::array::from_fn(|k| f64::from(joints[k]));
+        return q
+            .iter()
+            .all(|v| v.is_finite())
+            .then(|| forward_kinematics(&q).rotation);
+    }
+    let [x, y, z, w] = obs.robot.tcp_orientation.map(f64::from);
+    UnitQuaternion::try_new(Quaternion::new(w, x, y, z), 1e-6)
+        .filter(|q| q.coords.iter().all(|v| v.is_finite()))
 }
 
 #[cfg(test)]

@@ -388,6 +388,19 @@ mod tests {
     }
 
     #[test]
+    fn the_orientation_mapping_is_relative_unless_set_and_checked() {
+        use teleop_ik_blend::OrientationMapping;
+        let p = Profile::from_toml_str("").expect("parses");
+        assert_eq!(p.ik_blend.orientation, OrientationMapping::Relative);
+        let p = Profile::from_toml_str("[ik-blend]\norientation = \"absolute\"\n").expect("parses");
+        assert_eq!(p.ik_blend.orientation, OrientationMapping::Absolute);
+        let e = Profile::from_toml_str("[ik-blend]\norientation = \"sideways\"\n")
+            .expect_err("not a mapping");
+        let e = format!("{e:#}");
+        assert!(e.contains("sideways") && e.contains("relative"), "{e}");
+    }
+
+    #[test]
     fn hardware_and_emulator_fields_are_checked_and_named() {
         let p = Profile::from_toml_str(
             "[driver]\nkind = \"hardware\"\n[hardware]\ncontroller = \"127.0.0.1:50000\"\n[emulator]\nport = 50000\nloss = 0.1\n",

@@ -6,7 +6,7 @@ use teleop_assist::AssistStage;
 use teleop_clock::ClockRun;
 use teleop_driver::SimRobot;
 use teleop_hardware::{EmulatorConfig, HardwareError, UdpRobot, UdpRobotConfig};
-use teleop_ik_blend::{IkBlendStage, UnsupportedTask};
+use teleop_ik_blend::{IkBlendStage, OrientationMapping, UnsupportedTask};
 use teleop_operator::{OperatorSetupError, OperatorStage};
 use teleop_sim::SimError;
 
@@ -43,13 +43,12 @@ pub fn clock(p: &Profile) -> ClockRun {
     }
 }
 
-/// The surrogate operator of `[operator]` for the task at the tick period.
+/// The surrogate operator of `[operator]` for the task at the tick period,
+/// steering the gripper's orientation as `[ik-blend]` maps it.
 pub fn operator(p: &Profile) -> Result<OperatorStage, StageSetupError> {
-    Ok(OperatorStage::from_settings(
-        p.task_id()?,
-        &p.operator,
-        p.tick_period_s(),
-    )?)
+    let mut stage = OperatorStage::from_settings(p.task_id()?, &p.operator, p.tick_period_s())?;
+    stage.set_orientation_feedback(p.ik_blend.orientation == OrientationMapping::Relative);
+    Ok(stage)
 }
 
 /// ik-blend for the task at `agent.gamma`, with the `[ik-blend]` limits at
