@@ -549,7 +549,7 @@ static SPECS: [ServiceSpec; 18] = [
     ServiceSpec {
         id: ServiceId::AssistReply,
         name: services::ASSIST_REPLY,
-        type_name: "teleop.AssistReply.v1",
+        type_name: "teleop.AssistReply.v2",
         publisher: Role::Assist,
         notifies: true,
         co_publishers: &[],

@@ -491,7 +491,9 @@ pub struct Command {
     pub len: u32,
     /// [`CommandSource`] as u32.
     pub source: u32,
-    /// Control ratio gamma in force when the command was made.
+    /// Control ratio gamma the command was made at: for a shared action the
+    /// assist reply's (with adaptive gamma the agent's own choice, up to
+    /// the operator's ceiling), otherwise the ceiling in force.
     pub gamma: f32,
     /// Bit set of `FLAG_*` values.
     pub flags: u32,
@@ -629,14 +631,14 @@ impl AssistRequest {
 /// | 16 | len | u32 |
 /// | 20 | status | u32 (0 ok, else an error code) |
 /// | 24 | denoise_steps | u32 |
-/// | 28 | _reserved | u32 |
+/// | 28 | gamma | f32 |
 /// | 32 | values | [f32; 32] |
 /// | 160 | stamps | [`StageStamps`] |
 ///
-/// Size 224, alignment 8.
+/// Size 224, alignment 8. v2: `gamma` in the slot v1 reserved.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
-#[cfg_attr(feature = "ipc", type_name("teleop.AssistReply.v1"))]
+#[cfg_attr(feature = "ipc", type_name("teleop.AssistReply.v2"))]
 #[repr(C)]
 pub struct AssistReply {
     /// Tick of the request.
@@ -649,8 +651,10 @@ pub struct AssistReply {
     pub status: u32,
     /// Network evaluations spent.
     pub denoise_steps: u32,
-    /// Always 0.
-    pub _reserved: u32,
+    /// The gamma the shared action was made at: the request's with
+    /// `agent.gamma-mode = "fixed"`, the agent's own choice up to it with
+    /// `"adaptive"` (0: the operator's action was returned as it was).
+    pub gamma: f32,
     /// The shared action `a_s`.
     pub values: [f32; ACTION_CAPACITY],
     /// Stage timestamps.
@@ -665,7 +669,7 @@ impl Default for AssistReply {
             len: 0,
             status: 0,
             denoise_steps: 0,
-            _reserved: 0,
+            gamma: 0.0,
             values: [0.0; ACTION_CAPACITY],
             stamps: StageStamps::default(),
         }

@@ -145,6 +145,7 @@ function showFrame(frame) {
     stats.source = frame.command.source;
     stats.commandGamma = frame.command.gamma;
     text("source", `${frame.command.source} (gamma ${frame.command.gamma.toFixed(2)})`);
+    text("gamma-effective", frame.command.source === "shared" ? frame.command.gamma.toFixed(2) : "-");
   }
   if (frame.alignment !== null) {
     text("alignment", frame.alignment.toFixed(2));

@@ -563,7 +563,9 @@ class Command(Message):
         ("len", ctypes.c_uint32),
         # `CommandSource` as u32.
         ("source", ctypes.c_uint32),
-        # Control ratio gamma in force when the command was made.
+        # Control ratio gamma the command was made at: for a shared action the
+        # assist reply's (with adaptive gamma the agent's own choice, up to the
+        # operator's ceiling), otherwise the ceiling in force.
         ("gamma", ctypes.c_float),
         # Bit set of `FLAG_*` values.
         ("flags", ctypes.c_uint32),
@@ -636,8 +638,10 @@ class AssistReply(Message):
         ("status", ctypes.c_uint32),
         # Network evaluations spent.
         ("denoise_steps", ctypes.c_uint32),
-        # Always 0.
-        ("_reserved", ctypes.c_uint32),
+        # The gamma the shared action was made at: the request's with
+        # `agent.gamma-mode = "fixed"`, the agent's own choice up to it with
+        # `"adaptive"` (0: the operator's action was returned as it was).
+        ("gamma", ctypes.c_float),
         # The shared action `a_s`.
         ("values", ctypes.c_float * 32),
         # Stage timestamps.
@@ -647,7 +651,7 @@ class AssistReply(Message):
     @staticmethod
     def type_name() -> str:
         """The iceoryx2 type name: a change of layout bumps its version."""
-        return "teleop.AssistReply.v1"
+        return "teleop.AssistReply.v2"
 
 
 class CommandReceipt(Message):
@@ -1112,7 +1116,7 @@ SERVICES: Dict[str, ServiceSpec] = {
         ),
         ServiceSpec(
             name="teleop/assist_reply",
-            type_name="teleop.AssistReply.v1",
+            type_name="teleop.AssistReply.v2",
             message=AssistReply,
             publisher="assist",
             co_publishers=(),
@@ -1529,7 +1533,7 @@ RUST_LAYOUTS: Dict[str, Tuple[int, int, Dict[str, Tuple[int, str]]]] = {
         "len": (16, "u32"),
         "status": (20, "u32"),
         "denoise_steps": (24, "u32"),
-        "_reserved": (28, "u32"),
+        "gamma": (28, "f32"),
         "values": (32, "[f32; 32]"),
         "stamps": (160, "StageStamps"),
     }),

@@ -2,7 +2,9 @@
 //! 0.5, 0.75 and 1, and one autonomous sample; batch 1, one thread, on an
 //! untrained network with the gripper pick-and-place dimensions (27 / 8),
 //! plus gamma 1 with the hand articulated (32 / 28) and the hand
-//! pick-and-place (24 / 28) dimensions.
+//! pick-and-place (24 / 28) dimensions; and the few-step DDIM sampler
+//! (1, 2, 4 evaluations) at gamma 0.5 and 1, allocation-free, against
+//! DDPM's allocation-free sample at the same gammas.
 
 use std::hint::black_box;
 
@@ -10,7 +12,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use shared_types::TaskId;
-use teleop_agent::{Agent, AgentMeta, Normalizer, TrainingSummary, Weights};
+use teleop_agent::{Agent, AgentMeta, Normalizer, Sampler, TrainingSummary, Weights};
 
 fn make_agent(task: TaskId, horizon: usize) -> Agent {
     let spec = task.spec();
@@ -63,6 +65,29 @@ fn bench(c: &mut Criterion) {
             )
         })
     });
+    let mut few = agent.clone();
+    for sampler in [
+        Sampler::Ddpm,
+        Sampler::Ddim { steps: 1 },
+        Sampler::Ddim { steps: 2 },
+        Sampler::Ddim { steps: 4 },
+    ] {
+        few.set_sampler(sampler);
+        for gamma in [0.5f32, 1.0] {
+            g.bench_function(format!("{}_gamma_{gamma}_no_alloc", sampler.label()), |b| {
+                b.iter(|| {
+                    few.shared_into(
+                        black_box(&state),
+                        black_box(&human),
+                        gamma,
+                        &mut rng,
+                        &mut scratch,
+                        &mut out,
+                    )
+                })
+            });
+        }
+    }
     let chunked = make_agent(TaskId::GripperPickPlace, 8);
     g.bench_function("chunk_8_shared_gamma_1.0", |b| {
         b.iter(|| chunked.shared(black_box(&state), black_box(&human), 1.0, &mut rng))

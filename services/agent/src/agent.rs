@@ -14,6 +14,9 @@
 //! no allocation per denoising step; the `_into` variants allocate nothing at
 //! all).
 //!
+//! The reverse process is DDPM unless [`Agent::set_sampler`] picks the
+//! few-step deterministic DDIM pass ([`crate::sampler`]).
+//!
 //! Two options look beyond one tick ([`AgentMeta`]): conditioning on the
 //! previous command (`previous_action`: the state is `[s, a_prev]`, built
 //! with [`crate::PreviousCommand`]), and action chunking
@@ -26,6 +29,7 @@ use rand_distr::StandardNormal;
 use crate::AgentError;
 use crate::model::{FastNet, FastScratch, Weights};
 use crate::normalize::Normalizer;
+use crate::sampler::{Sampler, ddim_step};
 use crate::schedule::NoiseSchedule;
 
 /// Bound (normalised units) the human action is clamped to before forward
@@ -53,6 +57,10 @@ pub struct TrainingSummary {
     /// to measure on them (empty for synthetic data and older models).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub episode_seeds: Vec<u64>,
+    /// How the training pairs fit the trained model ([`crate::fit`]);
+    /// `None` in models from before it (adaptive gamma refuses them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fit: Option<crate::fit::FitCalibration>,
 }
 
 /// Everything about an agent besides its weights.
@@ -133,6 +141,7 @@ pub struct Agent {
     sqrt_ab: Vec<f32>,
     /// `sqrt(1 - alpha_bar_k)`.
     sqrt_one_minus_ab: Vec<f32>,
+    sampler: Sampler,
 }
 
 /// Working memory for [`Agent::shared_into`] / [`Agent::autonomous_into`].
@@ -185,6 +194,9 @@ impl Agent {
         if meta.steps == 0 || meta.action_dim == 0 {
             return bad("an agent needs at least one step and one action dimension".into());
         }
+        if let Some(fit) = &meta.training.fit {
+            fit.validate().map_err(AgentError::Data)?;
+        }
         let schedule = NoiseSchedule::sigmoid(meta.steps, meta.beta_min, meta.beta_max);
         if schedule.alpha_bars.iter().any(|&a| !(a > 0.0 && a < 1.0)) {
             return bad(format!(
@@ -224,7 +236,74 @@ impl Agent {
             sigma,
             sqrt_ab,
             sqrt_one_minus_ab,
+            sampler: Sampler::Ddpm,
         })
+    }
+
+    /// The reverse process the samplers run (DDPM unless set).
+    pub fn sampler(&self) -> Sampler {
+        self.sampler
+    }
+
+    /// Runs `sampler` from now on (the model file does not record it: the
+    /// same network serves both).
+    pub fn set_sampler(&mut self, sampler: Sampler) {
+        self.sampler = sampler;
+    }
+
+    /// The diffusion step of the fit measure ([`crate::fit::FIT_GAMMA`]).
+    pub fn fit_step(&self) -> usize {
+        self.schedule.step_for_gamma(crate::fit::FIT_GAMMA)
+    }
+
+    /// Records `calibration` as the model's fit of its training pairs.
+    pub fn set_fit_calibration(&mut self, calibration: crate::fit::FitCalibration) {
+        self.meta.training.fit = Some(calibration);
+    }
+
+    /// The fit distance of `human_action` at `state` ([`crate::fit`]) at
+    /// diffusion step `k`; None for inputs of the wrong length or not
+    /// finite. Allocates nothing.
+    pub fn fit_distance_into(
+        &self,
+        state: &[f32],
+        human_action: &[f32],
+        k: usize,
+        scratch: &mut Scratch,
+    ) -> Option<f32> {
+        let ad = self.meta.action_dim;
+        if human_action.len() != ad
+            || !human_action.iter().all(|v| v.is_finite())
+            || state.len() != self.meta.condition_dim()
+            || !state.iter().all(|v| v.is_finite())
+            || scratch.x.len() != self.meta.chunk_dim()
+        {
+            return None;
+        }
+        let k = k.min(self.meta.steps - 1);
+        self.state_norm.normalize_into(state, &mut scratch.s);
+        let (first, rest) = scratch.x.split_at_mut(ad);
+        self.action_norm.normalize_into(human_action, first);
+        let mut outside = 0.0f32;
+        for v in first.iter_mut() {
+            let c = v.clamp(-HUMAN_CLIP, HUMAN_CLIP);
+            outside += (*v - c) * (*v - c);
+            *v = c;
+        }
+        for slot in rest.chunks_exact_mut(ad) {
+            slot.copy_from_slice(first);
+        }
+        // x_k = sqrt(ab_k) x exactly, so x_0 - x = -sqrt(1 - ab_k) eps / sqrt(ab_k).
+        let (a, b) = (self.sqrt_ab[k], self.sqrt_one_minus_ab[k]);
+        let Scratch { net, s, x, eps } = scratch;
+        for v in x.iter_mut() {
+            *v *= a;
+        }
+        self.fast.set_state(s, net);
+        self.fast.eval(x, k, net, eps);
+        let moved = (b / a).powi(2) * eps[..ad].iter().map(|e| e * e).sum::<f32>();
+        let d = ((moved + outside) / ad as f32).sqrt();
+        d.is_finite().then_some(d)
     }
 
     /// Metadata.
@@ -413,9 +492,39 @@ impl Agent {
         self.denoise_body(k, rng, scratch);
     }
 
-    /// DDPM reverse steps `k, k-1, ..., 0` on `scratch.x` (normalised).
     #[inline(always)]
     fn denoise_body<R: Rng + ?Sized>(&self, k: usize, rng: &mut R, scratch: &mut Scratch) {
+        match self.sampler {
+            Sampler::Ddpm => self.ddpm(k, rng, scratch),
+            Sampler::Ddim { .. } => self.ddim(k, scratch),
+        }
+    }
+
+    /// DDIM (eta = 0) from `k` in [`Sampler::evaluations`] steps on
+    /// `scratch.x` (normalised); see [`crate::sampler`].
+    #[inline(always)]
+    fn ddim(&self, k: usize, scratch: &mut Scratch) {
+        let Scratch { net, s, x, eps } = scratch;
+        self.fast.set_state(s, net);
+        let n = self.sampler.evaluations(k);
+        for i in 0..n {
+            let t = ddim_step(k, n, i);
+            self.fast.eval(x, t, net, eps);
+            let (a, b) = (self.sqrt_ab[t], self.sqrt_one_minus_ab[t]);
+            let next = (i + 1 < n).then(|| ddim_step(k, n, i + 1));
+            for (v, &e) in x.iter_mut().zip(eps.iter()) {
+                let x0 = (*v - b * e) / a;
+                *v = match next {
+                    Some(t2) => self.sqrt_ab[t2] * x0 + self.sqrt_one_minus_ab[t2] * e,
+                    None => x0,
+                };
+            }
+        }
+    }
+
+    /// DDPM reverse steps `k, k-1, ..., 0` on `scratch.x` (normalised).
+    #[inline(always)]
+    fn ddpm<R: Rng + ?Sized>(&self, k: usize, rng: &mut R, scratch: &mut Scratch) {
         let Scratch { net, s, x, eps } = scratch;
         self.fast.set_state(s, net);
         for t in (0..=k).rev() {

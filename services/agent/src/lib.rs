@@ -9,6 +9,8 @@
 //!   the network are the `teleop-train` crate's, so a process that samples
 //!   (the assist) links no candle.
 //! - [`agent`]: the [`Agent`] and its shared-control and autonomous samplers;
+//!   [`sampler`]: which reverse process (DDPM, few-step DDIM); [`fit`]: how
+//!   well an operator's action fits the agent (adaptive gamma);
 //!   [`previous`]: the previous command an agent may be conditioned on.
 //! - [`mod@file`]: model files (safetensors weights plus JSON metadata).
 //! - [`bc`], [`bc_rnn`], [`bc_file`]: the behaviour-cloning baselines
@@ -22,10 +24,12 @@ pub mod bc;
 pub mod bc_file;
 pub mod bc_rnn;
 pub mod file;
+pub mod fit;
 pub mod model;
 pub mod normalize;
 pub mod policy;
 pub mod previous;
+pub mod sampler;
 pub mod schedule;
 
 use std::path::PathBuf;
@@ -35,10 +39,12 @@ pub use bc::{BcMeta, BcPolicy, BcScratch, BcWeights, blend_into};
 pub use bc_file::{load_bc_any, load_bc_for_rate, load_bc_rnn_for_rate, save_bc, save_bc_rnn};
 pub use bc_rnn::{BcRnnMemory, BcRnnMeta, BcRnnPolicy, BcRnnScratch, BcRnnWeights};
 pub use file::{FORMAT_VERSION, load, load_any, load_for_rate, save};
+pub use fit::{FIT_GAMMA, FitCalibration, adaptive_gamma};
 pub use model::{FastNet, Weights};
 pub use normalize::{NormalizationKind, Normalizer};
 pub use policy::{Policy, load_policy_for_rate};
 pub use previous::PreviousCommand;
+pub use sampler::Sampler;
 pub use schedule::NoiseSchedule;
 
 /// Everything that can go wrong in this crate.

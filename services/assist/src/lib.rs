@@ -15,14 +15,14 @@ use rand_chacha::ChaCha8Rng;
 use shared_types::{AssistReply, AssistRequest, Stage, TaskId, monotonic_ns, services};
 use teleop_agent::{
     Agent, BcPolicy, BcRnnMemory, BcRnnPolicy, BcRnnScratch, BcScratch, PreviousCommand, Scratch,
-    blend_into, sampling_seed,
+    adaptive_gamma, blend_into, sampling_seed,
 };
 use teleop_runtime::ipc::{IpcContext, new_waitset};
 use teleop_runtime::{Throttle, warn_throttled};
 
 mod settings;
 
-pub use settings::{AgentSettings, SharedControl};
+pub use settings::{AgentSettings, GammaMode, SamplerSetting, SharedControl};
 pub use teleop_agent::Policy;
 
 /// [`AssistReply::status`]: `values` holds a valid shared action.
@@ -90,6 +90,18 @@ pub struct AssistStage {
     run_seed: u64,
     mode: AssistMode,
     counters: AssistCounters,
+    adaptive: Option<Adaptive>,
+}
+
+/// Adaptive gamma's thresholds for the stage's agent ([`teleop_agent::fit`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Adaptive {
+    /// The diffusion step the fit is measured at.
+    k: usize,
+    /// The fit distance below which the operator is left alone.
+    low: f32,
+    /// The multiple of `low` at which the agent assists at the ceiling.
+    span: f32,
 }
 
 impl AssistStage {
@@ -131,7 +143,41 @@ impl AssistStage {
             run_seed,
             mode,
             counters: AssistCounters::default(),
+            adaptive: None,
         }
+    }
+
+    /// Applies `[agent]`'s sampler and gamma mode to the stage's policy.
+    /// Adaptive gamma needs a diffusion agent whose file records how its
+    /// training pairs fit it.
+    pub fn configure(&mut self, settings: &AgentSettings) -> Result<()> {
+        self.adaptive = None;
+        let Engine::Diffusion { agent, .. } = &mut self.engine else {
+            if settings.gamma_mode == GammaMode::Adaptive {
+                anyhow::bail!("adaptive gamma needs the diffusion agent, not a BC policy");
+            }
+            return Ok(());
+        };
+        agent.set_sampler(settings.sampler());
+        if settings.gamma_mode == GammaMode::Adaptive {
+            let fit = agent.meta().training.fit.as_ref().context(
+                "adaptive gamma needs a model that records how its training pairs fit it; this one predates it: retrain it (teleop train)",
+            )?;
+            let low = fit.percentile(settings.adaptive_percentile);
+            self.adaptive = Some(Adaptive {
+                k: fit.k,
+                low,
+                span: settings.adaptive_span,
+            });
+            tracing::info!(
+                k = fit.k,
+                low,
+                span = settings.adaptive_span,
+                percentile = settings.adaptive_percentile,
+                "adaptive gamma"
+            );
+        }
+        Ok(())
     }
 
     /// The diffusion agent, if the stage runs one.
@@ -165,6 +211,7 @@ impl AssistStage {
             return None;
         }
         let gamma = request.gamma.clamp(0.0, 1.0);
+        let mut used_gamma = gamma;
         let (sampled, denoise_steps) = match &mut self.engine {
             Engine::Diffusion {
                 agent,
@@ -177,21 +224,42 @@ impl AssistStage {
                     request.tick,
                 ));
                 let state = previous.input(request.state(), request.previous_command());
-                let ok = match (state, self.mode) {
-                    (None, _) => false,
-                    (Some(state), AssistMode::Shared) => agent.shared_into(
-                        state,
-                        request.human_action(),
-                        gamma,
-                        &mut rng,
-                        scratch,
-                        &mut self.out,
-                    ),
-                    (Some(state), AssistMode::Autonomous) => {
-                        agent.autonomous_into(state, &mut rng, scratch, &mut self.out)
+                let human = request.human_action();
+                let sampler = agent.sampler();
+                match (state, self.mode) {
+                    (None, _) => (false, 0),
+                    (Some(state), AssistMode::Shared) => {
+                        // Adaptive: one evaluation to see how well the
+                        // operator's action fits, then assist that much.
+                        let fit = self.adaptive.and_then(|a| {
+                            agent
+                                .fit_distance_into(state, human, a.k, scratch)
+                                .map(|d| adaptive_gamma(gamma, d, a.low, a.span))
+                        });
+                        let spent = u32::from(fit.is_some());
+                        used_gamma = fit.unwrap_or(gamma);
+                        if used_gamma <= 0.0 && fit.is_some() {
+                            // Left alone: the operator's action as it is.
+                            self.out.copy_from_slice(human);
+                            (true, spent)
+                        } else {
+                            let k = agent.schedule().step_for_gamma(used_gamma);
+                            let ok = agent.shared_into(
+                                state,
+                                human,
+                                used_gamma,
+                                &mut rng,
+                                scratch,
+                                &mut self.out,
+                            );
+                            (ok, sampler.evaluations(k) as u32 + spent)
+                        }
                     }
-                };
-                (ok, agent.schedule().step_for_gamma(gamma) as u32 + 1)
+                    (Some(state), AssistMode::Autonomous) => {
+                        let ok = agent.autonomous_into(state, &mut rng, scratch, &mut self.out);
+                        (ok, sampler.evaluations(agent.meta().steps - 1) as u32)
+                    }
+                }
             }
             Engine::Bc {
                 policy,
@@ -234,6 +302,7 @@ impl AssistStage {
             tick: request.tick,
             episode: request.episode,
             denoise_steps,
+            gamma: used_gamma,
             stamps: request.stamps,
             ..AssistReply::default()
         };
@@ -277,7 +346,9 @@ pub fn load_stage(
     seed: u64,
 ) -> Result<AssistStage> {
     let policy = load_policy(settings, task, rate_hz)?;
-    Ok(AssistStage::for_policy(policy, seed, AssistMode::Shared))
+    let mut stage = AssistStage::for_policy(policy, seed, AssistMode::Shared);
+    stage.configure(settings)?;
+    Ok(stage)
 }
 
 /// Loads `agent.model` of `settings` (either kind) for a run of `task` at
@@ -311,6 +382,7 @@ pub fn load_policy(settings: &AgentSettings, task: TaskId, rate_hz: f64) -> Resu
         model = %path.display(),
         kind = policy.kind(),
         mode = settings.mode.name(),
+        sampler = %settings.sampler().label(),
         action_dim = policy.action_dim(),
         "agent loaded"
     );

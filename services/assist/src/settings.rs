@@ -28,6 +28,32 @@ impl SharedControl {
     }
 }
 
+/// The diffusion agent's reverse process (`agent.sampler`; see
+/// [`teleop_agent::sampler`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SamplerSetting {
+    /// Ancestral DDPM from `k`: `k + 1` network evaluations (the paper's).
+    #[default]
+    Ddpm,
+    /// Deterministic DDIM from `k` in `agent.sampler-steps` evaluations.
+    Ddim,
+}
+
+/// How the agent's gamma is set (`agent.gamma-mode`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum GammaMode {
+    /// Every shared action at `agent.gamma` (the slider): the paper's.
+    #[default]
+    Fixed,
+    /// Per tick, up to the slider: the further the operator's action lies
+    /// from what the demonstrations did in this state, the more the agent
+    /// assists ([`teleop_agent::fit`]); an operator acting like the
+    /// demonstrations is left alone. Diffusion agents only.
+    Adaptive,
+}
+
 /// `[agent]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
@@ -51,6 +77,19 @@ pub struct AgentSettings {
     /// write the model, then run the profile with it (human-agent joint
     /// learning from scratch). 0: no bootstrap, the model must exist.
     pub bootstrap_episodes: u64,
+    /// The diffusion agent's reverse process.
+    pub sampler: SamplerSetting,
+    /// DDIM's network evaluations per shared action, 1..=1000 (fewer if
+    /// `k` is smaller).
+    pub sampler_steps: usize,
+    /// Fixed gamma, or adaptive up to `gamma`.
+    pub gamma_mode: GammaMode,
+    /// Adaptive gamma: the percentile (0..100) of the demonstrations' own
+    /// fit distances below which the agent leaves the operator alone.
+    pub adaptive_percentile: f64,
+    /// Adaptive gamma: the fit distance, as a multiple (> 1) of that
+    /// percentile's, at which the agent assists at the full ceiling.
+    pub adaptive_span: f32,
 }
 
 impl Default for AgentSettings {
@@ -61,6 +100,11 @@ impl Default for AgentSettings {
             assist_deadline_ms: 2.0,
             model: None,
             bootstrap_episodes: 0,
+            sampler: SamplerSetting::Ddpm,
+            sampler_steps: 4,
+            gamma_mode: GammaMode::Fixed,
+            adaptive_percentile: 90.0,
+            adaptive_span: 3.0,
         }
     }
 }
@@ -71,8 +115,18 @@ impl AgentSettings {
         std::time::Duration::from_secs_f64(self.assist_deadline_ms / 1000.0)
     }
 
-    /// Checks gamma, the deadline, and that a named model exists or the
-    /// bootstrap will make it.
+    /// The reverse process of `agent.sampler` and `agent.sampler-steps`.
+    pub fn sampler(&self) -> teleop_agent::Sampler {
+        match self.sampler {
+            SamplerSetting::Ddpm => teleop_agent::Sampler::Ddpm,
+            SamplerSetting::Ddim => teleop_agent::Sampler::Ddim {
+                steps: self.sampler_steps,
+            },
+        }
+    }
+
+    /// Checks gamma, the deadline, the sampler's steps, and that a named
+    /// model exists or the bootstrap will make it.
     pub fn validate(&self) -> Result<(), InvalidSetting> {
         let gamma = self.gamma;
         if !shared_types::is_valid_gamma(gamma) {
@@ -86,6 +140,32 @@ impl AgentSettings {
             return Err(InvalidSetting::new(
                 "agent.assist-deadline-ms",
                 format!("{deadline} is outside (0, 10000]"),
+            ));
+        }
+        if !(1..=1000).contains(&self.sampler_steps) {
+            return Err(InvalidSetting::new(
+                "agent.sampler-steps",
+                format!("{} is outside [1, 1000]", self.sampler_steps),
+            ));
+        }
+        let p = self.adaptive_percentile;
+        if !(p.is_finite() && (0.0..=100.0).contains(&p)) {
+            return Err(InvalidSetting::new(
+                "agent.adaptive-percentile",
+                format!("{p} is outside [0, 100]"),
+            ));
+        }
+        let span = self.adaptive_span;
+        if !(span.is_finite() && span > 1.0 && span <= 1000.0) {
+            return Err(InvalidSetting::new(
+                "agent.adaptive-span",
+                format!("{span} is outside (1, 1000]"),
+            ));
+        }
+        if self.gamma_mode == GammaMode::Adaptive && self.mode != SharedControl::Diffusion {
+            return Err(InvalidSetting::new(
+                "agent.gamma-mode",
+                "adaptive gamma needs agent.mode = \"diffusion\" (it measures the operator's action with the diffusion agent)",
             ));
         }
         // A named model is loaded by the assist process even at gamma 0,

@@ -34,6 +34,10 @@ pub struct FidelityArgs {
     /// Seed of the sampler's noise and of the corruption.
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub seed: u64,
+    /// The reverse process in this many network evaluations (deterministic
+    /// DDIM) instead of DDPM's `k + 1`.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..=1000))]
+    pub ddim_steps: Option<u16>,
     /// Measure a model that records no training seeds anyway.
     #[arg(long)]
     pub allow_unrecorded_seeds: bool,
@@ -59,10 +63,16 @@ pub fn main(args: FidelityArgs) -> Result<()> {
         bail!("{} holds no episode", args.dataset.display());
     };
     let task = TaskId::parse(&first.meta.task).map_err(anyhow::Error::msg)?;
-    let agent = teleop_agent::load_for_rate(&args.model, task, first.meta.rate_hz)
+    let mut agent = teleop_agent::load_for_rate(&args.model, task, first.meta.rate_hz)
         .with_context(|| format!("loading {}", args.model.display()))?;
+    if let Some(steps) = args.ddim_steps {
+        agent.set_sampler(teleop_agent::Sampler::Ddim {
+            steps: usize::from(steps),
+        });
+    }
+    let sampler = agent.sampler().label();
     eprintln!(
-        "teleop fidelity: {} episodes of {} at {} Hz, {} gammas",
+        "teleop fidelity: {} episodes of {} at {} Hz, {} gammas, sampler {sampler}",
         records.len(),
         task.spec().name,
         first.meta.rate_hz,
@@ -86,6 +96,7 @@ pub fn main(args: FidelityArgs) -> Result<()> {
             "episodes": records.len(),
             "noisy_rate": args.noisy_rate,
             "seed": args.seed,
+            "sampler": sampler,
             "rows": rows,
         });
         for (name, text) in [

@@ -136,7 +136,9 @@ impl InProcessGroup {
                 AssistMode::Autonomous
             }
         };
-        self.assist = Some(AssistStage::for_policy(policy, self.profile.seed, mode));
+        let mut assist = AssistStage::for_policy(policy, self.profile.seed, mode);
+        assist.configure(&self.profile.agent)?;
+        self.assist = Some(assist);
         Ok(self)
     }
 

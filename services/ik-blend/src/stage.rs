@@ -11,8 +11,8 @@
 //! solve dominates), not counting the wait for the agent.
 
 use shared_types::{
-    AssistReply, AssistRequest, Command, ControlUpdate, HumanAction, Observation, OperatorInput,
-    TaskId,
+    AssistReply, AssistRequest, Command, CommandSource, ControlUpdate, HumanAction, Observation,
+    OperatorInput, TaskId,
 };
 use teleop_kinematics::panda::DOF;
 use teleop_runtime::{Throttle, warn_throttled};
@@ -292,9 +292,8 @@ impl IkBlendStage {
             .pending
             .take()
             .expect("on_reply follows on_input for the same tick");
-        let shared = reply
-            .filter(|r| r.tick == p.tick && r.status == 0)
-            .map(|r| r.action());
+        let reply = reply.filter(|r| r.tick == p.tick && r.status == 0);
+        let shared = reply.map(|r| r.action());
         let mut values = [0.0f32; HAND_ACTION_DIM];
         let (source, flags) = match (&mut self.pipeline, &p.human) {
             (Pipeline::Arm(ik), PendingHuman::Arm(arm, human)) => {
@@ -309,11 +308,19 @@ impl IkBlendStage {
             }
             _ => unreachable!("a stage's pending tick is of its own robot"),
         };
+        // A shared action was made at the reply's gamma (the agent's own
+        // choice with adaptive gamma); anything else at the ceiling.
+        let gamma = match reply {
+            Some(r) if source == CommandSource::Shared && shared_types::is_valid_gamma(r.gamma) => {
+                r.gamma.min(self.gamma)
+            }
+            _ => self.gamma,
+        };
         let mut command = Command {
             tick: p.tick,
             episode: p.episode,
             source: source as u32,
-            gamma: self.gamma,
+            gamma,
             flags,
             ..Command::default()
         };

@@ -247,6 +247,7 @@ impl TrainingPairs {
             final_loss: losses.last().copied().unwrap_or(f32::NAN),
             rate_hz: self.rate_hz,
             episode_seeds: self.episode_seeds.clone(),
+            fit: None,
         }
     }
 
@@ -609,12 +610,37 @@ pub fn train_runs(
         horizon,
         previous_action: config.previous_action,
     };
-    let agent = Agent::new(meta, weights, state_norm, action_norm)?;
+    let mut agent = Agent::new(meta, weights, state_norm, action_norm)?;
+    if let Some(fit) = fit_calibration(&agent, pairs) {
+        agent.set_fit_calibration(fit);
+    }
     Ok(TrainedAgent {
         agent,
         epoch_losses,
         elapsed: start.elapsed(),
     })
+}
+
+/// The pairs measured for the fit calibration at most: evenly spaced
+/// through the data, a second or so on these machines.
+const FIT_PAIRS: usize = 20_000;
+
+/// How `pairs` (raw, as trained on) fit the trained `agent`
+/// ([`teleop_agent::fit`]), over at most [`FIT_PAIRS`] of them.
+fn fit_calibration(agent: &Agent, pairs: &TrainingPairs) -> Option<teleop_agent::FitCalibration> {
+    let (n, sd, ad) = (pairs.len(), pairs.state_dim, pairs.action_dim);
+    let stride = n.div_ceil(FIT_PAIRS).max(1);
+    let k = agent.fit_step();
+    let mut scratch = agent.scratch();
+    let mut distances: Vec<f32> = (0..n)
+        .step_by(stride)
+        .filter_map(|i| {
+            let state = &pairs.states[i * sd..(i + 1) * sd];
+            let action = &pairs.actions[i * ad..(i + 1) * ad];
+            agent.fit_distance_into(state, action, k, &mut scratch)
+        })
+        .collect();
+    teleop_agent::FitCalibration::from_distances(k, &mut distances)
 }
 
 /// For each of `n` pairs, the end (exclusive) of the run it is in; an

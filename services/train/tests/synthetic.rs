@@ -186,3 +186,88 @@ fn same_seed_gives_identical_weights() {
     let c = train(&p, &TrainConfig { seed: 6, ..cfg }, |_, _, _| {}).unwrap();
     assert_ne!(a.agent.weights(), c.agent.weights());
 }
+
+/// The trained agent with the few-step deterministic sampler.
+fn ddim(steps: usize) -> teleop_agent::Agent {
+    let mut agent = trained().agent.clone();
+    agent.set_sampler(teleop_agent::Sampler::Ddim { steps });
+    agent
+}
+
+#[test]
+fn few_step_ddim_finds_both_modes_from_noise() {
+    let agent = ddim(4);
+    let mut rng = ChaCha8Rng::seed_from_u64(98);
+    let n = 400;
+    let (mut hi, mut lo) = (0, 0);
+    for _ in 0..n {
+        let a = agent.autonomous(&STATE, &mut rng).expect("finite sample");
+        if dist(&a, [MODE, MODE]) < 0.3 {
+            hi += 1;
+        } else if dist(&a, [-MODE, -MODE]) < 0.3 {
+            lo += 1;
+        }
+    }
+    eprintln!("ddim-4 autonomous: {hi} near +mode, {lo} near -mode of {n}");
+    assert!(hi * 5 >= n && lo * 5 >= n, "+mode {hi}, -mode {lo} of {n}");
+    // Four evaluations from pure noise blur a little more than DDPM's 50
+    // (measured: 354 of 400 on a mode, DDPM's between-modes share < 10%).
+    assert!(
+        (hi + lo) * 10 >= n * 8,
+        "{} of {n} off both modes",
+        n - hi - lo
+    );
+}
+
+#[test]
+fn few_step_ddim_pulls_the_human_action_to_the_nearer_mode_as_ddpm_does() {
+    let human = [0.45, 0.5];
+    let start = dist(&human, [MODE, MODE]);
+    for steps in [1, 2, 4] {
+        let agent = ddim(steps);
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let n = 200;
+        let closer = (0..n)
+            .filter(|_| {
+                let a = agent.shared(&STATE, &human, 0.5, &mut rng).expect("finite");
+                dist(&a, [MODE, MODE]) < start
+            })
+            .count();
+        eprintln!("ddim-{steps} shared gamma 0.5: {closer}/{n} closer to the mode");
+        assert!(
+            closer * 10 >= n * 7,
+            "ddim-{steps}: only {closer}/{n} closer"
+        );
+    }
+}
+
+#[test]
+fn a_trained_model_records_its_fit_and_adaptive_gamma_tells_on_mode_from_off_mode() {
+    let agent = &trained().agent;
+    let fit = agent.meta().training.fit.as_ref().expect("a fit calibration");
+    assert_eq!(fit.k, agent.fit_step());
+    assert_eq!(fit.pairs, 1024);
+    let mut scratch = agent.scratch();
+    let d = |a: [f32; 2], scratch: &mut teleop_agent::Scratch| {
+        agent
+            .fit_distance_into(&STATE, &a, fit.k, scratch)
+            .expect("finite")
+    };
+    let low = fit.percentile(90.0);
+    // An action like the demonstrations' (either mode) fits; one off both
+    // does not. (The exact midpoint of two symmetric modes reads as
+    // fitting: the smoothed density's gradient vanishes there, 0.03
+    // against a p90 of 0.05 here. A measure of the gradient cannot see a
+    // saddle; see teleop_agent::fit.)
+    let on = [d([MODE, MODE], &mut scratch), d([-MODE, -MODE], &mut scratch)];
+    let off = [d([MODE, -MODE], &mut scratch), d([-MODE, MODE], &mut scratch)];
+    eprintln!("fit: p90 {low}, on-mode {on:?}, off-mode {off:?}");
+    for v in on {
+        assert!(v <= low, "on-mode distance {v} above p90 {low}");
+        assert_eq!(teleop_agent::adaptive_gamma(0.75, v, low, 3.0), 0.0);
+    }
+    for v in off {
+        assert!(v > 3.0 * low, "off-mode distance {v} not above 3 x p90 {low}");
+        assert_eq!(teleop_agent::adaptive_gamma(0.75, v, low, 3.0), 0.75);
+    }
+}
