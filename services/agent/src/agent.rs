@@ -6,11 +6,14 @@
 //! `a_{k-1} = (a_k - beta_k / sqrt(1 - alpha_bar_k) eps_theta) / sqrt(1 - beta_k) + sigma_k z`
 //! with `sigma_k^2` the posterior variance (diffusers' "fixed small"), and no
 //! noise at the last step. For `k > 0` the normalised human action is first
-//! clamped to `[-1, 1]` ([`HUMAN_CLIP`], the normalisation bounds): the
-//! network has never seen actions outside them. The result is denormalised
-//! but not clipped, and at `k = 0` (`gamma < 1 / (K - 1)`, e.g. 0) nothing is
-//! clamped: the shared action stays the human's, even outside the training
-//! range. All sampling runs on [`FastNet`] (plain f32, one thread,
+//! clamped to `[-3, 3]` ([`HUMAN_CLIP`], three times the normalisation
+//! bounds, [`Agent::set_human_clip`] to change it): clamping it to the
+//! bounds themselves, where the network's training data lie, shrank a weak
+//! operator's large moves and cost the unskilled surrogate most of its
+//! successes at gamma 0.25 (12% against 47% at 3, on tuning seeds; issue
+//! 32). The result is denormalised but not clipped, and at `k = 0` (`gamma
+//! < 1 / (K - 1)`, e.g. 0) nothing is clamped: the shared action stays the
+//! human's, even outside the training range. All sampling runs on [`FastNet`] (plain f32, one thread,
 //! no allocation per denoising step; the `_into` variants allocate nothing at
 //! all).
 //!
@@ -33,8 +36,8 @@ use crate::sampler::{Sampler, ddim_step};
 use crate::schedule::NoiseSchedule;
 
 /// Bound (normalised units) the human action is clamped to before forward
-/// diffusion when `k > 0`.
-pub const HUMAN_CLIP: f32 = 1.0;
+/// diffusion when `k > 0`, unless [`Agent::set_human_clip`] says otherwise.
+pub const HUMAN_CLIP: f32 = 3.0;
 
 /// What the training data was.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -142,6 +145,7 @@ pub struct Agent {
     /// `sqrt(1 - alpha_bar_k)`.
     sqrt_one_minus_ab: Vec<f32>,
     sampler: Sampler,
+    human_clip: f32,
 }
 
 /// Working memory for [`Agent::shared_into`] / [`Agent::autonomous_into`].
@@ -237,7 +241,22 @@ impl Agent {
             sqrt_ab,
             sqrt_one_minus_ab,
             sampler: Sampler::Ddpm,
+            human_clip: HUMAN_CLIP,
         })
+    }
+
+    /// The bound (normalised units, > 0) the human action is clamped to
+    /// before forward diffusion; [`HUMAN_CLIP`] unless set.
+    pub fn human_clip(&self) -> f32 {
+        self.human_clip
+    }
+
+    /// Clamps the human action to `bound` (normalised units) before forward
+    /// diffusion; a non-finite or non-positive bound leaves it as it is.
+    pub fn set_human_clip(&mut self, bound: f32) {
+        if bound.is_finite() && bound > 0.0 {
+            self.human_clip = bound;
+        }
     }
 
     /// The reverse process the samplers run (DDPM unless set).
@@ -402,8 +421,9 @@ impl Agent {
             // bounds; a larger a_h (e.g. ik-blend catching up with a hand
             // the robot no longer follows) would start the reverse process
             // where eps_theta is an extrapolation.
+            let c = self.human_clip;
             for v in first.iter_mut() {
-                *v = v.clamp(-HUMAN_CLIP, HUMAN_CLIP);
+                *v = v.clamp(-c, c);
             }
         }
         // A chunk's later actions are the human's held: the operator's

@@ -34,7 +34,7 @@ pub mod schedule;
 
 use std::path::PathBuf;
 
-pub use agent::{Agent, AgentMeta, Scratch, TrainingSummary};
+pub use agent::{Agent, AgentMeta, HUMAN_CLIP, Scratch, TrainingSummary};
 pub use bc::{BcMeta, BcPolicy, BcScratch, BcWeights, blend_into};
 pub use bc_file::{load_bc_any, load_bc_for_rate, load_bc_rnn_for_rate, save_bc, save_bc_rnn};
 pub use bc_rnn::{BcRnnMemory, BcRnnMeta, BcRnnPolicy, BcRnnScratch, BcRnnWeights};

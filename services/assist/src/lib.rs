@@ -159,6 +159,7 @@ impl AssistStage {
             return Ok(());
         };
         agent.set_sampler(settings.sampler());
+        agent.set_human_clip(settings.human_clip);
         if settings.gamma_mode == GammaMode::Adaptive {
             let fit = agent.meta().training.fit.as_ref().context(
                 "adaptive gamma needs a model that records how its training pairs fit it; this one predates it: retrain it (teleop train)",

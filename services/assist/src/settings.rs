@@ -82,6 +82,11 @@ pub struct AgentSettings {
     /// DDIM's network evaluations per shared action, 1..=1000 (fewer if
     /// `k` is smaller).
     pub sampler_steps: usize,
+    /// The bound (normalised units) the operator's action is clamped to
+    /// before forward diffusion, (0, 1000]: 1 is the normalisation range
+    /// the network was trained on; the default, 3, was chosen on tuning
+    /// seeds ([`teleop_agent::HUMAN_CLIP`]).
+    pub human_clip: f32,
     /// Fixed gamma, or adaptive up to `gamma`.
     pub gamma_mode: GammaMode,
     /// Adaptive gamma: the percentile (0..100) of the demonstrations' own
@@ -102,9 +107,10 @@ impl Default for AgentSettings {
             bootstrap_episodes: 0,
             sampler: SamplerSetting::Ddpm,
             sampler_steps: 4,
+            human_clip: teleop_agent::HUMAN_CLIP,
             gamma_mode: GammaMode::Fixed,
-            adaptive_percentile: 90.0,
-            adaptive_span: 3.0,
+            adaptive_percentile: 75.0,
+            adaptive_span: 2.0,
         }
     }
 }
@@ -146,6 +152,13 @@ impl AgentSettings {
             return Err(InvalidSetting::new(
                 "agent.sampler-steps",
                 format!("{} is outside [1, 1000]", self.sampler_steps),
+            ));
+        }
+        let clip = self.human_clip;
+        if !(clip.is_finite() && clip > 0.0 && clip <= 1000.0) {
+            return Err(InvalidSetting::new(
+                "agent.human-clip",
+                format!("{clip} is outside (0, 1000]"),
             ));
         }
         let p = self.adaptive_percentile;
