@@ -244,7 +244,12 @@ fn few_step_ddim_pulls_the_human_action_to_the_nearer_mode_as_ddpm_does() {
 #[test]
 fn a_trained_model_records_its_fit_and_adaptive_gamma_tells_on_mode_from_off_mode() {
     let agent = &trained().agent;
-    let fit = agent.meta().training.fit.as_ref().expect("a fit calibration");
+    let fit = agent
+        .meta()
+        .training
+        .fit
+        .as_ref()
+        .expect("a fit calibration");
     assert_eq!(fit.k, agent.fit_step());
     assert_eq!(fit.pairs, 1024);
     let mut scratch = agent.scratch();
@@ -259,15 +264,24 @@ fn a_trained_model_records_its_fit_and_adaptive_gamma_tells_on_mode_from_off_mod
     // fitting: the smoothed density's gradient vanishes there, 0.03
     // against a p90 of 0.05 here. A measure of the gradient cannot see a
     // saddle; see teleop_agent::fit.)
-    let on = [d([MODE, MODE], &mut scratch), d([-MODE, -MODE], &mut scratch)];
-    let off = [d([MODE, -MODE], &mut scratch), d([-MODE, MODE], &mut scratch)];
+    let on = [
+        d([MODE, MODE], &mut scratch),
+        d([-MODE, -MODE], &mut scratch),
+    ];
+    let off = [
+        d([MODE, -MODE], &mut scratch),
+        d([-MODE, MODE], &mut scratch),
+    ];
     eprintln!("fit: p90 {low}, on-mode {on:?}, off-mode {off:?}");
     for v in on {
         assert!(v <= low, "on-mode distance {v} above p90 {low}");
         assert_eq!(teleop_agent::adaptive_gamma(0.75, v, low, 3.0), 0.0);
     }
     for v in off {
-        assert!(v > 3.0 * low, "off-mode distance {v} not above 3 x p90 {low}");
+        assert!(
+            v > 3.0 * low,
+            "off-mode distance {v} not above 3 x p90 {low}"
+        );
         assert_eq!(teleop_agent::adaptive_gamma(0.75, v, low, 3.0), 0.75);
     }
 }
