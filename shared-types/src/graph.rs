@@ -544,7 +544,12 @@ static SPECS: [ServiceSpec; 18] = [
         publisher: Role::IkBlend,
         notifies: true,
         co_publishers: &[],
-        subscribers: &[sub(Role::Assist, 8, true, OnDemand)],
+        // `teleop set-gamma` confirms a new ceiling by the requests made at
+        // it: with adaptive gamma a command's gamma is the agent's choice.
+        subscribers: &[
+            sub(Role::Assist, 8, true, OnDemand),
+            sub(Role::SetGamma, 16, true, Later),
+        ],
     },
     ServiceSpec {
         id: ServiceId::AssistReply,

@@ -301,17 +301,7 @@ impl Agent {
         }
         let k = k.min(self.meta.steps - 1);
         self.state_norm.normalize_into(state, &mut scratch.s);
-        let (first, rest) = scratch.x.split_at_mut(ad);
-        self.action_norm.normalize_into(human_action, first);
-        let mut outside = 0.0f32;
-        for v in first.iter_mut() {
-            let c = v.clamp(-HUMAN_CLIP, HUMAN_CLIP);
-            outside += (*v - c) * (*v - c);
-            *v = c;
-        }
-        for slot in rest.chunks_exact_mut(ad) {
-            slot.copy_from_slice(first);
-        }
+        let outside = self.load_human(human_action, true, &mut scratch.x);
         // x_k = sqrt(ab_k) x exactly, so x_0 - x = -sqrt(1 - ab_k) eps / sqrt(ab_k).
         let (a, b) = (self.sqrt_ab[k], self.sqrt_one_minus_ab[k]);
         let Scratch { net, s, x, eps } = scratch;
@@ -385,8 +375,8 @@ impl Agent {
             .then_some(out)
     }
 
-    /// Autonomous action for `state`: DDPM sampling from pure noise at
-    /// `k = K - 1`. `None` as for [`Self::shared`].
+    /// Autonomous action for `state`: the sampler's reverse process from
+    /// pure noise at `k = K - 1`. `None` as for [`Self::shared`].
     pub fn autonomous<R: Rng + ?Sized>(&self, state: &[f32], rng: &mut R) -> Option<Vec<f32>> {
         let mut scratch = self.scratch();
         let mut out = vec![0.0; self.meta.action_dim];
@@ -413,26 +403,33 @@ impl Agent {
             return false;
         }
         let k = self.schedule.step_for_gamma(gamma);
+        self.load_human(human_action, k > 0, &mut scratch.x);
+        self.forward_diffuse(&mut scratch.x, k, rng);
+        self.finish(k, rng, scratch, out)
+    }
+
+    /// Writes the normalised `human_action` into the chunk `x`, clamped to
+    /// [`Self::human_clip`] when `clamp` (far beyond the normalisation
+    /// bounds the network's `eps_theta` is an extrapolation), and held
+    /// across the chunk's later actions (the operator's intent as far as
+    /// this tick shows it). Returns the squared distance the clamp removed.
+    fn load_human(&self, human_action: &[f32], clamp: bool, x: &mut [f32]) -> f32 {
         let ad = self.meta.action_dim;
-        let (first, rest) = scratch.x.split_at_mut(ad);
+        let (first, rest) = x.split_at_mut(ad);
         self.action_norm.normalize_into(human_action, first);
-        if k > 0 {
-            // The network only knows actions inside the normalisation
-            // bounds; a larger a_h (e.g. ik-blend catching up with a hand
-            // the robot no longer follows) would start the reverse process
-            // where eps_theta is an extrapolation.
+        let mut removed = 0.0f32;
+        if clamp {
             let c = self.human_clip;
             for v in first.iter_mut() {
-                *v = v.clamp(-c, c);
+                let clamped = v.clamp(-c, c);
+                removed += (*v - clamped) * (*v - clamped);
+                *v = clamped;
             }
         }
-        // A chunk's later actions are the human's held: the operator's
-        // intent as far as this tick shows it.
         for slot in rest.chunks_exact_mut(ad) {
             slot.copy_from_slice(first);
         }
-        self.forward_diffuse(&mut scratch.x, k, rng);
-        self.finish(k, rng, scratch, out)
+        removed
     }
 
     /// Forward diffusion in place on a normalised action:

@@ -7,8 +7,9 @@
 //! network's noise estimate `eps = eps_theta(x_k, k, s)`, Tweedie's
 //! denoised action is `x_0 = (x_k - sqrt(1 - ab_k) eps) / sqrt(ab_k)` and
 //! the distance is the RMS of `x_0 - x` over the action's dimensions, plus
-//! how far `x` lay outside the normalisation bounds (the part the network
-//! never saw). It is about the gradient of the data's log-density at the
+//! how far `x` lay beyond the clamp the assist applies before diffusing it
+//! ([`crate::Agent::human_clip`], 3 times the normalisation bounds: the part
+//! the assist does not pass to the network either). It is about the gradient of the data's log-density at the
 //! action, smoothed at level `k`: small where demonstrations put actions
 //! like it (whichever of several ways of doing the task it follows), large
 //! off them. One network evaluation, deterministic. Its blind spot: where
@@ -39,7 +40,7 @@ pub struct FitCalibration {
 impl FitCalibration {
     /// The calibration of `distances` (finite ones) at step `k`; None when
     /// none is finite.
-    pub fn from_distances(k: usize, distances: &mut [f32]) -> Option<Self> {
+    pub fn from_distances(k: usize, distances: &[f32]) -> Option<Self> {
         let mut d: Vec<f32> = distances
             .iter()
             .copied()
@@ -89,12 +90,17 @@ impl FitCalibration {
 /// slider) scaled by how far `distance` lies past the demonstrations'
 /// `low` percentile, reaching the ceiling at `span` times it.
 pub fn adaptive_gamma(ceiling: f32, distance: f32, low: f32, span: f32) -> f32 {
+    let ceiling = if ceiling.is_finite() {
+        ceiling.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     if !distance.is_finite() {
         return ceiling;
     }
     let high = low * span.max(1.0 + 1e-3);
     let ramp = ((distance - low) / (high - low).max(1e-9)).clamp(0.0, 1.0);
-    ceiling.clamp(0.0, 1.0) * ramp
+    ceiling * ramp
 }
 
 #[cfg(test)]
@@ -103,13 +109,13 @@ mod tests {
 
     #[test]
     fn percentiles_of_a_uniform_sample() {
-        let mut d: Vec<f32> = (0..1001).map(|i| i as f32 / 1000.0).collect();
-        let c = FitCalibration::from_distances(9, &mut d).expect("finite");
+        let d: Vec<f32> = (0..1001).map(|i| i as f32 / 1000.0).collect();
+        let c = FitCalibration::from_distances(9, &d).expect("finite");
         assert!(c.validate().is_ok());
         assert!((c.percentile(50.0) - 0.5).abs() < 1e-6);
         assert!((c.percentile(90.5) - 0.905).abs() < 1e-3);
         assert_eq!(c.percentile(200.0), 1.0);
-        assert!(FitCalibration::from_distances(9, &mut [f32::NAN]).is_none());
+        assert!(FitCalibration::from_distances(9, &[f32::NAN]).is_none());
     }
 
     #[test]
@@ -120,5 +126,6 @@ mod tests {
         assert_eq!(adaptive_gamma(0.5, 0.6, 0.2, 3.0), 0.5);
         assert_eq!(adaptive_gamma(0.5, 9.0, 0.2, 3.0), 0.5);
         assert_eq!(adaptive_gamma(0.75, f32::NAN, 0.2, 3.0), 0.75);
+        assert_eq!(adaptive_gamma(f32::NAN, 9.0, 0.2, 3.0), 0.0);
     }
 }

@@ -211,7 +211,12 @@ impl AssistStage {
             self.counters.expired += 1;
             return None;
         }
-        let gamma = request.gamma.clamp(0.0, 1.0);
+        // A gamma that is not a number from the wire means no assistance.
+        let gamma = if request.gamma.is_finite() {
+            request.gamma.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         let mut used_gamma = gamma;
         let (sampled, denoise_steps) = match &mut self.engine {
             Engine::Diffusion {

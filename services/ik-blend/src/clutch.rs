@@ -57,14 +57,16 @@ impl Clutch {
 
     /// The hand's displacement and turn since the previous input,
     /// remembering this pose for the next call. None on the first input,
-    /// on a new episode, after a tick gap and on a tracking jump.
+    /// on a new episode, after a tick gap and on a tracking jump. A `turn`
+    /// of None (orientation mapped absolutely) is no turn and no turn jump.
     pub(crate) fn motion(
         &mut self,
         episode: u64,
         tick: u64,
         hand: Vector3<f64>,
-        turn: UnitQuaternion<f64>,
+        turn: Option<UnitQuaternion<f64>>,
     ) -> Motion {
+        let turn = turn.unwrap_or_else(UnitQuaternion::identity);
         // Only the motion between consecutive ticks of one episode counts:
         // after a gap (a missed tick, a restarted operator whose hand
         // starts elsewhere) the mapping re-clutches.

@@ -102,7 +102,10 @@ impl HandActionSolver {
             input.episode,
             input.tick,
             operator.translation.vector,
-            operator.rotation,
+            self.retargeting
+                .orientation
+                .tracks_turns()
+                .then_some(operator.rotation),
         );
         let rotation = self.retargeting.orientation.target(
             hand.wrist.rotation,

@@ -46,6 +46,11 @@ pub enum OrientationMapping {
 }
 
 impl OrientationMapping {
+    /// Whether the hand's turns matter (relative), so the clutch tracks them.
+    pub(crate) fn tracks_turns(self) -> bool {
+        self == Self::Relative
+    }
+
     /// The TCP target orientation from the measured one, the hand's
     /// orientation and its turn since the previous tick.
     pub(crate) fn target(
@@ -119,7 +124,7 @@ pub struct HumanActionOutput {
     pub valid: bool,
 }
 
-/// Operator input -> `a_h`, relative to the hand position of the previous input
+/// Operator input -> `a_h`, relative to the hand pose of the previous input
 /// (see the module docs). Keeps that pose between calls: feed it every
 /// input of a run, in order.
 #[derive(Debug, Clone)]
@@ -172,7 +177,10 @@ impl HumanActionSolver {
             input.episode,
             input.tick,
             hand.translation.vector,
-            hand.rotation,
+            self.retargeting
+                .orientation
+                .tracks_turns()
+                .then_some(hand.rotation),
         );
         let tcp = forward_kinematics(&seed);
         let rotation =

@@ -32,11 +32,12 @@ pub fn pending_model(profile: &Profile) -> Option<&Path> {
 }
 
 /// Checks the profile's model before anything starts: the right task, its
-/// dimensions, and the control rate it was trained at (a clear error here
-/// rather than an assist process that dies at start).
+/// dimensions, the control rate it was trained at, and what `[agent]`
+/// asks of it (adaptive gamma needs its fit calibration): a clear error
+/// here rather than an assist process that dies at start.
 pub fn check_model(profile: &Profile) -> Result<()> {
     if let Some(model) = &profile.agent.model {
-        teleop_profile::stages::policy(profile).with_context(|| {
+        teleop_profile::stages::assist(profile).with_context(|| {
             format!(
                 "checking the agent model (`agent.model`) {}",
                 model.display()

@@ -33,14 +33,16 @@ fn outbox_to_group<T: std::fmt::Debug + Copy + iceoryx2::prelude::ZeroCopySend +
 const SET_GAMMA_CONFIRM: Duration = Duration::from_secs(2);
 
 /// `teleop set-gamma`: publishes the new gamma to the group running under
-/// `prefix` and waits until a command made with it reaches the wire (the
-/// update lives in this process's shared memory until ik-blend has read it,
-/// so the process must not exit before). Returns the first tick with the
-/// new gamma.
+/// `prefix` and waits until ik-blend works with it: a command made with it,
+/// or an assist request at it (with adaptive gamma a shared command's gamma
+/// is the agent's choice below the ceiling). The update lives in this
+/// process's shared memory until ik-blend has read it, so the process must
+/// not exit before. Returns the first tick with the new gamma.
 pub fn set_gamma(prefix: &str, gamma: f32) -> Result<u64> {
     let ctx = IpcContext::new(Process::SetGamma.name(), prefix)?;
     let me = Process::SetGamma.role();
     let commands = ctx.inbox_for::<shared_types::Command>(ServiceId::Command, me)?;
+    let requests = ctx.inbox_for::<shared_types::AssistRequest>(ServiceId::AssistRequest, me)?;
     let control =
         outbox_to_group::<shared_types::ControlUpdate>(&ctx, ServiceId::Control, me, prefix)?;
     control.send(&shared_types::ControlUpdate {
@@ -52,16 +54,26 @@ pub fn set_gamma(prefix: &str, gamma: f32) -> Result<u64> {
     let _guard = waitset
         .attach_notification(commands.listener())
         .context("attaching commands")?;
+    let _requests_guard = waitset
+        .attach_notification(requests.listener())
+        .context("attaching assist requests")?;
     let deadline = Instant::now() + SET_GAMMA_CONFIRM;
     while Instant::now() < deadline {
         if !wait_for_events(&waitset, Some(Duration::from_millis(50)))? {
             anyhow::bail!("interrupted before gamma {gamma} was confirmed");
         }
         commands.drain_events();
+        requests.drain_events();
         let mut confirmed = None;
+        let at = |g: f32| (g - gamma).abs() < 1e-6;
         commands.for_each(|c| {
-            if confirmed.is_none() && (c.gamma - gamma).abs() < 1e-6 {
+            if confirmed.is_none() && at(c.gamma) {
                 confirmed = Some(c.tick);
+            }
+        })?;
+        requests.for_each(|r| {
+            if at(r.gamma) {
+                confirmed = Some(confirmed.map_or(r.tick, |t: u64| t.min(r.tick)));
             }
         })?;
         if let Some(tick) = confirmed {

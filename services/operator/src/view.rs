@@ -152,7 +152,7 @@ impl SceneView {
 /// The TCP's orientation of `obs` in ik-blend's frame: the arm's from the
 /// forward kinematics of its measured joints (as ik-blend computes it), the
 /// hand's palm as measured. None when it is not finite or degenerate.
-fn tcp_orientation(task: TaskId, obs: &Observation) -> Option<UnitQuaternion<f64>> {
+pub(crate) fn tcp_orientation(task: TaskId, obs: &Observation) -> Option<UnitQuaternion<f64>> {
     let joints = &obs.robot.joint_positions;
     if !task.is_hand() && obs.robot.joint_count as usize >= DOF {
         let q: [f64; DOF] = core::array::from_fn(|k| f64::from(joints[k]));

@@ -632,7 +632,7 @@ fn fit_calibration(agent: &Agent, pairs: &TrainingPairs) -> Option<teleop_agent:
     let stride = n.div_ceil(FIT_PAIRS).max(1);
     let k = agent.fit_step();
     let mut scratch = agent.scratch();
-    let mut distances: Vec<f32> = (0..n)
+    let distances: Vec<f32> = (0..n)
         .step_by(stride)
         .filter_map(|i| {
             let state = &pairs.states[i * sd..(i + 1) * sd];
@@ -640,7 +640,7 @@ fn fit_calibration(agent: &Agent, pairs: &TrainingPairs) -> Option<teleop_agent:
             agent.fit_distance_into(state, action, k, &mut scratch)
         })
         .collect();
-    teleop_agent::FitCalibration::from_distances(k, &mut distances)
+    teleop_agent::FitCalibration::from_distances(k, &distances)
 }
 
 /// For each of `n` pairs, the end (exclusive) of the run it is in; an

@@ -17,9 +17,6 @@ use shared_types::{
     OperatorSource, TaskId,
 };
 
-use teleop_kinematics::fk::forward_kinematics;
-use teleop_kinematics::panda::DOF;
-
 use crate::hand_shape::{CLOSURE_RATE, local_fingertips};
 
 /// A sample older than this no longer drives (ns): the robot holds.
@@ -169,14 +166,8 @@ impl DeviceBridge {
     /// arm's TCP frame of its kinematics (from the measured joints), or the
     /// hand's palm as the simulation reports it.
     fn robot_orientation(&self, obs: &Observation) -> UnitQuaternion<f64> {
-        if self.task.is_hand() {
-            return quat(obs.robot.tcp_orientation);
-        }
-        let mut q = [0.0f64; DOF];
-        for (k, v) in q.iter_mut().enumerate() {
-            *v = f64::from(obs.robot.joint_positions[k]);
-        }
-        forward_kinematics(&q).rotation
+        // As the surrogate sees it; a non-finite one holds the robot below.
+        crate::view::tcp_orientation(self.task, obs).unwrap_or_else(UnitQuaternion::identity)
     }
 
     /// Counts a message that was not even a sample (unreadable JSON).
