@@ -293,14 +293,11 @@ impl Agent {
         let ad = self.meta.action_dim;
         if human_action.len() != ad
             || !human_action.iter().all(|v| v.is_finite())
-            || state.len() != self.meta.condition_dim()
-            || !state.iter().all(|v| v.is_finite())
-            || scratch.x.len() != self.meta.chunk_dim()
+            || !self.prepare_state(state, scratch)
         {
             return None;
         }
         let k = k.min(self.meta.steps - 1);
-        self.state_norm.normalize_into(state, &mut scratch.s);
         let outside = self.load_human(human_action, true, &mut scratch.x);
         // x_k = sqrt(ab_k) x exactly, so x_0 - x = -sqrt(1 - ab_k) eps / sqrt(ab_k).
         let (a, b) = (self.sqrt_ab[k], self.sqrt_one_minus_ab[k]);
@@ -462,8 +459,13 @@ impl Agent {
     }
 
     fn prepare(&self, state: &[f32], scratch: &mut Scratch, out: &[f32]) -> bool {
+        out.len() == self.meta.action_dim && self.prepare_state(state, scratch)
+    }
+
+    /// Checks `state` and the scratch sizes, and normalises `state` into
+    /// the scratch; false (nothing written) when something does not fit.
+    fn prepare_state(&self, state: &[f32], scratch: &mut Scratch) -> bool {
         if state.len() != self.meta.condition_dim()
-            || out.len() != self.meta.action_dim
             || scratch.x.len() != self.meta.chunk_dim()
             || scratch.s.len() != self.meta.condition_dim()
             || !state.iter().all(|v| v.is_finite())
