@@ -110,6 +110,14 @@ fn learn_runs_every_round_and_resumes_after_an_interruption() {
         assert!(out.join(format!("round-{k}/model.safetensors")).is_file());
         assert_eq!(r["assisted"]["episodes"], 2);
         assert_eq!(r["autonomous"]["mode"], "autonomous");
+        // What collecting cost per success, from the round's own episodes.
+        let cost = &r["collection"]["seconds_per_success"];
+        if r["collected_successes"].as_u64() > Some(0) {
+            let rate = 1.0 / data.load_all().expect("episodes")[0].meta.rate_hz;
+            assert!(cost.as_f64().is_some_and(|s| s > rate), "round {k}: {r}");
+        } else {
+            assert!(cost.is_null(), "round {k}: {r}");
+        }
     }
     // The second round trained on the successes of both.
     assert!(

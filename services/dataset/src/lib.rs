@@ -406,6 +406,33 @@ impl EpisodeRecord {
             .is_none_or(|g| g & (gaps::OPERATOR_INPUT | gaps::HUMAN_ACTION) == 0)
     }
 
+    /// Length of the path the operator's wrist travelled over the episode
+    /// (m), over the rows whose input was received and finite (what an
+    /// evaluation's hand path measures live).
+    pub fn hand_path_m(&self) -> f64 {
+        let mut path = 0.0;
+        let mut last: Option<[f64; 3]> = None;
+        for t in 0..self.len() {
+            let input = &self.operator_inputs[t * OPERATOR_INPUT_DIM..t * OPERATOR_INPUT_DIM + 3];
+            let known = self
+                .gaps
+                .get(t)
+                .is_none_or(|g| g & gaps::OPERATOR_INPUT == 0);
+            if !known || !input.iter().all(|v| v.is_finite()) {
+                continue;
+            }
+            let wrist = [input[0] as f64, input[1] as f64, input[2] as f64];
+            if let Some(l) = last {
+                path += ((wrist[0] - l[0]).powi(2)
+                    + (wrist[1] - l[1]).powi(2)
+                    + (wrist[2] - l[2]).powi(2))
+                .sqrt();
+            }
+            last = Some(wrist);
+        }
+        path
+    }
+
     /// Rows with any part never received.
     pub fn rows_with_gaps(&self) -> usize {
         self.gaps.iter().filter(|g| **g != 0).count()
@@ -922,6 +949,27 @@ mod tests {
         let a = robot_state_row(TaskId::GripperPickPlace, &arm);
         assert_eq!(a.len(), ARM_ROBOT_STATE_DIM);
         assert_eq!((&a[..7], a[7]), (&state.joint_positions[..7], 0.04));
+    }
+
+    #[test]
+    fn the_hand_path_skips_inputs_never_received_and_non_finite_ones() {
+        let mut r = EpisodeRecord::new(EpisodeMeta::example(), 1, 1);
+        let wrists = [
+            [0.0, 0.0, 0.0],
+            [0.3, 0.4, 0.0],
+            [9.0, 9.0, 9.0],
+            [f32::NAN, 0.0, 0.0],
+            [0.3, 0.4, 1.0],
+        ];
+        for (t, w) in wrists.iter().enumerate() {
+            let mut row = Row::zeros(1, 1);
+            row.operator_input[..3].copy_from_slice(w);
+            if t == 2 {
+                row.gaps = gaps::OPERATOR_INPUT;
+            }
+            r.push_row(&row);
+        }
+        assert!((r.hand_path_m() - 1.5).abs() < 1e-6, "{}", r.hand_path_m());
     }
 
     #[test]

@@ -67,6 +67,69 @@ pub struct LearnArgs {
     /// Training epochs (default: the model kind's).
     #[arg(long, value_name = "N", value_parser = crate::args::at_least_one)]
     pub epochs: Option<usize>,
+    /// How many standard errors of the validation's difference in successes
+    /// hold gamma back: the proposed gamma is taken unless the operator
+    /// succeeds fewer times there by more than this many standard errors of
+    /// the difference of two counts of `--validation-episodes` (1.645: a
+    /// one-sided 95% test; 0: any drop holds it).
+    #[arg(long, value_name = "Z", default_value_t = DEFAULT_VALIDATION_Z, value_parser = parse_z)]
+    pub validation_z: f64,
+}
+
+/// A one-sided 95% test: a drop the validation's sample size cannot tell
+/// from noise does not hold gamma back.
+pub const DEFAULT_VALIDATION_Z: f64 = 1.645;
+
+fn parse_z(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        Ok(v) => Err(format!("{v} is not a finite number >= 0")),
+        Err(_) => Err(format!("{text:?} is not a number")),
+    }
+}
+
+/// The drop in successes, out of `episodes` at each of two gammas, that is
+/// within `z` standard errors of no difference: the standard error of the
+/// difference of two binomial counts at their pooled rate, rounded down.
+/// 10 episodes, z 1.645: 10 against 9 or 8 is noise, against 7 it is not.
+pub fn noise_margin(now: u64, next: u64, episodes: u64, z: f64) -> u64 {
+    if episodes == 0 {
+        return 0;
+    }
+    let n = episodes as f64;
+    let pooled = (now + next) as f64 / (2.0 * n);
+    let se = (2.0 * n * pooled * (1.0 - pooled)).max(0.0).sqrt();
+    (z * se).floor() as u64
+}
+
+/// What a round's collection cost the operator, over every episode it
+/// collected (failures included) per success: the price of one
+/// demonstration.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CollectionCost {
+    /// Seconds of operating (simulated time in lockstep) per success.
+    pub seconds_per_success: Option<f64>,
+    /// Path of the operator's wrist (m) per success.
+    pub hand_path_per_success_m: Option<f64>,
+}
+
+impl CollectionCost {
+    /// The cost of collecting `episodes`.
+    pub fn of(episodes: &[teleop_recorder::EpisodeRecord]) -> Self {
+        let successes = episodes.iter().filter(|e| e.meta.success()).count();
+        if successes == 0 {
+            return Self::default();
+        }
+        let seconds: f64 = episodes
+            .iter()
+            .map(|e| e.len() as f64 / e.meta.rate_hz.max(f64::MIN_POSITIVE))
+            .sum();
+        let path: f64 = episodes.iter().map(|e| e.hand_path_m()).sum();
+        Self {
+            seconds_per_success: Some(seconds / successes as f64),
+            hand_path_per_success_m: Some(path / successes as f64),
+        }
+    }
 }
 
 fn parse_rung(text: &str) -> Result<f32, String> {
@@ -117,6 +180,9 @@ pub struct RoundReport {
     pub collected: u64,
     /// Collected episodes that succeeded.
     pub collected_successes: u64,
+    /// What the round's collection cost per success.
+    #[serde(default)]
+    pub collection: CollectionCost,
     /// Successful episodes of all rounds so far, trained on.
     pub training_episodes: usize,
     /// Their (state, action) pairs.
@@ -252,10 +318,14 @@ fn run_round(
     let task = profile.task_id()?;
     let mut successful = Vec::new();
     let mut collected_successes = 0;
+    let mut collection = CollectionCost::default();
     for r in 0..=round {
         let records = Dataset::open(&round_dir(&args.out, r).join("data"))
             .and_then(|d| d.load_all())
             .with_context(|| format!("reading round {r}'s episodes"))?;
+        if r == round {
+            collection = CollectionCost::of(&records);
+        }
         let ok: Vec<_> = records.into_iter().filter(|e| e.meta.success()).collect();
         if r == round {
             collected_successes = ok.len() as u64;
@@ -312,6 +382,7 @@ fn run_round(
         held_back,
         collected: summary.episodes.len() as u64,
         collected_successes,
+        collection,
         training_episodes: successful.len(),
         training_pairs: pairs.len(),
         train_s: trained.elapsed.as_secs_f64(),
@@ -381,12 +452,18 @@ fn choose_gamma(
         "teleop learn: validation: {}/{} at gamma {current:.2}, {}/{} at gamma {proposed:.2}",
         now.successes, now.episodes, next.successes, next.episodes
     );
-    if next.successes < now.successes {
+    let margin = noise_margin(
+        now.successes,
+        next.successes,
+        args.validation_episodes,
+        args.validation_z,
+    );
+    if next.successes + margin < now.successes {
         return Ok((
             current,
             Some(format!(
-                "at gamma {proposed:.2} the operator succeeded {}/{} validation episodes against {}/{} at gamma {current:.2}",
-                next.successes, next.episodes, now.successes, now.episodes
+                "at gamma {proposed:.2} the operator succeeded {}/{} validation episodes against {}/{} at gamma {current:.2} (a drop of more than {margin}, the noise margin at z {})",
+                next.successes, next.episodes, now.successes, now.episodes, args.validation_z
             )),
         ));
     }
@@ -429,7 +506,7 @@ fn write_summary(out: &Path, reports: &[RoundReport]) -> Result<()> {
 pub fn to_markdown(reports: &[RoundReport]) -> String {
     let opt = |v: Option<f64>, d: usize| v.map_or("-".to_owned(), |v| format!("{v:.d$}"));
     let mut out = String::from(
-        "| round | gamma | collected (succeeded) | trained on | operator success | s / success | hand path / success (m) | agent alone |\n|---|---|---|---|---|---|---|---|\n",
+        "| round | gamma | collected (succeeded) | collecting: s / success | collecting: hand path / success (m) | trained on | operator success | s / success | hand path / success (m) | agent alone |\n|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in reports {
         let gamma = match &r.held_back {
@@ -438,10 +515,12 @@ pub fn to_markdown(reports: &[RoundReport]) -> String {
         };
         let _ = writeln!(
             out,
-            "| {} | {gamma} | {} ({}) | {} episodes | {:.0}% ({}/{}) | {} | {} | {:.0}% ({}/{}) |",
+            "| {} | {gamma} | {} ({}) | {} | {} | {} episodes | {:.0}% ({}/{}) | {} | {} | {:.0}% ({}/{}) |",
             r.round,
             r.collected,
             r.collected_successes,
+            opt(r.collection.seconds_per_success, 2),
+            opt(r.collection.hand_path_per_success_m, 3),
             r.training_episodes,
             100.0 * r.assisted.success_rate,
             r.assisted.successes,
@@ -475,6 +554,20 @@ mod tests {
     }
 
     #[test]
+    fn the_validation_holds_gamma_only_on_a_drop_beyond_its_noise() {
+        // Ten episodes a cell at z 1.645: one or two fewer is noise, three is not.
+        assert_eq!(noise_margin(10, 9, 10, DEFAULT_VALIDATION_Z), 1);
+        assert_eq!(noise_margin(10, 8, 10, DEFAULT_VALIDATION_Z), 2);
+        assert_eq!(noise_margin(10, 7, 10, DEFAULT_VALIDATION_Z), 2);
+        // Nothing to tell apart when both are perfect; z 0 is strict.
+        assert_eq!(noise_margin(10, 10, 10, DEFAULT_VALIDATION_Z), 0);
+        assert_eq!(noise_margin(6, 3, 10, 0.0), 0);
+        // More episodes, a narrower margin as a share of them.
+        assert!(noise_margin(90, 80, 100, DEFAULT_VALIDATION_Z) < 10);
+        assert_eq!(noise_margin(0, 0, 0, DEFAULT_VALIDATION_Z), 0);
+    }
+
+    #[test]
     fn arguments_are_checked() {
         let parse = |a: &[&str]| LearnArgs::parse(a.iter().map(|s| s.to_string()));
         let ok = parse(&["--profile", "p.toml", "--out", "o"]).expect("defaults");
@@ -485,6 +578,7 @@ mod tests {
             &["--profile", "p", "--out", "o", "--gammas", "0"],
             &["--profile", "p", "--out", "o", "--human-episodes", "0"],
             &["--profile", "p", "--out", "o", "--rounds"],
+            &["--profile", "p", "--out", "o", "--validation-z", "-1"],
         ] {
             assert!(parse(bad).is_err(), "{bad:?}");
         }
