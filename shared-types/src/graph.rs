@@ -754,6 +754,73 @@ impl core::fmt::Display for ServiceId {
     }
 }
 
+/// A message type, bound to the one data service of the graph that carries
+/// it. Ports are opened by type (`ctx.subscribe::<Observation>(role)` in
+/// the runtime), so the service's name, buffer depth and history come from
+/// its [`ServiceSpec`] and nowhere else.
+#[cfg(feature = "ipc")]
+pub trait Topic: iceoryx2::prelude::ZeroCopySend + core::fmt::Debug + 'static {
+    /// The service that carries it.
+    const SERVICE: ServiceId;
+}
+
+/// A message type, bound to the one data service of the graph that carries
+/// it (without the `ipc` feature: the binding alone).
+#[cfg(not(feature = "ipc"))]
+pub trait Topic: core::fmt::Debug + 'static {
+    /// The service that carries it.
+    const SERVICE: ServiceId;
+}
+
+/// Something done with the message type of a service whose id is known
+/// only at run time ([`ServiceId::visit`]).
+pub trait TopicVisitor {
+    /// What it gives.
+    type Output;
+    /// Does it with the service's message type.
+    fn visit<T: Topic>(self) -> Self::Output;
+}
+
+/// The one table of topics: each message type and its service, and the
+/// run-time dispatch from a service id to its type.
+macro_rules! topics {
+    ($($ty:ty => $id:ident),* $(,)?) => {
+        $(impl Topic for $ty {
+            const SERVICE: ServiceId = ServiceId::$id;
+        })*
+
+        impl ServiceId {
+            /// Runs `visitor` with this service's message type.
+            pub fn visit<V: TopicVisitor>(self, visitor: V) -> V::Output {
+                match self {
+                    $(ServiceId::$id => visitor.visit::<$ty>(),)*
+                }
+            }
+        }
+    };
+}
+
+topics! {
+    crate::Tick => Tick,
+    crate::Observation => Observation,
+    crate::OperatorInput => OperatorInput,
+    crate::HumanAction => HumanAction,
+    crate::AssistRequest => AssistRequest,
+    crate::AssistReply => AssistReply,
+    crate::Command => Command,
+    crate::CommandReceipt => CommandReceipt,
+    crate::EpisodeEvent => EpisodeEvent,
+    crate::RecorderStatus => RecorderStatus,
+    crate::ControlUpdate => Control,
+    crate::DriverSwap => DriverSwap,
+    crate::SceneShapes => SceneShapes,
+    crate::ScenePoses => ScenePoses,
+    crate::GroupStatus => GroupStatus,
+    crate::DeviceSample => DeviceInput,
+    crate::RunControl => RunControl,
+    crate::HostReady => HostReady,
+}
+
 /// One step of a tick, in the order the stages act on it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Step {
@@ -1002,8 +1069,6 @@ pub fn role_mask(roles: &[Role]) -> u64 {
 mod tests {
     use super::*;
     use crate::*;
-    #[cfg(feature = "ipc")]
-    use iceoryx2::prelude::ZeroCopySend;
 
     #[test]
     fn a_host_waits_for_its_own_ports_and_the_tunnels_not_for_the_other_hosts() {
@@ -1062,32 +1127,25 @@ mod tests {
     }
 
     #[test]
-    #[cfg(feature = "ipc")]
-    fn each_type_name_is_its_messages() {
-        // SAFETY: type_name only returns a static string.
-        let names = unsafe {
-            [
-                Tick::type_name(),
-                Observation::type_name(),
-                OperatorInput::type_name(),
-                HumanAction::type_name(),
-                AssistRequest::type_name(),
-                AssistReply::type_name(),
-                Command::type_name(),
-                CommandReceipt::type_name(),
-                EpisodeEvent::type_name(),
-                RecorderStatus::type_name(),
-                ControlUpdate::type_name(),
-                DriverSwap::type_name(),
-                SceneShapes::type_name(),
-                ScenePoses::type_name(),
-                GroupStatus::type_name(),
-                DeviceSample::type_name(),
-                RunControl::type_name(),
-                HostReady::type_name(),
-            ]
-        };
-        for (id, name) in ServiceId::ALL.iter().zip(names) {
+    fn each_service_has_one_topic_whose_type_name_is_its_messages() {
+        struct Binding;
+        impl TopicVisitor for Binding {
+            type Output = (ServiceId, &'static str);
+            fn visit<T: Topic>(self) -> Self::Output {
+                #[cfg(feature = "ipc")]
+                // SAFETY: type_name only returns a static string.
+                let name = unsafe { <T as iceoryx2::prelude::ZeroCopySend>::type_name() };
+                #[cfg(not(feature = "ipc"))]
+                let name = T::SERVICE.spec().type_name;
+                (T::SERVICE, name)
+            }
+        }
+        for id in ServiceId::ALL {
+            // The type the table gives the service is bound back to it (a
+            // type listed for two services would fail here), and its
+            // iceoryx2 type name is the spec's.
+            let (bound, name) = id.visit(Binding);
+            assert_eq!(bound, id);
             assert_eq!(id.spec().type_name, name, "{id}");
         }
     }

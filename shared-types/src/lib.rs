@@ -31,6 +31,7 @@
 pub mod messages;
 pub mod device;
 pub mod graph;
+pub mod graph_table;
 pub mod scene;
 pub mod seeds;
 pub mod services;

@@ -22,11 +22,10 @@ use iceoryx2::prelude::*;
 use shared_types::{Observation, Stage, monotonic_ns};
 use teleop_benches::{histogram, percentiles_us};
 use teleop_runtime::ipc::{
-    IpcContext, ServiceWaitSet, new_waitset, remove_run_resources, run_config, wait_for_events,
+    HopEcho, HopProbe, IpcContext, ServiceWaitSet, new_waitset, remove_run_resources, run_config,
+    wait_for_events,
 };
 
-const PING: &str = "bench/ping";
-const PONG: &str = "bench/pong";
 const RAW_PING: &str = "bench/raw_ping";
 const RAW_PONG: &str = "bench/raw_pong";
 
@@ -75,8 +74,7 @@ fn await_ping(
 /// The typed echo peer: answers every ping with the same message.
 fn echo_typed(prefix: &str, use_waitset: bool) -> Result<()> {
     let ctx = IpcContext::new("echo", prefix)?;
-    let ping = ctx.inbox::<Observation>(PING, 4)?;
-    let pong = ctx.outbox::<Observation>(PONG)?;
+    let HopEcho { ping, pong } = ctx.hop_echo()?;
     let waitset = new_waitset()?;
     let _g = waitset
         .attach_notification(ping.listener())
@@ -175,8 +173,7 @@ fn typed_block(
     waitset_mode: bool,
 ) -> Result<()> {
     let ctx = IpcContext::new("bench", prefix)?;
-    let ping = ctx.outbox::<Observation>(PING)?;
-    let pong = ctx.inbox::<Observation>(PONG, 4)?;
+    let HopProbe { ping, pong } = ctx.hop_probe()?;
     let child = spawn_echo(
         if waitset_mode {
             "typed"

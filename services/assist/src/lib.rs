@@ -12,7 +12,8 @@
 use anyhow::{Context, Result};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use shared_types::{AssistReply, AssistRequest, Stage, TaskId, monotonic_ns, services};
+use shared_types::graph::Role;
+use shared_types::{AssistReply, AssistRequest, Stage, TaskId, monotonic_ns};
 use teleop_agent::{
     Agent, BcPolicy, BcRnnMemory, BcRnnPolicy, BcRnnScratch, BcScratch, PreviousCommand, Scratch,
     adaptive_gamma, blend_into, sampling_seed,
@@ -397,8 +398,8 @@ pub fn load_policy(settings: &AgentSettings, task: TaskId, rate_hz: f64) -> Resu
 
 /// Answers assist requests with `stage` until SIGINT/SIGTERM.
 pub fn serve(ctx: &IpcContext, mut stage: AssistStage) -> Result<()> {
-    let requests = ctx.inbox::<AssistRequest>(services::ASSIST_REQUEST, 8)?;
-    let replies = ctx.outbox::<AssistReply>(services::ASSIST_REPLY)?;
+    let requests = ctx.subscribe::<AssistRequest>(Role::Assist)?;
+    let replies = ctx.publish::<AssistReply>(Role::Assist)?;
     let waitset = new_waitset().context("creating the assist's WaitSet")?;
     let _guard = waitset
         .attach_notification(requests.listener())

@@ -119,7 +119,7 @@ fn not_ready_hint(run: &ClockRun, missing: &str) -> String {
 /// Waits until every stage is connected. Returns false on a termination
 /// request, and [`PipelineNotReady`] past the settings' ready timeout.
 fn wait_for_pipeline(run: &ClockRun, ctx: &IpcContext) -> Result<bool> {
-    let hosts = ctx.inbox_for::<HostReady>(ServiceId::HostReady, Role::Clock)?;
+    let hosts = ctx.subscribe::<HostReady>(Role::Clock)?;
     let needs = run.group.readiness_on_host(|r| !run.elsewhere.contains(&r));
     let mut ready_elsewhere = 0;
     let mut last_report = 0;
@@ -157,10 +157,10 @@ pub fn run(run: &ClockRun, ctx: &IpcContext, resume: &Resume) -> Result<()> {
     let mode = clock.mode.wire();
     let period = Duration::from_secs_f64(clock.period_s());
     let lockstep_timeout = Duration::from_millis(clock.lockstep_timeout_ms);
-    let ticks = ctx.outbox_for::<Tick>(ServiceId::Tick, Role::Clock)?;
-    let receipts = ctx.inbox_for::<CommandReceipt>(ServiceId::CommandReceipt, Role::Clock)?;
-    let episodes = ctx.inbox_for::<EpisodeEvent>(ServiceId::EpisodeEvent, Role::Clock)?;
-    let run_controls = ctx.inbox_for::<RunControl>(ServiceId::RunControl, Role::Clock)?;
+    let ticks = ctx.publish::<Tick>(Role::Clock)?;
+    let receipts = ctx.subscribe::<CommandReceipt>(Role::Clock)?;
+    let episodes = ctx.subscribe::<EpisodeEvent>(Role::Clock)?;
+    let run_controls = ctx.subscribe::<RunControl>(Role::Clock)?;
 
     if !wait_for_pipeline(run, ctx)? {
         return Ok(());

@@ -8,7 +8,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use anyhow::{Context, Result};
-use shared_types::graph::{Process, ServiceId};
+use shared_types::graph::Process;
 use shared_types::{
     Command, ControlUpdate, DeviceSample, EpisodeEvent, GroupStatus, HumanAction, Observation,
     RunControl, ScenePoses, SceneShapes, monotonic_ns,
@@ -77,17 +77,17 @@ pub fn run(ctx: &IpcContext, settings: &ConsoleSettings) -> Result<()> {
         )
     })?;
     let me = Process::Console.role();
-    let shapes = ctx.inbox_for::<SceneShapes>(ServiceId::SceneShapes, me)?;
-    let poses = ctx.inbox_for::<ScenePoses>(ServiceId::ScenePoses, me)?;
-    let status = ctx.inbox_for::<GroupStatus>(ServiceId::GroupStatus, me)?;
-    let human = ctx.inbox_for::<HumanAction>(ServiceId::HumanAction, me)?;
-    let commands = ctx.inbox_for::<Command>(ServiceId::Command, me)?;
-    let episodes = ctx.inbox_for::<EpisodeEvent>(ServiceId::EpisodeEvent, me)?;
-    let observations = ctx.inbox_for::<Observation>(ServiceId::Observation, me)?;
+    let shapes = ctx.subscribe::<SceneShapes>(me)?;
+    let poses = ctx.subscribe::<ScenePoses>(me)?;
+    let status = ctx.subscribe::<GroupStatus>(me)?;
+    let human = ctx.subscribe::<HumanAction>(me)?;
+    let commands = ctx.subscribe::<Command>(me)?;
+    let episodes = ctx.subscribe::<EpisodeEvent>(me)?;
+    let observations = ctx.subscribe::<Observation>(me)?;
     let outboxes = ControlOutboxes {
-        gamma: ctx.outbox_for::<ControlUpdate>(ServiceId::Control, me)?,
-        devices: ctx.outbox_for::<DeviceSample>(ServiceId::DeviceInput, me)?,
-        run: ctx.outbox_for::<RunControl>(ServiceId::RunControl, me)?,
+        gamma: ctx.publish::<ControlUpdate>(me)?,
+        devices: ctx.publish::<DeviceSample>(me)?,
+        run: ctx.publish::<RunControl>(me)?,
     };
 
     let (controls_tx, controls_rx) = mpsc::channel::<Control>();

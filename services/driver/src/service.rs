@@ -6,9 +6,10 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
+use shared_types::graph::Role;
 use shared_types::{
     Command, CommandReceipt, EpisodeEvent, EpisodeEventKind, Observation, RunControl, ScenePoses,
-    SceneShapes, Stage, Tick, monotonic_ns, services,
+    SceneShapes, Stage, Tick, monotonic_ns,
 };
 use teleop_runtime::ipc::{IpcContext, new_waitset};
 use teleop_runtime::{Resume, Throttle, warn_throttled};
@@ -36,17 +37,17 @@ pub fn run<R: Robot>(
     replay_log: Option<&Path>,
 ) -> Result<()> {
     let mut stage = DriverStage::new(robot, seed, episodes, resume);
-    let ticks = ctx.inbox::<Tick>(services::TICK, 8)?;
-    let commands = ctx.inbox::<Command>(services::COMMAND, 8)?;
+    let ticks = ctx.subscribe::<Tick>(Role::Driver)?;
+    let commands = ctx.subscribe::<Command>(Role::Driver)?;
     // A reset or skip is taken when it comes (also while paused) and ends
     // the episode at the next tick.
-    let run_controls = ctx.inbox::<RunControl>(services::RUN_CONTROL, 8)?;
-    let observations = ctx.outbox::<Observation>(services::OBSERVATION)?;
-    let receipts = ctx.outbox::<CommandReceipt>(services::COMMAND_RECEIPT)?;
-    let episode_events = ctx.outbox::<EpisodeEvent>(services::EPISODE_EVENT)?;
+    let run_controls = ctx.subscribe::<RunControl>(Role::Driver)?;
+    let observations = ctx.publish::<Observation>(Role::Driver)?;
+    let receipts = ctx.publish::<CommandReceipt>(Role::Driver)?;
+    let episode_events = ctx.publish::<EpisodeEvent>(Role::Driver)?;
     // For viewers: polled, so sent without a wake-up.
-    let scene_shapes = ctx.outbox::<SceneShapes>(services::SCENE_SHAPES)?;
-    let scene_poses = ctx.outbox::<ScenePoses>(services::SCENE_POSES)?;
+    let scene_shapes = ctx.publish::<SceneShapes>(Role::Driver)?;
+    let scene_poses = ctx.publish::<ScenePoses>(Role::Driver)?;
     let mut scene = SceneFeed::new();
 
     let resumed = open_replay_log(&mut stage, replay_log, resume.lost_episode);

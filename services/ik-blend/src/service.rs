@@ -7,9 +7,10 @@ use core::time::Duration;
 use std::collections::VecDeque;
 
 use anyhow::{Context, Result};
+use shared_types::graph::Role;
 use shared_types::{
     AssistReply, AssistRequest, Command, ControlUpdate, HumanAction, Observation, OperatorInput,
-    Stage, monotonic_ns, services,
+    Stage, monotonic_ns,
 };
 use teleop_runtime::ipc::{Inbox, IpcContext, ServiceWaitSet, new_waitset, wait_spinning};
 use teleop_runtime::{Throttle, warn_throttled};
@@ -58,13 +59,13 @@ fn await_reply(
 pub fn run(ctx: &IpcContext, mut stage: IkBlendStage, assist_deadline: Duration) -> Result<()> {
     let assist_deadline = assist_deadline.as_nanos() as u64;
 
-    let observations = ctx.inbox::<Observation>(services::OBSERVATION, 8)?;
-    let inputs = ctx.inbox::<OperatorInput>(services::OPERATOR_INPUT, 8)?;
-    let replies = ctx.inbox::<AssistReply>(services::ASSIST_REPLY, 8)?;
-    let requests = ctx.outbox::<AssistRequest>(services::ASSIST_REQUEST)?;
-    let human_actions = ctx.outbox::<HumanAction>(services::HUMAN_ACTION)?;
-    let commands = ctx.outbox::<Command>(services::COMMAND)?;
-    let controls = ctx.inbox::<ControlUpdate>(services::CONTROL, 4)?;
+    let observations = ctx.subscribe::<Observation>(Role::IkBlend)?;
+    let inputs = ctx.subscribe::<OperatorInput>(Role::IkBlend)?;
+    let replies = ctx.subscribe::<AssistReply>(Role::IkBlend)?;
+    let requests = ctx.publish::<AssistRequest>(Role::IkBlend)?;
+    let human_actions = ctx.publish::<HumanAction>(Role::IkBlend)?;
+    let commands = ctx.publish::<Command>(Role::IkBlend)?;
+    let controls = ctx.subscribe::<ControlUpdate>(Role::IkBlend)?;
 
     let waitset = new_waitset().context("creating ik-blend's WaitSet")?;
     let _input_guard = waitset

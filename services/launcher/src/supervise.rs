@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
-use shared_types::graph::{Process, Role, ServiceId, role_mask};
+use shared_types::graph::{Process, Role, role_mask};
 use shared_types::{
     CommandReceipt, DriverKind, DriverSwap, EpisodeEvent, GroupStatus, HostReady, RecorderStatus,
     Tick,
@@ -100,17 +100,17 @@ pub fn supervise(
     let ctx = IpcContext::new(Process::Launcher.name(), prefix)?;
     let me = Role::Launcher;
     let inboxes = Inboxes {
-        ticks: ctx.inbox_for::<Tick>(ServiceId::Tick, me)?,
-        receipts: ctx.inbox_for::<CommandReceipt>(ServiceId::CommandReceipt, me)?,
-        episodes: ctx.inbox_for::<EpisodeEvent>(ServiceId::EpisodeEvent, me)?,
-        recorder_status: ctx.inbox_for::<RecorderStatus>(ServiceId::RecorderStatus, me)?,
+        ticks: ctx.subscribe::<Tick>(me)?,
+        receipts: ctx.subscribe::<CommandReceipt>(me)?,
+        episodes: ctx.subscribe::<EpisodeEvent>(me)?,
+        recorder_status: ctx.subscribe::<RecorderStatus>(me)?,
     };
-    let controls = ctx.inbox_for::<shared_types::ControlUpdate>(ServiceId::Control, me)?;
-    let run_controls = ctx.inbox_for::<shared_types::RunControl>(ServiceId::RunControl, me)?;
-    let swap_requests = ctx.inbox_for::<DriverSwap>(ServiceId::DriverSwap, me)?;
-    let group_status = ctx.outbox_for::<GroupStatus>(ServiceId::GroupStatus, me)?;
+    let controls = ctx.subscribe::<shared_types::ControlUpdate>(me)?;
+    let run_controls = ctx.subscribe::<shared_types::RunControl>(me)?;
+    let swap_requests = ctx.subscribe::<DriverSwap>(me)?;
+    let group_status = ctx.publish::<GroupStatus>(me)?;
     let link = &profile.link;
-    let host_ready = ctx.outbox_for::<HostReady>(ServiceId::HostReady, me)?;
+    let host_ready = ctx.publish::<HostReady>(me)?;
     let roles_here: Vec<Role> = profile
         .group_options()
         .roles()

@@ -6,24 +6,24 @@
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
-use shared_types::graph::{Process, Role, ServiceId};
+use shared_types::graph::{Process, Role, Topic};
 use shared_types::{DriverKind, EpisodeEvent, EpisodeEventKind, RunAction};
 use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
 
 use crate::swap_lock::SwapLock;
 
-/// The outbox of this command's role on `service` of the group under
+/// The outbox of this command's role on `T`'s service of the group under
 /// `prefix`, or an error saying no group runs there (nothing subscribes).
-fn outbox_to_group<T: std::fmt::Debug + Copy + iceoryx2::prelude::ZeroCopySend + 'static>(
+fn outbox_to_group<T: Topic + Copy>(
     ctx: &IpcContext,
-    service: ServiceId,
     me: Role,
     prefix: &str,
 ) -> Result<teleop_runtime::Outbox<T>> {
-    let outbox = ctx.outbox_for::<T>(service, me)?;
+    let outbox = ctx.publish::<T>(me)?;
     if outbox.subscribers() == 0 {
         anyhow::bail!(
-            "no group is running under iceoryx2 prefix {prefix:?} (nothing listens on {service})"
+            "no group is running under iceoryx2 prefix {prefix:?} (nothing listens on {})",
+            T::SERVICE
         );
     }
     Ok(outbox)
@@ -41,10 +41,9 @@ const SET_GAMMA_CONFIRM: Duration = Duration::from_secs(2);
 pub fn set_gamma(prefix: &str, gamma: f32) -> Result<u64> {
     let ctx = IpcContext::new(Process::SetGamma.name(), prefix)?;
     let me = Process::SetGamma.role();
-    let commands = ctx.inbox_for::<shared_types::Command>(ServiceId::Command, me)?;
-    let requests = ctx.inbox_for::<shared_types::AssistRequest>(ServiceId::AssistRequest, me)?;
-    let control =
-        outbox_to_group::<shared_types::ControlUpdate>(&ctx, ServiceId::Control, me, prefix)?;
+    let commands = ctx.subscribe::<shared_types::Command>(me)?;
+    let requests = ctx.subscribe::<shared_types::AssistRequest>(me)?;
+    let control = outbox_to_group::<shared_types::ControlUpdate>(&ctx, me, prefix)?;
     control.send(&shared_types::ControlUpdate {
         sequence: shared_types::monotonic_ns(),
         gamma,
@@ -109,9 +108,8 @@ pub struct SwapSeen {
 pub fn swap_driver(prefix: &str, to: DriverKind) -> Result<SwapSeen> {
     let ctx = IpcContext::new(Process::SwapDriver.name(), prefix)?;
     let me = Role::SwapDriver;
-    let observations = ctx.inbox_for::<shared_types::Observation>(ServiceId::Observation, me)?;
-    let requests =
-        outbox_to_group::<shared_types::DriverSwap>(&ctx, ServiceId::DriverSwap, me, prefix)?;
+    let observations = ctx.subscribe::<shared_types::Observation>(me)?;
+    let requests = outbox_to_group::<shared_types::DriverSwap>(&ctx, me, prefix)?;
     let _one_at_a_time = SwapLock::acquire(prefix)?;
     requests.send(&shared_types::DriverSwap {
         sequence: shared_types::monotonic_ns(),
@@ -195,11 +193,10 @@ const CONTROL_CONFIRM: Duration = Duration::from_secs(3);
 pub fn run_control(prefix: &str, action: RunAction) -> Result<ControlSeen> {
     let ctx = IpcContext::new(Process::RunControl.name(), prefix)?;
     let me = Process::RunControl.role();
-    let ticks = ctx.inbox_for::<shared_types::Tick>(ServiceId::Tick, me)?;
-    let episodes = ctx.inbox_for::<EpisodeEvent>(ServiceId::EpisodeEvent, me)?;
-    let status = ctx.inbox_for::<shared_types::GroupStatus>(ServiceId::GroupStatus, me)?;
-    let requests =
-        outbox_to_group::<shared_types::RunControl>(&ctx, ServiceId::RunControl, me, prefix)?;
+    let ticks = ctx.subscribe::<shared_types::Tick>(me)?;
+    let episodes = ctx.subscribe::<EpisodeEvent>(me)?;
+    let status = ctx.subscribe::<shared_types::GroupStatus>(me)?;
+    let requests = outbox_to_group::<shared_types::RunControl>(&ctx, me, prefix)?;
     requests.send(&shared_types::RunControl {
         sequence: shared_types::monotonic_ns(),
         action: action as u32,

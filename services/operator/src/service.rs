@@ -2,7 +2,8 @@
 //! surrogate's input for the same tick ([`OperatorStage`]).
 
 use anyhow::{Context, Result};
-use shared_types::{Observation, OperatorInput, Stage, services};
+use shared_types::graph::Role;
+use shared_types::{Observation, OperatorInput, Stage};
 use teleop_runtime::Inbox;
 use teleop_runtime::ipc::{IpcContext, ServiceWaitSet, Spinner, new_waitset};
 use teleop_runtime::{Throttle, warn_throttled};
@@ -31,8 +32,8 @@ pub(crate) fn next_observations(
 
 /// Runs `stage` until SIGINT/SIGTERM.
 pub fn run(ctx: &IpcContext, mut stage: OperatorStage) -> Result<()> {
-    let observations = ctx.inbox::<Observation>(services::OBSERVATION, 8)?;
-    let inputs = ctx.outbox::<OperatorInput>(services::OPERATOR_INPUT)?;
+    let observations = ctx.subscribe::<Observation>(Role::Operator)?;
+    let inputs = ctx.publish::<OperatorInput>(Role::Operator)?;
     let waitset = new_waitset().context("creating the operator's WaitSet")?;
     let _guard = waitset
         .attach_notification(observations.listener())

@@ -155,13 +155,13 @@ pub fn run(
     // ones wake it). Episode events first: the clock counts the recorder's
     // data subscriptions before it starts, and this one then already exists.
     let me = Role::Recorder;
-    let events = ctx.inbox_for::<EpisodeEvent>(ServiceId::EpisodeEvent, me)?;
-    let observations = ctx.inbox_for::<Observation>(ServiceId::Observation, me)?;
-    let inputs = ctx.inbox_for::<OperatorInput>(ServiceId::OperatorInput, me)?;
-    let human_actions = ctx.inbox_for::<HumanAction>(ServiceId::HumanAction, me)?;
-    let commands = ctx.inbox_for::<Command>(ServiceId::Command, me)?;
-    let replies = ctx.inbox_for::<AssistReply>(ServiceId::AssistReply, me)?;
-    let status_out = ctx.outbox_for::<RecorderStatus>(ServiceId::RecorderStatus, me)?;
+    let events = ctx.subscribe::<EpisodeEvent>(me)?;
+    let observations = ctx.subscribe::<Observation>(me)?;
+    let inputs = ctx.subscribe::<OperatorInput>(me)?;
+    let human_actions = ctx.subscribe::<HumanAction>(me)?;
+    let commands = ctx.subscribe::<Command>(me)?;
+    let replies = ctx.subscribe::<AssistReply>(me)?;
+    let status_out = ctx.publish::<RecorderStatus>(me)?;
 
     let waitset = new_waitset().context("creating the recorder's WaitSet")?;
     let listeners = [

@@ -2,13 +2,19 @@
 //! and typed ports that pair a publish-subscribe service with an event
 //! service so receivers block on a WaitSet.
 //!
+//! Ports are opened by message type and role: the graph
+//! ([`shared_types::graph`]) binds each message type to its service
+//! ([`Topic`]) and says who may publish and subscribe and with what depth,
+//! so a port cannot be opened by a name or with a depth of its own.
+//!
 //! ```no_run
 //! use teleop_runtime::ipc::IpcContext;
-//! use shared_types::{Tick, services};
+//! use shared_types::Tick;
+//! use shared_types::graph::Role;
 //!
 //! let ctx = IpcContext::new("example", "tlp_doc_")?;
-//! let tx = ctx.outbox::<Tick>(services::TICK)?;
-//! let rx = ctx.inbox::<Tick>(services::TICK, 4)?;
+//! let tx = ctx.publish::<Tick>(Role::Clock)?;
+//! let rx = ctx.subscribe::<Tick>(Role::Driver)?;
 //! tx.send(&Tick::default())?;
 //! rx.drain_events();
 //! assert!(rx.latest()?.is_some());
@@ -31,7 +37,7 @@ use iceoryx2::service::port_factory::PortFactory as _;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
 use iceoryx2::waitset::WaitSetRunResult;
 use iceoryx2_bb_posix::signal::SignalHandler;
-use shared_types::graph::{Role, ServiceId, ServiceSpec};
+use shared_types::graph::{Role, ServiceId, ServiceSpec, Topic, TopicVisitor};
 use shared_types::services;
 
 /// Environment variable that names the run's iceoryx2 prefix.
@@ -41,12 +47,14 @@ pub const DEFAULT_PREFIX: &str = "teleop_";
 
 pub mod config_file;
 pub mod error;
+pub mod hop;
 
 pub use config_file::{CONFIG_FILE, ConfigFileError, run_config_toml, write_run_config};
 pub use error::{
     CleanupError, ConfigError, GraphError, InboxError, IpcError, NodeError, NodeListError,
     OutboxError, ReceiveError, SendError, ServiceError, WaitSetError,
 };
+pub use hop::{HopEcho, HopError, HopProbe};
 /// Limits of every service (declared with the graph).
 pub use shared_types::graph::{MAX_BUFFER, MAX_NODES, MAX_PUBLISHERS, MAX_SUBSCRIBERS};
 
@@ -216,7 +224,7 @@ impl IpcContext {
 
     /// Publishers and subscribers connected to data service `name` of `T`
     /// right now (opens the service without adding a port).
-    pub fn port_counts<T: Debug + ZeroCopySend>(
+    pub(crate) fn port_counts<T: Debug + ZeroCopySend>(
         &self,
         name: &str,
     ) -> Result<PortCounts, ServiceError> {
@@ -228,8 +236,12 @@ impl IpcContext {
         })
     }
 
-    /// A sender on data service `name`.
-    pub fn outbox<T: Debug + ZeroCopySend>(&self, name: &str) -> Result<Outbox<T>, OutboxError> {
+    /// A sender on data service `name` (the graph's ports go through
+    /// [`Self::publish`]; the name is for the runtime's own probes).
+    pub(crate) fn outbox<T: Debug + ZeroCopySend>(
+        &self,
+        name: &str,
+    ) -> Result<Outbox<T>, OutboxError> {
         let service = self.pubsub::<T>(name)?;
         let publisher =
             service
@@ -255,8 +267,9 @@ impl IpcContext {
         })
     }
 
-    /// A receiver on data service `name` that buffers up to `buffer` samples.
-    pub fn inbox<T: Debug + ZeroCopySend>(
+    /// A receiver on data service `name` that buffers up to `buffer`
+    /// samples (the graph's ports go through [`Self::subscribe`]).
+    pub(crate) fn inbox<T: Debug + ZeroCopySend>(
         &self,
         name: &str,
         buffer: usize,
@@ -304,72 +317,49 @@ impl IpcContext {
 }
 
 impl IpcContext {
-    /// The sender of `role` on graph service `service`: refused unless the
-    /// graph names `role` its publisher and `T` its message type.
-    pub fn outbox_for<T: Debug + ZeroCopySend>(
-        &self,
-        service: ServiceId,
-        role: Role,
-    ) -> Result<Outbox<T>, OutboxError> {
-        let spec = service.spec();
-        check_type::<T>(service)?;
+    /// The sender of `role` on `T`'s service: refused unless the graph
+    /// names `role` a publisher of it.
+    pub fn publish<T: Topic>(&self, role: Role) -> Result<Outbox<T>, OutboxError> {
+        let spec = T::SERVICE.spec();
         if !spec.published_by(role) {
-            return Err(GraphError::NotThePublisher { service, role }.into());
+            return Err(GraphError::NotThePublisher {
+                service: T::SERVICE,
+                role,
+            }
+            .into());
         }
         self.outbox::<T>(spec.name)
     }
 
-    /// The receiver of `role` on graph service `service`, with the buffer
-    /// depth the graph gives it: refused unless the graph names `role` a
-    /// subscriber and `T` the message type. Whether it should wake the
-    /// process is the subscription's [`wakes`](shared_types::graph::Subscription::wakes).
-    pub fn inbox_for<T: Debug + ZeroCopySend>(
-        &self,
-        service: ServiceId,
-        role: Role,
-    ) -> Result<Inbox<T>, InboxError> {
-        let spec = service.spec();
-        check_type::<T>(service)?;
-        let subscription = spec
-            .subscription(role)
-            .ok_or(GraphError::NotASubscriber { service, role })?;
+    /// The receiver of `role` on `T`'s service, with the buffer depth and
+    /// history the graph gives the subscription: refused unless the graph
+    /// names `role` a subscriber. Whether it should wake the process is the
+    /// subscription's [`wakes`](shared_types::graph::Subscription::wakes).
+    pub fn subscribe<T: Topic>(&self, role: Role) -> Result<Inbox<T>, InboxError> {
+        let spec = T::SERVICE.spec();
+        let subscription = spec.subscription(role).ok_or(GraphError::NotASubscriber {
+            service: T::SERVICE,
+            role,
+        })?;
         self.inbox_with_history::<T>(spec.name, subscription.buffer, subscription.history)
     }
 
-    /// Publishers and subscribers connected to graph service `service`
-    /// right now; `T` must be its message type.
-    pub fn graph_port_counts<T: Debug + ZeroCopySend>(
-        &self,
-        service: ServiceId,
-    ) -> Result<PortCounts, IpcError> {
-        check_type::<T>(service)?;
-        Ok(self.port_counts::<T>(service.name())?)
+    /// Publishers and subscribers connected to `T`'s service right now.
+    pub fn topic_port_counts<T: Topic>(&self) -> Result<PortCounts, IpcError> {
+        Ok(self.port_counts::<T>(T::SERVICE.name())?)
     }
 
     /// Publishers and subscribers connected to graph service `service`
     /// right now, typed by the graph's message for it.
     pub fn service_port_counts(&self, service: ServiceId) -> Result<PortCounts, IpcError> {
-        use shared_types::*;
-        match service {
-            ServiceId::Tick => self.graph_port_counts::<Tick>(service),
-            ServiceId::Observation => self.graph_port_counts::<Observation>(service),
-            ServiceId::OperatorInput => self.graph_port_counts::<OperatorInput>(service),
-            ServiceId::HumanAction => self.graph_port_counts::<HumanAction>(service),
-            ServiceId::AssistRequest => self.graph_port_counts::<AssistRequest>(service),
-            ServiceId::AssistReply => self.graph_port_counts::<AssistReply>(service),
-            ServiceId::Command => self.graph_port_counts::<Command>(service),
-            ServiceId::CommandReceipt => self.graph_port_counts::<CommandReceipt>(service),
-            ServiceId::EpisodeEvent => self.graph_port_counts::<EpisodeEvent>(service),
-            ServiceId::RecorderStatus => self.graph_port_counts::<RecorderStatus>(service),
-            ServiceId::Control => self.graph_port_counts::<ControlUpdate>(service),
-            ServiceId::DriverSwap => self.graph_port_counts::<DriverSwap>(service),
-            ServiceId::SceneShapes => self.graph_port_counts::<SceneShapes>(service),
-            ServiceId::ScenePoses => self.graph_port_counts::<ScenePoses>(service),
-            ServiceId::GroupStatus => self.graph_port_counts::<GroupStatus>(service),
-            ServiceId::DeviceInput => self.graph_port_counts::<DeviceSample>(service),
-            ServiceId::RunControl => self.graph_port_counts::<RunControl>(service),
-            ServiceId::HostReady => self.graph_port_counts::<HostReady>(service),
+        struct Counts<'a>(&'a IpcContext);
+        impl TopicVisitor for Counts<'_> {
+            type Output = Result<PortCounts, IpcError>;
+            fn visit<T: Topic>(self) -> Self::Output {
+                self.0.topic_port_counts::<T>()
+            }
         }
+        service.visit(Counts(self))
     }
 
     /// The first of `needs` not met by the ports connected right now, as
@@ -392,22 +382,6 @@ impl IpcContext {
             }
         }
         Ok(None)
-    }
-}
-
-/// Checks that `T` is the message type of `service`.
-fn check_type<T: ZeroCopySend>(service: ServiceId) -> Result<(), GraphError> {
-    // SAFETY: type_name only returns the type's static name.
-    let actual = unsafe { <T as ZeroCopySend>::type_name() };
-    let expected = service.spec().type_name;
-    if actual == expected {
-        Ok(())
-    } else {
-        Err(GraphError::WrongType {
-            service,
-            expected,
-            actual,
-        })
     }
 }
 
@@ -496,6 +470,11 @@ pub struct Inbox<T: Debug + ZeroCopySend + 'static> {
 }
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Inbox<T> {
+    /// Samples it buffers (the graph's depth for its subscription).
+    pub fn buffer_size(&self) -> usize {
+        self.subscriber.buffer_size()
+    }
+
     /// The listener to attach to a WaitSet.
     pub fn listener(&self) -> &Listener<ipc::Service> {
         &self.listener
@@ -1061,38 +1040,37 @@ mod tests {
         let p = prefix("graph");
         let ctx = IpcContext::new("t", &p).expect("node");
         let e = ctx
-            .inbox_for::<Tick>(ServiceId::Tick, Role::Operator)
+            .subscribe::<Tick>(Role::Operator)
             .expect_err("the operator does not read ticks");
         assert!(
             matches!(e, InboxError::Graph(GraphError::NotASubscriber { .. })),
             "{e:?}"
         );
         let e = ctx
-            .outbox_for::<Tick>(ServiceId::Tick, Role::Driver)
+            .publish::<Tick>(Role::Driver)
             .expect_err("the driver does not tick");
         assert!(
             matches!(e, OutboxError::Graph(GraphError::NotThePublisher { .. })),
             "{e:?}"
         );
-        let e = ctx
-            .outbox_for::<shared_types::Command>(ServiceId::Tick, Role::Clock)
-            .expect_err("ticks are not commands");
-        assert!(
-            matches!(e, OutboxError::Graph(GraphError::WrongType { .. })),
-            "{e:?}"
-        );
-        let tx = ctx
-            .outbox_for::<Tick>(ServiceId::Tick, Role::Clock)
-            .expect("the clock ticks");
+        let tx = ctx.publish::<Tick>(Role::Clock).expect("the clock ticks");
         let rx = ctx
-            .inbox_for::<Tick>(ServiceId::Tick, Role::Driver)
+            .subscribe::<Tick>(Role::Driver)
             .expect("the driver reads ticks");
+        // The graph's depth, not one of the caller's.
+        let depth = ServiceId::Tick
+            .spec()
+            .subscription(Role::Driver)
+            .map(|s| s.buffer);
+        assert_eq!(Some(rx.buffer_size()), depth);
         tx.send(&Tick::default()).expect("send");
         assert!(rx.latest().expect("rx").is_some());
-        let counts = ctx
-            .graph_port_counts::<Tick>(ServiceId::Tick)
-            .expect("counts");
+        let counts = ctx.topic_port_counts::<Tick>().expect("counts");
         assert_eq!((counts.publishers, counts.subscribers), (1, 1));
+        assert_eq!(
+            ctx.service_port_counts(ServiceId::Tick).expect("counts"),
+            counts
+        );
         drop((tx, rx, ctx));
         remove_run_resources(&p).expect("cleanup");
     }

@@ -6,7 +6,8 @@
 use std::net::{SocketAddr, UdpSocket};
 
 use anyhow::{Context, Result};
-use shared_types::{DeviceSample, Observation, OperatorInput, Stage, monotonic_ns, services};
+use shared_types::graph::Role;
+use shared_types::{DeviceSample, Observation, OperatorInput, Stage, monotonic_ns};
 use teleop_runtime::ipc::{IpcContext, new_waitset};
 use teleop_runtime::{Throttle, warn_throttled};
 
@@ -27,9 +28,9 @@ pub fn run_device(
     mut bridge: DeviceBridge,
     udp: Option<SocketAddr>,
 ) -> Result<()> {
-    let observations = ctx.inbox::<Observation>(services::OBSERVATION, 8)?;
-    let samples = ctx.inbox::<DeviceSample>(services::DEVICE_INPUT, 32)?;
-    let inputs = ctx.outbox::<OperatorInput>(services::OPERATOR_INPUT)?;
+    let observations = ctx.subscribe::<Observation>(Role::Operator)?;
+    let samples = ctx.subscribe::<DeviceSample>(Role::Operator)?;
+    let inputs = ctx.publish::<OperatorInput>(Role::Operator)?;
     let socket = match udp {
         Some(address) => {
             let s = UdpSocket::bind(address).with_context(|| {

@@ -116,7 +116,7 @@ pub enum ServiceError {
 }
 
 /// A port asked for through the graph
-/// ([`crate::ipc::IpcContext::outbox_for`], [`crate::ipc::IpcContext::inbox_for`])
+/// ([`crate::ipc::IpcContext::publish`], [`crate::ipc::IpcContext::subscribe`])
 /// is not what [`shared_types::graph`] declares.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub enum GraphError {
@@ -135,16 +135,6 @@ pub enum GraphError {
         service: ServiceId,
         /// The role that asked.
         role: Role,
-    },
-    /// The message type is not the service's.
-    #[error("{service} carries {expected}, not {actual}")]
-    WrongType {
-        /// The service.
-        service: ServiceId,
-        /// Its message's type name.
-        expected: &'static str,
-        /// The type name asked for.
-        actual: &'static str,
     },
 }
 
