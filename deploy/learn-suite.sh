@@ -37,6 +37,11 @@ start=$(date +%s)
 work=target/learn-suite/$task-$mode
 mkdir -p "$work" "$out"
 cargo build --release --locked --bins
+# One build for the whole run, whatever is built meanwhile: the launcher
+# starts the group's binaries from beside its own.
+bin=$work/bin
+rm -rf "$bin" && mkdir -p "$bin"
+find target/release -maxdepth 1 -type f -name 'teleop*' -perm -u+x -exec cp {} "$bin/" \;
 commit=$(git rev-parse HEAD)
 git diff --quiet HEAD -- . ':(exclude)docs/results' || commit="$commit+changes"
 
@@ -52,7 +57,7 @@ for i in $(seq 1 "$lineages"); do
     printf '\n[agent]\ngamma-mode = "%s"\n' "$mode" >>"$p"
     echo "learn-suite: $task, lineage $i/$lineages (run seed $seed, $mode gamma, $operator personas)"
     # shellcheck disable=SC2086 # LEARN_ARGS is a list of arguments.
-    target/release/teleop learn --profile "$p" --out "$work/lineage-$i" ${LEARN_ARGS:-}
+    "$bin/teleop" learn --profile "$p" --out "$work/lineage-$i" ${LEARN_ARGS:-}
     mkdir -p "$out/lineage-$i"
     cp "$work/lineage-$i"/learn.{json,md} "$work/lineage-$i/learning.png" "$out/lineage-$i/"
 done
