@@ -19,6 +19,9 @@
 # result); QUICK=1 is the version for the
 # slow hand tasks (TRAIN 50, EPISODES 10, GAMMAS 0,0.5, OPERATORS
 # held-out,unskilled), and its measure.json says "quick": true.
+# GAMMA_MODE (fixed | adaptive) and RATE_HZ measure a copy of the profile
+# with agent.gamma-mode or clock.rate-hz changed (training and evaluation
+# alike); measure.json records both.
 set -euo pipefail
 
 profile=${1:?usage: deploy/measure.sh PROFILE [OUT]}
@@ -51,6 +54,25 @@ cd "$(dirname "$0")/.."
 start=$(date +%s)
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
+
+# The profile measured: the given one, with GAMMA_MODE and RATE_HZ applied.
+given=$profile
+if [ -n "${GAMMA_MODE:-}${RATE_HZ:-}" ]; then
+    cp "$given" "$work/profile.toml"
+    profile=$work/profile.toml
+    if [ -n "${RATE_HZ:-}" ]; then
+        grep -q '^rate-hz = ' "$profile" || { echo "measure: $given has no 'rate-hz = N' line" >&2; exit 2; }
+        sed -i -E "s/^rate-hz = .*/rate-hz = $RATE_HZ/" "$profile"
+    fi
+    if [ -n "${GAMMA_MODE:-}" ]; then
+        grep -q '^gamma-mode = ' "$profile" && { echo "measure: $given sets gamma-mode already" >&2; exit 2; }
+        if grep -q '^\[agent\]$' "$profile"; then
+            sed -i -E "s/^\[agent\]$/[agent]\ngamma-mode = \"$GAMMA_MODE\"/" "$profile"
+        else
+            printf '\n[agent]\ngamma-mode = "%s"\n' "$GAMMA_MODE" >>"$profile"
+        fi
+    fi
+fi
 cargo build --release --locked --bins
 # One binary for the whole run, whatever is built meanwhile; the commit it
 # was built from (marked when the tree had changes).
@@ -99,8 +121,10 @@ cat >"$out/measure.json" <<EOF
 {
   "commit": "$commit",
   "quick": $([ "$quick" = 1 ] && echo true || echo false),
-  "command": "AGENTS=$agents TRAIN=$train EPISODES=$episodes GAMMAS=$gammas OPERATORS=$operators SEED_SET=$seed_set deploy/measure.sh $profile $out",
-  "profile": "$profile",
+  "command": "AGENTS=$agents TRAIN=$train EPISODES=$episodes GAMMAS=$gammas OPERATORS=$operators SEED_SET=$seed_set GAMMA_MODE=${GAMMA_MODE:-} RATE_HZ=${RATE_HZ:-} deploy/measure.sh $given $out",
+  "profile": "$given",
+  "gamma_mode": "${GAMMA_MODE:-as the profile}",
+  "rate_hz": "${RATE_HZ:-as the profile}",
   "agents": $agents,
   "training_episodes_per_agent": $train,
   "training_run_seeds": [$(seq -s, "$train_seed0" $((train_seed0 + agents - 1)))],
