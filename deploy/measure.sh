@@ -73,13 +73,20 @@ if [ -n "${GAMMA_MODE:-}${RATE_HZ:-}" ]; then
         fi
     fi
 fi
-cargo build --release --locked --bins
-# One binary for the whole run, whatever is built meanwhile; the commit it
-# was built from (marked when the tree had changes).
-cp target/release/teleop "$work/teleop"
+# One binary for the whole run, whatever is built meanwhile, and the commit
+# it was built from (marked when the tree had changes); or TELEOP, a binary
+# built before, with COMMIT, the commit it was built from (a queue of
+# measurements while the tree changes).
+if [ -n "${TELEOP:-}" ]; then
+    commit=${COMMIT:?measure: TELEOP needs COMMIT, the commit it was built from}
+    cp "$TELEOP" "$work/teleop"
+else
+    cargo build --release --locked --bins
+    cp target/release/teleop "$work/teleop"
+    commit=$(git rev-parse HEAD)
+    git diff --quiet HEAD -- . ':(exclude)docs/results' || commit="$commit+changes"
+fi
 teleop=$work/teleop
-commit=$(git rev-parse HEAD)
-git diff --quiet HEAD -- . ':(exclude)docs/results' || commit="$commit+changes"
 mkdir -p "$out"
 
 # A copy of the profile with another run seed.
