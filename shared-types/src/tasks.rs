@@ -347,6 +347,13 @@ impl TaskId {
     }
 }
 
+impl core::fmt::Display for TaskId {
+    /// Its name in the catalog.
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.spec().name)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

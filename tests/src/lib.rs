@@ -467,8 +467,7 @@ fn recorded_pairs(profile: &str, rate_hz: u32) -> (TaskId, teleop_train::Trainin
 fn recorded_episodes(profile: &str, rate_hz: u32) -> (TaskId, Vec<teleop_recorder::EpisodeRecord>) {
     let task = teleop_profile::Profile::load(&workspace_root().join(profile))
         .expect("profile")
-        .task_id()
-        .expect("task");
+        .task;
     let data = Run::new("adata");
     let out = data.run(
         profile,

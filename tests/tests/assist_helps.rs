@@ -43,7 +43,7 @@ fn unskilled(gamma: f32) -> Profile {
 #[test]
 fn the_assisted_unskilled_operator_succeeds_more_often_than_alone_on_held_out_seeds() {
     let alone_profile = unskilled(0.0);
-    let task = alone_profile.task_id().expect("task");
+    let task = alone_profile.task;
     let agent = teleop_agent::load(&workspace_root().join(MODEL), task).expect("the test's model");
     let trained_on = agent.meta().training.episode_seeds.clone();
     assert!(!trained_on.is_empty(), "{MODEL} records its training seeds");

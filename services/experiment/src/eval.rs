@@ -378,7 +378,7 @@ pub fn write_results(
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let rows = agents::spread(cells);
     let json = serde_json::json!({
-        "task": spec.profile.task,
+        "task": spec.profile.task.spec().name,
         "rate_hz": spec.profile.clock.rate_hz,
         "seed": spec.seed,
         "seed_set": spec.seed_set().name(),

@@ -77,7 +77,7 @@ pub fn main(args: ExperimentArgs) -> Result<()> {
         Some(path) => {
             // Either kind: a BC policy shares control by blending.
             let policy =
-                teleop_agent::load_policy_for_rate(path, profile.task_id()?, profile.clock.rate_hz)
+                teleop_agent::load_policy_for_rate(path, profile.task, profile.clock.rate_hz)
                     .with_context(|| format!("loading {}", path.display()))?;
             // The model is measured here: never on its own training episodes.
             let held_out = crate::held_out::check(

@@ -273,10 +273,7 @@ impl InProcessGroup {
 /// The recorder's assembler for an in-process run of `profile`.
 fn assembler_for(profile: &Profile) -> Result<EpisodeAssembler> {
     let run_id = format!("inproc-s{}", profile.seed);
-    let assembler = EpisodeAssembler::new(
-        profile.task_id()?,
-        profile.episode_meta("in-process", run_id),
-    );
+    let assembler = EpisodeAssembler::new(profile.task, profile.episode_meta("in-process", run_id));
     Ok(match profile.persona_of()? {
         Some(f) => assembler.with_persona_of(f),
         None => assembler,

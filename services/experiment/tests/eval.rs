@@ -44,8 +44,7 @@ fn bc_trained_as(
         .expect("group")
         .run(|_| {})
         .expect("collection");
-    let mut pairs =
-        TrainingPairs::from_records(&records, p.task_id().expect("task")).expect("pairs");
+    let mut pairs = TrainingPairs::from_records(&records, p.task).expect("pairs");
     if !record_seeds {
         pairs.episode_seeds.clear();
     }

@@ -102,7 +102,7 @@ pub fn bootstrap(profile: &Profile, prefix: Option<String>, quiet: bool) -> Resu
         summary.episodes_written
     );
 
-    let task = profile.task_id()?;
+    let task = profile.task;
     let dataset = Dataset::open(&collection.recorder.dataset)
         .context("bootstrap: opening the collected episodes")?;
     let successful: Vec<_> = dataset

@@ -315,7 +315,7 @@ fn run_round(
     }
 
     // Retraining on the successful episodes of every round so far.
-    let task = profile.task_id()?;
+    let task = profile.task;
     let mut successful = Vec::new();
     let mut collected_successes = 0;
     let mut collection = CollectionCost::default();

@@ -66,8 +66,10 @@ pub enum ProfileError {
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
 #[non_exhaustive]
 pub struct Profile {
-    /// Task name from the catalog (`gripper-pick-place`).
-    pub task: String,
+    /// The task, by its name in the catalog (`gripper-pick-place`): an
+    /// unknown name is refused when the profile is read.
+    #[serde(with = "task_name")]
+    pub task: TaskId,
     /// Seed of the run: every episode seed and operator noise derive from it.
     pub seed: u64,
     /// Stop after this many episodes; 0 runs until stopped.
@@ -101,7 +103,7 @@ pub struct Profile {
 impl Default for Profile {
     fn default() -> Self {
         Self {
-            task: TaskId::GripperPickPlace.spec().name.to_owned(),
+            task: TaskId::GripperPickPlace,
             seed: 0,
             episodes: 0,
             clock: ClockSettings::default(),
@@ -150,21 +152,16 @@ impl Profile {
         })
     }
 
-    /// The task, resolved from the catalog.
-    pub fn task_id(&self) -> Result<TaskId, ProfileError> {
-        TaskId::parse(&self.task).map_err(|e| invalid("task", e))
-    }
-
     /// Checks every range; the error names the first bad field. Each
     /// section checks its own fields; what spans sections is checked here.
     pub fn validate(&self) -> Result<(), ProfileError> {
-        let task = self.task_id()?;
+        let task = self.task;
         if !task.spec().simulated {
             return Err(invalid(
                 "task",
                 format!(
                     "task {:?} is in the catalog but not simulated yet; simulated: {}",
-                    self.task,
+                    task.spec().name,
                     simulated_names().join(", ")
                 ),
             ));
@@ -195,7 +192,7 @@ impl Profile {
                 "driver.kind",
                 format!(
                     "the hardware driver and its emulator speak gripper-pick-place only, not {:?}",
-                    self.task
+                    task.spec().name
                 ),
             ));
         }
@@ -246,7 +243,7 @@ impl Profile {
     /// `clock_mode` (`fixed-rate`, `lockstep`, `in-process`).
     pub fn episode_meta(&self, clock_mode: &str, run_id: String) -> EpisodeMeta {
         EpisodeMeta {
-            task: self.task.clone(),
+            task: self.task.spec().name.to_owned(),
             episode: 0,
             seed: 0,
             outcome: String::new(),
@@ -539,5 +536,20 @@ mod tests {
         assert!(err.to_string().contains("reply delay"), "{err}");
         // A simulated group is not held to it.
         assert!(parse("[clock]\nrate-hz = 1000\n").is_ok());
+    }
+}
+
+/// The task as its catalog name in TOML.
+mod task_name {
+    use serde::{Deserialize, Deserializer, Serializer};
+    use shared_types::TaskId;
+
+    pub fn serialize<S: Serializer>(task: &TaskId, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(task.spec().name)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<TaskId, D::Error> {
+        let name = String::deserialize(d)?;
+        TaskId::parse(&name).map_err(|e| serde::de::Error::custom(format!("`task`: {e}")))
     }
 }

@@ -46,7 +46,7 @@ pub fn clock(p: &Profile) -> ClockRun {
 /// The surrogate operator of `[operator]` for the task at the tick period,
 /// steering the gripper's orientation as `[ik-blend]` maps it.
 pub fn operator(p: &Profile) -> Result<OperatorStage, StageSetupError> {
-    let mut stage = OperatorStage::from_settings(p.task_id()?, &p.operator, p.tick_period_s())?;
+    let mut stage = OperatorStage::from_settings(p.task, &p.operator, p.tick_period_s())?;
     stage.set_orientation_feedback(p.ik_blend.orientation == OrientationMapping::Relative);
     Ok(stage)
 }
@@ -55,7 +55,7 @@ pub fn operator(p: &Profile) -> Result<OperatorStage, StageSetupError> {
 /// the tick period.
 pub fn ik_blend(p: &Profile) -> Result<IkBlendStage, StageSetupError> {
     Ok(IkBlendStage::from_settings(
-        p.task_id()?,
+        p.task,
         p.agent.gamma,
         &p.ik_blend,
         p.tick_period_s(),
@@ -66,7 +66,7 @@ pub fn ik_blend(p: &Profile) -> Result<IkBlendStage, StageSetupError> {
 /// `[driver]` episode timeout.
 pub fn sim_robot(p: &Profile) -> Result<SimRobot, StageSetupError> {
     Ok(SimRobot::new(
-        p.task_id()?,
+        p.task,
         p.tick_period_s(),
         p.driver.episode_timeout_s,
     )?)
@@ -77,7 +77,7 @@ pub fn sim_robot(p: &Profile) -> Result<SimRobot, StageSetupError> {
 pub fn udp_robot(p: &Profile) -> Result<UdpRobot, StageSetupError> {
     let key = p.hardware.key().map_err(HardwareError::from)?;
     let config = UdpRobotConfig::from_settings(&p.hardware, p.tick_period_s(), key);
-    Ok(UdpRobot::for_task(p.task_id()?, config)?)
+    Ok(UdpRobot::for_task(p.task, config)?)
 }
 
 /// The emulated controller of `[emulator]`, at the tick period, with the
@@ -95,11 +95,11 @@ pub fn emulator(p: &Profile) -> Result<EmulatorConfig, StageSetupError> {
 /// The assist with the `agent.model` of the profile, checked against its
 /// task and rate, seeded from the run's seed.
 pub fn assist(p: &Profile) -> anyhow::Result<AssistStage> {
-    teleop_assist::load_stage(&p.agent, p.task_id()?, p.clock.rate_hz, p.seed)
+    teleop_assist::load_stage(&p.agent, p.task, p.clock.rate_hz, p.seed)
 }
 
 /// The `agent.model` of the profile, either kind, checked against its
 /// task, rate and `agent.mode`.
 pub fn policy(p: &Profile) -> anyhow::Result<teleop_assist::Policy> {
-    teleop_assist::load_policy(&p.agent, p.task_id()?, p.clock.rate_hz)
+    teleop_assist::load_policy(&p.agent, p.task, p.clock.rate_hz)
 }

@@ -346,7 +346,7 @@ fn train_model(plan: &TaskPlan, spec: &ModelSpec, store: &Store, sizes: &Sizes) 
         return Ok(format!("not trained: {reason}"));
     }
     let recipe = recipe(spec.kind, plan.profile.clock.rate_hz, sizes.epochs);
-    let data = TrainingData::new(&recipe, &records, plan.profile.task_id()?)?;
+    let data = TrainingData::new(&recipe, &records, plan.profile.task)?;
     let path = store.model(&spec.name);
     let tmp = path.with_extension("safetensors.tmp");
     let trained = train_and_save(&recipe, &data, &tmp, true)?;

@@ -121,7 +121,7 @@ fn plans(args: &ReportArgs) -> Result<Vec<TaskPlan>> {
         profile
             .validate()
             .with_context(|| format!("{} for the report", path.display()))?;
-        if plans.iter().any(|p| p.task == profile.task) {
+        if plans.iter().any(|p| p.task == profile.task.spec().name) {
             bail!(
                 "{}: a second profile for task {}: one per task",
                 path.display(),

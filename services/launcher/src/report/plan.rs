@@ -161,7 +161,7 @@ pub const TABLE_III_ROWS: [(&str, &[&str]); 3] = [
 /// The plan for one task; `table_iii` adds Table III's collections and
 /// models (the articulated task's).
 pub fn task_plan(profile: Profile, sizes: &Sizes, table_iii: bool) -> TaskPlan {
-    let task = profile.task.clone();
+    let task = profile.task.to_string();
     let mut datasets = vec![
         demonstrations("skilled", OperatorSkill::Skilled, SKILLED_SEED, sizes.demos),
         demonstrations(

@@ -20,7 +20,7 @@ fn run() -> anyhow::Result<()> {
             teleop_operator::run(&ctx, stage).context("operator failed")
         }
         OperatorInputSource::Device => {
-            let bridge = DeviceBridge::new(p.task_id()?, p.tick_period_s());
+            let bridge = DeviceBridge::new(p.task, p.tick_period_s());
             let udp = p.operator.device_udp_address()?;
             run_device(&ctx, bridge, udp).context("operator (device bridge) failed")
         }
