@@ -1,8 +1,8 @@
-//! The README quotes the measuring stick's output, not numbers typed by
-//! hand: every `docs/results/<task>/eval.json` has its table of the agents'
-//! spread in the README verbatim, and every percentage of a headline block
-//! (`<!-- headline: PATH -->` .. `<!-- /headline -->`) is a mean success of
-//! the JSON it names.
+//! The documentation quotes the measuring stick's output, not numbers
+//! typed by hand: every `docs/results/<task>/eval.json` has its table of
+//! the agents' spread verbatim in the README or a page of `docs/`, and
+//! every percentage of a headline block (`<!-- headline: PATH -->` ..
+//! `<!-- /headline -->`) in them is a mean success of the JSON it names.
 
 use std::path::{Path, PathBuf};
 
@@ -10,6 +10,23 @@ use teleop_experiment::agents::{self, SpreadRow};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// The README and the pages of `docs/`, one after the other.
+fn documentation() -> String {
+    let mut text = std::fs::read_to_string(root().join("README.md")).expect("README.md");
+    let mut pages: Vec<PathBuf> = std::fs::read_dir(root().join("docs"))
+        .expect("docs/")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "md"))
+        .collect();
+    pages.sort();
+    for page in pages {
+        text.push_str(
+            &std::fs::read_to_string(&page).unwrap_or_else(|e| panic!("{}: {e}", page.display())),
+        );
+    }
+    text
 }
 
 fn spread_of(path: &Path) -> Vec<SpreadRow> {
@@ -38,7 +55,7 @@ fn percentages(text: &str) -> Vec<String> {
 
 #[test]
 fn every_results_table_and_headline_in_the_readme_is_its_json() {
-    let readme = std::fs::read_to_string(root().join("README.md")).expect("README.md");
+    let readme = documentation();
     let results = root().join("docs/results");
     let mut tables = 0;
     for entry in std::fs::read_dir(&results).expect("docs/results") {
@@ -49,7 +66,7 @@ fn every_results_table_and_headline_in_the_readme_is_its_json() {
         let table = agents::to_markdown(&spread_of(&eval));
         assert!(
             readme.contains(&table),
-            "README.md does not quote {} as it is; its table:\n{table}",
+            "neither README.md nor docs/*.md quotes {} as it is; its table:\n{table}",
             eval.display()
         );
         tables += 1;
@@ -76,7 +93,7 @@ fn every_results_table_and_headline_in_the_readme_is_its_json() {
         }
         headlines += 1;
     }
-    assert!(headlines > 0, "the README has no headline block");
+    assert!(headlines > 0, "the documentation has no headline block");
 }
 
 #[test]
