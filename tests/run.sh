@@ -92,6 +92,10 @@ fi
 # only: a user's own runs, prefix tlp<pid>_, are not touched).
 tests/leftovers.sh --remove >/dev/null || true
 
+step "the workspace's layering (tests/architecture.sh)"
+tests/architecture.sh || fail "a crate links what its layer must not (listed above)"
+done_step "held"
+
 step "cargo test --release --workspace --locked --no-fail-fast $*"
 status=0
 cargo test --release --workspace --locked --no-fail-fast "$@" || status=$?

@@ -1,25 +1,23 @@
-//! The assist process: woken by each [`AssistRequest`] from ik-blend, it
-//! runs the agent's shared control on the request's state and human action
-//! and answers with an [`AssistReply`] for the same tick: the diffusion
-//! agent's partial diffusion, or BC blending with a BC policy (the
-//! profile's `agent.mode`).
+//! The assist stage: for each [`AssistRequest`] from ik-blend it runs the
+//! agent's shared control on the request's state and human action and
+//! answers with an [`AssistReply`] for the same tick: the diffusion agent's
+//! partial diffusion, or BC blending with a BC policy (the profile's
+//! `agent.mode`).
 //!
-//! The per-request work is [`AssistStage::reply`], free of IPC so it can be
-//! tested in-process; [`run`] is the process loop around it.
+//! The per-request work is [`AssistStage::reply`], free of IPC so it runs
+//! in-process too; the process loop around it is
+//! `teleop_processes::loops::assist`.
 
 #![warn(missing_docs)]
 
 use anyhow::{Context, Result};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use shared_types::graph::Role;
-use shared_types::{AssistReply, AssistRequest, Stage, TaskId, monotonic_ns};
+use shared_types::{AssistReply, AssistRequest, Stage, TaskId};
 use teleop_agent::{
     Agent, BcPolicy, BcRnnMemory, BcRnnPolicy, BcRnnScratch, BcScratch, PreviousCommand, Scratch,
     adaptive_gamma, blend_into, sampling_seed,
 };
-use teleop_runtime::ipc::{IpcContext, new_waitset};
-use teleop_runtime::{Throttle, warn_throttled};
 
 mod settings;
 
@@ -394,49 +392,6 @@ pub fn load_policy(settings: &AgentSettings, task: TaskId, rate_hz: f64) -> Resu
         "agent loaded"
     );
     Ok(policy)
-}
-
-/// Answers assist requests with `stage` until SIGINT/SIGTERM.
-pub fn serve(ctx: &IpcContext, mut stage: AssistStage) -> Result<()> {
-    let requests = ctx.subscribe::<AssistRequest>(Role::Assist)?;
-    let replies = ctx.publish::<AssistReply>(Role::Assist)?;
-    let waitset = new_waitset().context("creating the assist's WaitSet")?;
-    let _guard = waitset
-        .attach_notification(requests.listener())
-        .context("attaching assist requests")?;
-    let mut pending: Vec<AssistRequest> = Vec::with_capacity(8);
-    let mut expired_warning = Throttle::per_second();
-    let mut spinner = ctx.spinner();
-    loop {
-        if !spinner.wait(&waitset, || requests.has_pending())? {
-            break;
-        }
-        requests.drain_events();
-        pending.clear();
-        requests.for_each(|r| pending.push(*r))?;
-        if !pending.is_empty() {
-            spinner.paced();
-        }
-        for request in &pending {
-            match stage.reply(request, monotonic_ns()) {
-                Some(reply) => replies.send(&reply)?,
-                None => warn_throttled!(
-                    expired_warning,
-                    tick = request.tick,
-                    expired = stage.counters().expired,
-                    "assist request past its deadline: dropped"
-                ),
-            }
-        }
-    }
-    let c = stage.counters();
-    tracing::info!(
-        answered = c.answered,
-        rejected = c.rejected,
-        expired = c.expired,
-        "assist stopped"
-    );
-    Ok(())
 }
 
 #[cfg(test)]

@@ -8,14 +8,15 @@
 //!   allows and are deterministic for a seed. A receipt that does not come
 //!   within the lockstep timeout counts as a miss and the loop moves on.
 //!
-//! [`Pacer`] holds that logic without any I/O; [`run`] wires it to iceoryx2.
+//! [`Pacer`] holds that logic without any I/O; `teleop_processes::loops::clock`
+//! wires it to iceoryx2.
 
 #![warn(missing_docs)]
 
 mod pacer;
-mod service;
+mod run;
 mod settings;
 
 pub use pacer::{Pacer, PacerDecision};
-pub use service::{ClockRun, PipelineNotReady, run};
+pub use run::{ClockRun, PipelineNotReady};
 pub use settings::{ClockModeSetting, ClockSettings};

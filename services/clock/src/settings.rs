@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 use shared_types::ClockMode;
-use teleop_runtime::InvalidSetting;
+use teleop_stage_kit::InvalidSetting;
 
 /// How the clock paces the loop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]

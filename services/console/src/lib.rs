@@ -9,7 +9,8 @@
 //! - [`controls`]: what a page may send, checked (anything else is dropped
 //!   and counted).
 //! - [`server`]: the HTTP routes and the WebSocket sessions.
-//! - [`run`]: the process; optional and outside the loop, like the assist.
+//! - its process loop is `teleop_processes::loops::console`; optional and
+//!   outside the loop, like the assist.
 //!
 //! Wire to the page (JSON text frames): `{"type":"shapes", ...}` when a
 //! scene starts (see [`view::ShapesJson`]), `{"type":"frame", ...}` at the
@@ -20,9 +21,7 @@
 
 pub mod controls;
 pub mod server;
-mod service;
 pub mod settings;
 pub mod view;
 
-pub use service::run;
 pub use settings::ConsoleSettings;

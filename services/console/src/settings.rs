@@ -4,8 +4,8 @@
 use std::net::SocketAddr;
 
 use serde::{Deserialize, Serialize};
-use teleop_runtime::InvalidSetting;
-use teleop_runtime::settings::check_range;
+use teleop_stage_kit::InvalidSetting;
+use teleop_stage_kit::settings::check_range;
 
 /// `[console]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -8,7 +8,7 @@
 //! the tick has no observation and the loop comes to rest.
 
 use shared_types::{ACTION_CAPACITY, EpisodeEvent, EpisodeEventKind, Observation, monotonic_ns};
-use teleop_runtime::Resume;
+use teleop_stage_kit::Resume;
 
 use crate::replay_log::{LoggedEpisode, PeriodCommand, ReplayLog, observation_hash};
 use crate::robot::{ApplyOutcome, Rejoin, Robot, StepStatus};

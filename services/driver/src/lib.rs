@@ -9,7 +9,7 @@
 //! [`EpisodeRunner`] owns the episode logic (seeds, starts, ends, the
 //! episode budget) on top of any [`Robot`]; [`DriverStage`] adds the checks
 //! of what arrives (one entry point per command and per tick), which the
-//! process loop ([`run`]) and the in-process runner both drive.
+//! process loop (`teleop_processes::loops::driver`) and the in-process runner both drive.
 
 #![warn(missing_docs)]
 
@@ -17,7 +17,6 @@ mod episodes;
 pub mod replay_log;
 mod robot;
 mod scene_feed;
-mod service;
 mod settings;
 mod sim_robot;
 mod stage;
@@ -28,7 +27,6 @@ pub use episodes::{
 pub use replay_log::{LoggedEpisode, ReplayLog};
 pub use robot::{ApplyOutcome, Rejoin, Robot, StepStatus};
 pub use scene_feed::{POSES_PER_SECOND, SceneFeed};
-pub use service::run;
 pub use settings::{DriverSetting, DriverSettings};
 pub use sim_robot::SimRobot;
 pub use stage::{CommandCheck, DriverCounters, DriverStage};

@@ -1,7 +1,7 @@
 //! `[driver]`: which driver runs the robot, and the episode timeout.
 
 use serde::{Deserialize, Serialize};
-use teleop_runtime::InvalidSetting;
+use teleop_stage_kit::InvalidSetting;
 
 /// Which driver process runs the robot.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]

@@ -2,7 +2,7 @@
 //! the process loop and the in-process runner alike.
 
 use shared_types::{Command, CommandReceipt, RunAction, RunControl, Stage};
-use teleop_runtime::Resume;
+use teleop_stage_kit::Resume;
 
 use crate::episodes::{Advanced, EpisodeRequest, EpisodeRunner, ResumeError, TickOutcome};
 use crate::replay_log::{LoggedEpisode, ReplayLog};

@@ -4,7 +4,7 @@
 
 use shared_types::{Command, TaskId};
 use teleop_driver::{CommandCheck, DriverStage, SimRobot};
-use teleop_runtime::Resume;
+use teleop_stage_kit::Resume;
 
 fn stage() -> DriverStage<SimRobot> {
     let robot = SimRobot::new(TaskId::GripperCubePush, 0.05, 2.0).expect("sim");

@@ -5,7 +5,7 @@ use std::net::SocketAddr;
 use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
-use teleop_runtime::InvalidSetting;
+use teleop_stage_kit::InvalidSetting;
 
 use crate::auth::{KeyError, LinkKey};
 
@@ -152,7 +152,7 @@ impl EmulatorSettings {
             ("emulator.latency-ms", self.latency_ms),
             ("emulator.jitter-ms", self.jitter_ms),
         ] {
-            teleop_runtime::settings::check_range(field, ms, 0.0..=1000.0)?;
+            teleop_stage_kit::settings::check_range(field, ms, 0.0..=1000.0)?;
         }
         if !(self.loss.is_finite() && (0.0..1.0).contains(&self.loss)) {
             return Err(InvalidSetting::new(

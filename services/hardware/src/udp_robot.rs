@@ -14,7 +14,7 @@ use std::time::Instant;
 use shared_types::{DriverKind, Observation, TaskId, monotonic_ns};
 use teleop_driver::{ApplyOutcome, Rejoin, Robot, StepStatus, episode_seed};
 use teleop_kinematics::panda::{DOF, GRIPPER_MAX_SPEED, QD_MAX};
-use teleop_runtime::{Throttle, warn_throttled};
+use teleop_stage_kit::{Throttle, warn_throttled};
 
 use crate::auth::{Framing, MAX_DATAGRAM};
 use crate::config::UdpRobotConfig;

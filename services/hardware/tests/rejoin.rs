@@ -14,7 +14,7 @@ use shared_types::{EpisodeEventKind, Observation, TaskId};
 use teleop_driver::replay_log::{HARDWARE_FILE_NAME, ReplayLog};
 use teleop_driver::{EpisodeRunner, ResumeError, Robot, SimRobot, TickOutcome};
 use teleop_hardware::UdpRobot;
-use teleop_runtime::Resume;
+use teleop_stage_kit::Resume;
 
 const RUN_SEED: u64 = 5;
 

@@ -7,7 +7,7 @@
 //! command from `a_h` and the agent's shared action `a_s` when one arrived in
 //! time — [`blend`]; safety limits make the result fit to send to a motor —
 //! [`safety`]. [`IkBlend`] chains the three and is what both the process
-//! ([`run`]) and the in-process experiment runner call. For the hand
+//! (`teleop_processes::loops::ik_blend`) and the in-process experiment runner call. For the hand
 //! tasks, [`hand_retarget`] turns a hand tracker's wrist pose and
 //! fingertips into the hand's 28-value `a_h`, [`hand_safety`] bounds it
 //! and [`hand_blend`] chains them as [`IkBlend`] does for the arm;
@@ -22,7 +22,6 @@ pub mod hand_retarget;
 pub mod hand_safety;
 pub mod retarget;
 pub mod safety;
-pub mod service;
 mod settings;
 mod stage;
 
@@ -32,7 +31,6 @@ pub use hand_retarget::{HandActionOutput, HandActionSolver, MeasuredHand};
 pub use hand_safety::{HAND_ACTION_DIM, HandLimits};
 pub use retarget::{HumanActionOutput, HumanActionSolver, OrientationMapping, Retargeting};
 pub use safety::{SafetyCounters, SafetyLimits};
-pub use service::run;
 pub use settings::IkBlendSettings;
 pub use stage::{HumanStep, IkBlendStage, UnsupportedTask, apply_control};
 

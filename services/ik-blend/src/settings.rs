@@ -2,7 +2,7 @@
 //! orientation is mapped.
 
 use serde::{Deserialize, Serialize};
-use teleop_runtime::InvalidSetting;
+use teleop_stage_kit::InvalidSetting;
 
 use crate::{OrientationMapping, Retargeting, SafetyLimits};
 

@@ -15,7 +15,7 @@ use shared_types::{
     OperatorInput, TaskId,
 };
 use teleop_kinematics::panda::DOF;
-use teleop_runtime::{Throttle, warn_throttled};
+use teleop_stage_kit::{Throttle, warn_throttled};
 
 use crate::hand_blend::HandBlend;
 use crate::{

@@ -1,7 +1,7 @@
 //! `[operator]`: which surrogate operator drives the robot.
 
 use serde::{Deserialize, Serialize};
-use teleop_runtime::InvalidSetting;
+use teleop_stage_kit::InvalidSetting;
 
 use crate::persona::PersonaChoice;
 use crate::pilot::{PilotKind, PilotSpec};

@@ -16,7 +16,7 @@ pub enum OperatorSetupError {
     Surrogate(#[from] SurrogateError),
     /// A setting of `[operator]` is wrong.
     #[error(transparent)]
-    Setting(#[from] teleop_runtime::InvalidSetting),
+    Setting(#[from] teleop_stage_kit::InvalidSetting),
 }
 
 /// The surrogate operator with its episode policy: it starts each episode

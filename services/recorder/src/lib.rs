@@ -11,7 +11,7 @@
 //!   [`Dataset`] — the API the tests and the trainer use.
 //! - [`assembler`]: turns the per-tick messages into complete episodes.
 //! - [`journal`]: every message the recorder took, for its replacement.
-//! - [`run`]: the recorder process.
+//! - the recorder process loop is `teleop_processes::loops::recorder`.
 //!
 //! ```
 //! use teleop_recorder::{Dataset, EpisodeRecord, EpisodeMeta, write_episode};
@@ -30,12 +30,12 @@
 
 pub mod assembler;
 pub mod journal;
-mod progress;
-mod service;
+pub mod progress;
+mod run_id;
 mod settings;
 
 pub use assembler::{Discarded, EpisodeAssembler, PersonaOf};
-pub use service::{RUN_ID_ENV, run, run_id_from_env};
+pub use run_id::{RUN_ID_ENV, run_id_from_env};
 pub use settings::RecorderSettings;
 /// The episode format the recorder writes (the `teleop-dataset` crate,
 /// which readers such as the trainer use without linking any IPC).

@@ -14,7 +14,7 @@ const MARKERS_KEPT: usize = 64;
 /// The recorder's progress: its status and the episodes between being
 /// assembled and being on disk.
 #[derive(Debug)]
-pub(crate) struct Progress {
+pub struct Progress {
     /// What the recorder reports.
     pub status: RecorderStatus,
     journal: Journal,

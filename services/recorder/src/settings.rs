@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
-use teleop_runtime::InvalidSetting;
+use teleop_stage_kit::InvalidSetting;
 
 /// `[recorder]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -63,7 +63,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    teleop_runtime::cli::exit_code(run(Cli::parse().command))
+    teleop_stage_kit::cli::exit_code(run(Cli::parse().command))
 }
 
 fn run(command: Command) -> Result<()> {

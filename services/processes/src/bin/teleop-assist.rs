@@ -12,5 +12,5 @@ fn run() -> anyhow::Result<()> {
     // Load before the promotion: reading the model is no real-time work.
     let stage = stages::assist(&args.profile)?;
     args.promote();
-    teleop_assist::serve(&ctx, stage).context("assist failed")
+    teleop_processes::loops::assist::serve(&ctx, stage).context("assist failed")
 }

@@ -10,5 +10,6 @@ fn main() -> std::process::ExitCode {
 fn run() -> anyhow::Result<()> {
     let (args, ctx, _log) = ServiceArgs::start(shared_types::graph::Process::Clock)?;
     args.promote();
-    teleop_clock::run(&stages::clock(&args.profile), &ctx, &args.resume).context("clock failed")
+    teleop_processes::loops::clock::run(&stages::clock(&args.profile), &ctx, &args.resume)
+        .context("clock failed")
 }

@@ -18,7 +18,7 @@ fn run() -> anyhow::Result<()> {
         .run_dir
         .as_ref()
         .map(|d| d.join(teleop_driver::replay_log::HARDWARE_FILE_NAME));
-    teleop_driver::run(
+    teleop_processes::loops::driver::run(
         p.seed,
         p.episodes,
         &ctx,

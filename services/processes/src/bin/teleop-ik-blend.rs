@@ -13,5 +13,5 @@ fn run() -> anyhow::Result<()> {
     args.promote();
     let stage = stages::ik_blend(&args.profile)?;
     let deadline = args.profile.agent.assist_deadline();
-    teleop_ik_blend::run(&ctx, stage, deadline).context("ik-blend failed")
+    teleop_processes::loops::ik_blend::run(&ctx, stage, deadline).context("ik-blend failed")
 }

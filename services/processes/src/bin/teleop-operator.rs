@@ -3,7 +3,8 @@
 
 use anyhow::Context;
 use teleop_operator::OperatorInputSource;
-use teleop_operator::device::{DeviceBridge, run_device};
+use teleop_operator::device::DeviceBridge;
+use teleop_processes::loops::device_bridge::run_device;
 use teleop_profile::{ServiceArgs, stages};
 
 fn main() -> std::process::ExitCode {
@@ -17,7 +18,7 @@ fn run() -> anyhow::Result<()> {
     match p.operator.source {
         OperatorInputSource::Surrogate => {
             let stage = stages::operator(p)?;
-            teleop_operator::run(&ctx, stage).context("operator failed")
+            teleop_processes::loops::operator::run(&ctx, stage).context("operator failed")
         }
         OperatorInputSource::Device => {
             let bridge = DeviceBridge::new(p.task, p.tick_period_s());

@@ -12,6 +12,6 @@ fn run() -> anyhow::Result<()> {
     let p = &args.profile;
     let template = p.episode_meta(p.clock.mode_name(), teleop_recorder::run_id_from_env());
     let persona_of = p.persona_of()?;
-    teleop_recorder::run(&ctx, p.task, &p.recorder.dataset, template, persona_of)
+    teleop_processes::loops::recorder::run(&ctx, p.task, &p.recorder.dataset, template, persona_of)
         .context("recorder failed")
 }

@@ -15,7 +15,7 @@ use shared_types::{
 use teleop_runtime::ipc::{Inbox, IpcContext, ServiceWaitSet, new_waitset, wait_spinning};
 use teleop_runtime::{Throttle, warn_throttled};
 
-use crate::IkBlendStage;
+use teleop_ik_blend::IkBlendStage;
 
 /// How many past observations ik-blend keeps to pair late inputs.
 const RECENT_OBSERVATIONS: usize = 8;

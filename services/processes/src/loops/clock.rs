@@ -4,7 +4,7 @@
 use core::time::Duration;
 
 use anyhow::{Context, Result};
-use shared_types::graph::{GroupOptions, Requirement, Role, ServiceId, role_mask};
+use shared_types::graph::{Requirement, Role, ServiceId, role_mask};
 use shared_types::{
     ClockMode, CommandReceipt, EpisodeEvent, EpisodeEventKind, HostReady, RunAction, RunControl,
     Stage, Tick, monotonic_ns,
@@ -14,25 +14,7 @@ use teleop_runtime::ipc as rt_ipc;
 use teleop_runtime::ipc::{IpcContext, new_waitset, sleep_unless_stopped, wait_for_events};
 use teleop_runtime::timer::PeriodicTimer;
 
-use crate::pacer::{Pacer, PacerDecision};
-use crate::settings::ClockSettings;
-
-/// What the clock of a run needs to know.
-#[derive(Debug, Clone)]
-pub struct ClockRun {
-    /// `[clock]`.
-    pub settings: ClockSettings,
-    /// Stop after this many episodes; 0 runs until stopped.
-    pub episodes: u64,
-    /// Which optional stages the group runs (the readiness check waits for them).
-    pub group: GroupOptions,
-    /// The group's roles on another host (`[link]`): their readiness comes
-    /// from that host's [`HostReady`], not from port counts here.
-    pub elsewhere: Vec<Role>,
-    /// The group's roles another program plays (an external operator): a
-    /// pipeline that never connects names them.
-    pub outside: Vec<Role>,
-}
+use teleop_clock::{ClockRun, Pacer, PacerDecision, PipelineNotReady};
 
 /// What must be connected before the first tick, so no stage misses the
 /// start of the first episode: the graph's readiness for the group (every
@@ -68,21 +50,6 @@ fn pipeline_ready(
         "the other host's {} (over the link tunnel)",
         waiting.join(", ")
     )))
-}
-
-/// The pipeline was not connected within `clock.ready-timeout-s`.
-#[derive(Debug, thiserror::Error)]
-#[error(
-    "the pipeline was not connected within {waited_s} s (clock.ready-timeout-s): still missing {missing}{hint}"
-)]
-pub struct PipelineNotReady {
-    /// How long the clock waited (s).
-    pub waited_s: f64,
-    /// What was still missing when it gave up (a service's port counts).
-    pub missing: String,
-    /// Which roles that service waits for, and which of them a program
-    /// outside the group plays.
-    pub hint: String,
 }
 
 /// The roles of the group `run` that the service named at the start of

@@ -16,13 +16,10 @@ use shared_types::{
 use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
 use teleop_runtime::wakeup::Wakeup;
 
-use crate::assembler::{Discarded, EpisodeAssembler};
-use crate::journal::{Entry, Journal};
-use crate::progress::Progress;
 use teleop_dataset::{EpisodeMeta, EpisodeRecord, write_episode};
-
-/// Environment variable with the run id (set by the launcher).
-pub const RUN_ID_ENV: &str = "TELEOP_RUN_ID";
+use teleop_recorder::assembler::{Discarded, EpisodeAssembler, PersonaOf};
+use teleop_recorder::journal::{Entry, Journal};
+use teleop_recorder::progress::Progress;
 
 enum Written {
     Ok(u64, PathBuf),
@@ -50,17 +47,6 @@ fn spawn_writer(
                 wakeup.wake();
             }
         })
-}
-
-/// The run's id: the launcher's (`TELEOP_RUN_ID`), else one made of the
-/// time, for a recorder started by hand.
-pub fn run_id_from_env() -> String {
-    std::env::var(RUN_ID_ENV).unwrap_or_else(|_| {
-        let now = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .unwrap_or_default();
-        format!("run{:x}", now.as_millis())
-    })
 }
 
 /// Feeds one message (live or replayed) to the assembler; an episode's end
@@ -145,7 +131,7 @@ pub fn run(
     task: TaskId,
     dataset: &Path,
     template: EpisodeMeta,
-    persona_of: Option<crate::assembler::PersonaOf>,
+    persona_of: Option<PersonaOf>,
 ) -> Result<()> {
     let mut assembler = EpisodeAssembler::new(task, template);
     if let Some(f) = persona_of {
@@ -197,7 +183,7 @@ pub fn run(
     std::fs::create_dir_all(&dir)
         .with_context(|| format!("creating the dataset directory {}", dir.display()))?;
     let run_id = assembler.run_id().to_owned();
-    let unfinished = crate::format::remove_unfinished(&dir, &run_id)
+    let unfinished = teleop_dataset::remove_unfinished(&dir, &run_id)
         .context("removing unfinished episode files")?;
     if unfinished > 0 {
         tracing::warn!(

@@ -14,10 +14,7 @@ use shared_types::{
 use teleop_runtime::ipc::{IpcContext, new_waitset};
 use teleop_runtime::{Resume, Throttle, warn_throttled};
 
-use crate::replay_log::ReplayLog;
-use crate::robot::Robot;
-use crate::scene_feed::SceneFeed;
-use crate::stage::{CommandCheck, DriverStage};
+use teleop_driver::{CommandCheck, DriverStage, ReplayLog, Robot, SceneFeed};
 
 /// Runs the driver on `robot` until SIGINT/SIGTERM: the episodes of run
 /// `seed`, `episodes` of them (0: until stopped). A driver that replaces

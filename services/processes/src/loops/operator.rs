@@ -8,12 +8,12 @@ use teleop_runtime::Inbox;
 use teleop_runtime::ipc::{IpcContext, ServiceWaitSet, Spinner, new_waitset};
 use teleop_runtime::{Throttle, warn_throttled};
 
-use crate::OperatorStage;
+use teleop_operator::OperatorStage;
 
 /// Waits for the next observations (their event wakes the operator), and
 /// marks the tick's pace when some came; `None` once the process is to
 /// stop. The surrogate's loop and the device bridge's share it.
-pub(crate) fn next_observations(
+pub(super) fn next_observations(
     spinner: &mut Spinner,
     waitset: &ServiceWaitSet,
     observations: &Inbox<Observation>,

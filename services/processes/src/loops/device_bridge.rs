@@ -11,9 +11,10 @@ use shared_types::{DeviceSample, Observation, OperatorInput, Stage, monotonic_ns
 use teleop_runtime::ipc::{IpcContext, new_waitset};
 use teleop_runtime::{Throttle, warn_throttled};
 
-use super::bridge::DeviceBridge;
-use super::wire::{self, MAX_DEVICE_MESSAGE};
-use crate::service::next_observations;
+use teleop_operator::device::DeviceBridge;
+use teleop_operator::device::wire::{self, MAX_DEVICE_MESSAGE};
+
+use super::operator::next_observations;
 
 /// The device id of an external tracker: one per sending address.
 fn udp_device(from: SocketAddr) -> u32 {

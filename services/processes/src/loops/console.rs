@@ -17,10 +17,10 @@ use teleop_runtime::ipc::stop_requested;
 use teleop_runtime::{IpcContext, Outbox};
 use tokio::sync::watch;
 
-use crate::controls::Control;
-use crate::server::{Shared, serve};
-use crate::settings::ConsoleSettings;
-use crate::view::ConsoleView;
+use teleop_console::controls::Control;
+use teleop_console::server::{Shared, serve};
+use teleop_console::settings::ConsoleSettings;
+use teleop_console::view::ConsoleView;
 
 /// How often the group side reads what arrived at most (a few ms of a
 /// 1 kHz loop fit the console's buffers); a page's control wakes it at once.

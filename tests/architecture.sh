@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# The layering rules of the workspace, from what each crate links
+# (`cargo tree`, no build): exits 1 naming every rule broken.
+#
+#   - the stage crates, the agent, training, datasets and LeRobot link no
+#     iceoryx2 (a stage holds its logic; its loop is in teleop-processes);
+#   - the in-process runner (teleop-experiment) links no process loop
+#     (teleop-processes).
+#
+#   tests/architecture.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+broken=0
+links() { # crate dependency: whether crate links dependency (normal edges)
+    cargo tree --locked -p "$1" -e normal --prefix none 2>/dev/null | grep -q "^$2 v"
+}
+no_transport=(teleop-clock teleop-driver teleop-operator teleop-ik-blend teleop-assist
+    teleop-recorder teleop-console teleop-hardware teleop-stage-kit teleop-agent
+    teleop-train teleop-dataset teleop-lerobot)
+for crate in "${no_transport[@]}"; do
+    cargo tree --locked -p "$crate" -e normal >/dev/null 2>&1 || { echo "architecture: cargo tree fails for $crate" >&2; broken=1; continue; }
+    if links "$crate" iceoryx2; then
+        echo "architecture: $crate links iceoryx2:" >&2
+        cargo tree --locked -p "$crate" -e normal -i iceoryx2 >&2 || true
+        broken=1
+    fi
+done
+if links teleop-experiment teleop-processes; then
+    echo "architecture: the in-process runner (teleop-experiment) links the process loops (teleop-processes)" >&2
+    broken=1
+fi
+[ "$broken" = 0 ] && echo "architecture: ${#no_transport[@]} crates without a transport; the in-process runner without the process loops"
+exit "$broken"
