@@ -5,7 +5,10 @@
 #   - the stage crates, the agent, training, datasets and LeRobot link no
 #     iceoryx2 (a stage holds its logic; its loop is in teleop-processes);
 #   - the in-process runner (teleop-experiment) links no process loop
-#     (teleop-processes).
+#     (teleop-processes);
+#   - the driver's seam (teleop-driver) and the hardware driver
+#     (teleop-hardware) link neither rapier nor the simulator (the
+#     emulator, teleop-emulator, does).
 #
 #   tests/architecture.sh
 set -euo pipefail
@@ -16,7 +19,7 @@ links() { # crate dependency: whether crate links dependency (normal edges)
     cargo tree --locked -p "$1" -e normal --prefix none 2>/dev/null | grep -q "^$2 v"
 }
 no_transport=(teleop-clock teleop-driver teleop-operator teleop-ik-blend teleop-assist
-    teleop-recorder teleop-console teleop-hardware teleop-stage-kit teleop-agent
+    teleop-recorder teleop-console teleop-hardware teleop-emulator teleop-stage-kit teleop-agent
     teleop-train teleop-dataset teleop-lerobot)
 for crate in "${no_transport[@]}"; do
     cargo tree --locked -p "$crate" -e normal >/dev/null 2>&1 || { echo "architecture: cargo tree fails for $crate" >&2; broken=1; continue; }
@@ -30,5 +33,14 @@ if links teleop-experiment teleop-processes; then
     echo "architecture: the in-process runner (teleop-experiment) links the process loops (teleop-processes)" >&2
     broken=1
 fi
-[ "$broken" = 0 ] && echo "architecture: ${#no_transport[@]} crates without a transport; the in-process runner without the process loops"
+for crate in teleop-driver teleop-hardware; do
+    for sim in rapier3d teleop-sim; do
+        if links "$crate" "$sim"; then
+            echo "architecture: $crate links $sim:" >&2
+            cargo tree --locked -p "$crate" -e normal -i "$sim" >&2 || true
+            broken=1
+        fi
+    done
+done
+[ "$broken" = 0 ] && echo "architecture: ${#no_transport[@]} crates without a transport; the in-process runner without the process loops; the driver's seam and the hardware driver without the simulator"
 exit "$broken"

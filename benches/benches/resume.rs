@@ -7,8 +7,9 @@ use std::hint::black_box;
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use shared_types::{Command, Observation, TaskId};
 use teleop_driver::replay_log::{FILE_NAME, PeriodCommand};
-use teleop_driver::{DriverStage, LoggedEpisode, ReplayLog, SimRobot, StepStatus};
+use teleop_driver::{DriverStage, LoggedEpisode, ReplayLog, StepStatus};
 use teleop_runtime::Resume;
+use teleop_sim::SimRobot;
 
 const RUN_SEED: u64 = 3;
 

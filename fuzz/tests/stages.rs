@@ -12,13 +12,14 @@ use shared_types::{
     ACTION_CAPACITY, AssistReply, Command, CommandSource, EpisodeEvent, HumanAction, Observation,
     OperatorInput, STATE_CAPACITY, TaskId,
 };
-use teleop_driver::{CommandCheck, DriverStage, SimRobot};
+use teleop_driver::{CommandCheck, DriverStage};
 use teleop_fuzz::{Tally, action_values, hostile_f32, runner};
 use teleop_ik_blend::{IkBlendSettings, IkBlendStage};
 use teleop_kinematics::panda::{DOF, GRIPPER_MAX_WIDTH, Q_MAX, Q_MIN};
 use teleop_operator::{OperatorSettings, OperatorStage};
 use teleop_recorder::{EpisodeAssembler, EpisodeMeta};
 use teleop_runtime::Resume;
+use teleop_sim::SimRobot;
 
 const TASK: TaskId = TaskId::GripperPickPlace;
 

@@ -8,13 +8,14 @@ use std::net::UdpSocket;
 use std::time::Duration;
 
 use proptest::prelude::*;
+use teleop_emulator::EmulatorThread;
 use teleop_fuzz::{Tally, bytes_near, runner};
 use teleop_hardware::auth::MAX_DATAGRAM;
 use teleop_hardware::wire::{
     self, FLAG_RESET, FLAG_SETPOINT, Header, JointCommand, JointState, MAX_GRIPPER_DELTA,
     MAX_JOINT_DELTA, Packet,
 };
-use teleop_hardware::{EmulatorConfig, EmulatorThread, Framing, LinkKey};
+use teleop_hardware::{EmulatorConfig, Framing, LinkKey};
 use teleop_kinematics::panda::{DOF, Q_MAX, Q_MIN};
 
 fn command(session: u32, seq: u64, flags: u32, action: [f32; 8]) -> JointCommand {

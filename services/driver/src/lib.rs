@@ -2,14 +2,16 @@
 //!
 //! As in ros2_control, a robot is one interface ([`Robot`]): reset, apply a
 //! command, step one control period, read the observation. The simulation
-//! ([`SimRobot`]) implements it now; a hardware driver implements the same
-//! trait, and nothing above the seam can tell them apart except the
-//! `driver` field of each observation.
+//! (`teleop_sim::SimRobot`, with the simulator) and the hardware driver
+//! (`teleop_hardware::UdpRobot`) implement it, and nothing above the seam
+//! can tell them apart except the `driver` field of each observation. This
+//! crate links neither rapier nor the simulator.
 //!
 //! [`EpisodeRunner`] owns the episode logic (seeds, starts, ends, the
 //! episode budget) on top of any [`Robot`]; [`DriverStage`] adds the checks
 //! of what arrives (one entry point per command and per tick), which the
-//! process loop (`teleop_processes::loops::driver`) and the in-process runner both drive.
+//! process loop (`teleop_processes::loops::driver`) and the in-process
+//! runner both drive.
 
 #![warn(missing_docs)]
 
@@ -18,7 +20,6 @@ pub mod replay_log;
 mod robot;
 mod scene_feed;
 mod settings;
-mod sim_robot;
 mod stage;
 
 pub use episodes::{
@@ -28,5 +29,4 @@ pub use replay_log::{LoggedEpisode, ReplayLog};
 pub use robot::{ApplyOutcome, Rejoin, Robot, StepStatus};
 pub use scene_feed::{POSES_PER_SECOND, SceneFeed};
 pub use settings::{DriverSetting, DriverSettings};
-pub use sim_robot::SimRobot;
 pub use stage::{CommandCheck, DriverCounters, DriverStage};

@@ -3,7 +3,8 @@
 //! the tick; a second command for a period already stepped is refused.
 
 use shared_types::{Command, TaskId};
-use teleop_driver::{CommandCheck, DriverStage, SimRobot};
+use teleop_driver::{CommandCheck, DriverStage};
+use teleop_sim::SimRobot;
 use teleop_stage_kit::Resume;
 
 fn stage() -> DriverStage<SimRobot> {

@@ -4,7 +4,8 @@
 
 use shared_types::{Command, EpisodeEventKind, Observation, TaskId};
 use teleop_driver::replay_log::{FILE_NAME, ReplayLog};
-use teleop_driver::{CommandCheck, DriverStage, ResumeError, SimRobot, TickOutcome};
+use teleop_driver::{CommandCheck, DriverStage, ResumeError, TickOutcome};
+use teleop_sim::SimRobot;
 use teleop_stage_kit::Resume;
 
 const RUN_SEED: u64 = 21;

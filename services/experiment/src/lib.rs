@@ -30,11 +30,12 @@ use shared_types::{
 };
 use teleop_agent::{Agent, Policy};
 use teleop_assist::{AssistMode, AssistStage};
-use teleop_driver::{DriverStage, SimRobot};
+use teleop_driver::DriverStage;
 use teleop_ik_blend::{HumanStep, IkBlendStage};
 use teleop_operator::OperatorStage;
 use teleop_profile::{Profile, stages};
 use teleop_recorder::{EpisodeAssembler, EpisodeRecord};
+use teleop_sim::SimRobot;
 
 pub use metrics::EpisodeMetrics;
 use metrics::MetricsAccumulator;

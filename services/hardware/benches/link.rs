@@ -9,9 +9,10 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use teleop_driver::Robot;
+use teleop_emulator::EmulatorThread;
 use teleop_hardware::auth::MAX_DATAGRAM;
 use teleop_hardware::wire::{Header, JointCommand, JointState};
-use teleop_hardware::{EmulatorConfig, EmulatorThread, Framing, LinkKey, UdpRobot, UdpRobotConfig};
+use teleop_hardware::{EmulatorConfig, Framing, LinkKey, UdpRobot, UdpRobotConfig};
 
 const PERIOD: f64 = 0.001;
 

@@ -64,7 +64,7 @@ impl UdpRobotConfig {
     }
 }
 
-/// How [`crate::emulator::Emulator`] plays the controller.
+/// How the emulator (`teleop_emulator::Emulator`) plays the controller.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EmulatorConfig {
     /// Where it listens (port 0: any free one).
@@ -137,7 +137,8 @@ impl EmulatorConfig {
         Duration::from_secs_f64(self.control_period * f64::from(self.watchdog_cycles))
     }
 
-    pub(crate) fn check(&self) -> Result<(), HardwareError> {
+    /// Refuses a bind address off loopback unless allowed and keyed.
+    pub fn check(&self) -> Result<(), HardwareError> {
         let allowed = self.allow_non_loopback && self.key.is_some();
         check_loopback("emulator bind address", self.bind, allowed)
     }

@@ -39,12 +39,13 @@ pub enum HardwareError {
     /// The link key could not be used.
     #[error(transparent)]
     Key(#[from] crate::auth::KeyError),
-    /// The emulator's simulation could not be built.
+    /// The emulator's simulation could not be built (the simulator's error;
+    /// this crate does not link the simulator).
     #[error("building the emulated robot: {0}")]
-    Sim(#[from] teleop_sim::SimError),
+    Sim(#[source] Box<dyn std::error::Error + Send + Sync>),
 }
 
-/// Wraps an OS error of a socket operation.
-pub(crate) fn io_err(what: &'static str) -> impl FnOnce(std::io::Error) -> HardwareError {
+/// Wraps an OS error of a socket operation (`what` names it).
+pub fn io_err(what: &'static str) -> impl FnOnce(std::io::Error) -> HardwareError {
     move |source| HardwareError::Socket { what, source }
 }

@@ -6,9 +6,10 @@
 //!   check, shared by both ends.
 //! - [`UdpRobot`]: the driver's [`teleop_driver::Robot`] that talks to a
 //!   controller over UDP; `teleop-driver-hw` runs it in the process group.
-//! - [`emulator`]: a controller that plays the robot on loopback with its
-//!   own physics, latency, jitter, loss and a watchdog safety stop;
-//!   `teleop-robot-emulator` runs it as a program.
+//! - the emulator (crate `teleop-emulator`): a controller that plays the
+//!   robot on loopback with its own physics, latency, jitter, loss and a
+//!   watchdog safety stop; `teleop-robot-emulator` runs it as a program.
+//!   This crate links neither rapier nor the simulator.
 //!
 //! - [`auth`]: the shared key and the HMAC-SHA256 tag on every datagram.
 //!
@@ -20,7 +21,6 @@
 
 pub mod auth;
 pub mod config;
-pub mod emulator;
 mod error;
 mod link;
 mod settings;
@@ -30,8 +30,7 @@ pub mod wire;
 
 pub use auth::{Framing, KeyError, LinkKey};
 pub use config::{EmulatorConfig, UdpRobotConfig};
-pub use emulator::{Emulator, EmulatorReport, EmulatorStats, EmulatorThread};
-pub use error::HardwareError;
+pub use error::{HardwareError, io_err};
 pub use link::LinkStats;
 pub use settings::{EmulatorSettings, HardwareSettings};
 pub use udp_robot::{SILENT_PERIODS_ABORT, UdpRobot};

@@ -8,7 +8,8 @@ use std::time::Duration;
 
 use common::{PERIOD, drive, emulator, emulator_config, robot};
 use shared_types::{DriverKind, EpisodeEventKind};
-use teleop_driver::{EpisodeRunner, SimRobot, TickOutcome};
+use teleop_driver::{EpisodeRunner, TickOutcome};
+use teleop_sim::SimRobot;
 
 fn ends(outcomes: &[TickOutcome]) -> Vec<(u64, u32, u64)> {
     outcomes
@@ -117,13 +118,13 @@ fn non_loopback_addresses_are_refused_unless_allowed() {
     assert!(e.to_string().contains("hardware.controller"), "{e}");
     let mut em = emulator_config(PERIOD);
     em.bind = "0.0.0.0:0".parse().expect("addr");
-    let e = teleop_hardware::Emulator::bind(em.clone()).expect_err("not loopback");
+    let e = teleop_emulator::Emulator::bind(em.clone()).expect_err("not loopback");
     assert!(e.to_string().contains("not a loopback address"), "{e}");
     // Allowed, but without a key: still refused (an unauthenticated link
     // stays on loopback).
     em.allow_non_loopback = true;
-    let e = teleop_hardware::Emulator::bind(em.clone()).expect_err("no key");
+    let e = teleop_emulator::Emulator::bind(em.clone()).expect_err("no key");
     assert!(e.to_string().contains("hardware.key-file"), "{e}");
     em.key = Some(teleop_hardware::LinkKey::from_bytes(&[3; 32]));
-    teleop_hardware::Emulator::bind(em).expect("allowed with a key");
+    teleop_emulator::Emulator::bind(em).expect("allowed with a key");
 }

@@ -10,11 +10,12 @@ use std::time::Duration;
 use common::{emulator, emulator_config, sim_state};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use teleop_driver::{Robot, SimRobot, StepStatus};
+use teleop_driver::{Robot, StepStatus};
 use teleop_hardware::wire::{
     self, FLAG_RESET, FLAG_SETPOINT, Header, JointCommand, JointState, Packet,
 };
 use teleop_hardware::{Counters, UdpRobot, UdpRobotConfig};
+use teleop_sim::SimRobot;
 
 const PERIOD: f64 = 0.1;
 

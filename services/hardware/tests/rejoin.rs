@@ -12,8 +12,9 @@ use std::time::Duration;
 use common::{Answerer, PERIOD, emulator, emulator_config, robot};
 use shared_types::{EpisodeEventKind, Observation, TaskId};
 use teleop_driver::replay_log::{HARDWARE_FILE_NAME, ReplayLog};
-use teleop_driver::{EpisodeRunner, ResumeError, Robot, SimRobot, TickOutcome};
+use teleop_driver::{EpisodeRunner, ResumeError, Robot, TickOutcome};
 use teleop_hardware::UdpRobot;
+use teleop_sim::SimRobot;
 use teleop_stage_kit::Resume;
 
 const RUN_SEED: u64 = 5;

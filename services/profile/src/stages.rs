@@ -4,11 +4,11 @@
 
 use teleop_assist::AssistStage;
 use teleop_clock::ClockRun;
-use teleop_driver::SimRobot;
 use teleop_hardware::{EmulatorConfig, HardwareError, UdpRobot, UdpRobotConfig};
 use teleop_ik_blend::{IkBlendStage, OrientationMapping, UnsupportedTask};
 use teleop_operator::{OperatorSetupError, OperatorStage};
 use teleop_sim::SimError;
+use teleop_sim::SimRobot;
 
 use crate::{Profile, ProfileError};
 

@@ -49,6 +49,7 @@ mod hand_hammer_tests;
 mod multibody;
 mod registry;
 pub mod scene;
+mod sim_robot;
 mod task;
 pub mod tasks;
 mod world;
@@ -60,6 +61,7 @@ pub use hand_episode::{
     HAND_ACTION_DIM, HAND_PGS_ITERATIONS, HAND_SOLVER_ITERATIONS, HandEpisode, HandTask, HandView,
 };
 pub use registry::build;
+pub use sim_robot::SimRobot;
 pub use task::{
     ActionReport, ArmActionReport, BodyPose, EpisodeStatus, GripperTask, GripperUse, MAX_JOINTS,
     RobotState, SUCCESS_HOLD_TIME, SimTask,

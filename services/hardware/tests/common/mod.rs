@@ -8,11 +8,13 @@ use std::net::SocketAddr;
 use std::time::Duration;
 
 use shared_types::{Observation, TaskId};
-use teleop_driver::{EpisodeRunner, Robot, SimRobot, TickOutcome};
+use teleop_driver::{EpisodeRunner, Robot, TickOutcome};
+use teleop_emulator::EmulatorThread;
 use teleop_hardware::wire::{self, Header, JointState};
-use teleop_hardware::{EmulatorConfig, EmulatorThread, UdpRobot, UdpRobotConfig};
+use teleop_hardware::{EmulatorConfig, UdpRobot, UdpRobotConfig};
 use teleop_ik_blend::{IkBlendSettings, IkBlendStage};
 use teleop_operator::{OperatorParams, OperatorSkill, OperatorStage};
+use teleop_sim::SimRobot;
 
 /// 10 Hz, as the paper's real robot.
 pub const PERIOD: f64 = 0.1;

@@ -18,7 +18,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::Parser;
 use iceoryx2_bb_posix::signal::SignalHandler;
-use teleop_hardware::Emulator;
+use teleop_emulator::Emulator;
 use teleop_profile::{Profile, stages};
 use teleop_runtime::logging::RUN_DIR_ENV;
 

@@ -6,8 +6,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 
 use super::{Emulator, EmulatorReport};
-use crate::config::EmulatorConfig;
-use crate::error::{HardwareError, io_err};
+use teleop_hardware::{EmulatorConfig, HardwareError, io_err};
 
 /// A running emulator; [`Self::stop`] ends it and returns its report.
 #[derive(Debug)]

@@ -7,8 +7,8 @@ use std::time::Instant;
 
 use crossbeam_channel::{Sender, TrySendError};
 
-use crate::auth::MAX_DATAGRAM;
-use crate::error::{HardwareError, io_err};
+use teleop_hardware::auth::MAX_DATAGRAM;
+use teleop_hardware::{HardwareError, io_err};
 
 /// Replies the line may hold before new ones are dropped.
 const QUEUE: usize = 4096;

@@ -1,7 +1,10 @@
-//! A robot controller on loopback: the other end of [`crate::UdpRobot`].
+//! A robot controller on loopback: the other end of
+//! [`teleop_hardware::UdpRobot`], for the group without a robot
+//! (`teleop-robot-emulator`) and the hardware driver's tests. Its own
+//! crate, so the hardware driver links neither rapier nor the simulator.
 //!
 //! It runs its own physics of the same arm and task (the rapier3d
-//! pick-and-place, [`teleop_driver::SimRobot`]) and behaves like an arm
+//! pick-and-place, [`SimRobot`]) and behaves like an arm
 //! controller that the driver streams commands to:
 //!
 //! - Each valid [`JointCommand`] steps the physics one control period
@@ -28,6 +31,8 @@
 //! Every datagram goes through the same [`decode`] and [`Counters`] as the
 //! driver's.
 
+#![warn(missing_docs)]
+
 mod delay;
 mod thread;
 
@@ -38,14 +43,16 @@ use std::time::{Duration, Instant};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use shared_types::{TaskId, monotonic_ns};
-use teleop_driver::{Robot, SimRobot, StepStatus};
+use teleop_driver::{Robot, StepStatus};
+use teleop_sim::SimRobot;
 
-use crate::auth::{Framing, MAX_DATAGRAM};
-use crate::config::EmulatorConfig;
-use crate::error::{HardwareError, io_err};
-use crate::validate::{Counters, DropReason, SequenceGuard};
-use crate::wire::{FLAG_SAFETY_STOP, Header, JointCommand, JointState, Packet, WireStatus, decode};
 use delay::DelayLine;
+use teleop_hardware::auth::{Framing, MAX_DATAGRAM};
+use teleop_hardware::validate::{Counters, DropReason, SequenceGuard};
+use teleop_hardware::wire::{
+    FLAG_SAFETY_STOP, Header, JointCommand, JointState, Packet, WireStatus, decode,
+};
+use teleop_hardware::{EmulatorConfig, HardwareError, io_err};
 pub use thread::EmulatorThread;
 
 /// Replaced sessions remembered, so their replayed resets are refused.
@@ -155,7 +162,8 @@ impl Emulator {
             TaskId::GripperPickPlace,
             config.control_period,
             config.episode_timeout,
-        )?;
+        )
+        .map_err(|e| HardwareError::Sim(Box::new(e)))?;
         let socket = UdpSocket::bind(config.bind).map_err(|source| HardwareError::Bind {
             addr: config.bind,
             source,
@@ -367,7 +375,7 @@ impl Emulator {
             tcp_orientation: r.tcp_orientation,
             flange_position: r.flange_position,
             observation: {
-                let mut obs = [0.0; crate::wire::OBS_DIM];
+                let mut obs = [0.0; teleop_hardware::wire::OBS_DIM];
                 sim.observe(&mut obs);
                 obs
             },

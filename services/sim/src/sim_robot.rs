@@ -1,10 +1,10 @@
-//! The simulated robot: the profile's task from [`teleop_sim::build`]
-//! behind the [`Robot`] seam.
+//! The simulated robot: the profile's task from [`crate::build`] behind
+//! the driver's [`Robot`] seam.
 
 use shared_types::{DriverKind, Observation, STATE_CAPACITY, TaskId};
-use teleop_sim::{EpisodeStatus, SimConfig, SimError, SimTask};
+use teleop_driver::{ApplyOutcome, Robot, StepStatus};
 
-use crate::robot::{ApplyOutcome, Robot, StepStatus};
+use crate::{EpisodeStatus, SimConfig, SimError, SimTask};
 
 /// A rapier3d gripper-task simulation as a [`Robot`].
 #[derive(Debug)]
@@ -17,7 +17,7 @@ impl SimRobot {
     /// episodes of at most `episode_timeout` seconds.
     pub fn new(task: TaskId, control_period: f64, episode_timeout: f64) -> Result<Self, SimError> {
         Ok(Self {
-            sim: teleop_sim::build(task, Self::config(control_period, episode_timeout))?,
+            sim: crate::build(task, Self::config(control_period, episode_timeout))?,
         })
     }
 
@@ -106,7 +106,7 @@ impl Robot for SimRobot {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use teleop_sim::layout;
+    use crate::layout;
 
     /// The sim writes the observation, shared-types says what each index
     /// means to everyone else: they must agree index for index.
@@ -150,7 +150,7 @@ mod tests {
             .observation_field("cube_position")
             .expect("field")
             .range();
-        let mut sim = teleop_sim::PickPlace::new(SimRobot::config(0.05, 30.0)).expect("sim");
+        let mut sim = crate::PickPlace::new(SimRobot::config(0.05, 30.0)).expect("sim");
         sim.reset(3);
         assert_eq!(&obs.values()[cube], &sim.cube_position());
         assert_eq!(
