@@ -8,7 +8,9 @@
 #     (teleop-processes);
 #   - the driver's seam (teleop-driver) and the hardware driver
 #     (teleop-hardware) link neither rapier nor the simulator (the
-#     emulator, teleop-emulator, does).
+#     emulator, teleop-emulator, does);
+#   - no import circle between the top-level modules of any crate
+#     (tools/module_cycles.py).
 #
 #   tests/architecture.sh
 set -euo pipefail
@@ -42,5 +44,6 @@ for crate in teleop-driver teleop-hardware; do
         fi
     done
 done
-[ "$broken" = 0 ] && echo "architecture: ${#no_transport[@]} crates without a transport; the in-process runner without the process loops; the driver's seam and the hardware driver without the simulator"
+python3 tools/module_cycles.py . >&2 || broken=1
+[ "$broken" = 0 ] && echo "architecture: ${#no_transport[@]} crates without a transport; the in-process runner without the process loops; the driver's seam and the hardware driver without the simulator; no import circle"
 exit "$broken"

@@ -7,7 +7,8 @@ use anyhow::{Result, bail};
 use teleop_profile::{OperatorSpec, Profile};
 
 use crate::agents;
-use crate::eval::{EvalSpec, to_markdown, write_results};
+use crate::eval::EvalSpec;
+use crate::eval_files::{to_markdown, write_results};
 use crate::held_out;
 use shared_types::seeds::SeedSet;
 

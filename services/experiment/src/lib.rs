@@ -17,6 +17,7 @@
 pub mod agents;
 pub mod eval;
 pub mod eval_cli;
+pub mod eval_files;
 pub mod experiment_cli;
 pub mod fidelity;
 pub mod fidelity_cli;

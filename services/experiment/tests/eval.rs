@@ -8,7 +8,8 @@ use std::path::{Path, PathBuf};
 use teleop_agent::Policy;
 use teleop_experiment::InProcessGroup;
 use teleop_experiment::agents;
-use teleop_experiment::eval::{EvalSpec, check_held_out, run, to_csv, write_results};
+use teleop_experiment::eval::{EvalSpec, check_held_out, run};
+use teleop_experiment::eval_files::{to_csv, write_results};
 use teleop_profile::{OperatorSkill, Profile};
 use teleop_train::{BcConfig, TrainingPairs, train_bc};
 

@@ -9,7 +9,33 @@ use serde::Serialize;
 use shared_types::Stage;
 use teleop_recorder::{Dataset, RecordError, read_episode};
 
-use crate::monitor::Percentiles;
+/// Latency percentiles (ns).
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct Percentiles {
+    /// Samples.
+    pub count: u64,
+    /// Median.
+    pub p50: u64,
+    /// 99th percentile.
+    pub p99: u64,
+    /// 99.9th percentile.
+    pub p999: u64,
+    /// Largest.
+    pub max: u64,
+}
+
+impl Percentiles {
+    /// The percentiles of a histogram.
+    pub fn of(h: &Histogram<u64>) -> Self {
+        Self {
+            count: h.len(),
+            p50: h.value_at_quantile(0.5),
+            p99: h.value_at_quantile(0.99),
+            p999: h.value_at_quantile(0.999),
+            max: h.max(),
+        }
+    }
+}
 
 /// One hop's latency over every recorded tick of the run (ns).
 #[derive(Debug, Clone, PartialEq, Serialize)]

@@ -29,11 +29,11 @@
 //! - [`monitor`], [`summary`], [`rundir`], [`rusage`], [`children`],
 //!   [`backoff`], [`args`]: what is measured, reported, written and parsed.
 //! - [`tools`]: the clients `teleop set-gamma` and `teleop swap-driver`.
-//! - [`learn`]: `teleop learn`, the joint-learning rounds (sessions of
-//!   collection, [`training`], in-process validation).
-//! - [`report`]: `teleop report`, the paper's experiments as jobs over
-//!   files, written up as markdown with figures.
-//! - [`training`]: a model of any kind, trained and written.
+//! - [`training`]: a model of any kind, trained and written (the
+//!   bootstrap's, and the research jobs' in `teleop-research`).
+//!
+//! The research jobs (`teleop learn`, `teleop report`) are `teleop-research`;
+//! the `teleop` command line that puts them together is `teleop-cli`.
 
 #![warn(missing_docs)]
 
@@ -45,11 +45,9 @@ pub mod children;
 pub mod group;
 pub mod latency_plot;
 pub mod launch;
-pub mod learn;
 pub mod link_tunnel;
 pub mod monitor;
 pub mod plan;
-pub mod report;
 pub mod rundir;
 pub mod rusage;
 pub mod session;
@@ -59,7 +57,7 @@ pub mod swap_lock;
 pub mod tools;
 pub mod training;
 
-pub use args::{Cli, LaunchArgs, Overrides};
+pub use args::Overrides;
 pub use launch::launch;
 pub use session::launch_profile;
 pub use summary::RunSummary;

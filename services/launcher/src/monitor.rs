@@ -9,6 +9,8 @@ use shared_types::{
 };
 use teleop_runtime::Resume;
 
+use crate::breakdown::Percentiles;
+
 /// A counter a service reports as its own running total, summed over the
 /// service's restarts (a replacement counts from 0 again).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -32,34 +34,6 @@ impl RestartSum {
     /// The total over every process so far.
     pub fn total(&self) -> u64 {
         self.base + self.current
-    }
-}
-
-/// Latency percentiles (ns).
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
-pub struct Percentiles {
-    /// Samples.
-    pub count: u64,
-    /// Median.
-    pub p50: u64,
-    /// 99th percentile.
-    pub p99: u64,
-    /// 99.9th percentile.
-    pub p999: u64,
-    /// Largest.
-    pub max: u64,
-}
-
-impl Percentiles {
-    /// The percentiles of a histogram.
-    pub fn of(h: &Histogram<u64>) -> Self {
-        Self {
-            count: h.len(),
-            p50: h.value_at_quantile(0.5),
-            p99: h.value_at_quantile(0.99),
-            p999: h.value_at_quantile(0.999),
-            max: h.max(),
-        }
     }
 }
 

@@ -7,8 +7,9 @@ use serde::Serialize;
 use shared_types::EpisodeEventKind;
 
 use crate::breakdown::HopLatency;
+use crate::breakdown::Percentiles;
 use crate::group::{ServiceRecord, SwapRecord};
-use crate::monitor::{Monitor, Percentiles, SourceCounts};
+use crate::monitor::{Monitor, SourceCounts};
 
 /// One finished episode.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]

@@ -23,11 +23,13 @@ use parquet::file::properties::WriterProperties;
 use shared_types::{TaskId, TaskSpec};
 use teleop_dataset::{Dataset, EpisodeRecord, RecordError};
 
+use self::meta_files::{Json, ordered};
 use crate::columns::{self, Values};
 use crate::features::{self, Feature, Source};
 use crate::layout;
-use crate::meta_files::{self, Json, ordered};
 use crate::stats::FeatureStats;
+
+mod meta_files;
 
 /// What to export.
 #[derive(Debug, Clone, Default, PartialEq)]

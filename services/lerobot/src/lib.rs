@@ -31,7 +31,6 @@ pub mod export;
 pub mod features;
 pub mod import;
 pub mod layout;
-mod meta_files;
 pub mod stats;
 
 pub use export::{ExportError, ExportOptions, ExportSummary, export};

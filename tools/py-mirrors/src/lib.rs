@@ -24,7 +24,6 @@ pub mod docs;
 pub mod model;
 pub mod render;
 pub mod run_layout;
-pub mod tables;
 
 use std::path::PathBuf;
 

@@ -1,12 +1,12 @@
 //! The Python module: header, constants, enums and the ctypes classes
-//! (the services, tasks and layout tables are in [`crate::tables`]).
+//! (the services, tasks and layout tables are in [`tables`]).
 
 use std::fmt::Write as _;
 
 use crate::contract::Contract;
 use crate::docs::{comment, docstring, upper_snake};
 use crate::model::{ConstValue, EnumDef, StructDef, Ty};
-use crate::tables;
+pub mod tables;
 
 /// The command that regenerates the file, as its header and errors say.
 pub const REGENERATE: &str = "cargo run -p teleop-py-mirrors";

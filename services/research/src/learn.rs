@@ -31,8 +31,8 @@ use teleop_experiment::eval::{self, CellResult, EvalSpec};
 use teleop_profile::{ClockModeSetting, OperatorSpec, Profile};
 use teleop_recorder::Dataset;
 
-use crate::session::launch_profile;
-use crate::training::{TrainingData, model_kind, recipe_for_mode, train_and_save};
+use teleop_launcher::launch_profile;
+use teleop_launcher::training::{TrainingData, model_kind, recipe_for_mode, train_and_save};
 
 /// The validation runs' seed, which chooses whether gamma goes up: a tuning
 /// seed, held out from collection and from the evaluation's test seed.
@@ -65,7 +65,7 @@ pub struct LearnArgs {
     #[arg(long, value_name = "N", default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..))]
     pub eval_episodes: u64,
     /// Training epochs (default: the model kind's).
-    #[arg(long, value_name = "N", value_parser = crate::args::at_least_one)]
+    #[arg(long, value_name = "N", value_parser = teleop_launcher::args::at_least_one)]
     pub epochs: Option<usize>,
     /// How many standard errors of the validation's difference in successes
     /// hold gamma back: the proposed gamma is taken unless the operator
@@ -142,7 +142,7 @@ fn parse_rung(text: &str) -> Result<f32, String> {
 
 impl LearnArgs {
     /// Parses the arguments after `learn` (for tests; `teleop learn` parses
-    /// through [`crate::args::Cli`]) and [checks](Self::check) them.
+    /// through `teleop_cli`'s command line) and [checks](Self::check) them.
     pub fn parse(args: impl IntoIterator<Item = String>) -> Result<Self> {
         #[derive(clap::Parser)]
         struct Learn {

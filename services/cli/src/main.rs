@@ -9,7 +9,11 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use clap::Parser as _;
-use teleop_launcher::{Cli, LaunchArgs, launch};
+use teleop_launcher::launch;
+
+mod args;
+
+use args::{Cli, LaunchArgs};
 use teleop_profile::Profile;
 
 fn main() -> ExitCode {
@@ -31,12 +35,12 @@ fn run(command: LaunchArgs) -> Result<()> {
         LaunchArgs::Bench { which, args } => beside(which.binary(), &args),
         LaunchArgs::Dataset { args } => beside("teleop-dataset", &args),
         LaunchArgs::Learn(args) => {
-            let reports = teleop_launcher::learn::learn(&args)?;
-            print!("{}", teleop_launcher::learn::to_markdown(&reports));
+            let reports = teleop_research::learn::learn(&args)?;
+            print!("{}", teleop_research::learn::to_markdown(&reports));
             Ok(())
         }
         LaunchArgs::Report(args) => {
-            let path = teleop_launcher::report::report(&args)?;
+            let path = teleop_research::report::report(&args)?;
             println!("{}", path.display());
             Ok(())
         }

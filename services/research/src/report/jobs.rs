@@ -20,7 +20,7 @@ use teleop_recorder::{Dataset, EpisodeRecord};
 use teleop_train::{BcConfig, BcRnnConfig, TrainConfig};
 
 use super::plan::{CellSpec, DatasetSpec, MAX_DEMO_BATCHES, ModelKind, ModelSpec, Sizes, TaskPlan};
-use crate::training::{Recipe, TrainingData, train_and_save};
+use teleop_launcher::training::{Recipe, TrainingData, train_and_save};
 
 /// The seed every model of the report is trained with.
 const TRAINING_SEED: u64 = 0;

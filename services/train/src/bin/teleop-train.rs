@@ -16,5 +16,5 @@ fn main() -> std::process::ExitCode {
     // SAFETY: the first statement of main; no other thread exists yet.
     unsafe { teleop_train::process::one_matmul_thread_by_default() };
     let cli = Cli::parse();
-    teleop_runtime::cli::exit_code(teleop_train::cli::main(cli.args))
+    teleop_stage_kit::cli::exit_code(teleop_train::cli::main(cli.args))
 }

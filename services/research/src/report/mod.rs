@@ -65,14 +65,14 @@ pub struct ReportArgs {
     #[arg(long, value_name = "N", default_value_t = 30, value_parser = clap::value_parser!(u64).range(1..))]
     pub extra_episodes: u64,
     /// Epochs of every model (default: each kind's).
-    #[arg(long, value_name = "N", value_parser = crate::args::at_least_one)]
+    #[arg(long, value_name = "N", value_parser = teleop_launcher::args::at_least_one)]
     pub epochs: Option<usize>,
     /// The control rate of every task (default: each profile's).
     #[arg(long, value_name = "HZ", value_parser = positive_rate)]
     pub rate_hz: Option<f64>,
     /// Threads running jobs.
     #[serde(skip)]
-    #[arg(long, value_name = "N", default_value_t = 2, value_parser = crate::args::at_least_one)]
+    #[arg(long, value_name = "N", default_value_t = 2, value_parser = teleop_launcher::args::at_least_one)]
     pub jobs: usize,
 }
 
@@ -86,7 +86,7 @@ fn positive_rate(text: &str) -> Result<f64, String> {
 
 impl ReportArgs {
     /// Parses the arguments after `report` (for tests; `teleop report`
-    /// parses through [`crate::args::Cli`]).
+    /// parses through `teleop_cli`'s command line).
     pub fn parse(args: impl IntoIterator<Item = String>) -> Result<Self> {
         #[derive(clap::Parser)]
         struct Report {

@@ -5,10 +5,10 @@ use std::fmt::Write as _;
 
 use shared_types::tasks::Field;
 
+use super::{REGENERATE, SERVICES_MODULE, py_str};
 use crate::contract::Contract;
 use crate::docs::{docstring, upper_snake};
 use crate::model::ConstValue;
-use crate::render::{REGENERATE, SERVICES_MODULE, py_str};
 
 /// The `services` namespace, `ServiceSpec` and `SERVICES`.
 pub fn services(contract: &Contract) -> String {
