@@ -42,4 +42,4 @@ pub use device::{DeviceKind, DeviceMode, DeviceSample};
 pub use messages::*;
 pub use scene::{PoseWire, ScenePart, ScenePoses, SceneShape, SceneShapes, ShapeKind};
 pub use stamps::{Stage, StageStamps, monotonic_ns};
-pub use tasks::{TaskId, TaskSpec};
+pub use tasks::{Embodiment, EmbodimentSpec, TaskId, TaskSpec};

@@ -66,6 +66,67 @@ pub enum TaskId {
     GripperCubePush = 5,
 }
 
+/// The robot a task is done with. Each layer that depends on it (the
+/// surrogate's hand, ik-blend's retargeting, blending and safety, the
+/// dataset's robot state, the console's view, the LeRobot features) has one
+/// `match` over it, so a new embodiment is a compile error at each place
+/// that must learn it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Embodiment {
+    /// A 7-joint arm (the Panda) with a parallel gripper.
+    ArmGripper,
+    /// A dexterous hand (Shadow-like, 22 joints) on a floating wrist.
+    DexterousHand,
+}
+
+/// What the data of an embodiment says about its robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EmbodimentSpec {
+    /// The embodiment.
+    pub embodiment: Embodiment,
+    /// Kebab-case name (docs, tables).
+    pub name: &'static str,
+    /// LeRobot's `robot_type` of a dataset recorded with it.
+    pub robot_type: &'static str,
+    /// Joint positions its recorded robot state holds.
+    pub state_joints: usize,
+    /// The names of the recorded robot state's values after the joints.
+    pub state_tail: &'static [&'static str],
+}
+
+impl EmbodimentSpec {
+    /// Values per recorded robot state: the joints and the tail.
+    pub const fn state_dim(&self) -> usize {
+        self.state_joints + self.state_tail.len()
+    }
+}
+
+static EMBODIMENTS: [EmbodimentSpec; 2] = [
+    EmbodimentSpec {
+        embodiment: Embodiment::ArmGripper,
+        name: "arm-gripper",
+        robot_type: "franka_panda",
+        state_joints: 7,
+        state_tail: &["gripper_width"],
+    },
+    EmbodimentSpec {
+        embodiment: Embodiment::DexterousHand,
+        name: "dexterous-hand",
+        robot_type: "shadow_hand",
+        state_joints: 22,
+        state_tail: &[
+            "wrist.x", "wrist.y", "wrist.z", "wrist.qx", "wrist.qy", "wrist.qz", "wrist.qw",
+        ],
+    },
+];
+
+impl Embodiment {
+    /// Its data.
+    pub const fn spec(self) -> &'static EmbodimentSpec {
+        &EMBODIMENTS[self as usize]
+    }
+}
+
 /// Layout and facts of one task.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TaskSpec {
@@ -73,6 +134,8 @@ pub struct TaskSpec {
     pub id: TaskId,
     /// Kebab-case name used in profiles and files.
     pub name: &'static str,
+    /// The robot it is done with.
+    pub embodiment: Embodiment,
     /// Observation dimension.
     pub observation_dim: usize,
     /// Action dimension.
@@ -218,6 +281,7 @@ pub const CATALOG: [TaskSpec; 6] = [
     TaskSpec {
         id: TaskId::HandPickPlace,
         name: "hand-pick-place",
+        embodiment: Embodiment::DexterousHand,
         observation_dim: 24,
         action_dim: 28,
         observation: HAND_PICK_PLACE_OBSERVATION,
@@ -238,6 +302,7 @@ pub const CATALOG: [TaskSpec; 6] = [
     TaskSpec {
         id: TaskId::HandArticulated,
         name: "hand-articulated",
+        embodiment: Embodiment::DexterousHand,
         observation_dim: 32,
         action_dim: 28,
         observation: HAND_ARTICULATED_OBSERVATION,
@@ -251,6 +316,7 @@ pub const CATALOG: [TaskSpec; 6] = [
     TaskSpec {
         id: TaskId::HandToolUse,
         name: "hand-tool-use",
+        embodiment: Embodiment::DexterousHand,
         observation_dim: 32,
         action_dim: 28,
         observation: HAND_TOOL_USE_OBSERVATION,
@@ -271,6 +337,7 @@ pub const CATALOG: [TaskSpec; 6] = [
     TaskSpec {
         id: TaskId::GripperPickPlace,
         name: "gripper-pick-place",
+        embodiment: Embodiment::ArmGripper,
         observation_dim: 27,
         action_dim: 8,
         observation: GRIPPER_PICK_PLACE_OBSERVATION,
@@ -291,6 +358,7 @@ pub const CATALOG: [TaskSpec; 6] = [
     TaskSpec {
         id: TaskId::GripperArticulated,
         name: "gripper-articulated",
+        embodiment: Embodiment::ArmGripper,
         observation_dim: 16,
         action_dim: 7,
         observation: GRIPPER_ARTICULATED_OBSERVATION,
@@ -302,6 +370,7 @@ pub const CATALOG: [TaskSpec; 6] = [
     TaskSpec {
         id: TaskId::GripperCubePush,
         name: "gripper-cube-push",
+        embodiment: Embodiment::ArmGripper,
         observation_dim: 22,
         action_dim: 7,
         observation: GRIPPER_CUBE_PUSH_OBSERVATION,
@@ -318,13 +387,9 @@ impl TaskId {
         &CATALOG[self as usize]
     }
 
-    /// Whether the task is one of the dexterous hand's (its robot is the
-    /// hand on a floating base; the others are the arm's).
-    pub const fn is_hand(self) -> bool {
-        matches!(
-            self,
-            TaskId::HandPickPlace | TaskId::HandArticulated | TaskId::HandToolUse
-        )
+    /// The robot it is done with.
+    pub const fn embodiment(self) -> Embodiment {
+        self.spec().embodiment
     }
 
     /// The task called `name` (kebab-case, as in [`TaskSpec::name`]).
@@ -358,6 +423,27 @@ impl core::fmt::Display for TaskId {
 mod tests {
     use super::*;
     use crate::messages::{ACTION_CAPACITY, STATE_CAPACITY};
+
+    #[test]
+    fn each_embodiment_is_its_own_data_and_each_task_names_its_robot() {
+        for e in [Embodiment::ArmGripper, Embodiment::DexterousHand] {
+            assert_eq!(e.spec().embodiment, e);
+        }
+        assert_eq!(Embodiment::ArmGripper.spec().state_dim(), 8);
+        assert_eq!(Embodiment::DexterousHand.spec().state_dim(), 29);
+        for t in CATALOG.iter() {
+            // A hand task's action drives the wrist and the fingers; an
+            // arm task's the joints (and the gripper).
+            let hand = t.action.iter().any(|f| f.name == "wrist_delta");
+            let expected = if hand {
+                Embodiment::DexterousHand
+            } else {
+                Embodiment::ArmGripper
+            };
+            assert_eq!(t.embodiment, expected, "{}", t.name);
+            assert_eq!(t.id.embodiment(), expected);
+        }
+    }
 
     #[test]
     fn a_task_parses_by_name_and_an_unknown_one_lists_the_catalog() {

@@ -6,6 +6,7 @@
 use std::collections::VecDeque;
 
 use serde::Serialize;
+use shared_types::Embodiment;
 use shared_types::{
     Command, CommandSource, EpisodeEvent, EpisodeEventKind, GroupStatus, HumanAction, Observation,
     ScenePart, ScenePoses, SceneShapes, ShapeKind, TaskId,
@@ -172,7 +173,7 @@ pub struct ConsoleView {
 /// translation for the hand's.
 fn tcp_motion(task: TaskId, joints: Option<&[f64; DOF]>, action: &[f32]) -> Option<[f32; 3]> {
     let spec = task.spec();
-    let motion = if task.is_hand() {
+    let motion = if task.embodiment() == Embodiment::DexterousHand {
         let f = spec.action_field("wrist_delta")?;
         let w = action.get(f.range())?;
         [w[0], w[1], w[2]]

@@ -30,6 +30,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use shared_types::Embodiment;
 use shared_types::{RobotState, Stage, TaskId};
 
 /// Version of the episode file layout.
@@ -80,27 +81,24 @@ pub fn episode_file_name(run_id: &str, episode: u64) -> String {
     format!("{run_id}-e{episode:05}.{EXTENSION}")
 }
 
-/// Values per row of `robot_states` for `task`'s robot.
+/// Values per row of `robot_states` for `task`'s robot (its embodiment's).
 pub fn robot_state_dim(task: TaskId) -> usize {
-    if task.is_hand() {
-        HAND_ROBOT_STATE_DIM
-    } else {
-        ARM_ROBOT_STATE_DIM
-    }
+    task.embodiment().spec().state_dim()
 }
 
 /// The `robot_states` row of `task`'s robot: an arm's 7 joints and its
 /// gripper width; a hand's 22 joints and its wrist pose (the state's TCP).
 /// Joints the state does not carry are 0.
 pub fn robot_state_row(task: TaskId, state: &RobotState) -> Vec<f32> {
-    let joints = robot_state_dim(task) - if task.is_hand() { 7 } else { 1 };
+    let joints = task.embodiment().spec().state_joints;
     let mut row: Vec<f32> = state.joints().iter().copied().take(joints).collect();
     row.resize(joints, 0.0);
-    if task.is_hand() {
-        row.extend_from_slice(&state.tcp_position);
-        row.extend_from_slice(&state.tcp_orientation);
-    } else {
-        row.push(state.gripper_width);
+    match task.embodiment() {
+        Embodiment::ArmGripper => row.push(state.gripper_width),
+        Embodiment::DexterousHand => {
+            row.extend_from_slice(&state.tcp_position);
+            row.extend_from_slice(&state.tcp_orientation);
+        }
     }
     row
 }

@@ -10,6 +10,7 @@
 //! an input has no observation. Time budget: about 2 us per tick (the IK
 //! solve dominates), not counting the wait for the agent.
 
+use shared_types::Embodiment;
 use shared_types::{
     AssistReply, AssistRequest, Command, CommandSource, ControlUpdate, HumanAction, Observation,
     OperatorInput, TaskId,
@@ -126,7 +127,9 @@ impl IkBlendStage {
         retargeting: Retargeting,
     ) -> Result<Self, UnsupportedTask> {
         let action_dim = task.spec().action_dim;
-        if task.is_hand() || (action_dim != DOF && action_dim != ACTION_DIM) {
+        if task.embodiment() != Embodiment::ArmGripper
+            || (action_dim != DOF && action_dim != ACTION_DIM)
+        {
             return Err(UnsupportedTask {
                 task: task.spec().name,
                 action_dim,
@@ -149,7 +152,7 @@ impl IkBlendStage {
         retargeting: Retargeting,
     ) -> Result<Self, UnsupportedTask> {
         let action_dim = task.spec().action_dim;
-        if !task.is_hand() || action_dim != HAND_ACTION_DIM {
+        if task.embodiment() != Embodiment::DexterousHand || action_dim != HAND_ACTION_DIM {
             return Err(UnsupportedTask {
                 task: task.spec().name,
                 action_dim,
@@ -185,15 +188,14 @@ impl IkBlendStage {
         period: f64,
     ) -> Result<Self, UnsupportedTask> {
         let retargeting = settings.retargeting();
-        if task.is_hand() {
-            Self::hand(
+        match task.embodiment() {
+            Embodiment::DexterousHand => Self::hand(
                 task,
                 gamma,
                 HandLimits::default_for_period(period),
                 retargeting,
-            )
-        } else {
-            Self::arm(task, gamma, settings.limits(period), retargeting)
+            ),
+            Embodiment::ArmGripper => Self::arm(task, gamma, settings.limits(period), retargeting),
         }
     }
 

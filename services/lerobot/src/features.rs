@@ -143,13 +143,7 @@ fn field_names(fields: &[Field]) -> Vec<String> {
 /// The robot state's names: an arm's 7 joints and gripper width, a hand's
 /// joints and wrist pose (`teleop_dataset::robot_state_row`).
 fn robot_state_names(spec: &TaskSpec, width: usize) -> Vec<String> {
-    let tail: &[&str] = if spec.id.is_hand() {
-        &[
-            "wrist.x", "wrist.y", "wrist.z", "wrist.qx", "wrist.qy", "wrist.qz", "wrist.qw",
-        ]
-    } else {
-        &["gripper_width"]
-    };
+    let tail = spec.embodiment.spec().state_tail;
     let joints = width.saturating_sub(tail.len());
     (0..joints)
         .map(|i| format!("joint.{i}"))

@@ -20,6 +20,7 @@ use std::collections::VecDeque;
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use shared_types::Embodiment;
 use shared_types::{FINGERTIP_VALUES, OperatorInput, OperatorSource, STATE_CAPACITY, TaskId};
 use teleop_kinematics::fk::forward_kinematics;
 use teleop_kinematics::panda::HOME;
@@ -354,10 +355,9 @@ impl SurrogateOperator {
                 self.gauss(noise),
             );
         let q = self.hand_turn.into_inner();
-        let fingertips = if self.plan.task().is_hand() {
-            self.fingertips(reported, f64::from(intent.grip))
-        } else {
-            [0.0; FINGERTIP_VALUES]
+        let fingertips = match self.plan.task().embodiment() {
+            Embodiment::DexterousHand => self.fingertips(reported, f64::from(intent.grip)),
+            Embodiment::ArmGripper => [0.0; FINGERTIP_VALUES],
         };
         OperatorInput {
             wrist_position: [reported.x as f32, reported.y as f32, reported.z as f32],

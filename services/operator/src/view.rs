@@ -4,6 +4,7 @@
 //! simulation's, not the scene's).
 
 use nalgebra::{Quaternion, UnitQuaternion};
+use shared_types::Embodiment;
 use shared_types::{Observation, STATE_CAPACITY, TaskId};
 use teleop_kinematics::fk::forward_kinematics;
 use teleop_kinematics::panda::DOF;
@@ -154,7 +155,7 @@ impl SceneView {
 /// hand's palm as measured. None when it is not finite or degenerate.
 pub(crate) fn tcp_orientation(task: TaskId, obs: &Observation) -> Option<UnitQuaternion<f64>> {
     let joints = &obs.robot.joint_positions;
-    if !task.is_hand() && obs.robot.joint_count as usize >= DOF {
+    if task.embodiment() == Embodiment::ArmGripper && obs.robot.joint_count as usize >= DOF {
         let q: [f64; DOF] = core::array::from_fn(|k| f64::from(joints[k]));
         return q
             .iter()

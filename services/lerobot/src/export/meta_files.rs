@@ -232,11 +232,7 @@ pub(crate) fn write_info(
     frames: usize,
 ) -> Result<(), ExportError> {
     let features = ordered(s0.features.iter().map(|f| (f.key, Json::Value(f.info()))));
-    let robot_type = if s0.spec.id.is_hand() {
-        "shadow_hand"
-    } else {
-        "franka_panda"
-    };
+    let robot_type = s0.spec.embodiment.spec().robot_type;
     let v = |value: Value| Json::Value(value);
     let info = ordered([
         ("codebase_version", v(json!(layout::CODEBASE_VERSION))),

@@ -12,6 +12,7 @@
 //! device, or come back to it, without the robot jumping.
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use shared_types::Embodiment;
 use shared_types::{
     DeviceKind, DeviceMode, DeviceSample, FINGERTIP_VALUES, Observation, OperatorInput,
     OperatorSource, TaskId,
@@ -338,8 +339,11 @@ impl DeviceBridge {
         input.wrist_position = [hand.x as f32, hand.y as f32, hand.z as f32];
         input.wrist_orientation = [q.i as f32, q.j as f32, q.k as f32, q.w as f32];
         input.grip = sample.grip;
-        if self.task.is_hand() {
-            input.fingertips = self.fingertips(&sample, hand, orientation);
+        match self.task.embodiment() {
+            Embodiment::DexterousHand => {
+                input.fingertips = self.fingertips(&sample, hand, orientation);
+            }
+            Embodiment::ArmGripper => {}
         }
         input.valid = 1;
         input
