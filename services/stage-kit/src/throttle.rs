@@ -3,10 +3,10 @@
 //! what it held back, instead of flooding the console and the run's logs.
 //!
 //! ```
-//! use teleop_runtime::throttle::Throttle;
+//! use teleop_stage_kit::throttle::Throttle;
 //! let mut stale = Throttle::per_second();
 //! for tick in 0..1000u64 {
-//!     teleop_runtime::warn_throttled!(stale, tick, "stale command dropped");
+//!     teleop_stage_kit::warn_throttled!(stale, tick, "stale command dropped");
 //! }
 //! ```
 
