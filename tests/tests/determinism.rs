@@ -2,7 +2,8 @@
 //! assist sharing control at gamma 0.5 records bit-identical observations,
 //! inputs, human actions and commands to the in-process runner that drives
 //! the same stages, for each gripper task and the hand's pick-and-place
-//! (the diffusion agent), and with BC blending on pick-and-place.
+//! (the diffusion agent), with adaptive gamma on pick-and-place, and with
+//! BC blending on pick-and-place.
 
 use std::path::Path;
 use std::time::Duration;
@@ -17,8 +18,10 @@ use teleop_recorder::Dataset;
 const SEED: u64 = 77;
 const EPISODES: u64 = 2;
 
-/// `mode`: the profile's `agent.mode`, which `model` must fit.
-fn compare(deploy_profile: &str, model: &Path, mode: &str) {
+/// `mode`: the profile's `agent.mode`, which `model` must fit;
+/// `gamma_mode`: its `agent.gamma-mode` (gamma 0.5 is the ceiling when
+/// adaptive).
+fn compare(deploy_profile: &str, model: &Path, mode: &str, gamma_mode: &str) {
     let run = Run::new("determinism");
     // The deploy profile with an assist deadline no loaded test machine
     // misses: in-process, the reply is always in time.
@@ -26,7 +29,9 @@ fn compare(deploy_profile: &str, model: &Path, mode: &str) {
     let profile_file = run.dir.path().join("determinism.toml");
     std::fs::write(
         &profile_file,
-        format!("{text}\n[agent]\nassist-deadline-ms = 2000\nmode = \"{mode}\"\n"),
+        format!(
+            "{text}\n[agent]\nassist-deadline-ms = 2000\nmode = \"{mode}\"\ngamma-mode = \"{gamma_mode}\"\n"
+        ),
     )
     .expect("writing the profile");
     let profile_path = profile_file.to_str().expect("utf-8 path");
@@ -104,12 +109,19 @@ fn compare(deploy_profile: &str, model: &Path, mode: &str) {
         let proposed = (0..a.len())
             .filter(|&t| a.agent_action(t).is_some())
             .count();
-        assert!(
-            proposed > a.len() / 2,
-            "the agent proposed at {proposed} of {} ticks: {what}",
-            a.len()
-        );
-        assert!(a.gammas.iter().all(|&g| g == 0.5), "{what}");
+        if gamma_mode == "adaptive" {
+            // The agent's choice per tick, up to the ceiling, and not
+            // always the ceiling.
+            assert!(a.gammas.iter().all(|&g| (0.0..=0.5).contains(&g)), "{what}");
+            assert!(a.gammas.iter().any(|&g| g < 0.5), "gamma adapted: {what}");
+        } else {
+            assert!(
+                proposed > a.len() / 2,
+                "the agent proposed at {proposed} of {} ticks: {what}",
+                a.len()
+            );
+            assert!(a.gammas.iter().all(|&g| g == 0.5), "{what}");
+        }
         assert!(
             a.phases.iter().all(|&p| p != 0),
             "every tick's phase: {what}"
@@ -131,7 +143,10 @@ fn the_process_group_and_the_in_process_runner_agree_bit_for_bit_on_every_grippe
         "deploy/profiles/lockstep-cube-push.toml",
     ] {
         let model = trained_model_for(models.path(), profile, 20);
-        compare(profile, &model, "diffusion");
+        compare(profile, &model, "diffusion", "fixed");
+        if profile == "deploy/profiles/lockstep.toml" {
+            compare(profile, &model, "diffusion", "adaptive");
+        }
     }
 }
 
@@ -143,7 +158,7 @@ fn the_hand_task_through_the_process_group_is_the_in_process_runner_bit_for_bit(
     let models = tempfile::tempdir().expect("temporary directory");
     let profile = "deploy/profiles/lockstep-hand.toml";
     let model = trained_model_for(models.path(), profile, 20);
-    compare(profile, &model, "diffusion");
+    compare(profile, &model, "diffusion", "fixed");
 }
 
 #[test]
@@ -151,9 +166,9 @@ fn bc_and_bc_rnn_blending_through_the_process_group_is_the_in_process_runner_bit
     let models = tempfile::tempdir().expect("temporary directory");
     let profile = "deploy/profiles/lockstep.toml";
     let model = trained_bc_for(models.path(), profile, 20);
-    compare(profile, &model, "bc-blend");
+    compare(profile, &model, "bc-blend", "fixed");
     // BC-RNN: the hidden state the assist carries from request to request
     // is the one the in-process runner carries.
     let model = trained_bc_rnn_for(models.path(), profile, 20);
-    compare(profile, &model, "bc-blend");
+    compare(profile, &model, "bc-blend", "fixed");
 }
