@@ -17,33 +17,33 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 broken=0
-links() { # crate dependency: whether crate links dependency (normal edges)
-    cargo tree --locked -p "$1" -e normal --prefix none 2>/dev/null | grep -q "^$2 v"
+# forbid CRATE DEP..: fails naming each DEP that CRATE links (normal edges),
+# and fails when cargo tree cannot answer (never a silent pass).
+forbid() {
+    local crate=$1 tree dep
+    shift
+    if ! tree=$(cargo tree --locked -p "$crate" -e normal --prefix none 2>&1); then
+        echo "architecture: cargo tree fails for $crate: $tree" >&2
+        broken=1
+        return
+    fi
+    for dep in "$@"; do
+        if grep -q "^$dep v" <<<"$tree"; then
+            echo "architecture: $crate links $dep:" >&2
+            cargo tree --locked -p "$crate" -e normal -i "$dep" >&2 || true
+            broken=1
+        fi
+    done
 }
 no_transport=(teleop-clock teleop-driver teleop-operator teleop-ik-blend teleop-assist
     teleop-recorder teleop-console teleop-hardware teleop-emulator teleop-stage-kit teleop-agent
     teleop-train teleop-dataset teleop-lerobot)
 for crate in "${no_transport[@]}"; do
-    cargo tree --locked -p "$crate" -e normal >/dev/null 2>&1 || { echo "architecture: cargo tree fails for $crate" >&2; broken=1; continue; }
-    if links "$crate" iceoryx2; then
-        echo "architecture: $crate links iceoryx2:" >&2
-        cargo tree --locked -p "$crate" -e normal -i iceoryx2 >&2 || true
-        broken=1
-    fi
+    forbid "$crate" iceoryx2
 done
-if links teleop-experiment teleop-processes; then
-    echo "architecture: the in-process runner (teleop-experiment) links the process loops (teleop-processes)" >&2
-    broken=1
-fi
-for crate in teleop-driver teleop-hardware; do
-    for sim in rapier3d teleop-sim; do
-        if links "$crate" "$sim"; then
-            echo "architecture: $crate links $sim:" >&2
-            cargo tree --locked -p "$crate" -e normal -i "$sim" >&2 || true
-            broken=1
-        fi
-    done
-done
+forbid teleop-experiment teleop-processes
+forbid teleop-driver rapier3d teleop-sim
+forbid teleop-hardware rapier3d teleop-sim
 python3 tools/module_cycles.py . >&2 || broken=1
 [ "$broken" = 0 ] && echo "architecture: ${#no_transport[@]} crates without a transport; the in-process runner without the process loops; the driver's seam and the hardware driver without the simulator; no import circle"
 exit "$broken"

@@ -325,12 +325,9 @@ fn run_round(
             .with_context(|| format!("reading round {r}'s episodes"))?;
         if r == round {
             collection = CollectionCost::of(&records);
+            collected_successes = records.iter().filter(|e| e.meta.success()).count() as u64;
         }
-        let ok: Vec<_> = records.into_iter().filter(|e| e.meta.success()).collect();
-        if r == round {
-            collected_successes = ok.len() as u64;
-        }
-        successful.extend(ok);
+        successful.extend(records.into_iter().filter(|e| e.meta.success()));
     }
     if successful.is_empty() {
         bail!(
