@@ -8,7 +8,7 @@
 # Each step says what it does and how long it took; a step whose tool is
 # already there says so and takes no time, so a second run installs
 # nothing. What it installs (once per machine):
-#   - Debian's chromium and iproute2 (apt-get; root or sudo),
+#   - Debian's chromium, curl and iproute2 (apt-get; root or sudo),
 #   - playwright-core from the npm registry into tests/browser/node_modules,
 #   - a Python venv in target/py-venv with tests/python/requirements.txt
 #     from PyPI,
@@ -43,6 +43,14 @@ if command -v chromium >/dev/null; then
 else
     apt_install chromium || fail "could not install Debian's chromium with apt-get"
     done_step "installed $(chromium --version 2>/dev/null || echo chromium)"
+fi
+
+step "Debian's curl (checks the console's TLS certificate)"
+if command -v curl >/dev/null; then
+    done_step "already installed"
+else
+    apt_install curl || fail "could not install Debian's curl with apt-get"
+    done_step "installed"
 fi
 
 step "playwright-core (tests/browser, from the npm registry)"

@@ -23,7 +23,11 @@ export function parseArgs() {
   return args;
 }
 
-export async function openConsole(url) {
+// With `secret`, the console asks for the run's secret first: before it,
+// the page and a socket are refused; the login form opens the console.
+// Over https the console's self-signed certificate is accepted, as a person
+// accepts it once. Returns, in `login`, what was seen on the way.
+export async function openConsole(url, secret) {
   const browser = await chromium.launch({
     executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
     args: [
@@ -32,11 +36,28 @@ export async function openConsole(url) {
       "--enable-unsafe-swiftshader", "--use-angle=swiftshader",
     ],
   });
-  const page = await browser.newPage({ viewport: { width: 960, height: 600 } });
+  const context = await browser.newContext({ viewport: { width: 960, height: 600 }, ignoreHTTPSErrors: true });
+  const page = await context.newPage();
   const errors = [];
+  const login = {};
+  if (secret) {
+    const first = await page.goto(url);
+    login.status_without_session = first.status();
+    login.socket_without_session = await page.evaluate(() => new Promise((done) => {
+      const s = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws`);
+      s.onopen = () => { s.close(); done("opened"); };
+      s.onerror = () => done("refused");
+    }));
+    await page.fill("#secret", "not the secret");
+    await Promise.all([page.waitForNavigation(), page.click("button[type=submit]")]);
+    login.wrong_secret_shows = await page.textContent(".why");
+    await page.fill("#secret", secret);
+    await Promise.all([page.waitForNavigation(), page.click("button[type=submit]")]);
+  }
   page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
   page.on("pageerror", (e) => errors.push(String(e)));
-  await page.goto(url);
+  if (!secret) await page.goto(url);
+  login.secure_context = await page.evaluate(() => window.isSecureContext);
   const stats = () => page.evaluate(() => ({ ...window.teleopConsole }));
   const until = async (what, test, ms = 20000) => {
     const end = Date.now() + ms;
@@ -47,5 +68,5 @@ export async function openConsole(url) {
       await page.waitForTimeout(100);
     }
   };
-  return { browser, page, errors, stats, until };
+  return { browser, page, errors, stats, until, login };
 }

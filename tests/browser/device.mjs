@@ -5,13 +5,13 @@
 // through the path the page's WebXR frames take) moves it too. Prints one
 // JSON line of what it measured; exits non-zero, saying why, on a failure.
 //
-//   node tests/browser/device.mjs --url http://127.0.0.1:PORT/
+//   node tests/browser/device.mjs --url http://127.0.0.1:PORT/ [--secret S]
 
 import { fail, openConsole, parseArgs } from "./browser.mjs";
 
 const args = parseArgs();
-const { browser, page, errors, until } = await openConsole(args.url);
-const result = {};
+const { browser, page, errors, until, login } = await openConsole(args.url, args.secret);
+const result = { ...login };
 const sub = (a, b) => a.map((v, i) => v - b[i]);
 try {
   const start = await until("the robot's TCP", (s) => s.connected && s.tcp && s.deviceSent > 5);

@@ -4,7 +4,9 @@
 //! without errors, the 3D view renders and moves, the figures update, the
 //! gamma slider sets the gamma of the commands, the buttons pause, resume,
 //! skip and reset, hostile messages are dropped and counted, another site's page is refused, and killing the
-//! console leaves the loop running.
+//! console leaves the loop running; with a login over TLS, the page is a
+//! secure context, nothing is served before the run's secret, and the
+//! keys and a headset's pose stream still move the robot.
 
 use std::io::{Read, Write};
 use std::net::{TcpListener, TcpStream};
@@ -47,6 +49,19 @@ fn http_status(port: u16, request: &str) -> Option<String> {
         .map(str::to_owned)
 }
 
+/// Waits for the console's port to take connections (over TLS the page
+/// is not plain HTTP; the handshake waits for the server).
+fn wait_for_port(port: u16) {
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs(30) {
+        if TcpStream::connect(("127.0.0.1", port)).is_ok() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    panic!("the console did not listen on port {port} within 30 s");
+}
+
 fn wait_for_page(port: u16) {
     let start = Instant::now();
     let get = format!("GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nConnection: close\r\n\r\n");
@@ -66,12 +81,27 @@ struct ConsoleGroup {
     run: Run,
     group: Spawned,
     port: u16,
+    /// The run's console secret, when the console has a login.
+    secret: Option<String>,
+    /// Whether the console serves TLS.
+    tls: bool,
     _scratch: tempfile::TempDir,
+}
+
+/// How the console of a test's group is reached.
+#[derive(Clone, Copy, PartialEq)]
+enum Access {
+    /// Loopback, plain HTTP, no login (the default).
+    Open,
+    /// The run's secret and TLS with the self-signed certificate the
+    /// console makes (kept in the test's own data directory).
+    LoginOverTls,
 }
 
 impl ConsoleGroup {
     fn start(
         tag: &str,
+        access: Access,
         sections: &str,
         duration_s: u32,
         _one_browser: &std::sync::MutexGuard<'_, ()>,
@@ -89,20 +119,35 @@ impl ConsoleGroup {
             &profile,
             format!(
                 "task = \"gripper-pick-place\"\nseed = 4\n[clock]\nmode = \"fixed-rate\"\nrate-hz = {RATE_HZ}\n\
-                 [recorder]\nenabled = false\n[console]\nenabled = true\nbind = \"127.0.0.1:{port}\"\n{sections}"
+                 [recorder]\nenabled = false\n[console]\nenabled = true\nbind = \"127.0.0.1:{port}\"\n{}{sections}",
+                if access == Access::LoginOverTls { "login = true\ntls = true\n" } else { "" }
             ),
         )
         .expect("profile");
         let run = Run::new(tag);
-        let group = run.spawn(
-            profile.to_str().expect("utf-8 path"),
-            &["--episodes", "0", "--duration-s", &duration_s.to_string()],
+        let group = Spawned::start(
+            run.command(
+                profile.to_str().expect("utf-8 path"),
+                &["--episodes", "0", "--duration-s", &duration_s.to_string()],
+            )
+            .env("XDG_DATA_HOME", scratch.path().join("data")),
         );
-        wait_for_page(port);
+        let (secret, tls) = match access {
+            Access::Open => {
+                wait_for_page(port);
+                (None, false)
+            }
+            Access::LoginOverTls => {
+                wait_for_port(port);
+                (Some(run_secret(&run)), true)
+            }
+        };
         Self {
             run,
             group,
             port,
+            secret,
+            tls,
             _scratch: scratch,
         }
     }
@@ -110,14 +155,16 @@ impl ConsoleGroup {
     /// Runs browser check `script` (in tests/browser) on the page with
     /// `extra` arguments; its JSON line, once it passed.
     fn check_page(&self, script: &str, extra: &[&std::ffi::OsStr]) -> serde_json::Value {
-        let page = Spawned::start(
-            Command::new("node")
-                .arg(browser_dir().join(script))
-                .args(["--url", &format!("http://127.0.0.1:{}/", self.port)])
-                .args(extra)
-                .env("CHROMIUM", CHROMIUM),
-        )
-        .wait(Duration::from_secs(120));
+        let scheme = if self.tls { "https" } else { "http" };
+        let mut node = Command::new("node");
+        node.arg(browser_dir().join(script))
+            .args(["--url", &format!("{scheme}://127.0.0.1:{}/", self.port)])
+            .args(extra)
+            .env("CHROMIUM", CHROMIUM);
+        if let Some(secret) = &self.secret {
+            node.args(["--secret", secret]);
+        }
+        let page = Spawned::start(&mut node).wait(Duration::from_secs(120));
         let said = String::from_utf8_lossy(&page.stdout).to_string();
         assert!(
             page.status.success(),
@@ -141,6 +188,34 @@ impl ConsoleGroup {
     }
 }
 
+/// The secret the launcher made for `run`'s console (owner-only, in the
+/// run directory), once it is there.
+fn run_secret(run: &Run) -> String {
+    use std::os::unix::fs::PermissionsExt;
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs(30) {
+        let found = std::fs::read_dir(run.runs_dir())
+            .into_iter()
+            .flatten()
+            .filter_map(|e| e.ok())
+            .map(|e| e.path().join("console-secret"))
+            .find(|p| p.exists());
+        if let Some(path) = found {
+            let mode = std::fs::metadata(&path)
+                .expect("secret")
+                .permissions()
+                .mode();
+            assert_eq!(mode & 0o077, 0, "the secret is its owner's only: {mode:o}");
+            return std::fs::read_to_string(&path)
+                .expect("secret")
+                .trim()
+                .to_owned();
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    panic!("no console-secret in the run directory within 30 s");
+}
+
 fn browser_dir() -> std::path::PathBuf {
     workspace_root().join("tests/browser")
 }
@@ -148,7 +223,7 @@ fn browser_dir() -> std::path::PathBuf {
 #[test]
 fn a_person_sees_the_robot_and_sets_gamma_and_the_loop_outlives_the_console() {
     let one_browser = ONE_BROWSER.lock().unwrap_or_else(|e| e.into_inner());
-    let group = ConsoleGroup::start("console", "", 45, &one_browser);
+    let group = ConsoleGroup::start("console", Access::Open, "", 45, &one_browser);
     let port = group.port;
 
     // Another site's page in the operator's browser cannot open the socket.
@@ -246,12 +321,25 @@ fn a_person_drives_the_robot_with_keys_a_headset_and_a_tracker_and_hostile_input
     let udp = free_udp_port();
     let group = ConsoleGroup::start(
         "device",
+        Access::LoginOverTls,
         &format!("[operator]\nsource = \"device\"\ndevice-udp = \"127.0.0.1:{udp}\"\n"),
         40,
         &one_browser,
     );
-    // Keys and a headset's pose stream, through the page.
-    group.check_page("device.mjs", &[]);
+    // Keys and a headset's pose stream, through the page, over TLS once
+    // the run's secret opened a session: the page is a secure context (the
+    // one a headset's browser starts WebXR in), and before the login the
+    // page and its socket were refused.
+    let page = group.check_page("device.mjs", &[]);
+    assert_eq!(page["secure_context"], true, "{page}");
+    assert_eq!(page["status_without_session"], 401, "{page}");
+    assert_eq!(page["socket_without_session"], "refused", "{page}");
+    assert!(
+        page["wrong_secret_shows"]
+            .as_str()
+            .is_some_and(|s| s.contains("not this run's secret")),
+        "{page}"
+    );
 
     // Hostile datagrams: unreadable, too long, out of range.
     let socket = std::net::UdpSocket::bind("127.0.0.1:0").expect("udp");
@@ -302,6 +390,19 @@ fn a_person_drives_the_robot_with_keys_a_headset_and_a_tracker_and_hostile_input
         !run.log_lines("operator", "tracker datagram dropped")
             .is_empty(),
         "the drops are said"
+    );
+    // The login counted what it refused: the page and the socket without a
+    // session, and the wrong secret.
+    let refused = run.log_lines("console", "console login refused");
+    let line = refused.last().expect("the console's count of refusals");
+    assert_eq!(log_numbers(line, "wrong_secret"), [1], "{line}");
+    assert!(
+        log_numbers(line, "no_session")
+            .first()
+            .copied()
+            .unwrap_or(0)
+            >= 2,
+        "{line}"
     );
     run.assert_clean(&summary);
 }

@@ -9,6 +9,8 @@
 //! - [`controls`]: what a page may send, checked (anything else is dropped
 //!   and counted).
 //! - [`server`]: the HTTP routes and the WebSocket sessions.
+//! - [`auth`]: the run's secret, the sessions it opens, the slow-down of
+//!   wrong guesses; [`tls`]: the certificate and the TLS listener.
 //! - its process loop is `teleop_processes::loops::console`; optional and
 //!   outside the loop, like the assist.
 //!
@@ -19,9 +21,11 @@
 
 #![warn(missing_docs)]
 
+pub mod auth;
 pub mod controls;
 pub mod server;
 pub mod settings;
+pub mod tls;
 pub mod view;
 
 pub use settings::ConsoleSettings;

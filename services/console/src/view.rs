@@ -143,6 +143,8 @@ pub struct ControlCounts {
     pub applied: u64,
     /// Dropped (malformed, out of range, too many).
     pub dropped: u64,
+    /// Requests refused by the login (a wrong secret, no session).
+    pub refused: u64,
 }
 
 /// The console's picture of the group.
@@ -323,6 +325,11 @@ impl ConsoleView {
     /// A control was dropped.
     pub fn control_dropped(&mut self) {
         self.controls.dropped += 1;
+    }
+
+    /// A request was refused by the login.
+    pub fn request_refused(&mut self) {
+        self.controls.refused += 1;
     }
 
     /// The controls counted.

@@ -42,6 +42,7 @@ pub mod backoff;
 pub mod bootstrap;
 pub mod breakdown;
 pub mod children;
+pub mod console_secret;
 pub mod group;
 pub mod latency_plot;
 pub mod launch;

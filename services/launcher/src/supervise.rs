@@ -143,11 +143,8 @@ pub fn supervise(
         },
         run_dir.display()
     );
-    if profile.console.enabled {
-        eprintln!(
-            "teleop: console at http://{}/ (open it in a browser)",
-            profile.console.bind
-        );
+    if profile.console.enabled && link.plays_here(Role::Console) {
+        crate::console_secret::announce(profile, run_dir)?;
     }
     if link.is_linked() {
         let elsewhere: Vec<&str> = profile.roles_elsewhere().iter().map(|r| r.name()).collect();

@@ -38,3 +38,19 @@ fn the_console_profiles_run_the_console_on_loopback() {
         assert_eq!(p.operator.source, source, "{name}");
     }
 }
+
+#[test]
+fn the_headset_profile_opens_the_console_to_the_network_behind_login_and_tls() {
+    let p = Profile::load(&profiles_dir().join("headset.toml")).expect("headset.toml");
+    assert!(!p.console.address().expect("address").ip().is_loopback());
+    assert!(p.console.login && p.console.tls);
+    assert_eq!(p.operator.source, OperatorInputSource::Device);
+    // The same profile without its login is refused by name.
+    let text = std::fs::read_to_string(profiles_dir().join("headset.toml")).expect("read");
+    let open = text.replace("login = true", "login = false");
+    let dir = tempfile::tempdir().expect("dir");
+    let path = dir.path().join("open.toml");
+    std::fs::write(&path, open).expect("write");
+    let err = Profile::load(&path).expect_err("refused").to_string();
+    assert!(err.contains("console.bind"), "{err}");
+}

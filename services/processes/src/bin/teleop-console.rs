@@ -11,5 +11,6 @@ fn main() -> std::process::ExitCode {
 fn run() -> anyhow::Result<()> {
     // Outside the loop: never promoted to real-time scheduling.
     let (args, ctx, _log) = ServiceArgs::start(shared_types::graph::Process::Console)?;
-    teleop_processes::loops::console::run(&ctx, &args.profile.console).context("console failed")
+    teleop_processes::loops::console::run(&ctx, &args.profile.console, args.run_dir.as_deref())
+        .context("console failed")
 }

@@ -3,6 +3,7 @@
 //! console is outside the loop: it only polls what the group publishes,
 //! so nothing waits for it and its death disturbs nothing.
 
+use std::path::Path;
 use std::sync::mpsc;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -17,9 +18,11 @@ use teleop_runtime::ipc::stop_requested;
 use teleop_runtime::{IpcContext, Outbox};
 use tokio::sync::watch;
 
+use teleop_console::auth::{Login, SECRET_FILE, Secret};
 use teleop_console::controls::Control;
 use teleop_console::server::{Shared, serve};
 use teleop_console::settings::ConsoleSettings;
+use teleop_console::tls;
 use teleop_console::view::ConsoleView;
 
 /// How often the group side reads what arrived at most (a few ms of a
@@ -67,10 +70,33 @@ fn apply(c: Control, out: &ControlOutboxes, shared: &Shared) -> Result<()> {
     Ok(())
 }
 
+/// The login of `settings`: the secret of `console.secret-file`, else the
+/// one the launcher left in the run directory.
+fn login(settings: &ConsoleSettings, run_dir: Option<&Path>) -> Result<Option<Login>> {
+    if !settings.login {
+        return Ok(None);
+    }
+    let path = match (&settings.secret_file, run_dir) {
+        (Some(file), _) => file.clone(),
+        (None, Some(dir)) => dir.join(SECRET_FILE),
+        (None, None) => anyhow::bail!(
+            "console.login needs a secret: start the console with `teleop run` (it makes one per run) or set console.secret-file"
+        ),
+    };
+    Ok(Some(Login::new(Secret::read(&path)?)))
+}
+
 /// Runs the console until SIGINT/SIGTERM: binds `settings.bind` first (a
 /// clear error when it cannot), then serves the page and polls the group.
-pub fn run(ctx: &IpcContext, settings: &ConsoleSettings) -> Result<()> {
+/// With `console.login`, the secret is read from `console.secret-file` or
+/// `run_dir`'s `console-secret`.
+pub fn run(ctx: &IpcContext, settings: &ConsoleSettings, run_dir: Option<&Path>) -> Result<()> {
     let address = settings.address()?;
+    let login = login(settings, run_dir)?;
+    let tls = match settings.certificate()? {
+        Some(source) => Some(tls::server_config(&source, address)?),
+        None => None,
+    };
     let listener = std::net::TcpListener::bind(address).with_context(|| {
         format!(
             "the console cannot listen on {address} (another console running? set console.bind)"
@@ -97,15 +123,22 @@ pub fn run(ctx: &IpcContext, settings: &ConsoleSettings) -> Result<()> {
         controls: Mutex::new(controls_tx),
         frame_period: Duration::from_secs_f64(1.0 / settings.frame_rate_hz),
         stop: stop_rx,
+        login,
+        tls: tls.is_some(),
     });
+    let scheme = if tls.is_some() { "https" } else { "http" };
     let web = {
         let shared = Arc::clone(&shared);
         std::thread::Builder::new()
             .name("console-web".to_owned())
-            .spawn(move || serve(listener, shared))
+            .spawn(move || serve(listener, shared, tls))
             .context("starting the console's web thread")?
     };
-    tracing::info!(url = %format!("http://{address}/"), "console serving");
+    tracing::info!(
+        url = %format!("{scheme}://{address}/"),
+        login = settings.login,
+        "console serving"
+    );
 
     while !stop_requested() && !web.is_finished() {
         {
@@ -139,6 +172,15 @@ pub fn run(ctx: &IpcContext, settings: &ConsoleSettings) -> Result<()> {
         }
     }
     let _ = stop_tx.send(true);
+    if let Some(login) = &shared.login {
+        let r = login.refusals();
+        tracing::info!(
+            wrong_secret = r.wrong_secret,
+            slowed = r.slowed,
+            no_session = r.no_session,
+            "console login refused"
+        );
+    }
     match web.join() {
         Ok(result) => result.context("the console's web server failed"),
         Err(_) => anyhow::bail!("the console's web thread panicked"),
