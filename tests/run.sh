@@ -12,7 +12,8 @@
 #   - playwright-core from the npm registry into tests/browser/node_modules,
 #   - a Python venv in target/py-venv with tests/python/requirements.txt
 #     from PyPI,
-#   - iceoryx2's zenoh link tunnel (cargo install into ~/.cargo/bin).
+#   - teleop-link, the two-host link (cargo install --path services/link
+#     into ~/.cargo/bin; zenoh, so a few minutes once per machine).
 # A step that cannot install its tool stops here with one line saying
 # which and why: no test is skipped.
 set -euo pipefail
@@ -85,14 +86,21 @@ else
     done_step "installed"
 fi
 
-step "iceoryx2's zenoh link tunnel (the two-host test)"
-cargo_bin="${CARGO_HOME:-$HOME/.cargo}/bin"
-if command -v iox2-link-tunnel-zenoh >/dev/null || [ -x "$cargo_bin/iox2-link-tunnel-zenoh" ]; then
+step "teleop-link (services/link: the two-host link over zenoh, for the two-host test)"
+cargo_home="${CARGO_HOME:-$HOME/.cargo}"
+cargo_bin="$cargo_home/bin"
+# Installed once per machine and per source: the stamp is a hash of the
+# link's sources; its build cache is kept beside cargo's, so a change to
+# the link rebuilds the link alone.
+link_hash=$(cat services/link/Cargo.toml services/link/Cargo.lock services/link/src/*.rs | sha256sum | cut -d' ' -f1)
+link_stamp="$cargo_home/teleop-link.sha256"
+if [ -x "$cargo_bin/teleop-link" ] && [ "$(cat "$link_stamp" 2>/dev/null)" = "$link_hash" ]; then
     done_step "already installed"
 else
-    say "  cargo install: 517 crates, about 11 minutes of CPU (6-7 minutes on 2 cores), once per machine"
-    cargo install -q iceoryx2-integrations-zenoh-link-tunnel-cli --version 0.10.0 --locked \
-        || fail "cargo install iceoryx2-integrations-zenoh-link-tunnel-cli failed"
+    say "  cargo install: about 500 crates (zenoh), 6-10 minutes on 2 cores the first time on a machine"
+    cargo install -q --locked --force --path services/link --target-dir "$cargo_home/teleop-link-build" \
+        || fail "cargo install --path services/link failed"
+    echo "$link_hash" > "$link_stamp"
     done_step "installed into $cargo_bin"
 fi
 

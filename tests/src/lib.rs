@@ -166,7 +166,8 @@ impl Run {
     /// Asserts that the run left no process, node or shared memory behind.
     pub fn assert_clean(&self, summary: &Value) {
         assert_eq!(summary["leftover_shared_memory"], 0, "{summary}");
-        assert!(teleop_runtime::ipc::shared_memory_files(&self.prefix).is_empty());
+        let left = teleop_runtime::ipc::shared_memory_files(&self.prefix);
+        assert!(left.is_empty(), "shared memory left: {left:?}");
         assert!(
             !Path::new(&format!("/tmp/iceoryx2/{}", self.prefix)).exists(),
             "discovery dir left"

@@ -1,14 +1,15 @@
 //! The group over two hosts: the simulated driver in one network namespace
 //! (the robot's PC), every other stage in another (the operator's PC),
-//! joined by iceoryx2's zenoh link tunnel over a veth pair, both started
-//! with the deploy script on one profile. The lockstep run must complete
+//! joined by teleop-link (iceoryx2's tunnel over zenoh, mutual TLS with the
+//! certificates `teleop link-certs` makes, and access control by role) over
+//! a veth pair, both started with the deploy script on one profile. The lockstep run must complete
 //! its episodes exactly as the same profile does on one host (same seed,
 //! same episodes, value for value), and the test reports what each hop of
 //! the loop costs across the link against one host.
 //!
 //! The namespaces, the veth pair and the 10.77.x.0/30 addresses are the
-//! test's own; it needs root (CAP_NET_ADMIN) and `iox2-link-tunnel-zenoh`
-//! (`.ci/run` installs it).
+//! test's own; it needs root (CAP_NET_ADMIN) and `teleop-link`
+//! (`tests/run.sh` installs it).
 
 use std::process::{Command, Output};
 use std::time::Duration;
@@ -36,13 +37,20 @@ fn ip(args: &[&str]) {
     );
 }
 
+/// Pairs of hosts made by this test process so far.
+static PAIRS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+
+/// One two-host group at a time: the tests measure what a crossing costs.
+static ONE_PAIR: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 impl Hosts {
     fn create() -> Self {
+        let n = PAIRS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let id = std::process::id();
-        let (main, robot) = (format!("tlh_m{id}"), format!("tlh_r{id}"));
+        let (main, robot) = (format!("tlh_m{id}_{n}"), format!("tlh_r{id}_{n}"));
         // Interface names have at most 15 bytes.
-        let (veth_main, veth_robot) = (format!("tlm{id}"), format!("tlr{id}"));
-        let subnet = id % 250;
+        let (veth_main, veth_robot) = (format!("tlm{id}{n}"), format!("tlr{id}{n}"));
+        let subnet = (id * 2 + n) % 250;
         let hosts = Self {
             main: main.clone(),
             robot: robot.clone(),
@@ -110,14 +118,49 @@ impl Drop for Hosts {
     }
 }
 
+/// The link's certificates for a main host at `address`, made by
+/// `teleop link-certs` into `dir`.
+fn link_certificates(dir: &std::path::Path, address: &str) -> std::path::PathBuf {
+    let out = dir.join("link-certs");
+    let made =
+        Command::new(teleop_integration_tests::workspace_root().join("target/release/teleop"))
+            .args(["link-certs", "--out"])
+            .arg(&out)
+            .args(["--main-address", address])
+            .output()
+            .expect("teleop link-certs");
+    assert_success(&made);
+    out
+}
+
+/// The tunnel program: teleop-link, or the one `TELEOP_LINK_TUNNEL` names
+/// (`iox2-link-tunnel-zenoh`, to measure iceoryx2's own against it).
+fn tunnel_line() -> String {
+    std::env::var("TELEOP_LINK_TUNNEL")
+        .map(|t| format!("tunnel = \"{t}\"\n"))
+        .unwrap_or_default()
+}
+
 fn write_profile(dir: &std::path::Path, endpoint: Option<&str>) -> String {
+    write_profile_with(
+        dir,
+        endpoint,
+        &format!("episodes = {EPISODES}\n[clock]\nmode = \"lockstep\"\nrate-hz = 20\n"),
+    )
+}
+
+/// A gripper pick-and-place profile with `run` (the episode budget and the
+/// clock), linked to a main host at `endpoint` when given.
+fn write_profile_with(dir: &std::path::Path, endpoint: Option<&str>, run: &str) -> String {
     let mut text = format!(
-        "task = \"gripper-pick-place\"\nseed = 11\nepisodes = {EPISODES}\n\
-         [clock]\nmode = \"lockstep\"\nrate-hz = 20\n[operator]\nprofile = \"skilled\"\n"
+        "task = \"gripper-pick-place\"\nseed = 11\n{run}[operator]\nprofile = \"skilled\"\n"
     );
     if let Some(endpoint) = endpoint {
+        let certificates = link_certificates(dir, endpoint);
         text.push_str(&format!(
-            "[link]\nremote = [\"driver\"]\nendpoint = \"tcp/{endpoint}:7447\"\n"
+            "[link]\nremote = [\"driver\"]\nendpoint = \"tls/{endpoint}:7447\"\ncertificates = \"{}\"\n{}",
+            certificates.display(),
+            tunnel_line()
         ));
     }
     let path = dir.join(if endpoint.is_some() {
@@ -145,8 +188,108 @@ fn stderr_of(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
+/// A zenoh peer that tries to join the link at `endpoint` from inside
+/// `ns` as a teleop-link would, with `tls` (the TLS section's fields) for
+/// `seconds`, then is stopped.
+fn intruder(ns: &str, dir: &std::path::Path, endpoint: &str, tls: &str, seconds: u64) {
+    let config = dir.join(format!(
+        "intruder-{}.json5",
+        PAIRS.load(std::sync::atomic::Ordering::Relaxed)
+    ));
+    std::fs::write(
+        &config,
+        format!(
+            "{{ mode: \"peer\", connect: {{ endpoints: [\"{endpoint}\"] }},\n\
+             scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }},\n\
+             transport: {{ link: {{ tls: {{ {tls} }} }} }} }}\n"
+        ),
+    )
+    .expect("intruder's config");
+    let link = teleop_launcher_link_program();
+    let mut c = Command::new(link);
+    c.arg("--zenoh-config").arg(&config).current_dir(dir);
+    let mut child = Spawned::start(&mut Hosts::inside(ns, &c));
+    std::thread::sleep(Duration::from_secs(seconds));
+    child.signal(libc::SIGTERM);
+    let out = child.wait(Duration::from_secs(10));
+    eprintln!(
+        "intruder ({tls}): {}",
+        String::from_utf8_lossy(&out.stderr).trim()
+    );
+}
+
+/// The installed teleop-link.
+fn teleop_launcher_link_program() -> std::path::PathBuf {
+    let home = std::env::var_os("CARGO_HOME")
+        .map(std::path::PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| std::path::PathBuf::from(h).join(".cargo")))
+        .expect("HOME");
+    let path = home.join("bin/teleop-link");
+    assert!(
+        path.exists(),
+        "teleop-link is not installed (tests/run.sh installs it)"
+    );
+    path
+}
+
+/// The run directory of `run`'s single run, once it exists.
+fn run_dir_of(run: &Run) -> std::path::PathBuf {
+    let start = std::time::Instant::now();
+    while start.elapsed() < Duration::from_secs(60) {
+        if let Some(dir) = std::fs::read_dir(run.runs_dir())
+            .into_iter()
+            .flatten()
+            .filter_map(|e| e.ok())
+            .map(|e| e.path())
+            .find(|p| p.join("config/iceoryx2.toml").exists())
+        {
+            return dir;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    panic!("no run directory under {}", run.runs_dir().display());
+}
+
+/// A second host on the robot's network that holds the robot host's own
+/// certificate and plays the operator (`teleop run --remote` on a profile
+/// with `link.remote = ["operator"]`): its operator answers the
+/// observations that cross to it with operator input, which only the main
+/// host's roles may publish. Runs for `seconds`, then is stopped.
+fn rogue_operator(ns: &str, linked_profile: &str, seconds: u64) -> Run {
+    let rogue = Run::new("lkx");
+    let text = std::fs::read_to_string(linked_profile)
+        .expect("the linked profile")
+        .replace("remote = [\"driver\"]", "remote = [\"operator\"]");
+    let profile = rogue.dir.path().join("rogue.toml");
+    std::fs::write(&profile, text).expect("the rogue's profile");
+    let mut child = Spawned::start(&mut Hosts::inside(
+        ns,
+        &rogue.command(profile.to_str().expect("utf-8"), &["--remote"]),
+    ));
+    std::thread::sleep(Duration::from_secs(seconds));
+    child.signal(libc::SIGTERM);
+    let _ = child.wait(Duration::from_secs(30));
+    rogue
+}
+
+/// The number after `name=` in the last line of `run`'s link log that has it.
+fn link_count(run: &Run, name: &str) -> u64 {
+    run.log_lines("link-tunnel", &format!("{name}="))
+        .last()
+        .and_then(|l| {
+            let at = l.find(&format!("{name}="))? + name.len() + 1;
+            l[at..]
+                .split(|c: char| !c.is_ascii_digit())
+                .next()?
+                .parse()
+                .ok()
+        })
+        .unwrap_or(0)
+}
+
 #[test]
 fn the_driver_on_another_host_runs_the_seeds_episodes_over_the_link_tunnel() {
+    let _one = ONE_PAIR.lock().unwrap_or_else(|e| e.into_inner());
     let hosts = Hosts::create();
 
     // The same profile on one host, for the episodes and the latency to
@@ -161,17 +304,56 @@ fn the_driver_on_another_host_runs_the_seeds_episodes_over_the_link_tunnel() {
     let main = Run::new("lkm");
     let robot = Run::new("lkr");
     let profile = write_profile(main.dir.path(), Some(&hosts.main_address));
-    // The robot's host first: its tunnel keeps trying until the main
-    // host's listens.
+    let certificates = main.dir.path().join("link-certs");
+    let endpoint = format!("tls/{}:7447", hosts.main_address);
+    // The main host first: its clock waits for the robot's host.
+    let main_child = Spawned::start(&mut Hosts::inside(
+        &hosts.main,
+        &main.command(&profile, &[]),
+    ));
+    std::thread::sleep(Duration::from_secs(3));
+    // Two intruders on the robot's network try to join before the robot
+    // does: one with no certificate, one with a certificate of another
+    // authority (`teleop link-certs` run again). Neither gets in.
+    let foreign = link_certificates(&main.dir.path().join("foreign"), &hosts.main_address);
+    let ca = certificates.join("ca.pem");
+    intruder(
+        &hosts.robot,
+        main.dir.path(),
+        &endpoint,
+        &format!(
+            "root_ca_certificate: \"{}\", enable_mtls: true",
+            ca.display()
+        ),
+        3,
+    );
+    intruder(
+        &hosts.robot,
+        main.dir.path(),
+        &endpoint,
+        &format!(
+            "root_ca_certificate: \"{}\", connect_certificate: \"{}\", connect_private_key: \"{}\", enable_mtls: true",
+            ca.display(),
+            foreign.join("remote.pem").display(),
+            foreign.join("remote.key").display()
+        ),
+        3,
+    );
     let robot_child = Spawned::start(&mut Hosts::inside(
         &hosts.robot,
         &robot.command(&profile, &["--remote"]),
     ));
-    let main_out = Spawned::start(&mut Hosts::inside(
-        &hosts.main,
-        &main.command(&profile, &[]),
-    ))
-    .wait(Duration::from_secs(240));
+    // While the episodes run, a second host with the robot host's
+    // certificate plays an operator of its own: the link drops its operator
+    // input (the episodes below stay those of the main host's operator).
+    run_dir_of(&robot);
+    std::thread::sleep(Duration::from_secs(2));
+    let rogue = rogue_operator(&hosts.robot, &profile, 6);
+    assert!(
+        !rogue.log_lines("operator", "").is_empty(),
+        "the rogue's operator ran"
+    );
+    let main_out = main_child.wait(Duration::from_secs(240));
     let robot_out = robot_child.wait(Duration::from_secs(60));
     assert!(
         main_out.status.success(),
@@ -215,7 +397,6 @@ fn the_driver_on_another_host_runs_the_seeds_episodes_over_the_link_tunnel() {
     robot.assert_clean(&robot_summary);
     assert_eq!(linked["deadline_misses"], 0, "{linked}");
     assert_eq!(linked["rejected_commands"], 0, "{linked}");
-
     // The seed's episodes, as on one host: outcomes, lengths and every
     // recorded observation and command.
     assert_eq!(
@@ -236,6 +417,27 @@ fn the_driver_on_another_host_runs_the_seeds_episodes_over_the_link_tunnel() {
         assert_eq!(a.observations, b.observations, "episode {}", a.meta.episode);
         assert_eq!(a.commands, b.commands, "episode {}", a.meta.episode);
     }
+
+    // The intruders were refused in the handshake and the rogue's updates
+    // by the access control, and the main host's link counted both.
+    let (connections, samples) = (
+        link_count(&main, "connections"),
+        link_count(&main, "samples"),
+    );
+    eprintln!("main host's link refused {connections} connection(s) and {samples} sample(s)");
+    assert!(connections >= 2, "{:?}", main.log_lines("link-tunnel", ""));
+    // Among them the rogue operator's input, on its service's own channel.
+    let [operator_input, _] = teleop_runtime::ipc::link_keys::channel_keys(
+        shared_types::services::OPERATOR_INPUT,
+        &shared_types::services::event_of(shared_types::services::OPERATOR_INPUT),
+    )
+    .expect("keys");
+    let channel = operator_input.trim_end_matches("/*");
+    assert!(
+        samples >= 1 && !main.log_lines("link-tunnel", channel).is_empty(),
+        "the rogue's operator input refused: {:?}",
+        main.log_lines("link-tunnel", "")
+    );
 
     // What the link costs per hop (medians, this run against one host).
     let (across, local) = (hop_medians(&linked), hop_medians(&reference));

@@ -112,6 +112,20 @@ pub enum LaunchArgs {
         #[arg(value_parser = parse_action)]
         action: RunAction,
     },
+    /// Make a two-host link's certificates into a new directory: the link's
+    /// own authority (`ca.pem`) and a certificate and key per host
+    /// (`main.pem`/`main.key`, `remote.pem`/`remote.key`); copy `ca.pem` and
+    /// the remote pair to the other host and set `link.certificates`.
+    LinkCerts {
+        /// The directory to write (files in it are never overwritten).
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// The main host's address (or name) on the link, as in
+        /// `link.endpoint`: the other host checks it when it connects.
+        /// Repeatable.
+        #[arg(long = "main-address", value_name = "ADDRESS", required = true)]
+        main_address: Vec<String>,
+    },
     /// Evaluate a policy or shared-control mode in process: success,
     /// effort and alignment per cell.
     Eval(teleop_experiment::eval_cli::EvalArgs),

@@ -91,6 +91,17 @@ fn run(command: LaunchArgs) -> Result<()> {
             );
             Ok(())
         }
+        LaunchArgs::LinkCerts { out, main_address } => {
+            for path in teleop_launcher::link_certs::generate(&out, &main_address)? {
+                println!("{}", path.display());
+            }
+            eprintln!(
+                "the link's certificates are in {}: keep ca.pem, main.pem and main.key on the main host; \
+                 copy ca.pem, remote.pem and remote.key to the other; set link.certificates on both",
+                out.display()
+            );
+            Ok(())
+        }
         LaunchArgs::Check { profile } => {
             let p = Profile::load(&profile)?;
             print!("{}", p.to_toml_string());

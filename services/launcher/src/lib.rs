@@ -46,6 +46,7 @@ pub mod console_secret;
 pub mod group;
 pub mod latency_plot;
 pub mod launch;
+pub mod link_certs;
 pub mod link_tunnel;
 pub mod monitor;
 pub mod plan;

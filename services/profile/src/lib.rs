@@ -18,7 +18,7 @@ pub mod profile;
 pub mod stages;
 
 pub use args::ServiceArgs;
-pub use link::{LinkSettings, LinkSide};
+pub use link::{IOX2_TUNNEL_PROGRAM, LinkSettings, LinkSide, TUNNEL_PROGRAM};
 pub use profile::{Profile, ProfileError};
 pub use stages::StageSetupError;
 pub use teleop_assist::{AgentSettings, SharedControl};

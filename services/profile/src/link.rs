@@ -45,11 +45,19 @@ pub struct LinkSettings {
     /// Which host this is (`teleop run --remote` sets `remote`).
     pub side: LinkSide,
     /// The zenoh endpoint the main host's tunnel listens on and the other
-    /// host's connects to (`tcp/ADDRESS:PORT`). Nothing on it is
-    /// authenticated unless zenoh's TLS is configured: keep it on a
-    /// trusted network.
+    /// host's connects to: `tls/ADDRESS:PORT` with `certificates`, else
+    /// `tcp/` or `udp/` (neither authenticated nor encrypted: a trusted
+    /// network only).
     pub endpoint: String,
-    /// The tunnel program (a name on `PATH` or a path).
+    /// The link's certificates (`teleop link-certs`): a directory (relative:
+    /// from where `teleop run` starts) with the link's `ca.pem` and this
+    /// host's `main.pem` + `main.key` or `remote.pem` + `remote.key`. With them the hosts authenticate each
+    /// other (mutual TLS), the link is encrypted, and each host accepts
+    /// from the other only the services the other's roles publish.
+    pub certificates: Option<PathBuf>,
+    /// The tunnel program (a name on `PATH` or a path): `teleop-link`
+    /// (tests/run.sh installs it), or iceoryx2's own
+    /// `iox2-link-tunnel-zenoh` (slower: a discovery cycle per wake-up).
     pub tunnel: PathBuf,
     /// How often each stage looks at its inboxes without being woken (ms):
     /// the tunnel can deliver a wake-up before its sample (see
@@ -58,8 +66,11 @@ pub struct LinkSettings {
     pub stage_poll_ms: u64,
 }
 
-/// The tunnel program's name, as `cargo install` puts it.
-pub const TUNNEL_PROGRAM: &str = "iox2-link-tunnel-zenoh";
+/// The link program's name, as `cargo install --path services/link` puts it.
+pub const TUNNEL_PROGRAM: &str = "teleop-link";
+
+/// iceoryx2's own tunnel program, which takes other arguments.
+pub const IOX2_TUNNEL_PROGRAM: &str = "iox2-link-tunnel-zenoh";
 
 impl Default for LinkSettings {
     fn default() -> Self {
@@ -67,6 +78,7 @@ impl Default for LinkSettings {
             remote: Vec::new(),
             side: LinkSide::Main,
             endpoint: "tcp/127.0.0.1:7447".to_owned(),
+            certificates: None,
             tunnel: PathBuf::from(TUNNEL_PROGRAM),
             stage_poll_ms: 5,
         }
@@ -130,10 +142,13 @@ impl LinkSettings {
                 "this host is the remote one but link.remote names no role for it to play",
             ));
         }
+        let protocols: &[&str] = if self.certificates.is_some() {
+            &["tls"]
+        } else {
+            &["tcp", "udp"]
+        };
         let valid_endpoint = self.endpoint.split_once('/').is_some_and(|(proto, addr)| {
-            // tls and quic need certificates the generated zenoh
-            // configuration does not carry.
-            matches!(proto, "tcp" | "udp")
+            protocols.contains(&proto)
                 && addr
                     .rsplit_once(':')
                     .is_some_and(|(host, port)| !host.is_empty() && port.parse::<u16>().is_ok())
@@ -141,10 +156,18 @@ impl LinkSettings {
         if !valid_endpoint {
             return Err(InvalidSetting::new(
                 "link.endpoint",
-                format!(
-                    "{:?} is not a zenoh endpoint like \"tcp/10.0.0.1:7447\" (tcp or udp)",
-                    self.endpoint
-                ),
+                if self.certificates.is_some() {
+                    format!(
+                        "{:?}: with link.certificates the endpoint is \"tls/ADDRESS:PORT\"",
+                        self.endpoint
+                    )
+                } else {
+                    format!(
+                        "{:?} is not a zenoh endpoint like \"tcp/10.0.0.1:7447\" (tcp or udp; tls \
+                         with link.certificates)",
+                        self.endpoint
+                    )
+                },
             ));
         }
         if !(1..=100).contains(&self.stage_poll_ms) {
@@ -214,6 +237,22 @@ mod tests {
             };
             assert!(s.validate().is_err(), "{bad}");
         }
+        let tls_without = LinkSettings {
+            endpoint: "tls/10.0.0.1:7447".to_owned(),
+            ..linked(&["driver"], LinkSide::Main)
+        };
+        assert!(tls_without.validate().is_err(), "tls needs certificates");
+        let with = LinkSettings {
+            certificates: Some("certs".into()),
+            ..tls_without.clone()
+        };
+        assert!(with.validate().is_ok());
+        let plain_with = LinkSettings {
+            endpoint: "tcp/10.0.0.1:7447".to_owned(),
+            ..with
+        };
+        let e = plain_with.validate().unwrap_err().to_string();
+        assert!(e.contains("tls/ADDRESS:PORT"), "{e}");
         assert!(
             linked(&["driver", "operator"], LinkSide::Main)
                 .validate()

@@ -48,6 +48,7 @@ pub const DEFAULT_PREFIX: &str = "teleop_";
 pub mod config_file;
 pub mod error;
 pub mod hop;
+pub mod link_keys;
 
 pub use config_file::{CONFIG_FILE, ConfigFileError, run_config_toml, write_run_config};
 pub use error::{

@@ -1,0 +1,194 @@
+//! `teleop-link`: carries a group's services between two hosts over zenoh,
+//! with iceoryx2's link tunnel (the `iceoryx2-link-tunnel` crates).
+//!
+//! iceoryx2's own command line (`iox2-link-tunnel-zenoh` 0.10) runs a whole
+//! discovery cycle, listing and parsing every local service's static
+//! configuration, on each wake-up before it moves a sample: about 18 ms
+//! per crossing with a group's 36 services. Here a wake-up (a stage's
+//! notification, or the other host's data) only moves what is pending;
+//! discovery, which opens and closes bridges as services come and go, runs
+//! on its own interval. The launcher starts one per host (`[link]`), in the
+//! run's directory, so it reads the run's `config/iceoryx2.toml`.
+
+mod refusals;
+
+use std::sync::atomic::Ordering;
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use clap::Parser;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::prelude::*;
+use iceoryx2_integrations_zenoh_link_carrier::ZenohCarrier;
+use iceoryx2_link::Link;
+use iceoryx2_link_backend::{AllowList, WakeService};
+use iceoryx2_link_tunnel::Tunnel;
+
+/// The command line.
+#[derive(Debug, Parser)]
+#[command(
+    version,
+    about = "The two-host link of a teleop group: iceoryx2 services over zenoh, a sample moved on every wake-up, discovery on an interval."
+)]
+struct Cli {
+    /// The zenoh configuration (JSON5): endpoints, TLS, access control.
+    #[arg(long, value_name = "PATH")]
+    zenoh_config: String,
+    /// Bridge the services whose names match this pattern (`*`, `?`);
+    /// repeatable; none: every service.
+    #[arg(long, value_name = "PATTERN")]
+    allow: Vec<String>,
+    /// Also wake on this iceoryx2 event service (a crossing service's own
+    /// notifications); repeatable.
+    #[arg(long, value_name = "EVENT_SERVICE")]
+    listener: Vec<String>,
+    /// How often discovery runs (ms): how soon a service that appears on
+    /// either host is bridged.
+    #[arg(long, value_name = "MS", default_value_t = 100)]
+    discover_ms: u64,
+}
+
+type ZenohLink = Link<ipc::Service, Tunnel<ZenohCarrier>>;
+
+/// What this link refused, for its last line.
+static REFUSALS: refusals::Refusals = refusals::Refusals {
+    connections: std::sync::atomic::AtomicU64::new(0),
+    samples: std::sync::atomic::AtomicU64::new(0),
+    said: std::sync::Mutex::new(None),
+};
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    {
+        use tracing_subscriber::layer::SubscriberExt as _;
+        let subscriber = tracing_subscriber::registry().with(refusals::Counting(&REFUSALS));
+        tracing::subscriber::set_global_default(subscriber)
+            .context("installing the counter of refusals")?;
+    }
+    anyhow::ensure!(
+        (1..=60_000).contains(&cli.discover_ms),
+        "--discover-ms must be in 1..=60000 ms, not {}",
+        cli.discover_ms
+    );
+    let iceoryx = iceoryx2::config::Config::global_config();
+    let zenoh_config = zenoh::Config::from_file(&cli.zenoh_config)
+        .map_err(anyhow::Error::from_boxed)
+        .with_context(|| format!("reading the zenoh configuration {}", cli.zenoh_config))?;
+    let node = NodeBuilder::new()
+        .config(iceoryx)
+        .create::<ipc::Service>()
+        .context("creating the link's iceoryx2 node")?;
+    let carrier = ZenohCarrier::create(zenoh_config)
+        .map_err(|e| anyhow::anyhow!("{e:?}"))
+        .context("opening the zenoh session")?;
+    let mut link: ZenohLink = Link::new(node, Tunnel::new(carrier, iceoryx));
+    if !cli.allow.is_empty() {
+        let allow = AllowList::new(&cli.allow);
+        link = link.with_filter(move |name: &ServiceName| allow.admits(name.as_str()));
+    }
+    let remote = link
+        .listener()
+        .map_err(|e| anyhow::anyhow!("{e:?}"))
+        .context("listening for the other host's data")?;
+    let locals = open_listeners(link.node(), &cli.listener)?;
+    run(
+        &mut link,
+        &remote,
+        &locals,
+        Duration::from_millis(cli.discover_ms),
+    )
+}
+
+/// The event services named on the command line, each with a listener.
+fn open_listeners(
+    node: &Node<ipc::Service>,
+    names: &[String],
+) -> Result<Vec<Listener<ipc::Service>>> {
+    names
+        .iter()
+        .map(|name| {
+            let service_name = ServiceName::new(name)
+                .map_err(|e| anyhow::anyhow!("{e:?}"))
+                .with_context(|| format!("--listener {name:?} is not a service name"))?;
+            let service = node
+                .service_builder(&service_name)
+                .event()
+                .open_or_create()
+                .map_err(|e| anyhow::anyhow!("{e:?}"))
+                .with_context(|| format!("opening the event service {name:?}"))?;
+            service
+                .listener_builder()
+                .create()
+                .map_err(|e| anyhow::anyhow!("{e:?}"))
+                .with_context(|| format!("a listener on {name:?}"))
+        })
+        .collect()
+}
+
+/// Until SIGINT/SIGTERM: every wake-up moves what is pending; discovery
+/// runs at `discover` and first of all.
+fn run(
+    link: &mut ZenohLink,
+    remote: &Listener<WakeService>,
+    locals: &[Listener<ipc::Service>],
+    discover: Duration,
+) -> Result<()> {
+    let waitset = WaitSetBuilder::new()
+        .create::<ipc::Service>()
+        .map_err(|e| anyhow::anyhow!("{e:?}"))
+        .context("creating the link's wait set")?;
+    let interval = waitset
+        .attach_interval(discover)
+        .map_err(|e| anyhow::anyhow!("{e:?}"))
+        .context("attaching the discovery interval")?;
+    let mut wakes = vec![
+        waitset
+            .attach_notification(remote)
+            .map_err(|e| anyhow::anyhow!("{e:?}"))
+            .context("attaching the other host's wake-ups")?,
+    ];
+    for l in locals {
+        wakes.push(
+            waitset
+                .attach_notification(l)
+                .map_err(|e| anyhow::anyhow!("{e:?}"))
+                .context("attaching a --listener")?,
+        );
+    }
+    eprintln!(
+        "teleop-link: started, discovery every {} ms, {} local wake-up service(s)",
+        discover.as_millis(),
+        locals.len()
+    );
+    spin(link, true);
+    waitset
+        .wait_and_process(|id| {
+            // Consume the wake-ups, so the next one is a new one.
+            let _ = remote.try_wait(|_| {});
+            for l in locals {
+                let _ = l.try_wait(|_| {});
+            }
+            spin(link, id.has_event_from(&interval));
+            CallbackProgression::Continue
+        })
+        .map_err(|e| anyhow::anyhow!("{e:?}"))
+        .context("the link's wait set failed")?;
+    drop(wakes);
+    eprintln!(
+        "teleop-link: stopped; refused connections={} samples={}",
+        REFUSALS.connections.load(Ordering::Relaxed),
+        REFUSALS.samples.load(Ordering::Relaxed)
+    );
+    Ok(())
+}
+
+/// One round: discovery when `discover`, then every pending sample and
+/// notification in both directions.
+fn spin(link: &mut ZenohLink, discover: bool) {
+    if discover && let Err(e) = link.discover() {
+        eprintln!("teleop-link: discovery failed: {e:?}");
+    }
+    if let Err(e) = link.propagate() {
+        eprintln!("teleop-link: propagation failed: {e:?}");
+    }
+}
