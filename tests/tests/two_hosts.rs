@@ -472,3 +472,94 @@ fn the_driver_on_another_host_runs_the_seeds_episodes_over_the_link_tunnel() {
         );
     }
 }
+
+/// Each hop's (p50, p99) in microseconds from a summary's stage breakdown.
+fn hop_percentiles(summary: &Value) -> Vec<(String, f64, f64)> {
+    summary["stage_breakdown"]
+        .as_array()
+        .map(|hops| {
+            hops.iter()
+                .filter_map(|h| {
+                    Some((
+                        h["hop"].as_str()?.to_owned(),
+                        h["ns"]["p50"].as_f64()? / 1e3,
+                        h["ns"]["p99"].as_f64()? / 1e3,
+                    ))
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+#[test]
+fn a_fixed_rate_group_over_the_link_keeps_its_deadlines() {
+    let _one = ONE_PAIR.lock().unwrap_or_else(|e| e.into_inner());
+    let hosts = Hosts::create();
+    // 20 s here; TELEOP_LINK_SOAK_S=300 for the five minutes of
+    // docs/two-hosts.md.
+    let seconds: u64 = std::env::var("TELEOP_LINK_SOAK_S")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(20);
+    let run = "episodes = 0\n[clock]\nmode = \"fixed-rate\"\nrate-hz = 20\n";
+    let one_host = Run::new("fro");
+    let profile = write_profile_with(one_host.dir.path(), None, run);
+    let duration = seconds.to_string();
+    let out = one_host.run(
+        &profile,
+        &["--duration-s", &duration],
+        Duration::from_secs(seconds + 120),
+    );
+    assert_success(&out);
+    let reference = one_host.summary();
+
+    let main = Run::new("frm");
+    let robot = Run::new("frr");
+    let profile = write_profile_with(main.dir.path(), Some(&hosts.main_address), run);
+    let main_child = Spawned::start(&mut Hosts::inside(
+        &hosts.main,
+        &main.command(&profile, &["--duration-s", &duration]),
+    ));
+    let robot_child = Spawned::start(&mut Hosts::inside(
+        &hosts.robot,
+        &robot.command(&profile, &["--remote"]),
+    ));
+    let main_out = main_child.wait(Duration::from_secs(seconds + 180));
+    // The robot's host runs until it is told: the main host's run ended.
+    let mut robot_child = robot_child;
+    robot_child.signal(libc::SIGINT);
+    let robot_out = robot_child.wait(Duration::from_secs(60));
+    assert!(
+        main_out.status.success(),
+        "main host: {}\nrobot host: {}",
+        stderr_of(&main_out),
+        stderr_of(&robot_out)
+    );
+    let linked = main.summary();
+    let tick_to_command =
+        |s: &Value, q: &str| s["tick_to_command_ns"][q].as_f64().unwrap_or(0.0) / 1e3;
+    eprintln!(
+        "fixed-rate 20 Hz for {seconds} s, one host -> over the link: ticks {} -> {}, misses {} -> {}, \
+         tick->command p50 {:.1} -> {:.1} us, p99 {:.1} -> {:.1} us",
+        reference["ticks"],
+        linked["ticks"],
+        reference["deadline_misses"],
+        linked["deadline_misses"],
+        tick_to_command(&reference, "p50"),
+        tick_to_command(&linked, "p50"),
+        tick_to_command(&reference, "p99"),
+        tick_to_command(&linked, "p99")
+    );
+    let local = hop_percentiles(&reference);
+    for (hop, p50, p99) in hop_percentiles(&linked) {
+        let (b50, b99) = local
+            .iter()
+            .find(|(h, _, _)| *h == hop)
+            .map_or((0.0, 0.0), |(_, a, b)| (*a, *b));
+        eprintln!("  {hop}: p50 {b50:.1} -> {p50:.1} us, p99 {b99:.1} -> {p99:.1} us");
+    }
+    assert_eq!(linked["ended"], "completed (duration)", "{linked}");
+    assert_eq!(linked["deadline_misses"], 0, "{linked}");
+    assert_eq!(linked["rejected_commands"], 0, "{linked}");
+    main.assert_clean(&linked);
+}

@@ -7,7 +7,8 @@
 //! It is woken by the other host's data and by the event service of every
 //! service published here for a role there (`--listener`), so a message
 //! crosses as soon as it is sent; discovery, and the services nobody
-//! notifies (scene poses, status), wait for its interval ([`POLL_MS`]).
+//! notifies (scene poses, status) when nothing else wakes it, wait for its
+//! interval ([`DISCOVER_MS`] for teleop-link, [`POLL_MS`] for iceoryx2's).
 //! Only `teleop/*` services cross. With `link.certificates` the hosts
 //! authenticate each other over mutual TLS and each accepts from the other
 //! only the samples of the services the other's roles publish (zenoh's
@@ -28,6 +29,12 @@ use crate::link_certs::{HostCertificates, common_name};
 
 /// How often the tunnel looks for new services and unnotified samples (ms).
 pub const POLL_MS: u64 = 50;
+
+/// How often teleop-link runs discovery (ms), which also moves what no
+/// wake-up announced. Measured at 20 Hz fixed rate over the veth pair: 50
+/// ms gave 0 misses in 401 ticks and a tick->command p99 of 2.8 ms, 250 ms
+/// gave 5 misses and a p99 of 64 ms (samples left for the next cycle).
+pub const DISCOVER_MS: u64 = 50;
 
 /// The running tunnel.
 #[derive(Debug)]
@@ -110,8 +117,14 @@ pub fn access_control(profile: &Profile) -> Result<String> {
     ))
 }
 
-/// The program's own arguments: `teleop-link`'s, or iceoryx2's tunnel's.
-fn program_args(program: &Path, config: &Path, listeners: Vec<String>) -> Vec<String> {
+/// The program's own arguments: `teleop-link`'s (it also notifies
+/// `notify` after a crossing), or iceoryx2's tunnel's.
+fn program_args(
+    program: &Path,
+    config: &Path,
+    listeners: Vec<String>,
+    notify: Vec<String>,
+) -> Vec<String> {
     let mut args = vec![
         "--zenoh-config".to_owned(),
         config.to_string_lossy().into_owned(),
@@ -128,7 +141,10 @@ fn program_args(program: &Path, config: &Path, listeners: Vec<String>) -> Vec<St
             POLL_MS.to_string(),
         ]);
     } else {
-        args.extend(["--discover-ms".to_owned(), POLL_MS.to_string()]);
+        args.extend(["--discover-ms".to_owned(), DISCOVER_MS.to_string()]);
+        for n in notify {
+            args.extend(["--notify".to_owned(), n]);
+        }
     }
     for l in listeners {
         args.extend(["--listener".to_owned(), l]);
@@ -155,6 +171,26 @@ pub fn wake_listeners(profile: &Profile) -> Vec<String> {
                     .subscribers
                     .iter()
                     .any(|sub| in_group_elsewhere(sub.role))
+        })
+        .map(|spec| services::event_of(spec.name))
+        .collect()
+}
+
+/// The event services the link notifies after the other host's samples
+/// arrived: those of the services a role there publishes (and notifies)
+/// for a role here, so a stage woken finds its sample.
+pub fn notify_after_crossing(profile: &Profile) -> Vec<String> {
+    let roles = profile.group_options().roles();
+    let here = |r: Role| profile.link.plays_here(r);
+    let there = |r: Role| !here(r) && (roles.contains(&r) || !r.is_stage());
+    ServiceId::ALL
+        .iter()
+        .map(|s| s.spec())
+        .filter(|spec| spec.notifies)
+        .filter(|spec| {
+            let published_there =
+                there(spec.publisher) || spec.co_publishers.iter().any(|&r| there(r));
+            published_there && spec.subscribers.iter().any(|sub| here(sub.role))
         })
         .map(|spec| services::event_of(spec.name))
         .collect()
@@ -210,7 +246,12 @@ impl LinkTunnel {
         let mut command = Command::new(&program);
         command
             .current_dir(run_dir)
-            .args(program_args(&program, &config, wake_listeners(profile)))
+            .args(program_args(
+                &program,
+                &config,
+                wake_listeners(profile),
+                notify_after_crossing(profile),
+            ))
             .stdin(Stdio::null())
             .stdout(out)
             .stderr(err)
@@ -314,12 +355,19 @@ mod tests {
             Path::new("teleop-link"),
             config,
             vec!["teleop/tick/event".to_owned()],
+            vec!["teleop/observation/event".to_owned()],
         );
         assert!(
             ours.contains(&"--discover-ms".to_owned()) && !ours.contains(&"--reactive".to_owned())
         );
         assert!(ours.ends_with(&["--listener".to_owned(), "teleop/tick/event".to_owned()]));
-        let theirs = program_args(Path::new("/x/iox2-link-tunnel-zenoh"), config, Vec::new());
+        let theirs = program_args(
+            Path::new("/x/iox2-link-tunnel-zenoh"),
+            config,
+            Vec::new(),
+            vec!["teleop/observation/event".to_owned()],
+        );
+        assert!(!theirs.contains(&"--notify".to_owned()));
         assert!(theirs.contains(&"--reactive".to_owned()) && theirs.contains(&"--poll".to_owned()));
     }
 
@@ -335,6 +383,11 @@ mod tests {
         assert!(robot.contains(&services::event_of(services::OBSERVATION)));
         assert!(robot.contains(&services::event_of(services::COMMAND_RECEIPT)));
         assert!(!robot.contains(&services::event_of(services::TICK)));
+        // And after a crossing, the link wakes what crossed to here.
+        let woken = notify_after_crossing(&linked(LinkSide::Remote));
+        assert!(woken.contains(&services::event_of(services::TICK)));
+        assert!(woken.contains(&services::event_of(services::COMMAND)));
+        assert!(!woken.contains(&services::event_of(services::OBSERVATION)));
     }
 
     #[test]

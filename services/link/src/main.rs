@@ -42,6 +42,13 @@ struct Cli {
     /// notifications); repeatable.
     #[arg(long, value_name = "EVENT_SERVICE")]
     listener: Vec<String>,
+    /// Notify this iceoryx2 event service after each round the other host's
+    /// data started (a service that crosses to here): the link delivers a
+    /// sample and its notification on separate bridges, and a stage woken
+    /// by the notification before its sample arrived would sleep on with
+    /// the sample in its inbox. Repeatable.
+    #[arg(long, value_name = "EVENT_SERVICE")]
+    notify: Vec<String>,
     /// How often discovery runs (ms): how soon a service that appears on
     /// either host is bridged.
     #[arg(long, value_name = "MS", default_value_t = 100)]
@@ -91,12 +98,46 @@ fn main() -> Result<()> {
         .map_err(|e| anyhow::anyhow!("{e:?}"))
         .context("listening for the other host's data")?;
     let locals = open_listeners(link.node(), &cli.listener)?;
+    let notifiers = open_notifiers(link.node(), &cli.notify)?;
     run(
         &mut link,
         &remote,
         &locals,
+        &notifiers,
         Duration::from_millis(cli.discover_ms),
     )
+}
+
+/// The event service named `name`, opened or created with its defaults.
+fn event_service(
+    node: &Node<ipc::Service>,
+    name: &str,
+) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>> {
+    let service_name = ServiceName::new(name)
+        .map_err(|e| anyhow::anyhow!("{e:?}"))
+        .with_context(|| format!("{name:?} is not a service name"))?;
+    node.service_builder(&service_name)
+        .event()
+        .open_or_create()
+        .map_err(|e| anyhow::anyhow!("{e:?}"))
+        .with_context(|| format!("opening the event service {name:?}"))
+}
+
+/// A notifier on each event service named on the command line.
+fn open_notifiers(
+    node: &Node<ipc::Service>,
+    names: &[String],
+) -> Result<Vec<iceoryx2::port::notifier::Notifier<ipc::Service>>> {
+    names
+        .iter()
+        .map(|name| {
+            event_service(node, name)?
+                .notifier_builder()
+                .create()
+                .map_err(|e| anyhow::anyhow!("{e:?}"))
+                .with_context(|| format!("a notifier on {name:?}"))
+        })
+        .collect()
 }
 
 /// The event services named on the command line, each with a listener.
@@ -107,16 +148,7 @@ fn open_listeners(
     names
         .iter()
         .map(|name| {
-            let service_name = ServiceName::new(name)
-                .map_err(|e| anyhow::anyhow!("{e:?}"))
-                .with_context(|| format!("--listener {name:?} is not a service name"))?;
-            let service = node
-                .service_builder(&service_name)
-                .event()
-                .open_or_create()
-                .map_err(|e| anyhow::anyhow!("{e:?}"))
-                .with_context(|| format!("opening the event service {name:?}"))?;
-            service
+            event_service(node, name)?
                 .listener_builder()
                 .create()
                 .map_err(|e| anyhow::anyhow!("{e:?}"))
@@ -131,6 +163,7 @@ fn run(
     link: &mut ZenohLink,
     remote: &Listener<WakeService>,
     locals: &[Listener<ipc::Service>],
+    notifiers: &[iceoryx2::port::notifier::Notifier<ipc::Service>],
     discover: Duration,
 ) -> Result<()> {
     let waitset = WaitSetBuilder::new()
@@ -141,12 +174,11 @@ fn run(
         .attach_interval(discover)
         .map_err(|e| anyhow::anyhow!("{e:?}"))
         .context("attaching the discovery interval")?;
-    let mut wakes = vec![
-        waitset
-            .attach_notification(remote)
-            .map_err(|e| anyhow::anyhow!("{e:?}"))
-            .context("attaching the other host's wake-ups")?,
-    ];
+    let from_remote = waitset
+        .attach_notification(remote)
+        .map_err(|e| anyhow::anyhow!("{e:?}"))
+        .context("attaching the other host's wake-ups")?;
+    let mut wakes = Vec::new();
     for l in locals {
         wakes.push(
             waitset
@@ -156,9 +188,10 @@ fn run(
         );
     }
     eprintln!(
-        "teleop-link: started, discovery every {} ms, {} local wake-up service(s)",
+        "teleop-link: started, discovery every {} ms, {} local wake-up service(s), {} to notify",
         discover.as_millis(),
-        locals.len()
+        locals.len(),
+        notifiers.len()
     );
     spin(link, true);
     waitset
@@ -169,11 +202,18 @@ fn run(
                 let _ = l.try_wait(|_| {});
             }
             spin(link, id.has_event_from(&interval));
+            if id.has_event_from(&from_remote) {
+                // Now that the samples are in the inboxes, wake their stages.
+                for n in notifiers {
+                    let _ = n.notify();
+                }
+            }
             CallbackProgression::Continue
         })
         .map_err(|e| anyhow::anyhow!("{e:?}"))
         .context("the link's wait set failed")?;
     drop(wakes);
+    drop(from_remote);
     eprintln!(
         "teleop-link: stopped; refused connections={} samples={}",
         REFUSALS.connections.load(Ordering::Relaxed),
