@@ -76,6 +76,7 @@ pub fn launch_profile(
     summary.service_pids = run.pids;
     summary.services = run.services;
     summary.swaps = run.swaps;
+    summary.link_restarts = run.link_restarts;
     summary.services_cpu_s = children_cpu_seconds() - cpu_before;
     if run.wall_s > 0.0 {
         summary.services_cpu_percent = 100.0 * summary.services_cpu_s / run.wall_s;

@@ -92,6 +92,8 @@ pub struct RunSummary {
     pub services: Vec<ServiceRecord>,
     /// Driver swaps, in order.
     pub swaps: Vec<SwapRecord>,
+    /// Times this host's link tunnel was restarted after it exited.
+    pub link_restarts: u64,
     /// The largest gap between two commands reaching the driver (ms).
     pub max_command_gap_ms: f64,
     /// Services that had to be killed at shutdown.
@@ -167,6 +169,7 @@ impl RunSummary {
             assist_lost_at_s: monitor.assist_lost_at_s,
             services: Vec::new(),
             swaps: Vec::new(),
+            link_restarts: 0,
             max_command_gap_ms: monitor.max_command_gap_ns as f64 / 1e6,
             killed: Vec::new(),
             service_pids: Vec::new(),

@@ -50,7 +50,12 @@ pub struct Supervised {
     pub swaps: Vec<SwapRecord>,
     /// From the first service's start to the last one's exit (s).
     pub wall_s: f64,
+    /// Times the link tunnel was started again after it exited.
+    pub link_restarts: u64,
 }
+
+/// Restarts of the link tunnel before the run gives up.
+const MAX_LINK_RESTARTS: u64 = 5;
 
 /// The launcher's subscriptions to the loop's progress.
 struct Inboxes {
@@ -159,6 +164,7 @@ pub fn supervise(
         );
     }
     // Before the stages: it mirrors the other host's services as they come.
+    let mut link_restarts = 0;
     let mut tunnel = if link.is_linked() {
         Some(LinkTunnel::start(profile, run_dir)?)
     } else {
@@ -241,10 +247,20 @@ pub fn supervise(
         if let Some(t) = tunnel.as_mut()
             && let Some(status) = t.poll_exit()
         {
-            break format!(
-                "failed: the link tunnel exited ({status}); see {}",
-                t.log.display()
+            // The other host's stages wait for it: started again at once
+            // (its log goes on in the same file), a few times at most.
+            if link_restarts >= MAX_LINK_RESTARTS {
+                break format!(
+                    "failed: the link tunnel exited ({status}) after {link_restarts} restarts; see {}",
+                    t.log.display()
+                );
+            }
+            link_restarts += 1;
+            tracing::warn!(%status, restarts = link_restarts, "link tunnel exited; restarting it");
+            eprintln!(
+                "teleop: the link tunnel exited ({status}); restarting it ({link_restarts} of at most {MAX_LINK_RESTARTS})"
             );
+            *t = LinkTunnel::start(profile, run_dir)?;
         }
         // Every request in order (one per `teleop swap-driver` call, which
         // holds the group's swap lock while it waits), not only the latest.
@@ -355,6 +371,7 @@ pub fn supervise(
         services: group.records(),
         swaps: group.swaps().to_vec(),
         wall_s: spawned.elapsed().as_secs_f64(),
+        link_restarts,
     })
 }
 
