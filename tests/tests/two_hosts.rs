@@ -483,6 +483,44 @@ fn the_driver_on_another_host_runs_the_seeds_episodes_over_the_link_tunnel() {
     }
 }
 
+/// A fixed-rate group over the two hosts, started by the deploy script in
+/// each namespace: the main host with `main_args`, the robot's host until
+/// it is told to stop.
+struct FixedRatePair {
+    main: Spawned,
+    robot: Spawned,
+}
+
+impl FixedRatePair {
+    fn start(hosts: &Hosts, main: &Run, robot: &Run, profile: &str, main_args: &[&str]) -> Self {
+        Self {
+            main: Spawned::start(&mut Hosts::inside(
+                &hosts.main,
+                &main.command(profile, main_args),
+            )),
+            robot: Spawned::start(&mut Hosts::inside(
+                &hosts.robot,
+                &robot.command(profile, &["--remote"]),
+            )),
+        }
+    }
+
+    /// Waits up to `limit` for the main host's run to end (it must end
+    /// well), then stops the robot's host.
+    fn finish(self, limit: Duration) {
+        let main_out = self.main.wait(limit);
+        let mut robot = self.robot;
+        robot.signal(libc::SIGINT);
+        let robot_out = robot.wait(Duration::from_secs(60));
+        assert!(
+            main_out.status.success(),
+            "main host: {}\nrobot host: {}",
+            stderr_of(&main_out),
+            stderr_of(&robot_out)
+        );
+    }
+}
+
 /// Each hop's (p50, p99) in microseconds from a summary's stage breakdown.
 fn hop_percentiles(summary: &Value) -> Vec<(String, f64, f64)> {
     summary["stage_breakdown"]
@@ -526,25 +564,14 @@ fn a_fixed_rate_group_over_the_link_keeps_its_deadlines() {
     let main = Run::new("frm");
     let robot = Run::new("frr");
     let profile = write_profile_with(main.dir.path(), Some(&hosts.main_address), run);
-    let main_child = Spawned::start(&mut Hosts::inside(
-        &hosts.main,
-        &main.command(&profile, &["--duration-s", &duration]),
-    ));
-    let robot_child = Spawned::start(&mut Hosts::inside(
-        &hosts.robot,
-        &robot.command(&profile, &["--remote"]),
-    ));
-    let main_out = main_child.wait(Duration::from_secs(seconds + 180));
-    // The robot's host runs until it is told: the main host's run ended.
-    let mut robot_child = robot_child;
-    robot_child.signal(libc::SIGINT);
-    let robot_out = robot_child.wait(Duration::from_secs(60));
-    assert!(
-        main_out.status.success(),
-        "main host: {}\nrobot host: {}",
-        stderr_of(&main_out),
-        stderr_of(&robot_out)
-    );
+    FixedRatePair::start(
+        &hosts,
+        &main,
+        &robot,
+        &profile,
+        &["--duration-s", &duration],
+    )
+    .finish(Duration::from_secs(seconds + 180));
     let linked = main.summary();
     let tick_to_command =
         |s: &Value, q: &str| s["tick_to_command_ns"][q].as_f64().unwrap_or(0.0) / 1e3;
@@ -600,14 +627,7 @@ fn faults_across_the_link_are_reported_and_the_group_resumes() {
     let robot = Run::new("far");
     let run = "episodes = 0\n[clock]\nmode = \"fixed-rate\"\nrate-hz = 20\n";
     let profile = write_profile_with(main.dir.path(), Some(&hosts.main_address), run);
-    let main_child = Spawned::start(&mut Hosts::inside(
-        &hosts.main,
-        &main.command(&profile, &["--duration-s", "45"]),
-    ));
-    let mut robot_child = Spawned::start(&mut Hosts::inside(
-        &hosts.robot,
-        &robot.command(&profile, &["--remote"]),
-    ));
+    let pair = FixedRatePair::start(&hosts, &main, &robot, &profile, &["--duration-s", "45"]);
     run_dir_of(&main);
     std::thread::sleep(Duration::from_secs(10));
 
@@ -629,15 +649,7 @@ fn faults_across_the_link_are_reported_and_the_group_resumes() {
     std::thread::sleep(Duration::from_secs(2));
     ip(&["-n", &hosts.robot, "link", "set", &hosts.veth_robot, "up"]);
 
-    let main_out = main_child.wait(Duration::from_secs(180));
-    robot_child.signal(libc::SIGINT);
-    let robot_out = robot_child.wait(Duration::from_secs(60));
-    assert!(
-        main_out.status.success(),
-        "main host: {}\nrobot host: {}",
-        stderr_of(&main_out),
-        stderr_of(&robot_out)
-    );
+    pair.finish(Duration::from_secs(180));
     let linked = main.summary();
     let robot_summary = robot.summary();
     eprintln!(

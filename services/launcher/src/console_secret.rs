@@ -18,25 +18,25 @@ pub fn announce(profile: &Profile, run_dir: &Path) -> Result<()> {
         eprintln!("teleop: console at {url} (open it in a browser)");
         return Ok(());
     }
-    let Some(_) = &console.secret_file else {
-        let path = run_dir.join(SECRET_FILE);
-        // One secret per run: a reused run directory gets a new one.
-        match std::fs::remove_file(&path) {
-            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-                return Err(e).with_context(|| format!("removing the old {}", path.display()));
-            }
-            _ => {}
-        }
-        let secret = Secret::generate();
-        secret.write_owner_only(&path)?;
-        eprintln!(
-            "teleop: console at {url}, secret {} (also in {}, readable by you only)",
-            secret.expose(),
-            path.display()
-        );
+    if console.secret_file.is_some() {
+        eprintln!("teleop: console at {url}, with the secret of console.secret-file");
         return Ok(());
-    };
-    eprintln!("teleop: console at {url}, with the secret of console.secret-file");
+    }
+    let path = run_dir.join(SECRET_FILE);
+    // One secret per run: a reused run directory gets a new one.
+    match std::fs::remove_file(&path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            return Err(e).with_context(|| format!("removing the old {}", path.display()));
+        }
+        _ => {}
+    }
+    let secret = Secret::generate();
+    secret.write_owner_only(&path)?;
+    eprintln!(
+        "teleop: console at {url}, secret {} (also in {}, readable by you only)",
+        secret.expose(),
+        path.display()
+    );
     Ok(())
 }
 

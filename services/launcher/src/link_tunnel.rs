@@ -152,48 +152,40 @@ fn program_args(
     args
 }
 
-/// The event services whose notifications must wake the tunnel: those of
-/// the services a role here publishes (and notifies) for a role on the
-/// other host.
-pub fn wake_listeners(profile: &Profile) -> Vec<String> {
-    let roles = profile.group_options().roles();
-    let here = |r: Role| profile.link.plays_here(r);
-    let in_group_elsewhere = |r: Role| !here(r) && (roles.contains(&r) || !r.is_stage());
+/// The event services of the notifying services that a role `from` plays
+/// publishes for a role `to` plays.
+fn crossing_events(from: impl Fn(Role) -> bool, to: impl Fn(Role) -> bool) -> Vec<String> {
     ServiceId::ALL
         .iter()
         .map(|s| s.spec())
         .filter(|spec| spec.notifies)
         .filter(|spec| {
-            let published_here =
-                here(spec.publisher) || spec.co_publishers.iter().any(|&r| here(r));
-            published_here
-                && spec
-                    .subscribers
-                    .iter()
-                    .any(|sub| in_group_elsewhere(sub.role))
+            (from(spec.publisher) || spec.co_publishers.iter().any(|&r| from(r)))
+                && spec.subscribers.iter().any(|sub| to(sub.role))
         })
         .map(|spec| services::event_of(spec.name))
         .collect()
+}
+
+/// Whether `role` plays on the other host: a stage of the group, or a
+/// role outside the stages (the tools, the console's page).
+fn elsewhere(profile: &Profile) -> impl Fn(Role) -> bool {
+    let roles = profile.group_options().roles();
+    move |r: Role| !profile.link.plays_here(r) && (roles.contains(&r) || !r.is_stage())
+}
+
+/// The event services whose notifications must wake the tunnel: those of
+/// the services a role here publishes (and notifies) for a role on the
+/// other host.
+pub fn wake_listeners(profile: &Profile) -> Vec<String> {
+    crossing_events(|r| profile.link.plays_here(r), elsewhere(profile))
 }
 
 /// The event services the link notifies after the other host's samples
 /// arrived: those of the services a role there publishes (and notifies)
 /// for a role here, so a stage woken finds its sample.
 pub fn notify_after_crossing(profile: &Profile) -> Vec<String> {
-    let roles = profile.group_options().roles();
-    let here = |r: Role| profile.link.plays_here(r);
-    let there = |r: Role| !here(r) && (roles.contains(&r) || !r.is_stage());
-    ServiceId::ALL
-        .iter()
-        .map(|s| s.spec())
-        .filter(|spec| spec.notifies)
-        .filter(|spec| {
-            let published_there =
-                there(spec.publisher) || spec.co_publishers.iter().any(|&r| there(r));
-            published_there && spec.subscribers.iter().any(|sub| here(sub.role))
-        })
-        .map(|spec| services::event_of(spec.name))
-        .collect()
+    crossing_events(elsewhere(profile), |r| profile.link.plays_here(r))
 }
 
 /// Finds `program`: a path as given, a bare name on `PATH` or in cargo's
