@@ -194,8 +194,8 @@ struct Offered {
     secret: Option<String>,
 }
 
-/// `GET /login`: the form, or (with `?secret=`, the link the launcher
-/// prints) the attempt itself.
+/// `GET /login`: the form, or (with `?secret=`, a link a person can open
+/// on a headset) the attempt itself.
 async fn login_link(
     State(shared): State<Arc<Shared>>,
     ConnectInfo(peer): ConnectInfo<SocketAddr>,
