@@ -59,9 +59,10 @@ fn swap(prefix: &str, to: &str) {
     assert!(text.contains(&format!("{to} driver running")), "{text}");
 }
 
-/// Two `teleop swap-driver` calls at once: each is either served or
-/// refused at once because the other is in progress (before the served one
-/// has finished); at least one is served, and the group swaps once.
+/// Two `teleop swap-driver` calls at once: each is either served, refused
+/// at once because the other is in progress (before the served one has
+/// finished), or, asked after the other's swap, refused as already
+/// running; at least one is served, and the group swaps once.
 fn swap_twice_at_once(prefix: &str, to: &str) {
     let calls: Vec<_> = (0..2)
         .map(|_| {
@@ -80,6 +81,8 @@ fn swap_twice_at_once(prefix: &str, to: &str) {
         if out.status.success() {
             assert!(text.contains(&format!("{to} driver running")), "{text}");
             served.push(took);
+        } else if text.contains("already running") {
+            // Asked after the other call's swap was done.
         } else {
             assert!(text.contains("is swapping the driver"), "{text}");
             refused.push(took);
@@ -108,6 +111,16 @@ fn the_driver_is_swapped_to_sim_and_back_while_the_rest_keeps_running() {
     let n = wait_for_episode_on(&dataset, "sim", n);
     swap(&run.prefix, "hardware");
     wait_for_episode_on(&dataset, "hardware", n);
+    // A swap to the running kind is refused, not "confirmed" by the old
+    // driver's observations.
+    let same = swap_command(&run.prefix, "hardware")
+        .output()
+        .expect("teleop swap-driver");
+    let text = String::from_utf8_lossy(&same.stderr);
+    assert!(
+        !same.status.success() && text.contains("hardware driver is already running"),
+        "{text}"
+    );
     child.signal(libc::SIGINT);
     let out = child.wait(Duration::from_secs(30));
     assert_success(&out);

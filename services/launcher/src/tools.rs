@@ -84,6 +84,10 @@ pub fn set_gamma(prefix: &str, gamma: f32) -> Result<u64> {
     )
 }
 
+/// How long `teleop swap-driver` looks for an observation of the running
+/// driver before it asks (a paused group sends none: it asks anyway).
+const RUNNING_DRIVER_WAIT: Duration = Duration::from_millis(300);
+
 /// How long `teleop swap-driver` waits for the new driver's observations.
 const SWAP_CONFIRM: Duration = Duration::from_secs(20);
 
@@ -100,8 +104,8 @@ pub struct SwapSeen {
 }
 
 /// `teleop swap-driver`: asks the launcher of the group under `prefix` to
-/// replace its driver by one of kind `to`, and waits for the first
-/// observation from the new driver (the request lives in this process's
+/// replace its driver by one of kind `to` (refused when that kind is the
+/// one running), and waits for the first observation from the new driver (the request lives in this process's
 /// shared memory until the launcher read it). One call at a time per
 /// group: a second one while this one waits is refused at once
 /// ([`SwapLock`]).
@@ -111,6 +115,23 @@ pub fn swap_driver(prefix: &str, to: DriverKind) -> Result<SwapSeen> {
     let observations = ctx.subscribe::<shared_types::Observation>(me)?;
     let requests = outbox_to_group::<shared_types::DriverSwap>(&ctx, me, prefix)?;
     let _one_at_a_time = SwapLock::acquire(prefix)?;
+    // What runs now: the launcher ignores a swap to the running kind, and
+    // its observations would pass for the new driver's below.
+    let mut last_old_ns = None;
+    let looking = Instant::now() + RUNNING_DRIVER_WAIT;
+    while Instant::now() < looking {
+        if let Some(o) = observations.latest()? {
+            if o.driver == to as u32 {
+                anyhow::bail!(
+                    "the {} driver is already running under {prefix}: nothing to swap",
+                    to.name()
+                );
+            }
+            last_old_ns = o.stamps.get(shared_types::Stage::Observation);
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
     requests.send(&shared_types::DriverSwap {
         sequence: shared_types::monotonic_ns(),
         driver: to as u32,
@@ -122,7 +143,6 @@ pub fn swap_driver(prefix: &str, to: DriverKind) -> Result<SwapSeen> {
         .context("attaching observations")?;
     let deadline = Instant::now() + SWAP_CONFIRM;
     let requested_ns = shared_types::monotonic_ns();
-    let mut last_old_ns = None;
     while Instant::now() < deadline {
         if !wait_for_events(&waitset, Some(Duration::from_millis(50)))? {
             anyhow::bail!("interrupted before the swap to {} was confirmed", to.name());
