@@ -34,25 +34,24 @@ apt_install() {
         || { $sudo apt-get update -q >/dev/null && $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -q "$@" >/dev/null; }
 }
 
+# One step: Debian's PACKAGE (which provides COMMAND) for WHAT, unless
+# COMMAND is already there.
+debian_step() {
+    step "Debian's $2 ($3)"
+    if command -v "$1" >/dev/null; then
+        done_step "already installed"
+    else
+        apt_install "$2" || fail "could not install Debian's $2 with apt-get"
+        done_step "installed"
+    fi
+}
+
 for tool in cargo python3 npm; do
     command -v "$tool" >/dev/null || fail "$tool is missing (the tests need the Rust toolchain, Python 3 and Node.js's npm)"
 done
 
-step "Debian's chromium (the console's browser tests)"
-if command -v chromium >/dev/null; then
-    done_step "already installed"
-else
-    apt_install chromium || fail "could not install Debian's chromium with apt-get"
-    done_step "installed $(chromium --version 2>/dev/null || echo chromium)"
-fi
-
-step "Debian's curl (checks the console's TLS certificate)"
-if command -v curl >/dev/null; then
-    done_step "already installed"
-else
-    apt_install curl || fail "could not install Debian's curl with apt-get"
-    done_step "installed"
-fi
+debian_step chromium chromium "the console's browser tests"
+debian_step curl curl "checks the console's TLS certificate"
 
 step "playwright-core (tests/browser, from the npm registry)"
 stamp=tests/browser/node_modules/.teleop-lock
@@ -78,13 +77,7 @@ else
     done_step "installed"
 fi
 
-step "iproute2 (the two-host test's network namespaces)"
-if command -v ip >/dev/null; then
-    done_step "already installed"
-else
-    apt_install iproute2 || fail "could not install iproute2 with apt-get"
-    done_step "installed"
-fi
+debian_step ip iproute2 "the two-host test's network namespaces"
 
 step "teleop-link (services/link: the two-host link over zenoh, for the two-host test)"
 cargo_home="${CARGO_HOME:-$HOME/.cargo}"

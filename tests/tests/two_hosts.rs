@@ -208,7 +208,7 @@ fn intruder(ns: &str, dir: &std::path::Path, endpoint: &str, tls: &str, seconds:
         ),
     )
     .expect("intruder's config");
-    let link = teleop_launcher_link_program();
+    let link = installed_link_program();
     let mut c = Command::new(link);
     c.arg("--zenoh-config").arg(&config).current_dir(dir);
     let mut child = Spawned::start(&mut Hosts::inside(ns, &c));
@@ -222,7 +222,7 @@ fn intruder(ns: &str, dir: &std::path::Path, endpoint: &str, tls: &str, seconds:
 }
 
 /// The installed teleop-link.
-fn teleop_launcher_link_program() -> std::path::PathBuf {
+fn installed_link_program() -> std::path::PathBuf {
     let home = std::env::var_os("CARGO_HOME")
         .map(std::path::PathBuf::from)
         .or_else(|| std::env::var_os("HOME").map(|h| std::path::PathBuf::from(h).join(".cargo")))
