@@ -230,3 +230,43 @@ fn the_hammer_observation_is_the_catalog_layout() {
         assert!((q[3] - 1.0).abs() < 1e-3, "{name} {q:?}");
     }
 }
+
+/// The hand itself cannot drive the nail: a bare hand thrown at the nail's
+/// head at the wrist's top speed, its lowest fingertip aimed 2 cm through
+/// it, leaves the nail where it was. (The simulated hand is rigid and
+/// heavier than the hammer, so before the nail stopped meeting it, agents
+/// that never lifted the hammer drove the nail with their fingers.)
+#[test]
+fn the_bare_hand_cannot_drive_the_nail() {
+    use crate::task::SimTask;
+    let d = hammer(3);
+    let start = d.hand.wrist(&d.world).translation.vector;
+    let mut s = Script {
+        d,
+        target: start,
+        q: [0.0; FINGER_JOINTS],
+    };
+    s.hold(0.5);
+    let spec = shared_types::TaskId::HandToolUse.spec();
+    let tips = spec.observation_field("fingertips").expect("fingertips");
+    let mut obs = vec![0.0f32; spec.observation_dim];
+    SimTask::observe(&s.d, &mut obs);
+    let lowest = obs[tips.range()]
+        .chunks(3)
+        .map(|t| Vector3::new(f64::from(t[0]), f64::from(t[1]), f64::from(t[2])))
+        .min_by(|a, b| a.z.total_cmp(&b.z))
+        .expect("five fingertips");
+    let wrist_from_tip = s.d.hand.wrist(&s.d.world).translation.vector - lowest;
+    let at_nail = |s: &Script, dz: f64| s.nail() + wrist_from_tip + Vector3::new(0.0, 0.0, dz);
+    let up = at_nail(&s, 0.06);
+    s.go(up, 0.1);
+    s.hold(0.5);
+    for _ in 0..12 {
+        let (down, up) = (at_nail(&s, -0.02), at_nail(&s, 0.06));
+        s.go(down, WRIST_MAX_SPEED);
+        s.hold(0.1);
+        s.go(up, 0.3);
+    }
+    let depth = s.d.nail_depth();
+    assert!(depth < 1e-3, "the bare hand drove the nail {depth} m");
+}

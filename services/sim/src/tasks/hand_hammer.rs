@@ -19,7 +19,8 @@
 //! a touch, the hammer resting on it or a push below that force leaves
 //! it; a blow's impulse (the hammer's momentum stopped in milliseconds)
 //! overcomes it and sinks it by about the blow's energy over the friction
-//! force. Nothing pulls it back.
+//! force. Nothing pulls it back. Only the hammer (an object) meets the
+//! nail: the hand passes through its head, so the hand cannot drive it.
 //!
 //! Success: the nail driven [`SUCCESS_DEPTH`] (2 cm) into the board. The
 //! observation is the catalog's 32 values: fingertips 15, wrist 3, the
@@ -37,7 +38,10 @@ use crate::hand::SimHand;
 use crate::hand::iso_of;
 use crate::hand_episode::{HandEpisode, HandTask};
 use crate::task::BodyPose;
-use crate::world::{object_groups, square_offset, static_groups, upright_cylinder, v3, v3f};
+use crate::world::{
+    GROUP_OBJECT, GROUP_STATIC, object_groups, square_offset, static_groups, upright_cylinder, v3,
+    v3f,
+};
 
 /// Where the hammer's striking face stands on the table (m).
 pub const HAMMER_START: [f64; 3] = [0.45, 0.0, 0.0];
@@ -146,10 +150,13 @@ fn insert_hammer(world: &mut PhysicsWorld, at: [f64; 3]) -> RigidBodyHandle {
     hammer
 }
 
-/// The nail meets what the table meets (the hammer, an object, and the
-/// hand), not the table and board it stands in.
+/// The nail meets the task's objects (the hammer), not the table and board
+/// it stands in, nor the hand: the simulated hand is rigid and heavier than
+/// the hammer, so its fingers thrown at the nail drove it as a blow does
+/// (agents that never lifted the hammer succeeded that way), which a real
+/// hand cannot. The success criterion is unchanged: the nail's depth.
 fn nail_groups() -> InteractionGroups {
-    static_groups()
+    InteractionGroups::new(GROUP_STATIC, GROUP_OBJECT, InteractionTestMode::And)
 }
 
 /// The holder: four fixed walls round the hammer's head at its start, so
