@@ -153,6 +153,13 @@ pub struct TaskSpec {
     /// `OperatorInput::phase` and the episode files index them, and
     /// Fig. 4's alignment is binned by them.
     pub phases: &'static [&'static str],
+    /// Pairs of 3-vector observation fields `(to, from)` whose difference
+    /// `to - from` the diffusion agent also reads (its own input features,
+    /// not part of the observation): where the observation holds absolute
+    /// positions, so the network need not subtract two of them to the
+    /// centimetre a grasp or an aim needs. Empty where the observation is
+    /// relative already (the gripper tasks).
+    pub relative_positions: &'static [(&'static str, &'static str)],
 }
 
 impl TaskSpec {
@@ -186,6 +193,19 @@ impl TaskSpec {
     /// The width of [`Self::scene_fields`] together.
     pub fn scene_dim(&self) -> usize {
         self.scene_fields().map(|f| f.len).sum()
+    }
+
+    /// [`Self::relative_positions`] as observation offsets `(to, from)`
+    /// of their 3-vectors (the catalog's test checks every name resolves
+    /// to a 3-vector field).
+    pub fn relative_position_offsets(&self) -> Vec<(usize, usize)> {
+        self.relative_positions
+            .iter()
+            .filter_map(|(to, from)| {
+                let (to, from) = (self.observation_field(to)?, self.observation_field(from)?);
+                Some((to.start, from.start))
+            })
+            .collect()
     }
 
     /// The action field called `name`.
@@ -298,6 +318,7 @@ pub const CATALOG: [TaskSpec; 6] = [
             "release",
             "retreat",
         ],
+        relative_positions: &[],
     },
     TaskSpec {
         id: TaskId::HandArticulated,
@@ -312,6 +333,7 @@ pub const CATALOG: [TaskSpec; 6] = [
         phases: &[
             "reach", "rise-in", "close", "turn", "pull", "release", "retreat",
         ],
+        relative_positions: &[],
     },
     TaskSpec {
         id: TaskId::HandToolUse,
@@ -332,6 +354,10 @@ pub const CATALOG: [TaskSpec; 6] = [
             "raise",
             "strike",
             "release",
+        ],
+        relative_positions: &[
+            ("hammer_position", "wrist_position"),
+            ("nail_position", "hammer_position"),
         ],
     },
     TaskSpec {
@@ -354,6 +380,7 @@ pub const CATALOG: [TaskSpec; 6] = [
             "release",
             "retreat",
         ],
+        relative_positions: &[],
     },
     TaskSpec {
         id: TaskId::GripperArticulated,
@@ -366,6 +393,7 @@ pub const CATALOG: [TaskSpec; 6] = [
         randomisation_side: 0.10,
         simulated: true,
         phases: &["reach-above", "descend", "pull", "lift-out"],
+        relative_positions: &[],
     },
     TaskSpec {
         id: TaskId::GripperCubePush,
@@ -378,6 +406,7 @@ pub const CATALOG: [TaskSpec; 6] = [
         randomisation_side: 0.05,
         simulated: true,
         phases: &["reach-above", "descend", "push", "back-off"],
+        relative_positions: &[],
     },
 ];
 
@@ -482,6 +511,22 @@ mod tests {
             next += f.len;
         }
         next == dim
+    }
+
+    #[test]
+    fn relative_positions_name_three_vector_fields() {
+        for t in CATALOG {
+            for (to, from) in t.relative_positions {
+                for name in [to, from] {
+                    let f = t.observation_field(name).expect(name);
+                    assert_eq!(f.len, 3, "{} {name}", t.name);
+                }
+            }
+            assert_eq!(
+                t.relative_position_offsets().len(),
+                t.relative_positions.len()
+            );
+        }
     }
 
     #[test]

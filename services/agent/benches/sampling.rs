@@ -31,6 +31,7 @@ fn make_agent(task: TaskId, horizon: usize) -> Agent {
         training: TrainingSummary::default(),
         horizon,
         previous_action: false,
+        relative_positions: Vec::new(),
     };
     let sn = Normalizer::from_bounds(vec![-1.0; s], vec![1.0; s]).expect("bounds");
     let an = Normalizer::from_bounds(vec![-1.0; a], vec![1.0; a]).expect("bounds");

@@ -22,7 +22,8 @@
 //!
 //! Two options look beyond one tick ([`AgentMeta`]): conditioning on the
 //! previous command (`previous_action`: the state is `[s, a_prev]`, built
-//! with [`crate::PreviousCommand`]), and action chunking
+//! with [`crate::Condition`], which also adds the relative positions the
+//! agent reads), and action chunking
 //! (`horizon`: the network denoises the next `horizon` actions, the human
 //! action held across the chunk, and the first is returned).
 
@@ -98,9 +99,14 @@ pub struct AgentMeta {
     /// as the observation: its input state is `[s, a_prev]`
     /// ([`AgentMeta::condition_dim`] values; `a_prev` is the command
     /// executed a tick before, zeros at an episode's start, built with
-    /// [`crate::PreviousCommand`]). False in files from before it.
+    /// [`crate::Condition`]). False in files from before it.
     #[serde(default)]
     pub previous_action: bool,
+    /// Relative positions the network reads after the observation
+    /// ([`crate::condition`]): 3 values each. Empty in files from before
+    /// them, and for tasks whose observation is relative already.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub relative_positions: Vec<crate::RelativePosition>,
 }
 
 fn one_action() -> usize {
@@ -113,14 +119,17 @@ impl AgentMeta {
         self.horizon.saturating_mul(self.action_dim)
     }
 
-    /// Values of the state the samplers take: the observation, then the
-    /// previous command when [`AgentMeta::previous_action`].
+    /// Values of the state the samplers take: the observation, its
+    /// [`AgentMeta::relative_positions`], then the previous command when
+    /// [`AgentMeta::previous_action`].
     pub fn condition_dim(&self) -> usize {
-        self.state_dim.saturating_add(if self.previous_action {
-            self.action_dim
-        } else {
-            0
-        })
+        self.state_dim
+            .saturating_add(self.relative_positions.len().saturating_mul(3))
+            .saturating_add(if self.previous_action {
+                self.action_dim
+            } else {
+                0
+            })
     }
 }
 
@@ -193,6 +202,16 @@ impl Agent {
                 action_norm.dim(),
                 meta.condition_dim(),
                 meta.action_dim
+            ));
+        }
+        if let Some(f) = meta
+            .relative_positions
+            .iter()
+            .find(|f| !f.fits(meta.state_dim))
+        {
+            return bad(format!(
+                "a relative position reads offsets {} and {} of a {}-value observation",
+                f.to, f.from, meta.state_dim
             ));
         }
         if meta.steps == 0 || meta.action_dim == 0 {

@@ -189,6 +189,7 @@ pub fn load_any(path: &Path) -> Result<Agent, AgentError> {
     let previous = if a.previous_action { a.action_dim } else { 0 };
     a.state_dim
         .checked_add(previous)
+        .and_then(|c| c.checked_add(a.relative_positions.len().checked_mul(3)?))
         .and_then(|c| c.checked_add(chunk_dim))
         .ok_or_else(|| malformed(path, format!("state dims {} are invalid", a.state_dim)))?;
     let mut w = Weights {
@@ -325,6 +326,7 @@ mod tests {
             training: TrainingSummary::default(),
             horizon: 1,
             previous_action: false,
+            relative_positions: Vec::new(),
         };
         let file = FileMeta {
             agent: meta.clone(),

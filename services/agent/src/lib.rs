@@ -23,12 +23,12 @@ pub mod agent;
 pub mod bc;
 pub mod bc_file;
 pub mod bc_rnn;
+pub mod condition;
 pub mod file;
 pub mod fit;
 pub mod model;
 pub mod normalize;
 pub mod policy;
-pub mod previous;
 pub mod sampler;
 pub mod schedule;
 
@@ -38,12 +38,12 @@ pub use agent::{Agent, AgentMeta, HUMAN_CLIP, Scratch, TrainingSummary};
 pub use bc::{BcMeta, BcPolicy, BcScratch, BcWeights, blend_into};
 pub use bc_file::{load_bc_any, load_bc_for_rate, load_bc_rnn_for_rate, save_bc, save_bc_rnn};
 pub use bc_rnn::{BcRnnMemory, BcRnnMeta, BcRnnPolicy, BcRnnScratch, BcRnnWeights};
+pub use condition::{Condition, RelativePosition, append_relative_positions};
 pub use file::{FORMAT_VERSION, load, load_any, load_for_rate, save};
 pub use fit::{FIT_GAMMA, FitCalibration, adaptive_gamma};
 pub use model::{FastNet, Weights};
 pub use normalize::{NormalizationKind, Normalizer};
 pub use policy::{Policy, load_policy_for_rate};
-pub use previous::PreviousCommand;
 pub use sampler::Sampler;
 pub use schedule::NoiseSchedule;
 

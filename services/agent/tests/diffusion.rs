@@ -23,6 +23,7 @@ fn untrained(task: TaskId, seed: u64) -> Agent {
         training: TrainingSummary::default(),
         horizon: 1,
         previous_action: false,
+        relative_positions: Vec::new(),
     };
     let sn = Normalizer::from_bounds(vec![-1.0; s], vec![1.0; s]).unwrap();
     let an = Normalizer::from_bounds(vec![-1.0; a], vec![1.0; a]).unwrap();

@@ -15,7 +15,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use shared_types::{AssistReply, AssistRequest, Stage, TaskId};
 use teleop_agent::{
-    Agent, BcPolicy, BcRnnMemory, BcRnnPolicy, BcRnnScratch, BcScratch, PreviousCommand, Scratch,
+    Agent, BcPolicy, BcRnnMemory, BcRnnPolicy, BcRnnScratch, BcScratch, Condition, Scratch,
     adaptive_gamma, blend_into, sampling_seed,
 };
 
@@ -61,7 +61,7 @@ enum Engine {
     Diffusion {
         agent: Box<Agent>,
         scratch: Scratch,
-        previous: PreviousCommand,
+        previous: Condition,
     },
     Bc {
         policy: Box<BcPolicy>,
@@ -121,7 +121,7 @@ impl AssistStage {
         let engine = match policy {
             Policy::Diffusion(agent) => Engine::Diffusion {
                 scratch: agent.scratch(),
-                previous: PreviousCommand::for_agent(agent.meta()),
+                previous: Condition::for_agent(agent.meta()),
                 agent,
             },
             Policy::Bc(policy) => Engine::Bc {

@@ -19,7 +19,7 @@
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use teleop_agent::Agent;
+use teleop_agent::{Agent, Condition};
 use teleop_recorder::EpisodeRecord;
 
 use crate::metrics::cosine;
@@ -74,25 +74,18 @@ pub enum FidelityError {
 /// The usable rows of `records`: (state the agent conditions on, the
 /// operator's action).
 fn rows(agent: &Agent, records: &[EpisodeRecord]) -> Vec<(Vec<f32>, Vec<f32>)> {
-    let meta = agent.meta();
-    let with_previous = meta.condition_dim() > meta.state_dim;
+    let mut condition = Condition::for_agent(agent.meta());
     let mut out = Vec::new();
     for r in records {
         for t in 0..r.len() {
             if !(r.command_applied(t) && r.human_action_known(t)) {
                 continue;
             }
-            let mut state = r.observation(t).to_vec();
-            if with_previous {
-                // The command of the tick before, as ik-blend sends it.
-                let previous = if t > 0 && r.command_applied(t - 1) {
-                    r.command(t - 1).to_vec()
-                } else {
-                    vec![0.0; meta.action_dim]
-                };
-                state.extend(previous);
+            // The command of the tick before, as ik-blend sends it.
+            let previous = (t > 0 && r.command_applied(t - 1)).then(|| r.command(t - 1));
+            if let Some(state) = condition.input(r.observation(t), previous) {
+                out.push((state.to_vec(), r.human_action(t).to_vec()));
             }
-            out.push((state, r.human_action(t).to_vec()));
         }
     }
     out

@@ -62,6 +62,11 @@ pub struct TrainArgs {
     /// Action normalisation: minmax, pct:P or z:C.
     #[arg(long, value_name = "KIND", value_parser = parse_norm)]
     pub action_norm: Option<NormalizationKind>,
+    /// Let the diffusion agent read the task catalog's relative positions
+    /// (e.g. the hammer from the wrist): on or off (default on; tasks
+    /// whose observation is relative already declare none).
+    #[arg(long, value_name = "on|off", value_parser = parse_on_off)]
+    pub relative_positions: Option<bool>,
 }
 
 fn parse_on_off(text: &str) -> Result<bool, String> {
@@ -101,6 +106,9 @@ pub fn main(args: TrainArgs) -> Result<()> {
     if let Some(v) = args.action_norm {
         config.action_normalization = v;
     }
+    if let Some(v) = args.relative_positions {
+        config.relative_positions = v;
+    }
     let previous_action = args.previous_action;
     let task = args.task;
     let epochs = args.epochs;
@@ -113,10 +121,11 @@ pub fn main(args: TrainArgs) -> Result<()> {
     let out = args.out;
     let diffusion_only = config.horizon != 1
         || previous_action.is_some()
+        || args.relative_positions.is_some()
         || config.previous_action_dropout != TrainConfig::default().previous_action_dropout;
     if kind != "diffusion" && diffusion_only {
         bail!(
-            "--horizon and --previous-action(-dropout) are options of the diffusion agent, not of --policy {kind}"
+            "--horizon, --previous-action(-dropout) and --relative-positions are options of the diffusion agent, not of --policy {kind}"
         );
     }
     let data = Dataset::open(&dataset_dir)
@@ -168,11 +177,16 @@ pub fn main(args: TrainArgs) -> Result<()> {
     let epochs = recipe.epochs_for(training.pairs().len());
     let noise = match &recipe {
         Recipe::Diffusion(c) => format!(
-            ", r {}, horizon {}{}",
+            ", r {}, horizon {}{}{}",
             c.noise_ratio,
             c.horizon,
             if c.previous_action {
                 ", previous command in the state"
+            } else {
+                ""
+            },
+            if c.relative_positions && !task.spec().relative_positions.is_empty() {
+                ", relative positions in the state"
             } else {
                 ""
             }

@@ -24,7 +24,9 @@ use teleop_agent::NoiseSchedule;
 use teleop_agent::Weights;
 use teleop_agent::model::DEFAULT_HIDDEN;
 use teleop_agent::schedule::{PAPER_BETA_MAX, PAPER_BETA_MIN, PAPER_STEPS};
-use teleop_agent::{Agent, AgentMeta, TrainingSummary};
+use teleop_agent::{
+    Agent, AgentMeta, RelativePosition, TrainingSummary, append_relative_positions,
+};
 use teleop_agent::{NormalizationKind, Normalizer};
 
 /// Training hyper-parameters.
@@ -80,6 +82,11 @@ pub struct TrainConfig {
     /// agent alone tends to repeat its last command: 5% against 50% at
     /// 10 Hz pick-and-place).
     pub previous_action_dropout: f32,
+    /// Let the network read the task catalog's relative positions
+    /// (`TaskSpec::relative_positions`: differences of two absolute
+    /// positions of the observation) after the observation. A no-op for a
+    /// task that declares none (and for pairs of no catalog task).
+    pub relative_positions: bool,
 }
 
 impl Default for TrainConfig {
@@ -101,6 +108,7 @@ impl Default for TrainConfig {
             horizon: 1,
             previous_action: false,
             previous_action_dropout: 0.5,
+            relative_positions: true,
         }
     }
 }
@@ -273,6 +281,39 @@ impl TrainingPairs {
             states,
             actions: normalized_actions,
         })
+    }
+
+    /// The same pairs with each state followed by its `features`
+    /// ([`teleop_agent::append_relative_positions`], as the samplers build
+    /// them).
+    pub fn with_relative_positions(&self, features: &[RelativePosition]) -> Self {
+        let sd = self.state_dim;
+        let mut out = Self {
+            state_dim: sd + 3 * features.len(),
+            states: Vec::with_capacity(self.len() * (sd + 3 * features.len())),
+            ..self.clone()
+        };
+        for i in 0..self.len() {
+            let state = self.state(i);
+            out.states.extend_from_slice(state);
+            append_relative_positions(state, features, &mut out.states);
+        }
+        out
+    }
+
+    /// The relative positions an agent trained on these pairs reads with
+    /// `config`: the catalog's for their task.
+    fn relative_positions(&self, config: &TrainConfig) -> Vec<RelativePosition> {
+        match TaskId::from_name(&self.task) {
+            Some(task) if config.relative_positions => task
+                .spec()
+                .relative_position_offsets()
+                .into_iter()
+                .map(|(to, from)| RelativePosition { to, from })
+                .filter(|f| f.fits(self.state_dim))
+                .collect(),
+            _ => Vec::new(),
+        }
     }
 
     /// The same pairs with each state followed by the previous pair's
@@ -461,12 +502,22 @@ pub fn train_runs(
     let horizon = config.horizon;
     let cd = ad * horizon;
     let observation_dim = sd;
+    let relative = pairs.relative_positions(config);
+    let with_relative;
+    let pairs = if relative.is_empty() {
+        pairs
+    } else {
+        with_relative = pairs.with_relative_positions(&relative);
+        &with_relative
+    };
+    // Where the previous command starts in the network's state.
+    let previous_at = pairs.state_dim;
     let with_previous;
     let (pairs, sd) = if config.previous_action {
         with_previous = pairs.with_previous_actions(runs);
         (&with_previous, with_previous.state_dim)
     } else {
-        (pairs, sd)
+        (pairs, pairs.state_dim)
     };
     if !(0.0..=1.0).contains(&config.previous_action_dropout) {
         return Err(TrainError::Data(format!(
@@ -508,7 +559,7 @@ pub fn train_runs(
         0.0
     };
     // A run's first previous command, zeros, in normalised units.
-    let no_previous: Vec<f32> = state_norm.normalize(&vec![0.0; sd])[observation_dim..].to_vec();
+    let no_previous: Vec<f32> = state_norm.normalize(&vec![0.0; sd])[previous_at..].to_vec();
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
     let init = Weights::init(cd, sd, config.hidden, config.steps, &mut rng);
     let init_net = CandleNet::from_weights(&init, &dev)?;
@@ -561,8 +612,8 @@ pub fn train_runs(
                 let hide = dropout > 0.0 && rng.random::<f32>() < dropout;
                 for j in 0..sd {
                     let z: f32 = rng.sample(StandardNormal);
-                    let v = if hide && j >= observation_dim {
-                        no_previous[j - observation_dim]
+                    let v = if hide && j >= previous_at {
+                        no_previous[j - previous_at]
                     } else {
                         s_n[i * sd + j]
                     };
@@ -609,6 +660,7 @@ pub fn train_runs(
         training: pairs.summary(epochs, &epoch_losses),
         horizon,
         previous_action: config.previous_action,
+        relative_positions: relative,
     };
     let mut agent = Agent::new(meta, weights, state_norm, action_norm)?;
     if let Some(fit) = fit_calibration(&agent, pairs) {

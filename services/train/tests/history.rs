@@ -7,7 +7,7 @@ use std::sync::OnceLock;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
-use teleop_agent::{Agent, PreviousCommand, load_any, save};
+use teleop_agent::{Agent, Condition, load_any, save};
 use teleop_train::{TrainConfig, TrainedAgent, TrainingPairs, train_runs};
 
 /// The constant observation: nothing in it tells the runs apart.
@@ -104,7 +104,7 @@ fn an_agent_conditioned_on_the_previous_command_keeps_its_direction() {
 #[test]
 fn fed_its_own_commands_the_agent_keeps_the_operators_direction() {
     let agent = &with_previous().agent;
-    let mut input = PreviousCommand::for_agent(agent.meta());
+    let mut input = Condition::for_agent(agent.meta());
     let mut scratch = agent.scratch();
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     // The operator pushed down once; from then on the agent keeps going
