@@ -61,7 +61,6 @@ pub fn append_relative_positions(
 /// it allocates nothing.
 #[derive(Debug, Clone)]
 pub struct Condition {
-    pass_through: bool,
     previous: bool,
     state_dim: usize,
     relative: Vec<RelativePosition>,
@@ -73,7 +72,6 @@ impl Condition {
     /// the observation alone).
     pub fn for_agent(meta: &AgentMeta) -> Self {
         Self {
-            pass_through: !meta.previous_action && meta.relative_positions.is_empty(),
             previous: meta.previous_action,
             state_dim: meta.state_dim,
             relative: meta.relative_positions.clone(),
@@ -91,7 +89,7 @@ impl Condition {
         state: &'a [f32],
         previous: Option<&[f32]>,
     ) -> Option<&'a [f32]> {
-        if self.pass_through {
+        if !self.previous && self.relative.is_empty() {
             return Some(state);
         }
         if state.len() != self.state_dim {
