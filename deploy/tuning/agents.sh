@@ -2,7 +2,9 @@
 # $work, and trains three diffusion agents as deploy/measure.sh does (100
 # training-persona episodes on training run seeds 101-103, training seeds
 # 1-3), leaving their paths in `models` and comma-joined in `list`.
-# Needs `base` (the profile) and `work` (a scratch directory).
+# Needs `base` (the profile) and `work` (a scratch directory). Optional:
+# TRAIN_ARGS (more `teleop train` options) and VARIANT (names the models);
+# datasets already in $work are reused, so variants train on the same data.
 cargo build --release --locked --bins
 cp target/release/teleop "$work/teleop"
 T=$work/teleop
@@ -10,9 +12,11 @@ seeded() { sed -E "s/^seed = .*/seed = $2/" "$base" >"$1"; }
 models=()
 for i in 1 2 3; do
     seeded "$work/train-$i.toml" $((100 + i))
-    "$T" experiment --profile "$work/train-$i.toml" --episodes "${TRAIN:-100}" \
-        --operator training --dataset "$work/demos-$i" >/dev/null
-    "$T" train --dataset "$work/demos-$i" --seed "$i" --out "$work/agent-$i.safetensors" >/dev/null 2>&1
-    models+=("$work/agent-$i.safetensors")
+    [ -d "$work/demos-$i" ] || "$T" experiment --profile "$work/train-$i.toml" \
+        --episodes "${TRAIN:-100}" --operator training --dataset "$work/demos-$i" >/dev/null
+    model="$work/${VARIANT:-agent}-$i.safetensors"
+    # shellcheck disable=SC2086 # TRAIN_ARGS is a list of options
+    "$T" train --dataset "$work/demos-$i" --seed "$i" ${TRAIN_ARGS:-} --out "$model" >/dev/null 2>&1
+    models+=("$model")
 done
 list=$(IFS=,; echo "${models[*]}")

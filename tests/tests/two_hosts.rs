@@ -689,3 +689,90 @@ fn faults_across_the_link_are_reported_and_the_group_resumes() {
     main.assert_clean(&linked);
     robot.assert_clean(&robot_summary);
 }
+
+/// `teleop swap-driver` run on the main host, the request crossing the link.
+fn swap_across(hosts: &Hosts, main: &Run, to: &str) -> String {
+    let mut swap =
+        Command::new(teleop_integration_tests::workspace_root().join("target/release/teleop"));
+    swap.args(["swap-driver", "--prefix", &main.prefix, to]);
+    let out = Hosts::inside(&hosts.main, &swap)
+        .output()
+        .expect("teleop swap-driver");
+    assert_success(&out);
+    let text = String::from_utf8_lossy(&out.stderr).into_owned();
+    // The tool confirms by the driver kind of the observations it receives
+    // on the main host: the new driver's, across the link.
+    assert!(text.contains(&format!("{to} driver running")), "{text}");
+    text
+}
+
+#[test]
+fn the_driver_on_the_other_host_is_swapped_to_another_kind_and_back() {
+    let _one = ONE_PAIR.lock().unwrap_or_else(|e| e.into_inner());
+    let hosts = Hosts::create();
+    let main = Run::new("fsm");
+    let robot = Run::new("fsr");
+    // The robot's host runs the hardware driver against the robot emulator
+    // on its own loopback (the emulator's port is in its namespace only).
+    let run = "episodes = 0\n[clock]\nmode = \"fixed-rate\"\nrate-hz = 20\n\
+               [driver]\nkind = \"hardware\"\n\
+               [hardware]\ncontroller = \"127.0.0.1:49231\"\nbind = \"127.0.0.1:0\"\n\
+               [emulator]\nenabled = true\nport = 49231\nseed = 1\n";
+    let profile = write_profile_with(main.dir.path(), Some(&hosts.main_address), run);
+    let pair = FixedRatePair::start(&hosts, &main, &robot, &profile, &["--duration-s", "30"]);
+    run_dir_of(&main);
+    std::thread::sleep(Duration::from_secs(6));
+    let to_sim = swap_across(&hosts, &main, "sim");
+    std::thread::sleep(Duration::from_secs(6));
+    let back = swap_across(&hosts, &main, "hardware");
+    eprintln!("swap across the link: {} / {}", to_sim.trim(), back.trim());
+    pair.finish(Duration::from_secs(120));
+    let linked = main.summary();
+    let robot_summary = robot.summary();
+    eprintln!(
+        "swaps on the robot's host: {}; main: ticks {}, misses {}, max command gap {} ms",
+        robot_summary["swaps"],
+        linked["ticks"],
+        linked["deadline_misses"],
+        linked["max_command_gap_ms"]
+    );
+    assert_eq!(linked["ended"], "completed (duration)", "{linked}");
+    // The robot's host made both swaps, and the new driver got commands
+    // after each.
+    let swaps: Vec<(String, String, bool)> = robot_summary["swaps"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .map(|s| {
+                    (
+                        s["from"].as_str().unwrap_or_default().to_owned(),
+                        s["to"].as_str().unwrap_or_default().to_owned(),
+                        s["gap_ms"].is_number(),
+                    )
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    assert_eq!(
+        swaps,
+        [
+            ("hardware".to_owned(), "sim".to_owned(), true),
+            ("sim".to_owned(), "hardware".to_owned(), true)
+        ],
+        "{robot_summary}"
+    );
+    // The group went on: most of the run's ticks made a command; each swap
+    // aborted the episode it interrupted (the new driver starts its own
+    // world), and every other episode that ended was written or discarded
+    // with a reason.
+    let ticks = linked["ticks"].as_u64().unwrap_or(0);
+    assert!(ticks > 450, "{linked}");
+    assert_eq!(linked["episodes_aborted"], 2, "{linked}");
+    let ended = linked["episodes"].as_array().map_or(0, Vec::len) as u64;
+    let written = linked["episodes_written"].as_u64().unwrap_or(0);
+    let discarded = linked["episodes_discarded"].as_u64().unwrap_or(0);
+    assert!(written >= 1, "{linked}");
+    assert_eq!(written + discarded + 2, ended, "{linked}");
+    main.assert_clean(&linked);
+    robot.assert_clean(&robot_summary);
+}

@@ -46,6 +46,10 @@ pub struct TrainArgs {
     /// Pairs per batch.
     #[arg(long, value_name = "N")]
     pub batch: Option<usize>,
+    /// Hidden width of the diffusion agent's network (default 128, the
+    /// paper's).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=4096))]
+    pub hidden: Option<u64>,
     /// The diffusion noise ratio r.
     #[arg(long, value_name = "R")]
     pub noise_ratio: Option<f32>,
@@ -97,6 +101,9 @@ pub fn main(args: TrainArgs) -> Result<()> {
     if let Some(v) = args.noise_ratio {
         config.noise_ratio = v;
     }
+    if let Some(v) = args.hidden {
+        config.hidden = v as usize;
+    }
     if let Some(v) = args.horizon {
         config.horizon = v as usize;
     }
@@ -120,12 +127,13 @@ pub fn main(args: TrainArgs) -> Result<()> {
     let dataset_dir = args.dataset;
     let out = args.out;
     let diffusion_only = config.horizon != 1
+        || args.hidden.is_some()
         || previous_action.is_some()
         || args.relative_positions.is_some()
         || config.previous_action_dropout != TrainConfig::default().previous_action_dropout;
     if kind != "diffusion" && diffusion_only {
         bail!(
-            "--horizon, --previous-action(-dropout) and --relative-positions are options of the diffusion agent, not of --policy {kind}"
+            "--hidden, --horizon, --previous-action(-dropout) and --relative-positions are options of the diffusion agent, not of --policy {kind}"
         );
     }
     let data = Dataset::open(&dataset_dir)
@@ -177,7 +185,8 @@ pub fn main(args: TrainArgs) -> Result<()> {
     let epochs = recipe.epochs_for(training.pairs().len());
     let noise = match &recipe {
         Recipe::Diffusion(c) => format!(
-            ", r {}, horizon {}{}{}",
+            ", hidden {}, r {}, horizon {}{}{}",
+            c.hidden,
             c.noise_ratio,
             c.horizon,
             if c.previous_action {
