@@ -53,6 +53,11 @@ struct Cli {
     /// either host is bridged.
     #[arg(long, value_name = "MS", default_value_t = 100)]
     discover_ms: u64,
+    /// Also move what is pending this often (ms; 0: only on wake-ups and
+    /// discovery): a bound on how long a sample waits when its wake-up
+    /// was missed, which otherwise is until the next discovery.
+    #[arg(long, value_name = "MS", default_value_t = 2)]
+    poll_ms: u64,
 }
 
 type ZenohLink = Link<ipc::Service, Tunnel<ZenohCarrier>>;
@@ -76,6 +81,11 @@ fn main() -> Result<()> {
         (1..=60_000).contains(&cli.discover_ms),
         "--discover-ms must be in 1..=60000 ms, not {}",
         cli.discover_ms
+    );
+    anyhow::ensure!(
+        cli.poll_ms <= 60_000,
+        "--poll-ms must be in 0..=60000 ms, not {}",
+        cli.poll_ms
     );
     let iceoryx = iceoryx2::config::Config::global_config();
     let zenoh_config = zenoh::Config::from_file(&cli.zenoh_config)
@@ -105,6 +115,7 @@ fn main() -> Result<()> {
         &locals,
         &notifiers,
         Duration::from_millis(cli.discover_ms),
+        (cli.poll_ms > 0).then(|| Duration::from_millis(cli.poll_ms)),
     )
 }
 
@@ -157,14 +168,15 @@ fn open_listeners(
         .collect()
 }
 
-/// Until SIGINT/SIGTERM: every wake-up moves what is pending; discovery
-/// runs at `discover` and first of all.
+/// Until SIGINT/SIGTERM: every wake-up, and every `poll` when given,
+/// moves what is pending; discovery runs at `discover` and first of all.
 fn run(
     link: &mut ZenohLink,
     remote: &Listener<WakeService>,
     locals: &[Listener<ipc::Service>],
     notifiers: &[iceoryx2::port::notifier::Notifier<ipc::Service>],
     discover: Duration,
+    poll: Option<Duration>,
 ) -> Result<()> {
     let waitset = WaitSetBuilder::new()
         .create::<ipc::Service>()
@@ -174,6 +186,14 @@ fn run(
         .attach_interval(discover)
         .map_err(|e| anyhow::anyhow!("{e:?}"))
         .context("attaching the discovery interval")?;
+    let polling = poll
+        .map(|p| {
+            waitset
+                .attach_interval(p)
+                .map_err(|e| anyhow::anyhow!("{e:?}"))
+                .context("attaching the poll interval")
+        })
+        .transpose()?;
     let from_remote = waitset
         .attach_notification(remote)
         .map_err(|e| anyhow::anyhow!("{e:?}"))
@@ -188,11 +208,16 @@ fn run(
         );
     }
     eprintln!(
-        "teleop-link: started, discovery every {} ms, {} local wake-up service(s), {} to notify",
+        "teleop-link: started, discovery every {} ms, {}, {} local wake-up service(s), {} to notify",
         discover.as_millis(),
+        poll.map_or("no polling".to_owned(), |p| format!(
+            "polled every {} ms",
+            p.as_millis()
+        )),
         locals.len(),
         notifiers.len()
     );
+    let mut polls = 0u64;
     spin(link, true);
     waitset
         .wait_and_process(|id| {
@@ -202,6 +227,9 @@ fn run(
                 let _ = l.try_wait(|_| {});
             }
             spin(link, id.has_event_from(&interval));
+            if polling.as_ref().is_some_and(|p| id.has_event_from(p)) {
+                polls += 1;
+            }
             if id.has_event_from(&from_remote) {
                 // Now that the samples are in the inboxes, wake their stages.
                 for n in notifiers {
@@ -214,10 +242,12 @@ fn run(
         .context("the link's wait set failed")?;
     drop(wakes);
     drop(from_remote);
+    drop(polling);
     eprintln!(
-        "teleop-link: stopped; refused connections={} samples={}",
+        "teleop-link: stopped; refused connections={} samples={}; {polls} polls; cpu {}",
         REFUSALS.connections.load(Ordering::Relaxed),
-        REFUSALS.samples.load(Ordering::Relaxed)
+        REFUSALS.samples.load(Ordering::Relaxed),
+        cpu_seconds().map_or("unknown".to_owned(), |s| format!("{s:.2} s"))
     );
     Ok(())
 }
@@ -231,4 +261,16 @@ fn spin(link: &mut ZenohLink, discover: bool) {
     if let Err(e) = link.propagate() {
         eprintln!("teleop-link: propagation failed: {e:?}");
     }
+}
+
+/// This process's user + system CPU time (s), from `/proc/self/stat`
+/// (clock ticks of 1/100 s, the kernel's USER_HZ on Linux).
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // The fields after the command name (which may hold spaces), from the
+    // state (field 3): utime and stime are fields 14 and 15.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| fields.get(i - 3)?.parse::<u64>().ok();
+    Some((ticks(14)? + ticks(15)?) as f64 / 100.0)
 }
