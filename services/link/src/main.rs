@@ -56,7 +56,7 @@ struct Cli {
     /// Also move what is pending this often (ms; 0: only on wake-ups and
     /// discovery): a bound on how long a sample waits when its wake-up
     /// was missed, which otherwise is until the next discovery.
-    #[arg(long, value_name = "MS", default_value_t = 2)]
+    #[arg(long, value_name = "MS", default_value_t = 10)]
     poll_ms: u64,
 }
 
@@ -221,8 +221,12 @@ fn run(
     spin(link, true);
     waitset
         .wait_and_process(|id| {
-            // Consume the wake-ups, so the next one is a new one.
-            let _ = remote.try_wait(|_| {});
+            // Consume the wake-ups, so the next one is a new one; the other
+            // host's, whichever attachment woke this round, say that its
+            // data is moved in this round (a poll round that consumed it
+            // must notify too, or the stage sleeps on until its own poll).
+            let mut remote_data = id.has_event_from(&from_remote);
+            let _ = remote.try_wait(|_| remote_data = true);
             for l in locals {
                 let _ = l.try_wait(|_| {});
             }
@@ -230,7 +234,7 @@ fn run(
             if polling.as_ref().is_some_and(|p| id.has_event_from(p)) {
                 polls += 1;
             }
-            if id.has_event_from(&from_remote) {
+            if remote_data {
                 // Now that the samples are in the inboxes, wake their stages.
                 for n in notifiers {
                     let _ = n.notify();
