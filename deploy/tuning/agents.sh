@@ -3,10 +3,16 @@
 # training-persona episodes on training run seeds 101-103, training seeds
 # 1-3), leaving their paths in `models` and comma-joined in `list`.
 # Needs `base` (the profile) and `work` (a scratch directory). Optional:
-# TRAIN_ARGS (more `teleop train` options) and VARIANT (names the models);
-# datasets already in $work are reused, so variants train on the same data.
-cargo build --release --locked --bins
-cp target/release/teleop "$work/teleop"
+# TRAIN_ARGS (more `teleop train` options), VARIANT (names the models) and
+# TELEOP (a `teleop` binary to use instead of building one: a long sweep
+# then runs one build while the workspace is edited); datasets already in
+# $work are reused, so variants train on the same data.
+if [ -n "${TELEOP:-}" ]; then
+    cp "$TELEOP" "$work/teleop"
+else
+    cargo build --release --locked --bins
+    cp target/release/teleop "$work/teleop"
+fi
 T=$work/teleop
 seeded() { sed -E "s/^seed = .*/seed = $2/" "$base" >"$1"; }
 models=()

@@ -35,13 +35,13 @@ pub struct TrainConfig {
     /// Passes over the data (at least; see `min_steps`).
     pub epochs: usize,
     /// At least this many optimiser steps: a small dataset gets more
-    /// epochs ([`TrainConfig::epochs_for`]). 100 epochs of 10 episodes are
-    /// only ~2.4k steps, far from trained (the loss still falls); 0 runs
+    /// epochs ([`TrainConfig::epochs_for`]). 200 epochs of 10 episodes are
+    /// only ~4.8k steps, far from trained (the loss still falls); 0 runs
     /// exactly `epochs`.
     pub min_steps: usize,
     /// Pairs per optimiser step (default 64: diffusion training needs many
-    /// optimiser steps, and small batches give more per epoch; 100 epochs of
-    /// 100 skilled episodes are about 23k steps).
+    /// optimiser steps, and small batches give more per epoch; 200 epochs of
+    /// 100 skilled episodes are about 48k steps).
     pub batch_size: usize,
     /// AdamW learning rate (paper: 1e-3).
     pub lr: f64,
@@ -92,7 +92,7 @@ pub struct TrainConfig {
 impl Default for TrainConfig {
     fn default() -> Self {
         Self {
-            epochs: 100,
+            epochs: DEFAULT_EPOCHS,
             min_steps: DEFAULT_MIN_STEPS,
             batch_size: 64,
             lr: 1e-3,
@@ -113,9 +113,15 @@ impl Default for TrainConfig {
     }
 }
 
-/// The default least number of optimiser steps: about what 100 epochs of
+/// The default passes over the data. Twice the 100 epochs the project
+/// started with took the agent alone from 78% to 97% on gripper
+/// pick-and-place tuning seeds and lifted every operator at gamma 0.5-0.75
+/// (docs/results.md, "Training recipes").
+pub const DEFAULT_EPOCHS: usize = 200;
+
+/// The default least number of optimiser steps: about what 200 epochs of
 /// 100 skilled pick-and-place episodes take.
-pub const DEFAULT_MIN_STEPS: usize = 20_000;
+pub const DEFAULT_MIN_STEPS: usize = 40_000;
 
 /// Control rates below this (Hz) condition the agent on the previous
 /// command by default ([`TrainConfig::for_rate`]). Measured at 10 and
@@ -736,10 +742,10 @@ mod min_steps_tests {
     #[test]
     fn a_small_dataset_gets_epochs_enough_for_the_least_steps() {
         let config = TrainConfig::default();
-        // 100 episodes' 15k pairs: 240 steps an epoch, 100 epochs are enough.
-        assert_eq!(config.epochs_for(15_309), 100);
-        // 10 episodes' 1.5k pairs: 24 steps an epoch, 834 epochs for 20k.
-        assert_eq!(config.epochs_for(1_500), 834);
+        // 100 episodes' 15k pairs: 240 steps an epoch, 200 epochs are enough.
+        assert_eq!(config.epochs_for(15_309), DEFAULT_EPOCHS);
+        // 10 episodes' 1.5k pairs: 24 steps an epoch, 1,667 epochs for 40k.
+        assert_eq!(config.epochs_for(1_500), 1_667);
         // Fewer pairs than a batch: one step an epoch.
         assert_eq!(config.epochs_for(10), DEFAULT_MIN_STEPS);
         let exact = TrainConfig {
