@@ -14,7 +14,8 @@
 # command, seeds, wall time). The rounds' datasets and models stay in
 # target/learn-suite/ (a rerun goes on from the last finished round).
 # Environment: LINEAGES (3), MODE (adaptive | fixed), OPERATOR (held-out),
-# and LEARN_ARGS passed on to `teleop learn` (e.g. "--eval-episodes 10").
+# LEARN_ARGS passed on to `teleop learn` (e.g. "--eval-episodes 10"), and
+# BIN_DIR with COMMIT (binaries built before, and their commit).
 set -euo pipefail
 
 profile=${1:?usage: deploy/learn-suite.sh PROFILE [OUT]}
@@ -36,14 +37,21 @@ cd "$(dirname "$0")/.."
 start=$(date +%s)
 work=target/learn-suite/$task-$mode
 mkdir -p "$work" "$out"
-cargo build --release --locked --bins
 # One build for the whole run, whatever is built meanwhile: the launcher
-# starts the group's binaries from beside its own.
+# starts the group's binaries from beside its own. BIN_DIR (with COMMIT,
+# the commit it was built from) takes binaries built before instead.
+if [ -n "${BIN_DIR:-}" ]; then
+    commit=${COMMIT:?learn-suite: BIN_DIR needs COMMIT, the commit it was built from}
+    built=$BIN_DIR
+else
+    cargo build --release --locked --bins
+    built=target/release
+    commit=$(git rev-parse HEAD)
+    git diff --quiet HEAD -- . ':(exclude)docs/results' || commit="$commit+changes"
+fi
 bin=$work/bin
 rm -rf "$bin" && mkdir -p "$bin"
-find target/release -maxdepth 1 -type f -name 'teleop*' -perm -u+x -exec cp {} "$bin/" \;
-commit=$(git rev-parse HEAD)
-git diff --quiet HEAD -- . ':(exclude)docs/results' || commit="$commit+changes"
+find "$built" -maxdepth 1 -type f -name 'teleop*' -perm -u+x -exec cp {} "$bin/" \;
 
 seeds=()
 for i in $(seq 1 "$lineages"); do
