@@ -15,7 +15,7 @@ use crate::plan::wants_assist;
 use crate::rundir::RunDir;
 use crate::rusage::children_cpu_seconds;
 use crate::summary::RunSummary;
-use crate::supervise::supervise;
+use crate::supervise::{SuperviseOptions, supervise};
 
 /// Starts the group for a profile already loaded (and validated) and runs
 /// it to the end; no bootstrap (the bootstrap's own collection run).
@@ -49,15 +49,15 @@ pub fn launch_profile(
     // deploy/run.sh execs the launcher after `cargo build`: that child's CPU
     // time is already counted, so only the difference is the services'.
     let cpu_before = children_cpu_seconds();
-    let run = supervise(
-        profile,
-        &prefix,
-        &run_dir,
-        dir.id.clone(),
+    let options = SuperviseOptions {
+        prefix: prefix.clone(),
+        run_dir: run_dir.clone(),
+        run_id: dir.id.clone(),
         effective,
         quiet,
-        duration,
-    )?;
+        duration_limit: duration,
+    };
+    let run = supervise(profile, &options)?;
     let removed = rt_ipc::remove_run_resources(&prefix).unwrap_or_else(|e| {
         tracing::warn!(error = %e, "could not remove the run's iceoryx2 resources");
         0
