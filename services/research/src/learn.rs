@@ -74,6 +74,10 @@ pub struct LearnArgs {
     /// one-sided 95% test; 0: any drop holds it).
     #[arg(long, value_name = "Z", default_value_t = DEFAULT_VALIDATION_Z, value_parser = parse_z)]
     pub validation_z: f64,
+    /// The action each round retrains on: the command the robot executed
+    /// (the blend, in assisted rounds) or the operator's own action.
+    #[arg(long, value_enum, default_value_t = teleop_train::ActionLabel::Command)]
+    pub label: teleop_train::ActionLabel,
 }
 
 /// A one-sided 95% test: a drop the validation's sample size cannot tell
@@ -340,15 +344,23 @@ fn run_round(
         profile.seed,
         args.epochs,
     );
+    let relabelled = args.label.apply(&mut successful);
     let data =
         TrainingData::new(&recipe, &successful, task).with_context(|| format!("round {round}"))?;
     let pairs = data.pairs();
     let model = dir.join("model.safetensors");
     eprintln!(
-        "teleop learn: round {round}: training {} on {} successful episodes ({} pairs)",
+        "teleop learn: round {round}: training {} on {} successful episodes ({} pairs{})",
         model_kind(profile.agent.mode),
         successful.len(),
-        pairs.len()
+        pairs.len(),
+        match args.label {
+            teleop_train::ActionLabel::Command => String::new(),
+            label => format!(
+                ", labelled {}: {relabelled} differ from the command",
+                label.name()
+            ),
+        }
     );
     let trained =
         train_and_save(&recipe, &data, &model, true).with_context(|| format!("round {round}"))?;

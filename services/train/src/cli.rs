@@ -9,7 +9,9 @@ use shared_types::TaskId;
 use teleop_agent::NormalizationKind;
 use teleop_dataset::Dataset;
 
-use crate::{BcConfig, BcRnnConfig, Recipe, TrainConfig, TrainingData, train_and_save};
+use crate::{
+    ActionLabel, BcConfig, BcRnnConfig, Recipe, TrainConfig, TrainingData, train_and_save,
+};
 
 /// The policy to train.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -71,6 +73,10 @@ pub struct TrainArgs {
     /// whose observation is relative already declare none).
     #[arg(long, value_name = "on|off", value_parser = parse_on_off)]
     pub relative_positions: Option<bool>,
+    /// The action each pair teaches: the command the robot executed, or
+    /// the operator's own action (they differ in assisted episodes).
+    #[arg(long, value_enum, default_value_t = ActionLabel::Command)]
+    pub label: ActionLabel,
 }
 
 fn parse_on_off(text: &str) -> Result<bool, String> {
@@ -119,6 +125,7 @@ pub fn main(args: TrainArgs) -> Result<()> {
     let previous_action = args.previous_action;
     let task = args.task;
     let epochs = args.epochs;
+    let label = args.label;
     let kind = match args.policy {
         PolicyKind::Diffusion => "diffusion",
         PolicyKind::Bc => "bc",
@@ -156,7 +163,13 @@ pub fn main(args: TrainArgs) -> Result<()> {
             })?
         }
     };
-    let records = data.load_all().context("reading the episodes")?;
+    let mut records = data.load_all().context("reading the episodes")?;
+    let relabelled = label.apply(&mut records);
+    if label != ActionLabel::Command {
+        eprintln!(
+            "teleop-train: labels: the operator's actions ({relabelled} rows differ from the executed command)"
+        );
+    }
     // Conditioning on the previous command is the default for the rate
     // the episodes were recorded at (all share one; the pairs check it).
     config.previous_action = previous_action.unwrap_or_else(|| {

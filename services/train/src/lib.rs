@@ -13,6 +13,7 @@ pub mod bc;
 pub mod bc_rnn;
 pub mod candle_net;
 pub mod cli;
+pub mod label;
 pub mod process;
 pub mod recipe;
 pub mod train;
@@ -20,6 +21,7 @@ pub mod train;
 pub use bc::{BcConfig, TrainedBc, train_bc};
 pub use bc_rnn::{BcRnnConfig, SequencePairs, TrainedBcRnn, train_bc_rnn};
 pub use candle_net::CandleNet;
+pub use label::ActionLabel;
 pub use recipe::{Recipe, Trained, TrainingData, train_and_save};
 pub use train::{
     Normalized, PREVIOUS_ACTION_BELOW_HZ, TrainConfig, TrainedAgent, TrainingPairs, train,
