@@ -1,7 +1,10 @@
 //! Shared pieces of the project's own benchmarks (the criterion benches
-//! live in `benches/benches/`).
+//! live in `benches/benches/`): latency histograms and two hosts on one
+//! machine ([`two_hosts`], also the two-host tests').
 
 #![warn(missing_docs)]
+
+pub mod two_hosts;
 
 use hdrhistogram::Histogram;
 

@@ -8,140 +8,49 @@
 //! the loop costs across the link against one host.
 //!
 //! The namespaces, the veth pair and the 10.77.x.0/30 addresses are the
-//! test's own; it needs root (CAP_NET_ADMIN) and `teleop-link`
+//! test's own (`teleop_benches::two_hosts`, which the pipeline bench's
+//! two-host case shares); it needs root (CAP_NET_ADMIN) and `teleop-link`
 //! (`tests/run.sh` installs it).
 
 use std::process::{Command, Output};
 use std::time::Duration;
 
 use serde_json::Value;
+use teleop_benches::two_hosts::{self, Hosts};
 use teleop_integration_tests::{Run, Spawned, assert_success};
 use teleop_recorder::Dataset;
 
 const EPISODES: u64 = 3;
 
-/// Two network namespaces joined by a veth pair, removed on drop.
-struct Hosts {
-    main: String,
-    robot: String,
-    main_address: String,
-    /// The robot's end of the veth pair (in its namespace).
-    veth_robot: String,
-}
-
-fn ip(args: &[&str]) {
-    let out = Command::new("ip").args(args).output().expect("running ip");
-    assert!(
-        out.status.success(),
-        "ip {} failed: {} (the two-host test needs root to create network namespaces)",
-        args.join(" "),
-        String::from_utf8_lossy(&out.stderr).trim()
-    );
-}
-
-/// Pairs of hosts made by this test process so far.
-static PAIRS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
-
 /// One two-host group at a time: the tests measure what a crossing costs.
 static ONE_PAIR: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
-impl Hosts {
-    fn create() -> Self {
-        let n = PAIRS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let id = std::process::id();
-        let (main, robot) = (format!("tlh_m{id}_{n}"), format!("tlh_r{id}_{n}"));
-        // Interface names have at most 15 bytes.
-        let (veth_main, veth_robot) = (format!("tlm{id}{n}"), format!("tlr{id}{n}"));
-        let subnet = (id * 2 + n) % 250;
-        let hosts = Self {
-            main: main.clone(),
-            robot: robot.clone(),
-            main_address: format!("10.77.{subnet}.1"),
-            veth_robot: veth_robot.clone(),
-        };
-        ip(&["netns", "add", &main]);
-        ip(&["netns", "add", &robot]);
-        ip(&[
-            "link",
-            "add",
-            &veth_main,
-            "netns",
-            &main,
-            "type",
-            "veth",
-            "peer",
-            "name",
-            &veth_robot,
-            "netns",
-            &robot,
-        ]);
-        for (ns, dev, address) in [
-            (&main, &veth_main, format!("10.77.{subnet}.1/30")),
-            (&robot, &veth_robot, format!("10.77.{subnet}.2/30")),
-        ] {
-            ip(&["-n", ns, "addr", "add", &address, "dev", dev]);
-            ip(&["-n", ns, "link", "set", dev, "up"]);
-            ip(&["-n", ns, "link", "set", "lo", "up"]);
-        }
-        hosts
-    }
-
-    /// `command` run inside namespace `ns`.
-    fn inside(ns: &str, command: &Command) -> Command {
-        let mut c = Command::new("ip");
-        c.args(["netns", "exec", ns]).arg(command.get_program());
-        c.args(command.get_args());
-        for (key, value) in command.get_envs() {
-            if let Some(value) = value {
-                c.env(key, value);
-            }
-        }
-        if let Some(dir) = command.get_current_dir() {
-            c.current_dir(dir);
-        }
-        c
-    }
+/// A fresh pair of hosts (network namespaces), removed on drop.
+fn hosts() -> Hosts {
+    Hosts::create().unwrap_or_else(|e| {
+        panic!("{e:#} (the two-host test needs root to create network namespaces)")
+    })
 }
 
-impl Drop for Hosts {
-    fn drop(&mut self) {
-        // What a failed run left in them (processes outlive their
-        // namespace's name), then the namespaces: deleting one deletes its
-        // end of the veth pair, and the pair.
-        for ns in [&self.main, &self.robot] {
-            if let Ok(out) = Command::new("ip").args(["netns", "pids", ns]).output() {
-                for pid in String::from_utf8_lossy(&out.stdout).split_whitespace() {
-                    let _ = Command::new("kill").args(["-9", pid]).status();
-                }
-            }
-        }
-        for ns in [&self.main, &self.robot] {
-            let _ = Command::new("ip").args(["netns", "del", ns]).status();
-        }
-    }
+/// `ip ARGS`, which must succeed.
+fn ip(args: &[&str]) {
+    two_hosts::ip(args).unwrap_or_else(|e| panic!("{e:#}"));
 }
 
 /// The link's certificates for a main host at `address`, made by
 /// `teleop link-certs` into `dir`.
 fn link_certificates(dir: &std::path::Path, address: &str) -> std::path::PathBuf {
-    let out = dir.join("link-certs");
-    let made =
-        Command::new(teleop_integration_tests::workspace_root().join("target/release/teleop"))
-            .args(["link-certs", "--out"])
-            .arg(&out)
-            .args(["--main-address", address])
-            .output()
-            .expect("teleop link-certs");
-    assert_success(&made);
-    out
+    two_hosts::link_certificates(
+        &teleop_integration_tests::workspace_root().join("target/release/teleop"),
+        dir,
+        address,
+    )
+    .unwrap_or_else(|e| panic!("{e:#}"))
 }
 
-/// The tunnel program: teleop-link, or the one `TELEOP_LINK_TUNNEL` names
-/// (`iox2-link-tunnel-zenoh`, to measure iceoryx2's own against it).
-fn tunnel_line() -> String {
-    std::env::var("TELEOP_LINK_TUNNEL")
-        .map(|t| format!("tunnel = \"{t}\"\n"))
-        .unwrap_or_default()
+/// The installed teleop-link.
+fn installed_link_program() -> std::path::PathBuf {
+    two_hosts::installed_link_program().unwrap_or_else(|e| panic!("{e:#}"))
 }
 
 fn write_profile(dir: &std::path::Path, endpoint: Option<&str>) -> String {
@@ -159,11 +68,14 @@ fn write_profile_with(dir: &std::path::Path, endpoint: Option<&str>, run: &str) 
         "task = \"gripper-pick-place\"\nseed = 11\n{run}[operator]\nprofile = \"skilled\"\n"
     );
     if let Some(endpoint) = endpoint {
+        // The tunnel: teleop-link, or the one TELEOP_LINK_TUNNEL names
+        // (iox2-link-tunnel-zenoh, to measure iceoryx2's own against it).
         let certificates = link_certificates(dir, endpoint);
-        text.push_str(&format!(
-            "[link]\nremote = [\"driver\"]\nendpoint = \"tls/{endpoint}:7447\"\ncertificates = \"{}\"\n{}",
-            certificates.display(),
-            tunnel_line()
+        let tunnel = two_hosts::tunnel_from_env();
+        text.push_str(&two_hosts::link_section(
+            endpoint,
+            &certificates,
+            tunnel.as_deref(),
         ));
     }
     let path = dir.join(if endpoint.is_some() {
@@ -195,9 +107,10 @@ fn stderr_of(out: &Output) -> String {
 /// `ns` as a teleop-link would, with `tls` (the TLS section's fields) for
 /// `seconds`, then is stopped.
 fn intruder(ns: &str, dir: &std::path::Path, endpoint: &str, tls: &str, seconds: u64) {
+    static INTRUDERS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
     let config = dir.join(format!(
         "intruder-{}.json5",
-        PAIRS.load(std::sync::atomic::Ordering::Relaxed)
+        INTRUDERS.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
     ));
     std::fs::write(
         &config,
@@ -219,20 +132,6 @@ fn intruder(ns: &str, dir: &std::path::Path, endpoint: &str, tls: &str, seconds:
         "intruder ({tls}): {}",
         String::from_utf8_lossy(&out.stderr).trim()
     );
-}
-
-/// The installed teleop-link.
-fn installed_link_program() -> std::path::PathBuf {
-    let home = std::env::var_os("CARGO_HOME")
-        .map(std::path::PathBuf::from)
-        .or_else(|| std::env::var_os("HOME").map(|h| std::path::PathBuf::from(h).join(".cargo")))
-        .expect("HOME");
-    let path = home.join("bin/teleop-link");
-    assert!(
-        path.exists(),
-        "teleop-link is not installed (tests/run.sh installs it)"
-    );
-    path
 }
 
 /// The run directory of `run`'s single run, once it exists.
@@ -293,7 +192,7 @@ fn link_count(run: &Run, name: &str) -> u64 {
 #[test]
 fn the_driver_on_another_host_runs_the_seeds_episodes_over_the_link_tunnel() {
     let _one = ONE_PAIR.lock().unwrap_or_else(|e| e.into_inner());
-    let hosts = Hosts::create();
+    let hosts = hosts();
 
     // The same profile on one host, for the episodes and the latency to
     // compare against.
@@ -542,7 +441,7 @@ fn hop_percentiles(summary: &Value) -> Vec<(String, f64, f64)> {
 #[test]
 fn a_fixed_rate_group_over_the_link_keeps_its_deadlines() {
     let _one = ONE_PAIR.lock().unwrap_or_else(|e| e.into_inner());
-    let hosts = Hosts::create();
+    let hosts = hosts();
     // 20 s here; TELEOP_LINK_SOAK_S=300 for the five minutes of
     // docs/two-hosts.md.
     let seconds: u64 = std::env::var("TELEOP_LINK_SOAK_S")
@@ -622,7 +521,7 @@ fn link_pid(dir: &std::path::Path) -> Option<i32> {
 #[test]
 fn faults_across_the_link_are_reported_and_the_group_resumes() {
     let _one = ONE_PAIR.lock().unwrap_or_else(|e| e.into_inner());
-    let hosts = Hosts::create();
+    let hosts = hosts();
     let main = Run::new("fam");
     let robot = Run::new("far");
     let run = "episodes = 0\n[clock]\nmode = \"fixed-rate\"\nrate-hz = 20\n";
@@ -709,7 +608,7 @@ fn swap_across(hosts: &Hosts, main: &Run, to: &str) -> String {
 #[test]
 fn the_driver_on_the_other_host_is_swapped_to_another_kind_and_back() {
     let _one = ONE_PAIR.lock().unwrap_or_else(|e| e.into_inner());
-    let hosts = Hosts::create();
+    let hosts = hosts();
     let main = Run::new("fsm");
     let robot = Run::new("fsr");
     // The robot's host runs the hardware driver against the robot emulator
@@ -776,3 +675,4 @@ fn the_driver_on_the_other_host_is_swapped_to_another_kind_and_back() {
     main.assert_clean(&linked);
     robot.assert_clean(&robot_summary);
 }
+
