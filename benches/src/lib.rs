@@ -1,9 +1,11 @@
 //! Shared pieces of the project's own benchmarks (the criterion benches
-//! live in `benches/benches/`): latency histograms and two hosts on one
-//! machine ([`two_hosts`], also the two-host tests').
+//! live in `benches/benches/`): latency histograms, two hosts on one
+//! machine ([`two_hosts`], also the two-host tests') and child processes
+//! that never outlive a bench ([`guarded`]).
 
 #![warn(missing_docs)]
 
+pub mod guarded;
 pub mod two_hosts;
 
 use hdrhistogram::Histogram;
