@@ -676,3 +676,186 @@ fn the_driver_on_the_other_host_is_swapped_to_another_kind_and_back() {
     robot.assert_clean(&robot_summary);
 }
 
+/// The pipeline bench.
+fn bench_command() -> Command {
+    Command::new(
+        teleop_integration_tests::workspace_root().join("target/release/teleop-bench-pipeline"),
+    )
+}
+
+/// The figures after `name` on the line of the bench's output that starts
+/// with it and whose next word is `first` (a number for a run's row, a
+/// hop for a crossing's), as numbers ("-" as None).
+fn bench_row(stdout: &str, name: &str, first: impl Fn(&str) -> bool) -> Vec<Option<f64>> {
+    let row = stdout
+        .lines()
+        .filter_map(|l| l.strip_prefix(name))
+        .map(|rest| rest.split_whitespace().collect::<Vec<_>>())
+        .find(|words| words.first().is_some_and(|w| first(w)))
+        .unwrap_or_else(|| panic!("no row {name:?} in\n{stdout}"));
+    row.iter()
+        .skip_while(|w| w.parse::<f64>().is_err() && **w != "-")
+        .map(|w| w.parse().ok())
+        .collect()
+}
+
+/// The pids of the processes of every run whose iceoryx2 prefix starts with
+/// `stem` (by their environment, or a launcher's `--prefix`).
+fn processes_under(stem: &str) -> Vec<i32> {
+    let env = format!("{}={stem}", teleop_runtime::ipc::PREFIX_ENV);
+    let arg = format!("\0--prefix\0{stem}");
+    std::fs::read_dir("/proc")
+        .into_iter()
+        .flatten()
+        .filter_map(|e| {
+            let e = e.ok()?;
+            let pid: i32 = e.file_name().to_str()?.parse().ok()?;
+            let has = |file: &str, needle: &str| {
+                std::fs::read(e.path().join(file))
+                    .is_ok_and(|b| b.windows(needle.len()).any(|w| w == needle.as_bytes()))
+            };
+            (has("environ", &env) || has("cmdline", &arg)).then_some(pid)
+        })
+        .collect()
+}
+
+#[test]
+fn the_pipeline_bench_measures_the_group_over_two_hosts() {
+    let _one = ONE_PAIR.lock().unwrap_or_else(|e| e.into_inner());
+    // Its prefix starts every run's of the bench; its scratch goes in the
+    // directory.
+    let bench = Run::new("bth");
+    // 15 s: an episode completes (about 7 s of seed 11), so the crossings'
+    // hops are recorded.
+    let mut c = bench_command();
+    c.args([
+        "--only",
+        "two-hosts",
+        "--two-hosts",
+        "15",
+        "--prefix",
+        &bench.prefix,
+    ])
+    .env("TMPDIR", bench.dir.path());
+    let tunnel = two_hosts::tunnel_from_env();
+    if let Some(tunnel) = &tunnel {
+        c.arg("--two-hosts-tunnel").arg(tunnel);
+    }
+    let child = Spawned::start(&mut c);
+    let pid = child.id();
+    let out = child.wait(Duration::from_secs(600));
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    eprintln!("{stdout}");
+    assert_success(&out);
+
+    let mut runs = vec![
+        "2 hosts: one host".to_owned(),
+        "2 hosts: teleop-link".to_owned(),
+    ];
+    if let Some(tunnel) = &tunnel {
+        let name = tunnel.file_name().map(|n| n.to_string_lossy().into_owned());
+        runs.push(format!("2 hosts: {}", name.unwrap_or_default()));
+    }
+    for (i, run) in runs.iter().enumerate() {
+        let is_number = |w: &str| w.parse::<f64>().is_ok();
+        let row = bench_row(&stdout, run, is_number);
+        // secs, ticks, ticks/s, misses, p50, p99, p99.9, max, episodes, cpu %.
+        let [
+            Some(secs),
+            Some(ticks),
+            Some(rate),
+            Some(misses),
+            Some(p50),
+            Some(p99),
+            Some(p999),
+            Some(max),
+            Some(episodes),
+            Some(_cpu),
+        ] = row[..]
+        else {
+            panic!("{run}: {row:?}");
+        };
+        assert!((14.0..=16.0).contains(&secs), "{run}: {row:?}");
+        assert!(
+            ticks > 0.0 && (15.0..=25.0).contains(&rate),
+            "{run}: {row:?}"
+        );
+        assert!(misses <= ticks && episodes >= 1.0, "{run}: {row:?}");
+        assert!(
+            0.0 < p50 && p50 <= p99 && p99 <= p999 && p999 <= max && max < 1000.0,
+            "{run}: {row:?}"
+        );
+        // Each crossing: p50, p99 and, over the link, what it added.
+        for hop in ["tick->observation", "observation->operator_input"] {
+            let row = bench_row(&stdout, run, |w| w == hop);
+            let (Some(Some(p50)), Some(Some(p99))) = (row.first(), row.get(1)) else {
+                panic!("{run} {hop}: {row:?}");
+            };
+            assert!(
+                0.0 < *p50 && p50 <= p99 && *p99 < 1000.0,
+                "{run} {hop}: {row:?}"
+            );
+            assert_eq!(
+                row.get(2).is_some_and(Option::is_some),
+                i > 0,
+                "{run} {hop}: {row:?}"
+            );
+        }
+        let row = bench_row(&stdout, run, |w| w == "tick->command");
+        assert_eq!(row.first().copied().flatten(), Some(p50), "{run}: {row:?}");
+    }
+
+    // Nothing of it left: processes, shared memory, discovery directories,
+    // namespaces, its scratch.
+    assert_eq!(processes_under(&bench.prefix), Vec::<i32>::new());
+    let left = teleop_runtime::ipc::shared_memory_files(&bench.prefix);
+    assert!(left.is_empty(), "shared memory left: {left:?}");
+    let discovery: Vec<_> = std::fs::read_dir("/tmp/iceoryx2")
+        .into_iter()
+        .flatten()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().starts_with(&bench.prefix))
+        .map(|e| e.path())
+        .collect();
+    assert!(discovery.is_empty(), "discovery left: {discovery:?}");
+    let namespaces = Command::new("ip")
+        .args(["netns", "list"])
+        .output()
+        .expect("ip netns list");
+    let namespaces = String::from_utf8_lossy(&namespaces.stdout);
+    assert!(
+        !namespaces.contains(&format!("m{pid}_")) && !namespaces.contains(&format!("r{pid}_")),
+        "{namespaces}"
+    );
+    let scratch = bench
+        .dir
+        .path()
+        .join(format!("teleop-bench-pipeline-{pid}"));
+    assert!(!scratch.exists(), "{} left", scratch.display());
+}
+
+#[test]
+fn the_pipeline_bench_says_in_one_line_what_two_hosts_lack() {
+    let empty = tempfile::tempdir().expect("temporary directory");
+    for (env, value, says) in [
+        (
+            "CARGO_HOME",
+            empty.path().as_os_str(),
+            "teleop-link is not installed",
+        ),
+        ("PATH", empty.path().as_os_str(), "need `ip`"),
+    ] {
+        let out = bench_command()
+            .args(["--only", "two-hosts", "--two-hosts", "5"])
+            .env(env, value)
+            .output()
+            .expect("the bench");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{env}: {err}");
+        assert!(
+            err.starts_with("error: ") && err.contains(says),
+            "{env}: {err}"
+        );
+        assert_eq!(err.trim_end().lines().count(), 1, "{env}: {err}");
+    }
+}
