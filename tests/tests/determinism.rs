@@ -23,15 +23,14 @@ const EPISODES: u64 = 2;
 /// adaptive).
 fn compare(deploy_profile: &str, model: &Path, mode: &str, gamma_mode: &str) {
     let run = Run::new("determinism");
-    // The deploy profile with an assist deadline no loaded test machine
-    // misses: in-process, the reply is always in time.
+    // The deploy profile as it is: in lockstep ik-blend waits for the
+    // assist's reply (as the in-process runner does) however loaded the
+    // test machine is.
     let text = std::fs::read_to_string(workspace_root().join(deploy_profile)).expect("profile");
     let profile_file = run.dir.path().join("determinism.toml");
     std::fs::write(
         &profile_file,
-        format!(
-            "{text}\n[agent]\nassist-deadline-ms = 2000\nmode = \"{mode}\"\ngamma-mode = \"{gamma_mode}\"\n"
-        ),
+        format!("{text}\n[agent]\nmode = \"{mode}\"\ngamma-mode = \"{gamma_mode}\"\n"),
     )
     .expect("writing the profile");
     let profile_path = profile_file.to_str().expect("utf-8 path");

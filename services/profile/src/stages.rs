@@ -62,6 +62,22 @@ pub fn ik_blend(p: &Profile) -> Result<IkBlendStage, StageSetupError> {
     )?)
 }
 
+/// How long ik-blend waits for the assist's reply before it falls back to
+/// the operator's action in a lockstep run. A lockstep loop has no period
+/// to keep, and the same seed must give the same episodes however loaded
+/// the machine is, so it waits for the reply: long enough for any
+/// scheduling delay, short enough that a dead assist costs one second.
+pub const LOCKSTEP_ASSIST_WAIT: std::time::Duration = std::time::Duration::from_secs(1);
+
+/// How long ik-blend waits for each assist reply: `agent.assist-deadline-ms`
+/// at a fixed rate, [`LOCKSTEP_ASSIST_WAIT`] in lockstep.
+pub fn assist_wait(p: &Profile) -> std::time::Duration {
+    match p.clock.mode {
+        crate::ClockModeSetting::Lockstep => LOCKSTEP_ASSIST_WAIT,
+        crate::ClockModeSetting::FixedRate => p.agent.assist_deadline(),
+    }
+}
+
 /// The simulated robot of the task, at the tick period, with the
 /// `[driver]` episode timeout.
 pub fn sim_robot(p: &Profile) -> Result<SimRobot, StageSetupError> {
@@ -102,4 +118,22 @@ pub fn assist(p: &Profile) -> anyhow::Result<AssistStage> {
 /// task, rate and `agent.mode`.
 pub fn policy(p: &Profile) -> anyhow::Result<teleop_assist::Policy> {
     teleop_assist::load_policy(&p.agent, p.task, p.clock.rate_hz)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_lockstep_run_waits_for_the_assist_whatever_its_fixed_rate_deadline() {
+        let text = |mode: &str| {
+            format!(
+                "task = \"gripper-pick-place\"\n[clock]\nmode = \"{mode}\"\n[agent]\nassist-deadline-ms = 3\n"
+            )
+        };
+        let fixed = Profile::from_toml_str(&text("fixed-rate")).expect("profile");
+        assert_eq!(assist_wait(&fixed), std::time::Duration::from_millis(3));
+        let lockstep = Profile::from_toml_str(&text("lockstep")).expect("profile");
+        assert_eq!(assist_wait(&lockstep), LOCKSTEP_ASSIST_WAIT);
+    }
 }

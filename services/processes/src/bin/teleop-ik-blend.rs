@@ -12,6 +12,6 @@ fn run() -> anyhow::Result<()> {
     let (args, ctx, _log) = ServiceArgs::start(shared_types::graph::Process::IkBlend)?;
     args.promote();
     let stage = stages::ik_blend(&args.profile)?;
-    let deadline = args.profile.agent.assist_deadline();
-    teleop_processes::loops::ik_blend::run(&ctx, stage, deadline).context("ik-blend failed")
+    let wait = stages::assist_wait(&args.profile);
+    teleop_processes::loops::ik_blend::run(&ctx, stage, wait).context("ik-blend failed")
 }
