@@ -355,18 +355,21 @@ fn the_driver_on_another_host_runs_the_seeds_episodes_over_the_link_tunnel() {
         "the breakdown has the driver's hops: {linked}"
     );
     let tick_to_command = |s: &Value| s["tick_to_command_ns"]["p50"].as_f64().unwrap_or(0.0);
-    // The stamps recorded stop at the command's sending; its crossing to
-    // the driver shows in the tick-to-command figure (the driver's receipt).
+    // The command's crossing to the driver is the breakdown's last hop
+    // (command->command_received, from the driver's receipts).
+    assert!(
+        across
+            .iter()
+            .any(|(hop, _)| hop == "command->command_received"),
+        "the breakdown has the command's delivery: {linked}"
+    );
     let (ours, theirs) = (tick_to_command(&linked), tick_to_command(&reference));
-    let hops_sum = |hops: &[(String, f64)]| hops.iter().map(|(_, ns)| ns).sum::<f64>();
     eprintln!("hop: one host p50 -> over the link p50 (added), microseconds");
     eprintln!(
-        "  tick->command received: {:.1} -> {:.1} ({:+.1}); command->driver by difference: {:.1} -> {:.1}",
+        "  tick->command received: {:.1} -> {:.1} ({:+.1})",
         theirs / 1e3,
         ours / 1e3,
         (ours - theirs) / 1e3,
-        (theirs - hops_sum(&local)) / 1e3,
-        (ours - hops_sum(&across)) / 1e3
     );
     for (hop, ns) in &across {
         let base = local

@@ -100,6 +100,22 @@ impl StageBreakdown {
         }
     }
 
+    /// Records one sample of the hop `from -> to`: for a hop no episode
+    /// file holds (the command's delivery to the driver, which only its
+    /// receipt stamps).
+    pub fn record_hop(&mut self, from: Stage, to: Stage, ns: u64) {
+        self.histogram(&format!("{}->{}", from.name(), to.name()))
+            .saturating_record(ns.max(1));
+    }
+
+    /// Adds `other`'s hops (after this one's, those both have merged).
+    pub fn merge(&mut self, other: &StageBreakdown) {
+        for (hop, h) in &other.hops {
+            // Both histograms share latency_histogram()'s bounds.
+            let _ = self.histogram(hop).add(h);
+        }
+    }
+
     fn histogram(&mut self, hop: &str) -> &mut Histogram<u64> {
         let i = match self.hops.iter().position(|(n, _)| n == hop) {
             Some(i) => i,
@@ -177,5 +193,31 @@ mod tests {
         stamps[Stage::Observation as usize] = 4_000;
         b.add_tick(&stamps);
         assert!(b.hops().is_empty());
+    }
+
+    #[test]
+    fn the_receipts_delivery_hop_follows_the_recorded_ones() {
+        let mut recorded = StageBreakdown::default();
+        let mut stamps = [0u64; Stage::COUNT];
+        stamps[Stage::Tick as usize] = 1_000;
+        stamps[Stage::Observation as usize] = 1_200;
+        recorded.add_tick(&stamps);
+        let mut receipts = StageBreakdown::default();
+        for ns in [40, 50, 60] {
+            receipts.record_hop(Stage::Command, Stage::CommandReceived, ns);
+        }
+        recorded.merge(&receipts);
+        let hops: Vec<(String, u64, u64)> = recorded
+            .percentiles()
+            .into_iter()
+            .map(|h| (h.hop, h.ns.count, h.ns.p50))
+            .collect();
+        assert_eq!(
+            hops,
+            [
+                ("tick->observation".to_owned(), 1, 200),
+                ("command->command_received".to_owned(), 3, 50),
+            ]
+        );
     }
 }

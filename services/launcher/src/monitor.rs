@@ -79,6 +79,10 @@ pub struct Monitor {
     /// Deadline misses reported by the clock(s).
     pub deadline_misses: RestartSum,
     latency: Histogram<u64>,
+    /// The command's delivery to the driver (ik-blend's send to the
+    /// driver's receipt), from every receipt: the one hop the episode files
+    /// cannot hold, and across two hosts a crossing.
+    pub delivery: crate::breakdown::StageBreakdown,
     /// Episodes ended (completed or aborted), in order.
     pub episodes: Vec<EpisodeEvent>,
     /// The episode started and not ended yet.
@@ -139,6 +143,7 @@ impl Monitor {
             deadline_misses: RestartSum::default(),
             // 1 ns .. 60 s at 3 significant digits; the bounds are constants.
             latency: crate::breakdown::latency_histogram(),
+            delivery: crate::breakdown::StageBreakdown::default(),
             episodes: Vec::new(),
             episode_in_progress: None,
             last_episode: None,
@@ -263,6 +268,12 @@ impl Monitor {
         self.sources.count(receipt.source);
         self.last_receipt_tick = self.last_receipt_tick.max(Some(receipt.tick));
         if let Some(at) = receipt.stamps.get(Stage::CommandReceived) {
+            if let Some(sent) = receipt.stamps.get(Stage::Command)
+                && at >= sent
+            {
+                self.delivery
+                    .record_hop(Stage::Command, Stage::CommandReceived, at - sent);
+            }
             if let Some(last) = self.last_command_ns {
                 self.max_command_gap_ns = self.max_command_gap_ns.max(at.saturating_sub(last));
             }

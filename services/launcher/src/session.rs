@@ -112,7 +112,8 @@ fn add_latency_breakdown(
         summary.episodes_written = b.episodes as u64;
         summary.rows_with_gaps = b.rows_with_gaps as u64;
     }
-    let breakdown = read.unwrap_or_default();
+    let mut breakdown = read.unwrap_or_default();
+    breakdown.merge(&monitor.delivery);
     summary.stage_breakdown = breakdown.percentiles();
     summary.stage_breakdown_episodes = breakdown.episodes;
     if monitor.latency_histogram().is_empty() {

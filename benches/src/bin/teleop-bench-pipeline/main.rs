@@ -41,15 +41,13 @@
 //! then each run's per-crossing figures. "Per crossing" is a hop of the
 //! recorded stage breakdown whose two stages are stamped on different
 //! hosts (with the driver on the robot's host: tick->observation, the tick
-//! crossing to the driver, and observation->operator_input, the
-//! observation crossing back; each hop also holds the work of the stage
-//! that stamps its end), its p50 and p99 over the recorded ticks, and what
-//! the run over the link adds to the same hop on one host ("added": link
-//! less reference, percentile for percentile). The command's crossing to
-//! the driver is not in the recorded stamps (they stop at ik-blend's
-//! sending): its p50 is estimated as tick->command p50 less the recorded
-//! hops' p50s (medians do not add exactly; no p99), and the whole loop,
-//! tick->command, is shown with its p50 and p99 added. The namespaces
+//! crossing to the driver, observation->operator_input, the observation
+//! crossing back, and command->command_received, the command crossing to
+//! the driver, from the driver's receipts; each hop also holds the work of
+//! the stage that stamps its end), its p50 and p99, and what the run over
+//! the link adds to the same hop on one host ("added": link less
+//! reference, percentile for percentile); the whole loop, tick->command,
+//! is shown with its p50 and p99 added. The namespaces
 //! share CLOCK_MONOTONIC, so the two hosts' stamps compare directly. The
 //! per-hop figures need an episode to complete (about 10 s at 20 Hz). The
 //! namespaces are removed and every process stopped on failure and on

@@ -317,12 +317,11 @@ fn print_two_hosts(runs: &[TwoHostsRun], seconds: f64) {
     println!(
         "\nper crossing: a hop of the recorded stage breakdown whose two stages are stamped on different hosts (the driver,\n\
          which stamps observation and command_received, on the robot's host; the clock, operator and ik-blend on the main\n\
-         host): tick->observation, the tick crossing to the driver, and observation->operator_input, the observation\n\
-         crossing back; each hop also holds the work of the stage that stamps its end. p50 and p99 over the recorded\n\
-         ticks in ms; added: this run less the one-host run of this bench, percentile for percentile. The command's\n\
-         crossing to the driver is not in the recorded stamps (they stop at ik-blend's sending): its p50 is tick->command\n\
-         p50 less the recorded hops' p50s (medians do not add exactly; no p99). The whole loop, tick->command, holds all\n\
-         three crossings. The namespaces share CLOCK_MONOTONIC, so the hosts' stamps compare."
+         host): tick->observation, the tick crossing to the driver, observation->operator_input, the observation\n\
+         crossing back, and command->command_received, the command crossing to the driver (from its receipts); each\n\
+         hop also holds the work of the stage that stamps its end. p50 and p99 in ms; added: this run less the one-host\n\
+         run of this bench, percentile for percentile. The whole loop, tick->command, holds all three crossings. The\n\
+         namespaces share CLOCK_MONOTONIC, so the hosts' stamps compare."
     );
     // The crossings, in loop order, as either run recorded them.
     let mut hops: Vec<String> = Vec::new();
@@ -354,12 +353,6 @@ fn print_two_hosts(runs: &[TwoHostsRun], seconds: f64) {
         (Some(v), Some(b)) => format!("{:+.3}", (v - b) / 1e6),
         _ => "-".to_owned(),
     };
-    // tick->command p50 less the recorded hops' p50s.
-    let by_difference = |s: &Value| -> Option<f64> {
-        let hops = s["stage_breakdown"].as_array().filter(|h| !h.is_empty())?;
-        let sum: f64 = hops.iter().filter_map(|h| h["ns"]["p50"].as_f64()).sum();
-        Some(s["tick_to_command_ns"]["p50"].as_f64()? - sum)
-    };
     for (i, run) in runs.iter().enumerate() {
         let s = &run.summary;
         // The reference's own row has nothing added.
@@ -371,6 +364,7 @@ fn print_two_hosts(runs: &[TwoHostsRun], seconds: f64) {
                 let label = match hop.as_str() {
                     "tick->observation" => format!("{hop} (the tick)"),
                     "observation->operator_input" => format!("{hop} (the observation)"),
+                    "command->command_received" => format!("{hop} (the command)"),
                     _ => hop.clone(),
                 };
                 let (b50, b99) = (
@@ -380,15 +374,6 @@ fn print_two_hosts(runs: &[TwoHostsRun], seconds: f64) {
                 (label, [p50, p99, base(b50), base(b99)])
             })
             .collect();
-        rows.push((
-            "command->driver (by difference, p50)".to_owned(),
-            [
-                by_difference(s),
-                None,
-                base(by_difference(&reference.summary)),
-                None,
-            ],
-        ));
         let loop_ns = |v: &Value, q: &str| v["tick_to_command_ns"][q].as_f64();
         rows.push((
             "tick->command (whole loop)".to_owned(),
