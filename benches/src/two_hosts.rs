@@ -167,29 +167,8 @@ pub fn check_can_create() -> Result<()> {
     Ok(())
 }
 
-/// `program` as found: a path as given when it has a directory, else the
-/// first on `PATH` or in cargo's bin directory (where `cargo install` puts
-/// it), as the launcher looks for its tunnel.
-pub fn find_program(program: &Path) -> Option<PathBuf> {
-    if program.components().count() > 1 {
-        return program.is_file().then(|| program.to_owned());
-    }
-    std::env::var_os("PATH")
-        .map(|p| std::env::split_paths(&p).collect::<Vec<_>>())
-        .unwrap_or_default()
-        .into_iter()
-        .chain(cargo_bin())
-        .map(|dir| dir.join(program))
-        .find(|candidate| candidate.is_file())
-}
-
-/// Cargo's bin directory: `$CARGO_HOME/bin`, else `~/.cargo/bin`.
-fn cargo_bin() -> Option<PathBuf> {
-    std::env::var_os("CARGO_HOME")
-        .map(PathBuf::from)
-        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cargo")))
-        .map(|d| d.join("bin"))
-}
+use teleop_runtime::programs::cargo_bin;
+pub use teleop_runtime::programs::find_program;
 
 /// teleop-link as `tests/run.sh` installs it, in cargo's bin directory.
 pub fn installed_link_program() -> Result<PathBuf> {

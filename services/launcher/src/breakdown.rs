@@ -1,6 +1,7 @@
 //! The per-stage latency breakdown of a run: every hop of the loop (tick ->
-//! observation -> operator input -> ... -> command received), from the
-//! stage stamps of the episodes the run recorded.
+//! observation -> operator input -> ... -> command), from the stage stamps
+//! of the episodes the run recorded, and the command's delivery to the
+//! driver from its receipts (the recorder never sees the receipt's stamp).
 
 use std::path::Path;
 
@@ -93,16 +94,15 @@ impl StageBreakdown {
             if let Some((from, at)) = last
                 && ns >= at
             {
-                self.histogram(&format!("{}->{}", from.name(), stage.name()))
-                    .saturating_record((ns - at).max(1));
+                self.record_hop(from, stage, ns - at);
             }
             last = Some((stage, ns));
         }
     }
 
-    /// Records one sample of the hop `from -> to`: for a hop no episode
-    /// file holds (the command's delivery to the driver, which only its
-    /// receipt stamps).
+    /// Records one sample of the hop `from -> to` (also for a hop no
+    /// episode file holds: the command's delivery to the driver, which only
+    /// its receipt stamps).
     pub fn record_hop(&mut self, from: Stage, to: Stage, ns: u64) {
         self.histogram(&format!("{}->{}", from.name(), to.name()))
             .saturating_record(ns.max(1));

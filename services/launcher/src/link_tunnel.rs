@@ -23,6 +23,7 @@ use anyhow::{Context, Result, bail};
 use shared_types::graph::{Role, ServiceId};
 use shared_types::services;
 use teleop_profile::{IOX2_TUNNEL_PROGRAM, LinkSide, Profile};
+use teleop_runtime::programs::find_program;
 
 use crate::children::{die_with_launcher, poll_child, stop_child};
 use crate::link_certs::{HostCertificates, common_name};
@@ -186,25 +187,6 @@ pub fn wake_listeners(profile: &Profile) -> Vec<String> {
 /// for a role here, so a stage woken finds its sample.
 pub fn notify_after_crossing(profile: &Profile) -> Vec<String> {
     crossing_events(elsewhere(profile), |r| profile.link.plays_here(r))
-}
-
-/// Finds `program`: a path as given, a bare name on `PATH` or in cargo's
-/// bin directory (where `cargo install` puts it).
-pub fn find_program(program: &Path) -> Option<PathBuf> {
-    if program.components().count() > 1 {
-        return program.is_file().then(|| program.to_owned());
-    }
-    let cargo_bin = std::env::var_os("CARGO_HOME")
-        .map(PathBuf::from)
-        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cargo")))
-        .map(|d| d.join("bin"));
-    std::env::var_os("PATH")
-        .map(|p| std::env::split_paths(&p).collect::<Vec<_>>())
-        .unwrap_or_default()
-        .into_iter()
-        .chain(cargo_bin)
-        .map(|dir| dir.join(program))
-        .find(|candidate| candidate.is_file())
 }
 
 impl LinkTunnel {

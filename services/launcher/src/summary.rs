@@ -47,8 +47,9 @@ pub struct RunSummary {
     pub deadline_misses: u64,
     /// Tick-to-command latency at the driver (ns).
     pub tick_to_command_ns: Percentiles,
-    /// Every hop of the loop (ns), from the stage stamps of the episodes
-    /// this run recorded; empty when it recorded none.
+    /// Every hop of the loop (ns): from the stage stamps of the episodes
+    /// this run recorded, then the command's delivery to the driver
+    /// (`command->command_received`) from every command receipt.
     pub stage_breakdown: Vec<HopLatency>,
     /// Episodes the breakdown was read from.
     pub stage_breakdown_episodes: usize,
@@ -233,7 +234,7 @@ impl RunSummary {
                 })
                 .collect();
             agent.push_str(&format!(
-                "\n  per hop (us p50/p99/p99.9, {} episodes): {}",
+                "\n  per hop (us p50/p99/p99.9; {} episodes, the last hop every receipt): {}",
                 self.stage_breakdown_episodes,
                 hops.join(", ")
             ));

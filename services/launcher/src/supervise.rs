@@ -82,8 +82,9 @@ pub struct SuperviseOptions {
 pub fn supervise(profile: &Profile, options: &SuperviseOptions) -> Result<Supervised> {
     let ctx = IpcContext::new(Process::Launcher.name(), &options.prefix)?;
     let ports = Ports::open(&ctx)?;
+    let bin_dir = bin_dir()?;
     announce(profile, options)?;
-    let mut run = Supervisor::start(profile, options)?;
+    let mut run = Supervisor::start(profile, options, bin_dir)?;
 
     let waitset = new_waitset().context("creating the launcher's WaitSet")?;
     let _episode_guard = waitset
@@ -136,7 +137,11 @@ struct Supervisor<'a> {
 impl<'a> Supervisor<'a> {
     /// Starts the link tunnel (first: it mirrors the other host's services
     /// as they come) and the group.
-    fn start(profile: &'a Profile, options: &'a SuperviseOptions) -> Result<Self> {
+    fn start(
+        profile: &'a Profile,
+        options: &'a SuperviseOptions,
+        bin_dir: PathBuf,
+    ) -> Result<Self> {
         let link = &profile.link;
         let roles_here = profile
             .group_options()
@@ -153,7 +158,7 @@ impl<'a> Supervisor<'a> {
             None
         };
         let spawn = SpawnContext {
-            bin_dir: bin_dir()?,
+            bin_dir,
             profile: options.effective.clone(),
             run_dir: options.run_dir.clone(),
             prefix: options.prefix.clone(),

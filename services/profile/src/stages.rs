@@ -62,19 +62,20 @@ pub fn ik_blend(p: &Profile) -> Result<IkBlendStage, StageSetupError> {
     )?)
 }
 
-/// How long ik-blend waits for the assist's reply before it falls back to
-/// the operator's action in a lockstep run. A lockstep loop has no period
-/// to keep, and the same seed must give the same episodes however loaded
-/// the machine is, so it waits for the reply: long enough for any
-/// scheduling delay, short enough that a dead assist costs one second.
-pub const LOCKSTEP_ASSIST_WAIT: std::time::Duration = std::time::Duration::from_secs(1);
-
-/// How long ik-blend waits for each assist reply: `agent.assist-deadline-ms`
-/// at a fixed rate, [`LOCKSTEP_ASSIST_WAIT`] in lockstep.
+/// How long ik-blend waits for each assist reply before it falls back to
+/// the operator's action: `agent.assist-deadline-ms` at a fixed rate. A
+/// lockstep loop has no period to keep, and the same seed must give the
+/// same episodes however loaded the machine is, so there it waits half the
+/// clock's `lockstep-timeout-ms` (the clock counts a tick without a receipt
+/// in that time as a miss; the other half leaves the command time to reach
+/// the driver), or the deadline when that is longer.
 pub fn assist_wait(p: &Profile) -> std::time::Duration {
+    let deadline = p.agent.assist_deadline();
     match p.clock.mode {
-        crate::ClockModeSetting::Lockstep => LOCKSTEP_ASSIST_WAIT,
-        crate::ClockModeSetting::FixedRate => p.agent.assist_deadline(),
+        crate::ClockModeSetting::Lockstep => {
+            deadline.max(std::time::Duration::from_millis(p.clock.lockstep_timeout_ms) / 2)
+        }
+        crate::ClockModeSetting::FixedRate => deadline,
     }
 }
 
@@ -126,14 +127,19 @@ mod tests {
 
     #[test]
     fn a_lockstep_run_waits_for_the_assist_whatever_its_fixed_rate_deadline() {
-        let text = |mode: &str| {
+        let text = |mode: &str, deadline_ms: u64| {
             format!(
-                "task = \"gripper-pick-place\"\n[clock]\nmode = \"{mode}\"\n[agent]\nassist-deadline-ms = 3\n"
+                "task = \"gripper-pick-place\"\n[clock]\nmode = \"{mode}\"\nlockstep-timeout-ms = 800\n\
+                 [agent]\nassist-deadline-ms = {deadline_ms}\n"
             )
         };
-        let fixed = Profile::from_toml_str(&text("fixed-rate")).expect("profile");
-        assert_eq!(assist_wait(&fixed), std::time::Duration::from_millis(3));
-        let lockstep = Profile::from_toml_str(&text("lockstep")).expect("profile");
-        assert_eq!(assist_wait(&lockstep), LOCKSTEP_ASSIST_WAIT);
+        let ms = std::time::Duration::from_millis;
+        let wait = |mode, deadline| {
+            assist_wait(&Profile::from_toml_str(&text(mode, deadline)).expect("profile"))
+        };
+        assert_eq!(wait("fixed-rate", 3), ms(3));
+        // Half the clock's patience, or a longer deadline asked for.
+        assert_eq!(wait("lockstep", 3), ms(400));
+        assert_eq!(wait("lockstep", 600), ms(600));
     }
 }

@@ -193,6 +193,10 @@ pub struct RoundReport {
     pub training_pairs: usize,
     /// Training wall time (s).
     pub train_s: f64,
+    /// The action the round's pairs taught (`command` in rounds written
+    /// before the option).
+    #[serde(default)]
+    pub label: String,
     /// The operator with the new model at the round's gamma, held-out seeds.
     pub assisted: CellResult,
     /// The new model alone, held-out seeds.
@@ -231,6 +235,28 @@ pub fn learn(args: &LearnArgs) -> Result<Vec<RoundReport>> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let mut reports = finished_rounds(&args.out)?;
+    // One lineage teaches one action: rounds retrained on another would
+    // mix them without a word.
+    if let Some(r) = reports.iter().find(|r| {
+        let label = if r.label.is_empty() {
+            "command"
+        } else {
+            &r.label
+        };
+        label != args.label.name()
+    }) {
+        bail!(
+            "round {} in {} was trained with --label {}, not {}: give another --out, or the same --label",
+            r.round,
+            args.out.display(),
+            if r.label.is_empty() {
+                "command"
+            } else {
+                &r.label
+            },
+            args.label.name()
+        );
+    }
     let rounds = 1 + args.gammas.len();
     if !reports.is_empty() {
         eprintln!(
@@ -344,6 +370,12 @@ fn run_round(
         profile.seed,
         args.epochs,
     );
+    if args.label != teleop_train::ActionLabel::Command && recipe.conditions_on_previous_command() {
+        bail!(
+            "--label {} below 15 Hz: the agent reads the previous command, which training would then take from the operator's actions, not the executed ones (not supported)",
+            args.label.name()
+        );
+    }
     let relabelled = args.label.apply(&mut successful);
     let data =
         TrainingData::new(&recipe, &successful, task).with_context(|| format!("round {round}"))?;
@@ -395,6 +427,7 @@ fn run_round(
         training_episodes: successful.len(),
         training_pairs: pairs.len(),
         train_s: trained.elapsed.as_secs_f64(),
+        label: args.label.name().to_owned(),
         assisted,
         autonomous,
         model,

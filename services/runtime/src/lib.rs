@@ -15,6 +15,7 @@
 
 pub mod ipc;
 pub mod logging;
+pub mod programs;
 pub mod realtime;
 pub mod timer;
 pub mod wakeup;

@@ -164,12 +164,6 @@ pub fn main(args: TrainArgs) -> Result<()> {
         }
     };
     let mut records = data.load_all().context("reading the episodes")?;
-    let relabelled = label.apply(&mut records);
-    if label != ActionLabel::Command {
-        eprintln!(
-            "teleop-train: labels: the operator's actions ({relabelled} rows differ from the executed command)"
-        );
-    }
     // Conditioning on the previous command is the default for the rate
     // the episodes were recorded at (all share one; the pairs check it).
     config.previous_action = previous_action.unwrap_or_else(|| {
@@ -193,6 +187,18 @@ pub fn main(args: TrainArgs) -> Result<()> {
         _ => Recipe::Diffusion(config.clone()),
     }
     .with_epochs(epochs);
+    if label != ActionLabel::Command && recipe.conditions_on_previous_command() {
+        bail!(
+            "--label {} with the previous command in the state: training would take it from the operator's actions, not the executed ones (not supported; --previous-action off)",
+            label.name()
+        );
+    }
+    let relabelled = label.apply(&mut records);
+    if label != ActionLabel::Command {
+        eprintln!(
+            "teleop-train: labels: the operator's actions ({relabelled} rows differ from the executed command)"
+        );
+    }
     let training =
         TrainingData::new(&recipe, &records, task).context("reading the training pairs")?;
     let epochs = recipe.epochs_for(training.pairs().len());

@@ -7,7 +7,10 @@
 
 use teleop_dataset::EpisodeRecord;
 
-/// The action a pair teaches.
+/// The action a pair teaches. With the previous command in the agent's
+/// state (below 15 Hz), training would take it from the relabelled actions
+/// too, so `teleop train` and `teleop learn` refuse [`Self::HumanAction`]
+/// there.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum ActionLabel {
     /// The command the robot executed (the default).

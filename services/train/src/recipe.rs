@@ -52,6 +52,13 @@ impl Recipe {
         }
     }
 
+    /// Whether the model reads the previous command in its state (the
+    /// diffusion agent below 15 Hz by default): its training then takes each
+    /// pair's previous action as that command.
+    pub fn conditions_on_previous_command(&self) -> bool {
+        matches!(self, Recipe::Diffusion(c) if c.previous_action)
+    }
+
     /// Its name in messages.
     pub fn name(&self) -> &'static str {
         match self {

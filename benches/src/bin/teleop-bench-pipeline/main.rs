@@ -575,7 +575,9 @@ fn run(cli: Cli) -> Result<()> {
             );
         }
     }
-    println!("\nper hop, from the stage stamps of the recorded episodes (us: p50 / p99 / p99.9):");
+    println!(
+        "\nper hop, from the stage stamps of the recorded episodes, the last from the driver's receipts (us: p50 / p99 / p99.9):"
+    );
     for (name, hops) in breakdowns {
         let us = |v: &Value| v.as_f64().unwrap_or(0.0) / 1e3;
         let line: Vec<String> = hops

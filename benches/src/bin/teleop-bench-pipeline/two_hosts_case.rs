@@ -224,7 +224,13 @@ fn over_the_link(
         robot.signal(libc::SIGTERM);
     })?;
     robot.signal(libc::SIGINT);
-    let robot_status = robot.wait(secs(60.0))?;
+    // A robot host slow to stop loses nothing measured: its guard stops it.
+    let robot_exit = robot.wait(secs(60.0));
+    let robot_ok = robot_exit.as_ref().is_ok_and(|s| s.success());
+    let robot_status = match robot_exit {
+        Ok(status) => status.to_string(),
+        Err(e) => format!("not in time ({e:#})"),
+    };
     if !main_status.success() {
         bail!(
             "the main host's run failed ({main_status}): {}; the robot's host: {}",
@@ -236,7 +242,7 @@ fn over_the_link(
     let robot_cpu = latest_summary(&robot_dir.join("runs"))
         .ok()
         .and_then(|s| s["services_cpu_percent"].as_f64());
-    if !robot_status.success() || robot_cpu.is_none() {
+    if !robot_ok || robot_cpu.is_none() {
         eprintln!(
             "note: the robot's host ended {robot_status}{}: {}",
             if robot_cpu.is_none() {
@@ -305,15 +311,15 @@ fn print_two_hosts(runs: &[TwoHostsRun], seconds: f64) {
     println!(
         "the main host's figures (its clock, its receipts of the driver's); cpu %: both hosts' services and links, in % of one core"
     );
-    for run in &runs[1..] {
+    let Some((reference, linked)) = runs.split_first() else {
+        return;
+    };
+    for run in linked {
         let ended = run.summary["ended"].as_str().unwrap_or("?");
         if ended != "completed (duration)" {
             println!("note: {} ended {ended:?}", run.name);
         }
     }
-    let Some((reference, _)) = runs.split_first() else {
-        return;
-    };
     println!(
         "\nper crossing: a hop of the recorded stage breakdown whose two stages are stamped on different hosts (the driver,\n\
          which stamps observation and command_received, on the robot's host; the clock, operator and ik-blend on the main\n\
@@ -339,7 +345,9 @@ fn print_two_hosts(runs: &[TwoHostsRun], seconds: f64) {
             }
         }
     }
-    if hops.is_empty() {
+    // The receipts' hop is there without an episode; the others need one.
+    let recorded = |r: &TwoHostsRun| r.summary["stage_breakdown_episodes"].as_u64().unwrap_or(0);
+    if runs.iter().any(|r| recorded(r) == 0) {
         println!(
             "no recorded episode: the per-hop figures need one to complete (about 10 s at 20 Hz; give --two-hosts more seconds)"
         );

@@ -54,6 +54,7 @@ pub(super) struct Ports {
 }
 
 impl Ports {
+    /// Opens every port of the launcher's role, as the graph declares them.
     pub(super) fn open(ctx: &IpcContext) -> Result<Self> {
         let me = Role::Launcher;
         Ok(Self {

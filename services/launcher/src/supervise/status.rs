@@ -61,6 +61,7 @@ pub(super) struct StatusLine {
 }
 
 impl StatusLine {
+    /// A status line for stderr (on a terminal unless `quiet`).
     pub(super) fn new(quiet: bool) -> Self {
         Self {
             tty: std::io::stderr().is_terminal() && !quiet,
@@ -79,6 +80,7 @@ impl StatusLine {
         due
     }
 
+    /// Shows `line`: in place on a terminal, else every two seconds.
     pub(super) fn show(&mut self, line: String) {
         if self.tty {
             eprint!("\r\x1b[2K{line}");
