@@ -446,7 +446,7 @@ fn run(cli: Cli) -> Result<()> {
         return Ok(());
     }
     println!(
-        "pipeline bench: clock, driver-sim, operator, ik-blend, recorder and launcher (+ assist at gamma 0.5 in the -ast case, else gamma 0)"
+        "pipeline bench: clock, driver-sim, operator, ik-blend, recorder and launcher (+ assist up to gamma 0.5, the default profile's adaptive gamma, in the -ast case, else gamma 0)"
     );
     println!(
         "{:<23} {:>7} {:>9} {:>10} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9} {:>6}",
