@@ -601,8 +601,20 @@ pub const GENEROUS_LOCKSTEP_TIMEOUT_MS: u64 = 30_000;
 /// its services (by their environment) and its launcher (by its
 /// `--prefix` argument).
 pub fn processes_of_run(prefix: &str) -> Vec<i32> {
-    let env = format!("{}={prefix}\0", teleop_runtime::ipc::PREFIX_ENV);
-    let arg = format!("\0--prefix\0{prefix}\0");
+    processes_with_prefix(prefix, "\0")
+}
+
+/// The pids of the processes of every run whose iceoryx2 prefix starts with
+/// `stem` (by their environment, or a launcher's `--prefix`).
+pub fn processes_under(stem: &str) -> Vec<i32> {
+    processes_with_prefix(stem, "")
+}
+
+/// The processes whose prefix is `prefix` followed by `end` (`"\0"`: that
+/// prefix exactly; `""`: any prefix starting with it).
+fn processes_with_prefix(prefix: &str, end: &str) -> Vec<i32> {
+    let env = format!("{}={prefix}{end}", teleop_runtime::ipc::PREFIX_ENV);
+    let arg = format!("\0--prefix\0{prefix}{end}");
     let Ok(dir) = std::fs::read_dir("/proc") else {
         return Vec::new();
     };

@@ -17,7 +17,7 @@ use std::time::Duration;
 
 use serde_json::Value;
 use teleop_benches::two_hosts::{self, Hosts};
-use teleop_integration_tests::{Run, Spawned, assert_success};
+use teleop_integration_tests::{Run, Spawned, assert_success, processes_under};
 use teleop_recorder::Dataset;
 
 const EPISODES: u64 = 3;
@@ -699,26 +699,6 @@ fn bench_row(stdout: &str, name: &str, first: impl Fn(&str) -> bool) -> Vec<Opti
     row.iter()
         .skip_while(|w| w.parse::<f64>().is_err() && **w != "-")
         .map(|w| w.parse().ok())
-        .collect()
-}
-
-/// The pids of the processes of every run whose iceoryx2 prefix starts with
-/// `stem` (by their environment, or a launcher's `--prefix`).
-fn processes_under(stem: &str) -> Vec<i32> {
-    let env = format!("{}={stem}", teleop_runtime::ipc::PREFIX_ENV);
-    let arg = format!("\0--prefix\0{stem}");
-    std::fs::read_dir("/proc")
-        .into_iter()
-        .flatten()
-        .filter_map(|e| {
-            let e = e.ok()?;
-            let pid: i32 = e.file_name().to_str()?.parse().ok()?;
-            let has = |file: &str, needle: &str| {
-                std::fs::read(e.path().join(file))
-                    .is_ok_and(|b| b.windows(needle.len()).any(|w| w == needle.as_bytes()))
-            };
-            (has("environ", &env) || has("cmdline", &arg)).then_some(pid)
-        })
         .collect()
 }
 

@@ -448,20 +448,7 @@ fn run(cli: Cli) -> Result<()> {
     println!(
         "pipeline bench: clock, driver-sim, operator, ik-blend, recorder and launcher (+ assist up to gamma 0.5, the default profile's adaptive gamma, in the -ast case, else gamma 0)"
     );
-    println!(
-        "{:<23} {:>7} {:>9} {:>10} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9} {:>6}",
-        "case",
-        "secs",
-        "ticks",
-        "ticks/s",
-        "misses",
-        "p50 ms",
-        "p99 ms",
-        "p99.9 ms",
-        "max ms",
-        "episodes",
-        "cpu %"
-    );
+    print_header(23);
     let mut breakdowns = Vec::new();
     let mut pages = Vec::new();
     // (case, spin, console, summary): for the comparisons with `off`.
@@ -512,22 +499,8 @@ fn run(cli: Cli) -> Result<()> {
         }
         breakdowns.push((name.clone(), s["stage_breakdown"].clone()));
         results.push((case.name, spin, console, s.clone()));
-        let l = &s["tick_to_command_ns"];
-        let ms = |v: &Value| v.as_f64().unwrap_or(0.0) / 1e6;
-        println!(
-            "{:<23} {:>7.1} {:>9} {:>10.0} {:>7} {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>9} {:>6.1}",
-            name,
-            s["duration_s"].as_f64().unwrap_or(0.0),
-            s["ticks"].as_u64().unwrap_or(0),
-            s["ticks_per_s"].as_f64().unwrap_or(0.0),
-            s["deadline_misses"].as_u64().unwrap_or(0),
-            ms(&l["p50"]),
-            ms(&l["p99"]),
-            ms(&l["p999"]),
-            ms(&l["max"]),
-            s["episodes"].as_array().map_or(0, Vec::len),
-            s["services_cpu_percent"].as_f64().unwrap_or(0.0),
-        );
+        let cpu = s["services_cpu_percent"].as_f64().unwrap_or(0.0);
+        print_row(23, &name, &s, cpu);
     }
     println!("cpu %: the services' CPU time over the run, in % of one core");
     println!(
@@ -604,4 +577,42 @@ fn run(cli: Cli) -> Result<()> {
     }
     let _ = std::fs::remove_dir_all(&scratch);
     Ok(())
+}
+
+/// The header of the cases' table, its first column `width` wide.
+fn print_header(width: usize) {
+    println!(
+        "{:<width$} {:>7} {:>9} {:>10} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9} {:>6}",
+        "case",
+        "secs",
+        "ticks",
+        "ticks/s",
+        "misses",
+        "p50 ms",
+        "p99 ms",
+        "p99.9 ms",
+        "max ms",
+        "episodes",
+        "cpu %"
+    );
+}
+
+/// One case's row from its run's `summary.json`, with `cpu_percent`.
+fn print_row(width: usize, name: &str, s: &Value, cpu_percent: f64) {
+    let l = &s["tick_to_command_ns"];
+    let ms = |v: &Value| v.as_f64().unwrap_or(0.0) / 1e6;
+    println!(
+        "{:<width$} {:>7.1} {:>9} {:>10.1} {:>7} {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>9} {:>6.1}",
+        name,
+        s["duration_s"].as_f64().unwrap_or(0.0),
+        s["ticks"].as_u64().unwrap_or(0),
+        s["ticks_per_s"].as_f64().unwrap_or(0.0),
+        s["deadline_misses"].as_u64().unwrap_or(0),
+        ms(&l["p50"]),
+        ms(&l["p99"]),
+        ms(&l["p999"]),
+        ms(&l["max"]),
+        s["episodes"].as_array().map_or(0, Vec::len),
+        cpu_percent,
+    );
 }

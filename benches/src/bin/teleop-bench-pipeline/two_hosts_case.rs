@@ -10,7 +10,7 @@ use serde_json::Value;
 use teleop_benches::guarded::{self, Guarded};
 use teleop_benches::two_hosts::{self, Hosts};
 
-use super::latest_summary;
+use super::{latest_summary, print_header, print_row};
 
 /// The two-host case's run: the two-host test's fixed-rate profile.
 const TWO_HOSTS_PROFILE: &str = "task = \"gripper-pick-place\"\nseed = 11\nepisodes = 0\n\
@@ -275,38 +275,9 @@ fn print_two_hosts(runs: &[TwoHostsRun], seconds: f64) {
          then the driver in one network namespace (the robot's host) and every other stage in another (the main host), \
          joined by a veth pair on this machine and the link program named"
     );
-    println!(
-        "{:<32} {:>7} {:>9} {:>10} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9} {:>6}",
-        "case",
-        "secs",
-        "ticks",
-        "ticks/s",
-        "misses",
-        "p50 ms",
-        "p99 ms",
-        "p99.9 ms",
-        "max ms",
-        "episodes",
-        "cpu %"
-    );
-    let ms = |v: &Value| v.as_f64().unwrap_or(0.0) / 1e6;
+    print_header(32);
     for run in runs {
-        let s = &run.summary;
-        let l = &s["tick_to_command_ns"];
-        println!(
-            "{:<32} {:>7.1} {:>9} {:>10.1} {:>7} {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>9} {:>6.1}",
-            run.name,
-            s["duration_s"].as_f64().unwrap_or(0.0),
-            s["ticks"].as_u64().unwrap_or(0),
-            s["ticks_per_s"].as_f64().unwrap_or(0.0),
-            s["deadline_misses"].as_u64().unwrap_or(0),
-            ms(&l["p50"]),
-            ms(&l["p99"]),
-            ms(&l["p999"]),
-            ms(&l["max"]),
-            s["episodes"].as_array().map_or(0, Vec::len),
-            run.cpu_percent,
-        );
+        print_row(32, &run.name, &run.summary, run.cpu_percent);
     }
     println!(
         "the main host's figures (its clock, its receipts of the driver's); cpu %: both hosts' services and links, in % of one core"
