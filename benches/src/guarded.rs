@@ -50,23 +50,7 @@ impl Guarded {
     /// Starts `command` (`what` names it in errors); it gets SIGTERM when
     /// the calling thread ends.
     pub fn start(command: &mut Command, what: &str) -> Result<Self> {
-        let parent = std::process::id() as libc::pid_t;
-        // SAFETY: the closure runs in the child between fork and exec and
-        // only calls prctl and getppid, which are async-signal-safe.
-        unsafe {
-            command.pre_exec(move || {
-                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
-                    return Err(std::io::Error::last_os_error());
-                }
-                // The parent may have died before the prctl: then no signal comes.
-                if libc::getppid() != parent {
-                    return Err(std::io::Error::other(
-                        "the bench died before its child started",
-                    ));
-                }
-                Ok(())
-            });
-        }
+        die_with_parent(command);
         let child = command
             .spawn()
             .with_context(|| format!("starting {what}"))?;
@@ -128,5 +112,28 @@ impl Drop for Guarded {
     fn drop(&mut self) {
         // A launcher gives each of its services 5 s.
         self.stop(Duration::from_secs(10));
+    }
+}
+
+/// Makes the process `command` starts get SIGTERM when the calling thread
+/// ends, however it ends (a panic, or the process killed); the start fails
+/// if the parent died before the child could ask for it.
+pub fn die_with_parent(command: &mut Command) -> &mut Command {
+    let parent = std::process::id() as libc::pid_t;
+    // SAFETY: the closure runs in the child between fork and exec and only
+    // calls prctl and getppid, which are async-signal-safe.
+    unsafe {
+        command.pre_exec(move || {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            // The parent may have died before the prctl: then no signal comes.
+            if libc::getppid() != parent {
+                return Err(std::io::Error::other(
+                    "the parent died before its child started",
+                ));
+            }
+            Ok(())
+        })
     }
 }

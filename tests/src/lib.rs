@@ -218,24 +218,7 @@ pub const STOP_GRACE: Duration = Duration::from_secs(20);
 /// killed): a launcher stops its group on SIGTERM, and its services die
 /// with it, so nothing a test started outlives the test.
 pub fn die_with_test(command: &mut Command) -> &mut Command {
-    use std::os::unix::process::CommandExt;
-    // SAFETY: the closure runs in the child between fork and exec and only
-    // calls prctl and getppid, which are async-signal-safe.
-    let parent = std::process::id() as libc::pid_t;
-    unsafe {
-        command.pre_exec(move || {
-            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
-                return Err(std::io::Error::last_os_error());
-            }
-            // The parent may have died before the prctl: then no signal comes.
-            if libc::getppid() != parent {
-                return Err(std::io::Error::other(
-                    "the test died before its child started",
-                ));
-            }
-            Ok(())
-        })
-    }
+    teleop_benches::guarded::die_with_parent(command)
 }
 
 /// A process a test started (a group's launcher, a Python or a browser
