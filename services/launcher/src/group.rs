@@ -25,6 +25,10 @@ use crate::monitor::Monitor;
 /// may be blocked in.
 const SWAP_GRACE: std::time::Duration = std::time::Duration::from_secs(5);
 
+/// How long each service gets to exit when a group is dropped without
+/// [`Group::stop_all`] (a supervision round that failed).
+const DROP_GRACE: std::time::Duration = std::time::Duration::from_secs(2);
+
 /// The arguments that start a replacement where the group is.
 fn resume_args(resume: &Resume) -> Vec<String> {
     vec!["--resume".to_owned(), resume.to_string()]
@@ -453,5 +457,14 @@ impl Group {
     /// The driver swaps so far.
     pub fn swaps(&self) -> &[SwapRecord] {
         &self.swaps
+    }
+}
+
+/// A group dropped on an error path stops its services in order, so they
+/// remove their iceoryx2 nodes themselves rather than die by the
+/// parent-death signal. A no-op after [`Group::stop_all`].
+impl Drop for Group {
+    fn drop(&mut self) {
+        self.stop_all(DROP_GRACE);
     }
 }

@@ -57,13 +57,15 @@ pub fn launch_profile(
         quiet,
         duration_limit: duration,
     };
-    let run = supervise(profile, &options)?;
+    // The run's resources go whether supervision ended or failed.
+    let run = supervise(profile, &options);
     let removed = rt_ipc::remove_run_resources(&prefix).unwrap_or_else(|e| {
         tracing::warn!(error = %e, "could not remove the run's iceoryx2 resources");
         0
     });
     tracing::info!(removed, "iceoryx2 resources of the run removed");
     let _ = std::fs::remove_file(crate::swap_lock::SwapLock::path(&prefix));
+    let run = run?;
     let mut summary = RunSummary::from_monitor(
         &run.monitor,
         run_dir.clone(),
