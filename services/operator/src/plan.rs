@@ -147,6 +147,22 @@ pub(crate) fn paced(
     from + way * done
 }
 
+/// Whether `wrist` is already on the way in from the waiting point `from`
+/// to the grasp point `to` (within `tolerance` of the segment between
+/// them): the agent brought the hand past the operator's waypoint, and an
+/// operator that sees it goes on from there instead of backing off to
+/// wait where it planned to.
+pub(crate) fn on_the_way_in(
+    from: Vector3<f64>,
+    to: Vector3<f64>,
+    wrist: Vector3<f64>,
+    tolerance: f64,
+) -> bool {
+    let way = to - from;
+    let along = ((wrist - from).dot(&way) / way.norm_squared().max(1e-12)).clamp(0.0, 1.0);
+    (from + way * along - wrist).norm() < tolerance
+}
+
 /// How far from its grasp point an operator that closes early closes (m).
 const EARLY_CLOSE_DISTANCE: f64 = 0.03;
 

@@ -18,7 +18,9 @@
 use nalgebra::{UnitQuaternion, Vector3};
 use shared_types::TaskId;
 
-use crate::plan::{Intent, PlanContext, SETTLE_TIME, TaskPlan, close_in, hand_moved, v3};
+use crate::plan::{
+    Intent, PlanContext, SETTLE_TIME, TaskPlan, close_in, hand_moved, on_the_way_in, v3,
+};
 use crate::view::SceneView;
 
 pub use teleop_kinematics::hand::hook_orientation;
@@ -198,8 +200,9 @@ impl HandDoorPlan {
         let tol = cx.params.tolerance;
         match self.phase {
             Phase::Reach => {
-                let goal = self.hook_point(s) - Vector3::new(0.0, 0.0, BELOW);
-                if (s.wrist - goal).norm() < tol {
+                let hook = self.hook_point(s);
+                let goal = hook - Vector3::new(0.0, 0.0, BELOW);
+                if on_the_way_in(goal, hook, s.wrist, tol) {
                     self.enter(Phase::RiseIn, s, cx);
                 }
                 goal
@@ -308,5 +311,66 @@ impl TaskPlan for HandDoorPlan {
 
     fn wrist_orientation(&self) -> Option<UnitQuaternion<f64>> {
         Some(self.orientation)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+    use crate::params::OperatorParams;
+    use crate::persona::Style;
+
+    const GRIP: [f32; 3] = [0.55, 0.05, 0.95];
+
+    /// The door shut, its handle level at [`GRIP`], the wrist at `wrist`.
+    fn door_with_wrist_at(wrist: [f64; 3]) -> SceneView {
+        let mut values = [0.0f32; 32];
+        values[15..18].copy_from_slice(&wrist.map(|v| v as f32));
+        values[18..21].copy_from_slice(&GRIP);
+        values[21..25].copy_from_slice(&[0.0, 0.0, 0.0, 1.0]);
+        values[25..28].copy_from_slice(&[0.6, -0.4, 0.0]);
+        values[28..32].copy_from_slice(&[0.0, 0.0, 0.0, 1.0]);
+        SceneView::new(
+            TaskId::HandArticulated,
+            values[15..18].try_into().unwrap(),
+            0.0,
+            &values,
+        )
+    }
+
+    /// The phase after one tick of a skilled operator that starts reaching
+    /// with the wrist at the hook point plus `from_hook`.
+    fn phase_after_reset_at(from_hook: [f64; 3]) -> &'static str {
+        let hook = Vector3::from(GRIP.map(f64::from)) + Vector3::from(HOOK_OFFSET);
+        let wrist = hook + Vector3::from(from_hook);
+        let view = door_with_wrist_at([wrist.x, wrist.y, wrist.z]);
+        let (params, style) = (OperatorParams::SKILLED, Style::default());
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut cx = PlanContext {
+            params: &params,
+            style: &style,
+            rng: &mut rng,
+            period: 0.05,
+        };
+        let mut plan = HandDoorPlan::default();
+        plan.reset(&view, &mut cx);
+        plan.intent(&view, &mut cx);
+        plan.phase()
+    }
+
+    #[test]
+    fn a_wrist_the_agent_brought_to_the_bar_rises_in_without_going_below_first() {
+        // At the hook, or between the wait below it and the hook.
+        assert_eq!(phase_after_reset_at([0.0, 0.0, 0.0]), "rise-in");
+        assert_eq!(phase_after_reset_at([0.0, 0.0, -0.03]), "rise-in");
+        // Below the bar as planned.
+        assert_eq!(phase_after_reset_at([0.0, 0.0, -BELOW]), "rise-in");
+        // Elsewhere, the reach goes on: beside the bar, over it, far below.
+        assert_eq!(phase_after_reset_at([0.0, 0.05, 0.0]), "reach");
+        assert_eq!(phase_after_reset_at([0.0, 0.0, 0.04]), "reach");
+        assert_eq!(phase_after_reset_at([0.0, 0.0, -0.15]), "reach");
     }
 }

@@ -21,7 +21,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 use shared_types::TaskId;
 
 use crate::hand_shape::HAND_MOTION_TIME;
-use crate::plan::{Intent, PlanContext, TaskPlan, close_in, hand_moved, paced, v3};
+use crate::plan::{Intent, PlanContext, TaskPlan, close_in, hand_moved, on_the_way_in, paced, v3};
 use crate::view::SceneView;
 
 pub use teleop_kinematics::hand::side_grasp_orientation;
@@ -186,8 +186,9 @@ impl HandHammerPlan {
         let tol = cx.params.tolerance;
         match self.phase {
             Phase::ReachBehind => {
-                let goal = self.grasp_point(s) - Vector3::new(APPROACH_BACK, 0.0, 0.0);
-                if (s.wrist - goal).norm() < tol {
+                let grasp = self.grasp_point(s);
+                let goal = grasp - Vector3::new(APPROACH_BACK, 0.0, 0.0);
+                if on_the_way_in(goal, grasp, s.wrist, tol) {
                     self.enter(Phase::Approach, s, cx);
                 }
                 goal

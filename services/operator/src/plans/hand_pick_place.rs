@@ -18,7 +18,7 @@
 use nalgebra::{UnitQuaternion, Vector3};
 use shared_types::TaskId;
 
-use crate::plan::{Intent, PlanContext, TaskPlan, close_in, hand_moved, paced, v3};
+use crate::plan::{Intent, PlanContext, TaskPlan, close_in, hand_moved, on_the_way_in, paced, v3};
 use crate::view::SceneView;
 
 /// The wrist relative to the can's centre when grasping (m).
@@ -173,8 +173,9 @@ impl HandPickPlacePlan {
         let standing = s.can.z > self.can_rest_z - FALLEN;
         match self.phase {
             Phase::ReachBehind => {
-                let goal = self.grasp_point(s.can) - Vector3::new(APPROACH_BACK, 0.0, 0.0);
-                if (s.wrist - goal).norm() < tol {
+                let grasp = self.grasp_point(s.can);
+                let goal = grasp - Vector3::new(APPROACH_BACK, 0.0, 0.0);
+                if on_the_way_in(goal, grasp, s.wrist, tol) {
                     self.enter(Phase::Approach, s, cx);
                 }
                 goal
