@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # What tests left on this machine: processes, shared-memory files in
 # /dev/shm and iceoryx2 discovery directories under /tmp/iceoryx2 of a
-# test's iceoryx2 prefix. Exits 1 and lists them when there are any.
+# test's iceoryx2 prefix, and the two-host tests' network namespaces. Exits 1 and lists them when there are any.
 #
 #   tests/leftovers.sh            list; exit 1 if anything is left
 #   tests/leftovers.sh --remove   also kill the orphaned processes (their
@@ -79,4 +79,19 @@ for path in /dev/shm/tl* /tmp/iceoryx2/tl*; do
         [ "$in_use" = 0 ] && rm -rf "$path"
     fi
 done
+
+# Network namespaces of the two-host tests and bench (tlh_m<pid>_<n>,
+# tlh_r<pid>_<n>); with --remove, those whose creating process is gone.
+if command -v ip >/dev/null 2>&1; then
+    for ns in $(ip netns list 2>/dev/null | awk '{print $1}'); do
+        [[ "$ns" =~ ^tlh_[mr]([0-9]+)_ ]] || continue
+        echo "network namespace $ns"
+        found=1
+        owner=${BASH_REMATCH[1]}
+        if [ "$remove" = 1 ] && ! kill -0 "$owner" 2>/dev/null; then
+            ip netns pids "$ns" 2>/dev/null | xargs -r kill -KILL 2>/dev/null
+            ip netns delete "$ns" 2>/dev/null
+        fi
+    done
+fi
 exit "$found"
