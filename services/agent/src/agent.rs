@@ -65,6 +65,11 @@ pub struct TrainingSummary {
     /// `None` in models from before it (adaptive gamma refuses them).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fit: Option<crate::fit::FitCalibration>,
+    /// Which action each pair taught, for pairs from recordings:
+    /// `command` (the executed one) or `human-action` (the operator's,
+    /// `teleop train --label`); `None` for synthetic pairs and older models.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
 }
 
 /// Everything about an agent besides its weights.

@@ -377,8 +377,9 @@ fn run_round(
         );
     }
     let relabelled = args.label.apply(&mut successful);
-    let data =
-        TrainingData::new(&recipe, &successful, task).with_context(|| format!("round {round}"))?;
+    let data = TrainingData::new(&recipe, &successful, task)
+        .with_context(|| format!("round {round}"))?
+        .labelled(args.label);
     let pairs = data.pairs();
     let model = dir.join("model.safetensors");
     eprintln!(

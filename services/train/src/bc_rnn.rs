@@ -80,6 +80,7 @@ impl SequencePairs {
         pairs.held_rows = checked.held_rows;
         pairs.rate_hz = checked.rate_hz;
         pairs.episode_seeds = checked.episode_seeds;
+        pairs.label = checked.label;
         let mut runs = Vec::new();
         for r in records {
             let mut start = pairs.len();

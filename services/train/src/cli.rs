@@ -199,8 +199,9 @@ pub fn main(args: TrainArgs) -> Result<()> {
             "teleop-train: labels: the operator's actions ({relabelled} rows differ from the executed command)"
         );
     }
-    let training =
-        TrainingData::new(&recipe, &records, task).context("reading the training pairs")?;
+    let training = TrainingData::new(&recipe, &records, task)
+        .context("reading the training pairs")?
+        .labelled(label);
     let epochs = recipe.epochs_for(training.pairs().len());
     let noise = match &recipe {
         Recipe::Diffusion(c) => format!(

@@ -98,6 +98,18 @@ impl TrainingData {
         })
     }
 
+    /// The same data, recorded as teaching `label` (the records were
+    /// relabelled with [`crate::ActionLabel::apply`] before): the model
+    /// file then says which action it learned.
+    pub fn labelled(mut self, label: crate::ActionLabel) -> Self {
+        let pairs = match &mut self {
+            Self::Pairs(p) => p,
+            Self::Sequences(s) => &mut s.pairs,
+        };
+        pairs.label = Some(label);
+        self
+    }
+
     /// Its pairs.
     pub fn pairs(&self) -> &TrainingPairs {
         match self {

@@ -180,6 +180,9 @@ pub struct TrainingPairs {
     pub rate_hz: Option<f64>,
     /// The seeds of the source episodes (recordings only).
     pub episode_seeds: Vec<u64>,
+    /// Which action each pair teaches, for pairs from recordings: the
+    /// executed command unless relabelled ([`crate::TrainingData::labelled`]).
+    pub label: Option<crate::ActionLabel>,
 }
 
 impl TrainingPairs {
@@ -197,6 +200,7 @@ impl TrainingPairs {
             held_rows: 0,
             rate_hz: None,
             episode_seeds: Vec::new(),
+            label: None,
         }
     }
 
@@ -262,6 +266,7 @@ impl TrainingPairs {
             rate_hz: self.rate_hz,
             episode_seeds: self.episode_seeds.clone(),
             fit: None,
+            label: self.label.map(|l| l.name().to_owned()),
         }
     }
 
@@ -403,6 +408,7 @@ impl TrainingPairs {
                 pairs.successes += 1;
             }
         }
+        pairs.label = Some(crate::ActionLabel::Command);
         Ok(pairs)
     }
 

@@ -6,7 +6,9 @@ use shared_types::TaskId;
 use teleop_agent::{AgentError, load, load_any, save};
 use teleop_dataset::Row;
 use teleop_dataset::{Dataset, EpisodeMeta, EpisodeRecord, write_episode};
-use teleop_train::{TrainConfig, TrainingPairs, train};
+use teleop_train::{
+    ActionLabel, Recipe, TrainConfig, TrainingData, TrainingPairs, train, train_and_save,
+};
 
 fn record(task: TaskId, episode: u64, outcome: &str, rows: usize) -> EpisodeRecord {
     let spec = task.spec();
@@ -104,6 +106,25 @@ fn model_file_round_trip() {
     let b = loaded.shared(state, human, 0.5, &mut ChaCha8Rng::seed_from_u64(4));
     assert!(a.is_some());
     assert_eq!(a, b);
+}
+
+#[test]
+fn a_model_file_says_which_action_its_pairs_taught() {
+    let task = TaskId::GripperArticulated;
+    let records = [record(task, 0, "succeeded", 100)];
+    let recipe = Recipe::Diffusion(quick_config());
+    let label_of = |data: TrainingData| {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("agent.safetensors");
+        train_and_save(&recipe, &data, &path, |_, _, _| {}).unwrap();
+        load(&path, task).unwrap().meta().training.label.clone()
+    };
+    let executed = TrainingData::new(&recipe, &records, task).unwrap();
+    assert_eq!(label_of(executed).as_deref(), Some("command"));
+    let relabelled = TrainingData::new(&recipe, &records, task)
+        .unwrap()
+        .labelled(ActionLabel::HumanAction);
+    assert_eq!(label_of(relabelled).as_deref(), Some("human-action"));
 }
 
 #[test]
