@@ -78,16 +78,25 @@ try {
   await until("ticking again", (s) => !s.paused && s.tick > held2);
 
   // Skip: the next episode, with its own seed; reset: that episode again,
-  // from the same seed, under the next number.
-  const before_skip = await until("an episode with a seed", (s) => s.seed !== null);
-  await page.click("#skip");
-  const skipped = await until("the next episode", (s) => s.episode > before_skip.episode
-    && s.lastOutcome === "aborted on request" && s.seed !== before_skip.seed);
+  // from the same seed, under the next number. A request that lands on the
+  // tick an episode ends by itself is dropped (that episode ended as it
+  // would have): then the button is pressed again, as a person would.
+  const onRequest = async (button, what, done) => {
+    for (let attempt = 1; ; attempt += 1) {
+      const before = await until("an episode with a seed", (s) => s.seed !== null);
+      await page.click(button);
+      const next = await until(what, (s) => s.episode > before.episode);
+      if (next.lastOutcome === "aborted on request") return [before, next, attempt];
+      if (attempt === 3) fail(`${what}: ${button} pressed ${attempt} times, each episode ended as ${next.lastOutcome}`);
+    }
+  };
+  const [before_skip, skipped, skip_presses] = await onRequest("#skip", "the next episode");
+  if (skipped.seed === before_skip.seed) fail(`the skipped-to episode has the skipped one's seed ${skipped.seed}`);
   await page.waitForTimeout(500);
-  await page.click("#reset");
-  const reset = await until("the episode again", (s) => s.episode > skipped.episode);
-  if (reset.seed !== skipped.seed) fail(`the reset episode has seed ${reset.seed}, not ${skipped.seed}`);
+  const [before_reset, reset, reset_presses] = await onRequest("#reset", "the episode again");
+  if (reset.seed !== before_reset.seed) fail(`the reset episode has seed ${reset.seed}, not ${before_reset.seed}`);
   result.episodes_seen = [before_skip.episode, skipped.episode, reset.episode];
+  result.presses = [skip_presses, reset_presses];
 
   // Hostile messages on a socket of the page's own: dropped and counted,
   // and gamma stays.

@@ -414,6 +414,15 @@ impl<R: Robot> EpisodeRunner<R> {
             out.held = period.held;
             out.rejected = period.rejected;
             let requested = self.requested.take();
+            if let Some(request) = requested
+                && period.status != StepStatus::Running
+            {
+                tracing::info!(
+                    ?request,
+                    episode = self.episode,
+                    "the episode ended by itself at the tick asked for; the request is dropped"
+                );
+            }
             let end = match period.status {
                 StepStatus::Running if requested.is_some() => Some(EpisodeEventKind::Aborted),
                 StepStatus::Running => None,
