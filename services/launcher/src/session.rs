@@ -59,10 +59,7 @@ pub fn launch_profile(
     };
     // The run's resources go whether supervision ended or failed.
     let run = supervise(profile, &options);
-    let removed = rt_ipc::remove_run_resources(&prefix).unwrap_or_else(|e| {
-        tracing::warn!(error = %e, "could not remove the run's iceoryx2 resources");
-        0
-    });
+    let removed = remove_resources_once_nodes_close(&prefix);
     tracing::info!(removed, "iceoryx2 resources of the run removed");
     let _ = std::fs::remove_file(crate::swap_lock::SwapLock::path(&prefix));
     let run = run?;
@@ -87,6 +84,31 @@ pub fn launch_profile(
     add_latency_breakdown(&mut summary, &run.monitor, profile, &dir);
     dir.write_summary(&summary)?;
     Ok(summary)
+}
+
+/// How long the run's resources wait for its last nodes to close: a
+/// service stopped a moment ago may still be closing its node.
+const NODES_CLOSE_WITHIN: Duration = Duration::from_secs(3);
+
+/// Removes the run's iceoryx2 resources once no node of `prefix` is alive
+/// (waiting up to [`NODES_CLOSE_WITHIN`]); the paths removed. What cannot
+/// be removed is logged, by name, and left.
+fn remove_resources_once_nodes_close(prefix: &str) -> usize {
+    let start = std::time::Instant::now();
+    loop {
+        match rt_ipc::remove_run_resources(prefix) {
+            Ok(removed) => return removed,
+            Err(e) if start.elapsed() >= NODES_CLOSE_WITHIN => {
+                tracing::warn!(
+                    error = %e,
+                    left = ?rt_ipc::shared_memory_files(prefix),
+                    "could not remove the run's iceoryx2 resources"
+                );
+                return 0;
+            }
+            Err(_) => std::thread::sleep(Duration::from_millis(100)),
+        }
+    }
 }
 
 /// The per-hop breakdown from the episodes this run recorded, and the
