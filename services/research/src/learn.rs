@@ -6,8 +6,8 @@
 //! 0.25, 0.5, 0.75 by default) proposes the rung above the current gamma
 //! (a rung held back is proposed again), checks on a short in-process
 //! validation run that the operator with the current model at that gamma
-//! succeeds at least as often as at the current gamma (else it holds gamma
-//! back, and says so), collects the round's episodes through the process
+//! succeeds about as often as at the current gamma and as alone (else it
+//! holds gamma back, and says so), collects the round's episodes through the process
 //! group with the current model at the chosen gamma, and retrains on the
 //! successful episodes of every round so far (from scratch: the
 //! normalisation is refitted to all the data). After each round the new
@@ -483,34 +483,84 @@ fn choose_gamma(
         profile: p,
         policy: Some((policy, last.model.clone())),
         operators: vec![OperatorSpec::of_settings(&profile.operator)?],
-        gammas: vec![current, proposed],
+        // Alone as well as at the current gamma: see `Validation::holds_back`.
+        gammas: if current > 0.0 {
+            vec![0.0, current, proposed]
+        } else {
+            vec![0.0, proposed]
+        },
         autonomous: false,
         episodes: args.validation_episodes,
         seed: VALIDATION_SEED,
         allow_unrecorded_seeds: false,
     };
     let cells = eval::run(&spec, |_, _, _| {}, |_| {})?;
-    let (now, next) = (&cells[0], &cells[1]);
+    let count = |gamma: f32| {
+        cells
+            .iter()
+            .find(|c| c.gamma == gamma)
+            .map(|c| c.successes)
+            .with_context(|| format!("the validation gave no cell at gamma {gamma:.2}"))
+    };
+    let validation = Validation {
+        alone: count(0.0)?,
+        current: count(current)?,
+        proposed: count(proposed)?,
+        episodes: args.validation_episodes,
+    };
     eprintln!(
-        "teleop learn: validation: {}/{} at gamma {current:.2}, {}/{} at gamma {proposed:.2}",
-        now.successes, now.episodes, next.successes, next.episodes
+        "teleop learn: validation: {}/{n} alone, {}/{n} at gamma {current:.2}, {}/{n} at gamma {proposed:.2}",
+        validation.alone,
+        validation.current,
+        validation.proposed,
+        n = validation.episodes
     );
-    let margin = noise_margin(
-        now.successes,
-        next.successes,
-        args.validation_episodes,
-        args.validation_z,
-    );
-    if next.successes + margin < now.successes {
-        return Ok((
-            current,
-            Some(format!(
-                "at gamma {proposed:.2} the operator succeeded {}/{} validation episodes against {}/{} at gamma {current:.2} (a drop of more than {margin}, the noise margin at z {})",
-                next.successes, next.episodes, now.successes, now.episodes, args.validation_z
-            )),
-        ));
+    Ok(
+        match validation.holds_back(current, proposed, args.validation_z) {
+            Some(why) => (current, Some(why)),
+            None => (proposed, None),
+        },
+    )
+}
+
+/// The operator's successes on the validation seeds, out of `episodes` a
+/// cell: alone (gamma 0), at the current gamma and at the proposed one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Validation {
+    /// Successes with gamma 0: the operator alone.
+    pub alone: u64,
+    /// Successes at the current gamma.
+    pub current: u64,
+    /// Successes at the proposed gamma.
+    pub proposed: u64,
+    /// Episodes per cell.
+    pub episodes: u64,
+}
+
+impl Validation {
+    /// Why the proposed gamma is held back, if it is: the operator does
+    /// worse there, beyond the noise margin at `z`, than at the current
+    /// gamma, or than alone. The second comparison stops a ratchet: each
+    /// rung's drop within the noise of the rung below would otherwise add
+    /// up, rung by rung, to a loss no single step shows.
+    pub fn holds_back(&self, current: f32, proposed: f32, z: f64) -> Option<String> {
+        let n = self.episodes;
+        let worse = |base: u64| {
+            let margin = noise_margin(base, self.proposed, n, z);
+            (self.proposed + margin < base).then_some(margin)
+        };
+        let (base, margin, than) = if let Some(m) = worse(self.current) {
+            (self.current, m, format!("at gamma {current:.2}"))
+        } else if let Some(m) = worse(self.alone) {
+            (self.alone, m, "alone (gamma 0)".to_owned())
+        } else {
+            return None;
+        };
+        Some(format!(
+            "at gamma {proposed:.2} the operator succeeded {}/{n} validation episodes against {base}/{n} {than} (a drop of more than {margin}, the noise margin at z {z})",
+            self.proposed
+        ))
     }
-    Ok((proposed, None))
 }
 
 /// `learn.json`, `learn.md` and the learning curve `learning.png` over
@@ -608,6 +658,32 @@ mod tests {
         // More episodes, a narrower margin as a share of them.
         assert!(noise_margin(90, 80, 100, DEFAULT_VALIDATION_Z) < 10);
         assert_eq!(noise_margin(0, 0, 0, DEFAULT_VALIDATION_Z), 0);
+    }
+
+    #[test]
+    fn a_gamma_is_held_back_by_a_drop_from_the_rung_below_or_from_the_operator_alone() {
+        let z = DEFAULT_VALIDATION_Z;
+        let v = |alone, current, proposed| Validation {
+            alone,
+            current,
+            proposed,
+            episodes: 10,
+        };
+        // Within the noise of both: taken.
+        assert_eq!(v(10, 10, 9).holds_back(0.25, 0.5, z), None);
+        assert_eq!(v(10, 9, 8).holds_back(0.25, 0.5, z), None);
+        // A drop beyond the noise from the rung below.
+        let why = v(10, 10, 6).holds_back(0.25, 0.5, z).expect("held");
+        assert!(
+            why.contains("6/10") && why.contains("10/10 at gamma 0.25"),
+            "{why}"
+        );
+        // Small steps that add up: each within the noise of the rung below,
+        // but beyond it from the operator alone.
+        let why = v(10, 8, 7).holds_back(0.5, 0.75, z).expect("held");
+        assert!(why.contains("7/10") && why.contains("10/10 alone"), "{why}");
+        // A gain is never held back, whatever the operator alone did.
+        assert_eq!(v(2, 5, 6).holds_back(0.25, 0.5, z), None);
     }
 
     #[test]
