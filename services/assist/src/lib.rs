@@ -20,7 +20,6 @@ use teleop_agent::{
 };
 
 mod settings;
-mod yielding;
 
 pub use settings::{AgentSettings, GammaMode, SamplerSetting, SharedControl};
 pub use teleop_agent::Policy;
@@ -91,7 +90,6 @@ pub struct AssistStage {
     mode: AssistMode,
     counters: AssistCounters,
     adaptive: Option<Adaptive>,
-    yielding: Option<yielding::Yield>,
 }
 
 /// Adaptive gamma's thresholds for the stage's agent ([`teleop_agent::fit`]).
@@ -145,7 +143,6 @@ impl AssistStage {
             mode,
             counters: AssistCounters::default(),
             adaptive: None,
-            yielding: None,
         }
     }
 
@@ -154,28 +151,12 @@ impl AssistStage {
     /// training pairs fit it.
     pub fn configure(&mut self, settings: &AgentSettings) -> Result<()> {
         self.adaptive = None;
-        self.yielding = None;
         let Engine::Diffusion { agent, .. } = &mut self.engine else {
             if settings.gamma_mode == GammaMode::Adaptive {
                 anyhow::bail!("adaptive gamma needs the diffusion agent, not a BC policy");
             }
-            if settings.yield_ticks > 0 {
-                anyhow::bail!("agent.yield-ticks needs the diffusion agent, not a BC policy");
-            }
             return Ok(());
         };
-        if settings.yield_ticks > 0 {
-            let task = TaskId::parse(&agent.meta().task)
-                .map_err(|e| anyhow::anyhow!("agent.yield-ticks: {e}"))?;
-            self.yielding = Some(
-                yielding::Yield::for_task(task, settings.yield_ticks).with_context(|| {
-                    format!(
-                        "agent.yield-ticks needs a task that moves a wrist (a hand task), not {}",
-                        agent.meta().task
-                    )
-                })?,
-            );
-        }
         agent.set_sampler(settings.sampler());
         agent.set_human_clip(settings.human_clip);
         if settings.gamma_mode == GammaMode::Adaptive {
@@ -261,11 +242,7 @@ impl AssistStage {
                                 .map(|d| adaptive_gamma(gamma, d, a.low, a.span))
                         });
                         let spent = u32::from(fit.is_some());
-                        let yielded = self
-                            .yielding
-                            .as_mut()
-                            .map_or(1.0, |y| y.factor(request.episode));
-                        used_gamma = fit.unwrap_or(gamma) * yielded;
+                        used_gamma = fit.unwrap_or(gamma);
                         if used_gamma <= 0.0 && fit.is_some() {
                             // Left alone: the operator's action as it is.
                             self.out.copy_from_slice(human);
@@ -326,9 +303,6 @@ impl AssistStage {
             }
         };
         let ok = sampled && self.out.iter().all(|v| v.is_finite());
-        if ok && let Some(y) = &mut self.yielding {
-            y.observe(request.human_action(), &self.out);
-        }
         let mut reply = AssistReply {
             tick: request.tick,
             episode: request.episode,
@@ -495,64 +469,6 @@ mod tests {
         let mut bad = [0.0f32; 8];
         bad[3] = f32::NAN;
         assert_eq!(with(Some(&bad)).status, STATUS_REJECTED);
-    }
-
-    #[test]
-    fn the_yield_is_for_a_hand_agent_and_lowers_gamma_while_the_wrists_disagree() {
-        let on = AgentSettings {
-            yield_ticks: 5,
-            ..AgentSettings::default()
-        };
-        let err = AssistStage::new(tiny_agent(), 1)
-            .configure(&on)
-            .expect_err("an arm has no wrist");
-        assert!(err.to_string().contains("hand task"), "{err}");
-
-        // Demonstrations that always move the wrist one way.
-        let spec = TaskId::HandArticulated.spec();
-        let (sd, ad) = (spec.observation_dim, spec.action_dim);
-        let mut rng = ChaCha8Rng::seed_from_u64(5);
-        let mut pairs = TrainingPairs::new(spec.name, sd, ad);
-        for _ in 0..256 {
-            let s: Vec<f32> = (0..sd).map(|_| rng.sample(StandardNormal)).collect();
-            let mut a: Vec<f32> = (0..ad).map(|_| rng.random_range(-0.5..0.5)).collect();
-            a[22..25].copy_from_slice(&[0.4, 0.4, 0.4]);
-            pairs.push(&s, &a).expect("pair");
-        }
-        pairs.episodes = 1;
-        pairs.successes = 1;
-        let config = TrainConfig {
-            epochs: 40,
-            min_steps: 0,
-            batch_size: 64,
-            hidden: 32,
-            steps: 10,
-            seed: 1,
-            ..TrainConfig::default()
-        };
-        let agent = train(&pairs, &config, |_, _, _| {}).expect("train").agent;
-        let mut stage = AssistStage::new(agent, 1);
-        stage.configure(&on).expect("a hand agent yields");
-        let state = vec![0.0; sd];
-        // The operator moves the wrist the other way: the shared actions
-        // pull it back, against the operator.
-        let mut human = vec![0.0; ad];
-        human[22..25].copy_from_slice(&[-0.4, -0.4, -0.4]);
-        let gammas: Vec<f32> = (0..20)
-            .map(|tick| {
-                let mut r = AssistRequest {
-                    tick,
-                    episode: 1,
-                    gamma: 0.5,
-                    deadline_ns: u64::MAX,
-                    ..AssistRequest::default()
-                };
-                r.set(&state, &human);
-                stage.reply(&r, 0).expect("in time").gamma
-            })
-            .collect();
-        assert_eq!(gammas[0], 0.5, "nothing seen at the episode's start");
-        assert!(gammas.iter().any(|g| *g < 0.25), "{gammas:?}");
     }
 
     fn request(tick: u64, gamma: f32) -> AssistRequest {

@@ -95,11 +95,6 @@ pub struct AgentSettings {
     /// Adaptive gamma: the fit distance, as a multiple (> 1) of that
     /// percentile's, at which the agent assists at the full ceiling.
     pub adaptive_span: f32,
-    /// The agent yields to an operator who keeps pushing the wrist against
-    /// the shared action: gamma is scaled by `(1 + cos)` while the two
-    /// wrist motions, each averaged over about this many ticks, point
-    /// apart (`cos < 0`). 0: off (the default). Hand tasks only.
-    pub yield_ticks: u32,
 }
 
 impl Default for AgentSettings {
@@ -116,7 +111,6 @@ impl Default for AgentSettings {
             gamma_mode: GammaMode::Fixed,
             adaptive_percentile: 75.0,
             adaptive_span: 2.0,
-            yield_ticks: 0,
         }
     }
 }
@@ -179,12 +173,6 @@ impl AgentSettings {
             return Err(InvalidSetting::new(
                 "agent.adaptive-span",
                 format!("{span} is outside (1, 1000]"),
-            ));
-        }
-        if self.yield_ticks > 10_000 {
-            return Err(InvalidSetting::new(
-                "agent.yield-ticks",
-                format!("{} is outside [0, 10000]", self.yield_ticks),
             ));
         }
         if self.gamma_mode == GammaMode::Adaptive && self.mode != SharedControl::Diffusion {
