@@ -508,12 +508,15 @@ fn choose_gamma(
         proposed: count(proposed)?,
         episodes: args.validation_episodes,
     };
+    let n = validation.episodes;
+    let at_current = if current > 0.0 {
+        format!(", {}/{n} at gamma {current:.2}", validation.current)
+    } else {
+        String::new()
+    };
     eprintln!(
-        "teleop learn: validation: {}/{n} alone, {}/{n} at gamma {current:.2}, {}/{n} at gamma {proposed:.2}",
-        validation.alone,
-        validation.current,
-        validation.proposed,
-        n = validation.episodes
+        "teleop learn: validation: {}/{n} alone{at_current}, {}/{n} at gamma {proposed:.2}",
+        validation.alone, validation.proposed
     );
     Ok(
         match validation.holds_back(current, proposed, args.validation_z) {
