@@ -80,23 +80,27 @@ try {
   // Skip: the next episode, with its own seed; reset: that episode again,
   // from the same seed, under the next number. A request that lands on the
   // tick an episode ends by itself is dropped (that episode ended as it
-  // would have): then the button is pressed again, as a person would.
-  const onRequest = async (button, what, done) => {
+  // would have): then the button is pressed again, as a person would. One
+  // that lands just after ends the episode that had just begun: that is
+  // the one it ended. Returns the episode ended and the one after it.
+  const onRequest = async (button, what) => {
     for (let attempt = 1; ; attempt += 1) {
       const before = await until("an episode with a seed", (s) => s.seed !== null);
       await page.click(button);
       const next = await until(what, (s) => s.episode > before.episode);
-      if (next.lastOutcome === "aborted on request") return [before, next, attempt];
+      if (next.lastOutcome === "aborted on request") return [before, next];
+      await page.waitForTimeout(1000);
+      const late = await stats();
+      if (late.episode > next.episode && late.lastOutcome === "aborted on request") return [next, late];
       if (attempt === 3) fail(`${what}: ${button} pressed ${attempt} times, each episode ended as ${next.lastOutcome}`);
     }
   };
-  const [before_skip, skipped, skip_presses] = await onRequest("#skip", "the next episode");
+  const [before_skip, skipped] = await onRequest("#skip", "the next episode");
   if (skipped.seed === before_skip.seed) fail(`the skipped-to episode has the skipped one's seed ${skipped.seed}`);
   await page.waitForTimeout(500);
-  const [before_reset, reset, reset_presses] = await onRequest("#reset", "the episode again");
+  const [before_reset, reset] = await onRequest("#reset", "the episode again");
   if (reset.seed !== before_reset.seed) fail(`the reset episode has seed ${reset.seed}, not ${before_reset.seed}`);
   result.episodes_seen = [before_skip.episode, skipped.episode, reset.episode];
-  result.presses = [skip_presses, reset_presses];
 
   // Hostile messages on a socket of the page's own: dropped and counted,
   // and gamma stays.

@@ -148,6 +148,10 @@ impl<R: Robot> EpisodeRunner<R> {
     /// at that tick ends as it would have, and the request is dropped.
     pub fn request(&mut self, request: EpisodeRequest) -> bool {
         if !self.active || self.done {
+            tracing::info!(
+                ?request,
+                "no episode running to end; the request is dropped"
+            );
             return false;
         }
         self.requested = Some(request);

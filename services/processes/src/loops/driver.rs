@@ -8,8 +8,8 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use shared_types::graph::Role;
 use shared_types::{
-    Command, CommandReceipt, EpisodeEvent, EpisodeEventKind, Observation, RunAction, RunControl,
-    ScenePoses, SceneShapes, Stage, Tick, monotonic_ns,
+    Command, CommandReceipt, EpisodeEvent, EpisodeEventKind, Observation, RunControl, ScenePoses,
+    SceneShapes, Stage, Tick, monotonic_ns,
 };
 use teleop_runtime::ipc::{IpcContext, new_waitset};
 use teleop_runtime::{Resume, Throttle, warn_throttled};
@@ -79,18 +79,10 @@ pub fn run<R: Robot>(
         commands.drain_events();
         ticks.drain_events();
         run_controls.drain_events();
-        run_controls.for_each(|c| match stage.on_run_control(c) {
-            Some(request) => {
-                tracing::info!(?request, "the episode ends at the next tick, on request")
+        run_controls.for_each(|c| {
+            if let Some(request) = stage.on_run_control(c) {
+                tracing::info!(?request, "the episode ends at the next tick, on request");
             }
-            None if matches!(
-                c.action(),
-                Some(RunAction::ResetEpisode | RunAction::SkipEpisode)
-            ) =>
-            {
-                tracing::info!(action = c.action, "no episode running to end; dropped")
-            }
-            None => {}
         })?;
 
         let mut arrived = Vec::new();
