@@ -504,7 +504,10 @@ fn a_fixed_rate_group_over_the_link_keeps_its_deadlines() {
     let misses = linked["deadline_misses"].as_u64().unwrap_or(u64::MAX);
     assert!(ticks > 0 && misses * 100 <= ticks, "{linked}");
     teleop_integration_tests::assert_no_stall(&linked, 20.0);
-    assert_eq!(linked["rejected_commands"], 0, "{linked}");
+    // A command that crossed too late for its tick (the miss above) is
+    // rejected as stale by the driver; none is rejected otherwise.
+    let rejected = linked["rejected_commands"].as_u64().unwrap_or(u64::MAX);
+    assert!(rejected <= misses, "{linked}");
     main.assert_clean(&linked);
 }
 
