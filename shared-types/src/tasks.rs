@@ -160,6 +160,9 @@ pub struct TaskSpec {
     /// centimetre a grasp or an aim needs. Empty where the observation is
     /// relative already (the gripper tasks).
     pub relative_positions: &'static [(&'static str, &'static str)],
+    /// The diffusion agent's training epochs where the task was measured
+    /// to need other than the trainer's default (None: that default).
+    pub diffusion_epochs: Option<usize>,
 }
 
 impl TaskSpec {
@@ -319,6 +322,7 @@ pub const CATALOG: [TaskSpec; 6] = [
             "retreat",
         ],
         relative_positions: &[],
+        diffusion_epochs: None,
     },
     TaskSpec {
         id: TaskId::HandArticulated,
@@ -334,6 +338,7 @@ pub const CATALOG: [TaskSpec; 6] = [
             "reach", "rise-in", "close", "turn", "pull", "release", "retreat",
         ],
         relative_positions: &[],
+        diffusion_epochs: None,
     },
     TaskSpec {
         id: TaskId::HandToolUse,
@@ -359,6 +364,9 @@ pub const CATALOG: [TaskSpec; 6] = [
             ("hammer_position", "wrist_position"),
             ("nail_position", "hammer_position"),
         ],
+        // The agents alone on tuning seeds: 13% at 200 epochs, 30% at 400,
+        // 43% at 800 (docs/results.md, the hammer).
+        diffusion_epochs: Some(800),
     },
     TaskSpec {
         id: TaskId::GripperPickPlace,
@@ -381,6 +389,7 @@ pub const CATALOG: [TaskSpec; 6] = [
             "retreat",
         ],
         relative_positions: &[],
+        diffusion_epochs: None,
     },
     TaskSpec {
         id: TaskId::GripperArticulated,
@@ -394,6 +403,7 @@ pub const CATALOG: [TaskSpec; 6] = [
         simulated: true,
         phases: &["reach-above", "descend", "pull", "lift-out"],
         relative_positions: &[],
+        diffusion_epochs: None,
     },
     TaskSpec {
         id: TaskId::GripperCubePush,
@@ -407,6 +417,7 @@ pub const CATALOG: [TaskSpec; 6] = [
         simulated: true,
         phases: &["reach-above", "descend", "push", "back-off"],
         relative_positions: &[],
+        diffusion_epochs: None,
     },
 ];
 

@@ -119,6 +119,7 @@ pub fn bootstrap(profile: &Profile, prefix: Option<String>, quiet: bool) -> Resu
     }
     let recipe = recipe_for_mode(
         profile.agent.mode,
+        task,
         profile.clock.rate_hz,
         profile.seed,
         None,

@@ -6,15 +6,18 @@ use std::path::Path;
 use std::time::Duration;
 
 use anyhow::{Context, Result};
+use shared_types::TaskId;
 use teleop_profile::SharedControl;
 use teleop_train::{BcConfig, TrainConfig};
 
 pub use teleop_train::{Recipe, Trained, TrainingData};
 
-/// The recipe of the model `mode` needs with its defaults for episodes
-/// at `rate_hz`, seeded by `seed`, with exactly `epochs` when given.
+/// The recipe of the model `mode` needs with its defaults for `task`'s
+/// episodes at `rate_hz`, seeded by `seed`, with exactly `epochs` when
+/// given.
 pub fn recipe_for_mode(
     mode: SharedControl,
+    task: TaskId,
     rate_hz: f64,
     seed: u64,
     epochs: Option<usize>,
@@ -22,7 +25,7 @@ pub fn recipe_for_mode(
     let recipe = match mode {
         SharedControl::Diffusion => Recipe::Diffusion(TrainConfig {
             seed,
-            ..TrainConfig::for_rate(rate_hz)
+            ..TrainConfig::for_task(task, rate_hz)
         }),
         SharedControl::BcBlend => Recipe::Bc(BcConfig {
             seed,

@@ -366,6 +366,7 @@ fn run_round(
     }
     let recipe = recipe_for_mode(
         profile.agent.mode,
+        task,
         profile.clock.rate_hz,
         profile.seed,
         args.epochs,

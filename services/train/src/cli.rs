@@ -10,7 +10,8 @@ use teleop_agent::NormalizationKind;
 use teleop_dataset::Dataset;
 
 use crate::{
-    ActionLabel, BcConfig, BcRnnConfig, Recipe, TrainConfig, TrainingData, train_and_save,
+    ActionLabel, BcConfig, BcRnnConfig, Recipe, TrainConfig, TrainingData, task_epochs,
+    train_and_save,
 };
 
 /// The policy to train.
@@ -163,6 +164,8 @@ pub fn main(args: TrainArgs) -> Result<()> {
             })?
         }
     };
+    // The task's epochs (the diffusion agent's; --epochs overrides).
+    config.epochs = task_epochs(task);
     let mut records = data.load_all().context("reading the episodes")?;
     // Conditioning on the previous command is the default for the rate
     // the episodes were recorded at (all share one; the pairs check it).

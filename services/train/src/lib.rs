@@ -24,8 +24,8 @@ pub use candle_net::CandleNet;
 pub use label::ActionLabel;
 pub use recipe::{Recipe, Trained, TrainingData, train_and_save};
 pub use train::{
-    Normalized, PREVIOUS_ACTION_BELOW_HZ, TrainConfig, TrainedAgent, TrainingPairs, train,
-    train_runs,
+    Normalized, PREVIOUS_ACTION_BELOW_HZ, TrainConfig, TrainedAgent, TrainingPairs, task_epochs,
+    train, train_runs,
 };
 
 /// Everything that can go wrong while training.

@@ -119,6 +119,13 @@ impl Default for TrainConfig {
 /// (docs/results.md, "Training recipes").
 pub const DEFAULT_EPOCHS: usize = 200;
 
+/// The diffusion agent's default epochs on `task`: the catalog's
+/// `diffusion_epochs` where a task was measured to need more, else
+/// [`DEFAULT_EPOCHS`].
+pub fn task_epochs(task: TaskId) -> usize {
+    task.spec().diffusion_epochs.unwrap_or(DEFAULT_EPOCHS)
+}
+
 /// The default least number of optimiser steps: about what 200 epochs of
 /// 100 skilled pick-and-place episodes take.
 pub const DEFAULT_MIN_STEPS: usize = 40_000;
@@ -140,6 +147,15 @@ impl TrainConfig {
         Self {
             previous_action: rate_hz < PREVIOUS_ACTION_BELOW_HZ,
             ..Self::default()
+        }
+    }
+
+    /// The defaults for `task`'s episodes recorded at `rate_hz`: those of
+    /// [`Self::for_rate`] with the task's epochs ([`task_epochs`]).
+    pub fn for_task(task: TaskId, rate_hz: f64) -> Self {
+        Self {
+            epochs: task_epochs(task),
+            ..Self::for_rate(rate_hz)
         }
     }
 
@@ -760,5 +776,22 @@ mod min_steps_tests {
             ..config
         };
         assert_eq!(exact.epochs_for(1_500), 7);
+    }
+}
+
+#[cfg(test)]
+mod task_epochs_tests {
+    use super::*;
+
+    #[test]
+    fn the_hammer_trains_longer_and_the_rest_at_the_default() {
+        assert_eq!(task_epochs(TaskId::HandToolUse), 800);
+        let hammer = TrainConfig::for_task(TaskId::HandToolUse, 10.0);
+        assert_eq!(hammer.epochs, 800);
+        // The rate's defaults are kept.
+        assert!(hammer.previous_action);
+        for task in [TaskId::HandArticulated, TaskId::GripperPickPlace] {
+            assert_eq!(TrainConfig::for_task(task, 20.0).epochs, DEFAULT_EPOCHS);
+        }
     }
 }

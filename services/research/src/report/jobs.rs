@@ -9,6 +9,7 @@ use std::sync::{Condvar, Mutex};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
+use shared_types::TaskId;
 use teleop_experiment::eval::{self, CellResult, EvalSpec};
 
 /// The run seed of every evaluated cell of the report: its figures are
@@ -303,15 +304,15 @@ fn collect(plan: &TaskPlan, spec: &DatasetSpec, store: &Store) -> Result<String>
     ))
 }
 
-/// The recipe of `kind` for episodes at `rate_hz`, seeded, with the
-/// report's epochs.
-fn recipe(kind: ModelKind, rate_hz: f64, epochs: Option<usize>) -> Recipe {
+/// The recipe of `kind` for `task`'s episodes at `rate_hz`, seeded, with
+/// the report's epochs.
+fn recipe(kind: ModelKind, task: TaskId, rate_hz: f64, epochs: Option<usize>) -> Recipe {
     let seed = TRAINING_SEED;
     let recipe = match kind {
         ModelKind::Diffusion { noise_ratio } => Recipe::Diffusion(TrainConfig {
             seed,
             noise_ratio,
-            ..TrainConfig::for_rate(rate_hz)
+            ..TrainConfig::for_task(task, rate_hz)
         }),
         ModelKind::Bc => Recipe::Bc(BcConfig {
             seed,
@@ -345,7 +346,12 @@ fn train_model(plan: &TaskPlan, spec: &ModelSpec, store: &Store, sizes: &Sizes) 
         )?;
         return Ok(format!("not trained: {reason}"));
     }
-    let recipe = recipe(spec.kind, plan.profile.clock.rate_hz, sizes.epochs);
+    let recipe = recipe(
+        spec.kind,
+        plan.profile.task,
+        plan.profile.clock.rate_hz,
+        sizes.epochs,
+    );
     let data = TrainingData::new(&recipe, &records, plan.profile.task)?;
     let path = store.model(&spec.name);
     let tmp = path.with_extension("safetensors.tmp");
