@@ -108,7 +108,7 @@ impl InProcessGroup {
         };
         Ok(Self {
             profile: profile.clone(),
-            driver: DriverStage::new(robot, profile.seed, profile.episodes, &Default::default()),
+            driver: stages::driver(profile, robot, &Default::default()),
             operator: stages::operator(profile)?,
             ik_blend: stages::ik_blend(profile)?,
             assist: None,
@@ -275,11 +275,7 @@ impl InProcessGroup {
 /// The recorder's assembler for an in-process run of `profile`.
 fn assembler_for(profile: &Profile) -> Result<EpisodeAssembler> {
     let run_id = format!("inproc-s{}", profile.seed);
-    let assembler = EpisodeAssembler::new(profile.task, profile.episode_meta("in-process", run_id));
-    Ok(match profile.persona_of()? {
-        Some(f) => assembler.with_persona_of(f),
-        None => assembler,
-    })
+    Ok(stages::assembler(profile, "in-process", run_id)?)
 }
 
 /// The messages of one tick, as the steps fill them in.

@@ -4,9 +4,12 @@
 
 use teleop_assist::AssistStage;
 use teleop_clock::ClockRun;
+use teleop_driver::{DriverStage, Robot};
 use teleop_hardware::{EmulatorConfig, HardwareError, UdpRobot, UdpRobotConfig};
 use teleop_ik_blend::{IkBlendStage, OrientationMapping, UnsupportedTask};
 use teleop_operator::{OperatorSetupError, OperatorStage};
+use teleop_recorder::EpisodeAssembler;
+use teleop_runtime::resume::Resume;
 use teleop_sim::SimError;
 use teleop_sim::SimRobot;
 
@@ -87,6 +90,28 @@ pub fn sim_robot(p: &Profile) -> Result<SimRobot, StageSetupError> {
         p.tick_period_s(),
         p.driver.episode_timeout_s,
     )?)
+}
+
+/// The driver of `robot` for the run: the profile's seed and episode
+/// budget, going on from `resume` (the group's progress when it replaces
+/// a driver that stopped; the default for a first one).
+pub fn driver<R: Robot>(p: &Profile, robot: R, resume: &Resume) -> DriverStage<R> {
+    DriverStage::new(robot, p.seed, p.episodes, resume)
+}
+
+/// The recorder's episode assembler for run `run_id` of a `source` loop
+/// (the clock mode, or "in-process"): the profile's episode metadata, and
+/// each episode's persona when the operator is a surrogate.
+pub fn assembler(
+    p: &Profile,
+    source: &str,
+    run_id: String,
+) -> Result<EpisodeAssembler, StageSetupError> {
+    let assembler = EpisodeAssembler::new(p.task, p.episode_meta(source, run_id));
+    Ok(match p.persona_of()? {
+        Some(f) => assembler.with_persona_of(f),
+        None => assembler,
+    })
 }
 
 /// The hardware driver's link of `[hardware]`, with its key (refused for

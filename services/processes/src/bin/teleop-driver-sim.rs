@@ -19,10 +19,8 @@ fn run() -> anyhow::Result<()> {
         .as_ref()
         .map(|d| d.join(teleop_driver::replay_log::FILE_NAME));
     teleop_processes::loops::driver::run(
-        p.seed,
-        p.episodes,
         &ctx,
-        robot,
+        stages::driver(p, robot, &args.resume),
         &args.resume,
         replay_log.as_deref(),
     )

@@ -1,7 +1,7 @@
 //! The recorder process.
 
 use anyhow::Context;
-use teleop_profile::ServiceArgs;
+use teleop_profile::{ServiceArgs, stages};
 
 fn main() -> std::process::ExitCode {
     teleop_runtime::cli::exit_code(run())
@@ -10,8 +10,7 @@ fn main() -> std::process::ExitCode {
 fn run() -> anyhow::Result<()> {
     let (args, ctx, _log) = ServiceArgs::start(shared_types::graph::Process::Recorder)?;
     let p = &args.profile;
-    let template = p.episode_meta(p.clock.mode_name(), teleop_recorder::run_id_from_env());
-    let persona_of = p.persona_of()?;
-    teleop_processes::loops::recorder::run(&ctx, p.task, &p.recorder.dataset, template, persona_of)
+    let assembler = stages::assembler(p, p.clock.mode_name(), teleop_recorder::run_id_from_env())?;
+    teleop_processes::loops::recorder::run(&ctx, assembler, &p.recorder.dataset)
         .context("recorder failed")
 }

@@ -16,9 +16,9 @@ use teleop_runtime::{Resume, Throttle, warn_throttled};
 
 use teleop_driver::{CommandCheck, DriverStage, ReplayLog, Robot, SceneFeed};
 
-/// Runs the driver on `robot` until SIGINT/SIGTERM: the episodes of run
-/// `seed`, `episodes` of them (0: until stopped). A driver that replaces
-/// one that stopped gets the group's progress in `resume`.
+/// Runs `stage` until SIGINT/SIGTERM. A driver that replaces one that
+/// stopped gets the group's progress in `resume` (its stage built from
+/// it too).
 ///
 /// With a `replay_log`, the driver logs every period there, and a
 /// replacement goes on with the episode its predecessor was running (a
@@ -26,14 +26,11 @@ use teleop_driver::{CommandCheck, DriverStage, ReplayLog, Robot, SceneFeed};
 /// it is); without one, or when that fails, the episode is announced
 /// aborted.
 pub fn run<R: Robot>(
-    seed: u64,
-    episodes: u64,
     ctx: &IpcContext,
-    robot: R,
+    mut stage: DriverStage<R>,
     resume: &Resume,
     replay_log: Option<&Path>,
 ) -> Result<()> {
-    let mut stage = DriverStage::new(robot, seed, episodes, resume);
     let ticks = ctx.subscribe::<Tick>(Role::Driver)?;
     let commands = ctx.subscribe::<Command>(Role::Driver)?;
     // A reset or skip is taken when it comes (also while paused) and ends

@@ -11,13 +11,12 @@ use crossbeam_channel::{Receiver, Sender};
 use shared_types::graph::{Role, ServiceId};
 use shared_types::{
     AssistReply, Command, EpisodeEvent, HumanAction, Observation, OperatorInput, RecorderStatus,
-    TaskId,
 };
 use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
 use teleop_runtime::wakeup::Wakeup;
 
-use teleop_dataset::{EpisodeMeta, EpisodeRecord, write_episode};
-use teleop_recorder::assembler::{Discarded, EpisodeAssembler, PersonaOf};
+use teleop_dataset::{EpisodeRecord, write_episode};
+use teleop_recorder::assembler::{Discarded, EpisodeAssembler};
 use teleop_recorder::journal::{Entry, Journal};
 use teleop_recorder::progress::Progress;
 
@@ -122,21 +121,10 @@ fn hand_on(
     }
 }
 
-/// Records the episodes of `task` into `dataset` until SIGINT/SIGTERM,
-/// then writes every episode that had finished before it stops. Each
-/// episode's metadata is `template` with its episode, seed and outcome,
-/// and its persona from `persona_of` when the operator is a surrogate.
-pub fn run(
-    ctx: &IpcContext,
-    task: TaskId,
-    dataset: &Path,
-    template: EpisodeMeta,
-    persona_of: Option<PersonaOf>,
-) -> Result<()> {
-    let mut assembler = EpisodeAssembler::new(task, template);
-    if let Some(f) = persona_of {
-        assembler = assembler.with_persona_of(f);
-    }
+/// Records the episodes `assembler` assembles into `dataset` until
+/// SIGINT/SIGTERM, then writes every episode that had finished before it
+/// stops.
+pub fn run(ctx: &IpcContext, mut assembler: EpisodeAssembler, dataset: &Path) -> Result<()> {
     // Its subscriptions as the graph declares them (buffer depth, which
     // ones wake it). Episode events first: the clock counts the recorder's
     // data subscriptions before it starts, and this one then already exists.
