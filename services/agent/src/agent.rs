@@ -336,6 +336,41 @@ impl Agent {
         d.is_finite().then_some(d)
     }
 
+    /// The score of `human_action` at `state` against the agent's own
+    /// spread there ([`crate::confidence`]): `samples.len() / action_dim`
+    /// samples (at least 2) of the agent alone, drawn with `rng` by the
+    /// agent's sampler, written into `samples` (normalised). None for
+    /// inputs of the wrong length or not finite. Allocates nothing.
+    pub fn spread_score_into<R: Rng + ?Sized>(
+        &self,
+        state: &[f32],
+        human_action: &[f32],
+        rng: &mut R,
+        scratch: &mut Scratch,
+        samples: &mut [f32],
+    ) -> Option<f32> {
+        let ad = self.meta.action_dim;
+        if human_action.len() != ad
+            || !human_action.iter().all(|v| v.is_finite())
+            || samples.len() < 2 * ad
+            || !samples.len().is_multiple_of(ad)
+            || !self.prepare_state(state, scratch)
+        {
+            return None;
+        }
+        for sample in samples.chunks_exact_mut(ad) {
+            for v in scratch.x.iter_mut() {
+                *v = rng.sample(StandardNormal);
+            }
+            if !self.denoise_normalised(self.meta.steps - 1, rng, scratch) {
+                return None;
+            }
+            sample.copy_from_slice(&scratch.x[..ad]);
+        }
+        let beyond = self.load_human(human_action, true, &mut scratch.x);
+        crate::confidence::spread_score(&scratch.x[..ad], samples, beyond)
+    }
+
     /// Metadata.
     pub fn meta(&self) -> &AgentMeta {
         &self.meta
@@ -507,6 +542,22 @@ impl Agent {
         scratch: &mut Scratch,
         out: &mut [f32],
     ) -> bool {
+        if !self.denoise_normalised(k, rng, scratch) {
+            return false;
+        }
+        self.action_norm
+            .denormalize_into(&scratch.x[..self.meta.action_dim], out);
+        out.iter().all(|v| v.is_finite())
+    }
+
+    /// The reverse process from `k` on `scratch.x` (normalised, its state
+    /// prepared); whether the first action came out finite.
+    fn denoise_normalised<R: Rng + ?Sized>(
+        &self,
+        k: usize,
+        rng: &mut R,
+        scratch: &mut Scratch,
+    ) -> bool {
         #[cfg(target_arch = "x86_64")]
         if self.fast.uses_avx2() {
             // SAFETY: the CPU supports AVX2 and FMA (checked when the network
@@ -517,12 +568,9 @@ impl Agent {
         }
         #[cfg(not(target_arch = "x86_64"))]
         self.denoise(k, rng, scratch);
-        let first = &scratch.x[..self.meta.action_dim];
-        if !first.iter().all(|v| v.is_finite()) {
-            return false;
-        }
-        self.action_norm.denormalize_into(first, out);
-        out.iter().all(|v| v.is_finite())
+        scratch.x[..self.meta.action_dim]
+            .iter()
+            .all(|v| v.is_finite())
     }
 
     #[cfg(target_arch = "x86_64")]

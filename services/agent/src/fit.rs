@@ -90,16 +90,22 @@ impl FitCalibration {
 /// slider) scaled by how far `distance` lies past the demonstrations'
 /// `low` percentile, reaching the ceiling at `span` times it.
 pub fn adaptive_gamma(ceiling: f32, distance: f32, low: f32, span: f32) -> f32 {
+    ramp_gamma(ceiling, distance, low, low * span.max(1.0 + 1e-3))
+}
+
+/// The ceiling `ceiling` (the operator's slider, clamped to [0, 1]) scaled
+/// by where `score` lies between `low` (0) and `high` (the full ceiling);
+/// a score that is not a number gets the ceiling.
+pub fn ramp_gamma(ceiling: f32, score: f32, low: f32, high: f32) -> f32 {
     let ceiling = if ceiling.is_finite() {
         ceiling.clamp(0.0, 1.0)
     } else {
         0.0
     };
-    if !distance.is_finite() {
+    if !score.is_finite() {
         return ceiling;
     }
-    let high = low * span.max(1.0 + 1e-3);
-    let ramp = ((distance - low) / (high - low).max(1e-9)).clamp(0.0, 1.0);
+    let ramp = ((score - low) / (high - low).max(1e-9)).clamp(0.0, 1.0);
     ceiling * ramp
 }
 

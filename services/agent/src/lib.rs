@@ -11,6 +11,8 @@
 //! - [`agent`]: the [`Agent`] and its shared-control and autonomous samplers;
 //!   [`sampler`]: which reverse process (DDPM, few-step DDIM); [`fit`]: how
 //!   well an operator's action fits the agent (adaptive gamma);
+//!   [`confidence`]: an operator's action in units of the agent's own
+//!   spread (confidence gamma);
 //!   [`previous`]: the previous command an agent may be conditioned on.
 //! - [`mod@file`]: model files (safetensors weights plus JSON metadata).
 //! - [`bc`], [`bc_rnn`], [`bc_file`]: the behaviour-cloning baselines
@@ -24,6 +26,7 @@ pub mod bc;
 pub mod bc_file;
 pub mod bc_rnn;
 pub mod condition;
+pub mod confidence;
 pub mod file;
 pub mod fit;
 pub mod model;
@@ -39,8 +42,9 @@ pub use bc::{BcMeta, BcPolicy, BcScratch, BcWeights, blend_into};
 pub use bc_file::{load_bc_any, load_bc_for_rate, load_bc_rnn_for_rate, save_bc, save_bc_rnn};
 pub use bc_rnn::{BcRnnMemory, BcRnnMeta, BcRnnPolicy, BcRnnScratch, BcRnnWeights};
 pub use condition::{Condition, RelativePosition, append_relative_positions};
+pub use confidence::spread_score;
 pub use file::{FORMAT_VERSION, load, load_any, load_for_rate, save};
-pub use fit::{FIT_GAMMA, FitCalibration, adaptive_gamma};
+pub use fit::{FIT_GAMMA, FitCalibration, adaptive_gamma, ramp_gamma};
 pub use model::{FastNet, Weights};
 pub use normalize::{NormalizationKind, Normalizer};
 pub use policy::{Policy, load_policy_for_rate};

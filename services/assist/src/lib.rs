@@ -16,7 +16,7 @@ use rand_chacha::ChaCha8Rng;
 use shared_types::{AssistReply, AssistRequest, Stage, TaskId};
 use teleop_agent::{
     Agent, BcPolicy, BcRnnMemory, BcRnnPolicy, BcRnnScratch, BcScratch, Condition, Scratch,
-    adaptive_gamma, blend_into, sampling_seed,
+    adaptive_gamma, blend_into, ramp_gamma, sampling_seed,
 };
 
 mod settings;
@@ -90,6 +90,19 @@ pub struct AssistStage {
     mode: AssistMode,
     counters: AssistCounters,
     adaptive: Option<Adaptive>,
+    confidence: Option<Confidence>,
+    /// The agent's own samples of a tick (confidence gamma), normalised.
+    samples: Vec<f32>,
+}
+
+/// Confidence gamma's thresholds ([`teleop_agent::confidence`]): the
+/// agent's samples a tick are `samples.len() / action_dim`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Confidence {
+    /// The score below which the operator is left alone.
+    low: f32,
+    /// The score at which the agent assists at the ceiling.
+    high: f32,
 }
 
 /// Adaptive gamma's thresholds for the stage's agent ([`teleop_agent::fit`]).
@@ -143,6 +156,8 @@ impl AssistStage {
             mode,
             counters: AssistCounters::default(),
             adaptive: None,
+            confidence: None,
+            samples: Vec::new(),
         }
     }
 
@@ -151,14 +166,31 @@ impl AssistStage {
     /// training pairs fit it.
     pub fn configure(&mut self, settings: &AgentSettings) -> Result<()> {
         self.adaptive = None;
+        self.confidence = None;
+        self.samples.clear();
         let Engine::Diffusion { agent, .. } = &mut self.engine else {
-            if settings.gamma_mode == GammaMode::Adaptive {
-                anyhow::bail!("adaptive gamma needs the diffusion agent, not a BC policy");
+            if settings.gamma_mode != GammaMode::Fixed {
+                anyhow::bail!(
+                    "adaptive and confidence gamma need the diffusion agent, not a BC policy"
+                );
             }
             return Ok(());
         };
         agent.set_sampler(settings.sampler());
         agent.set_human_clip(settings.human_clip);
+        if settings.gamma_mode == GammaMode::Confidence {
+            self.samples = vec![0.0; settings.confidence_samples * agent.meta().action_dim];
+            self.confidence = Some(Confidence {
+                low: settings.confidence_low,
+                high: settings.confidence_high,
+            });
+            tracing::info!(
+                samples = settings.confidence_samples,
+                low = settings.confidence_low,
+                high = settings.confidence_high,
+                "confidence gamma"
+            );
+        }
         if settings.gamma_mode == GammaMode::Adaptive {
             let fit = agent.meta().training.fit.as_ref().context(
                 "adaptive gamma needs a model that records how its training pairs fit it; this one predates it: retrain it (teleop train)",
@@ -236,12 +268,29 @@ impl AssistStage {
                     (Some(state), AssistMode::Shared) => {
                         // Adaptive: one evaluation to see how well the
                         // operator's action fits, then assist that much.
-                        let fit = self.adaptive.and_then(|a| {
-                            agent
-                                .fit_distance_into(state, human, a.k, scratch)
-                                .map(|d| adaptive_gamma(gamma, d, a.low, a.span))
-                        });
-                        let spent = u32::from(fit.is_some());
+                        // Confidence: the agent's own samples first, then
+                        // assist as far as the action lies off them.
+                        let (fit, spent) = if let Some(c) = self.confidence {
+                            let fit = agent
+                                .spread_score_into(
+                                    state,
+                                    human,
+                                    &mut rng,
+                                    scratch,
+                                    &mut self.samples,
+                                )
+                                .map(|z| ramp_gamma(gamma, z, c.low, c.high));
+                            let samples = self.samples.len() / human.len().max(1);
+                            let each = sampler.evaluations(agent.meta().steps - 1);
+                            (fit, fit.map_or(0, |_| (samples * each) as u32))
+                        } else {
+                            let fit = self.adaptive.and_then(|a| {
+                                agent
+                                    .fit_distance_into(state, human, a.k, scratch)
+                                    .map(|d| adaptive_gamma(gamma, d, a.low, a.span))
+                            });
+                            (fit, u32::from(fit.is_some()))
+                        };
                         used_gamma = fit.unwrap_or(gamma);
                         if used_gamma <= 0.0 && fit.is_some() {
                             // Left alone: the operator's action as it is.
@@ -486,6 +535,48 @@ mod tests {
         r.stamps.mark(Stage::Tick, 10);
         r.stamps.mark(Stage::AssistRequest, 20);
         r
+    }
+
+    #[test]
+    fn confidence_gamma_leaves_an_action_the_agent_would_draw_and_helps_one_far_off() {
+        let agent = tiny_agent();
+        let r = request(7, 0.5);
+        // Where the agent's own samples centre for this state.
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let n = 256;
+        let mut centre = vec![0.0f32; r.human_action().len()];
+        for _ in 0..n {
+            let a = agent.autonomous(r.state(), &mut rng).expect("sample");
+            for (c, v) in centre.iter_mut().zip(a) {
+                *c += v / n as f32;
+            }
+        }
+        let mut stage = AssistStage::new(agent, 9);
+        let settings = AgentSettings {
+            gamma_mode: GammaMode::Confidence,
+            confidence_samples: 16,
+            ..AgentSettings::default()
+        };
+        stage.configure(&settings).expect("diffusion agent");
+        let mut at = |human: &[f32]| {
+            let mut q = r;
+            q.set(r.state(), human);
+            stage.reply(&q, 0).expect("in time")
+        };
+        let near = at(&centre);
+        assert_eq!(
+            near.gamma, 0.0,
+            "an action the agent would draw is left alone"
+        );
+        assert_eq!(near.action(), centre.as_slice());
+        let far: Vec<f32> = centre.iter().map(|c| c + 50.0).collect();
+        let helped = at(&far);
+        assert_eq!(helped.gamma, 0.5, "an action far off gets the ceiling");
+        assert_eq!(helped.status, STATUS_OK);
+        // 16 samples of the agent alone were spent on the score.
+        assert!(helped.denoise_steps >= 16 * 10, "{}", helped.denoise_steps);
+        // The same request, the same reply.
+        assert_eq!(at(&far).values, helped.values);
     }
 
     #[test]

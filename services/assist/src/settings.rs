@@ -52,6 +52,12 @@ pub enum GammaMode {
     /// assists ([`teleop_agent::fit`]); an operator acting like the
     /// demonstrations is left alone. Diffusion agents only.
     Adaptive,
+    /// Per tick, up to the slider: the further the operator's action lies
+    /// from the agent's own samples for this state, in units of their
+    /// spread, the more the agent assists ([`teleop_agent::confidence`]);
+    /// where the agent is unsure it leaves the operator alone. Diffusion
+    /// agents only; `agent.confidence-samples` extra reverse passes a tick.
+    Confidence,
 }
 
 /// `[agent]`.
@@ -95,6 +101,15 @@ pub struct AgentSettings {
     /// Adaptive gamma: the fit distance, as a multiple (> 1) of that
     /// percentile's, at which the agent assists at the full ceiling.
     pub adaptive_span: f32,
+    /// Confidence gamma: the agent's own samples a tick, 2..=64.
+    pub confidence_samples: usize,
+    /// Confidence gamma: the score (the operator's distance from the
+    /// samples' mean in units of their spread) below which the operator
+    /// is left alone; about 1 for an action the agent could have drawn.
+    pub confidence_low: f32,
+    /// Confidence gamma: the score (> `confidence-low`) at which the agent
+    /// assists at the full ceiling.
+    pub confidence_high: f32,
 }
 
 impl Default for AgentSettings {
@@ -111,6 +126,9 @@ impl Default for AgentSettings {
             gamma_mode: GammaMode::Fixed,
             adaptive_percentile: 75.0,
             adaptive_span: 2.0,
+            confidence_samples: 8,
+            confidence_low: 1.5,
+            confidence_high: 3.0,
         }
     }
 }
@@ -175,10 +193,23 @@ impl AgentSettings {
                 format!("{span} is outside (1, 1000]"),
             ));
         }
-        if self.gamma_mode == GammaMode::Adaptive && self.mode != SharedControl::Diffusion {
+        if !(2..=64).contains(&self.confidence_samples) {
+            return Err(InvalidSetting::new(
+                "agent.confidence-samples",
+                format!("{} is outside [2, 64]", self.confidence_samples),
+            ));
+        }
+        let (low, high) = (self.confidence_low, self.confidence_high);
+        if !(low.is_finite() && high.is_finite() && low >= 0.0 && high > low && high <= 1000.0) {
+            return Err(InvalidSetting::new(
+                "agent.confidence-high",
+                format!("confidence-low {low} and -high {high}: need 0 <= low < high <= 1000"),
+            ));
+        }
+        if self.gamma_mode != GammaMode::Fixed && self.mode != SharedControl::Diffusion {
             return Err(InvalidSetting::new(
                 "agent.gamma-mode",
-                "adaptive gamma needs agent.mode = \"diffusion\" (it measures the operator's action with the diffusion agent)",
+                "adaptive and confidence gamma need agent.mode = \"diffusion\" (they measure the operator's action with the diffusion agent)",
             ));
         }
         // A named model is loaded by the assist process even at gamma 0,
