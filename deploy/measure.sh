@@ -19,7 +19,7 @@
 # result); QUICK=1 is the version for the
 # slow hand tasks (TRAIN 50, EPISODES 10, GAMMAS 0,0.5, OPERATORS
 # held-out,unskilled), and its measure.json says "quick": true.
-# GAMMA_MODE (fixed | adaptive) and RATE_HZ measure a copy of the profile
+# GAMMA_MODE (fixed | adaptive | confidence) and RATE_HZ measure a copy of the profile
 # with agent.gamma-mode or clock.rate-hz changed (training and evaluation
 # alike); measure.json records both.
 set -euo pipefail

@@ -359,10 +359,7 @@ impl Agent {
             return None;
         }
         for sample in samples.chunks_exact_mut(ad) {
-            for v in scratch.x.iter_mut() {
-                *v = rng.sample(StandardNormal);
-            }
-            if !self.denoise_normalised(self.meta.steps - 1, rng, scratch) {
+            if !self.draw_alone(rng, scratch) {
                 return None;
             }
             sample.copy_from_slice(&scratch.x[..ad]);
@@ -508,13 +505,19 @@ impl Agent {
         scratch: &mut Scratch,
         out: &mut [f32],
     ) -> bool {
-        if !self.prepare(state, scratch, out) {
-            return false;
-        }
+        self.prepare(state, scratch, out)
+            && self.draw_alone(rng, scratch)
+            && self.write_first(scratch, out)
+    }
+
+    /// One draw of the agent alone into `scratch.x` (normalised, its state
+    /// prepared): the reverse process from pure noise at `k = K - 1`;
+    /// whether the first action came out finite.
+    fn draw_alone<R: Rng + ?Sized>(&self, rng: &mut R, scratch: &mut Scratch) -> bool {
         for v in scratch.x.iter_mut() {
             *v = rng.sample(StandardNormal);
         }
-        self.finish(self.meta.steps - 1, rng, scratch, out)
+        self.denoise_normalised(self.meta.steps - 1, rng, scratch)
     }
 
     fn prepare(&self, state: &[f32], scratch: &mut Scratch, out: &[f32]) -> bool {
@@ -542,9 +545,12 @@ impl Agent {
         scratch: &mut Scratch,
         out: &mut [f32],
     ) -> bool {
-        if !self.denoise_normalised(k, rng, scratch) {
-            return false;
-        }
+        self.denoise_normalised(k, rng, scratch) && self.write_first(scratch, out)
+    }
+
+    /// The chunk's first action, denormalised, into `out`; whether it is
+    /// finite.
+    fn write_first(&self, scratch: &Scratch, out: &mut [f32]) -> bool {
         self.action_norm
             .denormalize_into(&scratch.x[..self.meta.action_dim], out);
         out.iter().all(|v| v.is_finite())

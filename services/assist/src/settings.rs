@@ -200,10 +200,16 @@ impl AgentSettings {
             ));
         }
         let (low, high) = (self.confidence_low, self.confidence_high);
-        if !(low.is_finite() && high.is_finite() && low >= 0.0 && high > low && high <= 1000.0) {
+        if !(low.is_finite() && (0.0..1000.0).contains(&low)) {
+            return Err(InvalidSetting::new(
+                "agent.confidence-low",
+                format!("{low} is outside [0, 1000)"),
+            ));
+        }
+        if !(high.is_finite() && high > low && high <= 1000.0) {
             return Err(InvalidSetting::new(
                 "agent.confidence-high",
-                format!("confidence-low {low} and -high {high}: need 0 <= low < high <= 1000"),
+                format!("{high}: need confidence-low ({low}) < high <= 1000"),
             ));
         }
         if self.gamma_mode != GammaMode::Fixed && self.mode != SharedControl::Diffusion {

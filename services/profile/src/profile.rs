@@ -370,6 +370,16 @@ mod tests {
             ("[clock]\nrate-hz = 0\n", "clock.rate-hz"),
             ("[agent]\ngamma = 1.5\n", "agent.gamma"),
             (
+                "[agent]\nconfidence-samples = 1\n",
+                "agent.confidence-samples",
+            ),
+            ("[agent]\nconfidence-low = -1\n", "agent.confidence-low"),
+            ("[agent]\nconfidence-high = 1.0\n", "agent.confidence-high"),
+            (
+                "[agent]\nconfidence-low = 4\nconfidence-high = 3\n",
+                "agent.confidence-high",
+            ),
+            (
                 "[driver]\nepisode-timeout-s = -1\n",
                 "driver.episode-timeout-s",
             ),
