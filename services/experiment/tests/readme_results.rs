@@ -103,3 +103,27 @@ fn percentages_are_read_as_written() {
         ["25%", "80%", "65%", "100%"]
     );
 }
+
+/// `docs/results/scoreboard.md` (issue 32's targets over every test-seed
+/// measurement) is what `deploy/scoreboard.py` makes of today's JSON, so a
+/// new or re-run measurement cannot leave it stale.
+#[test]
+fn the_scoreboard_is_made_from_the_committed_results() {
+    let out = std::process::Command::new("python3")
+        .arg(root().join("deploy/scoreboard.py"))
+        .arg(root().join("docs/results"))
+        .output()
+        .expect("python3 runs deploy/scoreboard.py");
+    assert!(
+        out.status.success(),
+        "deploy/scoreboard.py failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let made = String::from_utf8(out.stdout).expect("utf-8");
+    let committed = std::fs::read_to_string(root().join("docs/results/scoreboard.md"))
+        .expect("docs/results/scoreboard.md");
+    assert!(
+        made == committed,
+        "docs/results/scoreboard.md is stale: run `python3 deploy/scoreboard.py > docs/results/scoreboard.md`"
+    );
+}

@@ -1,0 +1,159 @@
+#!/usr/bin/env python3
+"""Issue 32's targets, read off every committed measurement.
+
+    python3 deploy/scoreboard.py [RESULTS_DIR] > docs/results/scoreboard.md
+
+Reads RESULTS_DIR/<name>/eval.json and measure.json (the test-seed runs of
+deploy/measure.sh; tuning/ and bench/ are skipped) and prints two markdown
+tables: the skilled held-out persona alone and at each gamma (the target:
+within 5 points of alone), and each weak operator (noisy and laggy pilots,
+the unskilled operator) alone, at its best gamma, and whether the team
+beats both the operator alone and the agents alone there (the mean margin
+over the better of the two, from eval.json's spread). Nothing is computed
+that eval.json does not hold; the gamma mode is the directory's suffix
+(-adaptive, -confidence; otherwise fixed), as deploy/measure.sh names them.
+"""
+
+import json
+import sys
+from pathlib import Path
+
+WEAK = ("noisy-0.4", "laggy-0.4", "unskilled")
+SKILLED = "held-out"
+
+
+def pct(x):
+    return "-" if x is None else f"{round(100 * x)}%"
+
+
+def mode_of(name):
+    for suffix in ("adaptive", "confidence"):
+        if name.endswith("-" + suffix):
+            return suffix
+    return "fixed"
+
+
+def load(results):
+    runs = []
+    for eval_path in sorted(results.glob("*/eval.json")):
+        run_dir = eval_path.parent
+        if run_dir.name in ("tuning", "bench"):
+            continue
+        evaluation = json.loads(eval_path.read_text())
+        if evaluation.get("seed_set") != "test":
+            continue
+        measure_path = run_dir / "measure.json"
+        measure = json.loads(measure_path.read_text()) if measure_path.exists() else {}
+        runs.append((run_dir.name, evaluation, measure))
+    return runs
+
+
+def cells(evaluation, mode, operator):
+    return {
+        round(s["gamma"], 2): s
+        for s in evaluation["spread"]
+        if s["mode"] == mode and s["operator"] == operator
+    }
+
+
+def alone(evaluation, operator):
+    human = cells(evaluation, "human", operator)
+    return human[0.0]["mean_success"] if 0.0 in human else None
+
+
+def agents_alone(evaluation):
+    auto = [s for s in evaluation["spread"] if s["mode"] == "autonomous"]
+    return auto[0]["mean_success"] if auto else None
+
+
+def describe(name, evaluation, measure):
+    quick = " (quick)" if measure.get("quick") else ""
+    commit = str(measure.get("commit", "?"))[:7]
+    return (
+        f"`{name}`{quick}",
+        commit,
+        evaluation["task"],
+        f"{evaluation['rate_hz']:g} Hz",
+        mode_of(name),
+    )
+
+
+def skilled_table(runs):
+    gammas = sorted(
+        {g for _, e, _ in runs for g in cells(e, "shared", SKILLED)}
+    )
+    head = ["results", "commit", "task", "rate", "gamma mode", "alone"]
+    head += [f"at {g:g}" for g in gammas]
+    head += ["worst loss", "within 5 pts"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for name, e, m in runs:
+        base = alone(e, SKILLED)
+        shared = cells(e, "shared", SKILLED)
+        if base is None or not shared:
+            continue
+        losses = [base - s["mean_success"] for s in shared.values()]
+        worst = max(losses)
+        row = list(describe(name, e, m)) + [pct(base)]
+        row += [pct(shared[g]["mean_success"]) if g in shared else "-" for g in gammas]
+        row += [f"{round(100 * worst)} pts", "yes" if worst <= 0.05 + 1e-9 else "no"]
+        lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines)
+
+
+def weak_table(runs):
+    head = [
+        "results", "commit", "task", "rate", "gamma mode", "operator", "alone",
+        "best shared (gamma)", "gain (+30 target)", "agents alone", "team beats both",
+    ]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    beats = {}
+    for name, e, m in runs:
+        agents = agents_alone(e)
+        for op in WEAK:
+            base = alone(e, op)
+            shared = cells(e, "shared", op)
+            if base is None or not shared:
+                continue
+            best = max(shared.values(), key=lambda s: (s["mean_success"], -s["gamma"]))
+            team = best.get("team") or {}
+            margin = team.get("mean_margin")
+            wins = margin is not None and margin > 0
+            if wins:
+                beats.setdefault(e["task"], set()).add(f"{op} ({mode_of(name)})")
+            row = list(describe(name, e, m)) + [
+                op,
+                pct(base),
+                f"{pct(best['mean_success'])} ({best['gamma']:g})",
+                f"{round(100 * (best['mean_success'] - base)):+d} pts"
+                + (" (met)" if best["mean_success"] - base >= 0.30 - 1e-9 else ""),
+                pct(agents),
+                "-" if margin is None else f"{'yes' if wins else 'no'} ({round(100 * margin):+d} pts)",
+            ]
+            lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines), beats
+
+
+def main():
+    results = Path(sys.argv[1] if len(sys.argv) > 1 else "docs/results")
+    runs = load(results)
+    if not runs:
+        sys.exit(f"scoreboard: no test-seed eval.json under {results}")
+    weak, beats = weak_table(runs)
+    tasks = sorted({e["task"] for _, e, _ in runs})
+    print("# Issue 32's targets on every committed test-seed measurement\n")
+    print("Made by `python3 deploy/scoreboard.py > docs/results/scoreboard.md` from")
+    print("each `docs/results/<name>/eval.json`; each row is three agents' mean.\n")
+    print("## The skilled held-out persona (target: within 5 points of alone)\n")
+    print(skilled_table(runs))
+    print("\n## The weak operators (target: alone + 30 points; the team beats both alone)\n")
+    print(weak)
+    print(
+        f"\nTasks where some weak operator's team beats both alone, in some gamma mode: "
+        f"{len(beats)} of {len(tasks)}"
+    )
+    for task in tasks:
+        print(f"- {task}: {', '.join(sorted(beats[task])) if task in beats else 'none'}")
+
+
+if __name__ == "__main__":
+    main()
