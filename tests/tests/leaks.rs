@@ -28,8 +28,9 @@ fn wait_for_group(prefix: &str, mut exited: impl FnMut() -> Option<String>) {
 }
 
 /// Waits until nothing of the group of `prefix` is left, or panics naming
-/// what is.
-fn assert_nothing_left(prefix: &str) {
+/// what is, with the tail of every launcher log under `dir` (why its
+/// cleanup did not happen).
+fn assert_nothing_left(prefix: &str, dir: &Path) {
     let start = Instant::now();
     loop {
         let processes = processes_of_run(prefix);
@@ -40,16 +41,38 @@ fn assert_nothing_left(prefix: &str) {
         }
         assert!(
             start.elapsed() < Duration::from_secs(30),
-            "left behind: processes {processes:?}, shared memory {files:?}, discovery directory {discovery}"
+            "left behind: processes {processes:?}, shared memory {files:?}, discovery directory {discovery}\n{}",
+            launcher_logs(dir)
         );
         std::thread::sleep(Duration::from_millis(50));
     }
+}
+
+/// The last lines of every launcher log under `dir`.
+fn launcher_logs(dir: &Path) -> String {
+    let mut out = String::new();
+    let Ok(walk) = std::fs::read_dir(dir) else {
+        return out;
+    };
+    for entry in walk.filter_map(Result::ok) {
+        let path = entry.path();
+        if path.is_dir() {
+            out += &launcher_logs(&path);
+        } else if path.file_name().is_some_and(|n| n == "launcher.log") {
+            let text = std::fs::read_to_string(&path).unwrap_or_default();
+            let lines: Vec<&str> = text.lines().collect();
+            let tail = lines[lines.len().saturating_sub(30)..].join("\n");
+            out += &format!("{}:\n{tail}\n", path.display());
+        }
+    }
+    out
 }
 
 #[test]
 fn a_test_that_fails_right_after_starting_a_group_leaves_nothing_behind() {
     let run = Run::new("leakpanic");
     let prefix = run.prefix.clone();
+    let dir = run.dir.path().to_owned();
     let failed = std::thread::spawn(move || {
         let mut group = run.spawn("deploy/profiles/default.toml", &GROUP);
         wait_for_group(&run.prefix, || group.try_wait().map(|s| s.to_string()));
@@ -57,7 +80,7 @@ fn a_test_that_fails_right_after_starting_a_group_leaves_nothing_behind() {
     })
     .join();
     assert!(failed.is_err(), "the test thread was made to fail");
-    assert_nothing_left(&prefix);
+    assert_nothing_left(&prefix, &dir);
 }
 
 /// Not a test of its own: the body of the killed test binary below.
@@ -96,5 +119,5 @@ fn a_test_binary_killed_with_its_group_running_leaves_nothing_behind() {
     });
     child.kill().expect("SIGKILL");
     child.wait().expect("reaped");
-    assert_nothing_left(&prefix);
+    assert_nothing_left(&prefix, parent.dir.path());
 }

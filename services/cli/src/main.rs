@@ -5,6 +5,7 @@
 //! experiments into a report (`teleop report`), or export and import
 //! datasets (`teleop dataset`, the teleop-dataset binary).
 
+use std::io::Write as _;
 use std::process::ExitCode;
 
 use anyhow::Result;
@@ -117,7 +118,9 @@ fn run(command: LaunchArgs) -> Result<()> {
         } => {
             let duration = LaunchArgs::duration_limit(duration_s);
             let summary = launch(&profile, &overrides, prefix, quiet, duration)?;
-            println!("{}", summary.report());
+            // The summary is on disk already: a closed stdout (a parent
+            // that died) is no reason to fail the run.
+            let _ = writeln!(std::io::stdout(), "{}", summary.report());
             if summary.ended.starts_with("failed") {
                 std::process::exit(1);
             }

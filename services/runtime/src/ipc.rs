@@ -114,8 +114,12 @@ pub struct IpcContext {
 }
 
 impl IpcContext {
-    /// Creates the node `name` under `prefix`.
+    /// Creates the node `name` under `prefix`. From here on SIGINT and
+    /// SIGTERM are captured ([`capture_stop_requests`]), so a process
+    /// asked to stop while it is still opening its ports finishes opening
+    /// them and stops at its first wait, removing what it created.
     pub fn new(name: &str, prefix: &str) -> Result<Self, NodeError> {
+        capture_stop_requests();
         let config = run_config(prefix)?;
         let node_name = NodeName::new(name).map_err(|source| NodeError::InvalidName {
             name: name.to_owned(),
@@ -557,6 +561,16 @@ pub fn new_waitset() -> Result<ServiceWaitSet, WaitSetError> {
 /// SIGINT or SIGTERM was seen. Sticky, because iceoryx2's own check of
 /// its signal handler consumes the signal.
 static STOP_REQUESTED: AtomicBool = AtomicBool::new(false);
+
+/// Makes SIGINT and SIGTERM set a flag instead of ending the process.
+/// iceoryx2 installs that capture only at its first check of the flag (a
+/// process's first wait); until then either signal killed the process
+/// outright, leaving its node and ports behind, and a launcher killed so
+/// while starting its group left the whole group's shared memory. A stop
+/// already captured and pending is kept ([`stop_requested`]).
+pub fn capture_stop_requests() {
+    stop_requested();
+}
 
 /// Whether SIGINT or SIGTERM asked this process to stop. A wait cut short
 /// by any other signal, or by the process being stopped and continued
