@@ -95,10 +95,12 @@ pub struct AssistStage {
     samples: Vec<f32>,
 }
 
-/// Confidence gamma's thresholds ([`teleop_agent::confidence`]): the
-/// agent's samples a tick are `samples.len() / action_dim`.
+/// Confidence gamma's thresholds ([`teleop_agent::confidence`]) and how
+/// many samples of the agent alone it draws a tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Confidence {
+    /// The agent's samples a tick (`samples` holds them).
+    samples: usize,
     /// The score below which the operator is left alone.
     low: f32,
     /// The score at which the agent assists at the ceiling.
@@ -181,6 +183,7 @@ impl AssistStage {
         if settings.gamma_mode == GammaMode::Confidence {
             self.samples = vec![0.0; settings.confidence_samples * agent.meta().action_dim];
             self.confidence = Some(Confidence {
+                samples: settings.confidence_samples,
                 low: settings.confidence_low,
                 high: settings.confidence_high,
             });
@@ -280,9 +283,8 @@ impl AssistStage {
                                     &mut self.samples,
                                 )
                                 .map(|z| ramp_gamma(gamma, z, c.low, c.high));
-                            let samples = self.samples.len() / human.len().max(1);
                             let each = sampler.evaluations(agent.meta().steps - 1);
-                            (fit, fit.map_or(0, |_| (samples * each) as u32))
+                            (fit, fit.map_or(0, |_| (c.samples * each) as u32))
                         } else {
                             let fit = self.adaptive.and_then(|a| {
                                 agent

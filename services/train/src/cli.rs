@@ -10,8 +10,7 @@ use teleop_agent::NormalizationKind;
 use teleop_dataset::Dataset;
 
 use crate::{
-    ActionLabel, BcConfig, BcRnnConfig, Recipe, TrainConfig, TrainingData, task_epochs,
-    train_and_save,
+    ActionLabel, BcConfig, BcRnnConfig, Recipe, TrainConfig, TrainingData, train_and_save,
 };
 
 /// The policy to train.
@@ -164,16 +163,17 @@ pub fn main(args: TrainArgs) -> Result<()> {
             })?
         }
     };
-    // The task's epochs (the diffusion agent's; --epochs overrides).
-    config.epochs = task_epochs(task);
     let mut records = data.load_all().context("reading the episodes")?;
-    // Conditioning on the previous command is the default for the rate
-    // the episodes were recorded at (all share one; the pairs check it).
-    config.previous_action = previous_action.unwrap_or_else(|| {
-        records
-            .first()
-            .is_some_and(|r| TrainConfig::for_rate(r.meta.rate_hz).previous_action)
-    });
+    let Some(first) = records.first() else {
+        bail!("{} holds no episodes", dataset_dir.display());
+    };
+    // The defaults of the task and of the rate its episodes were recorded
+    // at (all share one; the pairs check it): the diffusion agent's epochs
+    // and conditioning on the previous command. --epochs and
+    // --previous-action override them.
+    let defaults = TrainConfig::for_task(task, first.meta.rate_hz);
+    config.epochs = defaults.epochs;
+    config.previous_action = previous_action.unwrap_or(defaults.previous_action);
     let recipe = match kind {
         "bc-rnn" => Recipe::BcRnn(BcRnnConfig {
             batch_size: config.batch_size,
