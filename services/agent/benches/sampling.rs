@@ -4,7 +4,10 @@
 //! plus gamma 1 with the hand articulated (32 / 28) and the hand
 //! pick-and-place (24 / 28) dimensions; and the few-step DDIM sampler
 //! (1, 2, 4 evaluations) at gamma 0.5 and 1, allocation-free, against
-//! DDPM's allocation-free sample at the same gammas.
+//! DDPM's allocation-free sample at the same gammas; and what the
+//! adaptive and confidence gamma modes add each tick before the sample:
+//! the fit at k = 5 (one evaluation) and the spread score of 8 samples of
+//! the agent alone (8 reverse passes).
 
 use std::hint::black_box;
 
@@ -89,6 +92,22 @@ fn bench(c: &mut Criterion) {
             });
         }
     }
+    // The gamma modes' per-tick decision, with the profile's defaults.
+    g.bench_function("adaptive_fit_k5_no_alloc", |b| {
+        b.iter(|| agent.fit_distance_into(black_box(&state), black_box(&human), 5, &mut scratch))
+    });
+    let mut samples = vec![0.0f32; 8 * agent.meta().action_dim];
+    g.bench_function("confidence_spread_8_samples_no_alloc", |b| {
+        b.iter(|| {
+            agent.spread_score_into(
+                black_box(&state),
+                black_box(&human),
+                &mut rng,
+                &mut scratch,
+                &mut samples,
+            )
+        })
+    });
     let chunked = make_agent(TaskId::GripperPickPlace, 8);
     g.bench_function("chunk_8_shared_gamma_1.0", |b| {
         b.iter(|| chunked.shared(black_box(&state), black_box(&human), 1.0, &mut rng))
