@@ -41,9 +41,74 @@ pub fn spread_score(human: &[f32], samples: &[f32], beyond: f32) -> Option<f32> 
     z.is_finite().then_some(z)
 }
 
+/// Assistance that rises at once and falls slowly: the level of a tick
+/// (the fraction of the ceiling, in [0, 1]) is the larger of that tick's
+/// own and the last tick's level decayed by `e` every `release_ticks`
+/// ticks. A noisy operator whose every other action happens to look like
+/// the agent's keeps the help a drifting one gets, while a skilled one,
+/// whose actions score low tick after tick, is left alone once the
+/// release has passed. Per episode: the first tick of another episode
+/// starts from its own level.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReleaseHold {
+    /// The factor a level falls by each tick; 0: no hold.
+    decay_per_tick: f32,
+    /// The last tick's episode, tick and level.
+    last: Option<(u64, u64, f32)>,
+}
+
+impl ReleaseHold {
+    /// A hold releasing over `release_ticks` ticks (its time constant);
+    /// 0 or less, or not a number: none (every tick its own level).
+    pub fn new(release_ticks: f64) -> Self {
+        let decay_per_tick = if release_ticks.is_finite() && release_ticks > 0.0 {
+            (-1.0 / release_ticks).exp() as f32
+        } else {
+            0.0
+        };
+        Self {
+            decay_per_tick,
+            last: None,
+        }
+    }
+
+    /// The level of `tick` in `episode`, whose own level is `raw`. A tick
+    /// not after the last one (a repeat) is held from nothing.
+    pub fn level(&mut self, episode: u64, tick: u64, raw: f32) -> f32 {
+        let held = match self.last {
+            Some((e, t, level)) if e == episode && t < tick && self.decay_per_tick > 0.0 => {
+                let ticks = i32::try_from(tick - t).unwrap_or(i32::MAX);
+                level * self.decay_per_tick.powi(ticks)
+            }
+            _ => 0.0,
+        };
+        let level = raw.max(held);
+        self.last = Some((episode, tick, level));
+        level
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_held_level_rises_at_once_falls_by_e_per_release_and_restarts_each_episode() {
+        let mut hold = ReleaseHold::new(10.0);
+        assert_eq!(hold.level(1, 0, 0.0), 0.0);
+        assert_eq!(hold.level(1, 1, 1.0), 1.0);
+        // Ten ticks later, nothing new: 1/e of it.
+        let later = hold.level(1, 11, 0.0);
+        assert!((later - (-1.0f32).exp()).abs() < 1e-4, "{later}");
+        // A higher level of its own wins.
+        assert_eq!(hold.level(1, 12, 0.9), 0.9);
+        // Another episode starts from its own level.
+        assert_eq!(hold.level(2, 0, 0.1), 0.1);
+        // No hold: every tick its own level.
+        let mut none = ReleaseHold::new(0.0);
+        assert_eq!(none.level(1, 0, 1.0), 1.0);
+        assert_eq!(none.level(1, 1, 0.2), 0.2);
+    }
 
     #[test]
     fn an_action_scores_its_distance_in_units_of_the_agents_spread() {

@@ -42,7 +42,7 @@ pub use bc::{BcMeta, BcPolicy, BcScratch, BcWeights, blend_into};
 pub use bc_file::{load_bc_any, load_bc_for_rate, load_bc_rnn_for_rate, save_bc, save_bc_rnn};
 pub use bc_rnn::{BcRnnMemory, BcRnnMeta, BcRnnPolicy, BcRnnScratch, BcRnnWeights};
 pub use condition::{Condition, RelativePosition, append_relative_positions};
-pub use confidence::spread_score;
+pub use confidence::{ReleaseHold, spread_score};
 pub use file::{FORMAT_VERSION, load, load_any, load_for_rate, save};
 pub use fit::{FIT_GAMMA, FitCalibration, adaptive_gamma, ramp_gamma};
 pub use model::{FastNet, Weights};

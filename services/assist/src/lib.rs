@@ -15,8 +15,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use shared_types::{AssistReply, AssistRequest, Stage, TaskId};
 use teleop_agent::{
-    Agent, BcPolicy, BcRnnMemory, BcRnnPolicy, BcRnnScratch, BcScratch, Condition, Scratch,
-    adaptive_gamma, blend_into, ramp_gamma, sampling_seed,
+    Agent, BcPolicy, BcRnnMemory, BcRnnPolicy, BcRnnScratch, BcScratch, Condition, ReleaseHold,
+    Scratch, adaptive_gamma, blend_into, ramp_gamma, sampling_seed,
 };
 
 mod settings;
@@ -105,6 +105,8 @@ struct Confidence {
     low: f32,
     /// The score at which the agent assists at the ceiling.
     high: f32,
+    /// The level of the last ticks, released slowly.
+    hold: ReleaseHold,
 }
 
 /// Adaptive gamma's thresholds for the stage's agent ([`teleop_agent::fit`]).
@@ -163,10 +165,11 @@ impl AssistStage {
         }
     }
 
-    /// Applies `[agent]`'s sampler and gamma mode to the stage's policy.
-    /// Adaptive gamma needs a diffusion agent whose file records how its
-    /// training pairs fit it.
-    pub fn configure(&mut self, settings: &AgentSettings) -> Result<()> {
+    /// Applies `[agent]`'s sampler and gamma mode to the stage's policy,
+    /// for a loop ticking at `rate_hz` (confidence gamma's release is in
+    /// seconds). Adaptive gamma needs a diffusion agent whose file records
+    /// how its training pairs fit it.
+    pub fn configure(&mut self, settings: &AgentSettings, rate_hz: f64) -> Result<()> {
         self.adaptive = None;
         self.confidence = None;
         self.samples.clear();
@@ -186,11 +189,13 @@ impl AssistStage {
                 samples: settings.confidence_samples,
                 low: settings.confidence_low,
                 high: settings.confidence_high,
+                hold: ReleaseHold::new(settings.confidence_release_s * rate_hz),
             });
             tracing::info!(
                 samples = settings.confidence_samples,
                 low = settings.confidence_low,
                 high = settings.confidence_high,
+                release_s = settings.confidence_release_s,
                 "confidence gamma"
             );
         }
@@ -273,7 +278,7 @@ impl AssistStage {
                         // operator's action fits, then assist that much.
                         // Confidence: the agent's own samples first, then
                         // assist as far as the action lies off them.
-                        let (fit, spent) = if let Some(c) = self.confidence {
+                        let (fit, spent) = if let Some(c) = self.confidence.as_mut() {
                             let fit = agent
                                 .spread_score_into(
                                     state,
@@ -282,7 +287,10 @@ impl AssistStage {
                                     scratch,
                                     &mut self.samples,
                                 )
-                                .map(|z| ramp_gamma(gamma, z, c.low, c.high));
+                                .map(|z| {
+                                    let own = ramp_gamma(1.0, z, c.low, c.high);
+                                    gamma * c.hold.level(request.episode, request.tick, own)
+                                });
                             let each = sampler.evaluations(agent.meta().steps - 1);
                             (fit, fit.map_or(0, |_| (c.samples * each) as u32))
                         } else {
@@ -403,7 +411,7 @@ pub fn load_stage(
 ) -> Result<AssistStage> {
     let policy = load_policy(settings, task, rate_hz)?;
     let mut stage = AssistStage::for_policy(policy, seed, AssistMode::Shared);
-    stage.configure(settings)?;
+    stage.configure(settings, rate_hz)?;
     Ok(stage)
 }
 
@@ -539,27 +547,32 @@ mod tests {
         r
     }
 
-    #[test]
-    fn confidence_gamma_leaves_an_action_the_agent_would_draw_and_helps_one_far_off() {
-        let agent = tiny_agent();
-        let r = request(7, 0.5);
-        // Where the agent's own samples centre for this state.
+    /// Where `agent`'s own samples for `state` centre (256 of them).
+    fn own_centre(agent: &Agent, state: &[f32]) -> Vec<f32> {
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let n = 256;
-        let mut centre = vec![0.0f32; r.human_action().len()];
+        let mut centre = vec![0.0f32; agent.meta().action_dim];
         for _ in 0..n {
-            let a = agent.autonomous(r.state(), &mut rng).expect("sample");
+            let a = agent.autonomous(state, &mut rng).expect("sample");
             for (c, v) in centre.iter_mut().zip(a) {
                 *c += v / n as f32;
             }
         }
+        centre
+    }
+
+    #[test]
+    fn confidence_gamma_leaves_an_action_the_agent_would_draw_and_helps_one_far_off() {
+        let agent = tiny_agent();
+        let r = request(7, 0.5);
+        let centre = own_centre(&agent, r.state());
         let mut stage = AssistStage::new(agent, 9);
         let settings = AgentSettings {
             gamma_mode: GammaMode::Confidence,
             confidence_samples: 16,
             ..AgentSettings::default()
         };
-        stage.configure(&settings).expect("diffusion agent");
+        stage.configure(&settings, 20.0).expect("diffusion agent");
         let mut at = |human: &[f32]| {
             let mut q = r;
             q.set(r.state(), human);
@@ -579,6 +592,47 @@ mod tests {
         assert!(helped.denoise_steps >= 16 * 10, "{}", helped.denoise_steps);
         // The same request, the same reply.
         assert_eq!(at(&far).values, helped.values);
+    }
+
+    #[test]
+    fn a_confidence_release_keeps_helping_a_while_after_an_action_far_off() {
+        let agent = tiny_agent();
+        let r = request(7, 0.5);
+        let centre = own_centre(&agent, r.state());
+        let far: Vec<f32> = centre.iter().map(|c| c + 50.0).collect();
+        let settings = AgentSettings {
+            gamma_mode: GammaMode::Confidence,
+            confidence_samples: 16,
+            confidence_release_s: 1.0,
+            ..AgentSettings::default()
+        };
+        let (mut held, mut plain) = (
+            AssistStage::new(agent.clone(), 9),
+            AssistStage::new(agent, 9),
+        );
+        // 1 s at 20 Hz: a release over 20 ticks.
+        held.configure(&settings, 20.0).expect("diffusion agent");
+        let no_release = AgentSettings {
+            confidence_release_s: 0.0,
+            ..settings.clone()
+        };
+        plain.configure(&no_release, 20.0).expect("diffusion agent");
+        let at = |stage: &mut AssistStage, episode: u64, tick: u64, human: &[f32]| {
+            let mut q = r;
+            (q.episode, q.tick) = (episode, tick);
+            q.set(r.state(), human);
+            stage.reply(&q, 0).expect("in time").gamma
+        };
+        assert_eq!(at(&mut held, 2, 7, &far), 0.5);
+        // The next tick the action is the agent's own: still helped, by
+        // the ceiling decayed over one tick of the release at least.
+        let next = at(&mut held, 2, 8, &centre);
+        assert!(next >= 0.5 * (-1.0f32 / 20.0).exp() - 1e-6, "{next}");
+        // Without the release the same tick is its own level.
+        at(&mut plain, 2, 7, &far);
+        assert!(at(&mut plain, 2, 8, &centre) < next);
+        // Another episode starts from its own level, as without a release.
+        assert_eq!(at(&mut held, 3, 0, &centre), at(&mut plain, 3, 0, &centre));
     }
 
     #[test]

@@ -110,6 +110,11 @@ pub struct AgentSettings {
     /// Confidence gamma: the score (> `confidence-low`) at which the agent
     /// assists at the full ceiling.
     pub confidence_high: f32,
+    /// Confidence gamma: how slowly the assistance falls once the
+    /// operator's actions look like the agent's again (s; the time
+    /// constant of [`teleop_agent::ReleaseHold`]), [0, 60]; 0, the
+    /// default: each tick its own.
+    pub confidence_release_s: f64,
 }
 
 impl Default for AgentSettings {
@@ -129,6 +134,7 @@ impl Default for AgentSettings {
             confidence_samples: 8,
             confidence_low: 1.5,
             confidence_high: 3.0,
+            confidence_release_s: 0.0,
         }
     }
 }
@@ -210,6 +216,13 @@ impl AgentSettings {
             return Err(InvalidSetting::new(
                 "agent.confidence-high",
                 format!("{high}: need confidence-low ({low}) < high <= 1000"),
+            ));
+        }
+        let release = self.confidence_release_s;
+        if !(release.is_finite() && (0.0..=60.0).contains(&release)) {
+            return Err(InvalidSetting::new(
+                "agent.confidence-release-s",
+                format!("{release} is outside [0, 60]"),
             ));
         }
         if self.gamma_mode != GammaMode::Fixed && self.mode != SharedControl::Diffusion {

@@ -139,7 +139,7 @@ impl InProcessGroup {
             }
         };
         let mut assist = AssistStage::for_policy(policy, self.profile.seed, mode);
-        assist.configure(&self.profile.agent)?;
+        assist.configure(&self.profile.agent, self.profile.clock.rate_hz)?;
         self.assist = Some(assist);
         Ok(self)
     }

@@ -380,6 +380,10 @@ mod tests {
                 "agent.confidence-high",
             ),
             (
+                "[agent]\nconfidence-release-s = 61\n",
+                "agent.confidence-release-s",
+            ),
+            (
                 "[driver]\nepisode-timeout-s = -1\n",
                 "driver.episode-timeout-s",
             ),
