@@ -19,9 +19,10 @@
 # result); QUICK=1 is the version for the
 # slow hand tasks (TRAIN 50, EPISODES 10, GAMMAS 0,0.5, OPERATORS
 # held-out,unskilled), and its measure.json says "quick": true.
-# GAMMA_MODE (fixed | adaptive | confidence) and RATE_HZ measure a copy of the profile
-# with agent.gamma-mode or clock.rate-hz changed (training and evaluation
-# alike); measure.json records both.
+# GAMMA_MODE (fixed | adaptive | confidence), CONFIDENCE_RELEASE_S and
+# RATE_HZ measure a copy of the profile with agent.gamma-mode,
+# agent.confidence-release-s or clock.rate-hz set (training and evaluation
+# alike); measure.json records them.
 set -euo pipefail
 
 profile=${1:?usage: deploy/measure.sh PROFILE [OUT]}
@@ -55,23 +56,27 @@ start=$(date +%s)
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
-# The profile measured: the given one, with GAMMA_MODE and RATE_HZ applied.
+# The profile measured: the given one, with GAMMA_MODE,
+# CONFIDENCE_RELEASE_S and RATE_HZ applied.
 given=$profile
-if [ -n "${GAMMA_MODE:-}${RATE_HZ:-}" ]; then
+# agent_key KEY VALUE: sets [agent]'s KEY in the copy (refused if set).
+agent_key() {
+    grep -q "^$1 = " "$profile" && { echo "measure: $given sets $1 already" >&2; exit 2; }
+    if grep -q '^\[agent\]$' "$profile"; then
+        sed -i -E "s/^\[agent\]$/[agent]\n$1 = $2/" "$profile"
+    else
+        printf '\n[agent]\n%s = %s\n' "$1" "$2" >>"$profile"
+    fi
+}
+if [ -n "${GAMMA_MODE:-}${RATE_HZ:-}${CONFIDENCE_RELEASE_S:-}" ]; then
     cp "$given" "$work/profile.toml"
     profile=$work/profile.toml
     if [ -n "${RATE_HZ:-}" ]; then
         grep -q '^rate-hz = ' "$profile" || { echo "measure: $given has no 'rate-hz = N' line" >&2; exit 2; }
         sed -i -E "s/^rate-hz = .*/rate-hz = $RATE_HZ/" "$profile"
     fi
-    if [ -n "${GAMMA_MODE:-}" ]; then
-        grep -q '^gamma-mode = ' "$profile" && { echo "measure: $given sets gamma-mode already" >&2; exit 2; }
-        if grep -q '^\[agent\]$' "$profile"; then
-            sed -i -E "s/^\[agent\]$/[agent]\ngamma-mode = \"$GAMMA_MODE\"/" "$profile"
-        else
-            printf '\n[agent]\ngamma-mode = "%s"\n' "$GAMMA_MODE" >>"$profile"
-        fi
-    fi
+    [ -z "${GAMMA_MODE:-}" ] || agent_key gamma-mode "\"$GAMMA_MODE\""
+    [ -z "${CONFIDENCE_RELEASE_S:-}" ] || agent_key confidence-release-s "$CONFIDENCE_RELEASE_S"
 fi
 # One binary for the whole run, whatever is built meanwhile, and the commit
 # it was built from (marked when the tree had changes); or TELEOP, a binary
@@ -128,9 +133,10 @@ cat >"$out/measure.json" <<EOF
 {
   "commit": "$commit",
   "quick": $([ "$quick" = 1 ] && echo true || echo false),
-  "command": "AGENTS=$agents TRAIN=$train EPISODES=$episodes GAMMAS=$gammas OPERATORS=$operators SEED_SET=$seed_set GAMMA_MODE=${GAMMA_MODE:-} RATE_HZ=${RATE_HZ:-} deploy/measure.sh $given $out",
+  "command": "AGENTS=$agents TRAIN=$train EPISODES=$episodes GAMMAS=$gammas OPERATORS=$operators SEED_SET=$seed_set GAMMA_MODE=${GAMMA_MODE:-} CONFIDENCE_RELEASE_S=${CONFIDENCE_RELEASE_S:-} RATE_HZ=${RATE_HZ:-} deploy/measure.sh $given $out",
   "profile": "$given",
   "gamma_mode": "${GAMMA_MODE:-as the profile}",
+  "confidence_release_s": "${CONFIDENCE_RELEASE_S:-as the profile}",
   "rate_hz": "${RATE_HZ:-as the profile}",
   "agents": $agents,
   "training_episodes_per_agent": $train,

@@ -26,7 +26,9 @@ def pct(x):
     return "-" if x is None else f"{round(100 * x)}%"
 
 
-def mode_of(name):
+def mode_of(name, measure):
+    if name.endswith("-confidence-release"):
+        return f"confidence, release {measure.get('confidence_release_s', '?')} s"
     for suffix in ("adaptive", "confidence"):
         if name.endswith("-" + suffix):
             return suffix
@@ -74,7 +76,7 @@ def describe(name, evaluation, measure):
         commit,
         evaluation["task"],
         f"{evaluation['rate_hz']:g} Hz",
-        mode_of(name),
+        mode_of(name, measure),
     )
 
 
@@ -119,7 +121,7 @@ def weak_table(runs):
             margin = team.get("mean_margin")
             wins = margin is not None and margin > 0
             if wins:
-                beats.setdefault(e["task"], set()).add(f"{op} ({mode_of(name)})")
+                beats.setdefault(e["task"], set()).add(f"{op} ({mode_of(name, m)})")
             row = list(describe(name, e, m)) + [
                 op,
                 pct(base),
