@@ -241,10 +241,13 @@ impl AssistStage {
     /// `sampling_seed(run_seed, request.episode, request.tick)`, and an
     /// agent conditioned on the previous command reads it from the request
     /// (`AssistRequest::previous_command`), so the same request always gets
-    /// the same reply. The reply carries the request's
-    /// tick, episode and stamps plus [`Stage::AssistReply`]; its values are
-    /// always finite (a failed sample is [`STATUS_REJECTED`] with no values).
-    /// `denoise_steps` is 0 for a BC policy.
+    /// the same reply; with a confidence release (and a BC-RNN policy's
+    /// memory) the reply also depends on the episode's earlier requests,
+    /// the same in every run of the episode in lockstep. The reply carries
+    /// the request's tick, episode and stamps plus [`Stage::AssistReply`];
+    /// its values are always finite (a failed sample is
+    /// [`STATUS_REJECTED`] with no values). `denoise_steps` is 0 for a BC
+    /// policy.
     pub fn reply(&mut self, request: &AssistRequest, now_ns: u64) -> Option<AssistReply> {
         if request.deadline_ns != 0 && now_ns >= request.deadline_ns {
             self.counters.expired += 1;
