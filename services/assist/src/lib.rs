@@ -413,7 +413,20 @@ pub fn load_stage(
     seed: u64,
 ) -> Result<AssistStage> {
     let policy = load_policy(settings, task, rate_hz)?;
-    let mut stage = AssistStage::for_policy(policy, seed, AssistMode::Shared);
+    configured_stage(policy, AssistMode::Shared, settings, rate_hz, seed)
+}
+
+/// A stage answering with `policy` in `mode`, configured by `settings` for
+/// a run at `rate_hz` and seeded from the run's `seed`: what the assist
+/// process runs ([`load_stage`]) and the in-process runner alike.
+pub fn configured_stage(
+    policy: Policy,
+    mode: AssistMode,
+    settings: &AgentSettings,
+    rate_hz: f64,
+    seed: u64,
+) -> Result<AssistStage> {
+    let mut stage = AssistStage::for_policy(policy, seed, mode);
     stage.configure(settings, rate_hz)?;
     Ok(stage)
 }

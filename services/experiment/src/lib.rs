@@ -138,9 +138,7 @@ impl InProcessGroup {
                 AssistMode::Autonomous
             }
         };
-        let mut assist = AssistStage::for_policy(policy, self.profile.seed, mode);
-        assist.configure(&self.profile.agent, self.profile.clock.rate_hz)?;
-        self.assist = Some(assist);
+        self.assist = Some(stages::assist_with(&self.profile, policy, mode)?);
         Ok(self)
     }
 

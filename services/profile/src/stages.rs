@@ -140,6 +140,17 @@ pub fn assist(p: &Profile) -> anyhow::Result<AssistStage> {
     teleop_assist::load_stage(&p.agent, p.task, p.clock.rate_hz, p.seed)
 }
 
+/// The assist answering with `policy` (already loaded) in `mode`, with the
+/// profile's `[agent]` sampler and gamma mode at its rate, seeded from the
+/// run's seed: the in-process runner's assist.
+pub fn assist_with(
+    p: &Profile,
+    policy: teleop_assist::Policy,
+    mode: teleop_assist::AssistMode,
+) -> anyhow::Result<AssistStage> {
+    teleop_assist::configured_stage(policy, mode, &p.agent, p.clock.rate_hz, p.seed)
+}
+
 /// The `agent.model` of the profile, either kind, checked against its
 /// task, rate and `agent.mode`.
 pub fn policy(p: &Profile) -> anyhow::Result<teleop_assist::Policy> {
