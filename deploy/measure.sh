@@ -22,7 +22,10 @@
 # GAMMA_MODE (fixed | adaptive | confidence), CONFIDENCE_RELEASE_S and
 # RATE_HZ measure a copy of the profile with agent.gamma-mode,
 # agent.confidence-release-s or clock.rate-hz set (training and evaluation
-# alike); measure.json records them.
+# alike); measure.json records them. POLICY=bc trains BC policies
+# (`teleop train --policy bc`) on the same data instead and measures BC
+# blending (agent.mode = "bc-blend", fixed gamma; no offline fidelity,
+# which is the diffusion agent's): the paper's Fig. 1 baseline.
 set -euo pipefail
 
 profile=${1:?usage: deploy/measure.sh PROFILE [OUT]}
@@ -40,6 +43,13 @@ episodes=${EPISODES:-20}
 gammas=${GAMMAS:-0,0.25,0.5,0.75}
 operators=${OPERATORS:-held-out,noisy,laggy,unskilled}
 seed_set=${SEED_SET:-test}
+policy=${POLICY:-diffusion}
+case "$policy" in
+    diffusion) ;;
+    bc) [ -z "${GAMMA_MODE:-}${CONFIDENCE_RELEASE_S:-}" ] || {
+            echo "measure: POLICY=bc blends at a fixed gamma; GAMMA_MODE and CONFIDENCE_RELEASE_S are the diffusion agent's" >&2; exit 2; } ;;
+    *) echo "measure: POLICY is diffusion or bc, not $policy" >&2; exit 2 ;;
+esac
 # Training run seeds (the training set: below 1,000,000), one per agent;
 # the held-out episodes of the offline fidelity, a seed of the evaluated
 # set apart from the closed loop's default one (test 2,000,003, tuning
@@ -61,14 +71,15 @@ trap 'rm -rf "$work"' EXIT
 given=$profile
 # agent_key KEY VALUE: sets [agent]'s KEY in the copy (refused if set).
 agent_key() {
-    grep -q "^$1 = " "$profile" && { echo "measure: $given sets $1 already" >&2; exit 2; }
+    awk -v key="$1" '/^\[/ { in_agent = ($0 == "[agent]") } in_agent && index($0, key " = ") == 1 { found = 1 } END { exit !found }' "$profile" \
+        && { echo "measure: $given sets agent.$1 already" >&2; exit 2; }
     if grep -q '^\[agent\]$' "$profile"; then
         sed -i -E "s/^\[agent\]$/[agent]\n$1 = $2/" "$profile"
     else
         printf '\n[agent]\n%s = %s\n' "$1" "$2" >>"$profile"
     fi
 }
-if [ -n "${GAMMA_MODE:-}${RATE_HZ:-}${CONFIDENCE_RELEASE_S:-}" ]; then
+if [ -n "${GAMMA_MODE:-}${RATE_HZ:-}${CONFIDENCE_RELEASE_S:-}" ] || [ "$policy" = bc ]; then
     cp "$given" "$work/profile.toml"
     profile=$work/profile.toml
     if [ -n "${RATE_HZ:-}" ]; then
@@ -77,7 +88,10 @@ if [ -n "${GAMMA_MODE:-}${RATE_HZ:-}${CONFIDENCE_RELEASE_S:-}" ]; then
     fi
     [ -z "${GAMMA_MODE:-}" ] || agent_key gamma-mode "\"$GAMMA_MODE\""
     [ -z "${CONFIDENCE_RELEASE_S:-}" ] || agent_key confidence-release-s "$CONFIDENCE_RELEASE_S"
+    [ "$policy" != bc ] || agent_key mode '"bc-blend"'
 fi
+train_policy=()
+[ "$policy" = diffusion ] || train_policy=(--policy "$policy")
 # One binary for the whole run, whatever is built meanwhile, and the commit
 # it was built from (marked when the tree had changes); or TELEOP, a binary
 # built before, with COMMIT, the commit it was built from (a queue of
@@ -107,21 +121,23 @@ for i in $(seq 1 "$agents"); do
     seeded "$work/train-$i.toml" "$seed"
     "$teleop" experiment --profile "$work/train-$i.toml" --episodes "$train" \
         --operator training --dataset "$work/demos-$i" >/dev/null
-    "$teleop" train --dataset "$work/demos-$i" --seed "$i" --out "$work/agent-$i.safetensors"
+    "$teleop" train --dataset "$work/demos-$i" --seed "$i" "${train_policy[@]}" --out "$work/agent-$i.safetensors"
     models+=("$work/agent-$i.safetensors")
 done
 
-echo "measure: offline fidelity on $episodes held-out-persona episodes (test run seed $fidelity_seed)"
-seeded "$work/held-out.toml" "$fidelity_seed"
-"$teleop" experiment --profile "$work/held-out.toml" --episodes "$episodes" \
-    --operator held-out --dataset "$work/held-out" >/dev/null
-for i in $(seq 1 "$agents"); do
-    "$teleop" fidelity --dataset "$work/held-out" --model "${models[$((i - 1))]}" \
-        --gammas "${gammas#0,}" --seed "$i" --out "$work/fidelity-$i"
-    for ext in json md; do
-        cp "$work/fidelity-$i/fidelity.$ext" "$out/fidelity-agent-$i.$ext"
+if [ "$policy" = diffusion ]; then
+    echo "measure: offline fidelity on $episodes held-out-persona episodes (test run seed $fidelity_seed)"
+    seeded "$work/held-out.toml" "$fidelity_seed"
+    "$teleop" experiment --profile "$work/held-out.toml" --episodes "$episodes" \
+        --operator held-out --dataset "$work/held-out" >/dev/null
+    for i in $(seq 1 "$agents"); do
+        "$teleop" fidelity --dataset "$work/held-out" --model "${models[$((i - 1))]}" \
+            --gammas "${gammas#0,}" --seed "$i" --out "$work/fidelity-$i"
+        for ext in json md; do
+            cp "$work/fidelity-$i/fidelity.$ext" "$out/fidelity-agent-$i.$ext"
+        done
     done
-done
+fi
 
 echo "measure: closed loop on the $seed_set seeds"
 model_list=$(IFS=,; echo "${models[*]}")
@@ -133,8 +149,9 @@ cat >"$out/measure.json" <<EOF
 {
   "commit": "$commit",
   "quick": $([ "$quick" = 1 ] && echo true || echo false),
-  "command": "AGENTS=$agents TRAIN=$train EPISODES=$episodes GAMMAS=$gammas OPERATORS=$operators SEED_SET=$seed_set GAMMA_MODE=${GAMMA_MODE:-} CONFIDENCE_RELEASE_S=${CONFIDENCE_RELEASE_S:-} RATE_HZ=${RATE_HZ:-} deploy/measure.sh $given $out",
+  "command": "POLICY=$policy AGENTS=$agents TRAIN=$train EPISODES=$episodes GAMMAS=$gammas OPERATORS=$operators SEED_SET=$seed_set GAMMA_MODE=${GAMMA_MODE:-} CONFIDENCE_RELEASE_S=${CONFIDENCE_RELEASE_S:-} RATE_HZ=${RATE_HZ:-} deploy/measure.sh $given $out",
   "profile": "$given",
+  "policy": "$policy",
   "gamma_mode": "${GAMMA_MODE:-as the profile}",
   "confidence_release_s": "${CONFIDENCE_RELEASE_S:-as the profile}",
   "rate_hz": "${RATE_HZ:-as the profile}",
