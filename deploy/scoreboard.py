@@ -12,6 +12,11 @@ beats both the operator alone and the agents alone there (the mean margin
 over the better of the two, from eval.json's spread). Nothing is computed
 that eval.json does not hold; the gamma mode is the directory's suffix
 (-adaptive, -confidence; otherwise fixed), as deploy/measure.sh names them.
+BC-blending runs (`POLICY=bc deploy/measure.sh`, measure.json's "policy")
+are a baseline, not the assist: they are left out of those two tables and
+set against the fixed-gamma diffusion run of the same name without "-bc"
+in a third, the paper's Fig. 1 (the target: the diffusion assist at least
+as good as BC blending at every gamma on at least 4 of 6 tasks).
 """
 
 import json
@@ -33,6 +38,10 @@ def mode_of(name, measure):
         if name.endswith("-" + suffix):
             return suffix
     return "fixed"
+
+
+def is_bc(measure):
+    return measure.get("policy") == "bc"
 
 
 def load(results):
@@ -135,11 +144,59 @@ def weak_table(runs):
     return "\n".join(lines), beats
 
 
+def fig1_table(runs):
+    """Each BC run beside the diffusion runs of the same name without "-bc"
+    (every gamma mode): per gamma, every operator both measured, and
+    whether the diffusion assist's mean over them is at least BC
+    blending's."""
+    by_name = {name: (e, m) for name, e, m in runs}
+    head = ["task", "BC run (commit)", "diffusion run (commit)", "gamma mode", "gamma"]
+    head += ["operators", "diffusion", "BC blending", "diffusion at least as good"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    verdicts = {}
+    for name, bc, bc_m in runs:
+        if not is_bc(bc_m) or not name.endswith("-bc"):
+            continue
+        base = name[: -len("-bc")]
+        for suffix in ("", "-adaptive", "-confidence", "-confidence-release"):
+            if base + suffix not in by_name or is_bc(by_name[base + suffix][1]):
+                continue
+            diff, diff_m = by_name[base + suffix]
+            mode = mode_of(base + suffix, diff_m)
+            ops = [
+                op for op in (SKILLED,) + WEAK
+                if cells(bc, "shared", op) and cells(diff, "shared", op)
+            ]
+            gammas = sorted(set.intersection(*(
+                set(cells(bc, "shared", op)) & set(cells(diff, "shared", op)) for op in ops
+            ))) if ops else []
+            holds = []
+            for g in gammas:
+                d = sum(cells(diff, "shared", op)[g]["mean_success"] for op in ops) / len(ops)
+                b = sum(cells(bc, "shared", op)[g]["mean_success"] for op in ops) / len(ops)
+                holds.append(d >= b - 1e-9)
+                lines.append("| " + " | ".join([
+                    bc["task"],
+                    f"`{name}` ({str(bc_m.get('commit', '?'))[:7]})",
+                    f"`{base + suffix}` ({str(diff_m.get('commit', '?'))[:7]})",
+                    mode,
+                    f"{g:g}",
+                    ", ".join(ops),
+                    pct(d),
+                    pct(b),
+                    f"{'yes' if holds[-1] else 'no'} ({round(100 * (d - b)):+d} pts)",
+                ]) + " |")
+            if holds:
+                verdicts.setdefault(bc["task"], {})[mode] = all(holds)
+    return "\n".join(lines), verdicts
+
+
 def main():
     results = Path(sys.argv[1] if len(sys.argv) > 1 else "docs/results")
-    runs = load(results)
-    if not runs:
+    every = load(results)
+    if not every:
         sys.exit(f"scoreboard: no test-seed eval.json under {results}")
+    runs = [r for r in every if not is_bc(r[2])]
     weak, beats = weak_table(runs)
     tasks = sorted({e["task"] for _, e, _ in runs})
     print("# Issue 32's targets on every committed test-seed measurement\n")
@@ -155,7 +212,28 @@ def main():
     )
     for task in tasks:
         print(f"- {task}: {', '.join(sorted(beats[task])) if task in beats else 'none'}")
-
+    fig1, verdicts = fig1_table(every)
+    print("\n## The diffusion assist against BC blending (the paper's Fig. 1; target: at least as good at every gamma on 4 of 6 tasks)\n")
+    print("Per gamma, the mean shared success over the operators both runs measured;")
+    print("the BC policies are trained on the same data as the diffusion agents and")
+    print("blend at a fixed gamma; the diffusion assist in each gamma mode measured")
+    print("(the paper's Fig. 1 is fixed gamma; otherwise gamma is the ceiling).\n")
+    print(fig1)
+    fixed = sorted(t for t, modes in verdicts.items() if modes.get("fixed"))
+    some = sorted(t for t, modes in verdicts.items() if any(modes.values()))
+    print(
+        f"\nTasks where the diffusion assist is at least as good at every gamma: "
+        f"{len(fixed)} of {len(tasks)} with fixed gamma, {len(some)} of {len(tasks)} in some "
+        f"gamma mode ({len(verdicts)} measured with BC blending)"
+    )
+    for task in tasks:
+        if task not in verdicts:
+            print(f"- {task}: not measured")
+            continue
+        modes = verdicts[task]
+        print(f"- {task}: " + ", ".join(
+            f"{m} {'yes' if ok else 'no'}" for m, ok in modes.items()
+        ))
 
 if __name__ == "__main__":
     main()
