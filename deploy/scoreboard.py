@@ -14,9 +14,10 @@ that eval.json does not hold; the gamma mode is the directory's suffix
 (-adaptive, -confidence; otherwise fixed), as deploy/measure.sh names them.
 BC-blending runs (`POLICY=bc deploy/measure.sh`, measure.json's "policy")
 are a baseline, not the assist: they are left out of those two tables and
-set against the fixed-gamma diffusion run of the same name without "-bc"
-in a third, the paper's Fig. 1 (the target: the diffusion assist at least
-as good as BC blending at every gamma on at least 4 of 6 tasks).
+set, in a third (the paper's Fig. 1), against the diffusion runs of the
+same name without "-bc" in each gamma mode (the target: the diffusion
+assist at least as good as BC blending at every gamma on at least 4 of 6
+tasks).
 """
 
 import json
