@@ -2,8 +2,9 @@
 //! assist sharing control at gamma 0.5 records bit-identical observations,
 //! inputs, human actions and commands to the in-process runner that drives
 //! the same stages, for each gripper task and the hand's pick-and-place
-//! (the diffusion agent), with adaptive gamma on pick-and-place, and with
-//! BC blending on pick-and-place.
+//! (the diffusion agent), with adaptive gamma and with confidence gamma
+//! held by a release on pick-and-place, and with BC blending on
+//! pick-and-place.
 
 use std::path::Path;
 use std::time::Duration;
@@ -19,9 +20,9 @@ const SEED: u64 = 77;
 const EPISODES: u64 = 2;
 
 /// `mode`: the profile's `agent.mode`, which `model` must fit;
-/// `gamma_mode`: its `agent.gamma-mode` (gamma 0.5 is the ceiling when
-/// adaptive).
-fn compare(deploy_profile: &str, model: &Path, mode: &str, gamma_mode: &str) {
+/// `gamma_mode`: its `agent.gamma-mode` (gamma 0.5 is the ceiling unless
+/// fixed); `release_s`: its `agent.confidence-release-s`.
+fn compare(deploy_profile: &str, model: &Path, mode: &str, gamma_mode: &str, release_s: f64) {
     let run = Run::new("determinism");
     // The deploy profile as it is: in lockstep ik-blend waits for the
     // assist's reply (as the in-process runner does) however loaded the
@@ -30,7 +31,10 @@ fn compare(deploy_profile: &str, model: &Path, mode: &str, gamma_mode: &str) {
     let profile_file = run.dir.path().join("determinism.toml");
     std::fs::write(
         &profile_file,
-        format!("{text}\n[agent]\nmode = \"{mode}\"\ngamma-mode = \"{gamma_mode}\"\n"),
+        format!(
+            "{text}\n[agent]\nmode = \"{mode}\"\ngamma-mode = \"{gamma_mode}\"\n\
+             confidence-release-s = {release_s}\n"
+        ),
     )
     .expect("writing the profile");
     let profile_path = profile_file.to_str().expect("utf-8 path");
@@ -108,7 +112,7 @@ fn compare(deploy_profile: &str, model: &Path, mode: &str, gamma_mode: &str) {
         let proposed = (0..a.len())
             .filter(|&t| a.agent_action(t).is_some())
             .count();
-        if gamma_mode == "adaptive" {
+        if gamma_mode != "fixed" {
             // The agent's choice per tick, up to the ceiling, and not
             // always the ceiling.
             assert!(a.gammas.iter().all(|&g| (0.0..=0.5).contains(&g)), "{what}");
@@ -142,9 +146,12 @@ fn the_process_group_and_the_in_process_runner_agree_bit_for_bit_on_every_grippe
         "deploy/profiles/lockstep-cube-push.toml",
     ] {
         let model = trained_model_for(models.path(), profile, 20);
-        compare(profile, &model, "diffusion", "fixed");
+        compare(profile, &model, "diffusion", "fixed", 0.0);
         if profile == "deploy/profiles/lockstep.toml" {
-            compare(profile, &model, "diffusion", "adaptive");
+            compare(profile, &model, "diffusion", "adaptive", 0.0);
+            // The release carries each episode's level from request to
+            // request in the assist, as the in-process runner does.
+            compare(profile, &model, "diffusion", "confidence", 0.5);
         }
     }
 }
@@ -157,7 +164,7 @@ fn the_hand_task_through_the_process_group_is_the_in_process_runner_bit_for_bit(
     let models = tempfile::tempdir().expect("temporary directory");
     let profile = "deploy/profiles/lockstep-hand.toml";
     let model = trained_model_for(models.path(), profile, 20);
-    compare(profile, &model, "diffusion", "fixed");
+    compare(profile, &model, "diffusion", "fixed", 0.0);
 }
 
 #[test]
@@ -165,9 +172,9 @@ fn bc_and_bc_rnn_blending_through_the_process_group_is_the_in_process_runner_bit
     let models = tempfile::tempdir().expect("temporary directory");
     let profile = "deploy/profiles/lockstep.toml";
     let model = trained_bc_for(models.path(), profile, 20);
-    compare(profile, &model, "bc-blend", "fixed");
+    compare(profile, &model, "bc-blend", "fixed", 0.0);
     // BC-RNN: the hidden state the assist carries from request to request
     // is the one the in-process runner carries.
     let model = trained_bc_rnn_for(models.path(), profile, 20);
-    compare(profile, &model, "bc-blend", "fixed");
+    compare(profile, &model, "bc-blend", "fixed", 0.0);
 }
