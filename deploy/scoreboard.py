@@ -24,7 +24,20 @@ import json
 import sys
 from pathlib import Path
 
-WEAK = ("noisy-0.4", "laggy-0.4", "unskilled")
+# The weak operators, in the tables' order: the noisy and laggy pilots (any
+# rate: `noisy-0.4`, `noisy-0.8`, ...) and the unskilled operator.
+WEAK_KINDS = ("noisy", "laggy", "unskilled")
+
+
+def weak_operators(evaluation):
+    def kind(op):
+        return op.split("-")[0]
+
+    ops = {
+        s["operator"] for s in evaluation["spread"]
+        if kind(s["operator"]) in WEAK_KINDS and (s["operator"] == "unskilled" or "-" in s["operator"])
+    }
+    return sorted(ops, key=lambda op: (WEAK_KINDS.index(kind(op)), op))
 SKILLED = "held-out"
 
 
@@ -121,7 +134,7 @@ def weak_table(runs):
     beats = {}
     for name, e, m in runs:
         agents = agents_alone(e)
-        for op in WEAK:
+        for op in weak_operators(e):
             base = alone(e, op)
             shared = cells(e, "shared", op)
             if base is None or not shared:
@@ -165,7 +178,7 @@ def fig1_table(runs):
             diff, diff_m = by_name[base + suffix]
             mode = mode_of(base + suffix, diff_m)
             ops = [
-                op for op in (SKILLED,) + WEAK
+                op for op in [SKILLED] + weak_operators(bc)
                 if cells(bc, "shared", op) and cells(diff, "shared", op)
             ]
             gammas = sorted(set.intersection(*(
