@@ -35,7 +35,7 @@ def weak_operators(evaluation):
 
     ops = {
         s["operator"] for s in evaluation["spread"]
-        if kind(s["operator"]) in WEAK_KINDS and (s["operator"] == "unskilled" or "-" in s["operator"])
+        if s["operator"] == "unskilled" or s["operator"].startswith(("noisy-", "laggy-"))
     }
     return sorted(ops, key=lambda op: (WEAK_KINDS.index(kind(op)), op))
 SKILLED = "held-out"
