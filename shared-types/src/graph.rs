@@ -797,6 +797,33 @@ macro_rules! topics {
                 }
             }
         }
+
+        /// One message of any topic, owned: what a stage is handed and
+        /// sends through a runner that is not iceoryx2 (the in-process
+        /// runner). Boxed, so a queue of small messages does not take the
+        /// size of the largest.
+        #[derive(Debug, Clone, PartialEq)]
+        pub enum Message {
+            $(
+                #[doc = concat!("A message of [`ServiceId::", stringify!($id), "`].")]
+                $id(Box<$ty>),
+            )*
+        }
+
+        impl Message {
+            /// The service that carries it.
+            pub fn service(&self) -> ServiceId {
+                match self {
+                    $(Message::$id(_) => ServiceId::$id,)*
+                }
+            }
+        }
+
+        $(impl From<$ty> for Message {
+            fn from(message: $ty) -> Self {
+                Message::$id(Box::new(message))
+            }
+        })*
     };
 }
 
@@ -855,8 +882,10 @@ impl Step {
     }
 }
 
-/// The steps of one tick in order: what the in-process runner calls, one
-/// after the other, and what the processes do through the services.
+/// The steps of one tick in order: what the stages do through the
+/// services, in a process group or delivered in one process. Which roles
+/// are stages, their start order and whom the clock waits for follow from
+/// it.
 pub const TICK_ORDER: [Step; 7] = [
     Step::Tick,
     Step::Observe,
@@ -866,11 +895,6 @@ pub const TICK_ORDER: [Step; 7] = [
     Step::Blend,
     Step::Record,
 ];
-
-/// The per-tick stage order (for the in-process runner).
-pub fn tick_order() -> &'static [Step] {
-    &TICK_ORDER
-}
 
 /// Links outside iceoryx2: (server, client), the server started first.
 /// The robot controller must answer before its driver resets it.
@@ -1355,8 +1379,8 @@ mod tests {
 
     #[test]
     fn the_tick_order_runs_each_stage_after_its_same_tick_inputs() {
-        assert_eq!(tick_order().first().map(|s| s.role()), Some(Role::Clock));
-        assert_eq!(tick_order().last().map(|s| s.role()), Some(Role::Recorder));
+        assert_eq!(TICK_ORDER.first().map(|s| s.role()), Some(Role::Clock));
+        assert_eq!(TICK_ORDER.last().map(|s| s.role()), Some(Role::Recorder));
         for r in [
             Role::Clock,
             Role::Driver,

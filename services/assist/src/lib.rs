@@ -19,6 +19,7 @@ use teleop_agent::{
     Scratch, adaptive_gamma, blend_into, ramp_gamma, sampling_seed,
 };
 
+mod graph_stage;
 mod settings;
 
 pub use settings::{AgentSettings, GammaMode, SamplerSetting, SharedControl};

@@ -16,6 +16,7 @@
 #![warn(missing_docs)]
 
 mod episodes;
+mod graph_stage;
 pub mod replay_log;
 mod robot;
 mod scene_feed;

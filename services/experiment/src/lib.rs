@@ -1,16 +1,17 @@
 //! The process group's per-tick logic in one process, for offline
 //! collection, evaluation and experiments.
 //!
-//! [`InProcessGroup`] drives the stages the processes drive, in the
-//! graph's order, with the same messages: the [`DriverStage`] checks the
-//! previous command, applies it and observes, the [`OperatorStage`]
-//! answers the observation, the [`IkBlendStage`] turns the answer into the
-//! human action and (when the agent has a say) an assist request, the
-//! [`AssistStage`] replies, ik-blend blends the reply into the command,
-//! and the recorder's [`EpisodeAssembler`] builds the episodes — the steps
-//! of the graph's [`tick_order`], one after the other. Nothing
-//! per-tick lives here, so a lockstep run of the process group and an
-//! in-process run of the same profile give the same episodes, bit for bit.
+//! [`InProcessGroup`] drives the stages the processes drive, with the same
+//! messages routed by the same graph ([`in_process::deliver`]): each tick
+//! goes to the [`DriverStage`], which applies the command it last got and
+//! observes; the observation to the [`OperatorStage`], which answers it;
+//! the answer to the [`IkBlendStage`], which makes the human action and
+//! (when the agent has a say) an assist request; the request to the
+//! [`AssistStage`], whose reply ik-blend blends into the command; and every
+//! part to the [`RecorderStage`], which assembles the episodes. The runner
+//! keeps only what the launcher would (episode ends, the operator's
+//! effort), so a lockstep run of the process group and an in-process run
+//! of the same profile give the same episodes, bit for bit.
 
 #![warn(missing_docs)]
 
@@ -25,18 +26,17 @@ pub mod held_out;
 pub mod metrics;
 
 use anyhow::{Context, Result};
-use shared_types::graph::{Step, tick_order};
-use shared_types::{
-    AssistReply, Command, EpisodeEvent, EpisodeEventKind, Observation, OperatorInput,
-};
+use shared_types::graph::Message;
+use shared_types::{Command, EpisodeEvent, EpisodeEventKind, HumanAction, OperatorInput, Tick};
 use teleop_agent::{Agent, Policy};
 use teleop_assist::{AssistMode, AssistStage};
 use teleop_driver::DriverStage;
-use teleop_ik_blend::{HumanStep, IkBlendStage};
+use teleop_ik_blend::IkBlendStage;
 use teleop_operator::OperatorStage;
 use teleop_profile::{Profile, stages};
-use teleop_recorder::{EpisodeAssembler, EpisodeRecord};
+use teleop_recorder::{EpisodeRecord, RecorderStage};
 use teleop_sim::SimRobot;
+use teleop_stage_kit::{Stage, in_process};
 
 pub use metrics::EpisodeMetrics;
 use metrics::MetricsAccumulator;
@@ -92,7 +92,7 @@ pub struct InProcessGroup {
     operator: OperatorStage,
     ik_blend: IkBlendStage,
     assist: Option<AssistStage>,
-    assembler: Option<EpisodeAssembler>,
+    recorder: Option<RecorderStage>,
 }
 
 impl InProcessGroup {
@@ -101,8 +101,8 @@ impl InProcessGroup {
     /// like the recorder's.
     pub fn new(profile: &Profile, record: bool) -> Result<Self> {
         let robot = stages::sim_robot(profile).context("building the simulation")?;
-        let assembler = if record {
-            Some(assembler_for(profile)?)
+        let recorder = if record {
+            Some(recorder_for(profile)?)
         } else {
             None
         };
@@ -112,7 +112,7 @@ impl InProcessGroup {
             operator: stages::operator(profile)?,
             ik_blend: stages::ik_blend(profile)?,
             assist: None,
-            assembler,
+            recorder,
         })
     }
 
@@ -132,8 +132,8 @@ impl InProcessGroup {
                 // The agent alone acts at gamma 1, and its episodes say so.
                 self.profile.agent.gamma = 1.0;
                 self.ik_blend = stages::ik_blend(&self.profile)?;
-                if self.assembler.is_some() {
-                    self.assembler = Some(assembler_for(&self.profile)?);
+                if self.recorder.is_some() {
+                    self.recorder = Some(recorder_for(&self.profile)?);
                 }
                 AssistMode::Autonomous
             }
@@ -144,8 +144,8 @@ impl InProcessGroup {
 
     /// Runs until the profile's episode budget is used up (it must be > 0),
     /// calling `on_episode` after each; returns every summary and, when
-    /// recording, every assembled episode. Each tick runs the graph's steps
-    /// in [`tick_order`].
+    /// recording, every assembled episode. Each tick is delivered to the
+    /// stages as the graph routes it ([`in_process::deliver`]).
     pub fn run(
         mut self,
         mut on_episode: impl FnMut(&EpisodeSummary),
@@ -156,133 +156,90 @@ impl InProcessGroup {
         );
         let mut summaries = Vec::new();
         let mut records = Vec::new();
-        let mut command: Option<Command> = None;
         let mut metrics = MetricsAccumulator::default();
-        let mut tick = 0;
-        loop {
+        in_process::form_group(&mut self.stages());
+        for tick in 0.. {
+            // The loop counter is the clock.
             let mut m = TickMessages::default();
-            for step in tick_order() {
-                match step {
-                    // The loop counter is the clock.
-                    Step::Tick => {}
-                    Step::Observe => {
-                        // The command of the previous tick arrives (its period
-                        // is stepped at once, as in the driver process), then
-                        // the tick.
-                        if let Some(c) = &command {
-                            self.driver.on_command(c);
-                            self.driver.advance();
-                        }
-                        let out = self.driver.on_tick(tick);
-                        m.events = out.events;
-                        m.observation = out.observation;
-                    }
-                    Step::Operate => {
-                        m.input = m
-                            .observation
-                            .as_ref()
-                            .map(|o| self.operator.on_observation(o))
-                    }
-                    Step::HumanAction => {
-                        if let (Some(obs), Some(input)) = (&m.observation, &m.input) {
-                            m.human =
-                                Some(self.ik_blend.on_input(obs, input, self.assist.is_some()));
-                        }
-                    }
-                    Step::Assist => {
-                        // No deadline in process: the reply is always in time.
-                        let request = m.human.as_ref().and_then(|h| h.request.as_ref());
-                        if let (Some(assist), Some(request)) = (&mut self.assist, request) {
-                            m.reply = assist.reply(request, 0);
-                        }
-                    }
-                    Step::Blend => {
-                        m.command = m
-                            .human
-                            .is_some()
-                            .then(|| self.ik_blend.on_reply(m.reply.as_ref()));
-                    }
-                    Step::Record => {
-                        // As the recorder: every part of a tick before the
-                        // episode events.
-                        if let (Some(a), Some(obs), Some(input), Some(human), Some(cmd)) = (
-                            &mut self.assembler,
-                            &m.observation,
-                            &m.input,
-                            &m.human,
-                            &m.command,
-                        ) {
-                            a.on_observation(obs);
-                            a.on_operator_input(input);
-                            a.on_human_action(&human.human);
-                            if let Some(reply) = &m.reply {
-                                a.on_assist_reply(reply);
-                            }
-                            a.on_command(cmd);
-                        }
-                        for event in &m.events {
-                            let kind = EpisodeEventKind::try_from(event.kind)?;
-                            if kind.is_end() {
-                                // This tick's parts are the next episode's.
-                                let s = EpisodeSummary {
-                                    episode: event.episode,
-                                    seed: event.seed,
-                                    outcome: kind,
-                                    steps: event.steps,
-                                    metrics: metrics.finish(event.episode),
-                                };
-                                on_episode(&s);
-                                summaries.push(s);
-                            }
-                            if let Some(a) = &mut self.assembler
-                                && let Some(result) = a.on_episode_event(event)
-                            {
-                                records.push(result.map_err(|d| {
-                                    anyhow::anyhow!(
-                                        "episode {} incomplete: {}",
-                                        d.episode,
-                                        d.reason
-                                    )
-                                })?);
-                            }
-                        }
-                        if let (Some(input), Some(human), Some(cmd)) =
-                            (&m.input, &m.human, &m.command)
-                        {
-                            metrics.on_tick(
-                                input,
-                                &human.human,
-                                cmd,
-                                self.operator.operator().phase(),
-                            );
-                        }
-                    }
+            let clock = Tick {
+                tick,
+                ..Tick::default()
+            };
+            in_process::deliver(&mut self.stages(), clock.into(), |msg| m.note(msg));
+            for event in &m.events {
+                let kind = EpisodeEventKind::try_from(event.kind)?;
+                if kind.is_end() {
+                    // This tick's parts are the next episode's.
+                    let s = EpisodeSummary {
+                        episode: event.episode,
+                        seed: event.seed,
+                        outcome: kind,
+                        steps: event.steps,
+                        metrics: metrics.finish(event.episode),
+                    };
+                    on_episode(&s);
+                    summaries.push(s);
                 }
             }
+            if let Some(recorder) = &mut self.recorder {
+                for (_, ended) in recorder.take_ended() {
+                    records.push(ended.map_err(|d| {
+                        anyhow::anyhow!("episode {} incomplete: {}", d.episode, d.reason)
+                    })?);
+                }
+            }
+            if let (Some(input), Some(human), Some(cmd)) = (&m.input, &m.human, &m.command) {
+                metrics.on_tick(input, human, cmd, self.operator.operator().phase());
+            }
             // No observation: the episode budget is used up, the loop rests.
-            if m.observation.is_none() {
+            if !m.observed {
                 break;
             }
-            command = m.command;
-            tick += 1;
         }
         Ok((summaries, records))
     }
+
+    /// Every stage of the group, in the graph's tick order.
+    fn stages(&mut self) -> Vec<&mut dyn Stage> {
+        let mut stages: Vec<&mut dyn Stage> =
+            vec![&mut self.driver, &mut self.operator, &mut self.ik_blend];
+        if let Some(assist) = &mut self.assist {
+            stages.push(assist);
+        }
+        if let Some(recorder) = &mut self.recorder {
+            stages.push(recorder);
+        }
+        stages
+    }
 }
 
-/// The recorder's assembler for an in-process run of `profile`.
-fn assembler_for(profile: &Profile) -> Result<EpisodeAssembler> {
+/// The recorder for an in-process run of `profile`.
+fn recorder_for(profile: &Profile) -> Result<RecorderStage> {
     let run_id = format!("inproc-s{}", profile.seed);
-    Ok(stages::assembler(profile, "in-process", run_id)?)
+    let assembler = stages::assembler(profile, "in-process", run_id)?;
+    Ok(RecorderStage::new(assembler))
 }
 
-/// The messages of one tick, as the steps fill them in.
+/// What the runner keeps of one tick's messages: the episode events, and
+/// the parts its metrics take.
 #[derive(Default)]
 struct TickMessages {
     events: Vec<EpisodeEvent>,
-    observation: Option<Observation>,
+    observed: bool,
     input: Option<OperatorInput>,
-    human: Option<HumanStep>,
-    reply: Option<AssistReply>,
+    human: Option<HumanAction>,
     command: Option<Command>,
+}
+
+impl TickMessages {
+    fn note(&mut self, message: &Message) {
+        match message {
+            Message::EpisodeEvent(e) => self.events.push(**e),
+            Message::Observation(_) => self.observed = true,
+            Message::OperatorInput(i) => self.input = Some(**i),
+            Message::HumanAction(h) => self.human = Some(**h),
+            Message::Command(c) => self.command = Some(**c),
+            _ => {}
+        }
+    }
 }

@@ -17,9 +17,11 @@
 
 pub mod blend;
 mod clutch;
+mod graph_stage;
 pub mod hand_blend;
 pub mod hand_retarget;
 pub mod hand_safety;
+mod recent;
 pub mod retarget;
 pub mod safety;
 mod settings;
@@ -29,6 +31,7 @@ pub use blend::{BlendDecision, blend, choose};
 pub use hand_blend::{HAND_SCALE, HandBlend, HandCommand};
 pub use hand_retarget::{HandActionOutput, HandActionSolver, MeasuredHand};
 pub use hand_safety::{HAND_ACTION_DIM, HandLimits};
+pub use recent::{RECENT_OBSERVATIONS, RecentObservations};
 pub use retarget::{HumanActionOutput, HumanActionSolver, OrientationMapping, Retargeting};
 pub use safety::{SafetyCounters, SafetyLimits};
 pub use settings::IkBlendSettings;

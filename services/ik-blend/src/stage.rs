@@ -21,7 +21,8 @@ use teleop_stage_kit::{Throttle, warn_throttled};
 use crate::hand_blend::HandBlend;
 use crate::{
     ACTION_DIM, HAND_ACTION_DIM, HandActionOutput, HandLimits, HumanActionOutput, IkBlend,
-    IkBlendSettings, MeasuredArm, MeasuredHand, Retargeting, SafetyCounters, SafetyLimits,
+    IkBlendSettings, MeasuredArm, MeasuredHand, RecentObservations, Retargeting, SafetyCounters,
+    SafetyLimits,
 };
 
 /// The task's action is neither the arm's (7 joint deltas with or without
@@ -110,6 +111,18 @@ pub struct IkBlendStage {
     /// The last command sent: the next request's previous command.
     last_command: Option<Command>,
     non_finite_warning: Throttle,
+    /// What handling the graph's messages one at a time keeps
+    /// ([`teleop_stage_kit::Stage`]).
+    pub(crate) messages: MessageState,
+}
+
+/// ik-blend's state between messages: the recent observations, whether an
+/// assist is in the group, the tick whose reply it waits for.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct MessageState {
+    pub(crate) recent: RecentObservations,
+    pub(crate) agent_connected: bool,
+    pub(crate) awaiting: Option<u64>,
 }
 
 impl IkBlendStage {
@@ -173,6 +186,7 @@ impl IkBlendStage {
             pending: None,
             last_command: None,
             non_finite_warning: Throttle::per_second(),
+            messages: MessageState::default(),
         }
     }
 

@@ -15,6 +15,7 @@
 #![warn(missing_docs)]
 
 pub mod device;
+mod graph_stage;
 pub mod hand_shape;
 mod params;
 pub mod persona;

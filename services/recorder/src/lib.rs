@@ -11,6 +11,7 @@
 //!   [`Dataset`] — the API the tests and the trainer use.
 //! - [`assembler`]: turns the per-tick messages into complete episodes.
 //! - [`journal`]: every message the recorder took, for its replacement.
+//! - [`stage`]: the assembler as the graph drives it, one message at a time.
 //! - the recorder process loop is `teleop_processes::loops::recorder`.
 //!
 //! ```
@@ -33,10 +34,12 @@ pub mod journal;
 pub mod progress;
 mod run_id;
 mod settings;
+pub mod stage;
 
 pub use assembler::{Discarded, EpisodeAssembler, PersonaOf};
 pub use run_id::{RUN_ID_ENV, run_id_from_env};
 pub use settings::RecorderSettings;
+pub use stage::RecorderStage;
 /// The episode format the recorder writes (the `teleop-dataset` crate,
 /// which readers such as the trainer use without linking any IPC).
 pub use teleop_dataset::{

@@ -4,7 +4,6 @@
 //! stage asks for one, and publishes `a_h` and the command.
 
 use core::time::Duration;
-use std::collections::VecDeque;
 
 use anyhow::{Context, Result};
 use shared_types::graph::Role;
@@ -15,10 +14,7 @@ use shared_types::{
 use teleop_runtime::ipc::{Inbox, IpcContext, ServiceWaitSet, new_waitset, wait_spinning};
 use teleop_runtime::{Throttle, warn_throttled};
 
-use teleop_ik_blend::IkBlendStage;
-
-/// How many past observations ik-blend keeps to pair late inputs.
-const RECENT_OBSERVATIONS: usize = 8;
+use teleop_ik_blend::{IkBlendStage, RecentObservations};
 
 /// Waits for the assist reply to `tick` until `deadline_ns`, polling for
 /// up to `spin` before each block.
@@ -78,7 +74,7 @@ pub fn run(ctx: &IpcContext, mut stage: IkBlendStage, assist_deadline: Duration)
 
     // Observations of the last few ticks, by tick: a late input is paired
     // with its own observation, not the newest one.
-    let mut recent: VecDeque<Observation> = VecDeque::with_capacity(RECENT_OBSERVATIONS);
+    let mut recent = RecentObservations::default();
     let mut missing_warning = Throttle::per_second();
 
     let mut spinner = ctx.spinner();
@@ -88,12 +84,7 @@ pub fn run(ctx: &IpcContext, mut stage: IkBlendStage, assist_deadline: Duration)
         }
         inputs.drain_events();
         observations.drain_events();
-        observations.for_each(|o| {
-            if recent.len() == RECENT_OBSERVATIONS {
-                recent.pop_front();
-            }
-            recent.push_back(*o);
-        })?;
+        observations.for_each(|o| recent.push(*o))?;
         let mut pending = Vec::new();
         inputs.for_each(|i| pending.push(*i))?;
         if !pending.is_empty() {
@@ -103,7 +94,7 @@ pub fn run(ctx: &IpcContext, mut stage: IkBlendStage, assist_deadline: Duration)
             stage.on_control(&update, pending.first().map(|i| i.tick));
         }
         for input in pending {
-            let Some(obs) = recent.iter().rev().find(|o| o.tick == input.tick).copied() else {
+            let Some(obs) = recent.of_tick(input.tick).copied() else {
                 warn_throttled!(
                     missing_warning,
                     tick = input.tick,

@@ -1,0 +1,23 @@
+//! The assist as the graph drives it ([`teleop_stage_kit::Stage`]): each
+//! request is answered with the shared action of its tick, unless its
+//! deadline has passed.
+
+use shared_types::graph::{Message, Role};
+use shared_types::monotonic_ns;
+use teleop_stage_kit::Outgoing;
+
+use crate::AssistStage;
+
+impl teleop_stage_kit::Stage for AssistStage {
+    fn role(&self) -> Role {
+        Role::Assist
+    }
+
+    fn on_message(&mut self, message: &Message, out: &mut Outgoing) {
+        if let Message::AssistRequest(request) = message
+            && let Some(reply) = self.reply(request, monotonic_ns())
+        {
+            out.send(reply);
+        }
+    }
+}
