@@ -13,7 +13,7 @@
 # rounds over the lineages: mean and range) and measure.json (commit,
 # command, seeds, wall time). The rounds' datasets and models stay in
 # target/learn-suite/ (a rerun goes on from the last finished round).
-# Environment: LINEAGES (3), MODE (adaptive | fixed), OPERATOR (held-out),
+# Environment: LINEAGES (3), MODE (adaptive | fixed | confidence), OPERATOR (held-out),
 # LEARN_ARGS passed on to `teleop learn` (e.g. "--eval-episodes 10"), and
 # BIN_DIR with COMMIT (binaries built before, and their commit).
 set -euo pipefail
@@ -23,7 +23,7 @@ profile=${1:?usage: deploy/learn-suite.sh PROFILE [OUT]}
 task=$(sed -nE 's/^task = "([a-z-]+)"/\1/p' "$profile")
 [ -n "$task" ] || { echo "learn-suite: $profile names no task" >&2; exit 2; }
 mode=${MODE:-adaptive}
-case "$mode" in fixed | adaptive) ;; *) echo "learn-suite: MODE is fixed or adaptive, not $mode" >&2; exit 2 ;; esac
+case "$mode" in fixed | adaptive | confidence) ;; *) echo "learn-suite: MODE is fixed, adaptive or confidence, not $mode" >&2; exit 2 ;; esac
 operator=${OPERATOR:-held-out}
 lineages=${LINEAGES:-3}
 out=${2:-docs/results/$task/learn-$mode}
