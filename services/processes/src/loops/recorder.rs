@@ -16,6 +16,7 @@ use teleop_runtime::ipc::{IpcContext, new_waitset, wait_for_events};
 use teleop_runtime::wakeup::Wakeup;
 
 use teleop_dataset::{EpisodeRecord, write_episode};
+use teleop_recorder::RecorderStage;
 use teleop_recorder::assembler::{Discarded, EpisodeAssembler};
 use teleop_recorder::journal::{Entry, Journal};
 use teleop_recorder::progress::Progress;
@@ -46,24 +47,6 @@ fn spawn_writer(
                 wakeup.wake();
             }
         })
-}
-
-/// Feeds one message (live or replayed) to the assembler; an episode's end
-/// returns its event and outcome.
-fn feed(
-    assembler: &mut EpisodeAssembler,
-    entry: &Entry,
-) -> Option<(EpisodeEvent, Result<EpisodeRecord, Discarded>)> {
-    match entry {
-        Entry::Observation(o) => assembler.on_observation(o),
-        Entry::OperatorInput(i) => assembler.on_operator_input(i),
-        Entry::HumanAction(h) => assembler.on_human_action(h),
-        Entry::Command(c) => assembler.on_command(c),
-        Entry::AssistReply(r) => assembler.on_assist_reply(r),
-        Entry::Concluded(e) => assembler.mark_concluded(*e),
-        Entry::Event(e) => return assembler.on_episode_event(e).map(|o| (*e, o)),
-    }
-    None
 }
 
 /// An assembled episode goes to the writer; a discarded one is counted;
@@ -124,7 +107,8 @@ fn hand_on(
 /// Records the episodes `assembler` assembles into `dataset` until
 /// SIGINT/SIGTERM, then writes every episode that had finished before it
 /// stops.
-pub fn run(ctx: &IpcContext, mut assembler: EpisodeAssembler, dataset: &Path) -> Result<()> {
+pub fn run(ctx: &IpcContext, assembler: EpisodeAssembler, dataset: &Path) -> Result<()> {
+    let mut stage = RecorderStage::new(assembler);
     // Its subscriptions as the graph declares them (buffer depth, which
     // ones wake it). Episode events first: the clock counts the recorder's
     // data subscriptions before it starts, and this one then already exists.
@@ -170,7 +154,7 @@ pub fn run(ctx: &IpcContext, mut assembler: EpisodeAssembler, dataset: &Path) ->
     let dir = dataset.to_owned();
     std::fs::create_dir_all(&dir)
         .with_context(|| format!("creating the dataset directory {}", dir.display()))?;
-    let run_id = assembler.run_id().to_owned();
+    let run_id = stage.assembler().run_id().to_owned();
     let unfinished = teleop_dataset::remove_unfinished(&dir, &run_id)
         .context("removing unfinished episode files")?;
     if unfinished > 0 {
@@ -197,14 +181,14 @@ pub fn run(ctx: &IpcContext, mut assembler: EpisodeAssembler, dataset: &Path) ->
         let ended: Vec<_> = replay
             .entries
             .iter()
-            .filter_map(|entry| feed(&mut assembler, entry))
+            .filter_map(|entry| stage.feed(entry))
             .collect();
         for (event, outcome) in ended {
             hand_on(&mut progress, &episode_tx, &dir, &run_id, event, outcome)?;
         }
         tracing::info!(
             messages = taken,
-            in_progress = assembler.in_progress(),
+            in_progress = stage.assembler().in_progress(),
             "resumed from the journal of the recorder before"
         );
     }
@@ -281,7 +265,7 @@ pub fn run(ctx: &IpcContext, mut assembler: EpisodeAssembler, dataset: &Path) ->
         progress.journal(entries.iter().copied())?;
         let mut discarded = false;
         for entry in &entries {
-            if let Some((event, outcome)) = feed(&mut assembler, entry) {
+            if let Some((event, outcome)) = stage.feed(entry) {
                 discarded |= hand_on(&mut progress, &episode_tx, &dir, &run_id, event, outcome)?;
             }
         }
@@ -290,7 +274,7 @@ pub fn run(ctx: &IpcContext, mut assembler: EpisodeAssembler, dataset: &Path) ->
             break;
         }
     }
-    let in_progress = assembler.in_progress();
+    let in_progress = stage.assembler().in_progress();
     if in_progress > 0 {
         // Not completed, so not discarded: the driver never ended them.
         tracing::info!(
