@@ -9,9 +9,18 @@ use shared_types::Observation;
 pub const RECENT_OBSERVATIONS: usize = 8;
 
 /// The last [`RECENT_OBSERVATIONS`] observations.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct RecentObservations {
     observations: VecDeque<Observation>,
+}
+
+impl Default for RecentObservations {
+    /// Empty, its room taken at once: the loop never allocates for it.
+    fn default() -> Self {
+        Self {
+            observations: VecDeque::with_capacity(RECENT_OBSERVATIONS),
+        }
+    }
 }
 
 impl RecentObservations {
