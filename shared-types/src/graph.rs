@@ -34,6 +34,7 @@
 
 use crate::DriverKind;
 use crate::services;
+use crate::stamps::{Stage as StampStage, StageStamps};
 
 /// Largest subscriber buffer a service allows (the recorder's and the
 /// launcher's).
@@ -759,17 +760,25 @@ impl core::fmt::Display for ServiceId {
 /// the runtime), so the service's name, buffer depth and history come from
 /// its [`ServiceSpec`] and nowhere else.
 #[cfg(feature = "ipc")]
-pub trait Topic: iceoryx2::prelude::ZeroCopySend + core::fmt::Debug + 'static {
+pub trait Topic: iceoryx2::prelude::ZeroCopySend + Copy + core::fmt::Debug + 'static {
     /// The service that carries it.
     const SERVICE: ServiceId;
+    /// It, as a [`Message`].
+    fn into_message(self) -> Message;
+    /// The message of this topic that `message` holds, if it is one.
+    fn from_message(message: &Message) -> Option<&Self>;
 }
 
 /// A message type, bound to the one data service of the graph that carries
 /// it (without the `ipc` feature: the binding alone).
 #[cfg(not(feature = "ipc"))]
-pub trait Topic: core::fmt::Debug + 'static {
+pub trait Topic: Copy + core::fmt::Debug + 'static {
     /// The service that carries it.
     const SERVICE: ServiceId;
+    /// It, as a [`Message`].
+    fn into_message(self) -> Message;
+    /// The message of this topic that `message` holds, if it is one.
+    fn from_message(message: &Message) -> Option<&Self>;
 }
 
 /// Something done with the message type of a service whose id is known
@@ -787,6 +796,16 @@ macro_rules! topics {
     ($($ty:ty => $id:ident),* $(,)?) => {
         $(impl Topic for $ty {
             const SERVICE: ServiceId = ServiceId::$id;
+            fn into_message(self) -> Message {
+                Message::$id(Box::new(self))
+            }
+            fn from_message(message: &Message) -> Option<&Self> {
+                match message {
+                    Message::$id(m) => Some(m),
+                    #[allow(unreachable_patterns)]
+                    _ => None,
+                }
+            }
         })*
 
         impl ServiceId {
@@ -846,6 +865,57 @@ topics! {
     crate::DeviceSample => DeviceInput,
     crate::RunControl => RunControl,
     crate::HostReady => HostReady,
+}
+
+impl Message {
+    /// The hop stamps it carries and the stage its sender marks, if it
+    /// carries any.
+    fn stamped_mut(&mut self) -> Option<(&mut StageStamps, StampStage)> {
+        Some(match self {
+            Message::Tick(m) => (&mut m.stamps, StampStage::Tick),
+            Message::Observation(m) => (&mut m.stamps, StampStage::Observation),
+            Message::OperatorInput(m) => (&mut m.stamps, StampStage::OperatorInput),
+            Message::HumanAction(m) => (&mut m.stamps, StampStage::HumanAction),
+            Message::AssistRequest(m) => (&mut m.stamps, StampStage::AssistRequest),
+            Message::AssistReply(m) => (&mut m.stamps, StampStage::AssistReply),
+            Message::Command(m) => (&mut m.stamps, StampStage::Command),
+            Message::CommandReceipt(m) => (&mut m.stamps, StampStage::CommandReceived),
+            _ => return None,
+        })
+    }
+
+    /// The hop stamps it carries, if any.
+    pub fn stamps(&self) -> Option<&StageStamps> {
+        match self {
+            Message::Tick(m) => Some(&m.stamps),
+            Message::Observation(m) => Some(&m.stamps),
+            Message::OperatorInput(m) => Some(&m.stamps),
+            Message::HumanAction(m) => Some(&m.stamps),
+            Message::AssistRequest(m) => Some(&m.stamps),
+            Message::AssistReply(m) => Some(&m.stamps),
+            Message::Command(m) => Some(&m.stamps),
+            Message::CommandReceipt(m) => Some(&m.stamps),
+            _ => None,
+        }
+    }
+
+    /// What a process runner does as it sends it: it takes the stamps of
+    /// the messages that led to it (`carried`, those it lacks) and marks
+    /// its own hop at `now_ns`, so a command carries its whole tick's path.
+    pub fn stamp_sent(&mut self, carried: &StageStamps, now_ns: u64) {
+        if let Some((stamps, stage)) = self.stamped_mut() {
+            stamps.fill_from(carried);
+            stamps.mark(stage, now_ns);
+        }
+    }
+
+    /// Sets the deadline of a message that has one (the assist's request:
+    /// the runner's, as the stage has no clock); others are left alone.
+    pub fn set_deadline(&mut self, deadline_ns: u64) {
+        if let Message::AssistRequest(m) = self {
+            m.deadline_ns = deadline_ns;
+        }
+    }
 }
 
 /// One step of a tick, in the order the stages act on it.
@@ -1093,6 +1163,41 @@ pub fn role_mask(roles: &[Role]) -> u64 {
 mod tests {
     use super::*;
     use crate::*;
+
+    #[test]
+    fn a_sent_message_takes_the_chains_stamps_it_lacks_and_marks_its_own_hop() {
+        let mut carried = StageStamps::default();
+        carried.mark(crate::Stage::Tick, 1);
+        carried.mark(crate::Stage::HumanAction, 4);
+        let mut own = StageStamps::default();
+        own.mark(crate::Stage::Tick, 2);
+        let mut request = AssistRequest {
+            stamps: own,
+            ..AssistRequest::default()
+        }
+        .into_message();
+        request.stamp_sent(&carried, 9);
+        request.set_deadline(99);
+        let Message::AssistRequest(r) = &request else {
+            unreachable!()
+        };
+        assert_eq!(
+            r.stamps.get(crate::Stage::Tick),
+            Some(2),
+            "its own stamp wins"
+        );
+        assert_eq!(r.stamps.get(crate::Stage::HumanAction), Some(4));
+        assert_eq!(r.stamps.get(crate::Stage::AssistRequest), Some(9));
+        assert_eq!(r.deadline_ns, 99);
+        assert_eq!(AssistRequest::from_message(&request), Some(&**r));
+        assert_eq!(Command::from_message(&request), None);
+        // A message without stamps or deadline is left as it is.
+        let mut control = ControlUpdate::default().into_message();
+        control.stamp_sent(&carried, 9);
+        control.set_deadline(99);
+        assert_eq!(control, ControlUpdate::default().into_message());
+        assert!(control.stamps().is_none());
+    }
 
     #[test]
     fn a_host_waits_for_its_own_ports_and_the_tunnels_not_for_the_other_hosts() {

@@ -78,6 +78,16 @@ impl StageStamps {
         self.ns[stage as usize] = now_ns;
     }
 
+    /// Takes every stamp of `other` that it lacks (a message carrying
+    /// forward the path of the one it answers).
+    pub fn fill_from(&mut self, other: &StageStamps) {
+        for (mine, theirs) in self.ns.iter_mut().zip(other.ns) {
+            if *mine == 0 {
+                *mine = theirs;
+            }
+        }
+    }
+
     /// Records the current monotonic time for `stage`.
     pub fn mark_now(&mut self, stage: Stage) {
         self.mark(stage, monotonic_ns());

@@ -45,11 +45,13 @@ pub const PREFIX_ENV: &str = "TELEOP_IOX_PREFIX";
 /// Prefix used when [`PREFIX_ENV`] is not set.
 pub const DEFAULT_PREFIX: &str = "teleop_";
 
+pub mod any_port;
 pub mod config_file;
 pub mod error;
 pub mod hop;
 pub mod link_keys;
 
+pub use any_port::{AnyInbox, AnyOutbox};
 pub use config_file::{CONFIG_FILE, ConfigFileError, run_config_toml, write_run_config};
 pub use error::{
     CleanupError, ConfigError, GraphError, InboxError, IpcError, NodeError, NodeListError,

@@ -20,6 +20,13 @@ pub trait Stage {
     /// (ik-blend asks the agent only when an assist is there).
     fn on_group(&mut self, _roles: &[Role]) {}
 
+    /// Whether it takes `service`'s messages, of those the graph
+    /// subscribes its role to (default: all). The surrogate operator
+    /// leaves the device samples to the device bridge of the same role.
+    fn takes(&self, _service: ServiceId) -> bool {
+        true
+    }
+
     /// Handles one message of a service it subscribes to.
     fn on_message(&mut self, message: &Message, out: &mut Outgoing);
 
@@ -33,6 +40,10 @@ pub trait Stage {
 
     /// What it waited for did not come in time.
     fn on_deadline(&mut self, _out: &mut Outgoing) {}
+
+    /// The run is over (a process runner's stop): a place to report what
+    /// it counted.
+    fn on_stop(&mut self) {}
 }
 
 /// Where a stage sends its messages during one call.
@@ -56,21 +67,24 @@ impl Outgoing {
     /// # Panics
     /// If the graph does not let the role publish that service: the stage
     /// and the graph disagree, which is a bug in one of them.
-    pub fn send<T: Topic>(&mut self, message: T)
-    where
-        Message: From<T>,
-    {
+    pub fn send<T: Topic>(&mut self, message: T) {
         assert!(
             T::SERVICE.spec().published_by(self.role),
             "{} sent on {}, which the graph does not let it publish",
             self.role,
             T::SERVICE
         );
-        self.sent.push(Message::from(message));
+        self.sent.push(message.into_message());
     }
 
     /// What was sent, in order, leaving the outbox empty.
     pub fn take(&mut self) -> Vec<Message> {
         std::mem::take(&mut self.sent)
+    }
+
+    /// What was sent, in order, leaving the outbox empty and its room for
+    /// the next call (a runner that reuses one outbox allocates once).
+    pub fn drain(&mut self) -> std::vec::Drain<'_, Message> {
+        self.sent.drain(..)
     }
 }
