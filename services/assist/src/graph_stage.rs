@@ -14,10 +14,26 @@ impl teleop_stage_kit::Stage for AssistStage {
     }
 
     fn on_message(&mut self, message: &Message, out: &mut Outgoing) {
-        if let Message::AssistRequest(request) = message
-            && let Some(reply) = self.reply(request, monotonic_ns())
-        {
-            out.send(reply);
+        if let Message::AssistRequest(request) = message {
+            match self.reply(request, monotonic_ns()) {
+                Some(reply) => out.send(reply),
+                None => teleop_stage_kit::warn_throttled!(
+                    self.expired_warning,
+                    tick = request.tick,
+                    expired = self.counters().expired,
+                    "assist request past its deadline: dropped"
+                ),
+            }
         }
+    }
+
+    fn on_stop(&mut self) {
+        let c = self.counters();
+        tracing::info!(
+            answered = c.answered,
+            rejected = c.rejected,
+            expired = c.expired,
+            "assist stopped"
+        );
     }
 }

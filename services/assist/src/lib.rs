@@ -5,8 +5,8 @@
 //! `agent.mode`).
 //!
 //! The per-request work is [`AssistStage::reply`], free of IPC so it runs
-//! in-process too; the process loop around it is
-//! `teleop_processes::loops::assist`.
+//! in-process too; its [`teleop_stage_kit::Stage`] is what both runners
+//! drive (the process one is `teleop_processes::runner`).
 
 #![warn(missing_docs)]
 
@@ -94,6 +94,7 @@ pub struct AssistStage {
     confidence: Option<Confidence>,
     /// The agent's own samples of a tick (confidence gamma), normalised.
     samples: Vec<f32>,
+    expired_warning: teleop_stage_kit::Throttle,
 }
 
 /// Confidence gamma's thresholds ([`teleop_agent::confidence`]) and how
@@ -163,6 +164,7 @@ impl AssistStage {
             adaptive: None,
             confidence: None,
             samples: Vec::new(),
+            expired_warning: teleop_stage_kit::Throttle::per_second(),
         }
     }
 

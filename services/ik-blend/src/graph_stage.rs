@@ -1,7 +1,7 @@
 //! ik-blend as the graph drives it ([`Stage`]): observations are kept by
 //! tick; an operator input makes the human action and, when the agent has
 //! a say, a request whose reply (or the runner's deadline) makes the
-//! command; a control update sets gamma. The process loop adds the
+//! command; a control update sets gamma. The process runner adds the
 //! deadline on the wire and the stamps.
 
 use shared_types::graph::{Message, Role, ServiceId};
@@ -26,6 +26,11 @@ impl Stage for IkBlendStage {
                 // input is here.
                 self.on_deadline(out);
                 let Some(obs) = self.messages.recent.of_tick(input.tick).copied() else {
+                    teleop_stage_kit::warn_throttled!(
+                        self.missing_warning,
+                        tick = input.tick,
+                        "operator input without its observation: holding"
+                    );
                     out.send(self.on_missing_observation(input));
                     return;
                 };
@@ -43,7 +48,10 @@ impl Stage for IkBlendStage {
                 self.messages.awaiting = None;
                 out.send(self.on_reply(Some(reply)));
             }
-            Message::Control(update) => self.on_control(update, None),
+            Message::Control(update) => {
+                let tick = self.messages.recent.newest_tick();
+                self.on_control(update, tick);
+            }
             _ => {}
         }
     }
@@ -56,6 +64,17 @@ impl Stage for IkBlendStage {
         if self.messages.awaiting.take().is_some() {
             out.send(self.on_reply(None));
         }
+    }
+
+    fn on_stop(&mut self) {
+        let c = self.counters();
+        tracing::info!(
+            non_finite = c.non_finite_rejected,
+            clamped = c.clamped,
+            fallbacks = c.assist_fallbacks,
+            stale = c.stale_inputs,
+            "ik-blend stopped"
+        );
     }
 }
 

@@ -6,8 +6,9 @@
 //! (7 joint deltas + gripper width delta) — [`retarget`]; the blend picks the
 //! command from `a_h` and the agent's shared action `a_s` when one arrived in
 //! time — [`blend`]; safety limits make the result fit to send to a motor —
-//! [`safety`]. [`IkBlend`] chains the three and is what both the process
-//! (`teleop_processes::loops::ik_blend`) and the in-process experiment runner call. For the hand
+//! [`safety`]. [`IkBlend`] chains the three; [`IkBlendStage`] is what both
+//! runners drive (the generic process runner, `teleop_processes::runner`,
+//! and the in-process one). For the hand
 //! tasks, [`hand_retarget`] turns a hand tracker's wrist pose and
 //! fingertips into the hand's 28-value `a_h`, [`hand_safety`] bounds it
 //! and [`hand_blend`] chains them as [`IkBlend`] does for the arm;

@@ -32,6 +32,11 @@ impl RecentObservations {
         self.observations.push_back(obs);
     }
 
+    /// The tick of the newest observation kept, if any.
+    pub fn newest_tick(&self) -> Option<u64> {
+        self.observations.back().map(|o| o.tick)
+    }
+
     /// The observation of `tick`, if it is still kept.
     pub fn of_tick(&self, tick: u64) -> Option<&Observation> {
         self.observations.iter().rev().find(|o| o.tick == tick)

@@ -111,6 +111,7 @@ pub struct IkBlendStage {
     /// The last command sent: the next request's previous command.
     last_command: Option<Command>,
     non_finite_warning: Throttle,
+    pub(crate) missing_warning: Throttle,
     /// What handling the graph's messages one at a time keeps
     /// ([`teleop_stage_kit::Stage`]).
     pub(crate) messages: MessageState,
@@ -186,6 +187,7 @@ impl IkBlendStage {
             pending: None,
             last_command: None,
             non_finite_warning: Throttle::per_second(),
+            missing_warning: Throttle::per_second(),
             messages: MessageState::default(),
         }
     }

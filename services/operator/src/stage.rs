@@ -2,6 +2,7 @@
 //! loop and the in-process runner alike.
 
 use shared_types::{Observation, OperatorInput, OperatorSource, TaskId};
+use teleop_stage_kit::{Throttle, warn_throttled};
 
 use crate::persona::{PersonaChoice, operator_of};
 use crate::pilot::{Pilot, PilotSpec};
@@ -37,6 +38,7 @@ pub struct OperatorStage {
     pilot: Pilot,
     period: f64,
     episode: Option<u64>,
+    unusable_warning: Throttle,
 }
 
 impl OperatorStage {
@@ -52,6 +54,7 @@ impl OperatorStage {
             pilot: Pilot::new(PilotSpec::NONE, params.max_speed, period),
             period,
             episode: None,
+            unusable_warning: Throttle::per_second(),
         })
     }
 
@@ -101,6 +104,13 @@ impl OperatorStage {
         let mut input = match SceneView::from_observation(self.task, obs) {
             Some(view) => {
                 if self.episode != Some(obs.episode) || obs.episode_step == 0 {
+                    if self.episode != Some(obs.episode) {
+                        tracing::info!(
+                            tick = obs.tick,
+                            episode = obs.episode,
+                            "operator starts episode"
+                        );
+                    }
                     self.start_episode(obs.episode_seed, &view);
                     self.episode = Some(obs.episode);
                 }
@@ -108,10 +118,18 @@ impl OperatorStage {
                 self.pilot.corrupt(&mut input);
                 input
             }
-            None => OperatorInput {
-                source: OperatorSource::Surrogate as u32,
-                ..OperatorInput::default()
-            },
+            None => {
+                warn_throttled!(
+                    self.unusable_warning,
+                    tick = obs.tick,
+                    len = obs.len,
+                    "observation unusable (size or NaN): no input"
+                );
+                OperatorInput {
+                    source: OperatorSource::Surrogate as u32,
+                    ..OperatorInput::default()
+                }
+            }
         };
         input.tick = obs.tick;
         input.episode = obs.episode;

@@ -1,6 +1,7 @@
 //! The assist process (diffusion shared-control agent).
 
 use anyhow::Context;
+use teleop_processes::runner::{self, RunnerOptions};
 use teleop_profile::{ServiceArgs, stages};
 
 fn main() -> std::process::ExitCode {
@@ -10,7 +11,7 @@ fn main() -> std::process::ExitCode {
 fn run() -> anyhow::Result<()> {
     let (args, ctx, _log) = ServiceArgs::start(shared_types::graph::Process::Assist)?;
     // Load before the promotion: reading the model is no real-time work.
-    let stage = stages::assist(&args.profile)?;
+    let mut stage = stages::assist(&args.profile)?;
     args.promote();
-    teleop_processes::loops::assist::serve(&ctx, stage).context("assist failed")
+    runner::run(&ctx, &mut stage, RunnerOptions::default()).context("assist failed")
 }

@@ -2,6 +2,7 @@
 //! the safety stage.
 
 use anyhow::Context;
+use teleop_processes::runner::{self, RunnerOptions};
 use teleop_profile::{ServiceArgs, stages};
 
 fn main() -> std::process::ExitCode {
@@ -11,7 +12,9 @@ fn main() -> std::process::ExitCode {
 fn run() -> anyhow::Result<()> {
     let (args, ctx, _log) = ServiceArgs::start(shared_types::graph::Process::IkBlend)?;
     args.promote();
-    let stage = stages::ik_blend(&args.profile)?;
-    let wait = stages::assist_wait(&args.profile);
-    teleop_processes::loops::ik_blend::run(&ctx, stage, wait).context("ik-blend failed")
+    let mut stage = stages::ik_blend(&args.profile)?;
+    let options = RunnerOptions {
+        reply_deadline: stages::assist_wait(&args.profile),
+    };
+    runner::run(&ctx, &mut stage, options).context("ik-blend failed")
 }

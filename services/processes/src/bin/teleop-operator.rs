@@ -5,6 +5,7 @@ use anyhow::Context;
 use teleop_operator::OperatorInputSource;
 use teleop_operator::device::DeviceBridge;
 use teleop_processes::loops::device_bridge::run_device;
+use teleop_processes::runner::{self, RunnerOptions};
 use teleop_profile::{ServiceArgs, stages};
 
 fn main() -> std::process::ExitCode {
@@ -17,8 +18,8 @@ fn run() -> anyhow::Result<()> {
     let p = &args.profile;
     match p.operator.source {
         OperatorInputSource::Surrogate => {
-            let stage = stages::operator(p)?;
-            teleop_processes::loops::operator::run(&ctx, stage).context("operator failed")
+            let mut stage = stages::operator(p)?;
+            runner::run(&ctx, &mut stage, RunnerOptions::default()).context("operator failed")
         }
         OperatorInputSource::Device => {
             let bridge = DeviceBridge::new(p.task, p.tick_period_s());

@@ -8,13 +8,32 @@ use std::net::{SocketAddr, UdpSocket};
 use anyhow::{Context, Result};
 use shared_types::graph::Role;
 use shared_types::{DeviceSample, Observation, OperatorInput, Stage, monotonic_ns};
-use teleop_runtime::ipc::{IpcContext, new_waitset};
+use teleop_runtime::Inbox;
+use teleop_runtime::ipc::{IpcContext, ServiceWaitSet, Spinner, new_waitset};
 use teleop_runtime::{Throttle, warn_throttled};
 
 use teleop_operator::device::DeviceBridge;
 use teleop_operator::device::wire::{self, MAX_DEVICE_MESSAGE};
 
-use super::operator::next_observations;
+/// Waits for the next observations (their event wakes the bridge), and
+/// marks the tick's pace when some came; `None` once the process is to
+/// stop.
+fn next_observations(
+    spinner: &mut Spinner,
+    waitset: &ServiceWaitSet,
+    observations: &Inbox<Observation>,
+) -> Result<Option<Vec<Observation>>> {
+    if !spinner.wait(waitset, || observations.has_pending())? {
+        return Ok(None);
+    }
+    observations.drain_events();
+    let mut pending = Vec::new();
+    observations.for_each(|o| pending.push(*o))?;
+    if !pending.is_empty() {
+        spinner.paced();
+    }
+    Ok(Some(pending))
+}
 
 /// The device id of an external tracker: one per sending address.
 fn udp_device(from: SocketAddr) -> u32 {

@@ -3,11 +3,8 @@
 //! WaitSet for what wakes it, and hands each message to the stage's entry
 //! point for it.
 
-pub mod assist;
 pub mod clock;
 pub mod console;
 pub mod device_bridge;
 pub mod driver;
-pub mod ik_blend;
-pub mod operator;
 pub mod recorder;
