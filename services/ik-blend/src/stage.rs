@@ -1,5 +1,5 @@
-//! The ik-blend stage: one entry point per message, for the process loop
-//! and the in-process runner alike.
+//! The ik-blend stage: one entry point per message, which its
+//! [`teleop_stage_kit::Stage`] impl calls for both runners.
 //!
 //! Per tick: [`IkBlendStage::on_input`] turns the operator's input (paired
 //! with the observation of its tick) into the human action message and,

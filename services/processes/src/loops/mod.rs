@@ -1,4 +1,8 @@
-//! One process loop per stage: it opens the stage's ports from the graph
+//! The process loops of the stages that are not driven by the generic
+//! runner ([`crate::runner`]): a timer (the clock), the physics stepped
+//! between the receipts and the next tick (the driver), a journal (the
+//! recorder), a web server (the console), UDP (the device bridge). Each
+//! opens its ports from the graph
 //! (`ctx.subscribe::<T>(role)`, `ctx.publish::<T>(role)`), waits on its
 //! WaitSet for what wakes it, and hands each message to the stage's entry
 //! point for it.
