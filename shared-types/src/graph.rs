@@ -840,7 +840,7 @@ macro_rules! topics {
 
         $(impl From<$ty> for Message {
             fn from(message: $ty) -> Self {
-                Message::$id(Box::new(message))
+                message.into_message()
             }
         })*
     };
@@ -867,38 +867,43 @@ topics! {
     crate::HostReady => HostReady,
 }
 
-impl Message {
-    /// The hop stamps it carries and the stage its sender marks, if it
-    /// carries any.
-    fn stamped_mut(&mut self) -> Option<(&mut StageStamps, StampStage)> {
-        Some(match self {
-            Message::Tick(m) => (&mut m.stamps, StampStage::Tick),
-            Message::Observation(m) => (&mut m.stamps, StampStage::Observation),
-            Message::OperatorInput(m) => (&mut m.stamps, StampStage::OperatorInput),
-            Message::HumanAction(m) => (&mut m.stamps, StampStage::HumanAction),
-            Message::AssistRequest(m) => (&mut m.stamps, StampStage::AssistRequest),
-            Message::AssistReply(m) => (&mut m.stamps, StampStage::AssistReply),
-            Message::Command(m) => (&mut m.stamps, StampStage::Command),
-            Message::CommandReceipt(m) => (&mut m.stamps, StampStage::CommandReceived),
-            _ => return None,
-        })
-    }
+/// The one table of hop stamps: which messages carry them and which hop
+/// each one's sender marks.
+macro_rules! stamped {
+    ($($id:ident => $hop:ident),* $(,)?) => {
+        impl Message {
+            /// The hop stamps it carries and the stage its sender marks, if
+            /// it carries any.
+            fn stamped_mut(&mut self) -> Option<(&mut StageStamps, StampStage)> {
+                match self {
+                    $(Message::$id(m) => Some((&mut m.stamps, StampStage::$hop)),)*
+                    _ => None,
+                }
+            }
 
-    /// The hop stamps it carries, if any.
-    pub fn stamps(&self) -> Option<&StageStamps> {
-        match self {
-            Message::Tick(m) => Some(&m.stamps),
-            Message::Observation(m) => Some(&m.stamps),
-            Message::OperatorInput(m) => Some(&m.stamps),
-            Message::HumanAction(m) => Some(&m.stamps),
-            Message::AssistRequest(m) => Some(&m.stamps),
-            Message::AssistReply(m) => Some(&m.stamps),
-            Message::Command(m) => Some(&m.stamps),
-            Message::CommandReceipt(m) => Some(&m.stamps),
-            _ => None,
+            /// The hop stamps it carries, if any.
+            pub fn stamps(&self) -> Option<&StageStamps> {
+                match self {
+                    $(Message::$id(m) => Some(&m.stamps),)*
+                    _ => None,
+                }
+            }
         }
-    }
+    };
+}
 
+stamped! {
+    Tick => Tick,
+    Observation => Observation,
+    OperatorInput => OperatorInput,
+    HumanAction => HumanAction,
+    AssistRequest => AssistRequest,
+    AssistReply => AssistReply,
+    Command => Command,
+    CommandReceipt => CommandReceived,
+}
+
+impl Message {
     /// What a process runner does as it sends it: it takes the stamps of
     /// the messages that led to it (`carried`, those it lacks) and marks
     /// its own hop at `now_ns`, so a command carries its whole tick's path.

@@ -1,5 +1,5 @@
-//! The operator stage: one entry point per observation, for the process
-//! loop and the in-process runner alike.
+//! The operator stage: one entry point per observation, which its
+//! [`teleop_stage_kit::Stage`] impl calls for both runners.
 
 use shared_types::{Observation, OperatorInput, OperatorSource, TaskId};
 use teleop_stage_kit::{Throttle, warn_throttled};
