@@ -19,9 +19,10 @@
 # result); QUICK=1 is the version for the
 # slow hand tasks (TRAIN 50, EPISODES 10, GAMMAS 0,0.5, OPERATORS
 # held-out,unskilled), and its measure.json says "quick": true.
-# GAMMA_MODE (fixed | adaptive | confidence), CONFIDENCE_RELEASE_S and
-# RATE_HZ measure a copy of the profile with agent.gamma-mode,
-# agent.confidence-release-s or clock.rate-hz set (training and evaluation
+# GAMMA_MODE (fixed | adaptive | confidence), CONFIDENCE_RELEASE_S,
+# ADAPTIVE_RELEASE_S and RATE_HZ measure a copy of the profile with
+# agent.gamma-mode, agent.confidence-release-s, agent.adaptive-release-s or
+# clock.rate-hz set (training and evaluation
 # alike); measure.json records them. POLICY=bc trains BC policies
 # (`teleop train --policy bc`) on the same data instead and measures BC
 # blending (agent.mode = "bc-blend", fixed gamma; no offline fidelity,
@@ -46,8 +47,8 @@ seed_set=${SEED_SET:-test}
 policy=${POLICY:-diffusion}
 case "$policy" in
     diffusion) ;;
-    bc) [ -z "${GAMMA_MODE:-}${CONFIDENCE_RELEASE_S:-}" ] || {
-            echo "measure: POLICY=bc blends at a fixed gamma; GAMMA_MODE and CONFIDENCE_RELEASE_S are the diffusion agent's" >&2; exit 2; } ;;
+    bc) [ -z "${GAMMA_MODE:-}${CONFIDENCE_RELEASE_S:-}${ADAPTIVE_RELEASE_S:-}" ] || {
+            echo "measure: POLICY=bc blends at a fixed gamma; GAMMA_MODE, CONFIDENCE_RELEASE_S and ADAPTIVE_RELEASE_S are the diffusion agent's" >&2; exit 2; } ;;
     *) echo "measure: POLICY is diffusion or bc, not $policy" >&2; exit 2 ;;
 esac
 # Training run seeds (the training set: below 1,000,000), one per agent;
@@ -79,7 +80,7 @@ agent_key() {
         printf '\n[agent]\n%s = %s\n' "$1" "$2" >>"$profile"
     fi
 }
-if [ -n "${GAMMA_MODE:-}${RATE_HZ:-}${CONFIDENCE_RELEASE_S:-}" ] || [ "$policy" = bc ]; then
+if [ -n "${GAMMA_MODE:-}${RATE_HZ:-}${CONFIDENCE_RELEASE_S:-}${ADAPTIVE_RELEASE_S:-}" ] || [ "$policy" = bc ]; then
     cp "$given" "$work/profile.toml"
     profile=$work/profile.toml
     if [ -n "${RATE_HZ:-}" ]; then
@@ -88,6 +89,7 @@ if [ -n "${GAMMA_MODE:-}${RATE_HZ:-}${CONFIDENCE_RELEASE_S:-}" ] || [ "$policy" 
     fi
     [ -z "${GAMMA_MODE:-}" ] || agent_key gamma-mode "\"$GAMMA_MODE\""
     [ -z "${CONFIDENCE_RELEASE_S:-}" ] || agent_key confidence-release-s "$CONFIDENCE_RELEASE_S"
+    [ -z "${ADAPTIVE_RELEASE_S:-}" ] || agent_key adaptive-release-s "$ADAPTIVE_RELEASE_S"
     [ "$policy" != bc ] || agent_key mode '"bc-blend"'
 fi
 train_policy=()
@@ -149,11 +151,12 @@ cat >"$out/measure.json" <<EOF
 {
   "commit": "$commit",
   "quick": $([ "$quick" = 1 ] && echo true || echo false),
-  "command": "POLICY=$policy AGENTS=$agents TRAIN=$train EPISODES=$episodes GAMMAS=$gammas OPERATORS=$operators SEED_SET=$seed_set GAMMA_MODE=${GAMMA_MODE:-} CONFIDENCE_RELEASE_S=${CONFIDENCE_RELEASE_S:-} RATE_HZ=${RATE_HZ:-} deploy/measure.sh $given $out",
+  "command": "POLICY=$policy AGENTS=$agents TRAIN=$train EPISODES=$episodes GAMMAS=$gammas OPERATORS=$operators SEED_SET=$seed_set GAMMA_MODE=${GAMMA_MODE:-} CONFIDENCE_RELEASE_S=${CONFIDENCE_RELEASE_S:-} ADAPTIVE_RELEASE_S=${ADAPTIVE_RELEASE_S:-} RATE_HZ=${RATE_HZ:-} deploy/measure.sh $given $out",
   "profile": "$given",
   "policy": "$policy",
   "gamma_mode": "${GAMMA_MODE:-as the profile}",
   "confidence_release_s": "${CONFIDENCE_RELEASE_S:-as the profile}",
+  "adaptive_release_s": "${ADAPTIVE_RELEASE_S:-as the profile}",
   "rate_hz": "${RATE_HZ:-as the profile}",
   "agents": $agents,
   "training_episodes_per_agent": $train,

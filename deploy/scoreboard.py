@@ -48,6 +48,8 @@ def pct(x):
 def mode_of(name, measure):
     if name.endswith("-confidence-release"):
         return f"confidence, release {measure.get('confidence_release_s', '?')} s"
+    if name.endswith("-adaptive-release"):
+        return f"adaptive, release {measure.get('adaptive_release_s', '?')} s"
     for suffix in ("adaptive", "confidence"):
         if name.endswith("-" + suffix):
             return suffix
@@ -172,7 +174,7 @@ def fig1_table(runs):
         if not is_bc(bc_m) or not name.endswith("-bc"):
             continue
         base = name[: -len("-bc")]
-        for suffix in ("", "-adaptive", "-confidence", "-confidence-release"):
+        for suffix in ("", "-adaptive", "-adaptive-release", "-confidence", "-confidence-release"):
             if base + suffix not in by_name or is_bc(by_name[base + suffix][1]):
                 continue
             diff, diff_m = by_name[base + suffix]

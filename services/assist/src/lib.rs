@@ -120,6 +120,8 @@ struct Adaptive {
     low: f32,
     /// The multiple of `low` at which the agent assists at the ceiling.
     span: f32,
+    /// The level of the last ticks, released slowly.
+    hold: ReleaseHold,
 }
 
 impl AssistStage {
@@ -169,8 +171,8 @@ impl AssistStage {
     }
 
     /// Applies `[agent]`'s sampler and gamma mode to the stage's policy,
-    /// for a loop ticking at `rate_hz` (confidence gamma's release is in
-    /// seconds). Adaptive gamma needs a diffusion agent whose file records
+    /// for a loop ticking at `rate_hz` (adaptive and confidence gamma's
+    /// releases are in seconds). Adaptive gamma needs a diffusion agent whose file records
     /// how its training pairs fit it.
     pub fn configure(&mut self, settings: &AgentSettings, rate_hz: f64) -> Result<()> {
         self.adaptive = None;
@@ -211,12 +213,14 @@ impl AssistStage {
                 k: fit.k,
                 low,
                 span: settings.adaptive_span,
+                hold: ReleaseHold::new(settings.adaptive_release_s * rate_hz),
             });
             tracing::info!(
                 k = fit.k,
                 low,
                 span = settings.adaptive_span,
                 percentile = settings.adaptive_percentile,
+                release_s = settings.adaptive_release_s,
                 "adaptive gamma"
             );
         }
@@ -300,10 +304,13 @@ impl AssistStage {
                             let each = sampler.evaluations(agent.meta().steps - 1);
                             (fit, fit.map_or(0, |_| (c.samples * each) as u32))
                         } else {
-                            let fit = self.adaptive.and_then(|a| {
+                            let fit = self.adaptive.as_mut().and_then(|a| {
                                 agent
                                     .fit_distance_into(state, human, a.k, scratch)
-                                    .map(|d| adaptive_gamma(gamma, d, a.low, a.span))
+                                    .map(|d| {
+                                        let own = adaptive_gamma(1.0, d, a.low, a.span);
+                                        gamma * a.hold.level(request.episode, request.tick, own)
+                                    })
                             });
                             (fit, u32::from(fit.is_some()))
                         };
@@ -652,6 +659,60 @@ mod tests {
         assert!(at(&mut plain, 2, 8, &centre) < next);
         // Another episode starts from its own level, as without a release.
         assert_eq!(at(&mut held, 3, 0, &centre), at(&mut plain, 3, 0, &centre));
+    }
+
+    #[test]
+    fn an_adaptive_release_keeps_helping_a_while_after_an_action_that_does_not_fit() {
+        let mut agent = tiny_agent();
+        let r = request(7, 0.5);
+        let centre = own_centre(&agent, r.state());
+        let far: Vec<f32> = centre.iter().map(|c| c + 50.0).collect();
+        // A calibration that puts the agent's own centre just under the
+        // threshold: it is left alone, the far action gets the ceiling.
+        let k = agent.fit_step();
+        let fits = agent
+            .fit_distance_into(r.state(), &centre, k, &mut agent.scratch())
+            .expect("finite");
+        let calibration =
+            teleop_agent::FitCalibration::from_distances(k, &[fits * 1.01]).expect("finite");
+        agent.set_fit_calibration(calibration);
+        let settings = AgentSettings {
+            gamma_mode: GammaMode::Adaptive,
+            adaptive_release_s: 1.0,
+            ..AgentSettings::default()
+        };
+        let (mut held, mut plain) = (
+            AssistStage::new(agent.clone(), 9),
+            AssistStage::new(agent, 9),
+        );
+        // 1 s at 20 Hz: a release over 20 ticks.
+        held.configure(&settings, 20.0).expect("diffusion agent");
+        let no_release = AgentSettings {
+            adaptive_release_s: 0.0,
+            ..settings.clone()
+        };
+        plain.configure(&no_release, 20.0).expect("diffusion agent");
+        let at = |stage: &mut AssistStage, episode: u64, tick: u64, human: &[f32]| {
+            let mut q = r;
+            (q.episode, q.tick) = (episode, tick);
+            q.set(r.state(), human);
+            stage.reply(&q, 0).expect("in time").gamma
+        };
+        assert_eq!(
+            at(&mut plain, 2, 6, &centre),
+            0.0,
+            "a fitting action is left alone"
+        );
+        assert_eq!(at(&mut held, 2, 7, &far), 0.5);
+        // The next tick the action fits: still helped, by the ceiling
+        // decayed over one tick of the release.
+        let next = at(&mut held, 2, 8, &centre);
+        assert!((next - 0.5 * (-1.0f32 / 20.0).exp()).abs() < 1e-6, "{next}");
+        // Without the release the same tick is its own level.
+        at(&mut plain, 2, 7, &far);
+        assert_eq!(at(&mut plain, 2, 8, &centre), 0.0);
+        // Another episode starts from its own level.
+        assert_eq!(at(&mut held, 3, 0, &centre), 0.0);
     }
 
     #[test]

@@ -101,6 +101,11 @@ pub struct AgentSettings {
     /// Adaptive gamma: the fit distance, as a multiple (> 1) of that
     /// percentile's, at which the agent assists at the full ceiling.
     pub adaptive_span: f32,
+    /// Adaptive gamma: how slowly the assistance falls once the
+    /// operator's actions fit again (s; the time constant of
+    /// [`teleop_agent::ReleaseHold`]), [0, 60]; 0, the default: each tick
+    /// its own.
+    pub adaptive_release_s: f64,
     /// Confidence gamma: the agent's own samples a tick, 2..=64.
     pub confidence_samples: usize,
     /// Confidence gamma: the score (the operator's distance from the
@@ -131,6 +136,7 @@ impl Default for AgentSettings {
             gamma_mode: GammaMode::Fixed,
             adaptive_percentile: 75.0,
             adaptive_span: 2.0,
+            adaptive_release_s: 0.0,
             confidence_samples: 8,
             confidence_low: 1.5,
             confidence_high: 3.0,
@@ -218,12 +224,16 @@ impl AgentSettings {
                 format!("{high}: need confidence-low ({low}) < high <= 1000"),
             ));
         }
-        let release = self.confidence_release_s;
-        if !(release.is_finite() && (0.0..=60.0).contains(&release)) {
-            return Err(InvalidSetting::new(
-                "agent.confidence-release-s",
-                format!("{release} is outside [0, 60]"),
-            ));
+        for (key, release) in [
+            ("agent.adaptive-release-s", self.adaptive_release_s),
+            ("agent.confidence-release-s", self.confidence_release_s),
+        ] {
+            if !(release.is_finite() && (0.0..=60.0).contains(&release)) {
+                return Err(InvalidSetting::new(
+                    key,
+                    format!("{release} is outside [0, 60]"),
+                ));
+            }
         }
         if self.gamma_mode != GammaMode::Fixed && self.mode != SharedControl::Diffusion {
             return Err(InvalidSetting::new(
