@@ -914,6 +914,15 @@ impl Message {
         }
     }
 
+    /// What a process runner does as it takes it in: the hop its receiver
+    /// marks on arrival, if it has one (a command's arrival at the driver,
+    /// which the receipt reports as the tick-to-command latency).
+    pub fn stamp_received(&mut self, now_ns: u64) {
+        if let Message::Command(m) = self {
+            m.stamps.mark(StampStage::CommandReceived, now_ns);
+        }
+    }
+
     /// Sets the deadline of a message that has one (the assist's request:
     /// the runner's, as the stage has no clock); others are left alone.
     pub fn set_deadline(&mut self, deadline_ns: u64) {
@@ -1196,9 +1205,19 @@ mod tests {
         assert_eq!(r.deadline_ns, 99);
         assert_eq!(AssistRequest::from_message(&request), Some(&**r));
         assert_eq!(Command::from_message(&request), None);
+        // A command is stamped as it arrives.
+        let mut command = Command::default().into_message();
+        command.stamp_received(5);
+        assert_eq!(
+            command
+                .stamps()
+                .and_then(|s| s.get(crate::Stage::CommandReceived)),
+            Some(5)
+        );
         // A message without stamps or deadline is left as it is.
         let mut control = ControlUpdate::default().into_message();
         control.stamp_sent(&carried, 9);
+        control.stamp_received(9);
         control.set_deadline(99);
         assert_eq!(control, ControlUpdate::default().into_message());
         assert!(control.stamps().is_none());

@@ -1,41 +1,111 @@
-//! The driver as the graph drives it ([`Stage`]): a tick observes, a
-//! command is checked, receipted and stepped at once, a run control asks
-//! for the episode's end. The process loop adds what only a process has
-//! (stamps, the scene for viewers, its log lines).
+//! The driver as the graph drives it ([`Stage`]), in a process
+//! (`teleop_processes::runner`) or in one (the in-process runner): a
+//! command is checked, receipted and its period stepped at once, a tick
+//! observes, a run control asks for the episode's end. The runner hands it
+//! the last tick's command before the next tick.
 
 use shared_types::graph::{Message, Role};
-use teleop_stage_kit::{Outgoing, Stage};
+use shared_types::{EpisodeEventKind, monotonic_ns};
+use teleop_stage_kit::{Outgoing, Stage, warn_throttled};
 
-use crate::{DriverStage, Robot};
+use crate::{CommandCheck, DriverStage, Robot};
 
 impl<R: Robot> Stage for DriverStage<R> {
     fn role(&self) -> Role {
         Role::Driver
     }
 
+    fn on_start(&mut self, out: &mut Outgoing) {
+        if let Some(event) = self.start_event.take() {
+            out.send(event);
+        }
+    }
+
     fn on_message(&mut self, message: &Message, out: &mut Outgoing) {
         match message {
-            Message::Tick(tick) => {
-                let outcome = self.on_tick(tick.tick);
-                for event in outcome.events {
-                    out.send(event);
-                }
-                if let Some(mut obs) = outcome.observation {
-                    obs.stamps = tick.stamps;
-                    out.send(obs);
-                }
-            }
+            Message::Tick(tick) => self.observe(tick.tick, tick.stamps, out),
             Message::Command(command) => {
-                let (receipt, _) = self.on_command(command);
+                let (receipt, check) = self.on_command(command);
+                match check {
+                    CommandCheck::Accepted => {}
+                    CommandCheck::Stale => warn_throttled!(
+                        self.stale_warning,
+                        tick = command.tick,
+                        "stale command (not for the last observation) dropped"
+                    ),
+                    CommandCheck::Malformed => warn_throttled!(
+                        self.malformed_warning,
+                        tick = command.tick,
+                        len = command.action().len(),
+                        "malformed command rejected, holding"
+                    ),
+                }
                 out.send(receipt);
-                // The coming period's physics now, as the process does once
-                // the receipt is out.
+                // The coming period's physics now that the receipt is out:
+                // the next tick publishes its observation at once.
                 self.advance();
             }
             Message::RunControl(control) => {
-                self.on_run_control(control);
+                if let Some(request) = self.on_run_control(control) {
+                    tracing::info!(?request, "the episode ends at the next tick, on request");
+                }
             }
             _ => {}
+        }
+    }
+
+    fn on_stop(&mut self) {
+        let c = self.counters();
+        tracing::info!(
+            rejected = c.rejected,
+            held = c.held,
+            stale = c.stale,
+            not_ready = c.not_ready,
+            "driver stopped"
+        );
+    }
+}
+
+impl<R: Robot> DriverStage<R> {
+    /// Tick `tick`: the episode events, the scene's shapes of an episode
+    /// that starts, the observation (carrying the tick's `stamps`) and the
+    /// poses for viewers.
+    fn observe(&mut self, tick: u64, stamps: shared_types::StageStamps, out: &mut Outgoing) {
+        let outcome = self.on_tick(tick);
+        for event in outcome.events {
+            out.send(event);
+            tracing::info!(
+                tick,
+                episode = event.episode,
+                kind = event.kind,
+                steps = event.steps,
+                "episode event"
+            );
+            if event.kind == EpisodeEventKind::Started as u32
+                && let Some(scene) = self.scene.as_mut()
+                && let Some(shapes) = scene.on_episode_started(self.runner.robot(), event.episode)
+            {
+                out.send(*shapes);
+            }
+        }
+        let not_ready = self.counters().not_ready;
+        if !self.runner().robot().ready() && not_ready % 100 == 1 {
+            tracing::error!(
+                tick,
+                ticks = not_ready,
+                "the robot is not ready (its controller has not acknowledged the episode's reset): no observation published"
+            );
+        }
+        if let Some(mut obs) = outcome.observation {
+            obs.stamps = stamps;
+            let (tick, episode) = (obs.tick, obs.episode);
+            out.send(obs);
+            if let Some(scene) = self.scene.as_mut()
+                && let Some(poses) =
+                    scene.on_observed(self.runner.robot(), tick, episode, monotonic_ns())
+            {
+                out.send(*poses);
+            }
         }
     }
 }

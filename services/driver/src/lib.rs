@@ -10,8 +10,8 @@
 //! [`EpisodeRunner`] owns the episode logic (seeds, starts, ends, the
 //! episode budget) on top of any [`Robot`]; [`DriverStage`] adds the checks
 //! of what arrives (one entry point per command and per tick), which the
-//! process loop (`teleop_processes::loops::driver`) and the in-process
-//! runner both drive.
+//! generic process runner (`teleop_processes::runner`) and the in-process
+//! runner both drive as a [`teleop_stage_kit::Stage`].
 
 #![warn(missing_docs)]
 
@@ -22,6 +22,7 @@ mod robot;
 mod scene_feed;
 mod settings;
 mod stage;
+mod takeover;
 
 pub use episodes::{
     Advanced, EpisodeRequest, EpisodeRunner, ResumeError, TickOutcome, episode_seed,

@@ -1,12 +1,13 @@
 //! The driver stage: one entry point per message (a command, a tick), for
-//! the process loop and the in-process runner alike.
+//! the generic process runner and the in-process runner alike.
 
-use shared_types::{Command, CommandReceipt, RunAction, RunControl, Stage};
-use teleop_stage_kit::Resume;
+use shared_types::{Command, CommandReceipt, EpisodeEvent, RunAction, RunControl, Stage};
+use teleop_stage_kit::{Resume, Throttle};
 
 use crate::episodes::{Advanced, EpisodeRequest, EpisodeRunner, ResumeError, TickOutcome};
 use crate::replay_log::{LoggedEpisode, ReplayLog};
 use crate::robot::Robot;
+use crate::scene_feed::SceneFeed;
 
 /// Counters of the driver's input checks.
 #[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
@@ -51,13 +52,21 @@ pub enum CommandCheck {
 /// plus, with a replay log attached, one 2 us write per period.
 #[derive(Debug)]
 pub struct DriverStage<R: Robot> {
-    runner: EpisodeRunner<R>,
+    pub(crate) runner: EpisodeRunner<R>,
     action_dim: usize,
     pending: Option<Command>,
     /// The period after the last observation, already stepped.
     advanced: Option<Advanced>,
     last_observed_tick: Option<u64>,
     counters: DriverCounters,
+    /// The scene for viewers ([`Self::send_scene`]): a process's, which
+    /// has them.
+    pub(crate) scene: Option<SceneFeed>,
+    /// Said before anything comes: the episode a predecessor left that
+    /// cannot go on ([`Self::take_over`]).
+    pub(crate) start_event: Option<EpisodeEvent>,
+    pub(crate) stale_warning: Throttle,
+    pub(crate) malformed_warning: Throttle,
 }
 
 impl<R: Robot> DriverStage<R> {
@@ -72,7 +81,20 @@ impl<R: Robot> DriverStage<R> {
             advanced: None,
             last_observed_tick: None,
             counters: DriverCounters::default(),
+            scene: None,
+            start_event: None,
+            stale_warning: Throttle::per_second(),
+            malformed_warning: Throttle::per_second(),
         }
+    }
+
+    /// Also sends the scene for viewers as the graph drives it: the shapes
+    /// when an episode starts, the poses at display rate
+    /// ([`SceneFeed`]). A process does; the in-process runner, with no
+    /// viewer, does not.
+    pub fn send_scene(mut self) -> Self {
+        self.scene = Some(SceneFeed::new());
+        self
     }
 
     /// The episode runner (and through it the robot).

@@ -1,11 +1,15 @@
 //! The generic process runner: one [`Stage`] in its own process. Its ports
 //! come from the graph (every service the graph subscribes its role to and
 //! lets it publish), the subscriptions that wake it go on its WaitSet, and
-//! each wake-up hands the stage what came, the messages that do not wake it
-//! first (the tick's observation is there when its input comes). What the
+//! each wake-up hands the stage what came: the messages that do not wake it
+//! first (the tick's observation is there when its input comes), then those
+//! that answer an earlier tick ([`Flow::Later`]: the driver takes the last
+//! tick's command before the next tick), then those of this tick. What the
 //! stage sends is stamped with its hop and the stamps of what led to it, and
 //! published; a stage that awaits an answer gets it, or its deadline, before
-//! the next message.
+//! the next message. Outputs with history (the episode events a restarted
+//! recorder must get) hand it to a new subscriber at the next tick even when
+//! nothing is sent on them.
 //!
 //! The in-process runner (`teleop_stage_kit::in_process`) delivers the same
 //! messages to the same stages in the same order in a lockstep run, so both
@@ -30,17 +34,28 @@ pub struct RunnerOptions {
     pub reply_deadline: Duration,
 }
 
-/// One input port and whether its messages wake the stage.
+/// One input port, whether its messages wake the stage and whether they
+/// start a tick's chain (the message the wait paces itself on).
 struct Input {
     port: Box<dyn AnyInbox>,
     wakes: bool,
+    paces: bool,
+}
+
+/// One output port and whether a subscriber takes its history, and if so
+/// whether it was sent on since the last paced wake-up (which delivers the
+/// history of those that were not).
+struct Output {
+    port: Box<dyn AnyOutbox>,
+    history: bool,
+    sent: bool,
 }
 
 /// The stage with its outputs, and the stamps of the message chain it is
 /// in (the message it was handed and what it sent since).
 struct Driven<'a> {
     stage: &'a mut dyn Stage,
-    outputs: Vec<Box<dyn AnyOutbox>>,
+    outputs: Vec<Output>,
     out: Outgoing,
     carried: StageStamps,
     deadline_ns: u64,
@@ -52,28 +67,29 @@ struct Driven<'a> {
 pub fn run(ctx: &IpcContext, stage: &mut dyn Stage, options: RunnerOptions) -> Result<()> {
     let role = stage.role();
     let mut inputs = Vec::new();
-    for id in ServiceId::ALL {
-        if let Some(sub) = id.spec().subscription(role)
-            && stage.takes(id)
-        {
-            let port = ctx
-                .subscribe_any(id, role)
-                .with_context(|| format!("{role} subscribing to {id}"))?;
-            inputs.push(Input {
-                port,
-                wakes: sub.wakes,
-            });
-        }
+    for InputSpec {
+        service,
+        wakes,
+        paces,
+    } in input_order(role, |id| stage.takes(id))
+    {
+        let port = ctx
+            .subscribe_any(service, role)
+            .with_context(|| format!("{role} subscribing to {service}"))?;
+        inputs.push(Input { port, wakes, paces });
     }
-    // Context before triggers (a stable sort keeps the graph's order).
-    inputs.sort_by_key(|i| i.wakes);
     let mut outputs = Vec::new();
     for id in ServiceId::ALL {
-        if id.spec().published_by(role) {
+        let spec = id.spec();
+        if spec.published_by(role) {
             let port = ctx
                 .publish_any(id, role)
                 .with_context(|| format!("{role} publishing {id}"))?;
-            outputs.push(port);
+            outputs.push(Output {
+                port,
+                history: spec.subscribers.iter().any(|s| s.history > 0),
+                sent: false,
+            });
         }
     }
 
@@ -114,6 +130,8 @@ pub fn run(ctx: &IpcContext, stage: &mut dyn Stage, options: RunnerOptions) -> R
     let (mut group, mut now_group) = (Vec::with_capacity(4), Vec::with_capacity(4));
     driven.connected_group(&mut group);
     driven.stage.on_group(&group);
+    driven.stage.on_start(&mut driven.out);
+    driven.send_out(false)?;
 
     let mut batch = Vec::with_capacity(16);
     let mut answers = Vec::with_capacity(8);
@@ -128,16 +146,19 @@ pub fn run(ctx: &IpcContext, stage: &mut dyn Stage, options: RunnerOptions) -> R
             std::mem::swap(&mut group, &mut now_group);
             driven.stage.on_group(&group);
         }
-        let mut woke = false;
+        let mut paced = false;
         for input in &inputs {
             input.port.drain_events();
             let n = input.port.receive_all(&mut batch)?;
-            woke |= input.wakes && n > 0;
+            paced |= input.paces && n > 0;
         }
-        if woke {
+        if paced {
             spinner.paced();
+            driven.deliver_history()?;
         }
-        for message in batch.drain(..) {
+        let now = monotonic_ns();
+        for mut message in batch.drain(..) {
+            message.stamp_received(now);
             driven.hand(&message)?;
             while let Some(awaited) = driven.stage.awaiting() {
                 let Some(input) = inputs.iter().find(|i| i.port.service() == awaited) else {
@@ -155,6 +176,35 @@ pub fn run(ctx: &IpcContext, stage: &mut dyn Stage, options: RunnerOptions) -> R
     Ok(())
 }
 
+/// An input as the graph declares it for a role.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct InputSpec {
+    service: ServiceId,
+    wakes: bool,
+    paces: bool,
+}
+
+/// The services the graph subscribes `role` to (those it `takes`), in the
+/// order a wake-up hands them: context, then what answers the last tick,
+/// then what starts this one (the graph's order within each).
+fn input_order(role: Role, takes: impl Fn(ServiceId) -> bool) -> Vec<InputSpec> {
+    let mut inputs: Vec<InputSpec> = ServiceId::ALL
+        .into_iter()
+        .filter(|&id| takes(id))
+        .filter_map(|service| {
+            let sub = service.spec().subscription(role)?;
+            Some(InputSpec {
+                service,
+                wakes: sub.wakes,
+                paces: sub.wakes && sub.flow != Flow::Later,
+            })
+        })
+        .collect();
+    // A stable sort keeps the graph's order.
+    inputs.sort_by_key(|i| (i.wakes, i.paces));
+    inputs
+}
+
 impl Driven<'_> {
     /// Its role and the roles that take what it sends only on demand and
     /// are connected now (ik-blend asks the assist only while one is),
@@ -162,7 +212,7 @@ impl Driven<'_> {
     fn connected_group(&self, roles: &mut Vec<Role>) {
         roles.clear();
         roles.push(self.stage.role());
-        for port in &self.outputs {
+        for Output { port, .. } in &self.outputs {
             let spec = port.service().spec();
             let mut on_demand = spec
                 .subscribers
@@ -215,12 +265,25 @@ impl Driven<'_> {
                 self.carried = *stamps;
             }
             let service = message.service();
-            let port = self
+            let output = self
                 .outputs
-                .iter()
-                .find(|p| p.service() == service)
+                .iter_mut()
+                .find(|o| o.port.service() == service)
                 .expect("Outgoing::send checks the role publishes it");
-            port.send(&message)?;
+            output.port.send(&message)?;
+            output.sent = true;
+        }
+        Ok(())
+    }
+
+    /// Hands their history to new subscribers of the outputs with history
+    /// that nothing was sent on since the last call (a send does it).
+    fn deliver_history(&mut self) -> Result<()> {
+        for output in &mut self.outputs {
+            if output.history && !output.sent {
+                output.port.deliver_history()?;
+            }
+            output.sent = false;
         }
         Ok(())
     }
@@ -239,7 +302,9 @@ impl Driven<'_> {
         loop {
             input.port.drain_events();
             input.port.receive_all(answers)?;
-            for message in answers.drain(..) {
+            let now = monotonic_ns();
+            for mut message in answers.drain(..) {
+                message.stamp_received(now);
                 self.hand(&message)?;
             }
             if self.stage.awaiting().is_none() {
@@ -284,6 +349,7 @@ mod tests {
         service: ServiceId,
         sent: Rc<RefCell<Vec<Message>>>,
         subscribers: usize,
+        histories: Rc<RefCell<Vec<ServiceId>>>,
     }
     impl AnyOutbox for Recording {
         fn service(&self) -> ServiceId {
@@ -296,6 +362,10 @@ mod tests {
         }
         fn subscribers(&self) -> usize {
             self.subscribers
+        }
+        fn deliver_history(&self) -> Result<(), SendError> {
+            self.histories.borrow_mut().push(self.service);
+            Ok(())
         }
     }
 
@@ -357,31 +427,45 @@ mod tests {
         }
     }
 
-    /// The blend driven with recording outboxes for everything ik-blend
-    /// publishes, `assist_subscribers` on the requests.
-    fn driven(
-        stage: &mut Blend,
+    /// Recording outboxes for everything `role` publishes (`histories`
+    /// says which were asked to deliver their history),
+    /// `assist_subscribers` on the requests.
+    fn outputs(
+        role: Role,
+        sent: &Rc<RefCell<Vec<Message>>>,
+        histories: &Rc<RefCell<Vec<ServiceId>>>,
         assist_subscribers: usize,
-    ) -> (Driven<'_>, Rc<RefCell<Vec<Message>>>) {
-        let sent = Rc::new(RefCell::new(Vec::new()));
-        let outputs = ServiceId::ALL
+    ) -> Vec<Output> {
+        ServiceId::ALL
             .into_iter()
-            .filter(|id| id.spec().published_by(Role::IkBlend))
-            .map(|service| {
-                Box::new(Recording {
+            .filter(|id| id.spec().published_by(role))
+            .map(|service| Output {
+                port: Box::new(Recording {
                     service,
-                    sent: Rc::clone(&sent),
+                    sent: Rc::clone(sent),
                     subscribers: if service == ServiceId::AssistRequest {
                         assist_subscribers
                     } else {
                         1
                     },
-                }) as Box<dyn AnyOutbox>
+                    histories: Rc::clone(histories),
+                }),
+                history: service.spec().subscribers.iter().any(|s| s.history > 0),
+                sent: false,
             })
-            .collect();
+            .collect()
+    }
+
+    /// The blend driven with recording outboxes.
+    fn driven(
+        stage: &mut Blend,
+        assist_subscribers: usize,
+    ) -> (Driven<'_>, Rc<RefCell<Vec<Message>>>) {
+        let sent = Rc::new(RefCell::new(Vec::new()));
+        let histories = Rc::new(RefCell::new(Vec::new()));
         let d = Driven {
             stage,
-            outputs,
+            outputs: outputs(Role::IkBlend, &sent, &histories, assist_subscribers),
             out: Outgoing::new(Role::IkBlend),
             carried: StageStamps::default(),
             deadline_ns: 0,
@@ -412,6 +496,98 @@ mod tests {
             ..AssistReply::default()
         }
         .into_message()
+    }
+
+    #[test]
+    fn the_driver_takes_the_last_ticks_command_before_the_next_tick() {
+        let order = input_order(Role::Driver, |_| true);
+        let services: Vec<_> = order.iter().map(|i| i.service).collect();
+        assert_eq!(
+            services,
+            [ServiceId::Command, ServiceId::RunControl, ServiceId::Tick]
+        );
+        let paced: Vec<_> = order
+            .iter()
+            .filter(|i| i.paces)
+            .map(|i| i.service)
+            .collect();
+        assert_eq!(
+            paced,
+            [ServiceId::Tick],
+            "the tick, not the command, paces the wait"
+        );
+        // ik-blend: the observation and gamma before the input and reply.
+        let services: Vec<_> = input_order(Role::IkBlend, |_| true)
+            .iter()
+            .map(|i| i.service)
+            .collect();
+        assert_eq!(
+            services,
+            [
+                ServiceId::Observation,
+                ServiceId::Control,
+                ServiceId::OperatorInput,
+                ServiceId::AssistReply
+            ]
+        );
+        // What a stage does not take is not opened.
+        let operator = input_order(Role::Operator, |id| id != ServiceId::DeviceInput);
+        assert!(operator.iter().all(|i| i.service != ServiceId::DeviceInput));
+    }
+
+    /// The driver in miniature: each tick an observation.
+    struct Observer;
+    impl Stage for Observer {
+        fn role(&self) -> Role {
+            Role::Driver
+        }
+        fn on_message(&mut self, message: &Message, out: &mut Outgoing) {
+            if let Message::Tick(t) = message {
+                out.send(shared_types::Observation {
+                    tick: t.tick,
+                    ..shared_types::Observation::default()
+                });
+            }
+        }
+    }
+
+    #[test]
+    fn outputs_with_history_deliver_it_at_a_tick_unless_they_were_sent_on() {
+        let (sent, histories) = (
+            Rc::new(RefCell::new(Vec::new())),
+            Rc::new(RefCell::new(Vec::new())),
+        );
+        let mut stage = Observer;
+        let mut d = Driven {
+            outputs: outputs(Role::Driver, &sent, &histories, 0),
+            stage: &mut stage,
+            out: Outgoing::new(Role::Driver),
+            carried: StageStamps::default(),
+            deadline_ns: 0,
+            reply_deadline_ns: 0,
+        };
+        // Before anything was sent: every output a subscriber takes the
+        // history of (the recorder's observations and episode events, the
+        // console's scene).
+        d.deliver_history().expect("delivered");
+        assert_eq!(
+            *histories.borrow(),
+            [
+                ServiceId::Observation,
+                ServiceId::EpisodeEvent,
+                ServiceId::SceneShapes
+            ]
+        );
+        histories.borrow_mut().clear();
+        d.hand(&shared_types::Tick::default().into_message())
+            .expect("sent");
+        d.deliver_history().expect("delivered");
+        assert_eq!(
+            *histories.borrow(),
+            [ServiceId::EpisodeEvent, ServiceId::SceneShapes],
+            "the observation's send delivered its history"
+        );
+        assert_eq!(sent.borrow().len(), 1);
     }
 
     #[test]

@@ -9,12 +9,20 @@ use shared_types::graph::{Message, Role};
 
 use crate::stage::{Outgoing, Stage};
 
-/// Tells each of `stages` which roles the group has (call once, before
-/// the first [`deliver`]).
+/// Tells each of `stages` which roles the group has, then starts each
+/// ([`Stage::on_start`]), delivering what it says (call once, before the
+/// first [`deliver`]).
 pub fn form_group(stages: &mut [&mut dyn Stage]) {
     let roles: Vec<Role> = stages.iter().map(|s| s.role()).collect();
     for stage in stages.iter_mut() {
         stage.on_group(&roles);
+    }
+    for i in 0..stages.len() {
+        let mut out = Outgoing::new(stages[i].role());
+        stages[i].on_start(&mut out);
+        for message in out.take() {
+            deliver(stages, message, |_| {});
+        }
     }
 }
 

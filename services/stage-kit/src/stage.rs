@@ -20,6 +20,11 @@ pub trait Stage {
     /// (ik-blend asks the agent only when an assist is there).
     fn on_group(&mut self, _roles: &[Role]) {}
 
+    /// Once after [`Stage::on_group`], before the first message: what it
+    /// must say before anything comes (a driver that replaces one that
+    /// died announces the episode it could not go on with).
+    fn on_start(&mut self, _out: &mut Outgoing) {}
+
     /// Whether it takes `service`'s messages, of those the graph
     /// subscribes its role to (default: all). The surrogate operator
     /// leaves the device samples to the device bridge of the same role.

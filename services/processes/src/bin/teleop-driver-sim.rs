@@ -1,6 +1,7 @@
 //! The simulated driver process: the rapier3d scene of the profile's task.
 
 use anyhow::Context;
+use teleop_processes::runner::RunnerOptions;
 use teleop_profile::{ServiceArgs, stages};
 
 fn main() -> std::process::ExitCode {
@@ -18,11 +19,8 @@ fn run() -> anyhow::Result<()> {
         .run_dir
         .as_ref()
         .map(|d| d.join(teleop_driver::replay_log::FILE_NAME));
-    teleop_processes::loops::driver::run(
-        &ctx,
-        stages::driver(p, robot, &args.resume),
-        &args.resume,
-        replay_log.as_deref(),
-    )
-    .context("driver failed")
+    let mut stage = stages::driver(p, robot, &args.resume).send_scene();
+    stage.take_over(replay_log.as_deref(), &args.resume);
+    teleop_processes::runner::run(&ctx, &mut stage, RunnerOptions::default())
+        .context("driver failed")
 }

@@ -1,6 +1,5 @@
 //! The process loops of the stages that are not driven by the generic
-//! runner ([`crate::runner`]): a timer (the clock), the physics stepped
-//! between the receipts and the next tick (the driver), a journal (the
+//! runner ([`crate::runner`]): a timer (the clock), a journal (the
 //! recorder), a web server (the console), UDP (the device bridge). Each
 //! opens its ports from the graph
 //! (`ctx.subscribe::<T>(role)`, `ctx.publish::<T>(role)`), waits on its
@@ -10,5 +9,4 @@
 pub mod clock;
 pub mod console;
 pub mod device_bridge;
-pub mod driver;
 pub mod recorder;

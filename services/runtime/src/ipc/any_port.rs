@@ -36,6 +36,9 @@ pub trait AnyOutbox {
     fn send(&self, message: &Message) -> Result<(), SendError>;
     /// Subscribers connected now.
     fn subscribers(&self) -> usize;
+    /// Hands the service's history to subscribers that connected since the
+    /// last send (see [`Outbox::deliver_history`]).
+    fn deliver_history(&self) -> Result<(), SendError>;
 }
 
 impl<T: Topic> AnyInbox for Inbox<T> {
@@ -76,6 +79,9 @@ impl<T: Topic> AnyOutbox for Outbox<T> {
     }
     fn subscribers(&self) -> usize {
         Outbox::subscribers(self)
+    }
+    fn deliver_history(&self) -> Result<(), SendError> {
+        Outbox::deliver_history(self)
     }
 }
 
