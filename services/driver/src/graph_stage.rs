@@ -1,8 +1,8 @@
 //! The driver as the graph drives it ([`Stage`]), in a process
 //! (`teleop_processes::runner`) or in one (the in-process runner): a
-//! command is checked, receipted and its period stepped at once, a tick
-//! observes, a run control asks for the episode's end. The runner hands it
-//! the last tick's command before the next tick.
+//! command is checked and receipted, its period stepped once the receipt
+//! is out, a tick observes, a run control asks for the episode's end. The
+//! runner hands it the last tick's command before the next tick.
 
 use shared_types::graph::{Message, Role};
 use shared_types::{EpisodeEventKind, monotonic_ns};
@@ -41,9 +41,6 @@ impl<R: Robot> Stage for DriverStage<R> {
                     ),
                 }
                 out.send(receipt);
-                // The coming period's physics now that the receipt is out:
-                // the next tick publishes its observation at once.
-                self.advance();
             }
             Message::RunControl(control) => {
                 if let Some(request) = self.on_run_control(control) {
@@ -52,6 +49,13 @@ impl<R: Robot> Stage for DriverStage<R> {
             }
             _ => {}
         }
+    }
+
+    fn on_sent(&mut self) {
+        // The coming period's physics now that the receipt is out (a
+        // lockstep clock sends the next tick on it): the next tick
+        // publishes its observation at once.
+        self.advance();
     }
 
     fn on_stop(&mut self) {

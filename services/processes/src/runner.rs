@@ -249,7 +249,9 @@ impl Driven<'_> {
         if starts_wait {
             self.deadline_ns = monotonic_ns() + self.reply_deadline_ns;
         }
-        self.send_out(starts_wait)
+        self.send_out(starts_wait)?;
+        self.stage.on_sent();
+        Ok(())
     }
 
     /// Publishes what the stage sent, each stamped; `with_deadline`: the
@@ -535,20 +537,59 @@ mod tests {
         assert!(operator.iter().all(|i| i.service != ServiceId::DeviceInput));
     }
 
-    /// The driver in miniature: each tick an observation.
-    struct Observer;
+    /// The driver in miniature: each tick an observation, each command a
+    /// receipt; `sent` is the recording its outboxes share, read by
+    /// `on_sent` into `sent_before_step` (what was out when it stepped).
+    struct Observer {
+        sent: Rc<RefCell<Vec<Message>>>,
+        sent_before_step: Vec<usize>,
+    }
     impl Stage for Observer {
         fn role(&self) -> Role {
             Role::Driver
         }
         fn on_message(&mut self, message: &Message, out: &mut Outgoing) {
-            if let Message::Tick(t) = message {
-                out.send(shared_types::Observation {
+            match message {
+                Message::Tick(t) => out.send(shared_types::Observation {
                     tick: t.tick,
                     ..shared_types::Observation::default()
-                });
+                }),
+                Message::Command(c) => out.send(shared_types::CommandReceipt {
+                    tick: c.tick,
+                    ..shared_types::CommandReceipt::default()
+                }),
+                _ => {}
             }
         }
+        fn on_sent(&mut self) {
+            self.sent_before_step.push(self.sent.borrow().len());
+        }
+    }
+
+    #[test]
+    fn a_stage_works_on_after_its_answer_is_out() {
+        let (sent, histories) = (
+            Rc::new(RefCell::new(Vec::new())),
+            Rc::new(RefCell::new(Vec::new())),
+        );
+        let mut stage = Observer {
+            sent: Rc::clone(&sent),
+            sent_before_step: Vec::new(),
+        };
+        let mut d = Driven {
+            outputs: outputs(Role::Driver, &sent, &histories, 0),
+            stage: &mut stage,
+            out: Outgoing::new(Role::Driver),
+            carried: StageStamps::default(),
+            deadline_ns: 0,
+            reply_deadline_ns: 0,
+        };
+        d.hand(&Command::default().into_message()).expect("sent");
+        assert_eq!(
+            stage.sent_before_step,
+            [1],
+            "the receipt was published before the stage stepped"
+        );
     }
 
     #[test]
@@ -557,7 +598,10 @@ mod tests {
             Rc::new(RefCell::new(Vec::new())),
             Rc::new(RefCell::new(Vec::new())),
         );
-        let mut stage = Observer;
+        let mut stage = Observer {
+            sent: Rc::clone(&sent),
+            sent_before_step: Vec::new(),
+        };
         let mut d = Driven {
             outputs: outputs(Role::Driver, &sent, &histories, 0),
             stage: &mut stage,

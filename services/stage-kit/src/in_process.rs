@@ -45,6 +45,7 @@ pub fn deliver(stages: &mut [&mut dyn Stage], first: Message, mut tap: impl FnMu
                     let mut out = Outgoing::new(role);
                     stage.on_message(&message, &mut out);
                     queue.extend(out.take());
+                    stage.on_sent();
                 }
             }
         }

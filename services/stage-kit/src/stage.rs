@@ -35,6 +35,12 @@ pub trait Stage {
     /// Handles one message of a service it subscribes to.
     fn on_message(&mut self, message: &Message, out: &mut Outgoing);
 
+    /// What it sent for the message it handled last is out (published, or
+    /// delivered in one process): the place for work that must not hold
+    /// its answers back (the driver steps the coming period's physics once
+    /// the command's receipt is on its way to the clock).
+    fn on_sent(&mut self) {}
+
     /// The service whose message it waits for before it can finish the
     /// message it handled last (ik-blend, the agent's reply), if any: the
     /// runner then delivers that message or, when none comes by the
