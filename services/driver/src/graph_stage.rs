@@ -51,11 +51,19 @@ impl<R: Robot> Stage for DriverStage<R> {
         }
     }
 
-    fn on_sent(&mut self) {
+    fn on_sent(&mut self, out: &mut Outgoing) {
         // The coming period's physics now that the receipt is out (a
         // lockstep clock sends the next tick on it): the next tick
         // publishes its observation at once.
         self.advance();
+        // The viewers' poses once the observation is out.
+        if let Some((tick, episode)) = self.poses_due.take()
+            && let Some(scene) = self.scene.as_mut()
+            && let Some(poses) =
+                scene.on_observed(self.runner.robot(), tick, episode, monotonic_ns())
+        {
+            out.send(*poses);
+        }
     }
 
     fn on_stop(&mut self) {
@@ -72,8 +80,8 @@ impl<R: Robot> Stage for DriverStage<R> {
 
 impl<R: Robot> DriverStage<R> {
     /// Tick `tick`: the episode events, the scene's shapes of an episode
-    /// that starts, the observation (carrying the tick's `stamps`) and the
-    /// poses for viewers.
+    /// that starts and the observation (carrying the tick's `stamps`); the
+    /// poses for viewers follow in [`Stage::on_sent`].
     fn observe(&mut self, tick: u64, stamps: shared_types::StageStamps, out: &mut Outgoing) {
         let outcome = self.on_tick(tick);
         for event in outcome.events {
@@ -102,14 +110,10 @@ impl<R: Robot> DriverStage<R> {
         }
         if let Some(mut obs) = outcome.observation {
             obs.stamps = stamps;
-            let (tick, episode) = (obs.tick, obs.episode);
-            out.send(obs);
-            if let Some(scene) = self.scene.as_mut()
-                && let Some(poses) =
-                    scene.on_observed(self.runner.robot(), tick, episode, monotonic_ns())
-            {
-                out.send(*poses);
+            if self.scene.is_some() {
+                self.poses_due = Some((obs.tick, obs.episode));
             }
+            out.send(obs);
         }
     }
 }

@@ -65,6 +65,9 @@ pub struct DriverStage<R: Robot> {
     /// Said before anything comes: the episode a predecessor left that
     /// cannot go on ([`Self::take_over`]).
     pub(crate) start_event: Option<EpisodeEvent>,
+    /// The tick and episode of an observation whose poses the viewers may
+    /// get once it is out.
+    pub(crate) poses_due: Option<(u64, u64)>,
     pub(crate) stale_warning: Throttle,
     pub(crate) malformed_warning: Throttle,
 }
@@ -83,6 +86,7 @@ impl<R: Robot> DriverStage<R> {
             counters: DriverCounters::default(),
             scene: None,
             start_event: None,
+            poses_due: None,
             stale_warning: Throttle::per_second(),
             malformed_warning: Throttle::per_second(),
         }

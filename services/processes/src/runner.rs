@@ -146,29 +146,40 @@ pub fn run(ctx: &IpcContext, stage: &mut dyn Stage, options: RunnerOptions) -> R
             std::mem::swap(&mut group, &mut now_group);
             driven.stage.on_group(&group);
         }
-        let mut paced = false;
         for input in &inputs {
             input.port.drain_events();
-            let n = input.port.receive_all(&mut batch)?;
-            paced |= input.paces && n > 0;
         }
-        if paced {
-            spinner.paced();
-            driven.deliver_history()?;
-        }
-        let now = monotonic_ns();
-        for mut message in batch.drain(..) {
-            message.stamp_received(now);
-            driven.hand(&message)?;
-            while let Some(awaited) = driven.stage.awaiting() {
-                let Some(input) = inputs.iter().find(|i| i.port.service() == awaited) else {
-                    bail!("{role} awaits {awaited}, which does not wake it");
-                };
-                let (_, set) = await_sets
-                    .iter()
-                    .find(|(s, _)| *s == awaited)
-                    .expect("one per waking input");
-                driven.await_answer(input, set, ctx.spin(), &mut answers)?;
+        // What came while the stage worked (the tick that a lockstep clock
+        // sent on the receipt, during the driver's physics) is handed in
+        // the same wake-up; its wake-up event only makes the next wait
+        // return at once.
+        loop {
+            let mut paced = false;
+            for input in &inputs {
+                let n = input.port.receive_all(&mut batch)?;
+                paced |= input.paces && n > 0;
+            }
+            if batch.is_empty() {
+                break;
+            }
+            if paced {
+                spinner.paced();
+                driven.deliver_history()?;
+            }
+            let now = monotonic_ns();
+            for mut message in batch.drain(..) {
+                message.stamp_received(now);
+                driven.hand(&message)?;
+                while let Some(awaited) = driven.stage.awaiting() {
+                    let Some(input) = inputs.iter().find(|i| i.port.service() == awaited) else {
+                        bail!("{role} awaits {awaited}, which does not wake it");
+                    };
+                    let (_, set) = await_sets
+                        .iter()
+                        .find(|(s, _)| *s == awaited)
+                        .expect("one per waking input");
+                    driven.await_answer(input, set, ctx.spin(), &mut answers)?;
+                }
             }
         }
     }
@@ -250,8 +261,8 @@ impl Driven<'_> {
             self.deadline_ns = monotonic_ns() + self.reply_deadline_ns;
         }
         self.send_out(starts_wait)?;
-        self.stage.on_sent();
-        Ok(())
+        self.stage.on_sent(&mut self.out);
+        self.send_out(false)
     }
 
     /// Publishes what the stage sent, each stamped; `with_deadline`: the
@@ -561,7 +572,7 @@ mod tests {
                 _ => {}
             }
         }
-        fn on_sent(&mut self) {
+        fn on_sent(&mut self, _out: &mut Outgoing) {
             self.sent_before_step.push(self.sent.borrow().len());
         }
     }

@@ -45,7 +45,8 @@ pub fn deliver(stages: &mut [&mut dyn Stage], first: Message, mut tap: impl FnMu
                     let mut out = Outgoing::new(role);
                     stage.on_message(&message, &mut out);
                     queue.extend(out.take());
-                    stage.on_sent();
+                    stage.on_sent(&mut out);
+                    queue.extend(out.take());
                 }
             }
         }

@@ -36,10 +36,12 @@ pub trait Stage {
     fn on_message(&mut self, message: &Message, out: &mut Outgoing);
 
     /// What it sent for the message it handled last is out (published, or
-    /// delivered in one process): the place for work that must not hold
-    /// its answers back (the driver steps the coming period's physics once
-    /// the command's receipt is on its way to the clock).
-    fn on_sent(&mut self) {}
+    /// queued for delivery in one process): the place for work that must
+    /// not hold its answers back (the driver steps the coming period's
+    /// physics once the command's receipt is on its way to the clock, and
+    /// sends the viewers' poses once the observation is), and for what
+    /// follows from it.
+    fn on_sent(&mut self, _out: &mut Outgoing) {}
 
     /// The service whose message it waits for before it can finish the
     /// message it handled last (ik-blend, the agent's reply), if any: the
