@@ -620,6 +620,37 @@ mod tests {
         assert_eq!(at(&far).values, helped.values);
     }
 
+    /// Two stages of `agent` at 20 Hz, one configured with `settings`
+    /// (a release of 1 s: 20 ticks), one with `no_release`.
+    fn held_and_plain(
+        agent: &Agent,
+        settings: &AgentSettings,
+        no_release: &AgentSettings,
+    ) -> (AssistStage, AssistStage) {
+        let (mut held, mut plain) = (
+            AssistStage::new(agent.clone(), 9),
+            AssistStage::new(agent.clone(), 9),
+        );
+        held.configure(settings, 20.0).expect("diffusion agent");
+        plain.configure(no_release, 20.0).expect("diffusion agent");
+        (held, plain)
+    }
+
+    /// The gamma `stage` answers `r` with, moved to `episode`, `tick` and
+    /// the operator's action `human`.
+    fn gamma_at(
+        stage: &mut AssistStage,
+        r: &AssistRequest,
+        episode: u64,
+        tick: u64,
+        human: &[f32],
+    ) -> f32 {
+        let mut q = *r;
+        (q.episode, q.tick) = (episode, tick);
+        q.set(r.state(), human);
+        stage.reply(&q, 0).expect("in time").gamma
+    }
+
     #[test]
     fn a_confidence_release_keeps_helping_a_while_after_an_action_far_off() {
         let agent = tiny_agent();
@@ -632,22 +663,13 @@ mod tests {
             confidence_release_s: 1.0,
             ..AgentSettings::default()
         };
-        let (mut held, mut plain) = (
-            AssistStage::new(agent.clone(), 9),
-            AssistStage::new(agent, 9),
-        );
-        // 1 s at 20 Hz: a release over 20 ticks.
-        held.configure(&settings, 20.0).expect("diffusion agent");
         let no_release = AgentSettings {
             confidence_release_s: 0.0,
             ..settings.clone()
         };
-        plain.configure(&no_release, 20.0).expect("diffusion agent");
+        let (mut held, mut plain) = held_and_plain(&agent, &settings, &no_release);
         let at = |stage: &mut AssistStage, episode: u64, tick: u64, human: &[f32]| {
-            let mut q = r;
-            (q.episode, q.tick) = (episode, tick);
-            q.set(r.state(), human);
-            stage.reply(&q, 0).expect("in time").gamma
+            gamma_at(stage, &r, episode, tick, human)
         };
         assert_eq!(at(&mut held, 2, 7, &far), 0.5);
         // The next tick the action is the agent's own: still helped, by
@@ -681,22 +703,13 @@ mod tests {
             adaptive_release_s: 1.0,
             ..AgentSettings::default()
         };
-        let (mut held, mut plain) = (
-            AssistStage::new(agent.clone(), 9),
-            AssistStage::new(agent, 9),
-        );
-        // 1 s at 20 Hz: a release over 20 ticks.
-        held.configure(&settings, 20.0).expect("diffusion agent");
         let no_release = AgentSettings {
             adaptive_release_s: 0.0,
             ..settings.clone()
         };
-        plain.configure(&no_release, 20.0).expect("diffusion agent");
+        let (mut held, mut plain) = held_and_plain(&agent, &settings, &no_release);
         let at = |stage: &mut AssistStage, episode: u64, tick: u64, human: &[f32]| {
-            let mut q = r;
-            (q.episode, q.tick) = (episode, tick);
-            q.set(r.state(), human);
-            stage.reply(&q, 0).expect("in time").gamma
+            gamma_at(stage, &r, episode, tick, human)
         };
         assert_eq!(
             at(&mut plain, 2, 6, &centre),

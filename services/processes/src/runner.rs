@@ -577,6 +577,22 @@ mod tests {
         }
     }
 
+    /// `stage` driven with recording outboxes (those its `sent` shares).
+    fn driven_observer<'a>(
+        stage: &'a mut Observer,
+        histories: &Rc<RefCell<Vec<ServiceId>>>,
+    ) -> Driven<'a> {
+        let outputs = outputs(Role::Driver, &stage.sent, histories, 0);
+        Driven {
+            outputs,
+            stage,
+            out: Outgoing::new(Role::Driver),
+            carried: StageStamps::default(),
+            deadline_ns: 0,
+            reply_deadline_ns: 0,
+        }
+    }
+
     #[test]
     fn a_stage_works_on_after_its_answer_is_out() {
         let (sent, histories) = (
@@ -587,14 +603,7 @@ mod tests {
             sent: Rc::clone(&sent),
             sent_before_step: Vec::new(),
         };
-        let mut d = Driven {
-            outputs: outputs(Role::Driver, &sent, &histories, 0),
-            stage: &mut stage,
-            out: Outgoing::new(Role::Driver),
-            carried: StageStamps::default(),
-            deadline_ns: 0,
-            reply_deadline_ns: 0,
-        };
+        let mut d = driven_observer(&mut stage, &histories);
         d.hand(&Command::default().into_message()).expect("sent");
         assert_eq!(
             stage.sent_before_step,
@@ -613,14 +622,7 @@ mod tests {
             sent: Rc::clone(&sent),
             sent_before_step: Vec::new(),
         };
-        let mut d = Driven {
-            outputs: outputs(Role::Driver, &sent, &histories, 0),
-            stage: &mut stage,
-            out: Outgoing::new(Role::Driver),
-            carried: StageStamps::default(),
-            deadline_ns: 0,
-            reply_deadline_ns: 0,
-        };
+        let mut d = driven_observer(&mut stage, &histories);
         // Before anything was sent: every output a subscriber takes the
         // history of (the recorder's observations and episode events, the
         // console's scene).
