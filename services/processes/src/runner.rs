@@ -51,6 +51,23 @@ struct Output {
     sent: bool,
 }
 
+impl Output {
+    /// `port`, taking history when a subscriber of its service does.
+    fn new(port: Box<dyn AnyOutbox>) -> Self {
+        let history = port
+            .service()
+            .spec()
+            .subscribers
+            .iter()
+            .any(|s| s.history > 0);
+        Self {
+            port,
+            history,
+            sent: false,
+        }
+    }
+}
+
 /// The stage with its outputs, and the stamps of the message chain it is
 /// in (the message it was handed and what it sent since).
 struct Driven<'a> {
@@ -80,16 +97,11 @@ pub fn run(ctx: &IpcContext, stage: &mut dyn Stage, options: RunnerOptions) -> R
     }
     let mut outputs = Vec::new();
     for id in ServiceId::ALL {
-        let spec = id.spec();
-        if spec.published_by(role) {
+        if id.spec().published_by(role) {
             let port = ctx
                 .publish_any(id, role)
                 .with_context(|| format!("{role} publishing {id}"))?;
-            outputs.push(Output {
-                port,
-                history: spec.subscribers.iter().any(|s| s.history > 0),
-                sent: false,
-            });
+            outputs.push(Output::new(port));
         }
     }
 
@@ -452,8 +464,8 @@ mod tests {
         ServiceId::ALL
             .into_iter()
             .filter(|id| id.spec().published_by(role))
-            .map(|service| Output {
-                port: Box::new(Recording {
+            .map(|service| {
+                Output::new(Box::new(Recording {
                     service,
                     sent: Rc::clone(sent),
                     subscribers: if service == ServiceId::AssistRequest {
@@ -462,9 +474,7 @@ mod tests {
                         1
                     },
                     histories: Rc::clone(histories),
-                }),
-                history: service.spec().subscribers.iter().any(|s| s.history > 0),
-                sent: false,
+                }))
             })
             .collect()
     }
@@ -551,6 +561,7 @@ mod tests {
     /// The driver in miniature: each tick an observation, each command a
     /// receipt; `sent` is the recording its outboxes share, read by
     /// `on_sent` into `sent_before_step` (what was out when it stepped).
+    #[derive(Default)]
     struct Observer {
         sent: Rc<RefCell<Vec<Message>>>,
         sent_before_step: Vec<usize>,
@@ -595,14 +606,7 @@ mod tests {
 
     #[test]
     fn a_stage_works_on_after_its_answer_is_out() {
-        let (sent, histories) = (
-            Rc::new(RefCell::new(Vec::new())),
-            Rc::new(RefCell::new(Vec::new())),
-        );
-        let mut stage = Observer {
-            sent: Rc::clone(&sent),
-            sent_before_step: Vec::new(),
-        };
+        let (mut stage, histories) = (Observer::default(), Rc::default());
         let mut d = driven_observer(&mut stage, &histories);
         d.hand(&Command::default().into_message()).expect("sent");
         assert_eq!(
@@ -614,14 +618,8 @@ mod tests {
 
     #[test]
     fn outputs_with_history_deliver_it_at_a_tick_unless_they_were_sent_on() {
-        let (sent, histories) = (
-            Rc::new(RefCell::new(Vec::new())),
-            Rc::new(RefCell::new(Vec::new())),
-        );
-        let mut stage = Observer {
-            sent: Rc::clone(&sent),
-            sent_before_step: Vec::new(),
-        };
+        let (mut stage, histories) = (Observer::default(), Rc::default());
+        let sent = Rc::clone(&stage.sent);
         let mut d = driven_observer(&mut stage, &histories);
         // Before anything was sent: every output a subscriber takes the
         // history of (the recorder's observations and episode events, the
